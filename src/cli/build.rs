@@ -1,0 +1,107 @@
+//! `locspace-gpu build`: the main job.
+
+use anyhow::Result;
+use clap::Args;
+use locspace::output::{OutputOptions, write_build};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BuildArgs {
+    #[command(flatten)]
+    pub scene: super::SceneArgs,
+    #[command(flatten)]
+    pub backend: super::BackendArgs,
+    /// Output folder (default out/build-<scene>).
+    #[arg(long, visible_alias = "export")]
+    pub out: Option<PathBuf>,
+    /// Also write one picture per layer (layers/layer_KKK.png).
+    #[arg(long)]
+    pub layer_images: bool,
+}
+
+pub fn run(a: BuildArgs) -> Result<i32> {
+    let scene = a.scene.load()?;
+    let engine = a.backend.engine(&scene)?;
+    let d_lim = scene.optimize.min_distance;
+    let build = engine.build(&scene.landmark_positions(), d_lim)?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("out/build-{}", a.scene.stem())));
+    let t = std::time::Instant::now();
+    let files = write_build(
+        &out,
+        &scene,
+        &engine,
+        &build,
+        &OutputOptions {
+            layer_images: a.layer_images,
+        },
+    )?;
+    let write_s = t.elapsed().as_secs_f64();
+    let g = &engine.env.grid;
+    let m = &build.measures;
+    let tm = &build.timings;
+    println!("scene       {} ({})", scene.name, scene.origin);
+    println!(
+        "grid        {} x {} cells of {:.4} x {} layers of {} deg = {} voxels",
+        g.nx,
+        g.ny,
+        g.h,
+        g.layers,
+        scene.grid.theta_step_deg,
+        g.voxels()
+    );
+    println!(
+        "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
+        scene
+            .sensor
+            .range
+            .map_or("inf".to_string(), |r| format!("{r}")),
+        scene.sensor.fov.to_degrees(),
+        (scene.sensor.fov.to_degrees() - scene.grid.theta_step_deg),
+        scene.sensor.min_landmarks,
+        scene.landmarks.len()
+    );
+    println!("backend     {}", engine.backend_description());
+    println!(
+        "volume      {:.2}% of W x 2pi ({:.4} units^2 rad)",
+        100.0 * m.volume_fraction,
+        m.volume
+    );
+    println!(
+        "components  {}{}",
+        m.components,
+        m.component_list
+            .first()
+            .map(|c| format!(
+                " (largest {:.1}% of the volume)",
+                100.0 * c.volume / m.volume.max(f64::MIN_POSITIVE)
+            ))
+            .unwrap_or_default()
+    );
+    println!(
+        "projected   {:.2}% of W (some orientation)",
+        100.0 * m.projected_area_fraction
+    );
+    println!(
+        "secure      {:.2}% of W (every orientation)",
+        100.0 * m.secure_area_fraction
+    );
+    match m.triangulation_quality {
+        Some(q) => println!(
+            "triangulation {:.1}% of the volume has a landmark pair at 30..150 deg",
+            100.0 * q
+        ),
+        None => println!("triangulation n/a (more than 64 landmarks)"),
+    }
+    println!(
+        "cost        C = K * volume / components = {:.4} (K = {:.3})",
+        m.cost, m.k_factor
+    );
+    println!(
+        "time        setup {:.3}s, visibility {:.3}s, layers {:.3}s, measures {:.3}s, total {:.3}s; writing {:.2}s",
+        tm.setup, tm.visibility, tm.layers, tm.measures, tm.total, write_s
+    );
+    println!("wrote       {} files to {}", files.len(), out.display());
+    Ok(0)
+}

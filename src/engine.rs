@@ -1,0 +1,198 @@
+//! The engine: one scene's shared state ([`Env`]) and a backend (GPU or CPU),
+//! with the calls everything above it uses: footprints of landmarks, layers
+//! from footprints, and a whole build with measures and stage timings.
+//!
+//! Backend choice lives here and nowhere else (DESIGN: `auto` takes a
+//! hardware GPU when there is one; on a software adapter such as lavapipe
+//! the CPU path is faster, so `auto` takes the CPU there; with no adapter at
+//! all it takes the CPU with a one-line notice).
+
+use crate::error::{Error, Result};
+use crate::gpu::{AdapterSummary, GpuEngine};
+use crate::layers::{Layers, accumulate};
+use crate::measures::{Components, Measures, measure};
+use crate::scene::Scene;
+use crate::visibility::{Env, LandmarkGeom, Margins, footprints};
+use glam::DVec2;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What the user asked for with `--backend`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    /// A hardware GPU if there is one, else the CPU.
+    Auto,
+    /// A GPU adapter (software adapters such as lavapipe included); an error
+    /// when there is none.
+    Gpu,
+    /// The rayon CPU path.
+    Cpu,
+}
+
+enum Backend {
+    Cpu,
+    Gpu(Box<GpuEngine>),
+}
+
+/// A scene ready to evaluate landmark sets on one backend.
+pub struct Engine {
+    pub env: Env,
+    backend: Backend,
+    /// A line for the user about how the backend was chosen, if noteworthy.
+    pub notice: Option<String>,
+    pub adapter: Option<AdapterSummary>,
+    /// Seconds spent preparing the scene (free cells, GPU pipelines).
+    pub setup_seconds: f64,
+}
+
+/// Seconds spent per stage.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timings {
+    pub setup: f64,
+    pub visibility: f64,
+    pub layers: f64,
+    pub measures: f64,
+    pub total: f64,
+}
+
+/// The result of a build.
+pub struct Build {
+    pub footprints: Vec<Vec<u32>>,
+    pub layers: Layers,
+    /// Voxels with at least l landmarks (0/1, layout (T, ny, nx)).
+    pub localizable: Vec<u8>,
+    pub measures: Measures,
+    pub components: Components,
+    pub timings: Timings,
+}
+
+impl Engine {
+    /// Prepares a scene on the chosen backend.
+    pub fn new(scene: &Scene, choice: BackendChoice, adapter: Option<&str>) -> Result<Engine> {
+        let t0 = Instant::now();
+        let env = Env::new(scene)?;
+        let mut notice = None;
+        let gpu = match choice {
+            BackendChoice::Cpu => None,
+            BackendChoice::Gpu => Some(GpuEngine::new(&env, adapter)?),
+            BackendChoice::Auto => match crate::gpu::auto_adapter(adapter) {
+                Ok(Some(_)) => match GpuEngine::new(&env, adapter) {
+                    Ok(g) => Some(g),
+                    Err(e) => {
+                        notice = Some(format!("notice: GPU unusable ({e}); running on the CPU"));
+                        None
+                    }
+                },
+                Ok(None) => {
+                    notice = Some(
+                        "notice: only a software GPU adapter found; the CPU path is faster on it, running on the CPU (use --backend gpu to force it)".into(),
+                    );
+                    None
+                }
+                Err(e) => {
+                    notice = Some(format!("notice: {e}; running on the CPU"));
+                    None
+                }
+            },
+        };
+        let setup_seconds = t0.elapsed().as_secs_f64();
+        let adapter = gpu.as_ref().map(|g| g.adapter().clone());
+        Ok(Engine {
+            env,
+            backend: match gpu {
+                Some(g) => Backend::Gpu(Box::new(g)),
+                None => Backend::Cpu,
+            },
+            notice,
+            adapter,
+            setup_seconds,
+        })
+    }
+
+    /// "cpu" or "gpu".
+    pub fn backend_name(&self) -> &'static str {
+        match self.backend {
+            Backend::Cpu => "cpu",
+            Backend::Gpu(_) => "gpu",
+        }
+    }
+
+    /// Backend and adapter in words.
+    pub fn backend_description(&self) -> String {
+        match &self.adapter {
+            Some(a) => format!("gpu ({}, {})", a.name, a.device_type),
+            None => format!("cpu ({} threads)", rayon::current_num_threads()),
+        }
+    }
+
+    /// The margins this backend computes with.
+    pub fn margins(&self) -> Margins {
+        match self.backend {
+            Backend::Cpu => Margins::cpu(&self.env.grid),
+            Backend::Gpu(_) => Margins::gpu(&self.env.grid),
+        }
+    }
+
+    /// Prepares landmarks (positions must lie in W).
+    pub fn landmarks(&self, positions: &[DVec2]) -> Vec<LandmarkGeom> {
+        positions.iter().map(|&p| self.env.landmark(p)).collect()
+    }
+
+    /// Footprints of landmarks, in order.
+    pub fn footprints(&self, lms: &[LandmarkGeom]) -> Result<Vec<Vec<u32>>> {
+        match &self.backend {
+            Backend::Cpu => Ok(footprints(&self.env, lms, &Margins::cpu(&self.env.grid))),
+            Backend::Gpu(g) => g.footprints(&self.env, lms),
+        }
+    }
+
+    /// Counts and (when asked and at most 64 footprints) sets from footprints.
+    pub fn layers(&self, fps: &[&[u32]], with_masks: bool) -> Result<Layers> {
+        match &self.backend {
+            Backend::Cpu => Ok(accumulate(&self.env.grid, fps, with_masks)),
+            Backend::Gpu(g) => g.layers(&self.env, fps, with_masks),
+        }
+    }
+
+    /// Footprints, layers, localizable set, measures and components of a
+    /// landmark set, timed per stage.
+    pub fn build(&self, positions: &[DVec2], d_lim: Option<f64>) -> Result<Build> {
+        let t0 = Instant::now();
+        let lms = self.landmarks(positions);
+        let fps = self.footprints(&lms)?;
+        let t1 = Instant::now();
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let layers = self.layers(&refs, true)?;
+        let t2 = Instant::now();
+        let localizable = layers.localizable(self.env.sensor.min_landmarks);
+        let (measures, components) =
+            measure(&layers, &localizable, self.env.area(), positions, d_lim);
+        let t3 = Instant::now();
+        Ok(Build {
+            footprints: fps,
+            layers,
+            localizable,
+            measures,
+            components,
+            timings: Timings {
+                setup: self.setup_seconds,
+                visibility: (t1 - t0).as_secs_f64(),
+                layers: (t2 - t1).as_secs_f64(),
+                measures: (t3 - t2).as_secs_f64(),
+                total: (t3 - t0).as_secs_f64() + self.setup_seconds,
+            },
+        })
+    }
+}
+
+/// Refuses a scene the engine cannot hold.
+pub fn check_landmark_count(n: usize) -> Result<()> {
+    if n > crate::scene::MAX_LANDMARKS {
+        return Err(Error::Usage(format!(
+            "{n} landmarks; at most {} are supported",
+            crate::scene::MAX_LANDMARKS
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,281 @@
+//! The voxel grid over (x, y, theta) (DESIGN.md section 2) and the cells
+//! that lie wholly in W.
+//!
+//! Owns the mapping between scene coordinates and cell units
+//! (u = (x - x0) / h, v = (y - y0) / h; cell (i, j) is [j, j+1] x [i, i+1]),
+//! the memory estimate that refuses oversized grids before anything is
+//! allocated, and the conservative free-cell mask shared by both backends.
+
+use crate::error::{Error, Result};
+use crate::geometry::{Edge, Workspace};
+use crate::scene::{CellSpec, Scene};
+use glam::DVec2;
+use rayon::prelude::*;
+
+/// Grid geometry: origin, cell size, columns, rows, layers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    pub origin: DVec2,
+    pub h: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub layers: usize,
+    /// Layer width in radians.
+    pub step: f64,
+}
+
+/// Bytes per voxel the engine may hold at once: count (1), landmark set (8),
+/// component label (4).
+pub const BYTES_PER_VOXEL: u64 = 13;
+
+impl Grid {
+    /// The grid of a scene, refused when it would not fit in memory.
+    pub fn new(scene: &Scene) -> Result<Grid> {
+        let (lo, hi) = scene.workspace.bbox();
+        let (w, ht) = (hi.x - lo.x, hi.y - lo.y);
+        let h = match scene.grid.cells {
+            CellSpec::Resolution(r) => w.max(ht) / r as f64,
+            CellSpec::CellSize(c) => c,
+        };
+        let nx = (w / h).ceil().max(1.0);
+        let ny = (ht / h).ceil().max(1.0);
+        let layers = scene.grid.layers();
+        let limit_mib = memory_limit_mib();
+        let voxels = nx * ny * layers as f64;
+        let needed =
+            voxels * BYTES_PER_VOXEL as f64 + nx * ny * 4.0 * scene.landmarks.len().max(1) as f64;
+        let needed_mib = (needed / 1048576.0).ceil();
+        if !needed_mib.is_finite() || needed_mib > limit_mib as f64 || nx > 1e6 || ny > 1e6 {
+            return Err(Error::GridTooLarge {
+                origin: scene.origin.clone(),
+                nx: nx.min(u64::MAX as f64) as usize,
+                ny: ny.min(u64::MAX as f64) as usize,
+                layers,
+                voxels: voxels.min(u64::MAX as f64) as u64,
+                needed_mib: needed_mib.min(u64::MAX as f64) as u64,
+                limit_mib,
+            });
+        }
+        Ok(Grid {
+            origin: lo,
+            h,
+            nx: nx as usize,
+            ny: ny as usize,
+            layers,
+            step: scene.grid.theta_step(),
+        })
+    }
+
+    /// Cells per layer.
+    pub fn cells(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Voxels in the whole grid.
+    pub fn voxels(&self) -> usize {
+        self.cells() * self.layers
+    }
+
+    /// Scene point -> cell units.
+    pub fn to_cell(&self, p: DVec2) -> DVec2 {
+        (p - self.origin) / self.h
+    }
+
+    /// Cell units -> scene point.
+    pub fn to_scene(&self, u: DVec2) -> DVec2 {
+        self.origin + u * self.h
+    }
+
+    /// Centre of cell (i, j) in scene units.
+    pub fn cell_center(&self, i: usize, j: usize) -> DVec2 {
+        self.to_scene(DVec2::new(j as f64 + 0.5, i as f64 + 0.5))
+    }
+
+    /// Centre orientation theta_k of layer k, in radians.
+    pub fn theta(&self, k: usize) -> f64 {
+        k as f64 * self.step
+    }
+
+    /// Layer whose closed interval holds theta, taking the lower on a tie.
+    pub fn layer_of(&self, theta: f64) -> usize {
+        let t = (theta / self.step + 0.5).floor() as i64;
+        t.rem_euclid(self.layers as i64) as usize
+    }
+
+    /// Cell (i, j) holding scene point p, if it is on the grid.
+    pub fn cell_of(&self, p: DVec2) -> Option<(usize, usize)> {
+        let u = self.to_cell(p);
+        let (j, i) = (u.x.floor(), u.y.floor());
+        if j < 0.0 || i < 0.0 || j >= self.nx as f64 || i >= self.ny as f64 {
+            // A point on the far border belongs to the last cell.
+            let j = if (u.x - self.nx as f64).abs() < 1e-9 {
+                self.nx as f64 - 1.0
+            } else {
+                j
+            };
+            let i = if (u.y - self.ny as f64).abs() < 1e-9 {
+                self.ny as f64 - 1.0
+            } else {
+                i
+            };
+            if j < 0.0 || i < 0.0 || j >= self.nx as f64 || i >= self.ny as f64 {
+                return None;
+            }
+            return Some((i as usize, j as usize));
+        }
+        Some((i as usize, j as usize))
+    }
+
+    /// Area of one cell in scene units.
+    pub fn cell_area(&self) -> f64 {
+        self.h * self.h
+    }
+}
+
+/// Memory the engine may use, in MiB: `LOCSPACE_MAX_MEMORY_MIB`, else 75% of
+/// the memory the system reports available, else 8 GiB.
+pub fn memory_limit_mib() -> u64 {
+    if let Some(v) = std::env::var("LOCSPACE_MAX_MEMORY_MIB")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+    {
+        return v;
+    }
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map(|kb| kb * 3 / 4 / 1024)
+        .unwrap_or(8192)
+}
+
+/// u-range of a convex polygon (vertices in order, or a segment given as two
+/// points) within the horizontal strip v0 <= v <= v1, or `None` if it misses.
+pub fn convex_row_span(poly: &[DVec2], v0: f64, v1: f64) -> Option<(f64, f64)> {
+    let n = poly.len();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        // Clip segment a-b to the strip.
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let dv = b.y - a.y;
+        if dv == 0.0 {
+            if a.y < v0 || a.y > v1 {
+                continue;
+            }
+        } else {
+            let (ta, tb) = ((v0 - a.y) / dv, (v1 - a.y) / dv);
+            let (tmin, tmax) = if ta < tb { (ta, tb) } else { (tb, ta) };
+            t0 = t0.max(tmin);
+            t1 = t1.min(tmax);
+            if t0 > t1 {
+                continue;
+            }
+        }
+        for t in [t0, t1] {
+            let u = a.x + (b.x - a.x) * t;
+            lo = lo.min(u);
+            hi = hi.max(u);
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// Columns j whose closed cell [j, j+1] meets [lo - delta, hi + delta],
+/// clamped to the grid, as an inclusive range (empty when j0 > j1).
+pub fn span_to_cells(lo: f64, hi: f64, delta: f64, nx: usize) -> (i64, i64) {
+    let j0 = ((lo - delta).ceil() - 1.0).max(0.0);
+    let j1 = (hi + delta).floor().min(nx as f64 - 1.0);
+    (j0 as i64, j1 as i64)
+}
+
+/// Rows i whose closed strip [i, i+1] meets [lo - delta, hi + delta].
+pub fn rows_between(lo: f64, hi: f64, delta: f64, ny: usize) -> std::ops::RangeInclusive<usize> {
+    let (i0, i1) = span_to_cells(lo, hi, delta, ny);
+    if i0 > i1 {
+        #[allow(clippy::reversed_empty_ranges)]
+        return 1..=0;
+    }
+    i0 as usize..=i1 as usize
+}
+
+/// Margin of the f64 reference path, in cell units.
+pub fn cpu_delta(grid: &Grid) -> f64 {
+    1e-9 + 1e-12 * grid.nx.max(grid.ny) as f64
+}
+
+/// Cells lying wholly in W: 1 where no boundary edge comes within `delta`
+/// cells of the closed cell and its centre is in W (DESIGN.md 3, item 1).
+/// Layout (ny, nx), row 0 at the bottom.
+pub fn free_cells(grid: &Grid, ws: &Workspace, delta: f64) -> Vec<u8> {
+    let edges: Vec<[DVec2; 2]> = ws
+        .edges()
+        .iter()
+        .map(|e: &Edge| [grid.to_cell(e.a), grid.to_cell(e.b)])
+        .collect();
+    let nx = grid.nx;
+    let mut free = vec![0u8; grid.cells()];
+    free.par_chunks_mut(nx).enumerate().for_each(|(i, row)| {
+        let (v0, v1) = (i as f64 - delta, i as f64 + 1.0 + delta);
+        let mut blocked = vec![0i32; nx + 1];
+        let vc = i as f64 + 0.5;
+        let mut crossings = Vec::new();
+        for e in &edges {
+            if let Some((lo, hi)) = convex_row_span(e, v0, v1) {
+                let (j0, j1) = span_to_cells(lo, hi, delta, nx);
+                if j0 <= j1 {
+                    blocked[j0 as usize] += 1;
+                    blocked[j1 as usize + 1] -= 1;
+                }
+            }
+            // Centre line crossings, half-open in v so a vertex counts once.
+            let (a, b) = (e[0], e[1]);
+            if (a.y > vc) != (b.y > vc) {
+                crossings.push(a.x + (vc - a.y) * (b.x - a.x) / (b.y - a.y));
+            }
+        }
+        crossings.sort_by(f64::total_cmp);
+        let mut run = 0i32;
+        let mut c = 0usize;
+        for (j, cell) in row.iter_mut().enumerate() {
+            run += blocked[j];
+            let uc = j as f64 + 0.5;
+            while c < crossings.len() && crossings[c] < uc {
+                c += 1;
+            }
+            // Unblocked cells are far from every edge, so the parity at the
+            // centre is that of the whole cell.
+            *cell = (run == 0 && c % 2 == 1) as u8;
+        }
+    });
+    free
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_span_of_triangle() {
+        let t = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(4.0, 0.0),
+            DVec2::new(0.0, 4.0),
+        ];
+        let (lo, hi) = convex_row_span(&t, 1.0, 2.0).unwrap();
+        assert!((lo - 0.0).abs() < 1e-12 && (hi - 3.0).abs() < 1e-12);
+        assert!(convex_row_span(&t, 5.0, 6.0).is_none());
+    }
+
+    #[test]
+    fn span_cells_are_closed() {
+        // [2.0, 2.0] touches cells 1 and 2.
+        assert_eq!(span_to_cells(2.0, 2.0, 0.0, 10), (1, 2));
+        assert_eq!(span_to_cells(2.5, 3.5, 0.0, 10), (2, 3));
+        assert_eq!(span_to_cells(-5.0, 100.0, 0.0, 10), (0, 9));
+    }
+}

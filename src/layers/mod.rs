@@ -1,0 +1,142 @@
+//! Footprints -> layers: per voxel (k, i, j), the number of landmarks it
+//! counts and the set of them (DESIGN.md section 3).
+//!
+//! Layout of every voxel array: (T, ny, nx), C order, row 0 at the bottom,
+//! index `(k * ny + i) * nx + j`. `shaders/layers.wgsl` is the GPU twin of
+//! [`accumulate`].
+
+use crate::grid::Grid;
+use crate::visibility::unpack;
+use rayon::prelude::*;
+
+/// The localization space on the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layers {
+    pub grid: Grid,
+    /// Landmarks counted per voxel (saturating at 255).
+    pub counts: Vec<u8>,
+    /// Landmarks counted per voxel as a bit set (bit b = landmark b); `None`
+    /// with more than 64 landmarks.
+    pub masks: Option<Vec<u64>>,
+}
+
+impl Layers {
+    /// Index of voxel (k, i, j).
+    pub fn index(&self, k: usize, i: usize, j: usize) -> usize {
+        (k * self.grid.ny + i) * self.grid.nx + j
+    }
+
+    /// Voxels with at least `l` landmarks, as 0/1 bytes (same layout).
+    pub fn localizable(&self, l: u32) -> Vec<u8> {
+        self.counts
+            .par_iter()
+            .map(|&c| (c as u32 >= l) as u8)
+            .collect()
+    }
+}
+
+/// Sums footprints into counts and (when `with_masks` and at most 64
+/// landmarks) sets, on the CPU. Parallel over rows: each row i owns its T
+/// row slices of every layer.
+pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
+    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
+    let with_masks = with_masks && fps.len() <= 64;
+    let mut counts = vec![0u8; grid.voxels()];
+    let mut masks = if with_masks {
+        vec![0u64; grid.voxels()]
+    } else {
+        Vec::new()
+    };
+    let mut count_rows: Vec<Vec<&mut [u8]>> = (0..ny).map(|_| Vec::with_capacity(t)).collect();
+    for layer in counts.chunks_mut(nx * ny) {
+        for (i, row) in layer.chunks_mut(nx).enumerate() {
+            count_rows[i].push(row);
+        }
+    }
+    let mut mask_rows: Vec<Vec<&mut [u64]>> = (0..ny).map(|_| Vec::with_capacity(t)).collect();
+    if with_masks {
+        for layer in masks.chunks_mut(nx * ny) {
+            for (i, row) in layer.chunks_mut(nx).enumerate() {
+                mask_rows[i].push(row);
+            }
+        }
+    }
+    count_rows
+        .into_par_iter()
+        .zip(mask_rows.into_par_iter())
+        .enumerate()
+        .for_each(|(i, (mut crow, mut mrow))| {
+            for j in 0..nx {
+                for (b, fp) in fps.iter().enumerate() {
+                    let (k0, n) = unpack(fp[i * nx + j]);
+                    for m in 0..n {
+                        let k = (k0 + m) % t;
+                        crow[k][j] = crow[k][j].saturating_add(1);
+                        if with_masks {
+                            mrow[k][j] |= 1u64 << b;
+                        }
+                    }
+                }
+            }
+        });
+    Layers {
+        grid: *grid,
+        counts,
+        masks: with_masks.then_some(masks),
+    }
+}
+
+/// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
+/// place: the optimiser's update when one landmark moves. Counts must not
+/// have saturated.
+pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
+    let (cells, t) = (grid.cells(), grid.layers);
+    for (c, &w) in fp.iter().enumerate() {
+        let (k0, n) = unpack(w);
+        for m in 0..n {
+            let k = (k0 + m) % t;
+            let v = &mut counts[k * cells + c];
+            *v = if sign >= 0 {
+                v.wrapping_add(1)
+            } else {
+                v.wrapping_sub(1)
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::visibility::pack;
+    use glam::DVec2;
+
+    fn grid() -> Grid {
+        Grid {
+            origin: DVec2::ZERO,
+            h: 1.0,
+            nx: 3,
+            ny: 2,
+            layers: 4,
+            step: std::f64::consts::FRAC_PI_2,
+        }
+    }
+
+    #[test]
+    fn wrapping_ranges_accumulate() {
+        let g = grid();
+        let mut a = vec![0u32; 6];
+        let mut b = vec![0u32; 6];
+        a[4] = pack(3, 2, 4); // layers 3, 0
+        b[4] = pack(0, 1, 4); // layer 0
+        let l = accumulate(&g, &[&a, &b], true);
+        let idx = |k: usize| (k * 2 + 1) * 3 + 1;
+        assert_eq!(l.counts[idx(3)], 1);
+        assert_eq!(l.counts[idx(0)], 2);
+        assert_eq!(l.counts[idx(1)], 0);
+        assert_eq!(l.masks.as_ref().unwrap()[idx(0)], 0b11);
+        let mut c = l.counts.clone();
+        add_footprint(&g, &mut c, &b, -1);
+        assert_eq!(c[idx(0)], 1);
+    }
+}

@@ -1,0 +1,25 @@
+//! locspace-gpu: the localization space of a landmark-based robot
+//! (Pradalier & Sekhavat, "Localization Space"), on a voxel grid over
+//! (x, y, theta), computed with WGSL compute shaders or on the CPU.
+//!
+//! Data flow, one module per stage:
+//! [`scene`] -> [`grid`] -> [`visibility`] -> [`layers`] -> [`measures`] ->
+//! [`output`]; [`engine`] drives the stages on a backend ([`gpu`] or the
+//! CPU reference); [`pose`] is the independent judge used by tests.
+//! `../shared/DESIGN.md` (mirrored in ARCHITECTURE.md) is the contract.
+
+pub mod engine;
+pub mod error;
+pub mod geometry;
+pub mod gpu;
+pub mod grid;
+pub mod layers;
+pub mod measures;
+pub mod output;
+pub mod pose;
+pub mod scene;
+pub mod visibility;
+
+pub use engine::{BackendChoice, Build, Engine};
+pub use error::{Error, Result};
+pub use scene::{Scene, SceneOverrides};

@@ -1,0 +1,265 @@
+//! Connected components of the localizable voxels: 6-connectivity (4 in the
+//! plane, theta +-1 with wrap), as DESIGN.md section 3 requires; diagonal
+//! neighbours are not joined.
+//!
+//! Run-based union-find: each (layer, row) is cut into runs of localizable
+//! voxels (in parallel), runs are joined with the overlapping runs of the row
+//! below and of the same row in the previous layer (layer T-1 with layer 0).
+
+use crate::grid::Grid;
+use rayon::prelude::*;
+
+/// A run of localizable voxels j in [start, end) of row `row = k * ny + i`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Run {
+    pub start: u32,
+    pub end: u32,
+}
+
+/// The components of a localizable set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Components {
+    /// Number of components.
+    pub count: usize,
+    /// Voxels in each component, by component id.
+    pub voxels: Vec<u64>,
+    /// Runs of every row, concatenated; `row_start[r]..row_start[r + 1]`.
+    pub runs: Vec<Run>,
+    pub row_start: Vec<usize>,
+    /// Component id of every run.
+    pub run_label: Vec<u32>,
+}
+
+/// Marks a voxel outside every component in [`Components::labels`].
+pub const NO_COMPONENT: u32 = u32::MAX;
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let p = parent[x as usize];
+        parent[x as usize] = parent[p as usize];
+        x = p;
+    }
+    x
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        // Smaller index becomes the root: labels follow scan order.
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        parent[hi as usize] = lo;
+    }
+}
+
+/// Joins overlapping runs of two rows.
+fn join_rows(parent: &mut [u32], a: &[Run], a0: usize, b: &[Run], b0: usize) {
+    let (mut x, mut y) = (0, 0);
+    while x < a.len() && y < b.len() {
+        if a[x].start < b[y].end && b[y].start < a[x].end {
+            union(parent, (a0 + x) as u32, (b0 + y) as u32);
+        }
+        if a[x].end < b[y].end {
+            x += 1;
+        } else {
+            y += 1;
+        }
+    }
+}
+
+/// Labels the components of the voxels where `inside(voxel index)` holds
+/// (layout (T, ny, nx)); `inside` is given per row as a byte slice test.
+pub fn label<F>(grid: &Grid, inside: F) -> Components
+where
+    F: Fn(usize) -> bool + Sync,
+{
+    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
+    let rows = t * ny;
+    let per_row: Vec<Vec<Run>> = (0..rows)
+        .into_par_iter()
+        .map(|r| {
+            let base = r * nx;
+            let mut runs = Vec::new();
+            let mut j = 0;
+            while j < nx {
+                if inside(base + j) {
+                    let s = j;
+                    while j < nx && inside(base + j) {
+                        j += 1;
+                    }
+                    runs.push(Run {
+                        start: s as u32,
+                        end: j as u32,
+                    });
+                } else {
+                    j += 1;
+                }
+            }
+            runs
+        })
+        .collect();
+    let mut row_start = Vec::with_capacity(rows + 1);
+    let mut runs = Vec::new();
+    for r in &per_row {
+        row_start.push(runs.len());
+        runs.extend_from_slice(r);
+    }
+    row_start.push(runs.len());
+    drop(per_row);
+
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    let row = |r: usize| (&runs[row_start[r]..row_start[r + 1]], row_start[r]);
+    for k in 0..t {
+        for i in 0..ny {
+            let r = k * ny + i;
+            let (cur, c0) = row(r);
+            if cur.is_empty() {
+                continue;
+            }
+            if i > 0 {
+                let (below, b0) = row(k * ny + i - 1);
+                join_rows(&mut parent, cur, c0, below, b0);
+            }
+            if t > 1 {
+                let kp = if k == 0 { t - 1 } else { k - 1 };
+                if kp != k {
+                    let (prev, p0) = row(kp * ny + i);
+                    join_rows(&mut parent, cur, c0, prev, p0);
+                }
+            }
+        }
+    }
+    let mut id = vec![NO_COMPONENT; runs.len()];
+    let mut voxels = Vec::new();
+    let mut run_label = vec![0u32; runs.len()];
+    for x in 0..runs.len() {
+        let root = find(&mut parent, x as u32) as usize;
+        if id[root] == NO_COMPONENT {
+            id[root] = voxels.len() as u32;
+            voxels.push(0u64);
+        }
+        let c = id[root];
+        run_label[x] = c;
+        voxels[c as usize] += (runs[x].end - runs[x].start) as u64;
+    }
+    Components {
+        count: voxels.len(),
+        voxels,
+        runs,
+        row_start,
+        run_label,
+    }
+}
+
+impl Components {
+    /// Component id of every voxel ([`NO_COMPONENT`] outside), layout (T, ny, nx).
+    pub fn labels(&self, grid: &Grid) -> Vec<u32> {
+        let nx = grid.nx;
+        let mut out = vec![NO_COMPONENT; grid.voxels()];
+        out.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
+            for x in self.row_start[r]..self.row_start[r + 1] {
+                let run = self.runs[x];
+                row[run.start as usize..run.end as usize].fill(self.run_label[x]);
+            }
+        });
+        out
+    }
+
+    /// Component ids ordered by decreasing size.
+    pub fn by_size(&self) -> Vec<usize> {
+        let mut ids: Vec<usize> = (0..self.count).collect();
+        ids.sort_by(|&a, &b| self.voxels[b].cmp(&self.voxels[a]).then(a.cmp(&b)));
+        ids
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    fn grid(nx: usize, ny: usize, t: usize) -> Grid {
+        Grid {
+            origin: DVec2::ZERO,
+            h: 1.0,
+            nx,
+            ny,
+            layers: t,
+            step: std::f64::consts::TAU / t as f64,
+        }
+    }
+
+    /// Flood fill with 6-connectivity: the obvious reference.
+    fn flood(g: &Grid, v: &[u8]) -> usize {
+        let mut seen = vec![false; v.len()];
+        let mut count = 0;
+        for s in 0..v.len() {
+            if v[s] == 0 || seen[s] {
+                continue;
+            }
+            count += 1;
+            let mut stack = vec![s];
+            seen[s] = true;
+            while let Some(x) = stack.pop() {
+                let (k, i, j) = (x / (g.nx * g.ny), (x / g.nx) % g.ny, x % g.nx);
+                let mut nb = Vec::new();
+                if j > 0 {
+                    nb.push(x - 1);
+                }
+                if j + 1 < g.nx {
+                    nb.push(x + 1);
+                }
+                if i > 0 {
+                    nb.push(x - g.nx);
+                }
+                if i + 1 < g.ny {
+                    nb.push(x + g.nx);
+                }
+                let kn = (k + 1) % g.layers;
+                let kp = (k + g.layers - 1) % g.layers;
+                nb.push((kn * g.ny + i) * g.nx + j);
+                nb.push((kp * g.ny + i) * g.nx + j);
+                for y in nb {
+                    if v[y] != 0 && !seen[y] {
+                        seen[y] = true;
+                        stack.push(y);
+                    }
+                }
+            }
+        }
+        count
+    }
+
+    #[test]
+    fn theta_wraps_and_diagonals_do_not_join() {
+        let g = grid(4, 1, 4);
+        let mut v = vec![0u8; g.voxels()];
+        v[0] = 1; // layer 0, j 0
+        v[3 * 4] = 1; // layer 3, j 0 (wraps to layer 0)
+        v[4 + 1] = 1; // layer 1, j 1: diagonal to layer 0 j 0
+        let c = label(&g, |x| v[x] != 0);
+        assert_eq!(c.count, 2);
+        assert_eq!(c.voxels.iter().sum::<u64>(), 3);
+    }
+
+    #[test]
+    fn matches_flood_fill_on_random_sets() {
+        let mut s = 12345u64;
+        for _ in 0..30 {
+            let g = grid(9, 7, 5);
+            let v: Vec<u8> = (0..g.voxels())
+                .map(|_| {
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    ((s >> 33) % 100 < 45) as u8
+                })
+                .collect();
+            let c = label(&g, |x| v[x] != 0);
+            assert_eq!(c.count, flood(&g, &v));
+            let labels = c.labels(&g);
+            for (x, &l) in labels.iter().enumerate() {
+                assert_eq!(l == NO_COMPONENT, v[x] == 0);
+            }
+        }
+    }
+}

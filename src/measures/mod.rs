@@ -1,0 +1,200 @@
+//! Measures of a localization space (DESIGN.md section 4): volume,
+//! components, projected and secure area, triangulation quality, and the
+//! placement cost of section 4.3.1.
+
+pub mod components;
+
+pub use components::{Components, NO_COMPONENT, label};
+
+use crate::grid::Grid;
+use crate::layers::Layers;
+use glam::DVec2;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// One connected component.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ComponentMeasure {
+    pub id: usize,
+    pub voxels: u64,
+    /// Volume in scene units^2 x radians.
+    pub volume: f64,
+}
+
+/// The measures of section 4.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Measures {
+    /// Sum over layers of area(L_k) * step.
+    pub volume: f64,
+    /// volume / (area(W) * 2 pi).
+    pub volume_fraction: f64,
+    pub localizable_voxels: u64,
+    /// Number of connected components (6-connectivity, theta wraps).
+    pub components: usize,
+    /// Components, largest first.
+    pub component_list: Vec<ComponentMeasure>,
+    /// Cells localizable in at least one layer, as a fraction of area(W).
+    pub projected_area_fraction: f64,
+    /// Cells localizable in every layer, as a fraction of area(W).
+    pub secure_area_fraction: f64,
+    /// Share of the localizable volume whose best angle between two counted
+    /// landmarks lies in [30, 150] degrees; `None` without landmark sets.
+    pub triangulation_quality: Option<f64>,
+    /// Smallest distance between two landmarks (`None` with fewer than two).
+    pub d_min: Option<f64>,
+    /// d_lim used by the cost.
+    pub d_lim: Option<f64>,
+    /// K = (d_min / d_lim)^2 when d_min <= d_lim, else 1.
+    pub k_factor: f64,
+    /// C = K * volume / components (0 with no component).
+    pub cost: f64,
+}
+
+/// Smallest pairwise distance.
+pub fn d_min(landmarks: &[DVec2]) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    for a in 0..landmarks.len() {
+        for b in a + 1..landmarks.len() {
+            let d = landmarks[a].distance(landmarks[b]);
+            best = Some(best.map_or(d, |x: f64| x.min(d)));
+        }
+    }
+    best
+}
+
+/// K of the placement cost.
+pub fn k_factor(d_min: Option<f64>, d_lim: Option<f64>) -> f64 {
+    match (d_min, d_lim) {
+        (Some(d), Some(lim)) if d <= lim => (d / lim).powi(2),
+        _ => 1.0,
+    }
+}
+
+/// Placement cost C = K * volume / components.
+pub fn cost(volume: f64, components: usize, k: f64) -> f64 {
+    if components == 0 {
+        0.0
+    } else {
+        k * volume / components as f64
+    }
+}
+
+/// Volume of `voxels` voxels.
+pub fn voxel_volume(grid: &Grid, voxels: u64) -> f64 {
+    voxels as f64 * grid.cell_area() * grid.step
+}
+
+/// Projected and secure cell counts of a localizable voxel set (0/1 bytes),
+/// restricted to cells where `allowed` is 1.
+pub fn projected_secure(grid: &Grid, loc: &[u8]) -> (u64, u64) {
+    let cells = grid.cells();
+    (0..cells)
+        .into_par_iter()
+        .map(|c| {
+            let n = (0..grid.layers)
+                .filter(|&k| loc[k * cells + c] != 0)
+                .count();
+            ((n > 0) as u64, (n == grid.layers) as u64)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+/// Share of localizable voxels with a landmark pair subtending [30, 150]
+/// degrees at the cell centre. Per cell, a landmark set seen in several
+/// layers is judged once.
+pub fn triangulation_quality(layers: &Layers, loc: &[u8], landmarks: &[DVec2]) -> Option<f64> {
+    let masks = layers.masks.as_ref()?;
+    let g = &layers.grid;
+    let cells = g.cells();
+    let (lo, hi) = (30f64.to_radians(), 150f64.to_radians());
+    let (good, total) = (0..cells)
+        .into_par_iter()
+        .map(|c| {
+            let (i, j) = (c / g.nx, c % g.nx);
+            let centre = g.cell_center(i, j);
+            let mut dirs: Option<Vec<DVec2>> = None;
+            let (mut last_mask, mut last_ok) = (u64::MAX, false);
+            let (mut good, mut total) = (0u64, 0u64);
+            for k in 0..g.layers {
+                let x = k * cells + c;
+                if loc[x] == 0 {
+                    continue;
+                }
+                total += 1;
+                let m = masks[x];
+                if m != last_mask {
+                    let d = dirs.get_or_insert_with(|| {
+                        landmarks
+                            .iter()
+                            .map(|b| (*b - centre).normalize_or_zero())
+                            .collect()
+                    });
+                    last_ok = has_good_pair(d, m, lo, hi);
+                    last_mask = m;
+                }
+                good += last_ok as u64;
+            }
+            (good, total)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    Some(if total == 0 {
+        0.0
+    } else {
+        good as f64 / total as f64
+    })
+}
+
+fn has_good_pair(dirs: &[DVec2], mask: u64, lo: f64, hi: f64) -> bool {
+    let idx: Vec<usize> = (0..dirs.len()).filter(|&b| mask >> b & 1 == 1).collect();
+    for a in 0..idx.len() {
+        for b in a + 1..idx.len() {
+            let ang = dirs[idx[a]].angle_to(dirs[idx[b]]).abs();
+            if ang >= lo && ang <= hi {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// All measures of a localizable voxel set `loc` (0/1, layout (T, ny, nx)).
+/// `area_w` is area(W); `landmarks` are the positions in mask order.
+pub fn measure(
+    layers: &Layers,
+    loc: &[u8],
+    area_w: f64,
+    landmarks: &[DVec2],
+    d_lim: Option<f64>,
+) -> (Measures, Components) {
+    let g = &layers.grid;
+    let comps = label(g, |x| loc[x] != 0);
+    let n_loc: u64 = comps.voxels.iter().sum();
+    let volume = voxel_volume(g, n_loc);
+    let (proj, secure) = projected_secure(g, loc);
+    let dm = d_min(landmarks);
+    let k = k_factor(dm, d_lim);
+    let component_list = comps
+        .by_size()
+        .into_iter()
+        .map(|id| ComponentMeasure {
+            id,
+            voxels: comps.voxels[id],
+            volume: voxel_volume(g, comps.voxels[id]),
+        })
+        .collect();
+    let m = Measures {
+        volume,
+        volume_fraction: volume / (area_w * std::f64::consts::TAU),
+        localizable_voxels: n_loc,
+        components: comps.count,
+        component_list,
+        projected_area_fraction: proj as f64 * g.cell_area() / area_w,
+        secure_area_fraction: secure as f64 * g.cell_area() / area_w,
+        triangulation_quality: triangulation_quality(layers, loc, landmarks),
+        d_min: dm,
+        d_lim,
+        k_factor: k,
+        cost: cost(volume, comps.count, k),
+    };
+    (m, comps)
+}

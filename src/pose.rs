@@ -1,0 +1,169 @@
+//! The independent pose test: does a sensor at pose (X, theta) see landmark
+//! B? Straight from DESIGN.md section 1, in f64, with no grid, no margins and
+//! none of the engine's code: range, angle, and the segment [X, B] checked
+//! against every boundary edge.
+//!
+//! This is the judge of the conservative property (tests sample poses in
+//! localizable voxels and ask it) and of the planner's trajectories.
+//! Degenerate touching (a segment running exactly along a wall) is decided
+//! by the exact containment of the pieces' midpoints.
+
+use crate::geometry::{Workspace, orient};
+use crate::scene::Sensor;
+use glam::DVec2;
+
+/// The closed segment [x, b] lies in the closed set W.
+pub fn segment_in_w(ws: &Workspace, x: DVec2, b: DVec2) -> bool {
+    if !ws.contains(x) || !ws.contains(b) {
+        return false;
+    }
+    let d = b - x;
+    let len2 = d.length_squared();
+    if len2 == 0.0 {
+        return true;
+    }
+    // Parameters where the segment meets the boundary cut it into pieces;
+    // each piece lies wholly inside or outside W, judged at its midpoint.
+    let mut ts = vec![0.0, 1.0];
+    for ring in ws.rings() {
+        let n = ring.len();
+        for k in 0..n {
+            let (p, q) = (ring[k], ring[(k + 1) % n]);
+            let (o1, o2) = (orient(x, b, p), orient(x, b, q));
+            if o1 == 0.0 && o2 == 0.0 {
+                for e in [p, q] {
+                    let t = (e - x).dot(d) / len2;
+                    if (0.0..=1.0).contains(&t) {
+                        ts.push(t);
+                    }
+                }
+                continue;
+            }
+            if o1 * o2 > 0.0 {
+                continue;
+            }
+            let (o3, o4) = (orient(p, q, x), orient(p, q, b));
+            if o3 * o4 > 0.0 {
+                continue;
+            }
+            // The lines cross within both segments: solve for t.
+            let e = q - p;
+            let den = d.perp_dot(e);
+            if den != 0.0 {
+                let t = (p - x).perp_dot(e) / den;
+                ts.push(t.clamp(0.0, 1.0));
+            }
+        }
+    }
+    ts.sort_by(f64::total_cmp);
+    ts.windows(2)
+        .filter(|w| w[1] - w[0] > 1e-12)
+        .all(|w| ws.contains(x + d * ((w[0] + w[1]) * 0.5)))
+}
+
+/// The sensor at (x, theta) sees landmark b.
+pub fn sees(ws: &Workspace, sensor: &Sensor, x: DVec2, theta: f64, b: DVec2) -> bool {
+    let d = b - x;
+    let dist = d.length();
+    if dist == 0.0 {
+        return false;
+    }
+    if let Some(r) = sensor.range {
+        if dist > r {
+            return false;
+        }
+    }
+    let heading = DVec2::new(theta.cos(), theta.sin());
+    let angle = heading.perp_dot(d).atan2(heading.dot(d)).abs();
+    if angle > sensor.fov * 0.5 {
+        return false;
+    }
+    segment_in_w(ws, x, b)
+}
+
+/// Landmarks seen from (x, theta), by index.
+pub fn seen(
+    ws: &Workspace,
+    sensor: &Sensor,
+    landmarks: &[DVec2],
+    x: DVec2,
+    theta: f64,
+) -> Vec<usize> {
+    (0..landmarks.len())
+        .filter(|&b| sees(ws, sensor, x, theta, landmarks[b]))
+        .collect()
+}
+
+/// The pose is localizable: at least l landmarks seen.
+pub fn localizable(
+    ws: &Workspace,
+    sensor: &Sensor,
+    landmarks: &[DVec2],
+    x: DVec2,
+    theta: f64,
+) -> bool {
+    let mut n = 0;
+    for &b in landmarks {
+        if sees(ws, sensor, x, theta, b) {
+            n += 1;
+            if n >= sensor.min_landmarks {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room() -> Workspace {
+        Workspace::new(
+            vec![
+                DVec2::new(0.0, 0.0),
+                DVec2::new(10.0, 0.0),
+                DVec2::new(10.0, 10.0),
+                DVec2::new(0.0, 10.0),
+            ],
+            vec![vec![
+                DVec2::new(4.0, 4.0),
+                DVec2::new(6.0, 4.0),
+                DVec2::new(6.0, 6.0),
+                DVec2::new(4.0, 6.0),
+            ]],
+        )
+    }
+
+    #[test]
+    fn obstacle_blocks_and_walls_host_landmarks() {
+        let w = room();
+        assert!(!segment_in_w(
+            &w,
+            DVec2::new(1.0, 5.0),
+            DVec2::new(9.0, 5.0)
+        ));
+        assert!(segment_in_w(&w, DVec2::new(1.0, 1.0), DVec2::new(0.0, 5.0)));
+        // Through the obstacle corner to corner: blocked; along its wall: in W.
+        assert!(!segment_in_w(
+            &w,
+            DVec2::new(2.0, 2.0),
+            DVec2::new(6.0, 6.0)
+        ));
+        assert!(segment_in_w(&w, DVec2::new(2.0, 6.0), DVec2::new(6.0, 6.0)));
+    }
+
+    #[test]
+    fn angle_and_range() {
+        let w = room();
+        let s = Sensor {
+            range: Some(3.0),
+            fov: 90f64.to_radians(),
+            min_landmarks: 1,
+        };
+        let x = DVec2::new(1.0, 1.0);
+        assert!(sees(&w, &s, x, 0.0, DVec2::new(3.0, 1.0)));
+        assert!(!sees(&w, &s, x, std::f64::consts::PI, DVec2::new(3.0, 1.0)));
+        assert!(!sees(&w, &s, x, 0.0, DVec2::new(5.0, 1.0)));
+    }
+}

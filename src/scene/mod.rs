@@ -1,0 +1,203 @@
+//! Scenes: the workspace, the sensor, the grid parameters, the robot, the
+//! landmarks and the planning queries, as read from a TOML file (DESIGN.md
+//! section 6) and validated.
+//!
+//! This module owns the validated [`Scene`]; nothing downstream re-checks
+//! its invariants. It never touches the voxel grid.
+
+mod parse;
+
+pub use parse::{SceneOverrides, parse_scene};
+
+use crate::error::{Error, Result};
+use crate::geometry::Workspace;
+use glam::DVec2;
+use std::path::Path;
+
+/// The embedded default scene (the U-shaped hall of the paper's Fig. 5).
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/u_shape.toml");
+/// Name shown for the embedded default scene in messages.
+pub const DEFAULT_SCENE_ORIGIN: &str = "<embedded u_shape.toml>";
+
+/// The sensor: range, opening, and how many landmarks it needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sensor {
+    /// Range p in scene units; `None` is infinite.
+    pub range: Option<f64>,
+    /// Opening alpha in radians, in (0, 2 pi].
+    pub fov: f64,
+    /// l: landmarks needed to localize, >= 1.
+    pub min_landmarks: u32,
+}
+
+/// How the grid is sized: cells along the longer side, or a cell size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CellSpec {
+    Resolution(u32),
+    CellSize(f64),
+}
+
+/// Grid parameters of the scene file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridParams {
+    pub cells: CellSpec,
+    /// Layer width in degrees (divides 360).
+    pub theta_step_deg: f64,
+}
+
+impl GridParams {
+    /// Number of layers T = 360 / theta_step.
+    pub fn layers(&self) -> usize {
+        (360.0 / self.theta_step_deg).round() as usize
+    }
+    /// Layer width in radians.
+    pub fn theta_step(&self) -> f64 {
+        self.theta_step_deg.to_radians()
+    }
+}
+
+/// The optional circular robot with a pan sensor (DESIGN.md section 5).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robot {
+    pub radius: f64,
+    /// beta_lim in radians.
+    pub pan_limit: f64,
+}
+
+/// Where the optimiser may put landmarks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Placement {
+    Inside,
+    Border,
+    Both,
+}
+
+/// Defaults for `optimize`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptimizeParams {
+    pub placement: Placement,
+    /// d_lim of the placement cost.
+    pub min_distance: Option<f64>,
+}
+
+/// A landmark, in file order (its index is its bit in the masks).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Landmark {
+    /// Position in scene units; snapped onto the boundary when the file put
+    /// it within [`Scene::snap_tolerance`] of it.
+    pub pos: DVec2,
+    pub name: Option<String>,
+}
+
+/// A planning query: poses (x, y, theta in radians) of the robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanQuery {
+    pub start: [f64; 3],
+    pub goal: [f64; 3],
+    /// Pan angles in radians at start and goal (0 unless given).
+    pub start_pan: f64,
+    pub goal_pan: f64,
+}
+
+/// A validated scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    pub name: String,
+    /// Where it came from (a path, or the embedded default), for messages.
+    pub origin: String,
+    pub workspace: Workspace,
+    pub sensor: Sensor,
+    pub grid: GridParams,
+    pub robot: Option<Robot>,
+    pub optimize: OptimizeParams,
+    pub landmarks: Vec<Landmark>,
+    pub plans: Vec<PlanQuery>,
+}
+
+/// Most landmarks a scene may hold: counts are stored in a byte.
+pub const MAX_LANDMARKS: usize = 255;
+/// Most landmarks for which per-voxel sets (u64 masks) are kept.
+pub const MAX_MASK_LANDMARKS: usize = 64;
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path, overrides: &SceneOverrides) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            action: "cannot read scene file",
+            source,
+        })?;
+        parse_scene(&text, &path.display().to_string(), overrides)
+    }
+
+    /// The embedded default scene.
+    pub fn default_scene(overrides: &SceneOverrides) -> Result<Scene> {
+        parse_scene(DEFAULT_SCENE_TOML, DEFAULT_SCENE_ORIGIN, overrides)
+    }
+
+    /// Reads `path`, or the embedded default when `None`.
+    pub fn load_or_default(path: Option<&Path>, overrides: &SceneOverrides) -> Result<Scene> {
+        match path {
+            Some(p) => Scene::load(p, overrides),
+            None => Scene::default_scene(overrides),
+        }
+    }
+
+    /// Distance within which a landmark is taken to sit on the boundary.
+    pub fn snap_tolerance(&self) -> f64 {
+        snap_tolerance(&self.workspace)
+    }
+
+    /// Same scene with other landmarks (validated and snapped like the file's).
+    pub fn with_landmarks(&self, positions: &[DVec2]) -> Result<Scene> {
+        let mut s = self.clone();
+        s.landmarks = positions
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let pos = parse::place_landmark(&self.workspace, p).map_err(|message| {
+                    Error::Invalid {
+                        origin: self.origin.clone(),
+                        field: format!("landmarks[{i}]"),
+                        line: None,
+                        message,
+                    }
+                })?;
+                Ok(Landmark { pos, name: None })
+            })
+            .collect::<Result<_>>()?;
+        if s.landmarks.len() > MAX_LANDMARKS {
+            return Err(Error::Usage(format!(
+                "{} landmarks given; at most {MAX_LANDMARKS} are supported",
+                s.landmarks.len()
+            )));
+        }
+        Ok(s)
+    }
+
+    /// Landmark positions in file order.
+    pub fn landmark_positions(&self) -> Vec<DVec2> {
+        self.landmarks.iter().map(|l| l.pos).collect()
+    }
+
+    /// A short label for landmark `b` (its name, else "L{b}").
+    pub fn landmark_label(&self, b: usize) -> String {
+        self.landmarks
+            .get(b)
+            .and_then(|l| l.name.clone())
+            .unwrap_or_else(|| format!("L{b}"))
+    }
+
+    /// The scene as TOML that [`Scene::load`] reads back to the same scene.
+    pub fn to_toml(&self) -> String {
+        parse::write_scene(self)
+    }
+}
+
+/// Snap tolerance for a workspace: 1e-7 of its larger side.
+pub fn snap_tolerance(w: &Workspace) -> f64 {
+    let (lo, hi) = w.bbox();
+    let ext = (hi - lo).max_element();
+    1e-7 * ext
+}

@@ -1,0 +1,387 @@
+//! Per-landmark visibility: for every cell, the contiguous range of layers
+//! whose voxels count the landmark (DESIGN.md section 3). This is the
+//! "footprint" of a landmark; a voxel's count is the number of footprints
+//! that cover it, so footprints are what the optimiser caches.
+//!
+//! A footprint word packs `(k_lo << 16) | n`: the voxels (k, i, j) with
+//! k in k_lo, k_lo+1, ..., k_lo+n-1 (mod T) count the landmark; 0 means none.
+//!
+//! Line of sight does not depend on theta, so it is computed once per
+//! landmark and cell:
+//! - the shadow of a boundary edge e seen from B is the set of points X
+//!   whose segment [B, X] meets e. A cell is in sight when it is free and
+//!   meets no (closed, margin-inflated) shadow of an edge not through B.
+//!   Each shadow is a convex polygon (a clipped wedge), rasterised row by
+//!   row into a difference array: `shadow_spans`.
+//! - a landmark on a wall sees through the free cone of W at B only; the
+//!   edges through B are left out of the shadows and replaced by the test
+//!   that every direction from B to the cell lies strictly inside the cone.
+//!
+//! Then range and field of view per cell: `cell_footprint`.
+//! All of it is done in the landmark's frame (coordinates relative to B, in
+//! cell units) so that rounding is relative to the distances involved.
+//! `shaders/visibility.wgsl` is the GPU twin of this file: same stages, same
+//! names, same loop shapes; keep them in sync.
+
+pub mod brute;
+
+use crate::geometry::{Edge, Workspace, angle_of, closest_on_segment};
+use crate::grid::{Grid, convex_row_span, rows_between, span_to_cells};
+use crate::scene::{Scene, Sensor};
+use glam::DVec2;
+use rayon::prelude::*;
+use std::f64::consts::{PI, TAU};
+
+/// Marks an unused slot of [`LandmarkGeom::excluded`].
+pub const NO_EDGE: u32 = u32::MAX;
+
+/// Conservative margins: every inequality of DESIGN.md 3 is tightened by
+/// these so that floating-point error can only lose a voxel, never gain one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margins {
+    /// Distance, in cell units, by which cells are inflated against shadows
+    /// and walls.
+    pub delta: f64,
+    /// Radians by which the field-of-view and free-cone tests are tightened.
+    pub angle: f64,
+    /// Relative tightening of the range test (on squared distance).
+    pub range_rel: f64,
+}
+
+impl Margins {
+    /// Margins of the f64 CPU path: well above f64 rounding on any grid.
+    pub fn cpu(grid: &Grid) -> Margins {
+        Margins {
+            delta: crate::grid::cpu_delta(grid),
+            angle: 1e-9,
+            range_rel: 1e-12,
+        }
+    }
+
+    /// Margins of the f32 GPU path (see `shaders/visibility.wgsl`): coordinates
+    /// up to n = max(nx, ny) cells carry errors of a few ulp(n) = n * 2^-22;
+    /// 2^-16 n leaves a factor 64; the angle margin covers the shader's atan2
+    /// approximation (< 1e-6 rad) and f32 division by the step.
+    pub fn gpu(grid: &Grid) -> Margins {
+        Margins {
+            delta: grid.nx.max(grid.ny) as f64 * (1.0 / 65536.0) + 1.0 / 4096.0,
+            angle: 2e-4,
+            range_rel: 1.0 / 65536.0,
+        }
+    }
+
+    /// Every margin multiplied by `f` (used by tests to bracket a path).
+    pub fn scaled(&self, f: f64) -> Margins {
+        Margins {
+            delta: self.delta * f,
+            angle: self.angle * f,
+            range_rel: self.range_rel * f,
+        }
+    }
+}
+
+/// The free cone of W at a landmark on its boundary: the directions
+/// start .. start + width (counter-clockwise) point into W.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeCone {
+    pub start: f64,
+    pub width: f64,
+}
+
+/// What the visibility stage needs to know of one landmark.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LandmarkGeom {
+    /// Position in scene units.
+    pub pos: DVec2,
+    /// Position in cell units.
+    pub cell: DVec2,
+    /// Set when the landmark sits on the boundary.
+    pub cone: Option<FreeCone>,
+    /// Edges through the landmark (left out of the shadows), or [`NO_EDGE`].
+    pub excluded: [u32; 2],
+}
+
+/// The landmark-independent part of a scene that every evaluation shares:
+/// grid, edges, free cells, sensor.
+#[derive(Clone, Debug)]
+pub struct Env {
+    pub grid: Grid,
+    pub workspace: Workspace,
+    pub edges: Vec<Edge>,
+    /// (ny, nx), 1 where the whole cell lies in W (f64, CPU margins).
+    pub free: Vec<u8>,
+    pub sensor: Sensor,
+    /// Range in cell units (`None`: infinite).
+    pub range_cells: Option<f64>,
+    /// alpha - theta_step, radians.
+    pub fov_eff: f64,
+    pub snap_tolerance: f64,
+}
+
+impl Env {
+    /// Prepares the shared part of a scene (computes the free cells).
+    pub fn new(scene: &Scene) -> crate::error::Result<Env> {
+        let grid = Grid::new(scene)?;
+        let free = crate::grid::free_cells(&grid, &scene.workspace, crate::grid::cpu_delta(&grid));
+        Ok(Env {
+            grid,
+            workspace: scene.workspace.clone(),
+            edges: scene.workspace.edges(),
+            free,
+            sensor: scene.sensor.clone(),
+            range_cells: scene.sensor.range.map(|r| r / grid.h),
+            fov_eff: scene.sensor.fov - grid.step,
+            snap_tolerance: scene.snap_tolerance(),
+        })
+    }
+
+    /// Area of W.
+    pub fn area(&self) -> f64 {
+        self.workspace.area()
+    }
+
+    /// Prepares a landmark at `pos` (which must lie in W).
+    pub fn landmark(&self, pos: DVec2) -> LandmarkGeom {
+        prepare_landmark(&self.edges, &self.grid, pos, self.snap_tolerance)
+    }
+}
+
+/// Finds the edges through `pos` and the free cone there.
+pub fn prepare_landmark(edges: &[Edge], grid: &Grid, pos: DVec2, tol: f64) -> LandmarkGeom {
+    let near: Vec<usize> = (0..edges.len())
+        .filter(|&e| closest_on_segment(edges[e].a, edges[e].b, pos).0 <= tol)
+        .collect();
+    let mut excluded = [NO_EDGE; 2];
+    let cone = match near.as_slice() {
+        [] => None,
+        [e] => {
+            excluded[0] = *e as u32;
+            let d = edges[*e].b - edges[*e].a;
+            Some(FreeCone {
+                start: angle_of(d),
+                width: PI,
+            })
+        }
+        [e0, e1] => {
+            excluded = [*e0 as u32, *e1 as u32];
+            // One edge ends at the vertex V, the other starts there; W is to
+            // the left of both, so the free directions run from the outgoing
+            // edge counter-clockwise to the reversed incoming one.
+            let (inc, out) =
+                if edges[*e0].b.distance(edges[*e1].a) <= edges[*e1].b.distance(edges[*e0].a) {
+                    (edges[*e0], edges[*e1])
+                } else {
+                    (edges[*e1], edges[*e0])
+                };
+            let v = out.a;
+            let start = angle_of(out.b - v);
+            let end = angle_of(inc.a - v);
+            Some(FreeCone {
+                start,
+                width: (end - start).rem_euclid(TAU),
+            })
+        }
+        // Several tiny edges within the tolerance: no safe cone; it sees nothing.
+        _ => {
+            excluded = [near[0] as u32, near[1] as u32];
+            Some(FreeCone {
+                start: 0.0,
+                width: 0.0,
+            })
+        }
+    };
+    LandmarkGeom {
+        pos,
+        cell: grid.to_cell(pos),
+        cone,
+        excluded,
+    }
+}
+
+/// The shadow of edge (a, b) seen from the landmark, as a convex polygon in
+/// the landmark's frame (cell units), clipped to the grid's box plus one cell
+/// and inflated by `delta`. Every point X whose segment [B, X] meets the edge
+/// lies inside it. `None` when the clip is empty.
+pub fn shadow_polygon(grid: &Grid, lm: &LandmarkGeom, e: &Edge, delta: f64) -> Option<Vec<DVec2>> {
+    // Subtract in scene units first: exact rounding of the difference, then
+    // a relative error from the scale.
+    let mut p = (e.a - lm.pos) / grid.h;
+    let mut q = (e.b - lm.pos) / grid.h;
+    if p.perp_dot(q) < 0.0 {
+        std::mem::swap(&mut p, &mut q);
+    }
+    let (ph, qh) = (p.normalize_or_zero(), q.normalize_or_zero());
+    // Constraints n . X >= d.
+    let mut planes: Vec<(DVec2, f64)> = Vec::with_capacity(4);
+    planes.push((DVec2::new(-ph.y, ph.x), -delta)); // left of ray B->P
+    planes.push((DVec2::new(qh.y, -qh.x), -delta)); // right of ray B->Q
+    let ev = q - p;
+    if ev.length() > 0.0 {
+        let eh = ev / ev.length();
+        let n3 = DVec2::new(eh.y, -eh.x); // away from B
+        planes.push((n3, n3.dot(p) - delta));
+    }
+    let m = ph + qh;
+    if m.length() > 0.1 {
+        let mh = m / m.length();
+        planes.push((mh, mh.dot(p).min(mh.dot(q)) - delta));
+    }
+    let b = lm.cell;
+    let mut poly = vec![
+        DVec2::new(-b.x - 1.0, -b.y - 1.0),
+        DVec2::new(grid.nx as f64 - b.x + 1.0, -b.y - 1.0),
+        DVec2::new(grid.nx as f64 - b.x + 1.0, grid.ny as f64 - b.y + 1.0),
+        DVec2::new(-b.x - 1.0, grid.ny as f64 - b.y + 1.0),
+    ];
+    for (n, d) in planes {
+        poly = clip_half_plane(&poly, n, d);
+        if poly.is_empty() {
+            return None;
+        }
+    }
+    Some(poly)
+}
+
+/// Sutherland-Hodgman: the part of convex `poly` where n . X >= d.
+pub fn clip_half_plane(poly: &[DVec2], n: DVec2, d: f64) -> Vec<DVec2> {
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    let len = poly.len();
+    for k in 0..len {
+        let (a, b) = (poly[k], poly[(k + 1) % len]);
+        let (da, db) = (n.dot(a) - d, n.dot(b) - d);
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            out.push(a + (b - a) * t);
+        }
+    }
+    out
+}
+
+/// Rasterises the shadows of every edge not through the landmark into a
+/// difference array of ny rows of nx + 1 entries: after a running sum along
+/// a row, a cell is shadowed where the sum is > 0.
+pub fn shadow_spans(env: &Env, lm: &LandmarkGeom, delta: f64) -> Vec<i32> {
+    let g = &env.grid;
+    let stride = g.nx + 1;
+    let mut diff = vec![0i32; g.ny * stride];
+    for (ei, e) in env.edges.iter().enumerate() {
+        if lm.excluded.contains(&(ei as u32)) {
+            continue;
+        }
+        let Some(poly) = shadow_polygon(g, lm, e, delta) else {
+            continue;
+        };
+        let b = lm.cell;
+        let vmin = poly.iter().map(|p| p.y).fold(f64::INFINITY, f64::min) + b.y;
+        let vmax = poly.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max) + b.y;
+        for i in rows_between(vmin, vmax, delta, g.ny) {
+            let (v0, v1) = (i as f64 - b.y - delta, i as f64 + 1.0 - b.y + delta);
+            if let Some((lo, hi)) = convex_row_span(&poly, v0, v1) {
+                let (j0, j1) = span_to_cells(lo + b.x, hi + b.x, delta, g.nx);
+                if j0 <= j1 {
+                    diff[i * stride + j0 as usize] += 1;
+                    diff[i * stride + j1 as usize + 1] -= 1;
+                }
+            }
+        }
+    }
+    diff
+}
+
+/// Range, field of view and free cone of one cell seen from a landmark:
+/// `rel` are the cell's four corners minus the landmark, in cell units.
+/// Returns the packed footprint word (0: not counted in any layer).
+pub fn cell_footprint(env: &Env, lm: &LandmarkGeom, rel: [DVec2; 4], m: &Margins) -> u32 {
+    let g = &env.grid;
+    let (lo, hi) = (rel[0].min(rel[2]), rel[0].max(rel[2]));
+    // B in the (inflated) cell: directions from the cell to B span everything.
+    if lo.x - m.delta <= 0.0
+        && hi.x + m.delta >= 0.0
+        && lo.y - m.delta <= 0.0
+        && hi.y + m.delta >= 0.0
+    {
+        return 0;
+    }
+    if let Some(r) = env.range_cells {
+        let far = rel.iter().map(|c| c.length_squared()).fold(0.0, f64::max);
+        if far > r * r * (1.0 - m.range_rel) {
+            return 0;
+        }
+    }
+    // Directions from the corners to B, unwrapped around the centre's.
+    let centre = (rel[0] + rel[2]) * 0.5;
+    let phi_c = (-centre.y).atan2(-centre.x);
+    let (mut dlo, mut dhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for c in rel {
+        let d = wrap_pi((-c.y).atan2(-c.x) - phi_c);
+        dlo = dlo.min(d);
+        dhi = dhi.max(d);
+    }
+    let (phi_min, phi_max) = (phi_c + dlo, phi_c + dhi);
+    if let Some(cone) = lm.cone {
+        // Directions from B to the cell are phi + pi.
+        let t0 = (phi_min + PI - cone.start).rem_euclid(TAU);
+        if t0 < m.angle || t0 + (phi_max - phi_min) > cone.width - m.angle {
+            return 0;
+        }
+    }
+    let half = env.fov_eff * 0.5;
+    let k_lo = ((phi_max + m.angle - half) / g.step).ceil();
+    let k_hi = ((phi_min - m.angle + half) / g.step).floor();
+    if k_hi < k_lo {
+        return 0;
+    }
+    let t = g.layers as i64;
+    let n = ((k_hi - k_lo) as i64 + 1).min(t);
+    pack(k_lo as i64, n, t)
+}
+
+/// Packs a layer range (k_lo taken mod T).
+pub fn pack(k_lo: i64, n: i64, layers: i64) -> u32 {
+    ((k_lo.rem_euclid(layers) as u32) << 16) | n as u32
+}
+
+/// Unpacks a footprint word into (k_lo, n).
+pub fn unpack(word: u32) -> (usize, usize) {
+    ((word >> 16) as usize, (word & 0xffff) as usize)
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    let r = (a + PI).rem_euclid(TAU) - PI;
+    if r <= -PI { r + TAU } else { r }
+}
+
+/// The footprint of one landmark on the CPU (f64): (ny, nx) packed words.
+pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
+    let g = &env.grid;
+    let diff = shadow_spans(env, lm, m.delta);
+    let stride = g.nx + 1;
+    let mut out = vec![0u32; g.cells()];
+    out.par_chunks_mut(g.nx).enumerate().for_each(|(i, row)| {
+        let mut run = 0i32;
+        let v0 = i as f64 - lm.cell.y;
+        for (j, word) in row.iter_mut().enumerate() {
+            run += diff[i * stride + j];
+            if run > 0 || env.free[i * g.nx + j] == 0 {
+                continue;
+            }
+            let u0 = j as f64 - lm.cell.x;
+            let rel = [
+                DVec2::new(u0, v0),
+                DVec2::new(u0 + 1.0, v0),
+                DVec2::new(u0 + 1.0, v0 + 1.0),
+                DVec2::new(u0, v0 + 1.0),
+            ];
+            *word = cell_footprint(env, lm, rel, m);
+        }
+    });
+    out
+}
+
+/// Footprints of many landmarks, in parallel.
+pub fn footprints(env: &Env, lms: &[LandmarkGeom], m: &Margins) -> Vec<Vec<u32>> {
+    lms.par_iter().map(|lm| footprint(env, lm, m)).collect()
+}

@@ -1,0 +1,167 @@
+//! Shared test support: random scenes and the conservative-property check
+//! against the independent pose test.
+#![allow(dead_code)]
+
+use glam::DVec2;
+use locspace::layers::Layers;
+use locspace::scene::Scene;
+use locspace::{SceneOverrides, pose};
+
+/// Small deterministic RNG (SplitMix64) so failures replay from the seed.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^ (z >> 31)
+    }
+    pub fn f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.f64()
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// A random star-shaped outer polygon with random rectangular-ish holes,
+/// landmarks inside and on walls, random sensor and step. Always valid.
+pub fn random_scene(seed: u64, resolution: u32) -> Scene {
+    let mut r = Rng(seed);
+    loop {
+        let n = 5 + r.below(8);
+        let c = DVec2::new(10.0, 10.0);
+        let mut outer = Vec::new();
+        for k in 0..n {
+            let a = (k as f64 + r.range(0.1, 0.9)) / n as f64 * std::f64::consts::TAU;
+            let rad = r.range(5.0, 10.0);
+            outer.push(c + DVec2::new(a.cos(), a.sin()) * rad);
+        }
+        let mut holes: Vec<Vec<DVec2>> = Vec::new();
+        for _ in 0..r.below(4) {
+            let p = c + DVec2::new(r.range(-4.0, 4.0), r.range(-4.0, 4.0));
+            let m = 3 + r.below(3);
+            let s = r.range(0.4, 1.5);
+            let rot = r.range(0.0, 6.3);
+            let hole: Vec<DVec2> = (0..m)
+                .map(|k| {
+                    let a = rot + k as f64 / m as f64 * std::f64::consts::TAU;
+                    p + DVec2::new(a.cos(), a.sin()) * s
+                })
+                .collect();
+            // Keep holes apart from each other and from the outer wall.
+            let ok = holes.iter().all(|h| h[0].distance(hole[0]) > 4.0) && p.distance(c) < 4.5;
+            if ok {
+                holes.push(hole);
+            }
+        }
+        let toml_pts = |v: &[DVec2]| {
+            v.iter()
+                .map(|p| format!("[{}, {}]", p.x, p.y))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let step = [2.0, 3.0, 5.0, 10.0, 15.0][r.below(5)];
+        let fov = [30.0, 60.0, 90.0, 135.0, 200.0, 360.0][r.below(6)];
+        let range = if r.below(3) == 0 {
+            "\"inf\"".to_string()
+        } else {
+            format!("{}", r.range(3.0, 15.0))
+        };
+        let l = 1 + r.below(3);
+        let mut text = format!(
+            "[workspace]\nouter = [{}]\nholes = [{}]\n[sensor]\nrange = {range}\nfov_deg = {fov}\nmin_landmarks = {l}\n[grid]\nresolution = {resolution}\ntheta_step_deg = {step}\n",
+            toml_pts(&outer),
+            holes
+                .iter()
+                .map(|h| format!("[{}]", toml_pts(h)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let Ok(base) = locspace::scene::parse_scene(&text, "random", &SceneOverrides::default())
+        else {
+            continue;
+        };
+        // Landmarks: some on walls (vertices and edge points), some inside.
+        let edges = base.workspace.edges();
+        let mut placed = 0;
+        let want = 3 + r.below(6);
+        let mut tries = 0;
+        while placed < want && tries < 200 {
+            tries += 1;
+            let p = match r.below(3) {
+                0 => {
+                    let e = edges[r.below(edges.len())];
+                    e.a + (e.b - e.a) * r.range(0.0, 1.0)
+                }
+                1 => edges[r.below(edges.len())].a,
+                _ => c + DVec2::new(r.range(-9.0, 9.0), r.range(-9.0, 9.0)),
+            };
+            if base.workspace.contains(p) {
+                text.push_str(&format!("[[landmarks]]\nx = {}\ny = {}\n", p.x, p.y));
+                placed += 1;
+            }
+        }
+        if let Ok(s) = locspace::scene::parse_scene(&text, "random", &SceneOverrides::default()) {
+            return s;
+        }
+    }
+}
+
+/// Samples poses in localizable voxels (random ones, and the extreme poses:
+/// cell corners at the layer interval's ends) and checks that every landmark
+/// of the voxel's set is seen by the independent pose test. Returns the
+/// number of failures and of poses checked.
+pub fn check_conservative(
+    scene: &Scene,
+    layers: &Layers,
+    samples: usize,
+    seed: u64,
+) -> (usize, usize) {
+    let g = &layers.grid;
+    let masks = layers.masks.as_ref().expect("masks");
+    let lms = scene.landmark_positions();
+    let l = scene.sensor.min_landmarks;
+    let vox: Vec<usize> = (0..layers.counts.len())
+        .filter(|&x| layers.counts[x] as u32 >= l)
+        .collect();
+    if vox.is_empty() {
+        return (0, 0);
+    }
+    let mut r = Rng(seed);
+    let (mut fails, mut checked) = (0, 0);
+    for s in 0..samples {
+        let x = vox[r.below(vox.len())];
+        let (k, i, j) = (x / g.cells(), (x / g.nx) % g.ny, x % g.nx);
+        let (fu, fv, ft) = if s % 4 == 0 {
+            // Extreme pose: a corner of the cell, an end of the interval.
+            (
+                r.below(2) as f64,
+                r.below(2) as f64,
+                r.below(2) as f64 - 0.5,
+            )
+        } else {
+            (r.f64(), r.f64(), r.f64() - 0.5)
+        };
+        let p = g.to_scene(DVec2::new(j as f64 + fu, i as f64 + fv));
+        let theta = g.theta(k) + ft * g.step;
+        checked += 1;
+        let m = masks[x];
+        for b in 0..lms.len() {
+            if m >> b & 1 == 1 && !pose::sees(&scene.workspace, &scene.sensor, p, theta, lms[b]) {
+                fails += 1;
+                eprintln!(
+                    "voxel (k {k}, i {i}, j {j}) counts landmark {b} at {:?} but pose ({}, {}, {:.4} rad) does not see it",
+                    lms[b], p.x, p.y, theta
+                );
+                break;
+            }
+        }
+    }
+    (fails, checked)
+}
