@@ -1,6 +1,8 @@
 //! Everything written to disk: report.json, the exports of DESIGN.md
 //! section 7 (.npy, meta.json) and the pictures.
 
+pub mod draw;
+
 use crate::engine::{Build, Engine};
 use crate::error::Result;
 use crate::scene::Scene;
