@@ -68,10 +68,8 @@ pub fn sees(ws: &Workspace, sensor: &Sensor, x: DVec2, theta: f64, b: DVec2) -> 
     if dist == 0.0 {
         return false;
     }
-    if let Some(r) = sensor.range {
-        if dist > r {
-            return false;
-        }
+    if sensor.range.is_some_and(|r| dist > r) {
+        return false;
     }
     let heading = DVec2::new(theta.cos(), theta.sin());
     let angle = heading.perp_dot(d).atan2(heading.dot(d)).abs();

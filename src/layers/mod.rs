@@ -66,16 +66,35 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
         .zip(mask_rows.into_par_iter())
         .enumerate()
         .for_each(|(i, (mut crow, mut mrow))| {
-            for j in 0..nx {
-                for (b, fp) in fps.iter().enumerate() {
-                    let (k0, n) = unpack(fp[i * nx + j]);
-                    for m in 0..n {
-                        let k = (k0 + m) % t;
-                        crow[k][j] = crow[k][j].saturating_add(1);
+            // Accumulate the row's T x nx voxels in a local tile (cache and
+            // TLB friendly), then copy each layer's row out.
+            let mut tc = vec![0u8; t * nx];
+            let mut tm = if with_masks {
+                vec![0u64; t * nx]
+            } else {
+                Vec::new()
+            };
+            for (b, fp) in fps.iter().enumerate() {
+                let bit = 1u64 << (b % 64);
+                for (j, &w) in fp[i * nx..(i + 1) * nx].iter().enumerate() {
+                    if w == 0 {
+                        continue;
+                    }
+                    let (k0, n) = unpack(w);
+                    let first = n.min(t - k0);
+                    for k in (k0..k0 + first).chain(0..n - first) {
+                        let x = k * nx + j;
+                        tc[x] = tc[x].saturating_add(1);
                         if with_masks {
-                            mrow[k][j] |= 1u64 << b;
+                            tm[x] |= bit;
                         }
                     }
+                }
+            }
+            for k in 0..t {
+                crow[k].copy_from_slice(&tc[k * nx..(k + 1) * nx]);
+                if with_masks {
+                    mrow[k].copy_from_slice(&tm[k * nx..(k + 1) * nx]);
                 }
             }
         });

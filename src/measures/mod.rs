@@ -84,55 +84,56 @@ pub fn voxel_volume(grid: &Grid, voxels: u64) -> f64 {
     voxels as f64 * grid.cell_area() * grid.step
 }
 
-/// Projected and secure cell counts of a localizable voxel set (0/1 bytes),
-/// restricted to cells where `allowed` is 1.
+/// Projected and secure cell counts of a localizable voxel set (0/1 bytes):
+/// cells localizable in some layer, and in every layer.
 pub fn projected_secure(grid: &Grid, loc: &[u8]) -> (u64, u64) {
-    let cells = grid.cells();
-    (0..cells)
+    let (nx, cells) = (grid.nx, grid.cells());
+    (0..grid.ny)
         .into_par_iter()
-        .map(|c| {
-            let n = (0..grid.layers)
-                .filter(|&k| loc[k * cells + c] != 0)
-                .count();
-            ((n > 0) as u64, (n == grid.layers) as u64)
+        .map(|i| {
+            let mut n = vec![0u16; nx];
+            for k in 0..grid.layers {
+                let row = &loc[k * cells + i * nx..k * cells + (i + 1) * nx];
+                for (c, &v) in n.iter_mut().zip(row) {
+                    *c += v as u16;
+                }
+            }
+            let proj = n.iter().filter(|&&c| c > 0).count() as u64;
+            let secure = n.iter().filter(|&&c| c as usize == grid.layers).count() as u64;
+            (proj, secure)
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
 }
 
 /// Share of localizable voxels with a landmark pair subtending [30, 150]
-/// degrees at the cell centre. Per cell, a landmark set seen in several
+/// degrees at the cell centre. Per cell, a landmark set seen in successive
 /// layers is judged once.
 pub fn triangulation_quality(layers: &Layers, loc: &[u8], landmarks: &[DVec2]) -> Option<f64> {
     let masks = layers.masks.as_ref()?;
     let g = &layers.grid;
-    let cells = g.cells();
+    let (nx, cells) = (g.nx, g.cells());
     let (lo, hi) = (30f64.to_radians(), 150f64.to_radians());
-    let (good, total) = (0..cells)
+    let (good, total) = (0..g.ny)
         .into_par_iter()
-        .map(|c| {
-            let (i, j) = (c / g.nx, c % g.nx);
-            let centre = g.cell_center(i, j);
-            let mut dirs: Option<Vec<DVec2>> = None;
-            let (mut last_mask, mut last_ok) = (u64::MAX, false);
+        .map(|i| {
+            let mut last_mask = vec![u64::MAX; nx];
+            let mut last_ok = vec![false; nx];
             let (mut good, mut total) = (0u64, 0u64);
             for k in 0..g.layers {
-                let x = k * cells + c;
-                if loc[x] == 0 {
-                    continue;
+                let base = k * cells + i * nx;
+                for j in 0..nx {
+                    if loc[base + j] == 0 {
+                        continue;
+                    }
+                    total += 1;
+                    let m = masks[base + j];
+                    if m != last_mask[j] {
+                        let centre = g.cell_center(i, j);
+                        last_ok[j] = has_good_pair(landmarks, centre, m, lo, hi);
+                        last_mask[j] = m;
+                    }
+                    good += last_ok[j] as u64;
                 }
-                total += 1;
-                let m = masks[x];
-                if m != last_mask {
-                    let d = dirs.get_or_insert_with(|| {
-                        landmarks
-                            .iter()
-                            .map(|b| (*b - centre).normalize_or_zero())
-                            .collect()
-                    });
-                    last_ok = has_good_pair(d, m, lo, hi);
-                    last_mask = m;
-                }
-                good += last_ok as u64;
             }
             (good, total)
         })
@@ -144,11 +145,18 @@ pub fn triangulation_quality(layers: &Layers, loc: &[u8], landmarks: &[DVec2]) -
     })
 }
 
-fn has_good_pair(dirs: &[DVec2], mask: u64, lo: f64, hi: f64) -> bool {
-    let idx: Vec<usize> = (0..dirs.len()).filter(|&b| mask >> b & 1 == 1).collect();
-    for a in 0..idx.len() {
-        for b in a + 1..idx.len() {
-            let ang = dirs[idx[a]].angle_to(dirs[idx[b]]).abs();
+fn has_good_pair(landmarks: &[DVec2], centre: DVec2, mask: u64, lo: f64, hi: f64) -> bool {
+    let mut dirs = [DVec2::ZERO; 64];
+    let mut n = 0;
+    for (b, p) in landmarks.iter().enumerate().take(64) {
+        if mask >> b & 1 == 1 {
+            dirs[n] = (*p - centre).normalize_or_zero();
+            n += 1;
+        }
+    }
+    for a in 0..n {
+        for b in a + 1..n {
+            let ang = dirs[a].angle_to(dirs[b]).abs();
             if ang >= lo && ang <= hi {
                 return true;
             }

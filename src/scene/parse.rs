@@ -193,14 +193,12 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
         }
     };
     if let Some(r) = ov.range {
-        if let Some(v) = r {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(cx.invalid(
-                    "sensor.range (from --range)",
-                    None,
-                    format!("{v} is not a valid range; give a number > 0 or inf"),
-                ));
-            }
+        if let Some(v) = r.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(cx.invalid(
+                "sensor.range (from --range)",
+                None,
+                format!("{v} is not a valid range; give a number > 0 or inf"),
+            ));
         }
         range = r;
     }

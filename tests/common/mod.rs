@@ -152,12 +152,12 @@ pub fn check_conservative(
         let theta = g.theta(k) + ft * g.step;
         checked += 1;
         let m = masks[x];
-        for b in 0..lms.len() {
-            if m >> b & 1 == 1 && !pose::sees(&scene.workspace, &scene.sensor, p, theta, lms[b]) {
+        for (b, &lm) in lms.iter().enumerate() {
+            if m >> b & 1 == 1 && !pose::sees(&scene.workspace, &scene.sensor, p, theta, lm) {
                 fails += 1;
                 eprintln!(
                     "voxel (k {k}, i {i}, j {j}) counts landmark {b} at {:?} but pose ({}, {}, {:.4} rad) does not see it",
-                    lms[b], p.x, p.y, theta
+                    lm, p.x, p.y, theta
                 );
                 break;
             }

@@ -1,0 +1,98 @@
+//! Engine benches, per stage and end to end, CPU and GPU side by side in one
+//! run, on benches/office.toml (24 x 24 room, 16 pillars = 100 edges, 20
+//! landmarks) at 256 x 256 and 512 x 512 cells x 72 layers. The brute-force
+//! visibility (every cell-landmark hull against every edge) is timed for one
+//! landmark; BENCHMARKS.md scales it to 20.
+//!
+//! `cargo bench --bench engine`; set LOCSPACE_BENCH_QUICK=1 for a short run.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use locspace::layers::accumulate;
+use locspace::measures::{label, measure};
+use locspace::visibility::brute::footprint_brute;
+use locspace::visibility::{Env, Margins, footprint, footprints};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
+use std::hint::black_box;
+use std::path::Path;
+
+fn scene(res: u32) -> Scene {
+    let ov = SceneOverrides {
+        resolution: Some(res),
+        ..Default::default()
+    };
+    Scene::load(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/benches/office.toml")),
+        &ov,
+    )
+    .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let quick = std::env::var("LOCSPACE_BENCH_QUICK").is_ok();
+    for res in [256u32, 512] {
+        let s = scene(res);
+        let pos = s.landmark_positions();
+        let cpu = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let gpu = match Engine::new(&s, BackendChoice::Gpu, None) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                eprintln!("GPU benches skipped: {e}");
+                None
+            }
+        };
+        let env: &Env = &cpu.env;
+        let m = Margins::cpu(&env.grid);
+        let lms = cpu.landmarks(&pos);
+        let fps = footprints(env, &lms, &m);
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let layers = accumulate(&env.grid, &refs, true);
+        let loc = layers.localizable(s.sensor.min_landmarks);
+
+        let mut g = c.benchmark_group(format!("office_{res}"));
+        g.sample_size(10);
+        if quick {
+            g.measurement_time(std::time::Duration::from_secs(2));
+            g.warm_up_time(std::time::Duration::from_millis(300));
+        }
+        g.bench_function("setup_free_cells_cpu", |b| {
+            b.iter(|| black_box(Env::new(&s).unwrap()))
+        });
+        g.bench_function("visibility_cpu_20", |b| {
+            b.iter(|| black_box(footprints(env, &lms, &m)))
+        });
+        g.bench_function("visibility_cpu_1", |b| {
+            b.iter(|| black_box(footprint(env, &lms[0], &m)))
+        });
+        g.bench_function("visibility_brute_cpu_1", |b| {
+            b.iter(|| black_box(footprint_brute(env, &lms[0], &m)))
+        });
+        g.bench_function("layers_cpu", |b| {
+            b.iter(|| black_box(accumulate(&env.grid, &refs, true)))
+        });
+        g.bench_function("components_cpu", |b| {
+            b.iter(|| black_box(label(&env.grid, |x| loc[x] != 0).count))
+        });
+        g.bench_function("measures_cpu", |b| {
+            b.iter(|| black_box(measure(&layers, &loc, env.area(), &pos, None).0.cost))
+        });
+        g.bench_function("end_to_end_cpu", |b| {
+            b.iter(|| black_box(cpu.build(&pos, None).unwrap().measures.cost))
+        });
+        if let Some(gpu) = &gpu {
+            let glms = gpu.landmarks(&pos);
+            g.bench_function("visibility_gpu_20", |b| {
+                b.iter(|| black_box(gpu.footprints(&glms).unwrap()))
+            });
+            g.bench_function("layers_gpu", |b| {
+                b.iter(|| black_box(gpu.layers(&refs, true).unwrap()))
+            });
+            g.bench_function("end_to_end_gpu", |b| {
+                b.iter(|| black_box(gpu.build(&pos, None).unwrap().measures.cost))
+            });
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
