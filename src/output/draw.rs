@@ -4,9 +4,11 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::Workspace;
+use crate::grid::Grid;
 use font8x8::UnicodeFonts;
 use glam::DVec2;
 use image::{Rgb, RgbImage};
+use rayon::prelude::*;
 use std::path::Path;
 
 pub type Color = [u8; 3];
@@ -144,10 +146,20 @@ impl Canvas {
         }
     }
 
-    /// Text next to a scene point.
+    /// Text next to a scene point, kept inside the picture: to the right
+    /// and above the point, or to the left / below where it would not fit.
     pub fn label(&mut self, p: DVec2, text: &str, c: Color) {
         let (x, y) = self.px(p);
-        self.text_px(x as i64 + 6, y as i64 - 14, text, 1, c);
+        let w = text_width(text, 1);
+        let mut lx = x as i64 + 6;
+        if lx + w > self.img.width() as i64 - 2 {
+            lx = x as i64 - 6 - w;
+        }
+        let mut ly = y as i64 - 14;
+        if ly < 2 {
+            ly = y as i64 + 6;
+        }
+        self.text_px(lx.max(2), ly, text, 1, c);
     }
 
     /// The workspace outline: outer boundary and obstacles, obstacles filled.
@@ -176,19 +188,177 @@ impl Canvas {
         self.text_px(self.margin as i64, y, text, 1, BLACK);
     }
 
-    /// Saves as PNG.
+    /// Saves as PNG (atomically: an interrupted run never leaves half a file).
     pub fn save(&self, path: &Path) -> Result<()> {
         save_png(&self.img, path)
     }
+
+    /// A plain white board of `w` x `h` pixels whose "scene" is its own
+    /// pixel grid (y up), for composing figures from parts with [`Canvas::blit`].
+    pub fn blank(w: u32, h: u32) -> Canvas {
+        Canvas {
+            img: RgbImage::from_pixel(w.max(1), h.max(1), Rgb(WHITE)),
+            origin: DVec2::ZERO,
+            scale: 1.0,
+            margin: 0,
+            height: h,
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.img.width()
+    }
+
+    /// Copies `src` with its top-left corner at pixel (x, y).
+    pub fn blit(&mut self, src: &RgbImage, x: i64, y: i64) {
+        for (sx, sy, p) in src.enumerate_pixels() {
+            self.put(x + sx as i64, y + sy as i64, p.0);
+        }
+    }
+
+    /// Paints every pixel of the drawing area whose centre lies in a grid
+    /// cell with `colour(cell index i * nx + j)` (`None` leaves it white).
+    /// Parallel over pixel rows.
+    pub fn raster_cells<F>(&mut self, grid: &Grid, colour: F)
+    where
+        F: Fn(usize) -> Option<Color> + Sync,
+    {
+        let (w, m, hgt) = (self.img.width() as usize, self.margin as usize, self.height);
+        let (origin, scale) = (self.origin, self.scale);
+        let buf: &mut [u8] = &mut self.img;
+        buf.par_chunks_mut(w * 3)
+            .enumerate()
+            .skip(m)
+            .take(hgt as usize)
+            .for_each(|(py, row)| {
+                let y = origin.y + (m as f64 + hgt as f64 - (py as f64 + 0.5)) / scale;
+                let v = (y - grid.origin.y) / grid.h;
+                if v < 0.0 || v >= grid.ny as f64 {
+                    return;
+                }
+                let i = v as usize;
+                for px in m..w.saturating_sub(m) {
+                    let x = origin.x + (px as f64 + 0.5 - m as f64) / scale;
+                    let u = (x - grid.origin.x) / grid.h;
+                    if u < 0.0 || u >= grid.nx as f64 {
+                        continue;
+                    }
+                    if let Some(c) = colour(i * grid.nx + u as usize) {
+                        row[px * 3..px * 3 + 3].copy_from_slice(&c);
+                    }
+                }
+            });
+    }
+
+    /// An unfilled rectangle between two pixel corners.
+    pub fn rect_px(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: Color) {
+        for x in x0..=x1 {
+            self.put(x, y0, c);
+            self.put(x, y1, c);
+        }
+        for y in y0..=y1 {
+            self.put(x0, y, c);
+            self.put(x1, y, c);
+        }
+    }
+
+    /// A filled rectangle between two pixel corners (inclusive).
+    pub fn fill_px(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: Color) {
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                self.put(x, y, c);
+            }
+        }
+    }
+
+    /// A colour key entry: a swatch with a black frame and text beside it.
+    /// Returns the height used.
+    pub fn swatch(&mut self, x: i64, y: i64, c: Color, text: &str) -> i64 {
+        self.fill_px(x, y, x + 13, y + 11, c);
+        self.rect_px(x, y, x + 13, y + 11, DARK_GREY);
+        self.text_px(x + 20, y + 2, text, 1, BLACK);
+        16
+    }
+
+    /// An arrow from pixel `from` in direction `angle` (scene convention:
+    /// counter-clockwise from +x, north up), `len` pixels long.
+    pub fn arrow_px(&mut self, from: (f64, f64), angle: f64, len: f64, width: f64, c: Color) {
+        let (dx, dy) = (angle.cos(), -angle.sin());
+        let tip = (from.0 + dx * len, from.1 + dy * len);
+        self.line_px(from, tip, width, c);
+        let head = (len * 0.3).max(5.0);
+        for side in [-1.0, 1.0] {
+            let a = angle + std::f64::consts::PI + side * 0.45;
+            let end = (tip.0 + a.cos() * head, tip.1 - a.sin() * head);
+            self.line_px(tip, end, width, c);
+        }
+    }
+
+    /// A small compass-like inset: a circle with the sensor direction as an
+    /// arrow and the edges of the field of view, centred at a pixel.
+    pub fn sensor_inset(&mut self, centre: (f64, f64), radius: f64, theta: f64, fov: f64) {
+        let steps = (radius * 8.0) as usize;
+        for s in 0..steps {
+            let a = s as f64 / steps as f64 * std::f64::consts::TAU;
+            let p = (centre.0 + a.cos() * radius, centre.1 - a.sin() * radius);
+            self.put(p.0.round() as i64, p.1.round() as i64, DARK_GREY);
+        }
+        if fov < std::f64::consts::TAU - 1e-9 {
+            for side in [-0.5, 0.5] {
+                let a = theta + side * fov;
+                let end = (centre.0 + a.cos() * radius, centre.1 - a.sin() * radius);
+                self.line_px(centre, end, 1.0, DARK_GREY);
+            }
+        }
+        self.arrow_px(centre, theta, radius * 0.95, 2.0, BLUE);
+    }
 }
 
-/// Saves an image as PNG, with the path in the error.
+/// Width in pixels of `text` in the 8x8 font at `size`.
+pub fn text_width(text: &str, size: i64) -> i64 {
+    text.chars().count() as i64 * 8 * size
+}
+
+/// PNG bytes of an image (fast compression: pictures are large and flat).
+pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut out = Vec::new();
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| Error::Io {
+            path: std::path::PathBuf::from("<png>"),
+            action: "cannot encode picture",
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    Ok(out)
+}
+
+/// Saves an image as PNG, atomically, with the path in the error.
 pub fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
-    img.save(path).map_err(|e| Error::Io {
-        path: path.to_path_buf(),
-        action: "cannot write picture",
-        source: std::io::Error::other(e.to_string()),
-    })
+    let bytes = encode_png(img).map_err(|e| match e {
+        Error::Io { action, source, .. } => Error::Io {
+            path: path.to_path_buf(),
+            action,
+            source,
+        },
+        e => e,
+    })?;
+    super::atomic_write(path, &bytes)
+}
+
+/// A colour darkened (f < 1) or kept (f = 1).
+pub fn shade(c: Color, f: f64) -> Color {
+    [
+        (c[0] as f64 * f).round().clamp(0.0, 255.0) as u8,
+        (c[1] as f64 * f).round().clamp(0.0, 255.0) as u8,
+        (c[2] as f64 * f).round().clamp(0.0, 255.0) as u8,
+    ]
 }
 
 /// A distinct colour for index `n` (golden-angle hues, bright).

@@ -1,12 +1,24 @@
 //! Everything written to disk: report.json, the exports of DESIGN.md
 //! section 7 (.npy, meta.json) and the pictures.
+//!
+//! Every file goes through [`atomic_write`] (or [`atomic_write_with`]): it is
+//! written under a temporary name in the same folder and renamed into place,
+//! so an interrupted run leaves either the old file or the new one, never
+//! half of one. This module reads a finished [`Build`]; it never computes
+//! the localization space itself.
 
 pub mod draw;
+pub mod export;
+pub mod pictures;
+pub mod view3d;
 
 use crate::engine::{Build, Engine};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scene::Scene;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 /// What `build` writes beyond the defaults.
 #[derive(Clone, Debug, Default)]
@@ -15,19 +27,108 @@ pub struct OutputOptions {
     pub layer_images: bool,
 }
 
-/// Writes report.json, the exports and the pictures of a build to `dir`;
-/// returns the files written.
-pub fn write_build(
-    dir: &Path,
-    _scene: &Scene,
-    _engine: &Engine,
-    _build: &Build,
-    _opts: &OutputOptions,
-) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|source| crate::Error::Io {
+/// Marker in the names of temporary files; nothing else written contains it.
+pub const TEMP_MARKER: &str = ".tmp-";
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
+/// flushed to disk, then renamed over `path`.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    atomic_write_with(path, |w| w.write_all(bytes))
+}
+
+/// Like [`atomic_write`], with the content streamed by `fill`. When `fill`
+/// fails the temporary file is removed and `path` is left as it was.
+pub fn atomic_write_with<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+{
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let io_err = |action: &'static str| {
+        let path = path.to_path_buf();
+        move |source| Error::Io {
+            path,
+            action,
+            source,
+        }
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| {
+            io_err("cannot write file")(std::io::Error::other("the path has no file name"))
+        })?
+        .to_string_lossy()
+        .into_owned();
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = dir.join(format!(
+        ".{name}{TEMP_MARKER}{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = (|| -> std::io::Result<()> {
+        let file = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        fill(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_data()?;
+        drop(file);
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(source) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err("cannot write file")(source));
+    }
+    Ok(())
+}
+
+/// Creates a folder (and its parents), with the path in the error.
+pub fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
         path: dir.to_path_buf(),
         action: "cannot create output folder",
         source,
-    })?;
-    Ok(Vec::new())
+    })
+}
+
+/// Seconds spent writing, per part.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct OutputTimings {
+    pub exports: f64,
+    pub pictures: f64,
+}
+
+/// Writes the exports, the pictures and report.json of a build to `dir`
+/// (created if needed); returns the files written, report.json last.
+pub fn write_build(
+    dir: &Path,
+    scene: &Scene,
+    engine: &Engine,
+    build: &Build,
+    opts: &OutputOptions,
+) -> Result<Vec<PathBuf>> {
+    create_dir(dir)?;
+    let t0 = Instant::now();
+    let mut files = export::write_exports(dir, scene, engine, build)?;
+    let t1 = Instant::now();
+    files.extend(pictures::write_pictures(dir, scene, engine, build, opts)?);
+    let timings = OutputTimings {
+        exports: (t1 - t0).as_secs_f64(),
+        pictures: t1.elapsed().as_secs_f64(),
+    };
+    let report = dir.join("report.json");
+    let mut names: Vec<String> = files
+        .iter()
+        .map(|f| {
+            f.strip_prefix(dir)
+                .unwrap_or(f)
+                .to_string_lossy()
+                .replace('\\', "/")
+        })
+        .collect();
+    names.push("report.json".into());
+    export::write_report(&report, scene, engine, build, &timings, &names)?;
+    files.push(report);
+    Ok(files)
 }
