@@ -781,3 +781,67 @@ pub fn write_pictures(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::BackendChoice;
+    use crate::scene::SceneOverrides;
+
+    /// The projected map puts every cell where the north-up mapping says,
+    /// row 0 at the bottom, in the colour its number of layers asks for.
+    #[test]
+    fn projected_picture_is_north_up_and_coloured_by_layers() {
+        let scene = Scene::default_scene(&SceneOverrides {
+            resolution: Some(32),
+            ..Default::default()
+        })
+        .unwrap();
+        let engine = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
+        let build = engine.build(&scene.landmark_positions(), None).unwrap();
+        let ctx = Ctx::new(&scene, &engine, &build);
+        let fig = projected(&ctx);
+        let map = ctx.map(MAP_PIXELS, MAP_MARGIN);
+        let top = 34 + 12 * ctx.subtitle(String::new()).len() as u32;
+        let g = &ctx.grid;
+        let (mut checked, mut grey, mut coloured) = (0, 0, 0);
+        for i in 0..g.ny {
+            for j in 0..g.nx {
+                let c = i * g.nx + j;
+                let centre = g.cell_center(i, j);
+                // Keep clear of the outline and the landmark labels.
+                let near_wall = scene.workspace.boundary_distance(centre).0 < 2.0 * g.h;
+                let near_lm = ctx.points.iter().any(|p| p.distance(centre) < 0.8);
+                if near_wall || near_lm {
+                    continue;
+                }
+                let (x, y) = map.px(centre);
+                let p = fig.img.get_pixel(x as u32, y as u32 + top).0;
+                let want = if ctx.free[c] == 0 {
+                    grey += 1;
+                    NOT_FREE
+                } else if ctx.loc_layers[c] == 0 {
+                    NOT_LOCALIZABLE
+                } else {
+                    coloured += 1;
+                    layers_colour(ctx.loc_layers[c] as f64 / g.layers as f64)
+                };
+                assert_eq!(p, want, "cell ({i}, {j})");
+                checked += 1;
+            }
+        }
+        assert!(checked > 300 && grey > 20 && coloured > 200);
+        // North up: the notch (outside W) is in the upper half of the map.
+        let (_, y_notch) = map.px(DVec2::new(5.0, 8.0));
+        let (_, y_floor) = map.px(DVec2::new(5.0, 1.5));
+        assert!(y_notch < y_floor);
+    }
+
+    #[test]
+    fn formats_degrees_and_percentages() {
+        assert_eq!(fmt_deg(5.0), "5");
+        assert_eq!(fmt_deg(2.5), "2.5");
+        assert_eq!(pct(0.0), "0.0%");
+        assert_eq!(pct(0.0004), "<0.1%");
+    }
+}
