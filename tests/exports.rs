@@ -261,6 +261,32 @@ fn more_than_64_landmarks_write_no_masks() {
 }
 
 #[test]
+fn no_landmarks_still_writes_everything() {
+    let scene = Scene::default_scene(&overrides(20))
+        .unwrap()
+        .with_landmarks(&[])
+        .unwrap();
+    let (engine, b) = build(&scene);
+    let dir = tempfile::tempdir().unwrap();
+    // Stale layer pictures of an earlier run with more layers go away.
+    std::fs::create_dir_all(dir.path().join("layers")).unwrap();
+    std::fs::write(dir.path().join("layers/layer_999.png"), b"old").unwrap();
+    let opts = OutputOptions { layer_images: true };
+    let files = write_build(dir.path(), &scene, &engine, &b, &opts).unwrap();
+    assert!(!dir.path().join("layers/layer_999.png").exists());
+    for f in &files {
+        assert!(f.is_file(), "{}", f.display());
+    }
+    let (_, _, _, counts) = read_npy::<u8>(&dir.path().join("counts.npy"));
+    assert!(counts.iter().all(|&c| c == 0));
+    let meta: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["components"].as_u64(), Some(0));
+    assert_eq!(meta["landmarks"], serde_json::json!([]));
+    no_temp_files(dir.path());
+}
+
+#[test]
 fn atomic_write_replaces_whole_files_and_cleans_up() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("x.json");

@@ -377,7 +377,7 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     let lo = (ideal * 0.8).floor().max(1.0) as usize;
     let hi = ((ideal * 1.3).ceil() as usize).max(lo);
     let cols = (lo..=hi)
-        .filter(|c| t % c == 0)
+        .filter(|c| t.is_multiple_of(*c))
         .min_by(|a, b| {
             (*a as f64 - ideal)
                 .abs()
@@ -743,6 +743,24 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
     f
 }
 
+/// Removes layer pictures an earlier run with more layers left behind
+/// (layer_KKK.png with KKK >= `layers`), so the folder shows one build.
+fn prune_stale_layers(dir: &Path, layers: usize) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let k = name
+            .strip_prefix("layer_")
+            .and_then(|r| r.strip_suffix(".png"))
+            .and_then(|n| n.parse::<usize>().ok());
+        if k.is_some_and(|k| k >= layers) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Writes every picture; returns their paths.
 pub fn write_pictures(
     dir: &Path,
@@ -764,7 +782,9 @@ pub fn write_pictures(
         ),
     ];
     if opts.layer_images {
-        super::create_dir(&dir.join("layers"))?;
+        let layers_dir = dir.join("layers");
+        super::create_dir(&layers_dir)?;
+        prune_stale_layers(&layers_dir, ctx.grid.layers);
         for k in 0..ctx.grid.layers {
             let ctx = &ctx;
             jobs.push((

@@ -375,6 +375,14 @@ pub fn view3d(ctx: &Ctx) -> Canvas {
     for p in &ctx.points {
         line3(&mut cv, to_world(*p, 0.0), to_world(*p, top), RED, 1);
     }
+    for p in &ctx.points {
+        let (x, y) = pr.px(to_world(*p, 0.0));
+        let idx =
+            (y.round().max(0.0) as usize).min(h - 1) * w + (x.round().max(0.0) as usize).min(w - 1);
+        if depth[idx] > pr.depth(to_world(*p, 0.0)) - 1e-3 {
+            cv.disk_px(x, y, 2.5, RED);
+        }
+    }
     for (b, p) in ctx.points.iter().enumerate() {
         let (x, y) = pr.px(to_world(*p, top));
         cv.disk_px(x, y, 4.0, BLACK);
@@ -410,6 +418,10 @@ pub fn view3d(ctx: &Ctx) -> Canvas {
             BLACK,
         );
         let yv = g.origin.y + f * ext.y;
+        if f == 0.0 {
+            // The x axis already labels this corner.
+            continue;
+        }
         tick(
             &mut cv,
             [bx, f * g.ny as f64 / blocks.b as f64, 0.0],
