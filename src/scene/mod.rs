@@ -84,8 +84,8 @@ pub struct OptimizeParams {
 /// A landmark, in file order (its index is its bit in the masks).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Landmark {
-    /// Position in scene units; snapped onto the boundary when the file put
-    /// it within [`Scene::snap_tolerance`] of it.
+    /// Position in scene units, in W. A position the file put outside W but
+    /// within [`Scene::snap_tolerance`] of its boundary is moved onto it.
     pub pos: DVec2,
     pub name: Option<String>,
 }
@@ -151,6 +151,12 @@ impl Scene {
 
     /// Same scene with other landmarks (validated and snapped like the file's).
     pub fn with_landmarks(&self, positions: &[DVec2]) -> Result<Scene> {
+        if positions.len() > MAX_LANDMARKS {
+            return Err(Error::Usage(format!(
+                "{} landmarks given; at most {MAX_LANDMARKS} are supported",
+                positions.len()
+            )));
+        }
         let mut s = self.clone();
         s.landmarks = positions
             .iter()
@@ -167,12 +173,6 @@ impl Scene {
                 Ok(Landmark { pos, name: None })
             })
             .collect::<Result<_>>()?;
-        if s.landmarks.len() > MAX_LANDMARKS {
-            return Err(Error::Usage(format!(
-                "{} landmarks given; at most {MAX_LANDMARKS} are supported",
-                s.landmarks.len()
-            )));
-        }
         Ok(s)
     }
 

@@ -1,13 +1,21 @@
 //! TOML -> validated [`Scene`]: every refusal names the origin (file), the
 //! field and, where the TOML parser gives a span, the line, and says what
 //! would be valid.
+//!
+//! Two passes: the text is first parsed as plain TOML (syntax errors), then
+//! deserialised into `Raw*` structs with spans on every value a check can
+//! point at (each polygon vertex, each landmark coordinate), then validated
+//! value by value. Nothing here may panic on any input: the fuzz tests in
+//! `tests/fuzz_scene.rs` hold it to that.
 
 use super::{
     CellSpec, GridParams, Landmark, MAX_LANDMARKS, OptimizeParams, Placement, PlanQuery, Robot,
     Scene, Sensor, snap_tolerance,
 };
 use crate::error::{Error, Result};
-use crate::geometry::{Workspace, closest_on_segment, segments_intersect, signed_area2};
+use crate::geometry::{
+    Workspace, closest_on_segment, inside_ring, orient, segments_intersect, signed_area2,
+};
 use glam::DVec2;
 use serde::Deserialize;
 use std::fmt::Write as _;
@@ -26,6 +34,12 @@ pub struct SceneOverrides {
     pub min_distance: Option<f64>,
 }
 
+/// Largest grid side accepted, in cells.
+pub const MAX_RESOLUTION: u32 = 16384;
+/// Largest coordinate magnitude accepted: far beyond any real building, and
+/// small enough that squared lengths and areas never overflow an f64.
+pub const MAX_COORDINATE: f64 = 1e12;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScene {
@@ -41,25 +55,25 @@ struct RawScene {
     plan: Vec<Spanned<RawPlan>>,
 }
 
+/// A polygon: each vertex with its span. A vertex is read as a list (not a
+/// `[f64; 2]`, which would silently drop a third number) and its length
+/// checked.
+type RawRing = Spanned<Vec<Spanned<Vec<f64>>>>;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWorkspace {
-    outer: Spanned<Vec<[f64; 2]>>,
+    outer: RawRing,
     #[serde(default)]
-    holes: Option<Spanned<Vec<Vec<[f64; 2]>>>>,
-}
-
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum RawRange {
-    Number(f64),
-    Text(String),
+    holes: Option<Spanned<Vec<RawRing>>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSensor {
-    range: Spanned<RawRange>,
+    /// A number or "inf"; read as any value so that a wrong type gets a
+    /// message about the range, not about an untagged enum.
+    range: Spanned<toml::Value>,
     fov_deg: Spanned<f64>,
     min_landmarks: Spanned<i64>,
 }
@@ -90,26 +104,43 @@ struct RawOptimize {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawLandmark {
-    x: f64,
-    y: f64,
+    x: Spanned<f64>,
+    y: Spanned<f64>,
     name: Option<String>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPlan {
-    start: Vec<f64>,
-    goal: Vec<f64>,
-    start_pan_deg: Option<f64>,
-    goal_pan_deg: Option<f64>,
+    start: Spanned<Vec<f64>>,
+    goal: Spanned<Vec<f64>>,
+    start_pan_deg: Option<Spanned<f64>>,
+    goal_pan_deg: Option<Spanned<f64>>,
 }
 
-/// Resolves byte offsets to 1-based line numbers.
+/// Resolves byte offsets to 1-based lines and columns. Works on bytes so
+/// that an offset inside a multi-byte character cannot panic.
 struct Lines<'a>(&'a str);
 
 impl Lines<'_> {
     fn line(&self, offset: usize) -> usize {
-        self.0[..offset.min(self.0.len())].matches('\n').count() + 1
+        let b = self.0.as_bytes();
+        b[..offset.min(b.len())]
+            .iter()
+            .filter(|&&c| c == b'\n')
+            .count()
+            + 1
+    }
+    fn column(&self, offset: usize) -> usize {
+        let b = self.0.as_bytes();
+        let head = &b[..offset.min(b.len())];
+        let start = head.iter().rposition(|&c| c == b'\n').map_or(0, |p| p + 1);
+        // Count characters, not bytes.
+        head[start..]
+            .iter()
+            .filter(|&&c| (c & 0xC0) != 0x80)
+            .count()
+            + 1
     }
     fn of<T>(&self, s: &Spanned<T>) -> Option<usize> {
         Some(self.line(s.span().start))
@@ -137,70 +168,100 @@ impl Ctx<'_> {
     }
 }
 
-/// Largest grid side accepted, in cells.
-pub const MAX_RESOLUTION: u32 = 16384;
-
 /// Parses and validates a scene. `origin` names the file in messages.
 pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scene> {
-    let raw: RawScene = toml::from_str(text).map_err(|e| Error::Parse {
-        origin: origin.to_string(),
-        line: e.span().map(|s| Lines(text).line(s.start)),
-        message: e.message().trim().to_string(),
+    let lines = Lines(text);
+    // Pass 1: plain TOML, so that a syntax error is reported as one.
+    if let Err(e) = text.parse::<toml::Table>() {
+        let (line, col) = match e.span() {
+            Some(s) => (Some(lines.line(s.start)), Some(lines.column(s.start))),
+            None => (None, None),
+        };
+        return Err(Error::Parse {
+            origin: origin.to_string(),
+            line,
+            message: format!(
+                "not valid TOML{}: {}",
+                col.map(|c| format!(" (column {c})")).unwrap_or_default(),
+                e.message().trim()
+            ),
+        });
+    }
+    // Pass 2: the schema (names and types of fields).
+    let raw: RawScene = toml::from_str(text).map_err(|e| {
+        let span = e.span().map(|s| s.start);
+        let field = span.and_then(|s| field_at(text, s));
+        let message = plain_serde_message(e.message().trim());
+        Error::Parse {
+            origin: origin.to_string(),
+            line: span.map(|s| lines.line(s)),
+            message: match field {
+                Some(f) if !f.is_empty() => format!("`{f}`: {message}"),
+                _ => message,
+            },
+        }
     })?;
-    let cx = Ctx {
-        origin,
-        lines: Lines(text),
-    };
+    let cx = Ctx { origin, lines };
 
     // Workspace.
-    let outer_line = cx.lines.of(&raw.workspace.outer);
-    let outer = ring(
-        &cx,
-        "workspace.outer",
-        outer_line,
-        raw.workspace.outer.get_ref(),
-    )?;
-    let (holes_line, raw_holes) = match &raw.workspace.holes {
-        Some(h) => (cx.lines.of(h), h.get_ref().clone()),
-        None => (None, Vec::new()),
+    let outer = ring(&cx, "workspace.outer", &raw.workspace.outer)?;
+    let raw_holes: &[RawRing] = match &raw.workspace.holes {
+        Some(h) => h.get_ref(),
+        None => &[],
     };
     let mut holes = Vec::new();
     for (k, h) in raw_holes.iter().enumerate() {
-        holes.push(ring(&cx, &format!("workspace.holes[{k}]"), holes_line, h)?);
+        holes.push(ring(&cx, &format!("workspace.holes[{k}]"), h)?);
     }
-    check_holes(&cx, &outer, &holes, holes_line)?;
+    check_holes(&cx, &outer, &holes, raw_holes)?;
     let workspace = Workspace::new(outer, holes);
 
     // Sensor.
     let range_line = cx.lines.of(&raw.sensor.range);
+    let range_valid = "give a number > 0, or \"inf\" for an unlimited range";
     let mut range = match raw.sensor.range.get_ref() {
-        RawRange::Number(r) if r.is_finite() && *r > 0.0 => Some(*r),
-        RawRange::Number(f) if f.is_infinite() && *f > 0.0 => None,
-        RawRange::Text(t) if t.trim().eq_ignore_ascii_case("inf") => None,
-        RawRange::Number(r) => {
+        toml::Value::Float(r) if r.is_finite() && *r > 0.0 => Some(*r),
+        toml::Value::Float(r) if r.is_infinite() && *r > 0.0 => None,
+        toml::Value::Integer(r) if *r > 0 => Some(*r as f64),
+        toml::Value::String(t) if t.trim().eq_ignore_ascii_case("inf") => None,
+        toml::Value::Float(r) => {
             return Err(cx.invalid(
                 "sensor.range",
                 range_line,
-                format!("{r} is not a valid range; give a number > 0 or \"inf\""),
+                format!("{r} is not a valid range; {range_valid}"),
             ));
         }
-        RawRange::Text(t) => {
+        toml::Value::Integer(r) => {
             return Err(cx.invalid(
                 "sensor.range",
                 range_line,
-                format!("\"{t}\" is not a valid range; give a number > 0 or \"inf\""),
+                format!("{r} is not a valid range; {range_valid}"),
+            ));
+        }
+        toml::Value::String(t) => {
+            return Err(cx.invalid(
+                "sensor.range",
+                range_line,
+                format!("\"{t}\" is not a valid range; {range_valid}"),
+            ));
+        }
+        other => {
+            return Err(cx.invalid(
+                "sensor.range",
+                range_line,
+                format!("a {} is not a valid range; {range_valid}", other.type_str()),
             ));
         }
     };
     if let Some(r) = ov.range {
-        if let Some(v) = r {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(cx.invalid(
-                    "sensor.range (from --range)",
-                    None,
-                    format!("{v} is not a valid range; give a number > 0 or inf"),
-                ));
-            }
+        if let Some(v) = r
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(cx.invalid(
+                "sensor.range (from --range)",
+                None,
+                format!("{v} is not a valid range; give a number > 0 or inf"),
+            ));
         }
         range = r;
     }
@@ -258,14 +319,21 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
         return Err(cx.invalid(
             &step_field,
             step_line,
-            format!("{step} does not divide 360 into a whole number of layers; give e.g. 1, 2, 2.5, 5 or 10"),
+            format!(
+                "{step} does not divide 360 into a whole number of layers (at most 65535); give a step in (0, 360) such as 1, 2, 2.5, 5 or 10"
+            ),
         ));
     }
+    // Exactly 360 / T, so that T * step is a full turn whatever the
+    // rounding of the decimal in the file.
+    step = 360.0 / layers.round();
     if step >= fov_deg {
         return Err(cx.invalid(
             &step_field,
             step_line,
-            format!("{step} is not smaller than the opening {fov_deg} (sensor.fov_deg); the effective opening fov - step must be positive"),
+            format!(
+                "{step} is not smaller than the opening {fov_deg} (sensor.fov_deg); the effective opening fov - step must be positive: give a step below {fov_deg} that divides 360"
+            ),
         ));
     }
 
@@ -295,13 +363,19 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
                 return Err(cx.invalid(
                     "grid.cell_size",
                     cx.lines.of(c),
-                    "give either resolution or cell_size, not both",
+                    "both resolution and cell_size are given; give exactly one of them",
                 ));
             }
             (Some(r), None) => {
                 let v = *r.get_ref();
                 if v < 1 || v > MAX_RESOLUTION as i64 {
-                    return Err(cx.invalid("grid.resolution", cx.lines.of(r), format!("{v} is not valid; give 1 to {MAX_RESOLUTION} cells along the longer side")));
+                    return Err(cx.invalid(
+                        "grid.resolution",
+                        cx.lines.of(r),
+                        format!(
+                            "{v} is not valid; give 1 to {MAX_RESOLUTION} cells along the longer side"
+                        ),
+                    ));
                 }
                 CellSpec::Resolution(v as u32)
             }
@@ -319,8 +393,8 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
             (None, None) => {
                 return Err(cx.invalid(
                     "grid",
-                    None,
-                    "give resolution (cells along the longer side) or cell_size",
+                    cx.lines.of(&raw.grid.theta_step_deg),
+                    "neither resolution nor cell_size is given; give one of them: resolution = 256 (cells along the longer side) or cell_size = 0.05",
                 ));
             }
         },
@@ -411,57 +485,74 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
     // Landmarks.
     if raw.landmarks.len() > MAX_LANDMARKS {
         return Err(cx.invalid(
-            "landmarks",
+            format!("landmarks[{MAX_LANDMARKS}]"),
             cx.lines.of(&raw.landmarks[MAX_LANDMARKS]),
             format!(
-                "{} landmarks given; at most {MAX_LANDMARKS} are supported",
-                raw.landmarks.len()
+                "{} landmarks given; at most {MAX_LANDMARKS} are supported (counts are stored in a byte): remove {}",
+                raw.landmarks.len(),
+                raw.landmarks.len() - MAX_LANDMARKS
             ),
         ));
     }
     let mut landmarks = Vec::new();
     for (b, l) in raw.landmarks.iter().enumerate() {
-        let line = cx.lines.of(l);
+        let r = l.get_ref();
+        let line = cx.lines.of(&r.x);
         let field = format!("landmarks[{b}]");
-        let p = DVec2::new(l.get_ref().x, l.get_ref().y);
+        let p = DVec2::new(*r.x.get_ref(), *r.y.get_ref());
         let pos = place_landmark(&workspace, p).map_err(|m| cx.invalid(&field, line, m))?;
         landmarks.push(Landmark {
             pos,
-            name: l.get_ref().name.clone(),
+            name: r.name.clone(),
         });
     }
 
     // Planning queries.
     let mut plans = Vec::new();
     for (q, p) in raw.plan.iter().enumerate() {
-        let line = cx.lines.of(p);
         let r = p.get_ref();
-        let pose = |v: &[f64], what: &str| -> Result<[f64; 3]> {
-            if v.len() != 3 || v.iter().any(|c| !c.is_finite()) {
+        let pose = |v: &Spanned<Vec<f64>>, what: &str| -> Result<[f64; 3]> {
+            let c = v.get_ref();
+            if c.len() != 3 || c.iter().any(|c| !c.is_finite()) {
                 return Err(cx.invalid(
                     format!("plan[{q}].{what}"),
-                    line,
-                    format!("{v:?} is not a pose; give [x, y, theta_deg] with finite numbers"),
+                    cx.lines.of(v),
+                    format!(
+                        "{} is not a pose ({} numbers{}); give [x, y, theta_deg] with 3 finite numbers",
+                        list(c),
+                        c.len(),
+                        if c.iter().any(|c| !c.is_finite()) {
+                            ", not all finite"
+                        } else {
+                            ""
+                        }
+                    ),
                 ));
             }
-            Ok([v[0], v[1], v[2].to_radians()])
+            Ok([c[0], c[1], c[2].to_radians()])
         };
-        let pan = |v: Option<f64>, what: &str| -> Result<f64> {
+        let pan = |v: &Option<Spanned<f64>>, what: &str| -> Result<f64> {
             match v {
                 None => Ok(0.0),
-                Some(d) if d.is_finite() && d.abs() <= 180.0 => Ok(d.to_radians()),
-                Some(d) => Err(cx.invalid(
-                    format!("plan[{q}].{what}"),
-                    line,
-                    format!("{d} is not valid; give degrees in [-180, 180]"),
-                )),
+                Some(s) => {
+                    let d = *s.get_ref();
+                    if d.is_finite() && d.abs() <= 180.0 {
+                        Ok(d.to_radians())
+                    } else {
+                        Err(cx.invalid(
+                            format!("plan[{q}].{what}"),
+                            cx.lines.of(s),
+                            format!("{d} is not valid; give degrees in [-180, 180]"),
+                        ))
+                    }
+                }
             }
         };
         plans.push(PlanQuery {
             start: pose(&r.start, "start")?,
             goal: pose(&r.goal, "goal")?,
-            start_pan: pan(r.start_pan_deg, "start_pan_deg")?,
-            goal_pan: pan(r.goal_pan_deg, "goal_pan_deg")?,
+            start_pan: pan(&r.start_pan_deg, "start_pan_deg")?,
+            goal_pan: pan(&r.goal_pan_deg, "goal_pan_deg")?,
         });
     }
 
@@ -485,56 +576,189 @@ pub fn parse_scene(text: &str, origin: &str, ov: &SceneOverrides) -> Result<Scen
         landmarks,
         plans,
     };
+    // Refuses a grid too large for memory before anything is allocated.
     crate::grid::Grid::new(&scene)?;
     Ok(scene)
 }
 
-/// Validates one ring: >= 3 finite vertices, no repeated vertex, non-zero
-/// area, no self-intersection.
-fn ring(cx: &Ctx, field: &str, line: Option<usize>, pts: &[[f64; 2]]) -> Result<Vec<DVec2>> {
+/// The dotted field a byte offset of the text falls in, found from the
+/// nearest `key =` at or above it and the table header above that (with the
+/// index of an array of tables: `landmarks[2].x`). A best effort for
+/// messages of the TOML deserialiser, which give a span but no path.
+fn field_at(text: &str, offset: usize) -> Option<String> {
+    let b = text.as_bytes();
+    let offset = offset.min(b.len());
+    let line_end = b[offset..]
+        .iter()
+        .position(|&c| c == b'\n')
+        .map_or(b.len(), |p| offset + p);
+    let head = String::from_utf8_lossy(&b[..line_end]);
+    let all: Vec<&str> = head.split('\n').collect();
+    let mut key: Option<String> = None;
+    for (n, line) in all.iter().enumerate().rev() {
+        let t = line.trim();
+        if let Some((name, array)) = table_header(t) {
+            let table = if array {
+                let index = all[..n]
+                    .iter()
+                    .filter(|l| table_header(l.trim()) == Some((name.clone(), true)))
+                    .count();
+                format!("{name}[{index}]")
+            } else {
+                name
+            };
+            return Some(match key {
+                Some(k) => format!("{table}.{k}"),
+                None => table,
+            });
+        }
+        if key.is_none() {
+            key = leading_key(t);
+        }
+    }
+    key
+}
+
+/// `[name]` -> (name, false), `[[name]]` -> (name, true), else None (a line
+/// of a multi-line array, for instance, holds commas or numbers only).
+fn table_header(t: &str) -> Option<(String, bool)> {
+    let t = t.split('#').next().unwrap_or("").trim();
+    let (inner, array) = if let Some(r) = t.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+        (r, true)
+    } else if let Some(r) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+        (r, false)
+    } else {
+        return None;
+    };
+    let inner = inner.trim();
+    let ok = !inner.is_empty()
+        && inner.chars().any(|c| c.is_ascii_alphabetic())
+        && inner
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-. \"'".contains(c));
+    ok.then(|| (inner.replace(' ', ""), array))
+}
+
+/// The bare key of a `key = value` line.
+fn leading_key(t: &str) -> Option<String> {
+    let end = t
+        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.'))
+        .unwrap_or(t.len());
+    let (k, rest) = t.split_at(end);
+    (!k.is_empty() && rest.trim_start().starts_with('=')).then(|| k.to_string())
+}
+
+/// The deserialiser's words, in the scene file's terms.
+fn plain_serde_message(m: &str) -> String {
+    let mut s = m
+        .replace("expected f64", "expected a number")
+        .replace("expected i64", "expected a whole number")
+        .replace("expected a sequence", "expected an array");
+    // "expected struct RawSensor" -> "expected a table".
+    while let Some(i) = s.find("struct Raw") {
+        let end = s[i + 10..]
+            .find(|c: char| !c.is_ascii_alphanumeric())
+            .map_or(s.len(), |p| i + 10 + p);
+        s.replace_range(i..end, "a table");
+    }
+    if s.starts_with("missing field") {
+        s.push_str(" (it is required)");
+    }
+    s
+}
+
+/// A vertex for messages.
+fn pt(p: DVec2) -> String {
+    format!("[{}, {}]", p.x, p.y)
+}
+
+fn list(v: &[f64]) -> String {
+    format!(
+        "[{}]",
+        v.iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// Validates one ring: >= 3 vertices of 2 finite numbers each, no repeated
+/// vertex, non-zero area, no self-intersection. Each refusal points at the
+/// line of the vertex concerned.
+fn ring(cx: &Ctx, field: &str, raw: &RawRing) -> Result<Vec<DVec2>> {
+    let pts = raw.get_ref();
+    let ring_line = cx.lines.of(raw);
     if pts.len() < 3 {
         return Err(cx.invalid(
             field,
-            line,
+            ring_line,
             format!(
                 "{} vertices given; a polygon needs at least 3 [x, y] pairs",
                 pts.len()
             ),
         ));
     }
-    if let Some((i, p)) = pts
-        .iter()
-        .enumerate()
-        .find(|(_, p)| !(p[0].is_finite() && p[1].is_finite()))
-    {
-        return Err(cx.invalid(
-            field,
-            line,
-            format!(
-                "vertex {i} = [{}, {}] is not finite; give real numbers",
-                p[0], p[1]
-            ),
-        ));
-    }
-    let v: Vec<DVec2> = pts.iter().map(|p| DVec2::new(p[0], p[1])).collect();
-    let n = v.len();
-    for i in 0..n {
-        if v[i] == v[(i + 1) % n] {
+    let line_of = |i: usize| cx.lines.of(&pts[i]);
+    for (i, p) in pts.iter().enumerate() {
+        let c = p.get_ref();
+        if c.len() != 2 {
             return Err(cx.invalid(
                 field,
-                line,
+                line_of(i),
                 format!(
-                    "vertex {i} {:?} repeats the next one; remove the duplicate",
-                    pts[i]
+                    "vertex {i} {} has {} numbers; give [x, y]",
+                    list(c),
+                    c.len()
+                ),
+            ));
+        }
+        if !c.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE) {
+            return Err(cx.invalid(
+                field,
+                line_of(i),
+                format!(
+                    "vertex {i} {} is not a finite coordinate pair; give numbers of magnitude at most {MAX_COORDINATE:e}",
+                    list(c)
                 ),
             ));
         }
     }
-    if signed_area2(&v).abs() <= 1e-12 * bbox_extent(&v).powi(2) {
+    let v: Vec<DVec2> = pts
+        .iter()
+        .map(|p| DVec2::new(p.get_ref()[0], p.get_ref()[1]))
+        .collect();
+    let n = v.len();
+    // Any repeat, not only consecutive ones: a ring that visits a point
+    // twice is not simple.
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        v[a].x
+            .total_cmp(&v[b].x)
+            .then(v[a].y.total_cmp(&v[b].y))
+            .then(a.cmp(&b))
+    });
+    for w in order.windows(2) {
+        let (i, j) = (w[0].min(w[1]), w[0].max(w[1]));
+        if v[i] == v[j] {
+            return Err(cx.invalid(
+                field,
+                line_of(j),
+                format!(
+                    "vertex {j} {} repeats vertex {i}; a polygon visits each point once: remove the duplicate",
+                    pt(v[j])
+                ),
+            ));
+        }
+    }
+    // All on one line (exact): said plainly rather than as a fold-back.
+    let far = (1..n)
+        .max_by(|&a, &b| v[a].distance(v[0]).total_cmp(&v[b].distance(v[0])))
+        .unwrap_or(1);
+    if (1..n).all(|i| orient(v[0], v[far], v[i]) == 0.0) {
         return Err(cx.invalid(
             field,
-            line,
-            "the polygon has no area (all vertices on a line); give a simple polygon",
+            ring_line,
+            "the polygon has zero area (all its vertices lie on one line); give a simple polygon that encloses a region",
         ));
     }
     for i in 0..n {
@@ -546,7 +770,7 @@ fn ring(cx: &Ctx, field: &str, line: Option<usize>, pts: &[[f64; 2]]) -> Result<
             let bad = if adjacent {
                 let (shared, other_i, other_j) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
                 // Folding back on itself: the far ends lie on the other edge.
-                crate::geometry::orient(other_i, shared, other_j) == 0.0
+                orient(other_i, shared, other_j) == 0.0
                     && (other_i - shared).dot(other_j - shared) > 0.0
             } else {
                 segments_intersect(a, b, c, d)
@@ -554,11 +778,30 @@ fn ring(cx: &Ctx, field: &str, line: Option<usize>, pts: &[[f64; 2]]) -> Result<
             if bad {
                 return Err(cx.invalid(
                     field,
-                    line,
-                    format!("edges {i} and {j} intersect: the polygon is not simple; give the vertices in boundary order without crossings"),
+                    line_of(j),
+                    format!(
+                        "edge {i} ({} to {}) and edge {j} ({} to {}) {}: the polygon is not simple; give the vertices in boundary order, without crossings",
+                        pt(a),
+                        pt(b),
+                        pt(c),
+                        pt(d),
+                        if adjacent { "fold back on each other" } else { "cross or touch" }
+                    ),
                 ));
             }
         }
+    }
+    // Simple but so thin that its area is lost in rounding.
+    let extent = bbox_extent(&v);
+    if signed_area2(&v).abs() <= 1e-12 * extent * extent {
+        return Err(cx.invalid(
+            field,
+            ring_line,
+            format!(
+                "the polygon's area {:e} is negligible against its extent {extent}; give a polygon that encloses a region",
+                signed_area2(&v).abs() / 2.0
+            ),
+        ));
     }
     Ok(v)
 }
@@ -571,66 +814,130 @@ fn bbox_extent(v: &[DVec2]) -> f64 {
     (hi - lo).max_element()
 }
 
-fn edges_of(r: &[DVec2]) -> impl Iterator<Item = (DVec2, DVec2)> + '_ {
-    (0..r.len()).map(move |i| (r[i], r[(i + 1) % r.len()]))
+/// Edges of a ring as (index, start, end).
+fn edges_of(r: &[DVec2]) -> impl Iterator<Item = (usize, DVec2, DVec2)> + '_ {
+    (0..r.len()).map(move |i| (i, r[i], r[(i + 1) % r.len()]))
 }
 
-/// Holes strictly inside the outer ring and pairwise disjoint (no touching).
-fn check_holes(cx: &Ctx, outer: &[DVec2], holes: &[Vec<DVec2>], line: Option<usize>) -> Result<()> {
-    let inside = |ring: &[DVec2], p: DVec2| crate::geometry::inside_ring(ring, p);
+/// Holes strictly inside the outer ring and pairwise disjoint (no touching,
+/// no nesting). `raw` gives the lines of the holes' vertices.
+fn check_holes(cx: &Ctx, outer: &[DVec2], holes: &[Vec<DVec2>], raw: &[RawRing]) -> Result<()> {
+    let line = |k: usize, i: usize| {
+        raw[k]
+            .get_ref()
+            .get(i)
+            .and_then(|p| cx.lines.of(p))
+            .or_else(|| cx.lines.of(&raw[k]))
+    };
     for (k, h) in holes.iter().enumerate() {
         let field = format!("workspace.holes[{k}]");
-        for (a, b) in edges_of(h) {
-            if edges_of(outer).any(|(c, d)| segments_intersect(a, b, c, d)) {
-                return Err(cx.invalid(&field, line, "touches or crosses the outer boundary; a hole must lie strictly inside workspace.outer"));
+        for (e, a, b) in edges_of(h) {
+            if let Some((f, c, d)) =
+                edges_of(outer).find(|&(_, c, d)| segments_intersect(a, b, c, d))
+            {
+                return Err(cx.invalid(
+                    &field,
+                    line(k, e),
+                    format!(
+                        "edge {e} ({} to {}) crosses or touches edge {f} ({} to {}) of workspace.outer; a hole must lie strictly inside workspace.outer",
+                        pt(a),
+                        pt(b),
+                        pt(c),
+                        pt(d)
+                    ),
+                ));
             }
         }
-        if !inside(outer, h[0]) {
-            return Err(cx.invalid(&field, line, format!("vertex 0 [{}, {}] is outside workspace.outer; a hole must lie strictly inside it", h[0].x, h[0].y)));
+        // No edge meets the outer ring, so the hole is wholly inside or
+        // wholly outside it: one vertex tells.
+        if !inside_ring(outer, h[0]) {
+            return Err(cx.invalid(
+                &field,
+                line(k, 0),
+                format!(
+                    "lies outside workspace.outer (vertex 0 {} is outside it); a hole must lie strictly inside workspace.outer",
+                    pt(h[0])
+                ),
+            ));
         }
         for (m, g) in holes.iter().enumerate().take(k) {
-            let touch =
-                edges_of(h).any(|(a, b)| edges_of(g).any(|(c, d)| segments_intersect(a, b, c, d)));
-            if touch || inside(g, h[0]) || inside(h, g[0]) {
-                return Err(cx.invalid(&field, line, format!("overlaps or touches workspace.holes[{m}]; holes must be pairwise disjoint (merge them into one polygon)")));
+            for (e, a, b) in edges_of(h) {
+                if let Some((f, c, d)) =
+                    edges_of(g).find(|&(_, c, d)| segments_intersect(a, b, c, d))
+                {
+                    return Err(cx.invalid(
+                        &field,
+                        line(k, e),
+                        format!(
+                            "edge {e} ({} to {}) crosses or touches edge {f} ({} to {}) of workspace.holes[{m}]; holes must be pairwise disjoint: merge overlapping obstacles into one polygon",
+                            pt(a),
+                            pt(b),
+                            pt(c),
+                            pt(d)
+                        ),
+                    ));
+                }
             }
+            let (inner, outer_hole) = if inside_ring(g, h[0]) {
+                (k, m)
+            } else if inside_ring(h, g[0]) {
+                (m, k)
+            } else {
+                continue;
+            };
+            return Err(cx.invalid(
+                &field,
+                line(k, 0),
+                format!(
+                    "workspace.holes[{inner}] lies inside workspace.holes[{outer_hole}]; holes must be pairwise disjoint: an obstacle inside an obstacle is part of it, remove workspace.holes[{inner}]"
+                ),
+            ));
         }
     }
     Ok(())
 }
 
-/// Checks that `p` lies in W; a point within the snap tolerance of the
-/// boundary is moved onto it. Returns the position to use.
+/// Checks that `p` lies in W and returns the position to use.
+///
+/// A point of W (closed) stays where it is; the engine treats one within
+/// the snap tolerance of a wall as sitting on it
+/// (`visibility::prepare_landmark`). A point outside W but within the
+/// tolerance of its boundary is moved onto it: onto the nearest vertex when
+/// one is that close, else onto the nearest edge point, stepped inward by
+/// ulps until W holds it. The result always lies in W, so placing a placed
+/// point returns it unchanged (scenes written by `to_toml` read back the
+/// same).
 pub(crate) fn place_landmark(w: &Workspace, p: DVec2) -> std::result::Result<DVec2, String> {
     if !(p.x.is_finite() && p.y.is_finite()) {
         return Err(format!(
-            "position ({}, {}) is not finite; give real x and y",
+            "position ({}, {}) is not finite; give real numbers x and y",
             p.x, p.y
         ));
     }
+    if w.contains(p) {
+        return Ok(p);
+    }
     let tol = snap_tolerance(w);
-    let (d, q) = w.boundary_distance(p);
+    let edges = w.edges();
+    let (e, (d, q)) = edges
+        .iter()
+        .map(|e| closest_on_segment(e.a, e.b, p))
+        .enumerate()
+        .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
+        .expect("a validated workspace has edges");
     if d <= tol {
-        // Snap onto a vertex when one is that close, else onto the edge.
         let vertex = w
             .rings()
             .flat_map(|r| r.iter())
-            .find(|v| v.distance(p) <= tol);
-        if let Some(v) = vertex {
-            return Ok(*v);
+            .map(|v| (v.distance(p), *v))
+            .filter(|(dv, _)| *dv <= tol)
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((_, v)) = vertex {
+            return Ok(v);
         }
         // The projection may sit a rounding error off the edge line, maybe
-        // outside W; step it inward by ulps until W (closed) holds it. The
-        // engine still treats it as on the wall (visibility::prepare_landmark).
-        let edge = w
-            .edges()
-            .into_iter()
-            .min_by(|a, b| {
-                closest_on_segment(a.a, a.b, p)
-                    .0
-                    .total_cmp(&closest_on_segment(b.a, b.b, p).0)
-            })
-            .expect("a workspace has edges");
+        // outside W; step it inward by ulps until W (closed) holds it.
+        let edge = edges[e];
         let inward = (edge.b - edge.a).perp().normalize();
         let ulp = q.abs().max_element().max(f64::MIN_POSITIVE) * f64::EPSILON;
         for k in 0..64 {
@@ -644,30 +951,79 @@ pub(crate) fn place_landmark(w: &Workspace, p: DVec2) -> std::result::Result<DVe
             p.x, p.y
         ));
     }
-    if w.contains(p) {
-        return Ok(p);
-    }
-    let in_hole = w
-        .holes
-        .iter()
-        .position(|h| crate::geometry::inside_ring(h, p));
-    Err(match in_hole {
+    let wall = wall_name(w, e);
+    let hint = format!(
+        "put it in the free space or on a wall (points within {tol:.1e} of a wall are moved onto it)"
+    );
+    Err(match w.holes.iter().position(|h| inside_ring(h, p)) {
         Some(k) => format!(
-            "position ({}, {}) lies inside obstacle workspace.holes[{k}] ({d:.4} from its wall); put it in the free space or on a wall",
+            "position ({}, {}) lies inside obstacle workspace.holes[{k}], {d:.4} from its nearest wall ({wall}); {hint}",
             p.x, p.y
         ),
         None => format!(
-            "position ({}, {}) lies outside workspace.outer ({d:.4} from the nearest wall); put it in the free space or on a wall",
+            "position ({}, {}) lies outside workspace.outer, {d:.4} from the nearest wall ({wall}); {hint}",
             p.x, p.y
         ),
     })
 }
 
+/// "edge 2 of workspace.outer, [10, 0] to [10, 10]" for edge `e` of
+/// [`Workspace::edges`]. Edge numbers follow the normalised orientation.
+fn wall_name(w: &Workspace, mut e: usize) -> String {
+    for (r, ring) in w.rings().enumerate() {
+        if e < ring.len() {
+            let name = if r == 0 {
+                "workspace.outer".to_string()
+            } else {
+                format!("workspace.holes[{}]", r - 1)
+            };
+            return format!(
+                "edge {} to {} of {name}",
+                pt(ring[e]),
+                pt(ring[(e + 1) % ring.len()])
+            );
+        }
+        e -= ring.len();
+    }
+    "a wall".into()
+}
+
+/// The shortest decimal `d` of at most 17 digits with `d.to_radians() == rad`,
+/// so that a scene written in degrees reads back to the same radians.
+fn degrees_literal(rad: f64) -> String {
+    let x = rad.to_degrees();
+    let mut best: Option<String> = None;
+    // The degrees the file held lie within a few ulps of `x`.
+    for k in -4i64..=4 {
+        let c = f64::from_bits((x.to_bits() as i64 + k) as u64);
+        if !c.is_finite() {
+            continue;
+        }
+        for digits in 1..=17 {
+            let s = format!("{:.*e}", digits - 1, c);
+            let Ok(v) = s.parse::<f64>() else { continue };
+            if v.to_radians() == rad {
+                let lit = format!("{v:?}");
+                if best.as_ref().is_none_or(|b| lit.len() < b.len()) {
+                    best = Some(lit);
+                }
+                break;
+            }
+        }
+    }
+    best.unwrap_or_else(|| format!("{x:?}"))
+}
+
+/// A TOML basic string (the Debug format of Rust strings is not TOML).
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
 /// Writes a scene back as TOML (landmarks as they are now).
 pub(crate) fn write_scene(s: &Scene) -> String {
     let mut o = String::new();
-    let pt = |p: &DVec2| format!("[{}, {}]", p.x, p.y);
-    let _ = writeln!(o, "name = {:?}", s.name);
+    let pt = |p: &DVec2| format!("[{:?}, {:?}]", p.x, p.y);
+    let _ = writeln!(o, "name = {}", toml_string(&s.name));
     let _ = writeln!(o, "\n[workspace]");
     let _ = writeln!(
         o,
@@ -695,7 +1051,7 @@ pub(crate) fn write_scene(s: &Scene) -> String {
             let _ = writeln!(o, "range = \"inf\"");
         }
     }
-    let _ = writeln!(o, "fov_deg = {:?}", s.sensor.fov.to_degrees());
+    let _ = writeln!(o, "fov_deg = {}", degrees_literal(s.sensor.fov));
     let _ = writeln!(o, "min_landmarks = {}", s.sensor.min_landmarks);
     let _ = writeln!(o, "\n[grid]");
     match s.grid.cells {
@@ -710,9 +1066,9 @@ pub(crate) fn write_scene(s: &Scene) -> String {
     if let Some(r) = &s.robot {
         let _ = writeln!(
             o,
-            "\n[robot]\nradius = {:?}\npan_limit_deg = {:?}",
+            "\n[robot]\nradius = {:?}\npan_limit_deg = {}",
             r.radius,
-            r.pan_limit.to_degrees()
+            degrees_literal(r.pan_limit)
         );
     }
     let _ = writeln!(o, "\n[optimize]");
@@ -731,22 +1087,56 @@ pub(crate) fn write_scene(s: &Scene) -> String {
     for l in &s.landmarks {
         let _ = writeln!(o, "\n[[landmarks]]\nx = {:?}\ny = {:?}", l.pos.x, l.pos.y);
         if let Some(n) = &l.name {
-            let _ = writeln!(o, "name = {n:?}");
+            let _ = writeln!(o, "name = {}", toml_string(n));
         }
     }
     for p in &s.plans {
         let _ = writeln!(
             o,
-            "\n[[plan]]\nstart = [{:?}, {:?}, {:?}]\ngoal = [{:?}, {:?}, {:?}]\nstart_pan_deg = {:?}\ngoal_pan_deg = {:?}",
+            "\n[[plan]]\nstart = [{:?}, {:?}, {}]\ngoal = [{:?}, {:?}, {}]\nstart_pan_deg = {}\ngoal_pan_deg = {}",
             p.start[0],
             p.start[1],
-            p.start[2].to_degrees(),
+            degrees_literal(p.start[2]),
             p.goal[0],
             p.goal[1],
-            p.goal[2].to_degrees(),
-            p.start_pan.to_degrees(),
-            p.goal_pan.to_degrees()
+            degrees_literal(p.goal[2]),
+            degrees_literal(p.start_pan),
+            degrees_literal(p.goal_pan)
         );
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_paths_from_offsets() {
+        let t = "name = \"x\"\n[sensor]\nfov = 3\n[[landmarks]]\nx = 1\n[[landmarks]]\nz = 2\n";
+        assert_eq!(field_at(t, 0).as_deref(), Some("name"));
+        assert_eq!(
+            field_at(t, t.find("fov").unwrap()).as_deref(),
+            Some("sensor.fov")
+        );
+        assert_eq!(
+            field_at(t, t.find("z =").unwrap()).as_deref(),
+            Some("landmarks[1].z")
+        );
+        let m = "[workspace]\nouter = [\n [0, 0],\n [1, \"a\"]]\n";
+        assert_eq!(
+            field_at(m, m.find("\"a\"").unwrap()).as_deref(),
+            Some("workspace.outer")
+        );
+    }
+
+    #[test]
+    fn degrees_read_back_exactly() {
+        for d in [90.0, 60.0, 45.0, 0.1, 359.99, -170.0, 1.0 / 3.0, 0.0] {
+            let r: f64 = f64::to_radians(d);
+            let lit = degrees_literal(r);
+            assert_eq!(lit.parse::<f64>().unwrap().to_radians(), r, "{d} -> {lit}");
+        }
+        assert_eq!(degrees_literal(90f64.to_radians()), "90.0");
+    }
 }
