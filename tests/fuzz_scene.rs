@@ -101,7 +101,7 @@ fn check_invariants(s: &Scene) -> Result<(), String> {
             }
         }
     }
-    if !(w.area() > 0.0) {
+    if w.area().is_nan() || w.area() <= 0.0 {
         return Err(format!("area {} not positive", w.area()));
     }
     for (b, l) in s.landmarks.iter().enumerate() {
@@ -113,7 +113,8 @@ fn check_invariants(s: &Scene) -> Result<(), String> {
         return Err("more than 255 landmarks".into());
     }
     let sn = &s.sensor;
-    if !(sn.fov > 0.0 && sn.fov <= std::f64::consts::TAU + 1e-12)
+    let fov_ok = sn.fov > 0.0 && sn.fov <= std::f64::consts::TAU + 1e-12;
+    if !fov_ok
         || !(1..=255).contains(&sn.min_landmarks)
         || sn.range.is_some_and(|r| !(r.is_finite() && r > 0.0))
     {
@@ -339,7 +340,7 @@ fn mutate(text: &str, muts: &[Mutation]) -> String {
 }
 
 proptest! {
-    #![proptest_config(cases(300))]
+    #![proptest_config(cases(1000))]
 
     /// (a) Arbitrary bytes (lossily made text) never panic.
     #[test]
@@ -386,7 +387,7 @@ fn run_counting<S: Strategy>(
 fn mutated_shipped_scenes_never_panic() {
     let texts = shipped();
     let (seen, accepted) = run_counting(
-        250,
+        1000,
         (any::<usize>(), proptest::collection::vec(mutation(), 1..6)),
         |(which, muts)| judge_and_build(&mutate(&texts[which % texts.len()], &muts)),
     );
@@ -402,7 +403,7 @@ fn mutated_shipped_scenes_never_panic() {
 fn shipped_scenes_with_one_odd_number_never_panic() {
     let texts = shipped();
     let (seen, accepted) = run_counting(
-        250,
+        1000,
         (
             any::<usize>(),
             any::<usize>(),
@@ -489,7 +490,7 @@ fn scene_toml(outer: &[(f64, f64)], holes: &[Vec<(f64, f64)>], lms: &[(f64, f64)
 #[test]
 fn random_polygons_validate_or_are_refused() {
     let (seen, accepted) = run_counting(
-        400,
+        1000,
         (
             polygon(8),
             proptest::collection::vec(polygon(5), 0..2),
@@ -510,7 +511,7 @@ fn random_polygons_validate_or_are_refused() {
 #[test]
 fn random_star_rooms_validate_or_are_refused() {
     let (seen, accepted) = run_counting(
-        300,
+        600,
         (
             3usize..12,
             proptest::collection::vec(0.0f64..1.0, 1..12),

@@ -755,7 +755,7 @@ fn landmark_a_hair_outside_a_wall_is_snapped_into_w() {
     let s = parse(&t).unwrap();
     assert_eq!(s.landmarks[0].pos, DVec2::new(10.0, 0.0));
     // Just outside an obstacle's wall, into the hole: onto the wall.
-    let s = parse(&with("x =", "x = 4.0000000001").replace("y = 5.0", "y = 5.0")).unwrap();
+    let s = parse(&with("x =", "x = 4.0000000001")).unwrap();
     let p = s.landmarks[0].pos;
     assert!(room().contains(p) && (p.x - 4.0).abs() < 1e-9, "{p:?}");
     // A point of W near a wall stays put (the engine treats it as on the wall).
@@ -827,4 +827,48 @@ fn cli_exits_with_code_2_and_the_message() {
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     let err = String::from_utf8_lossy(&out.stderr);
     says(&err, &["bad.toml:7:", "`sensor.fov`", "unknown field"]);
+}
+
+/// Every file in tests/regressions/ (inputs that once went wrong) is
+/// refused with the message its `# expect:` lines give ("bad.toml" standing
+/// for the file's path), or, marked `# accept`, read and written back.
+#[test]
+fn regression_files_behave_as_recorded() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/regressions");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        n += 1;
+        let text = std::fs::read_to_string(&path).unwrap();
+        let origin = path.display().to_string();
+        let expects: Vec<String> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# expect: "))
+            .map(|e| e.replace("bad.toml", &origin))
+            .collect();
+        let accept = text.lines().any(|l| l.trim() == "# accept");
+        assert!(
+            accept == expects.is_empty(),
+            "{origin}: give `# accept` or `# expect:` lines"
+        );
+        match Scene::load(&path, &SceneOverrides::default()) {
+            Ok(s) => {
+                assert!(accept, "{origin}: accepted, expected {expects:?}");
+                let back = parse_scene(&s.to_toml(), &origin, &SceneOverrides::default())
+                    .unwrap_or_else(|e| panic!("{origin}: written scene does not read back: {e}"));
+                assert_eq!(back, s, "{origin}");
+            }
+            Err(e) => {
+                assert!(!accept, "{origin}: refused: {e}");
+                says(
+                    &e.to_string(),
+                    &expects.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+                );
+            }
+        }
+    }
+    assert!(n >= 5, "only {n} regression files");
 }
