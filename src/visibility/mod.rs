@@ -25,7 +25,7 @@
 
 pub mod brute;
 
-use crate::geometry::{Edge, Workspace, angle_of, closest_on_segment};
+use crate::geometry::{Edge, Workspace, angle_of, on_segment};
 use crate::grid::{Grid, convex_row_span, rows_between, span_to_cells};
 use crate::scene::{Scene, Sensor};
 use glam::DVec2;
@@ -115,7 +115,6 @@ pub struct Env {
     pub range_cells: Option<f64>,
     /// alpha - theta_step, radians.
     pub fov_eff: f64,
-    pub snap_tolerance: f64,
 }
 
 impl Env {
@@ -131,7 +130,6 @@ impl Env {
             sensor: scene.sensor.clone(),
             range_cells: scene.sensor.range.map(|r| r / grid.h),
             fov_eff: scene.sensor.fov - grid.step,
-            snap_tolerance: scene.snap_tolerance(),
         })
     }
 
@@ -142,14 +140,20 @@ impl Env {
 
     /// Prepares a landmark at `pos` (which must lie in W).
     pub fn landmark(&self, pos: DVec2) -> LandmarkGeom {
-        prepare_landmark(&self.edges, &self.grid, pos, self.snap_tolerance)
+        prepare_landmark(&self.edges, &self.grid, pos)
     }
 }
 
 /// Finds the edges through `pos` and the free cone there.
-pub fn prepare_landmark(edges: &[Edge], grid: &Grid, pos: DVec2, tol: f64) -> LandmarkGeom {
+///
+/// Only edges that pass exactly through `pos` (exact predicate) are left out
+/// of the shadows: for a landmark a hair inside W the general shadow of a
+/// nearby edge is right (it is the half-plane beyond the wall), whereas
+/// treating it as on the wall could let a sight line cut the corner of an
+/// obstacle at a reflex vertex.
+pub fn prepare_landmark(edges: &[Edge], grid: &Grid, pos: DVec2) -> LandmarkGeom {
     let near: Vec<usize> = (0..edges.len())
-        .filter(|&e| closest_on_segment(edges[e].a, edges[e].b, pos).0 <= tol)
+        .filter(|&e| on_segment(edges[e].a, edges[e].b, pos))
         .collect();
     let mut excluded = [NO_EDGE; 2];
     let cone = match near.as_slice() {
@@ -384,4 +388,33 @@ pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
 /// Footprints of many landmarks, in parallel.
 pub fn footprints(env: &Env, lms: &[LandmarkGeom], m: &Margins) -> Vec<Vec<u32>> {
     lms.par_iter().map(|lm| footprint(env, lm, m)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{SceneOverrides, parse_scene};
+
+    const ROOM: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [0, 10]]\nholes = [[[4, 4], [6, 4], [6, 6], [4, 6]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 1\n[grid]\nresolution = 32\ntheta_step_deg = 10\n";
+
+    #[test]
+    fn only_edges_exactly_through_the_landmark_are_left_out() {
+        let s = parse_scene(ROOM, "room", &SceneOverrides::default()).unwrap();
+        let env = Env::new(&s).unwrap();
+        // On an edge: one edge, a half-plane cone.
+        let on_edge = env.landmark(DVec2::new(0.0, 5.0));
+        assert_eq!(
+            on_edge.excluded.iter().filter(|&&e| e != NO_EDGE).count(),
+            1
+        );
+        assert!((on_edge.cone.unwrap().width - PI).abs() < 1e-12);
+        // At an obstacle's corner: two edges, a 270 degree cone.
+        let corner = env.landmark(DVec2::new(6.0, 6.0));
+        assert_eq!(corner.excluded.iter().filter(|&&e| e != NO_EDGE).count(), 2);
+        assert!((corner.cone.unwrap().width - 1.5 * PI).abs() < 1e-12);
+        // A hair inside, next to that corner: a free landmark; no edge left out.
+        let near = env.landmark(DVec2::new(6.0 + 1e-12, 6.0 - 0.5e-12));
+        assert_eq!(near.excluded, [NO_EDGE; 2]);
+        assert!(near.cone.is_none());
+    }
 }
