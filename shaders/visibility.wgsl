@@ -1,0 +1,439 @@
+// Per-landmark visibility on the GPU: the twin of src/visibility/mod.rs
+// (`shadow_spans`, `footprint`, `cell_footprint`), same stages, same names,
+// same loop shapes. Keep the two in sync.
+//
+// One dispatch chain per (row band, landmark group):
+//   poison         every footprint word of the chunk := 0xffffffff
+//   shadow_spans   one invocation per (landmark, edge): the clipped shadow
+//                  polygon of the edge, rasterised row by row into an i32
+//                  difference array with atomicAdd (stage A)
+//   footprint      one invocation per (landmark, row): running sum along the
+//                  row, then per free, unshadowed cell the range / field of
+//                  view / free-cone test (`cell_footprint`), writing the packed
+//                  word (k_lo << 16) | n (stage B)
+//
+// Everything is done in the landmark's frame, in cell units, in f32:
+// a landmark's cell position is passed as an integer part plus a two-float
+// fraction (hi + lo), so a cell corner relative to B is
+// ((j - bi) - hi) - lo: an exact integer, then roundings relative to the
+// result only. Edge endpoints come as (P - B) / h, computed in f64 on the CPU
+// and rounded once. Every inequality is tightened by the margins of
+// `Margins::gpu` (delta, angle, range), which exceed the f32 error by a wide
+// factor (see src/gpu/mod.rs), so a voxel may be lost here, never gained.
+
+// Keep in sync with `VisParams` in src/gpu/mod.rs.
+struct VisParams {
+    nx: u32,
+    ny: u32,
+    // First row of the band (absolute) and its number of rows.
+    row0: u32,
+    rows: u32,
+    // Landmarks in this group and boundary edges of the scene.
+    n_lms: u32,
+    n_edges: u32,
+    layers: u32,
+    // u32 words per row of the free-cell bit mask, and the first row the
+    // bound free page starts at.
+    free_words: u32,
+    free_row0: u32,
+    // 1 when the range is finite.
+    has_range: u32,
+    _pad0: u32,
+    _pad1: u32,
+    // Margins::gpu: delta in cells, angle in radians.
+    delta: f32,
+    angle: f32,
+    // r^2 (1 - range_rel) in cells^2, computed in f64.
+    range2: f32,
+    // Layer width in radians, and (alpha - step) / 2.
+    step: f32,
+    half_fov: f32,
+    _pad2: f32,
+    _pad3: f32,
+    _pad4: f32,
+}
+
+// Keep in sync with `GpuLandmark` in src/gpu/mod.rs.
+struct Landmark {
+    // floor of the cell position, and the fraction as hi + lo.
+    cell_int: vec2<i32>,
+    frac_hi: vec2<f32>,
+    frac_lo: vec2<f32>,
+    cone_start: f32,
+    cone_width: f32,
+    has_cone: u32,
+    excluded0: u32,
+    excluded1: u32,
+    _pad: u32,
+}
+
+// Status words (keep in sync with STATUS_* in src/gpu/mod.rs):
+// [0] error bits, [1] footprint rows completed, [2] layer words completed.
+const ST_POLY_OVERFLOW: u32 = 1u;
+const ST_DIFF_OUT_OF_RANGE: u32 = 2u;
+
+const PI: f32 = 3.14159265358979;
+const TAU: f32 = 6.28318530717959;
+const HALF_PI: f32 = 1.57079632679490;
+const QUARTER_PI: f32 = 0.78539816339745;
+const NO_EDGE: u32 = 0xffffffffu;
+const BIG: f32 = 3.0e38;
+const MAX_POLY: u32 = 10u;
+
+@group(0) @binding(0) var<uniform> params: VisParams;
+@group(0) @binding(1) var<storage, read> landmarks: array<Landmark>;
+// Per (landmark of the group, edge): (P - B) / h and (Q - B) / h.
+@group(0) @binding(2) var<storage, read> edges: array<vec4<f32>>;
+// Free-cell bits of the rows of this page: bit j % 32 of word
+// (i - free_row0) * free_words + j / 32.
+@group(0) @binding(3) var<storage, read> free_bits: array<u32>;
+// (landmark of the group, row of the band, nx + 1).
+@group(0) @binding(4) var<storage, read_write> diff: array<atomic<i32>>;
+// (landmark of the group, row of the band, nx).
+@group(0) @binding(5) var<storage, read_write> fp: array<u32>;
+@group(0) @binding(6) var<storage, read_write> status: array<atomic<u32>>;
+
+// atan(x) for |x| <= tan(pi / 8): the Cephes `atanf` polynomial
+// (S. L. Moshier), relative error below 2e-7 on that interval.
+fn atan_kernel(x: f32) -> f32 {
+    let z = x * x;
+    return (((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z
+        - 3.33329491539e-1) * z * x + x;
+}
+
+// atan2 without WGSL's built-in (whose specified accuracy is only 4096 ULP).
+// Reduction: t = min / max in [0, 1]; above tan(pi / 8),
+// atan t = pi / 4 + atan((t - 1) / (t + 1)); then octant symmetries.
+// Error bound: kernel 2e-7 rad, the divisions and the constants add a few
+// 1e-7; below 1e-6 rad overall (checked against f64 by tests/gpu.rs on the
+// device, entry point `atan2_probe`, and by a Rust f32 replica in
+// src/gpu/mod.rs). Margins::gpu's angle margin is 2e-4 rad.
+fn atan2p(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let mx = max(ax, ay);
+    if (mx == 0.0) {
+        return 0.0;
+    }
+    let t = min(ax, ay) / mx;
+    var a: f32;
+    if (t > 0.41421356237) {
+        a = QUARTER_PI + atan_kernel((t - 1.0) / (t + 1.0));
+    } else {
+        a = atan_kernel(t);
+    }
+    if (ay > ax) {
+        a = HALF_PI - a;
+    }
+    if (x < 0.0) {
+        a = PI - a;
+    }
+    if (y < 0.0) {
+        a = -a;
+    }
+    return a;
+}
+
+fn wrap_pi(a: f32) -> f32 {
+    var r = a;
+    if (r > PI) {
+        r = r - TAU;
+    }
+    if (r <= -PI) {
+        r = r + TAU;
+    }
+    return r;
+}
+
+fn rem_tau(a: f32) -> f32 {
+    return a - TAU * floor(a / TAU);
+}
+
+fn normalize_or_zero(v: vec2<f32>) -> vec2<f32> {
+    let l = length(v);
+    if (l > 0.0) {
+        return v / l;
+    }
+    return vec2<f32>(0.0, 0.0);
+}
+
+// Coordinate, relative to the landmark, of integer grid line `c` along one
+// axis: ((c - bi) - hi) - lo.
+fn rel_coord(c: i32, bi: i32, hi: f32, lo: f32) -> f32 {
+    return (f32(c - bi) - hi) - lo;
+}
+
+// Column range [j0, j1] of closed cells meeting [lo - delta, hi + delta],
+// given relative u and the landmark's column split (bi, frac); clamped.
+fn span_to_cells(lo: f32, hi: f32, delta: f32, bi: i32, frac: f32, n: i32) -> vec2<i32> {
+    let j0 = max(i32(ceil(lo + frac - delta)) - 1 + bi, 0);
+    let j1 = min(i32(floor(hi + frac + delta)) + bi, n - 1);
+    return vec2<i32>(j0, j1);
+}
+
+// Stage A: the shadow of one edge seen from one landmark, rasterised.
+@compute @workgroup_size(64)
+fn shadow_spans(@builtin(global_invocation_id) gid: vec3<u32>,
+                @builtin(num_workgroups) nwg: vec3<u32>) {
+    let total = params.n_lms * params.n_edges;
+    let stride_inv = nwg.x * 64u;
+    let nx = i32(params.nx);
+    let delta = params.delta;
+    let stride = params.nx + 1u;
+    let diff_len = params.n_lms * params.rows * stride;
+    for (var idx = gid.x; idx < total; idx = idx + stride_inv) {
+        let l = idx / params.n_edges;
+        let e = idx % params.n_edges;
+        let lm = landmarks[l];
+        if (e == lm.excluded0 || e == lm.excluded1) {
+            continue;
+        }
+        // shadow_polygon
+        let pq = edges[idx];
+        var p = pq.xy;
+        var q = pq.zw;
+        if (p.x * q.y - p.y * q.x < 0.0) {
+            let s = p;
+            p = q;
+            q = s;
+        }
+        let ph = normalize_or_zero(p);
+        let qh = normalize_or_zero(q);
+        var pn: array<vec2<f32>, 4>;
+        var pd: array<f32, 4>;
+        var np = 0u;
+        pn[np] = vec2<f32>(-ph.y, ph.x);
+        pd[np] = -delta;
+        np = np + 1u;
+        pn[np] = vec2<f32>(qh.y, -qh.x);
+        pd[np] = -delta;
+        np = np + 1u;
+        let ev = q - p;
+        if (length(ev) > 0.0) {
+            let eh = ev / length(ev);
+            let n3 = vec2<f32>(eh.y, -eh.x);
+            pn[np] = n3;
+            pd[np] = dot(n3, p) - delta;
+            np = np + 1u;
+        }
+        let m = ph + qh;
+        if (length(m) > 0.1) {
+            let mh = m / length(m);
+            pn[np] = mh;
+            pd[np] = min(dot(mh, p), dot(mh, q)) - delta;
+            np = np + 1u;
+        }
+        // The grid's box plus one cell, relative to B.
+        let bx0 = rel_coord(-1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+        let bx1 = rel_coord(nx + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+        let by0 = rel_coord(-1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+        let by1 = rel_coord(i32(params.ny) + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+        var poly: array<vec2<f32>, 10>;
+        var n = 4u;
+        poly[0] = vec2<f32>(bx0, by0);
+        poly[1] = vec2<f32>(bx1, by0);
+        poly[2] = vec2<f32>(bx1, by1);
+        poly[3] = vec2<f32>(bx0, by1);
+        // clip_half_plane (Sutherland-Hodgman), keeping n . X >= d.
+        for (var c = 0u; c < np; c = c + 1u) {
+            var out: array<vec2<f32>, 10>;
+            var no = 0u;
+            for (var k = 0u; k < n; k = k + 1u) {
+                let a = poly[k];
+                let b = poly[(k + 1u) % n];
+                let da = dot(pn[c], a) - pd[c];
+                let db = dot(pn[c], b) - pd[c];
+                if (da >= 0.0) {
+                    if (no < MAX_POLY) {
+                        out[no] = a;
+                    }
+                    no = no + 1u;
+                }
+                if ((da >= 0.0) != (db >= 0.0)) {
+                    let t = da / (da - db);
+                    if (no < MAX_POLY) {
+                        out[no] = a + (b - a) * t;
+                    }
+                    no = no + 1u;
+                }
+            }
+            if (no > MAX_POLY) {
+                atomicOr(&status[0], ST_POLY_OVERFLOW);
+                no = MAX_POLY;
+            }
+            poly = out;
+            n = no;
+            if (n == 0u) {
+                break;
+            }
+        }
+        if (n == 0u) {
+            continue;
+        }
+        // Rows of the polygon (rows_between), restricted to the band.
+        var vmin = BIG;
+        var vmax = -BIG;
+        for (var k = 0u; k < n; k = k + 1u) {
+            vmin = min(vmin, poly[k].y);
+            vmax = max(vmax, poly[k].y);
+        }
+        let rspan = span_to_cells(vmin, vmax, delta, lm.cell_int.y, lm.frac_hi.y + lm.frac_lo.y,
+            i32(params.ny));
+        let i0 = max(rspan.x, i32(params.row0));
+        let i1 = min(rspan.y, i32(params.row0 + params.rows) - 1);
+        for (var i = i0; i <= i1; i = i + 1) {
+            let v0 = rel_coord(i, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y) - delta;
+            let v1 = rel_coord(i + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y) + delta;
+            // convex_row_span
+            var lo = BIG;
+            var hi = -BIG;
+            for (var k = 0u; k < n; k = k + 1u) {
+                let a = poly[k];
+                let b = poly[(k + 1u) % n];
+                var t0 = 0.0;
+                var t1 = 1.0;
+                let dv = b.y - a.y;
+                if (dv == 0.0) {
+                    if (a.y < v0 || a.y > v1) {
+                        continue;
+                    }
+                } else {
+                    let ta = (v0 - a.y) / dv;
+                    let tb = (v1 - a.y) / dv;
+                    t0 = max(t0, min(ta, tb));
+                    t1 = min(t1, max(ta, tb));
+                    if (t0 > t1) {
+                        continue;
+                    }
+                }
+                let ua = a.x + (b.x - a.x) * t0;
+                let ub = a.x + (b.x - a.x) * t1;
+                lo = min(lo, min(ua, ub));
+                hi = max(hi, max(ua, ub));
+            }
+            if (lo > hi) {
+                continue;
+            }
+            let js = span_to_cells(lo, hi, delta, lm.cell_int.x, lm.frac_hi.x + lm.frac_lo.x, nx);
+            if (js.x <= js.y) {
+                let base = (l * params.rows + u32(i) - params.row0) * stride;
+                let a0 = base + u32(js.x);
+                let a1 = base + u32(js.y) + 1u;
+                if (a1 < diff_len) {
+                    atomicAdd(&diff[a0], 1);
+                    atomicAdd(&diff[a1], -1);
+                } else {
+                    atomicOr(&status[0], ST_DIFF_OUT_OF_RANGE);
+                }
+            }
+        }
+    }
+}
+
+// Range, field of view and free cone of the cell [u0, u1] x [v0, v1]
+// (relative to the landmark, cell units): the packed footprint word.
+fn cell_footprint(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32) -> u32 {
+    let delta = params.delta;
+    let am = params.angle;
+    if (u0 - delta <= 0.0 && u1 + delta >= 0.0 && v0 - delta <= 0.0 && v1 + delta >= 0.0) {
+        return 0u;
+    }
+    var rel: array<vec2<f32>, 4>;
+    rel[0] = vec2<f32>(u0, v0);
+    rel[1] = vec2<f32>(u1, v0);
+    rel[2] = vec2<f32>(u1, v1);
+    rel[3] = vec2<f32>(u0, v1);
+    if (params.has_range != 0u) {
+        var far = 0.0;
+        for (var c = 0u; c < 4u; c = c + 1u) {
+            far = max(far, dot(rel[c], rel[c]));
+        }
+        if (far > params.range2) {
+            return 0u;
+        }
+    }
+    // Directions from the corners to B, unwrapped around the centre's.
+    let centre = (rel[0] + rel[2]) * 0.5;
+    let phi_c = atan2p(-centre.y, -centre.x);
+    var dlo = BIG;
+    var dhi = -BIG;
+    for (var c = 0u; c < 4u; c = c + 1u) {
+        let d = wrap_pi(atan2p(-rel[c].y, -rel[c].x) - phi_c);
+        dlo = min(dlo, d);
+        dhi = max(dhi, d);
+    }
+    let phi_min = phi_c + dlo;
+    let phi_max = phi_c + dhi;
+    if (lm.has_cone != 0u) {
+        let t0 = rem_tau(phi_min + PI - lm.cone_start);
+        if (t0 < am || t0 + (phi_max - phi_min) > lm.cone_width - am) {
+            return 0u;
+        }
+    }
+    let half = params.half_fov;
+    let k_lo = i32(ceil((phi_max + am - half) / params.step));
+    let k_hi = i32(floor((phi_min - am + half) / params.step));
+    if (k_hi < k_lo) {
+        return 0u;
+    }
+    let t = i32(params.layers);
+    let n = min(k_hi - k_lo + 1, t);
+    let k0 = ((k_lo % t) + t) % t;
+    return (u32(k0) << 16u) | u32(n);
+}
+
+// Stage B: one row of one landmark's footprint.
+@compute @workgroup_size(64)
+fn footprint(@builtin(global_invocation_id) gid: vec3<u32>,
+             @builtin(num_workgroups) nwg: vec3<u32>) {
+    let total = params.n_lms * params.rows;
+    let stride_inv = nwg.x * 64u;
+    let nx = params.nx;
+    let stride = nx + 1u;
+    for (var idx = gid.x; idx < total; idx = idx + stride_inv) {
+        let l = idx / params.rows;
+        let il = idx % params.rows;
+        let i = params.row0 + il;
+        let lm = landmarks[l];
+        let v0 = rel_coord(i32(i), lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+        let v1 = rel_coord(i32(i) + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+        let dbase = idx * stride;
+        let obase = idx * nx;
+        let fbase = (i - params.free_row0) * params.free_words;
+        var run = 0;
+        for (var j = 0u; j < nx; j = j + 1u) {
+            run = run + atomicLoad(&diff[dbase + j]);
+            var word = 0u;
+            let free = (free_bits[fbase + j / 32u] >> (j % 32u)) & 1u;
+            if (run <= 0 && free != 0u) {
+                let u0 = rel_coord(i32(j), lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+                let u1 = rel_coord(i32(j) + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+                word = cell_footprint(lm, u0, u1, v0, v1);
+            }
+            fp[obase + j] = word;
+        }
+        atomicAdd(&status[1], 1u);
+    }
+}
+
+// Fills the footprint chunk with the poison value, so that a word nothing
+// wrote cannot pass for a real one (checked after readback).
+@compute @workgroup_size(64)
+fn poison(@builtin(global_invocation_id) gid: vec3<u32>,
+          @builtin(num_workgroups) nwg: vec3<u32>) {
+    let total = params.n_lms * params.rows * params.nx;
+    for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
+        fp[idx] = 0xffffffffu;
+    }
+}
+
+// Test probe of `atan2p`: edges[k] = (y, x, _, _) -> fp[k] = bits of atan2p.
+@compute @workgroup_size(64)
+fn atan2_probe(@builtin(global_invocation_id) gid: vec3<u32>,
+               @builtin(num_workgroups) nwg: vec3<u32>) {
+    let total = params.n_edges;
+    for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
+        let v = edges[idx];
+        fp[idx] = bitcast<u32>(atan2p(v.x, v.y));
+    }
+}

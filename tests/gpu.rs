@@ -1,0 +1,282 @@
+//! The GPU path against the CPU reference (DESIGN.md 3): footprints bracketed
+//! cell by cell between the f64 path with twice the GPU margins and the f64
+//! path with its own tiny margins, layers identical to `layers::accumulate`,
+//! every counted voxel confirmed by the independent pose test, chunked runs
+//! equal to unchunked ones, and clear errors for a missing adapter.
+//!
+//! Without any adapter these tests print why and return, except under CI
+//! (env CI set), where a missing adapter is a failure: CI installs lavapipe.
+
+mod common;
+
+use common::{Rng, check_conservative, random_scene};
+use glam::DVec2;
+use locspace::gpu::{ChunkLimits, GpuEngine};
+use locspace::layers::accumulate;
+use locspace::visibility::{Env, LandmarkGeom, Margins, footprints, unpack};
+use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
+
+/// Why there is no engine, or a panic under CI.
+fn no_gpu(reason: &str) {
+    if std::env::var_os("CI").is_some() {
+        panic!("CI must run the GPU tests, but: {reason}");
+    }
+    eprintln!("GPU test not run: {reason}");
+}
+
+/// A GPU engine for the scene, or `None` (printed) when there is no adapter.
+fn gpu(env: &Env) -> Option<GpuEngine> {
+    match GpuEngine::new(env, None) {
+        Ok(g) => Some(g),
+        Err(Error::NoAdapter(m)) => {
+            no_gpu(&m);
+            None
+        }
+        Err(e) => panic!("GPU engine: {e}"),
+    }
+}
+
+fn shipped_scenes() -> Vec<Scene> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let ov = SceneOverrides {
+                resolution: Some(96),
+                ..Default::default()
+            };
+            out.push(Scene::load(&path, &ov).unwrap());
+        }
+    }
+    assert!(!out.is_empty(), "no scene in scenes/");
+    out
+}
+
+fn scenes() -> Vec<Scene> {
+    let mut s: Vec<Scene> = (0..20).map(|seed| random_scene(seed, 64)).collect();
+    s.extend(shipped_scenes());
+    s
+}
+
+fn landmarks(env: &Env, scene: &Scene) -> Vec<LandmarkGeom> {
+    scene
+        .landmark_positions()
+        .iter()
+        .map(|&p| env.landmark(p))
+        .collect()
+}
+
+/// Layer `k` is in the footprint word's range.
+fn has_layer(word: u32, k: usize, t: usize) -> bool {
+    let (k0, n) = unpack(word);
+    (k + t - k0) % t < n
+}
+
+/// Every layer of `inner` is in `outer`.
+fn within(inner: u32, outer: u32, t: usize) -> bool {
+    let (k0, n) = unpack(inner);
+    (0..n).all(|m| has_layer(outer, (k0 + m) % t, t))
+}
+
+#[test]
+fn footprints_are_bracketed_by_the_cpu_ones() {
+    let (mut cells_lower, mut cells_gpu, mut scenes_seen) = (0u64, 0u64, 0);
+    for scene in scenes() {
+        let env = Env::new(&scene).unwrap();
+        let Some(g) = gpu(&env) else { return };
+        let lms = landmarks(&env, &scene);
+        let t = env.grid.layers;
+        let lower = footprints(&env, &lms, &Margins::gpu(&env.grid).scaled(2.0));
+        let upper = footprints(&env, &lms, &Margins::cpu(&env.grid));
+        let got = g.footprints(&env, &lms).unwrap();
+        assert_eq!(got.len(), lms.len());
+        for b in 0..lms.len() {
+            for c in 0..env.grid.cells() {
+                let (lo, gw, up) = (lower[b][c], got[b][c], upper[b][c]);
+                assert!(
+                    within(lo, gw, t) && within(gw, up, t),
+                    "{}: landmark {b} at {:?}, cell (i {}, j {}): layers {:?} (CPU, 2x GPU margins) <= {:?} (GPU) <= {:?} (CPU) fails",
+                    scene.origin,
+                    lms[b].pos,
+                    c / env.grid.nx,
+                    c % env.grid.nx,
+                    unpack(lo),
+                    unpack(gw),
+                    unpack(up)
+                );
+                cells_lower += unpack(lo).1 as u64;
+                cells_gpu += unpack(gw).1 as u64;
+            }
+        }
+        scenes_seen += 1;
+    }
+    // Not vacuous: the bracket had visible voxels to hold.
+    assert!(scenes_seen >= 20);
+    assert!(cells_lower > 100_000, "only {cells_lower} voxels seen by the lower bound");
+    assert!(cells_gpu >= cells_lower);
+}
+
+#[test]
+fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
+    for scene in scenes() {
+        let env = Env::new(&scene).unwrap();
+        let Some(g) = gpu(&env) else { return };
+        let lms = landmarks(&env, &scene);
+        let (fps, fused) = g.footprints_and_layers(&env, &lms, true).unwrap();
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let cpu = accumulate(&env.grid, &refs, true);
+        assert_eq!(fused.counts, cpu.counts, "{}: counts (fused)", scene.origin);
+        assert_eq!(fused.masks, cpu.masks, "{}: sets (fused)", scene.origin);
+        let separate = g.layers(&env, &refs, true).unwrap();
+        assert_eq!(separate, cpu, "{}: layers from footprints", scene.origin);
+        let counts_only = g.layers(&env, &refs, false).unwrap();
+        assert_eq!(counts_only.counts, cpu.counts, "{}: counts only", scene.origin);
+        assert!(counts_only.masks.is_none());
+        // The fused call's footprints are the separate call's.
+        assert_eq!(fps, g.footprints(&env, &lms).unwrap(), "{}", scene.origin);
+    }
+}
+
+#[test]
+fn counts_saturate_at_255_like_the_cpu() {
+    let scene = random_scene(3, 32);
+    let env = Env::new(&scene).unwrap();
+    let Some(g) = gpu(&env) else { return };
+    let lms = landmarks(&env, &scene);
+    let fps = g.footprints(&env, &lms).unwrap();
+    // 300 copies of the footprints: counts pass 255, sets are not kept.
+    let refs: Vec<&[u32]> = (0..300).map(|i| fps[i % fps.len()].as_slice()).collect();
+    let cpu = accumulate(&env.grid, &refs, true);
+    assert!(cpu.masks.is_none());
+    assert!(cpu.counts.contains(&255), "the scene must saturate somewhere");
+    assert_eq!(g.layers(&env, &refs, true).unwrap(), cpu);
+}
+
+#[test]
+fn gpu_builds_are_conservative() {
+    let mut checked = 0;
+    for scene in scenes() {
+        let engine = match Engine::new(&scene, BackendChoice::Gpu, None) {
+            Ok(e) => e,
+            Err(Error::NoAdapter(m)) => return no_gpu(&m),
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(engine.backend_name(), "gpu");
+        let b = engine.build(&scene.landmark_positions(), None).unwrap();
+        let (fails, c) = check_conservative(&scene, &b.layers, 3000, 11);
+        assert_eq!(fails, 0, "{}: {fails} of {c} sampled poses fail", scene.origin);
+        checked += c;
+    }
+    assert!(checked > 30_000, "only {checked} poses checked");
+}
+
+/// A scene with many landmarks inside W, for the chunking tests.
+fn crowded(seed: u64, resolution: u32, n: usize) -> Scene {
+    let base = random_scene(seed, resolution);
+    let (lo, hi) = base.workspace.bbox();
+    let mut r = Rng(seed + 1000);
+    let mut pts = base.landmark_positions();
+    while pts.len() < n {
+        let p = DVec2::new(r.range(lo.x, hi.x), r.range(lo.y, hi.y));
+        if base.workspace.contains(p) {
+            pts.push(p);
+        }
+    }
+    base.with_landmarks(&pts).unwrap()
+}
+
+#[test]
+fn chunked_runs_equal_unchunked_ones() {
+    for (seed, n) in [(5, 12), (8, 70)] {
+        let scene = crowded(seed, 40, n);
+        let env = Env::new(&scene).unwrap();
+        let Some(whole) = gpu(&env) else { return };
+        let nx = env.grid.nx as u64;
+        // Bands of 3 rows, landmark groups of 2, one layer per group, and 3
+        // workgroups per dispatch: every loop of the plan runs many times.
+        let tiny = ChunkLimits {
+            binding: (nx + 1) * 8 * 3,
+            max_workgroups: 3,
+        };
+        let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+        let lms = landmarks(&env, &scene);
+        let (fa, la) = whole.footprints_and_layers(&env, &lms, true).unwrap();
+        let (fb, lb) = chunked.footprints_and_layers(&env, &lms, true).unwrap();
+        assert_eq!(fa, fb, "footprints, {n} landmarks");
+        assert_eq!(la, lb, "layers, {n} landmarks");
+        assert_eq!(la.masks.is_some(), n <= 64);
+        let refs: Vec<&[u32]> = fa.iter().map(|f| f.as_slice()).collect();
+        assert_eq!(chunked.layers(&env, &refs, true).unwrap(), la);
+        assert_eq!(
+            chunked.layers(&env, &refs, false).unwrap().counts,
+            la.counts
+        );
+        assert!(la.counts.iter().any(|&c| c > 1), "nothing to compare");
+    }
+}
+
+#[test]
+fn unknown_adapter_name_is_a_clear_error() {
+    let list = locspace::gpu::list_adapters();
+    if list.is_empty() {
+        return no_gpu("no adapter at all");
+    }
+    let scene = random_scene(1, 16);
+    let env = Env::new(&scene).unwrap();
+    match GpuEngine::new(&env, Some("no-such-adapter")) {
+        Err(Error::NoAdapter(m)) => {
+            assert!(m.contains("no-such-adapter"), "{m}");
+            for a in &list {
+                assert!(m.contains(&a.name), "{m} does not list {}", a.name);
+            }
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("an adapter named no-such-adapter was found"),
+    }
+    match Engine::new(&scene, BackendChoice::Gpu, Some("no-such-adapter")) {
+        Err(Error::NoAdapter(_)) => {}
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("--backend gpu --adapter no-such-adapter succeeded"),
+    }
+    assert!(matches!(
+        locspace::gpu::auto_adapter(Some("no-such-adapter")),
+        Err(Error::NoAdapter(_))
+    ));
+    // A substring of a real name, in another case, finds it.
+    let name = list[0].name.to_uppercase();
+    let part = &name[..name.len().min(4)];
+    let g = GpuEngine::new(&env, Some(part)).unwrap();
+    assert!(g.adapter().name.to_uppercase().contains(part));
+}
+
+#[test]
+fn device_atan2_is_within_1e6_rad() {
+    let scene = random_scene(1, 16);
+    let env = Env::new(&scene).unwrap();
+    let Some(g) = gpu(&env) else { return };
+    let mut pts = Vec::new();
+    for k in 0..50_000 {
+        let a = k as f64 / 50_000.0 * std::f64::consts::TAU - std::f64::consts::PI;
+        for r in [3e-4, 1.0, 700.0] {
+            pts.push(((r * a.sin()) as f32, (r * a.cos()) as f32));
+        }
+    }
+    let got = g.atan2_probe(&pts).unwrap();
+    let mut worst = 0.0f64;
+    for (&(y, x), &a) in pts.iter().zip(&got) {
+        let mut d = (a as f64 - (y as f64).atan2(x as f64)).abs();
+        if d > std::f64::consts::PI {
+            d = std::f64::consts::TAU - d;
+        }
+        worst = worst.max(d);
+    }
+    assert!(worst < 1e-6, "device atan2 error {worst:e} rad");
+    // The device computes what the CPU replica computes, give or take
+    // contraction into fma.
+    let close = pts
+        .iter()
+        .zip(&got)
+        .filter(|(p, a)| (locspace::gpu::atan2p_f32(p.0, p.1) - **a).abs() <= 4e-7)
+        .count();
+    assert_eq!(close, pts.len());
+}
