@@ -144,8 +144,13 @@ fn counts_saturate_at_255_like_the_cpu() {
     let Some(g) = gpu(&env) else { return };
     let lms = landmarks(&env, &scene);
     let fps = g.footprints(&env, &lms).unwrap();
-    // 300 copies of the footprints: counts pass 255, sets are not kept.
-    let refs: Vec<&[u32]> = (0..300).map(|i| fps[i % fps.len()].as_slice()).collect();
+    // 300 copies of the widest footprint and one of each other: counts pass
+    // 255, sets are not kept.
+    let widest = (0..fps.len())
+        .max_by_key(|&b| fps[b].iter().map(|&w| unpack(w).1).sum::<usize>())
+        .unwrap();
+    let mut refs: Vec<&[u32]> = vec![fps[widest].as_slice(); 300];
+    refs.extend(fps.iter().map(|f| f.as_slice()));
     let cpu = accumulate(&env.grid, &refs, true);
     assert!(cpu.masks.is_none());
     assert!(cpu.counts.contains(&255), "the scene must saturate somewhere");
@@ -198,12 +203,22 @@ fn chunked_runs_equal_unchunked_ones() {
             binding: (nx + 1) * 8 * 3,
             max_workgroups: 3,
         };
+        // Below one row of sets: free-cell pages of a few rows, single-row
+        // bands, one landmark per group.
+        let tinier = ChunkLimits {
+            binding: 200,
+            max_workgroups: 1,
+        };
         let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+        let paged = GpuEngine::with_chunk_limits(&env, None, tinier).unwrap();
         let lms = landmarks(&env, &scene);
         let (fa, la) = whole.footprints_and_layers(&env, &lms, true).unwrap();
         let (fb, lb) = chunked.footprints_and_layers(&env, &lms, true).unwrap();
         assert_eq!(fa, fb, "footprints, {n} landmarks");
         assert_eq!(la, lb, "layers, {n} landmarks");
+        let (fc, lc) = paged.footprints_and_layers(&env, &lms, true).unwrap();
+        assert_eq!(fa, fc, "footprints, {n} landmarks, paged");
+        assert_eq!(la, lc, "layers, {n} landmarks, paged");
         assert_eq!(la.masks.is_some(), n <= 64);
         let refs: Vec<&[u32]> = fa.iter().map(|f| f.as_slice()).collect();
         assert_eq!(chunked.layers(&env, &refs, true).unwrap(), la);

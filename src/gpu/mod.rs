@@ -1329,7 +1329,8 @@ impl GpuEngine {
                 size: wgpu::BufferSize::new(size_of::<VisParams>() as u64),
             }),
         }];
-        for (i, b) in [&self.dummy, &ebuf, &self.dummy, &self.dummy, &out, &status]
+        let scratch = self.storage_buffer("probe scratch", 256, wgpu::BufferUsages::empty());
+        for (i, b) in [&self.dummy, &ebuf, &self.dummy, &scratch, &out, &status]
             .into_iter()
             .enumerate()
         {
