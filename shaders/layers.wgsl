@@ -38,65 +38,92 @@ const ST_MASK_BIT_OUT_OF_RANGE: u32 = 4u;
 @group(0) @binding(3) var<storage, read_write> masks: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read_write> status: array<atomic<u32>>;
 
+// Layer words this workgroup completed: summed here, added to status[2]
+// once per workgroup (one global atomic per invocation would serialise
+// on CPU adapters).
+var<workgroup> wg_done: atomic<u32>;
+
 @compute @workgroup_size(64)
 fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
+              @builtin(local_invocation_index) lid: u32,
               @builtin(num_workgroups) nwg: vec3<u32>) {
+    var done = 0u;
     let per_layer = params.rows * params.words;
     let total = params.kn * per_layer;
     let t = params.layers;
     let nx = params.nx;
+    let masks_on = params.with_masks != 0u;
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
         let kl = idx / per_layer;
-        let rest = idx % per_layer;
+        let rest = idx - kl * per_layer;
         let il = rest / params.words;
-        let w = rest % params.words;
+        let w = rest - il * params.words;
         let k = params.k0 + kl;
-        var c: array<u32, 4>;
-        var m: array<vec2<u32>, 4>;
-        let mbase = (kl * params.rows + il) * nx + w * 4u;
+        // The four voxels j = 4w .. 4w + 3 as vector lanes (no private
+        // arrays: dynamic indexing into them is slow on CPU adapters).
+        let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
+        let valid = j < vec4<u32>(nx);
+        let jc = min(j, vec4<u32>(nx - 1u));
+        var c = vec4<u32>(0u);
+        var mlo = vec4<u32>(0u);
+        var mhi = vec4<u32>(0u);
+        let mbase = (kl * params.rows + il) * nx;
         if (params.accumulate != 0u) {
             let word = counts[idx];
-            for (var q = 0u; q < 4u; q = q + 1u) {
-                c[q] = (word >> (8u * q)) & 0xffu;
-                if (params.with_masks != 0u && w * 4u + q < nx) {
-                    m[q] = masks[mbase + q];
-                }
+            c = (vec4<u32>(word) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
+            if (masks_on) {
+                let m0 = masks[mbase + jc.x];
+                let m1 = masks[mbase + jc.y];
+                let m2 = masks[mbase + jc.z];
+                let m3 = masks[mbase + jc.w];
+                mlo = vec4<u32>(m0.x, m1.x, m2.x, m3.x);
+                mhi = vec4<u32>(m0.y, m1.y, m2.y, m3.y);
             }
         }
+        let kt = vec4<u32>(k + t);
+        let tv = vec4<u32>(t);
         for (var b = 0u; b < params.n_lms; b = b + 1u) {
-            let fbase = (b * params.rows + il) * nx + w * 4u;
-            let bit = params.lm_base + b;
-            for (var q = 0u; q < 4u; q = q + 1u) {
-                if (w * 4u + q >= nx) {
-                    break;
-                }
-                let f = fp[fbase + q];
-                let n = f & 0xffffu;
-                let k_lo = f >> 16u;
-                // Layer k is covered when (k - k_lo) mod T < n.
-                if ((k + t - k_lo) % t < n) {
-                    c[q] = min(c[q] + 1u, 255u);
-                    if (params.with_masks != 0u) {
-                        if (bit < 32u) {
-                            m[q].x = m[q].x | (1u << bit);
-                        } else if (bit < 64u) {
-                            m[q].y = m[q].y | (1u << (bit - 32u));
-                        } else {
-                            atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
-                        }
-                    }
+            let fbase = (b * params.rows + il) * nx;
+            let f = vec4<u32>(fp[fbase + jc.x], fp[fbase + jc.y], fp[fbase + jc.z],
+                fp[fbase + jc.w]);
+            let n = f & vec4<u32>(0xffffu);
+            // Layer k is covered when (k - k_lo) mod T < n; k, k_lo < T, so
+            // one conditional subtraction is the modulo (an integer division
+            // per test would dominate on CPU adapters).
+            var d = kt - (f >> vec4<u32>(16u));
+            d = select(d, d - tv, d >= tv);
+            let hit = (d < n) & valid;
+            c = select(c, min(c + vec4<u32>(1u), vec4<u32>(255u)), hit);
+            if (masks_on) {
+                let bit = params.lm_base + b;
+                if (bit < 32u) {
+                    mlo = select(mlo, mlo | vec4<u32>(1u << bit), hit);
+                } else if (bit < 64u) {
+                    mhi = select(mhi, mhi | vec4<u32>(1u << (bit - 32u)), hit);
+                } else if (any(hit)) {
+                    atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
                 }
             }
         }
-        counts[idx] = c[0] | (c[1] << 8u) | (c[2] << 16u) | (c[3] << 24u);
-        if (params.with_masks != 0u) {
-            for (var q = 0u; q < 4u; q = q + 1u) {
-                if (w * 4u + q < nx) {
-                    masks[mbase + q] = m[q];
-                }
+        counts[idx] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
+        if (masks_on) {
+            masks[mbase + j.x] = vec2<u32>(mlo.x, mhi.x);
+            if (valid.y) {
+                masks[mbase + j.y] = vec2<u32>(mlo.y, mhi.y);
+            }
+            if (valid.z) {
+                masks[mbase + j.z] = vec2<u32>(mlo.z, mhi.z);
+            }
+            if (valid.w) {
+                masks[mbase + j.w] = vec2<u32>(mlo.w, mhi.w);
             }
         }
-        atomicAdd(&status[2], 1u);
+        done = done + 1u;
+    }
+    atomicAdd(&wg_done, done);
+    workgroupBarrier();
+    if (lid == 0u) {
+        atomicAdd(&status[2], atomicLoad(&wg_done));
     }
 }
 

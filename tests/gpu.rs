@@ -112,7 +112,10 @@ fn footprints_are_bracketed_by_the_cpu_ones() {
     }
     // Not vacuous: the bracket had visible voxels to hold.
     assert!(scenes_seen >= 20);
-    assert!(cells_lower > 100_000, "only {cells_lower} voxels seen by the lower bound");
+    assert!(
+        cells_lower > 100_000,
+        "only {cells_lower} voxels seen by the lower bound"
+    );
     assert!(cells_gpu >= cells_lower);
 }
 
@@ -130,7 +133,11 @@ fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
         let separate = g.layers(&env, &refs, true).unwrap();
         assert_eq!(separate, cpu, "{}: layers from footprints", scene.origin);
         let counts_only = g.layers(&env, &refs, false).unwrap();
-        assert_eq!(counts_only.counts, cpu.counts, "{}: counts only", scene.origin);
+        assert_eq!(
+            counts_only.counts, cpu.counts,
+            "{}: counts only",
+            scene.origin
+        );
         assert!(counts_only.masks.is_none());
         // The fused call's footprints are the separate call's.
         assert_eq!(fps, g.footprints(&env, &lms).unwrap(), "{}", scene.origin);
@@ -153,7 +160,10 @@ fn counts_saturate_at_255_like_the_cpu() {
     refs.extend(fps.iter().map(|f| f.as_slice()));
     let cpu = accumulate(&env.grid, &refs, true);
     assert!(cpu.masks.is_none());
-    assert!(cpu.counts.contains(&255), "the scene must saturate somewhere");
+    assert!(
+        cpu.counts.contains(&255),
+        "the scene must saturate somewhere"
+    );
     assert_eq!(g.layers(&env, &refs, true).unwrap(), cpu);
 }
 
@@ -169,7 +179,11 @@ fn gpu_builds_are_conservative() {
         assert_eq!(engine.backend_name(), "gpu");
         let b = engine.build(&scene.landmark_positions(), None).unwrap();
         let (fails, c) = check_conservative(&scene, &b.layers, 3000, 11);
-        assert_eq!(fails, 0, "{}: {fails} of {c} sampled poses fail", scene.origin);
+        assert_eq!(
+            fails, 0,
+            "{}: {fails} of {c} sampled poses fail",
+            scene.origin
+        );
         checked += c;
     }
     assert!(checked > 30_000, "only {checked} poses checked");

@@ -27,13 +27,7 @@ fn every_shader_parses_and_validates() {
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         Validator::new(ValidationFlags::all(), Capabilities::empty())
             .validate(&module)
-            .unwrap_or_else(|e| {
-                panic!(
-                    "{}: {}",
-                    path.display(),
-                    e.emit_to_string(&src)
-                )
-            });
+            .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
     }
 }
 
@@ -42,7 +36,10 @@ fn every_shader_parses_and_validates() {
 #[test]
 fn entry_points_the_engine_uses_exist() {
     let want = [
-        ("visibility.wgsl", &["shadow_spans", "footprint", "poison", "atan2_probe"][..]),
+        (
+            "visibility.wgsl",
+            &["shadow_spans", "footprint", "poison", "atan2_probe"][..],
+        ),
         ("layers.wgsl", &["accumulate", "poison"][..]),
     ];
     for (file, entries) in want {

@@ -313,7 +313,10 @@ fn select(inst: &wgpu::Instance, name: Option<&str>) -> Result<wgpu::Adapter> {
 
 /// Every adapter found, best first.
 pub fn list_adapters() -> Vec<AdapterSummary> {
-    adapters(&instance()).iter().map(AdapterSummary::of).collect()
+    adapters(&instance())
+        .iter()
+        .map(AdapterSummary::of)
+        .collect()
 }
 
 /// The adapter `auto` would take: `Some` for a hardware GPU, `None` when
@@ -608,11 +611,7 @@ impl GpuEngine {
                 contents: bytemuck::cast_slice(&bits),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            free_pages.push(FreePage {
-                row0,
-                rows,
-                buffer,
-            });
+            free_pages.push(FreePage { row0, rows, buffer });
             row0 += rows;
         }
         let dummy = device.create_buffer(&wgpu::BufferDescriptor {
@@ -722,7 +721,10 @@ impl GpuEngine {
     }
 
     fn check_errors(&self, what: &str) -> Result<()> {
-        let mut v = self.errors.lock().map_err(|_| gpu_err(what, "poisoned lock"))?;
+        let mut v = self
+            .errors
+            .lock()
+            .map_err(|_| gpu_err(what, "poisoned lock"))?;
         if v.is_empty() {
             return Ok(());
         }
@@ -874,7 +876,9 @@ impl GpuEngine {
                     for &(l0, n) in &lgroups {
                         let mut data = Vec::with_capacity(n * band.rows * nx);
                         for f in &fps[l0..l0 + n] {
-                            data.extend_from_slice(&f[band.row0 * nx..(band.row0 + band.rows) * nx]);
+                            data.extend_from_slice(
+                                &f[band.row0 * nx..(band.row0 + band.rows) * nx],
+                            );
                         }
                         fp_bufs.push(self.device.create_buffer_init(
                             &wgpu::util::BufferInitDescriptor {
@@ -957,14 +961,7 @@ impl GpuEngine {
                     }
                     want_fp_rows += (n * band.rows) as u64;
                     let size = fp_size(n, band.rows);
-                    let (s, off) = readback.add(
-                        size,
-                        Target::Fp {
-                            band: *band,
-                            l0,
-                            n,
-                        },
-                    );
+                    let (s, off) = readback.add(size, Target::Fp { band: *band, l0, n });
                     steps.push(Step::Copy(&fp_bufs[gi], s, off, size));
                 }
             }
@@ -1477,15 +1474,15 @@ mod tests {
             let mut layouter = naga::proc::Layouter::default();
             layouter.update(module.to_ctx()).unwrap();
             for (h, ty) in module.types.iter() {
-                if ty.name.as_deref() == Some(name) {
-                    if let naga::TypeInner::Struct { members, span } = &ty.inner {
-                        let m = members
-                            .iter()
-                            .map(|m| (m.name.clone().unwrap(), m.offset))
-                            .collect();
-                        assert_eq!(layouter[h].size, *span);
-                        return (*span, m);
-                    }
+                if ty.name.as_deref() == Some(name)
+                    && let naga::TypeInner::Struct { members, span } = &ty.inner
+                {
+                    let m = members
+                        .iter()
+                        .map(|m| (m.name.clone().unwrap(), m.offset))
+                        .collect();
+                    assert_eq!(layouter[h].size, *span);
+                    return (*span, m);
                 }
             }
             panic!("no struct {name}");
@@ -1559,7 +1556,10 @@ mod tests {
             }
         }
         assert!(worst < 1e-6, "worst error {worst:e} rad");
-        assert!(worst > 0.0, "a sweep that finds no error at all checks nothing");
+        assert!(
+            worst > 0.0,
+            "a sweep that finds no error at all checks nothing"
+        );
     }
 
     #[test]
