@@ -77,6 +77,10 @@ const TAU: f32 = 6.28318530717959;
 const HALF_PI: f32 = 1.57079632679490;
 const QUARTER_PI: f32 = 0.78539816339745;
 const NO_EDGE: u32 = 0xffffffffu;
+// Below this sine of (angle P B Q - pi), B counts as on the edge when
+// orienting its shadow: f32 cross products of the (relatively exact) edge
+// vectors carry ~1e-7 relative error (FLAT_SIN_CPU is the f64 twin).
+const FLAT_SIN: f32 = 1e-5;
 const BIG: f32 = 3.0e38;
 const MAX_POLY: u32 = 10u;
 
@@ -192,7 +196,11 @@ fn shadow_spans(@builtin(global_invocation_id) gid: vec3<u32>,
         let pq = edges[idx];
         var p = pq.xy;
         var q = pq.zw;
-        if (p.x * q.y - p.y * q.x < 0.0) {
+        // As shadow_polygon: B within rounding of the edge keeps (a, b),
+        // since W is to the left of a -> b.
+        let cr = p.x * q.y - p.y * q.x;
+        let flat = abs(cr) <= FLAT_SIN * length(p) * length(q) && dot(p, q) < 0.0;
+        if (!flat && cr < 0.0) {
             let s = p;
             p = q;
             q = s;

@@ -32,6 +32,10 @@ use glam::DVec2;
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
 
+/// Below this sine of (angle P B Q - pi), B counts as on the edge when
+/// orienting its shadow (f64; shaders/visibility.wgsl has FLAT_SIN for f32).
+pub const FLAT_SIN_CPU: f64 = 1e-12;
+
 /// Marks an unused slot of [`LandmarkGeom::excluded`].
 pub const NO_EDGE: u32 = u32::MAX;
 
@@ -211,7 +215,12 @@ pub fn shadow_polygon(grid: &Grid, lm: &LandmarkGeom, e: &Edge, delta: f64) -> O
     // a relative error from the scale.
     let mut p = (e.a - lm.pos) / grid.h;
     let mut q = (e.b - lm.pos) / grid.h;
-    if p.perp_dot(q) < 0.0 {
+    // Orient the wedge so that Q is counter-clockwise from P. When B lies
+    // within rounding of the edge itself the computed sign means nothing;
+    // B is in W, and W is to the left of a -> b, so keep (a, b).
+    let cross = p.perp_dot(q);
+    let flat = cross.abs() <= FLAT_SIN_CPU * p.length() * q.length() && p.dot(q) < 0.0;
+    if !flat && cross < 0.0 {
         std::mem::swap(&mut p, &mut q);
     }
     let (ph, qh) = (p.normalize_or_zero(), q.normalize_or_zero());
