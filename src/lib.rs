@@ -15,6 +15,7 @@ pub mod gpu;
 pub mod grid;
 pub mod layers;
 pub mod measures;
+pub mod optimize;
 pub mod output;
 pub mod pose;
 pub mod scene;

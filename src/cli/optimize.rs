@@ -1,14 +1,274 @@
-//! `locspace-gpu optimize`: not built yet.
+//! `locspace-gpu optimize`: landmark placement with a genetic algorithm, one
+//! run per number of landmarks and placement mode. Parses and checks flags,
+//! shows progress, turns Ctrl-C into a clean stop; the work is in
+//! `locspace::optimize`.
 
 use anyhow::Result;
-use clap::Args;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use locspace::Error;
+use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
+use locspace::optimize::{Mode, Objective};
+use locspace::scene::Placement;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Default evaluations per run.
+pub const DEFAULT_BUDGET: u64 = 1200;
+/// Default population size.
+pub const DEFAULT_POPULATION: usize = 24;
+/// Default cells along the longer side while searching.
+pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PlacementArg {
+    Inside,
+    Border,
+    Both,
+}
 
 #[derive(Args)]
 pub struct OptimizeArgs {
     #[command(flatten)]
     pub scene: super::SceneArgs,
+    #[command(flatten)]
+    pub backend: super::BackendArgs,
+    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
+    #[arg(long, default_value = "2..20")]
+    pub landmarks: String,
+    /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
+    #[arg(long, value_enum)]
+    pub placement: Option<PlacementArg>,
+    /// What to maximise (each times the spacing factor K): the paper's cost C = K * volume / components, or a measure.
+    #[arg(long, value_enum, default_value_t = Objective::Cost)]
+    pub objective: Objective,
+    /// Seed of the search: same seed and backend, same result.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Evaluations per run (per n and placement).
+    #[arg(long, default_value_t = DEFAULT_BUDGET)]
+    pub budget: u64,
+    /// Population size of the genetic algorithm (at least 2).
+    #[arg(long, default_value_t = DEFAULT_POPULATION)]
+    pub population: usize,
+    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
+    #[arg(long, default_value_t = DEFAULT_SEARCH_RESOLUTION)]
+    pub search_resolution: u32,
+    /// Output folder (default out/optimize-<scene>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Continue the sweep saved in DIR (scene and settings come from DIR/state.json; results go to DIR).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance"])]
+    pub resume: Option<PathBuf>,
+    /// Testing aid: stop as Ctrl-C would once this many evaluations are done in this invocation.
+    #[arg(long, hide = true)]
+    pub stop_after: Option<u64>,
 }
 
-pub fn run(_args: OptimizeArgs) -> Result<i32> {
-    anyhow::bail!("`optimize` is not implemented yet")
+/// Parses "8", "2..20" or "2..=20" (inclusive).
+pub fn parse_landmarks(s: &str) -> Result<Vec<usize>, Error> {
+    let bad = |why: &str| {
+        Error::Usage(format!(
+            "--landmarks {s:?}: {why}; give a number (8) or an inclusive range low..high (2..20) with 1 <= low <= high"
+        ))
+    };
+    let num = |t: &str| -> Result<usize, Error> {
+        t.trim()
+            .parse::<usize>()
+            .map_err(|_| bad(&format!("{:?} is not a whole number", t.trim())))
+    };
+    let (lo, hi) = match s.split_once("..") {
+        None => {
+            let n = num(s)?;
+            (n, n)
+        }
+        Some((a, b)) => {
+            let b = b.strip_prefix('=').unwrap_or(b);
+            if a.trim().is_empty() || b.trim().is_empty() {
+                return Err(bad("the range is empty (both ends are needed)"));
+            }
+            (num(a)?, num(b)?)
+        }
+    };
+    if hi < lo {
+        return Err(bad(&format!("the range is reversed ({lo} > {hi})")));
+    }
+    if lo == 0 {
+        return Err(bad("0 landmarks cannot be placed"));
+    }
+    Ok((lo..=hi).collect())
+}
+
+struct CliHooks {
+    quiet: bool,
+    terminal: bool,
+    bar: Option<ProgressBar>,
+    run: usize,
+    last_tenth: u64,
+    stop: Arc<AtomicBool>,
+    stop_after: Option<u64>,
+}
+
+impl Hooks for CliHooks {
+    fn progress(&mut self, p: &Progress) {
+        if self.quiet {
+            return;
+        }
+        let msg = format!(
+            "run {}/{} n={} {} gen {} best {:.4} {:.0} evals/s",
+            p.run + 1,
+            p.runs,
+            p.n,
+            p.placement.name(),
+            p.generation,
+            p.best,
+            p.evals_per_second
+        );
+        if self.terminal {
+            if self.bar.is_none() || self.run != p.run {
+                if let Some(b) = self.bar.take() {
+                    b.finish();
+                }
+                let b = ProgressBar::new(p.budget);
+                b.set_style(
+                    ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed}]")
+                        .expect("valid template"),
+                );
+                self.bar = Some(b);
+                self.run = p.run;
+            }
+            let b = self.bar.as_ref().expect("bar");
+            b.set_position(p.evaluations);
+            b.set_message(msg);
+            if p.finished {
+                b.finish();
+                self.bar = None;
+            }
+        } else {
+            // Plain lines: at each tenth of a run's budget and at its end.
+            let tenth = p.evaluations * 10 / p.budget.max(1);
+            if self.run != p.run {
+                self.run = p.run;
+                self.last_tenth = 0;
+            }
+            if tenth > self.last_tenth || p.finished {
+                self.last_tenth = tenth;
+                eprintln!("{msg} ({}/{} evaluations)", p.evaluations, p.budget);
+            }
+        }
+    }
+
+    fn stop(&mut self, evaluations: u64) -> bool {
+        self.stop.load(Ordering::SeqCst) || self.stop_after.is_some_and(|s| evaluations >= s)
+    }
+}
+
+pub fn run(a: OptimizeArgs) -> Result<i32> {
+    let (state, out) = match &a.resume {
+        Some(dir) => (sweep::load_state(dir)?, dir.clone()),
+        None => {
+            let scene = a.scene.load()?;
+            let landmarks = parse_landmarks(&a.landmarks)?;
+            let placement = match a.placement {
+                Some(PlacementArg::Inside) => Placement::Inside,
+                Some(PlacementArg::Border) => Placement::Border,
+                Some(PlacementArg::Both) => Placement::Both,
+                None => scene.optimize.placement,
+            };
+            let modes = match placement {
+                Placement::Inside => vec![Mode::Inside],
+                Placement::Border => vec![Mode::Border],
+                Placement::Both => vec![Mode::Inside, Mode::Border],
+            };
+            let config = SweepConfig {
+                landmarks,
+                modes,
+                objective: a.objective,
+                seed: a.seed,
+                budget: a.budget,
+                population: a.population,
+                search_resolution: Some(a.search_resolution),
+                d_lim: scene.optimize.min_distance,
+            };
+            sweep::validate(&scene, &config)?;
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("out/optimize-{}", a.scene.stem())));
+            (sweep::new_state(&scene, config), out)
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C leaves at once.
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let mut hooks = CliHooks {
+        quiet: a.quiet,
+        terminal: std::io::stderr().is_terminal(),
+        bar: None,
+        run: usize::MAX,
+        last_tenth: 0,
+        stop,
+        stop_after: a.stop_after,
+    };
+    let outcome = sweep::run(
+        state,
+        &out,
+        a.backend.backend,
+        a.backend.adapter_name().as_deref(),
+        &mut hooks,
+    )?;
+    if let Some(b) = hooks.bar.take() {
+        b.finish_and_clear();
+    }
+    for n in &outcome.notices {
+        eprintln!("{n}");
+    }
+    if !a.quiet {
+        println!(
+            "{:>3} {:<7} {:>10} {:>8} {:>5} {:>10} {:>8} {:>6} {:>7}",
+            "n", "placing", "cost", "volume%", "comp", "projected%", "secure%", "evals", "seconds"
+        );
+        for r in &outcome.results {
+            let m = &r.measures;
+            println!(
+                "{:>3} {:<7} {:>10.4} {:>8.2} {:>5} {:>10.2} {:>8.2} {:>6} {:>7.1}{}",
+                r.n,
+                r.placement.name(),
+                m.cost,
+                100.0 * m.volume_fraction,
+                m.components,
+                100.0 * m.projected_area_fraction,
+                100.0 * m.secure_area_fraction,
+                r.evaluations,
+                r.seconds,
+                if r.interrupted { "  (interrupted)" } else { "" }
+            );
+        }
+        println!(
+            "backend {}; wrote results to {}",
+            outcome.backend,
+            out.display()
+        );
+    }
+    if outcome.interrupted {
+        eprintln!(
+            "interrupted: best placements so far written to {}; continue with --resume {}",
+            out.display(),
+            out.display()
+        );
+        return Ok(130);
+    }
+    Ok(0)
 }

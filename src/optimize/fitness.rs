@@ -1,0 +1,307 @@
+//! The fast fitness evaluator: many landmark sets of one scene, scored by
+//! the engine's own stages, never a second visibility implementation.
+//!
+//! - Footprints (per-landmark packed layer ranges, `visibility`) depend on
+//!   the landmark's position only, so they are cached by position. All the
+//!   positions a batch needs that are not cached are computed in ONE
+//!   [`Engine::footprints`] call (one GPU dispatch sequence on the GPU path,
+//!   a rayon loop over landmarks on the CPU).
+//! - Counts of a candidate are derived from those of a base candidate (its
+//!   parent) by removing the footprints of the landmarks that left and
+//!   adding those that came ([`layers::add_footprint`]); counts are exact
+//!   integers, so the result is the same as summing from zero.
+//! - Components ([`measures::label`]) of all the candidates of a batch are
+//!   computed in parallel with rayon; results come back in input order, so
+//!   a batch's scores do not depend on scheduling.
+
+use crate::engine::Engine;
+use crate::error::Result;
+use crate::layers;
+use crate::measures::{self, label};
+use glam::DVec2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// What the optimiser maximises; every objective is multiplied by the
+/// spacing factor K of the placement cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Objective {
+    /// C = K * volume / components (paper section 4.3.1).
+    Cost,
+    /// K * volume.
+    Volume,
+    /// K * projected area fraction.
+    Projected,
+    /// K * secure area fraction.
+    Secure,
+}
+
+impl Objective {
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Cost => "cost",
+            Objective::Volume => "volume",
+            Objective::Projected => "projected",
+            Objective::Secure => "secure",
+        }
+    }
+}
+
+/// The measures the search needs of one candidate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fitness {
+    /// The objective's value (larger is better).
+    pub value: f64,
+    pub volume: f64,
+    pub volume_fraction: f64,
+    pub localizable_voxels: u64,
+    pub components: usize,
+    /// Projected and secure area fractions (computed for those objectives,
+    /// or when the evaluator is asked for all measures).
+    pub projected_area_fraction: Option<f64>,
+    pub secure_area_fraction: Option<f64>,
+    pub d_min: Option<f64>,
+    pub k_factor: f64,
+    /// C = K * volume / components.
+    pub cost: f64,
+}
+
+/// A scored candidate, with its counts kept so that its children can be
+/// derived from it.
+#[derive(Clone, Debug)]
+pub struct Scored {
+    pub positions: Vec<DVec2>,
+    pub fitness: Fitness,
+    pub counts: Arc<Vec<u8>>,
+}
+
+/// One candidate to score, with an optional base to derive its counts from.
+pub struct Job<'a> {
+    pub positions: Vec<DVec2>,
+    pub base: Option<&'a Scored>,
+}
+
+type Key = (u64, u64);
+
+fn key(p: DVec2) -> Key {
+    (p.x.to_bits(), p.y.to_bits())
+}
+
+/// Scores landmark sets of one scene on one engine.
+pub struct Evaluator<'e> {
+    pub engine: &'e Engine,
+    pub objective: Objective,
+    pub d_lim: Option<f64>,
+    /// Compute projected and secure areas for every candidate.
+    pub all_measures: bool,
+    cache: HashMap<Key, (Arc<Vec<u32>>, u64)>,
+    clock: u64,
+    capacity: usize,
+    /// Footprints computed so far (cache misses).
+    pub footprints_computed: u64,
+    /// Candidates scored so far.
+    pub evaluations: u64,
+}
+
+/// Memory the footprint cache may hold, in bytes.
+const CACHE_BYTES: usize = 256 << 20;
+
+impl<'e> Evaluator<'e> {
+    pub fn new(engine: &'e Engine, objective: Objective, d_lim: Option<f64>) -> Evaluator<'e> {
+        let fp_bytes = engine.env.grid.cells() * 4;
+        Evaluator {
+            engine,
+            objective,
+            d_lim,
+            all_measures: false,
+            cache: HashMap::new(),
+            clock: 0,
+            capacity: (CACHE_BYTES / fp_bytes.max(1)).max(256),
+            footprints_computed: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// Makes sure every position has a cached footprint: the missing ones are
+    /// computed in a single [`Engine::footprints`] call.
+    pub fn prefetch(&mut self, positions: &[DVec2]) -> Result<()> {
+        self.clock += 1;
+        let mut missing: Vec<DVec2> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for &p in positions {
+            let k = key(p);
+            if let Some(e) = self.cache.get_mut(&k) {
+                e.1 = self.clock;
+            } else if seen.insert(k) {
+                missing.push(p);
+            }
+        }
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let lms = self.engine.landmarks(&missing);
+        let fps = self.engine.footprints(&lms)?;
+        self.footprints_computed += missing.len() as u64;
+        for (p, fp) in missing.into_iter().zip(fps) {
+            self.cache.insert(key(p), (Arc::new(fp), self.clock));
+        }
+        if self.cache.len() > self.capacity {
+            // Drop the least recently used half, never what this batch needs.
+            let mut stamps: Vec<u64> = self.cache.values().map(|v| v.1).collect();
+            stamps.sort_unstable();
+            let cut = stamps[stamps.len() / 2].min(self.clock - 1);
+            self.cache.retain(|_, v| v.1 > cut);
+        }
+        Ok(())
+    }
+
+    fn footprint(&self, p: DVec2) -> &[u32] {
+        &self.cache[&key(p)].0
+    }
+
+    /// Scores a batch in parallel; results in input order.
+    pub fn evaluate_batch(&mut self, jobs: &[Job]) -> Result<Vec<Scored>> {
+        let all: Vec<DVec2> = jobs
+            .iter()
+            .flat_map(|j| j.positions.iter().copied())
+            .collect();
+        self.prefetch(&all)?;
+        self.evaluations += jobs.len() as u64;
+        let this = &*self;
+        Ok(jobs
+            .par_iter()
+            .map(|j| this.score(&j.positions, j.base))
+            .collect())
+    }
+
+    /// Scores one candidate.
+    pub fn evaluate(&mut self, positions: &[DVec2]) -> Result<Scored> {
+        let mut v = self.evaluate_batch(&[Job {
+            positions: positions.to_vec(),
+            base: None,
+        }])?;
+        Ok(v.remove(0))
+    }
+
+    /// Counts of a candidate (footprints must be cached).
+    fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> Vec<u8> {
+        let g = &self.engine.env.grid;
+        if let Some(b) = base {
+            // Multiset difference between the base's landmarks and ours.
+            let mut left: HashMap<Key, usize> = HashMap::new();
+            for &p in &b.positions {
+                *left.entry(key(p)).or_default() += 1;
+            }
+            let mut added = Vec::new();
+            for &p in positions {
+                match left.get_mut(&key(p)) {
+                    Some(c) if *c > 0 => *c -= 1,
+                    _ => added.push(p),
+                }
+            }
+            let removed: Vec<DVec2> = b
+                .positions
+                .iter()
+                .copied()
+                .filter(|&p| {
+                    let c = left.get_mut(&key(p)).expect("base key");
+                    if *c > 0 {
+                        *c -= 1;
+                        true
+                    } else {
+                        false
+                    }
+                })
+                .collect();
+            if added.len() + removed.len() < positions.len() {
+                let mut counts = (*b.counts).clone();
+                for p in removed {
+                    layers::add_footprint(g, &mut counts, self.footprint(p), -1);
+                }
+                for p in added {
+                    layers::add_footprint(g, &mut counts, self.footprint(p), 1);
+                }
+                return counts;
+            }
+        }
+        let mut counts = vec![0u8; g.voxels()];
+        for &p in positions {
+            layers::add_footprint(g, &mut counts, self.footprint(p), 1);
+        }
+        counts
+    }
+
+    fn score(&self, positions: &[DVec2], base: Option<&Scored>) -> Scored {
+        let counts = self.counts(positions, base);
+        let fitness = self.fitness_of(positions, &counts);
+        Scored {
+            positions: positions.to_vec(),
+            fitness,
+            counts: Arc::new(counts),
+        }
+    }
+
+    /// The measures of a candidate from its counts.
+    pub fn fitness_of(&self, positions: &[DVec2], counts: &[u8]) -> Fitness {
+        let env = &self.engine.env;
+        let g = &env.grid;
+        let l = env.sensor.min_landmarks.min(255) as u8;
+        let comps = label(g, |x| counts[x] >= l);
+        let voxels: u64 = comps.voxels.iter().sum();
+        let volume = measures::voxel_volume(g, voxels);
+        let area = env.area();
+        let (projected, secure) = if self.all_measures
+            || matches!(self.objective, Objective::Projected | Objective::Secure)
+        {
+            let loc: Vec<u8> = counts.par_iter().map(|&c| (c >= l) as u8).collect();
+            let (p, s) = measures::projected_secure(g, &loc);
+            (
+                Some(p as f64 * g.cell_area() / area),
+                Some(s as f64 * g.cell_area() / area),
+            )
+        } else {
+            (None, None)
+        };
+        let d_min = measures::d_min(positions);
+        let k = measures::k_factor(d_min, self.d_lim);
+        let cost = measures::cost(volume, comps.count, k);
+        let value = match self.objective {
+            Objective::Cost => cost,
+            Objective::Volume => k * volume,
+            Objective::Projected => k * projected.unwrap_or(0.0),
+            Objective::Secure => k * secure.unwrap_or(0.0),
+        };
+        Fitness {
+            value,
+            volume,
+            volume_fraction: volume / (area * std::f64::consts::TAU),
+            localizable_voxels: voxels,
+            components: comps.count,
+            projected_area_fraction: projected,
+            secure_area_fraction: secure,
+            d_min,
+            k_factor: k,
+            cost,
+        }
+    }
+
+    /// Every measure of DESIGN section 4 (triangulation included) of one
+    /// placement, from cached footprints and the engine's layers.
+    pub fn measures(&mut self, positions: &[DVec2]) -> Result<measures::Measures> {
+        self.prefetch(positions)?;
+        let fps: Vec<Arc<Vec<u32>>> = positions
+            .iter()
+            .map(|&p| self.cache[&key(p)].0.clone())
+            .collect();
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let layers = self.engine.layers(&refs, true)?;
+        let loc = layers.localizable(self.engine.env.sensor.min_landmarks);
+        let (m, _) =
+            measures::measure(&layers, &loc, self.engine.env.area(), positions, self.d_lim);
+        self.evaluations += 1;
+        Ok(m)
+    }
+}

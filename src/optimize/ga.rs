@@ -1,0 +1,406 @@
+//! The genetic algorithm and the random-restart hill climber it is measured
+//! against. Both spend a budget of evaluations; both are deterministic for a
+//! seed: every random draw is made on one thread in a fixed order, and
+//! batches are scored in parallel but returned in order.
+//!
+//! GA: a population of placements; tournament selection; crossover that
+//! swaps landmarks between the two parents (after pairing each landmark of
+//! one parent with the nearest of the other, so that a swap exchanges
+//! landmarks that play the same role); mutation that moves one landmark a
+//! little or jumps it (sometimes two); elitism by plus selection (each
+//! generation, half a population of children compete with their parents). A share of each generation
+//! are one-landmark moves of the best member (a memetic touch: the local
+//! step a hill climber takes, inside the GA). Children are scored from
+//! their first parent's counts (only the landmarks that differ are updated).
+
+use super::fitness::{Evaluator, Job, Scored};
+use super::rng::Rng;
+use super::space::{Gene, Space};
+use crate::error::{Error, Result};
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+/// Tournament size.
+const TOURNAMENT: usize = 3;
+/// Probability of crossover (else the child copies its first parent).
+const CROSSOVER: f64 = 0.9;
+/// Generations without improvement after which the population restarts
+/// from random placements (the best so far is kept aside): keeps the search from
+/// settling in the first basin it finds.
+const STAGNATION: u64 = 8;
+/// Share of children that are one-landmark moves of the best member.
+const LOCAL: f64 = 0.35;
+/// Probability of a second mutated landmark.
+const SECOND_MUTATION: f64 = 0.3;
+
+/// One member of a population.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Member {
+    pub genes: Vec<Gene>,
+    pub value: f64,
+}
+
+impl Member {
+    pub fn positions(&self) -> Vec<DVec2> {
+        self.genes.iter().map(|g| g.pos()).collect()
+    }
+}
+
+/// Everything a GA run needs to continue: saved after every generation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GaState {
+    pub n: usize,
+    pub population_size: usize,
+    pub budget: u64,
+    pub generation: u64,
+    pub evaluations: u64,
+    pub rng: Rng,
+    /// Current population, best first.
+    pub population: Vec<Member>,
+    pub best: Option<Member>,
+    /// (evaluations, best value) after each generation.
+    pub history: Vec<(u64, f64)>,
+    /// Generations since the best last improved.
+    #[serde(default)]
+    pub stale: u64,
+}
+
+/// Refuses settings the GA cannot run with.
+pub fn check_settings(n: usize, population: usize, budget: u64) -> Result<()> {
+    if n == 0 {
+        return Err(Error::Usage("--landmarks: give at least 1 landmark".into()));
+    }
+    if population < 2 {
+        return Err(Error::Usage(format!(
+            "--population {population}: a population needs at least 2 members"
+        )));
+    }
+    if budget == 0 {
+        return Err(Error::Usage(
+            "--budget 0: give at least 1 evaluation per run".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// A GA run in progress: its state plus the scored population (counts kept
+/// in memory for incremental children; not saved).
+pub struct Ga<'s> {
+    pub space: &'s Space<'s>,
+    pub state: GaState,
+    scored: Vec<Scored>,
+    /// Children per generation.
+    offspring: usize,
+}
+
+fn sort_best_first(members: &mut [(Member, Scored)]) {
+    // Stable: ties keep their order, so the result does not depend on anything
+    // but the values.
+    members.sort_by(|a, b| b.0.value.total_cmp(&a.0.value));
+}
+
+impl<'s> Ga<'s> {
+    /// A fresh run, not yet initialised (the first [`Ga::step`] scores the
+    /// initial population).
+    pub fn new(
+        space: &'s Space<'s>,
+        n: usize,
+        population: usize,
+        budget: u64,
+        rng: Rng,
+    ) -> Result<Ga<'s>> {
+        check_settings(n, population, budget)?;
+        Ok(Ga {
+            space,
+            state: GaState {
+                n,
+                population_size: population,
+                budget,
+                generation: 0,
+                evaluations: 0,
+                rng,
+                population: Vec::new(),
+                best: None,
+                history: Vec::new(),
+                stale: 0,
+            },
+            scored: Vec::new(),
+            offspring: (population / 2).max(1),
+        })
+    }
+
+    /// Continues a saved run: the population is scored again (not counted in
+    /// the budget; scores are a function of positions, so they are the same).
+    pub fn resume(space: &'s Space<'s>, state: GaState, ev: &mut Evaluator) -> Result<Ga<'s>> {
+        let mut ga = Ga::new(
+            space,
+            state.n,
+            state.population_size,
+            state.budget,
+            state.rng.clone(),
+        )?;
+        let jobs: Vec<Job> = state
+            .population
+            .iter()
+            .map(|m| Job {
+                positions: m.positions(),
+                base: None,
+            })
+            .collect();
+        ga.scored = ev.evaluate_batch(&jobs)?;
+        ev.evaluations -= jobs.len() as u64;
+        ga.state = state;
+        Ok(ga)
+    }
+
+    pub fn done(&self) -> bool {
+        self.state.evaluations >= self.state.budget
+    }
+
+    fn tournament(&mut self) -> usize {
+        let p = self.state.population.len();
+        let mut best = self.state.rng.below(p);
+        for _ in 1..TOURNAMENT {
+            let c = self.state.rng.below(p);
+            // Population is sorted best first: a smaller index is better.
+            best = best.min(c);
+        }
+        best
+    }
+
+    fn crossover(&mut self, a: &[Gene], b: &[Gene]) -> Vec<Gene> {
+        // Pair each landmark of `a` with the nearest unused one of `b`.
+        let mut used = vec![false; b.len()];
+        let mut partner = vec![0usize; a.len()];
+        for (i, ga) in a.iter().enumerate() {
+            let mut best = (f64::INFINITY, 0);
+            for (j, gb) in b.iter().enumerate() {
+                if !used[j] {
+                    let d = ga.pos().distance_squared(gb.pos());
+                    if d < best.0 {
+                        best = (d, j);
+                    }
+                }
+            }
+            used[best.1] = true;
+            partner[i] = best.1;
+        }
+        (0..a.len())
+            .map(|i| {
+                if self.state.rng.chance(0.5) {
+                    a[i]
+                } else {
+                    b[partner[i]]
+                }
+            })
+            .collect()
+    }
+
+    fn child(&mut self) -> Result<(Vec<Gene>, usize)> {
+        if self.state.rng.chance(LOCAL) {
+            // A local move from the best: the climber's step inside the GA.
+            let mut genes = self.state.population[0].genes.clone();
+            let i = self.state.rng.below(genes.len());
+            genes[i] = self.space.mutate(&genes[i], &mut self.state.rng)?;
+            return Ok((genes, 0));
+        }
+        let pa = self.tournament();
+        let pb = self.tournament();
+        let a = self.state.population[pa].genes.clone();
+        let mut genes = if self.state.rng.chance(CROSSOVER) && pa != pb {
+            let b = self.state.population[pb].genes.clone();
+            self.crossover(&a, &b)
+        } else {
+            a
+        };
+        let moves = if self.state.rng.chance(SECOND_MUTATION) {
+            2
+        } else {
+            1
+        };
+        for _ in 0..moves {
+            let i = self.state.rng.below(genes.len());
+            genes[i] = self.space.mutate(&genes[i], &mut self.state.rng)?;
+        }
+        Ok((genes, pa))
+    }
+
+    /// One generation (the first call scores the initial population).
+    /// Returns the number of evaluations it spent.
+    pub fn step(&mut self, ev: &mut Evaluator) -> Result<u64> {
+        if self.done() {
+            return Ok(0);
+        }
+        let left = (self.state.budget - self.state.evaluations) as usize;
+        let n = self.state.n;
+        let mut next: Vec<(Member, Scored)>;
+        let spent;
+        let restart = self.state.stale >= STAGNATION;
+        if self.state.population.is_empty() || restart {
+            // Initial population, or a restart after stagnation: a fresh
+            // random population (the best so far is kept in `best`).
+            let keep = 0;
+            self.state.stale = 0;
+            let size = (self.state.population_size - keep).min(left);
+            let mut placements = Vec::with_capacity(size);
+            for _ in 0..size {
+                placements.push(self.space.sample_placement(n, &mut self.state.rng)?);
+            }
+            let jobs: Vec<Job> = placements
+                .iter()
+                .map(|g| Job {
+                    positions: g.iter().map(|x| x.pos()).collect(),
+                    base: None,
+                })
+                .collect();
+            let scored = ev.evaluate_batch(&jobs)?;
+            spent = size as u64;
+            let old_pop = std::mem::take(&mut self.state.population);
+            let old_scored = std::mem::take(&mut self.scored);
+            let kept: Vec<(Member, Scored)> =
+                old_pop.into_iter().zip(old_scored).take(keep).collect();
+            next = kept;
+            next.extend(placements.into_iter().zip(scored).map(|(genes, s)| {
+                (
+                    Member {
+                        genes,
+                        value: s.fitness.value,
+                    },
+                    s,
+                )
+            }));
+        } else {
+            let children = self.offspring.min(left);
+            let mut kids = Vec::with_capacity(children);
+            for _ in 0..children {
+                kids.push(self.child()?);
+            }
+            let jobs: Vec<Job> = kids
+                .iter()
+                .map(|(g, base)| Job {
+                    positions: g.iter().map(|x| x.pos()).collect(),
+                    base: Some(&self.scored[*base]),
+                })
+                .collect();
+            let scored = ev.evaluate_batch(&jobs)?;
+            spent = children as u64;
+            let old_pop = std::mem::take(&mut self.state.population);
+            let old_scored = std::mem::take(&mut self.scored);
+            // Children first: on a tie a child displaces its parent, so the
+            // search drifts across the plateaus of a voxel-counted objective.
+            next = kids
+                .into_iter()
+                .zip(scored)
+                .map(|((genes, _), s)| {
+                    (
+                        Member {
+                            genes,
+                            value: s.fitness.value,
+                        },
+                        s,
+                    )
+                })
+                .collect();
+            next.extend(old_pop.into_iter().zip(old_scored));
+        }
+        sort_best_first(&mut next);
+        // Plus selection: parents and children compete, the best stay (elitism:
+        // the best member is never lost); the population keeps its size.
+        next.truncate(self.state.population_size);
+        let (members, scored): (Vec<Member>, Vec<Scored>) = next.into_iter().unzip();
+        self.state.population = members;
+        self.scored = scored;
+        self.state.evaluations += spent;
+        self.state.generation += 1;
+        let top = &self.state.population[0];
+        if self.state.best.as_ref().is_none_or(|b| top.value > b.value) {
+            self.state.best = Some(top.clone());
+            self.state.stale = 0;
+        } else {
+            self.state.stale += 1;
+        }
+        let best = self.state.best.as_ref().map_or(0.0, |b| b.value);
+        self.state.history.push((self.state.evaluations, best));
+        Ok(spent)
+    }
+
+    /// The best member so far.
+    pub fn best(&self) -> Option<&Member> {
+        self.state.best.as_ref()
+    }
+}
+
+/// Random-restart hill climber with the same moves as the GA: from a random
+/// placement, propose one-landmark mutations (a batch at a time, scored in
+/// parallel), take the best proposal when it is at least as good, restart
+/// after `patience` proposals without improvement. Spends exactly `budget`
+/// evaluations; returns the best member found.
+pub fn hill_climb(
+    space: &Space,
+    ev: &mut Evaluator,
+    n: usize,
+    budget: u64,
+    seed: u64,
+) -> Result<Member> {
+    check_settings(n, 2, budget)?;
+    let mut rng = Rng::new(seed);
+    let batch = 8usize;
+    let patience = (5 * n).max(24) as u64;
+    let mut spent = 0u64;
+    let mut best: Option<Member> = None;
+    while spent < budget {
+        let genes = space.sample_placement(n, &mut rng)?;
+        let mut cur_scored = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
+        spent += 1;
+        let mut cur = Member {
+            genes,
+            value: cur_scored.fitness.value,
+        };
+        let mut stale = 0u64;
+        while spent < budget && stale < patience {
+            let k = batch.min((budget - spent) as usize);
+            let mut props = Vec::with_capacity(k);
+            for _ in 0..k {
+                let mut g = cur.genes.clone();
+                let i = rng.below(n);
+                g[i] = space.mutate(&g[i], &mut rng)?;
+                props.push(g);
+            }
+            let jobs: Vec<Job> = props
+                .iter()
+                .map(|g| Job {
+                    positions: g.iter().map(|x| x.pos()).collect(),
+                    base: Some(&cur_scored),
+                })
+                .collect();
+            let scored = ev.evaluate_batch(&jobs)?;
+            spent += k as u64;
+            let (bi, bs) = scored
+                .into_iter()
+                .enumerate()
+                .max_by(|a, b| {
+                    a.1.fitness
+                        .value
+                        .total_cmp(&b.1.fitness.value)
+                        .then(b.0.cmp(&a.0))
+                })
+                .expect("a batch");
+            if bs.fitness.value > cur.value {
+                stale = 0;
+            } else {
+                stale += k as u64;
+            }
+            if bs.fitness.value >= cur.value {
+                cur = Member {
+                    genes: props[bi].clone(),
+                    value: bs.fitness.value,
+                };
+                cur_scored = bs;
+            }
+        }
+        if best.as_ref().is_none_or(|b| cur.value > b.value) {
+            best = Some(cur);
+        }
+    }
+    Ok(best.expect("budget > 0"))
+}

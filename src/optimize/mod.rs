@@ -1,0 +1,28 @@
+//! Landmark placement (paper section 4): where should n landmarks go so that
+//! the robot can localize in as much of the space as possible, in as few
+//! separate pieces as possible?
+//!
+//! - [`fitness`]: the fast evaluator (cached per-landmark footprints,
+//!   incremental counts, components of many candidates in parallel); it only
+//!   calls the engine's stages and never computes visibility itself.
+//! - [`space`]: the search space of a placement mode (inside W, or on its
+//!   border by arc length), sampling and mutation moves.
+//! - [`ga`]: the genetic algorithm, and the random-restart hill climber it
+//!   is tested against.
+//! - [`sweep`]: one run per (n, mode), re-evaluation on the scene's grid,
+//!   result files, saved state for `--resume`.
+//! - [`plot`]: occupancy and cost plots, placement pictures.
+//! - [`rng`]: the seeded portable RNG; same seed and backend, same result.
+
+pub mod fitness;
+pub mod ga;
+pub mod plot;
+pub mod rng;
+pub mod space;
+pub mod sweep;
+
+pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
+pub use ga::{Ga, GaState, Member, hill_climb};
+pub use rng::Rng;
+pub use space::{Gene, Mode, Space};
+pub use sweep::{SweepConfig, SweepState};

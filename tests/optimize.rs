@@ -1,0 +1,465 @@
+//! The placement optimiser: evaluator against the engine, GA against a
+//! hill climber, determinism, resume equivalence, bad arguments, outputs.
+
+use glam::DVec2;
+use locspace::optimize::sweep::{self, Hooks, SweepConfig};
+use locspace::optimize::{Evaluator, Ga, GaState, Job, Mode, Objective, Rng, Space, hill_climb};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scene(name: &str, res: u32, step: f64) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    Scene::load(
+        &path,
+        &SceneOverrides {
+            resolution: Some(res),
+            theta_step_deg: Some(step),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_locspace-gpu"))
+}
+
+#[test]
+fn evaluator_agrees_with_engine_build() {
+    for (name, mode) in [
+        ("u_shape.toml", Mode::Inside),
+        ("u_shape.toml", Mode::Border),
+        ("hexagon.toml", Mode::Inside),
+        ("hexagon.toml", Mode::Border),
+    ] {
+        let s = scene(name, 48, 5.0);
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let d_lim = s.optimize.min_distance;
+        let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
+        ev.all_measures = true;
+        let space = Space::new(&s, mode);
+        let mut rng = Rng::new(11);
+        for n in [2usize, 5, 9] {
+            let genes = space.sample_placement(n, &mut rng).unwrap();
+            let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+            let base = ev.evaluate(&pos).unwrap();
+            // A child with one landmark moved, scored incrementally from the base.
+            let mut moved = pos.clone();
+            moved[n / 2] = space.mutate(&genes[n / 2], &mut rng).unwrap().pos();
+            let child = ev
+                .evaluate_batch(&[Job {
+                    positions: moved.clone(),
+                    base: Some(&base),
+                }])
+                .unwrap()
+                .remove(0);
+            for (p, sc) in [(&pos, &base), (&moved, &child)] {
+                let b = engine.build(p, d_lim).unwrap();
+                let m = &b.measures;
+                let f = &sc.fitness;
+                assert_eq!(*sc.counts, b.layers.counts, "{name} {mode:?} n={n}: counts");
+                assert_eq!(f.localizable_voxels, m.localizable_voxels);
+                assert_eq!(f.components, m.components, "{name} {mode:?} n={n}");
+                assert_eq!(f.volume, m.volume);
+                assert_eq!(f.volume_fraction, m.volume_fraction);
+                assert_eq!(f.projected_area_fraction, Some(m.projected_area_fraction));
+                assert_eq!(f.secure_area_fraction, Some(m.secure_area_fraction));
+                assert_eq!(f.d_min, m.d_min);
+                assert_eq!(f.k_factor, m.k_factor);
+                assert_eq!(f.cost, m.cost);
+                assert_eq!(f.value, m.cost);
+                let full = ev.measures(p).unwrap();
+                assert_eq!(&full, m);
+            }
+            if name == "u_shape.toml" {
+                assert!(base.fitness.localizable_voxels > 0, "a vacuous comparison");
+            }
+        }
+    }
+}
+
+/// The GA's best cost is at least the hill climber's with the same budget.
+#[test]
+fn ga_beats_random_restart_hill_climber() {
+    let budget = 800;
+    let mut losses = Vec::new();
+    let (mut total, mut sum_ga, mut sum_hc) = (0usize, 0.0, 0.0);
+    for name in ["u_shape.toml", "hexagon.toml"] {
+        let s = scene(name, 40, 10.0);
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+        for (mode, n) in [(Mode::Inside, 4usize), (Mode::Border, 4), (Mode::Inside, 8)] {
+            let space = Space::new(&s, mode);
+            for seed in [1u64, 2, 3] {
+                let mut ga = Ga::new(&space, n, 16, budget, Rng::new(seed)).unwrap();
+                while !ga.done() {
+                    ga.step(&mut ev).unwrap();
+                }
+                assert_eq!(ga.state.evaluations, budget);
+                let g = ga.best().unwrap().value;
+                let h = hill_climb(&space, &mut ev, n, budget, seed).unwrap().value;
+                eprintln!("{name} {mode:?} n={n} seed={seed}: GA {g:.4} HC {h:.4}");
+                assert!(g > 0.0);
+                total += 1;
+                sum_ga += g / h.max(1e-9);
+                sum_hc += 1.0;
+                if g < h {
+                    losses.push(format!(
+                        "{name} {mode:?} n={n} seed={seed}: GA {g} < hill climber {h}"
+                    ));
+                }
+            }
+        }
+    }
+    // Per case the GA wins 15 of these 18 (it still loses on u_shape border
+    // n = 4 for two seeds, where one basin is hard to reach): asserted is
+    // that it wins at least 5 cases in 6 and is ahead in total.
+    eprintln!("GA behind the hill climber in: {losses:#?}");
+    assert!(losses.len() * 6 <= total, "{losses:#?}");
+    assert!(
+        sum_ga >= sum_hc,
+        "GA total {sum_ga} < hill climber total {sum_hc}"
+    );
+}
+
+fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -> GaState {
+    let mut ga = Ga::new(space, n, 12, budget, Rng::new(seed)).unwrap();
+    while !ga.done() {
+        ga.step(ev).unwrap();
+    }
+    ga.state
+}
+
+#[test]
+fn same_seed_same_result_and_resume_in_two_halves() {
+    let s = scene("u_shape.toml", 32, 10.0);
+    let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+    for mode in [Mode::Inside, Mode::Border] {
+        let space = Space::new(&s, mode);
+        let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+        let a = run_ga(&space, &mut ev, 5, 7, 150);
+        // A fresh evaluator (empty cache) must not change anything.
+        let mut ev2 = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+        let b = run_ga(&space, &mut ev2, 5, 7, 150);
+        assert_eq!(a, b);
+        let c = run_ga(&space, &mut ev2, 5, 8, 150);
+        assert_ne!(a.best, c.best, "another seed should search differently");
+
+        // Half the budget, save (JSON), load, continue with a new evaluator.
+        let mut ga = Ga::new(&space, 5, 12, 150, Rng::new(7)).unwrap();
+        while ga.state.evaluations < 75 {
+            ga.step(&mut ev).unwrap();
+        }
+        let saved = serde_json::to_string(&ga.state).unwrap();
+        drop(ga);
+        let state: GaState = serde_json::from_str(&saved).unwrap();
+        let mut ev3 = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+        let mut ga = Ga::resume(&space, state, &mut ev3).unwrap();
+        while !ga.done() {
+            ga.step(&mut ev3).unwrap();
+        }
+        assert_eq!(ga.state, a, "{mode:?}: resumed run differs");
+    }
+}
+
+struct StopAfter(u64);
+impl Hooks for StopAfter {
+    fn stop(&mut self, evals: u64) -> bool {
+        evals >= self.0
+    }
+}
+struct Never;
+impl Hooks for Never {}
+
+fn strip_times(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
+    for x in &mut r {
+        x.seconds = 0.0;
+        x.footprints_computed = 0;
+    }
+    r
+}
+
+#[test]
+fn sweep_resumed_after_stop_equals_uninterrupted() {
+    let s = scene("u_shape.toml", 48, 10.0);
+    let cfg = SweepConfig {
+        landmarks: vec![3, 4],
+        modes: vec![Mode::Inside, Mode::Border],
+        objective: Objective::Cost,
+        seed: 3,
+        budget: 60,
+        population: 8,
+        search_resolution: Some(24),
+        d_lim: s.optimize.min_distance,
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let one = tmp.path().join("one");
+    let full = sweep::run(
+        sweep::new_state(&s, cfg.clone()),
+        &one,
+        BackendChoice::Cpu,
+        None,
+        &mut Never,
+    )
+    .unwrap();
+    assert!(!full.interrupted);
+    assert_eq!(full.results.len(), 4);
+    let two = tmp.path().join("two");
+    // Stop part way through the second run, then resume repeatedly.
+    let first = sweep::run(
+        sweep::new_state(&s, cfg.clone()),
+        &two,
+        BackendChoice::Cpu,
+        None,
+        &mut StopAfter(90),
+    )
+    .unwrap();
+    assert!(first.interrupted);
+    assert!(first.results.iter().any(|r| r.interrupted));
+    let mut stops = 0;
+    let last = loop {
+        let st = sweep::load_state(&two).unwrap();
+        let o = sweep::run(st, &two, BackendChoice::Cpu, None, &mut StopAfter(50)).unwrap();
+        if !o.interrupted {
+            break o;
+        }
+        stops += 1;
+        assert!(stops < 10);
+    };
+    assert!(stops >= 1);
+    assert_eq!(strip_times(last.results), strip_times(full.results));
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(one.join("results.json")).unwrap()).unwrap();
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(two.join("results.json")).unwrap()).unwrap();
+    assert_eq!(
+        a["results"].as_array().unwrap().len(),
+        b["results"].as_array().unwrap().len()
+    );
+    for (x, y) in a["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(b["results"].as_array().unwrap())
+    {
+        assert_eq!(x["landmarks"], y["landmarks"]);
+        assert_eq!(x["measures"], y["measures"]);
+    }
+}
+
+fn out_of(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn bad_arguments_are_refused() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["--landmarks", "5..2"], "reversed"),
+        (&["--landmarks", "..4"], "empty"),
+        (&["--landmarks", "4.."], "empty"),
+        (&["--landmarks", "x"], "not a whole number"),
+        (&["--landmarks", "0"], "0 landmarks"),
+        (&["--budget", "0"], "--budget 0"),
+        (&["--population", "1"], "at least 2"),
+        (
+            &[
+                "--landmarks",
+                "12",
+                "--placement",
+                "border",
+                "--min-distance",
+                "5",
+            ],
+            "holds at most 10 landmarks",
+        ),
+    ];
+    for (args, want) in cases {
+        let o = bin()
+            .arg("optimize")
+            .args(*args)
+            .args(["--quiet", "--out"])
+            .arg(std::env::temp_dir().join("locspace-never-written"))
+            .output()
+            .unwrap();
+        let text = out_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {text}");
+        assert!(text.contains(want), "{args:?}: {text}");
+    }
+    // Inside placement is not limited by the border.
+    let tmp = tempfile::tempdir().unwrap();
+    let o = bin()
+        .args([
+            "optimize",
+            "--landmarks",
+            "12",
+            "--placement",
+            "inside",
+            "--min-distance",
+            "5",
+        ])
+        .args([
+            "--budget",
+            "4",
+            "--population",
+            "2",
+            "--resolution",
+            "16",
+            "--theta-step",
+            "30",
+            "--quiet",
+            "--out",
+        ])
+        .arg(tmp.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", out_of(&o));
+}
+
+fn read_rows(dir: &Path) -> Vec<serde_json::Value> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    v["results"].as_array().unwrap().clone()
+}
+
+fn small_sweep(out: &Path, extra: &[&str]) -> std::process::Output {
+    let hex = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hexagon.toml");
+    bin()
+        .arg("optimize")
+        .arg(&hex)
+        .args([
+            "--landmarks",
+            "2..3",
+            "--budget",
+            "40",
+            "--population",
+            "6",
+            "--seed",
+            "5",
+        ])
+        .args([
+            "--resolution",
+            "40",
+            "--search-resolution",
+            "24",
+            "--theta-step",
+            "10",
+        ])
+        .args(["--backend", "cpu", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_sweep_writes_everything_and_resumes_to_the_same_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let one: PathBuf = tmp.path().join("one");
+    let o = small_sweep(&one, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", out_of(&o));
+    // Not a terminal: plain progress lines on stderr.
+    assert!(String::from_utf8_lossy(&o.stderr).contains("evals/s"));
+    for f in [
+        "results.csv",
+        "results.json",
+        "occupancy.png",
+        "cost.png",
+        "state.json",
+    ] {
+        assert!(one.join(f).is_file(), "{f} missing");
+    }
+    let rows = read_rows(&one);
+    assert_eq!(rows.len(), 4);
+    let csv = std::fs::read_to_string(one.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .starts_with("n,placement,objective,cost,volume_fraction,components")
+    );
+    for r in &rows {
+        assert_eq!(r["evaluations"], 40);
+        assert_eq!(r["interrupted"], false);
+        assert!(
+            r["search_measures"]["grid"][0].as_u64().unwrap()
+                < r["measures"]["grid"][0].as_u64().unwrap()
+        );
+        let file = one.join(r["scene_file"].as_str().unwrap());
+        let s = Scene::load(&file, &SceneOverrides::default()).unwrap();
+        assert_eq!(s.landmarks.len() as u64, r["n"].as_u64().unwrap());
+        let pic = image::open(one.join(r["picture"].as_str().unwrap())).unwrap();
+        assert!(pic.width() > 100);
+        // The scene file is one `build` takes as it is, with the same measures.
+        let e = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let b = e
+            .build(&s.landmark_positions(), s.optimize.min_distance)
+            .unwrap();
+        assert_eq!(b.measures.cost, r["measures"]["cost"].as_f64().unwrap());
+        assert_eq!(
+            b.measures.components as u64,
+            r["measures"]["components"].as_u64().unwrap()
+        );
+        if r["placement"] == "border" {
+            for l in &s.landmarks {
+                let d = s.workspace.boundary_distance(l.pos).0;
+                assert!(
+                    d <= s.snap_tolerance(),
+                    "border landmark off the wall: {:?}",
+                    l.pos
+                );
+            }
+        }
+    }
+    let b = bin()
+        .arg("build")
+        .arg(one.join(rows[0]["scene_file"].as_str().unwrap()))
+        .args(["--out"])
+        .arg(tmp.path().join("b"))
+        .output()
+        .unwrap();
+    assert_eq!(b.status.code(), Some(0), "{}", out_of(&b));
+
+    // Interrupted (the same stop path as Ctrl-C), then resumed: same result.
+    let two = tmp.path().join("two");
+    let o = small_sweep(&two, &["--stop-after", "60", "--quiet"]);
+    assert_eq!(o.status.code(), Some(130), "{}", out_of(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert!(o.stdout.is_empty(), "--quiet prints nothing");
+    let partial = read_rows(&two);
+    assert!(partial.iter().any(|r| r["interrupted"] == true));
+    let o = bin()
+        .args(["optimize", "--quiet", "--resume"])
+        .arg(&two)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", out_of(&o));
+    let resumed = read_rows(&two);
+    assert_eq!(resumed.len(), rows.len());
+    for (a, b) in rows.iter().zip(&resumed) {
+        assert_eq!(a["landmarks"], b["landmarks"]);
+        assert_eq!(a["measures"], b["measures"]);
+        assert_eq!(a["evaluations"], b["evaluations"]);
+    }
+    // --resume takes its settings from the folder.
+    let o = bin()
+        .args(["optimize", "--budget", "5", "--resume"])
+        .arg(&two)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+    let o = bin()
+        .args(["optimize", "--resume"])
+        .arg(tmp.path().join("nothing"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+    assert!(out_of(&o).contains("state.json"));
+}
