@@ -532,6 +532,7 @@ pub fn write_results(
     for r in &rows {
         let m = &r.measures;
         let s = r.search_measures.as_ref();
+        let grid = format!("{}x{}x{}", m.grid[0], m.grid[1], m.grid[2]);
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{}\n",
             r.n,
@@ -545,7 +546,7 @@ pub fn write_results(
             opt(m.triangulation_quality),
             opt(m.d_min),
             m.k_factor,
-            format!("{}x{}x{}", m.grid[0], m.grid[1], m.grid[2]),
+            grid,
             s.map_or(String::new(), |s| format!(
                 "{}x{}x{}",
                 s.grid[0], s.grid[1], s.grid[2]
