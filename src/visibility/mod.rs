@@ -308,6 +308,19 @@ pub fn shadow_spans(env: &Env, lm: &LandmarkGeom, delta: f64) -> Vec<i32> {
 /// `rel` are the cell's four corners minus the landmark, in cell units.
 /// Returns the packed footprint word (0: not counted in any layer).
 pub fn cell_footprint(env: &Env, lm: &LandmarkGeom, rel: [DVec2; 4], m: &Margins) -> u32 {
+    cell_footprint_with(env, lm, rel, m, |k| (-rel[k].y).atan2(-rel[k].x))
+}
+
+/// [`cell_footprint`] with the direction from corner k to B given by
+/// `angle(k)` (so that a caller can share corner angles between cells);
+/// called only once the cheap tests pass.
+pub fn cell_footprint_with(
+    env: &Env,
+    lm: &LandmarkGeom,
+    rel: [DVec2; 4],
+    m: &Margins,
+    angle: impl Fn(usize) -> f64,
+) -> u32 {
     let g = &env.grid;
     let (lo, hi) = (rel[0].min(rel[2]), rel[0].max(rel[2]));
     // B in the (inflated) cell: directions from the cell to B span everything.
@@ -324,16 +337,16 @@ pub fn cell_footprint(env: &Env, lm: &LandmarkGeom, rel: [DVec2; 4], m: &Margins
             return 0;
         }
     }
-    // Directions from the corners to B, unwrapped around the centre's.
-    let centre = (rel[0] + rel[2]) * 0.5;
-    let phi_c = (-centre.y).atan2(-centre.x);
-    let (mut dlo, mut dhi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for c in rel {
-        let d = wrap_pi((-c.y).atan2(-c.x) - phi_c);
+    // Directions from the corners to B, unwrapped around corner 0's (B is
+    // outside the cell, so they span less than pi).
+    let phi_0 = angle(0);
+    let (mut dlo, mut dhi) = (0.0f64, 0.0f64);
+    for k in 1..4 {
+        let d = wrap_pi(angle(k) - phi_0);
         dlo = dlo.min(d);
         dhi = dhi.max(d);
     }
-    let (phi_min, phi_max) = (phi_c + dlo, phi_c + dhi);
+    let (phi_min, phi_max) = (phi_0 + dlo, phi_0 + dhi);
     if let Some(cone) = lm.cone {
         // Directions from B to the cell are phi + pi.
         let t0 = (phi_min + PI - cone.start).rem_euclid(TAU);
@@ -367,6 +380,11 @@ fn wrap_pi(a: f64) -> f64 {
     if r <= -PI { r + TAU } else { r }
 }
 
+/// Line (0: bottom, 1: top) and column offset of each cell corner, in the
+/// order of `rel` (counter-clockwise from the bottom left).
+const CORNER_LINE: [usize; 4] = [0, 0, 1, 1];
+const CORNER_COL: [usize; 4] = [0, 1, 1, 0];
+
 /// The footprint of one landmark on the CPU (f64): (ny, nx) packed words.
 pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
     let g = &env.grid;
@@ -376,6 +394,10 @@ pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
     out.par_chunks_mut(g.nx).enumerate().for_each(|(i, row)| {
         let mut run = 0i32;
         let v0 = i as f64 - lm.cell.y;
+        // Corner angles are shared by neighbouring cells: computed once per
+        // grid point of the row's two lines, on first use (NaN: not yet).
+        let mut lines = [vec![f64::NAN; g.nx + 1], vec![f64::NAN; g.nx + 1]];
+        let lines_ptr = std::cell::RefCell::new(&mut lines);
         for (j, word) in row.iter_mut().enumerate() {
             run += diff[i * stride + j];
             if run > 0 || env.free[i * g.nx + j] == 0 {
@@ -388,7 +410,15 @@ pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
                 DVec2::new(u0 + 1.0, v0 + 1.0),
                 DVec2::new(u0, v0 + 1.0),
             ];
-            *word = cell_footprint(env, lm, rel, m);
+            // Corner k lies on line CORNER_LINE[k] at column j + CORNER_COL[k].
+            *word = cell_footprint_with(env, lm, rel, m, |k| {
+                let mut l = lines_ptr.borrow_mut();
+                let slot = &mut l[CORNER_LINE[k]][j + CORNER_COL[k]];
+                if slot.is_nan() {
+                    *slot = (-rel[k].y).atan2(-rel[k].x);
+                }
+                *slot
+            });
         }
     });
     out
