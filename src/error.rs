@@ -51,6 +51,10 @@ pub enum Error {
     /// A command-line value or query is outside what is valid.
     #[error("{0}")]
     Usage(String),
+    /// A result failed the library's own independent check (a bug, never a
+    /// user error): e.g. a planned trajectory that leaves L.
+    #[error("verification failed: {0}")]
+    Verification(String),
 }
 
 /// Result with the library's [`Error`].

@@ -12,11 +12,14 @@ pub mod engine;
 pub mod error;
 pub mod geometry;
 pub mod gpu;
+pub mod graph;
 pub mod grid;
 pub mod layers;
 pub mod measures;
 pub mod output;
+pub mod planner;
 pub mod pose;
+pub mod robot;
 pub mod scene;
 pub mod visibility;
 

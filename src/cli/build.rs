@@ -102,6 +102,53 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         "time        setup {:.3}s, visibility {:.3}s, layers {:.3}s, measures {:.3}s, total {:.3}s; writing {:.2}s",
         tm.setup, tm.visibility, tm.layers, tm.measures, tm.total, write_s
     );
-    println!("wrote       {} files to {}", files.len(), out.display());
+    let mut written = files.len();
+    if scene.robot.is_some() {
+        written += robot_space(&scene, &engine, &build, &out)?;
+    }
+    println!("wrote       {} files to {}", written, out.display());
     Ok(0)
+}
+
+/// Robot-space summary lines, robot_space.json and the robot pictures
+/// (DESIGN.md section 5); returns the number of files written.
+fn robot_space(
+    scene: &locspace::Scene,
+    engine: &locspace::Engine,
+    build: &locspace::Build,
+    out: &std::path::Path,
+) -> Result<usize> {
+    use locspace::robot::{RobotSpace, draw::write_pictures};
+    let rs = RobotSpace::new(
+        scene,
+        &engine.env.grid,
+        &engine.env.free,
+        &build.localizable,
+    )?;
+    let m = rs.measures(engine.env.area());
+    println!(
+        "robot       radius {}, pan limit +-{} deg ({} layers); fits in {:.2}% of W",
+        m.radius,
+        m.pan_limit_deg,
+        m.pan_layers,
+        100.0 * m.fits_area_fraction
+    );
+    println!(
+        "robot space volume {:.2}% (sensor-space L where the robot fits: {:.2}%), components {} (without pan: {}), projected {:.2}%, secure {:.2}%",
+        100.0 * m.volume_fraction,
+        100.0 * m.restricted_volume_fraction,
+        m.components,
+        m.restricted_components,
+        100.0 * m.projected_area_fraction,
+        100.0 * m.secure_area_fraction
+    );
+    let json = out.join("robot_space.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&m)? + "\n").map_err(|source| {
+        locspace::Error::Io {
+            path: json.clone(),
+            action: "cannot write",
+            source,
+        }
+    })?;
+    Ok(1 + write_pictures(out, scene, &rs)?.len())
 }

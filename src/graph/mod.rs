@@ -1,0 +1,228 @@
+//! The region graph of L (paper section 4.1): per layer, the connected
+//! regions (4-connectivity) of localizable voxels that count the same set
+//! of landmarks; edges join regions with face-adjacent voxels, inside a layer
+//! or between neighbouring layers (theta wraps).
+//!
+//! Because every edge joins face-adjacent voxels and every region is
+//! 4-connected, the graph's components are exactly the 6-connected voxel
+//! components of L (tests check it). This module only reads layers; it never
+//! decides what is localizable.
+
+pub mod draw;
+
+use crate::error::{Error, Result};
+use crate::layers::Layers;
+use petgraph::graph::{NodeIndex, UnGraph};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Marks a voxel that belongs to no region.
+pub const NO_REGION: u32 = u32::MAX;
+
+/// One region: a 4-connected set of voxels of one layer sharing a landmark set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Region {
+    pub layer: u32,
+    /// Landmark set (bit b = landmark b).
+    pub mask: u64,
+    pub voxels: u64,
+    /// Index of one voxel of the region (layout (T, ny, nx)).
+    pub seed: u64,
+}
+
+/// The region graph and the region of every voxel.
+pub struct RegionGraph {
+    pub graph: UnGraph<Region, ()>,
+    /// Region (node index) of every voxel, [`NO_REGION`] outside L.
+    pub labels: Vec<u32>,
+}
+
+/// Counts for reports.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GraphSummary {
+    pub nodes: usize,
+    pub edges: usize,
+    pub components: usize,
+    /// Edges inside a layer, and between neighbouring layers.
+    pub edges_in_layer: usize,
+    pub edges_between_layers: usize,
+    pub distinct_landmark_sets: usize,
+}
+
+fn find(p: &mut [u32], mut x: u32) -> u32 {
+    while p[x as usize] != x {
+        let q = p[x as usize];
+        p[x as usize] = p[q as usize];
+        x = q;
+    }
+    x
+}
+
+fn union(p: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(p, a), find(p, b));
+    if ra != rb {
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        p[hi as usize] = lo;
+    }
+}
+
+/// Labels one layer's regions: local ids 0.., [`NO_REGION`] outside.
+fn label_layer(nx: usize, ny: usize, loc: &[u8], mask: &[u64]) -> (Vec<u32>, Vec<(u64, u64, u64)>) {
+    let cells = nx * ny;
+    let mut parent: Vec<u32> = (0..cells as u32).collect();
+    for i in 0..ny {
+        for j in 0..nx {
+            let c = i * nx + j;
+            if loc[c] == 0 {
+                continue;
+            }
+            if j > 0 && loc[c - 1] != 0 && mask[c - 1] == mask[c] {
+                union(&mut parent, c as u32, (c - 1) as u32);
+            }
+            if i > 0 && loc[c - nx] != 0 && mask[c - nx] == mask[c] {
+                union(&mut parent, c as u32, (c - nx) as u32);
+            }
+        }
+    }
+    let mut ids = vec![NO_REGION; cells];
+    let mut out = vec![NO_REGION; cells];
+    // (mask, voxels, seed cell) per region.
+    let mut info: Vec<(u64, u64, u64)> = Vec::new();
+    for c in 0..cells {
+        if loc[c] == 0 {
+            continue;
+        }
+        let r = find(&mut parent, c as u32) as usize;
+        if ids[r] == NO_REGION {
+            ids[r] = info.len() as u32;
+            info.push((mask[c], 0, c as u64));
+        }
+        out[c] = ids[r];
+        info[ids[r] as usize].1 += 1;
+    }
+    (out, info)
+}
+
+impl RegionGraph {
+    /// Builds the graph of the localizable voxels `loc` (0/1, layout
+    /// (T, ny, nx)) with the landmark sets of `layers`.
+    pub fn build(layers: &Layers, loc: &[u8]) -> Result<RegionGraph> {
+        let masks = layers.masks.as_ref().ok_or_else(|| {
+            Error::Usage(
+                "the region graph needs per-voxel landmark sets, kept for at most 64 landmarks"
+                    .into(),
+            )
+        })?;
+        let g = &layers.grid;
+        let (nx, ny, t, cells) = (g.nx, g.ny, g.layers, g.cells());
+        let per_layer: Vec<(Vec<u32>, Vec<(u64, u64, u64)>)> = (0..t)
+            .into_par_iter()
+            .map(|k| {
+                let r = k * cells..(k + 1) * cells;
+                label_layer(nx, ny, &loc[r.clone()], &masks[r])
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(t);
+        let mut total = 0usize;
+        for (_, info) in &per_layer {
+            offsets.push(total as u32);
+            total += info.len();
+        }
+        if total >= NO_REGION as usize {
+            return Err(Error::Usage(format!(
+                "{total} regions: more than the graph can index"
+            )));
+        }
+        let mut graph = UnGraph::<Region, ()>::with_capacity(total, 0);
+        for (k, (_, info)) in per_layer.iter().enumerate() {
+            for &(mask, voxels, seed) in info {
+                graph.add_node(Region {
+                    layer: k as u32,
+                    mask,
+                    voxels,
+                    seed: (k * cells) as u64 + seed,
+                });
+            }
+        }
+        let mut labels = vec![NO_REGION; g.voxels()];
+        labels
+            .par_chunks_mut(cells)
+            .zip(per_layer.par_iter())
+            .zip(offsets.par_iter())
+            .for_each(|((out, (local, _)), &off)| {
+                for (o, &l) in out.iter_mut().zip(local) {
+                    if l != NO_REGION {
+                        *o = l + off;
+                    }
+                }
+            });
+        drop(per_layer);
+        let labels_ref = &labels;
+        let mut pairs: Vec<(u32, u32)> = (0..t)
+            .into_par_iter()
+            .flat_map_iter(|k| {
+                let mut v = Vec::new();
+                let base = k * cells;
+                let next = ((k + 1) % t) * cells;
+                for c in 0..cells {
+                    let a = labels_ref[base + c];
+                    if a == NO_REGION {
+                        continue;
+                    }
+                    let mut push = |b: u32| {
+                        if b != NO_REGION && b != a {
+                            v.push((a.min(b), a.max(b)));
+                        }
+                    };
+                    if (c % nx) + 1 < nx {
+                        push(labels_ref[base + c + 1]);
+                    }
+                    if c / nx + 1 < ny {
+                        push(labels_ref[base + c + nx]);
+                    }
+                    if t > 1 {
+                        push(labels_ref[next + c]);
+                    }
+                }
+                v.sort_unstable();
+                v.dedup();
+                v
+            })
+            .collect();
+        pairs.par_sort_unstable();
+        pairs.dedup();
+        graph.reserve_edges(pairs.len());
+        for (a, b) in pairs {
+            graph.add_edge(NodeIndex::new(a as usize), NodeIndex::new(b as usize), ());
+        }
+        Ok(RegionGraph { graph, labels })
+    }
+
+    /// Connected components of the graph.
+    pub fn components(&self) -> usize {
+        petgraph::algo::connected_components(&self.graph)
+    }
+
+    /// Node, edge and component counts.
+    pub fn summary(&self) -> GraphSummary {
+        let between = self
+            .graph
+            .edge_indices()
+            .filter(|&e| {
+                let (a, b) = self.graph.edge_endpoints(e).unwrap();
+                self.graph[a].layer != self.graph[b].layer
+            })
+            .count();
+        let mut masks: Vec<u64> = self.graph.node_weights().map(|r| r.mask).collect();
+        masks.sort_unstable();
+        masks.dedup();
+        GraphSummary {
+            nodes: self.graph.node_count(),
+            edges: self.graph.edge_count(),
+            components: self.components(),
+            edges_in_layer: self.graph.edge_count() - between,
+            edges_between_layers: between,
+            distinct_landmark_sets: masks.len(),
+        }
+    }
+}
