@@ -387,10 +387,7 @@ fn run(args: &[&str], out: &Path) -> (i32, String) {
 fn plan_command_exit_codes_and_files() {
     let dir = tempfile::tempdir().unwrap();
     let pan = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/pan_pointer.toml");
-    let (code, text) = run(
-        &["plan", pan, "--backend", "cpu", "--resolution", "64"],
-        dir.path(),
-    );
+    let (code, text) = run(&["plan", pan, "--backend", "cpu"], dir.path());
     assert_eq!(code, 0, "{text}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("plan.json")).unwrap())
@@ -421,16 +418,7 @@ fn plan_command_exit_codes_and_files() {
 
     // No reliable path: exit 3 with the reason, plan.json says so.
     let (code, text) = run(
-        &[
-            "plan",
-            pan,
-            "--backend",
-            "cpu",
-            "--resolution",
-            "64",
-            "--pan-limit",
-            "0",
-        ],
+        &["plan", pan, "--backend", "cpu", "--pan-limit", "0"],
         dir.path(),
     );
     assert_eq!(code, 3, "{text}");

@@ -211,11 +211,9 @@ fn a_radius_that_leaves_no_cell_is_refused() {
     assert!(msg.contains("robot.radius"), "{msg}");
     assert!(msg.contains("pan_pointer.toml"), "{msg}");
     assert!(msg.contains("no cell where the robot fits"), "{msg}");
-    // The largest clearance of the 10 x 10 room is about 5.
-    assert!(
-        msg.contains("4.8") || msg.contains("4.9") || msg.contains("5.0"),
-        "{msg}"
-    );
+    // The best cell of the 10 x 10 room at 32 cells, [4.6875, 5]^2, is
+    // 4.6875 from the walls.
+    assert!(msg.contains("is 4.6875 at this resolution"), "{msg}");
 }
 
 #[test]

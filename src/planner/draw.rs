@@ -59,7 +59,13 @@ pub fn plan_picture(path: &Path, scene: &Scene, rs: &RobotSpace, plan: &Plan) ->
     }
     c.workspace(&scene.workspace, 2.0);
     let ext = (hi - g.origin).max_element();
-    let beam_len = scene.sensor.range.unwrap_or(f64::INFINITY).min(0.12 * ext);
+    // A narrow beam is drawn long enough to reach across the room.
+    let share = if scene.sensor.fov < 20f64.to_radians() {
+        0.45
+    } else {
+        0.12
+    };
+    let beam_len = scene.sensor.range.unwrap_or(f64::INFINITY).min(share * ext);
     let half = scene.sensor.fov / 2.0;
     let wp: Vec<(DVec2, f64, f64)> = plan
         .waypoints
