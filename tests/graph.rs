@@ -20,8 +20,7 @@ fn check(scene: &Scene) -> usize {
     let masks = b.layers.masks.as_ref().unwrap();
     // Partition: exactly the localizable voxels carry a region; counts add up.
     let mut count = vec![0u64; rg.graph.node_count()];
-    for x in 0..g.voxels() {
-        let l = rg.labels[x];
+    for (x, &l) in rg.labels.iter().enumerate() {
         assert_eq!(l != NO_REGION, b.localizable[x] != 0, "voxel {x}");
         if l != NO_REGION {
             let r = rg.graph[NodeIndex::new(l as usize)];

@@ -66,8 +66,11 @@ fn union(p: &mut [u32], a: u32, b: u32) {
     }
 }
 
+/// (mask, voxels, seed cell) of each region of a layer.
+type RegionInfo = (u64, u64, u64);
+
 /// Labels one layer's regions: local ids 0.., [`NO_REGION`] outside.
-fn label_layer(nx: usize, ny: usize, loc: &[u8], mask: &[u64]) -> (Vec<u32>, Vec<(u64, u64, u64)>) {
+fn label_layer(nx: usize, ny: usize, loc: &[u8], mask: &[u64]) -> (Vec<u32>, Vec<RegionInfo>) {
     let cells = nx * ny;
     let mut parent: Vec<u32> = (0..cells as u32).collect();
     for i in 0..ny {
@@ -87,7 +90,7 @@ fn label_layer(nx: usize, ny: usize, loc: &[u8], mask: &[u64]) -> (Vec<u32>, Vec
     let mut ids = vec![NO_REGION; cells];
     let mut out = vec![NO_REGION; cells];
     // (mask, voxels, seed cell) per region.
-    let mut info: Vec<(u64, u64, u64)> = Vec::new();
+    let mut info: Vec<RegionInfo> = Vec::new();
     for c in 0..cells {
         if loc[c] == 0 {
             continue;
@@ -115,7 +118,7 @@ impl RegionGraph {
         })?;
         let g = &layers.grid;
         let (nx, ny, t, cells) = (g.nx, g.ny, g.layers, g.cells());
-        let per_layer: Vec<(Vec<u32>, Vec<(u64, u64, u64)>)> = (0..t)
+        let per_layer: Vec<(Vec<u32>, Vec<RegionInfo>)> = (0..t)
             .into_par_iter()
             .map(|k| {
                 let r = k * cells..(k + 1) * cells;

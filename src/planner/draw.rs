@@ -292,10 +292,10 @@ pub fn plan_3d_picture(path: &Path, scene: &Scene, rs: &RobotSpace, plan: &Plan)
             let th = (sa + d * t).rem_euclid(TAU);
             let q = o.px(p, th);
             c.line_px(o.px(p, 0.0), o.px(p, 0.0), 1.0, GREY);
-            if let Some((px, py, pth)) = prev {
-                if (th - pth).abs() < std::f64::consts::PI {
-                    c.line_px((px, py), q, 3.0, col);
-                }
+            if let Some((px, py, pth)) = prev
+                && (th - pth).abs() < std::f64::consts::PI
+            {
+                c.line_px((px, py), q, 3.0, col);
             }
             prev = Some((q.0, q.1, th));
         }

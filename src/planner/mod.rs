@@ -539,10 +539,10 @@ impl<'a> Planner<'a> {
             if gx > dist[x] {
                 continue;
             }
-            if let Some((b, _)) = best {
-                if f >= b {
-                    break;
-                }
+            if let Some((b, _)) = best
+                && f >= b
+            {
+                break;
             }
             expanded += 1;
             if let Some(&(suffix, _)) = goals.get(&x) {
