@@ -57,8 +57,8 @@ pub fn run(a: BuildArgs) -> Result<i32> {
             .sensor
             .range
             .map_or("inf".to_string(), |r| format!("{r}")),
-        scene.sensor.fov.to_degrees(),
-        (scene.sensor.fov.to_degrees() - scene.grid.theta_step_deg),
+        deg(scene.sensor.fov.to_degrees()),
+        deg(scene.sensor.fov.to_degrees() - scene.grid.theta_step_deg),
         scene.sensor.min_landmarks,
         scene.landmarks.len()
     );
@@ -151,4 +151,10 @@ fn robot_space(
         }
     })?;
     Ok(1 + write_pictures(out, scene, &rs)?.len())
+}
+
+/// Degrees for people: radians -> degrees round trips leave 59.99999999999999.
+fn deg(d: f64) -> String {
+    let r = (d * 1e6).round() / 1e6;
+    format!("{r}")
 }

@@ -67,29 +67,54 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
         .enumerate()
         .for_each(|(i, (mut crow, mut mrow))| {
             // Accumulate the row's T x nx voxels in a local tile (cache and
-            // TLB friendly), then copy each layer's row out.
+            // TLB friendly), then copy each layer's row out. Per cell, each
+            // footprint's layer range becomes two toggles of a difference
+            // array over k (three when it wraps past T - 1), and one prefix
+            // pass over the T layers gives counts and sets: O(L + T) per
+            // cell instead of O(L x n).
             let mut tc = vec![0u8; t * nx];
-            let mut tm = if with_masks {
-                vec![0u64; t * nx]
-            } else {
-                Vec::new()
-            };
-            for (b, fp) in fps.iter().enumerate() {
-                let bit = 1u64 << (b % 64);
-                for (j, &w) in fp[i * nx..(i + 1) * nx].iter().enumerate() {
+            let mut tm = if with_masks { vec![0u64; t * nx] } else { Vec::new() };
+            let mut dc = vec![0i32; t + 1];
+            let mut dm = vec![0u64; t + 1];
+            for j in 0..nx {
+                let mut any = false;
+                for (b, fp) in fps.iter().enumerate() {
+                    let w = fp[i * nx + j];
                     if w == 0 {
                         continue;
                     }
+                    any = true;
+                    let bit = if with_masks { 1u64 << b } else { 0 };
                     let (k0, n) = unpack(w);
-                    let first = n.min(t - k0);
-                    for k in (k0..k0 + first).chain(0..n - first) {
-                        let x = k * nx + j;
-                        tc[x] = tc[x].saturating_add(1);
-                        if with_masks {
-                            tm[x] |= bit;
-                        }
+                    let end = k0 + n;
+                    dc[k0] += 1;
+                    dm[k0] ^= bit;
+                    if end <= t {
+                        dc[end] -= 1;
+                        dm[end] ^= bit;
+                    } else {
+                        dc[0] += 1;
+                        dm[0] ^= bit;
+                        dc[end - t] -= 1;
+                        dm[end - t] ^= bit;
                     }
                 }
+                if !any {
+                    continue;
+                }
+                let (mut c, mut m) = (0i32, 0u64);
+                for k in 0..t {
+                    c += dc[k];
+                    m ^= dm[k];
+                    dc[k] = 0;
+                    dm[k] = 0;
+                    tc[k * nx + j] = c.min(255) as u8;
+                    if with_masks {
+                        tm[k * nx + j] = m;
+                    }
+                }
+                dc[t] = 0;
+                dm[t] = 0;
             }
             for k in 0..t {
                 crow[k].copy_from_slice(&tc[k * nx..(k + 1) * nx]);
@@ -157,5 +182,62 @@ mod tests {
         let mut c = l.counts.clone();
         add_footprint(&g, &mut c, &b, -1);
         assert_eq!(c[idx(0)], 1);
+    }
+
+    /// The obvious per-voxel loop, the reference for the toggle scheme.
+    fn naive(g: &Grid, fps: &[Vec<u32>]) -> (Vec<u8>, Vec<u64>) {
+        let (t, cells) = (g.layers, g.cells());
+        let mut c = vec![0u8; g.voxels()];
+        let mut m = vec![0u64; g.voxels()];
+        for (b, fp) in fps.iter().enumerate() {
+            for (cell, &w) in fp.iter().enumerate() {
+                let (k0, n) = unpack(w);
+                for k in 0..t {
+                    if (k + t - k0) % t < n {
+                        c[k * cells + cell] = c[k * cells + cell].saturating_add(1);
+                        if b < 64 {
+                            m[k * cells + cell] |= 1 << b;
+                        }
+                    }
+                }
+            }
+        }
+        (c, m)
+    }
+
+    #[test]
+    fn toggles_match_the_per_voxel_loop() {
+        let mut s = 99u64;
+        let mut rnd = |n: u64| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 33) % n
+        };
+        for (landmarks, t) in [(5usize, 4usize), (20, 72), (64, 9), (300, 6)] {
+            let g = Grid {
+                layers: t,
+                step: std::f64::consts::TAU / t as f64,
+                ..grid()
+            };
+            let fps: Vec<Vec<u32>> = (0..landmarks)
+                .map(|_| {
+                    (0..g.cells())
+                        .map(|_| match rnd(4) {
+                            0 => 0,
+                            1 => pack(rnd(t as u64) as i64, t as i64, t as i64),
+                            _ => pack(rnd(t as u64) as i64, 1 + rnd(t as u64) as i64, t as i64),
+                        })
+                        .collect()
+                })
+                .collect();
+            let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+            let got = accumulate(&g, &refs, true);
+            let (c, m) = naive(&g, &fps);
+            assert_eq!(got.counts, c, "{landmarks} landmarks, {t} layers");
+            if landmarks <= 64 {
+                assert_eq!(got.masks.unwrap(), m);
+            } else {
+                assert!(got.masks.is_none());
+            }
+        }
     }
 }
