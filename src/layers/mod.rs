@@ -73,7 +73,11 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
             // pass over the T layers gives counts and sets: O(L + T) per
             // cell instead of O(L x n).
             let mut tc = vec![0u8; t * nx];
-            let mut tm = if with_masks { vec![0u64; t * nx] } else { Vec::new() };
+            let mut tm = if with_masks {
+                vec![0u64; t * nx]
+            } else {
+                Vec::new()
+            };
             let mut dc = vec![0i32; t + 1];
             let mut dm = vec![0u64; t + 1];
             for j in 0..nx {
@@ -209,7 +213,9 @@ mod tests {
     fn toggles_match_the_per_voxel_loop() {
         let mut s = 99u64;
         let mut rnd = |n: u64| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 33) % n
         };
         for (landmarks, t) in [(5usize, 4usize), (20, 72), (64, 9), (300, 6)] {

@@ -74,37 +74,50 @@ where
 {
     let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
     let rows = t * ny;
-    let per_row: Vec<Vec<Run>> = (0..rows)
+    // Runs of bands of rows in parallel, one allocation per band (the
+    // optimiser labels many small grids; per-row vectors would dominate).
+    const BAND: usize = 64;
+    let bands: Vec<(Vec<Run>, Vec<u32>)> = (0..rows.div_ceil(BAND))
         .into_par_iter()
-        .map(|r| {
-            let base = r * nx;
+        .map(|band| {
+            let (r0, r1) = (band * BAND, ((band + 1) * BAND).min(rows));
             let mut runs = Vec::new();
-            let mut j = 0;
-            while j < nx {
-                if inside(base + j) {
-                    let s = j;
-                    while j < nx && inside(base + j) {
+            let mut per_row = Vec::with_capacity(r1 - r0);
+            for r in r0..r1 {
+                let base = r * nx;
+                let before = runs.len();
+                let mut j = 0;
+                while j < nx {
+                    if inside(base + j) {
+                        let s = j;
+                        while j < nx && inside(base + j) {
+                            j += 1;
+                        }
+                        runs.push(Run {
+                            start: s as u32,
+                            end: j as u32,
+                        });
+                    } else {
                         j += 1;
                     }
-                    runs.push(Run {
-                        start: s as u32,
-                        end: j as u32,
-                    });
-                } else {
-                    j += 1;
                 }
+                per_row.push((runs.len() - before) as u32);
             }
-            runs
+            (runs, per_row)
         })
         .collect();
     let mut row_start = Vec::with_capacity(rows + 1);
-    let mut runs = Vec::new();
-    for r in &per_row {
-        row_start.push(runs.len());
-        runs.extend_from_slice(r);
+    let mut runs = Vec::with_capacity(bands.iter().map(|b| b.0.len()).sum());
+    for (band_runs, per_row) in &bands {
+        let mut at = runs.len();
+        for &n in per_row {
+            row_start.push(at);
+            at += n as usize;
+        }
+        runs.extend_from_slice(band_runs);
     }
     row_start.push(runs.len());
-    drop(per_row);
+    drop(bands);
 
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
     let row = |r: usize| (&runs[row_start[r]..row_start[r + 1]], row_start[r]);
