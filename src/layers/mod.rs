@@ -66,64 +66,54 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
         .zip(mask_rows.into_par_iter())
         .enumerate()
         .for_each(|(i, (mut crow, mut mrow))| {
-            // Accumulate the row's T x nx voxels in a local tile (cache and
-            // TLB friendly), then copy each layer's row out. Per cell, each
-            // footprint's layer range becomes two toggles of a difference
-            // array over k (three when it wraps past T - 1), and one prefix
-            // pass over the T layers gives counts and sets: O(L + T) per
-            // cell instead of O(L x n).
-            let mut tc = vec![0u8; t * nx];
-            let mut tm = if with_masks {
-                vec![0u64; t * nx]
+            // Each footprint's layer range becomes two toggles (three when
+            // it wraps past T - 1) of a difference array over k, laid out
+            // (T + 1, nx) for the row; one pass over k, contiguous in j,
+            // then sums them straight into the layers' rows: O(L + T) per
+            // cell instead of O(L x n), and no strided writes.
+            let mut dc = vec![0i16; (t + 1) * nx];
+            let mut dm = if with_masks {
+                vec![0u64; (t + 1) * nx]
             } else {
                 Vec::new()
             };
-            let mut dc = vec![0i32; t + 1];
-            let mut dm = vec![0u64; t + 1];
-            for j in 0..nx {
-                let mut any = false;
-                for (b, fp) in fps.iter().enumerate() {
-                    let w = fp[i * nx + j];
+            for (b, fp) in fps.iter().enumerate() {
+                let bit = if with_masks { 1u64 << b } else { 0 };
+                for (j, &w) in fp[i * nx..(i + 1) * nx].iter().enumerate() {
                     if w == 0 {
                         continue;
                     }
-                    any = true;
-                    let bit = if with_masks { 1u64 << b } else { 0 };
                     let (k0, n) = unpack(w);
                     let end = k0 + n;
-                    dc[k0] += 1;
-                    dm[k0] ^= bit;
+                    let mut toggle = |k: usize, d: i16| {
+                        dc[k * nx + j] += d;
+                        if with_masks {
+                            dm[k * nx + j] ^= bit;
+                        }
+                    };
+                    toggle(k0, 1);
                     if end <= t {
-                        dc[end] -= 1;
-                        dm[end] ^= bit;
+                        toggle(end, -1);
                     } else {
-                        dc[0] += 1;
-                        dm[0] ^= bit;
-                        dc[end - t] -= 1;
-                        dm[end - t] ^= bit;
+                        toggle(0, 1);
+                        toggle(end - t, -1);
                     }
                 }
-                if !any {
-                    continue;
-                }
-                let (mut c, mut m) = (0i32, 0u64);
-                for k in 0..t {
-                    c += dc[k];
-                    m ^= dm[k];
-                    dc[k] = 0;
-                    dm[k] = 0;
-                    tc[k * nx + j] = c.min(255) as u8;
-                    if with_masks {
-                        tm[k * nx + j] = m;
-                    }
-                }
-                dc[t] = 0;
-                dm[t] = 0;
             }
+            let mut c = vec![0i16; nx];
+            let mut m = vec![0u64; nx];
             for k in 0..t {
-                crow[k].copy_from_slice(&tc[k * nx..(k + 1) * nx]);
+                let drow = &dc[k * nx..(k + 1) * nx];
+                for ((cj, &d), out) in c.iter_mut().zip(drow).zip(crow[k].iter_mut()) {
+                    *cj += d;
+                    *out = (*cj).clamp(0, 255) as u8;
+                }
                 if with_masks {
-                    mrow[k].copy_from_slice(&tm[k * nx..(k + 1) * nx]);
+                    let drow = &dm[k * nx..(k + 1) * nx];
+                    for ((mj, &d), out) in m.iter_mut().zip(drow).zip(mrow[k].iter_mut()) {
+                        *mj ^= d;
+                        *out = *mj;
+                    }
                 }
             }
         });
