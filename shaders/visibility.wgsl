@@ -386,7 +386,10 @@ fn cell_footprint(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32) -> u32 {
     }
     let t = i32(params.layers);
     let n = min(k_hi - k_lo + 1, t);
-    let k0 = ((k_lo % t) + t) % t;
+    // k_lo lies in [-2T, 2T]; take the remainder of a non-negative value
+    // (GLSL leaves % of negative operands undefined, and the GL backend
+    // translates WGSL to GLSL).
+    let k0 = i32(u32(k_lo + 4 * t) % u32(t));
     return (u32(k0) << 16u) | u32(n);
 }
 
