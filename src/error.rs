@@ -8,7 +8,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A file could not be read or written.
-    #[error("{}: {action}: {source}", path.display())]
+    // The cause is the error's source (shown by `{:#}` / error chains), not
+    // repeated in this message.
+    #[error("{}: {action}", path.display())]
     Io {
         path: PathBuf,
         action: &'static str,
