@@ -49,22 +49,7 @@ pub struct GraphSummary {
     pub distinct_landmark_sets: usize,
 }
 
-fn find(p: &mut [u32], mut x: u32) -> u32 {
-    while p[x as usize] != x {
-        let q = p[x as usize];
-        p[x as usize] = p[q as usize];
-        x = q;
-    }
-    x
-}
-
-fn union(p: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(p, a), find(p, b));
-    if ra != rb {
-        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        p[hi as usize] = lo;
-    }
-}
+use crate::measures::components::{find, union};
 
 /// (mask, voxels, seed cell) of each region of a layer.
 type RegionInfo = (u64, u64, u64);

@@ -33,7 +33,8 @@ pub struct Components {
 /// Marks a voxel outside every component in [`Components::labels`].
 pub const NO_COMPONENT: u32 = u32::MAX;
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
+/// Union-find root with path halving (shared with the region graph).
+pub(crate) fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
         let p = parent[x as usize];
         parent[x as usize] = parent[p as usize];
@@ -42,7 +43,8 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
     x
 }
 
-fn union(parent: &mut [u32], a: u32, b: u32) {
+/// Joins two sets; the smaller index becomes the root.
+pub(crate) fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
         // Smaller index becomes the root: labels follow scan order.
