@@ -8,7 +8,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use locspace::layers::accumulate;
-use locspace::measures::{label, measure};
+use locspace::measures::{label, label_at_least, measure};
 use locspace::visibility::brute::footprint_brute;
 use locspace::visibility::{Env, Margins, footprint, footprints};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
@@ -71,6 +71,9 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function("components_cpu", |b| {
             b.iter(|| black_box(label(&env.grid, |x| loc[x] != 0).count))
+        });
+        g.bench_function("components_bytes_cpu", |b| {
+            b.iter(|| black_box(label_at_least(&env.grid, &loc, 1).count))
         });
         g.bench_function("measures_cpu", |b| {
             b.iter(|| black_box(measure(&layers, &loc, env.area(), &pos, None).0.cost))

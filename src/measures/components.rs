@@ -69,12 +69,99 @@ fn join_rows(parent: &mut [u32], a: &[Run], a0: usize, b: &[Run], b0: usize) {
 }
 
 /// Labels the components of the voxels where `inside(voxel index)` holds
-/// (layout (T, ny, nx)); `inside` is given per row as a byte slice test.
+/// (layout (T, ny, nx)).
 pub fn label<F>(grid: &Grid, inside: F) -> Components
 where
     F: Fn(usize) -> bool + Sync,
 {
-    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
+    let nx = grid.nx;
+    label_with(grid, |r, runs| {
+        let base = r * nx;
+        let mut j = 0;
+        while j < nx {
+            if inside(base + j) {
+                let s = j;
+                while j < nx && inside(base + j) {
+                    j += 1;
+                }
+                runs.push(Run {
+                    start: s as u32,
+                    end: j as u32,
+                });
+            } else {
+                j += 1;
+            }
+        }
+    })
+}
+
+/// Labels the components of the voxels whose value is at least `min`
+/// (e.g. counts >= l, or a 0/1 set with `min` = 1). Same result as
+/// [`label`], faster: rows are scanned eight bytes at a time.
+pub fn label_at_least(grid: &Grid, values: &[u8], min: u8) -> Components {
+    let nx = grid.nx;
+    label_with(grid, |r, runs| {
+        scan_at_least(&values[r * nx..(r + 1) * nx], min, runs)
+    })
+}
+
+/// Appends the runs of bytes >= `min` of one row. Eight bytes at a time
+/// (SWAR): for min <= 128, byte b >= min exactly when the high bit of
+/// ((b | 0x80) - min) | b is set, and no lane borrows from the next.
+fn scan_at_least(row: &[u8], min: u8, runs: &mut Vec<Run>) {
+    const H: u64 = 0x8080_8080_8080_8080;
+    let lanes = min as u64 * 0x0101_0101_0101_0101;
+    let n = row.len();
+    let mut start: Option<usize> = None;
+    let mut j = 0;
+    while j < n {
+        if min <= 128 && j + 8 <= n {
+            let x = u64::from_le_bytes(row[j..j + 8].try_into().expect("8 bytes"));
+            let ge = (((x | H) - lanes) | x) & H;
+            if ge == 0 {
+                if let Some(s) = start.take() {
+                    runs.push(Run {
+                        start: s as u32,
+                        end: j as u32,
+                    });
+                }
+                j += 8;
+                continue;
+            }
+            if ge == H {
+                start.get_or_insert(j);
+                j += 8;
+                continue;
+            }
+        }
+        match (row[j] >= min, start) {
+            (true, None) => start = Some(j),
+            (false, Some(s)) => {
+                runs.push(Run {
+                    start: s as u32,
+                    end: j as u32,
+                });
+                start = None;
+            }
+            _ => {}
+        }
+        j += 1;
+    }
+    if let Some(s) = start {
+        runs.push(Run {
+            start: s as u32,
+            end: n as u32,
+        });
+    }
+}
+
+/// Components from a row scanner: `scan(row, runs)` appends the runs of row
+/// `row = k * ny + i` in order.
+fn label_with<S>(grid: &Grid, scan: S) -> Components
+where
+    S: Fn(usize, &mut Vec<Run>) + Sync,
+{
+    let (ny, t) = (grid.ny, grid.layers);
     let rows = t * ny;
     // Runs of bands of rows in parallel, one allocation per band (the
     // optimiser labels many small grids; per-row vectors would dominate).
@@ -86,23 +173,8 @@ where
             let mut runs = Vec::new();
             let mut per_row = Vec::with_capacity(r1 - r0);
             for r in r0..r1 {
-                let base = r * nx;
                 let before = runs.len();
-                let mut j = 0;
-                while j < nx {
-                    if inside(base + j) {
-                        let s = j;
-                        while j < nx && inside(base + j) {
-                            j += 1;
-                        }
-                        runs.push(Run {
-                            start: s as u32,
-                            end: j as u32,
-                        });
-                    } else {
-                        j += 1;
-                    }
-                }
+                scan(r, &mut runs);
                 per_row.push((runs.len() - before) as u32);
             }
             (runs, per_row)
@@ -271,6 +343,21 @@ mod tests {
                 .collect();
             let c = label(&g, |x| v[x] != 0);
             assert_eq!(c.count, flood(&g, &v));
+            // The byte scanner agrees with the per-voxel one, for any threshold.
+            let w: Vec<u8> = v
+                .iter()
+                .enumerate()
+                .map(|(x, &b)| b * (1 + (x % 200) as u8))
+                .collect();
+            for min in [1u8, 2, 7, 128, 129, 200] {
+                let a = label(&g, |x| w[x] >= min);
+                let b = label_at_least(&g, &w, min);
+                assert_eq!(
+                    (a.count, &a.runs, &a.voxels),
+                    (b.count, &b.runs, &b.voxels),
+                    "min {min}"
+                );
+            }
             let labels = c.labels(&g);
             for (x, &l) in labels.iter().enumerate() {
                 assert_eq!(l == NO_COMPONENT, v[x] == 0);

@@ -4,7 +4,7 @@
 
 pub mod components;
 
-pub use components::{Components, NO_COMPONENT, label};
+pub use components::{Components, NO_COMPONENT, label, label_at_least};
 
 use crate::grid::Grid;
 use crate::layers::Layers;
@@ -175,7 +175,7 @@ pub fn measure(
     d_lim: Option<f64>,
 ) -> (Measures, Components) {
     let g = &layers.grid;
-    let comps = label(g, |x| loc[x] != 0);
+    let comps = label_at_least(g, loc, 1);
     let n_loc: u64 = comps.voxels.iter().sum();
     let volume = voxel_volume(g, n_loc);
     let (proj, secure) = projected_secure(g, loc);

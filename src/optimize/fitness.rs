@@ -10,14 +10,14 @@
 //!   parent) by removing the footprints of the landmarks that left and
 //!   adding those that came ([`layers::add_footprint`]); counts are exact
 //!   integers, so the result is the same as summing from zero.
-//! - Components ([`measures::label`]) of all the candidates of a batch are
+//! - Components ([`measures::label_at_least`]) of all the candidates of a batch are
 //!   computed in parallel with rayon; results come back in input order, so
 //!   a batch's scores do not depend on scheduling.
 
 use crate::engine::Engine;
 use crate::error::Result;
 use crate::layers;
-use crate::measures::{self, label};
+use crate::measures;
 use glam::DVec2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -249,7 +249,7 @@ impl<'e> Evaluator<'e> {
         let env = &self.engine.env;
         let g = &env.grid;
         let l = env.sensor.min_landmarks.min(255) as u8;
-        let comps = label(g, |x| counts[x] >= l);
+        let comps = measures::label_at_least(g, counts, l);
         let voxels: u64 = comps.voxels.iter().sum();
         let volume = measures::voxel_volume(g, voxels);
         let area = env.area();
