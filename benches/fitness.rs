@@ -2,8 +2,9 @@
 //! one landmark moved per evaluation (to a new position, so its footprint is
 //! computed), components included. Batches of 32 children of one base, as
 //! the GA scores a generation; also single evaluations, and moves among
-//! cached positions (what crossover mostly produces). CPU path and, when an
-//! adapter is usable, the GPU path side by side.
+//! cached positions (what crossover mostly produces). Scored candidates are
+//! handed back to the evaluator (`recycle`), as the GA does with those it
+//! drops. CPU path and, when an adapter is usable, the GPU path side by side.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec2;
@@ -62,7 +63,9 @@ fn bench(c: &mut Criterion) {
                         }
                     })
                     .collect();
-                ev.evaluate_batch(&jobs).unwrap()
+                for s in ev.evaluate_batch(&jobs).unwrap() {
+                    ev.recycle(s);
+                }
             })
         });
         group.bench_function(format!("{name}/batch32_cached_positions"), |b| {
@@ -77,7 +80,9 @@ fn bench(c: &mut Criterion) {
                         }
                     })
                     .collect();
-                ev.evaluate_batch(&jobs).unwrap()
+                for s in ev.evaluate_batch(&jobs).unwrap() {
+                    ev.recycle(s);
+                }
             })
         });
         group.throughput(Throughput::Elements(1));
@@ -85,11 +90,15 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let mut p = pos.clone();
                 p[rng.below(20)] = space.sample(&mut rng).unwrap().pos();
-                ev.evaluate_batch(&[Job {
-                    positions: p,
-                    base: Some(&base),
-                }])
-                .unwrap()
+                for s in ev
+                    .evaluate_batch(&[Job {
+                        positions: p,
+                        base: Some(&base),
+                    }])
+                    .unwrap()
+                {
+                    ev.recycle(s);
+                }
             })
         });
     }

@@ -129,16 +129,40 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
 /// have saturated.
 pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
     let (cells, t) = (grid.cells(), grid.layers);
-    for (c, &w) in fp.iter().enumerate() {
-        let (k0, n) = unpack(w);
-        for m in 0..n {
-            let k = (k0 + m) % t;
-            let v = &mut counts[k * cells + c];
-            *v = if sign >= 0 {
-                v.wrapping_add(1)
-            } else {
-                v.wrapping_sub(1)
-            };
+    assert_eq!(fp.len(), cells, "one footprint word per cell");
+    assert_eq!(counts.len(), cells * t, "counts of the grid");
+    let delta = if sign >= 0 { 1u8 } else { u8::MAX };
+    // Layer by layer over contiguous rows, branch-free, so that the loop
+    // vectorises. (Cell by cell, the T voxels of a cell lie `cells` bytes
+    // apart, a multiple of 4 KiB at 128 x 128: they all fall in one L1 set
+    // and every update missed; that was half the fitness evaluator's time.)
+    if t < 128 {
+        // Byte lanes: k0 < t and n <= t fit a byte, and so does k + t - k0.
+        let t8 = t as u8;
+        let lo: Vec<u8> = fp.iter().map(|&w| (w >> 16) as u8).collect();
+        let len: Vec<u8> = fp
+            .iter()
+            .map(|&w| (w & 0xffff).min(t as u32) as u8)
+            .collect();
+        for (k, row) in (0..t8).zip(counts.chunks_exact_mut(cells)) {
+            for ((v, &k0), &n) in row.iter_mut().zip(&lo).zip(&len) {
+                // Position of layer k in the cyclic range k0 .. k0 + n.
+                let d = (k + t8).wrapping_sub(k0);
+                let d = d.min(d.wrapping_sub(t8));
+                let hit = (d < n) as u8;
+                *v = v.wrapping_add(delta & hit.wrapping_neg());
+            }
+        }
+    } else {
+        let t32 = t as u32;
+        for (k, row) in (0..t32).zip(counts.chunks_exact_mut(cells)) {
+            for (v, &w) in row.iter_mut().zip(fp) {
+                let (k0, n) = (w >> 16, w & 0xffff);
+                let d = (k + t32).wrapping_sub(k0);
+                let d = if d >= t32 { d - t32 } else { d };
+                let hit = (d < n) as u8;
+                *v = v.wrapping_add(delta & hit.wrapping_neg());
+            }
         }
     }
 }
@@ -208,7 +232,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (s >> 33) % n
         };
-        for (landmarks, t) in [(5usize, 4usize), (20, 72), (64, 9), (300, 6)] {
+        for (landmarks, t) in [(5usize, 4usize), (20, 72), (64, 9), (300, 6), (3, 200)] {
             let g = Grid {
                 layers: t,
                 step: std::f64::consts::TAU / t as f64,
@@ -229,6 +253,17 @@ mod tests {
             let got = accumulate(&g, &refs, true);
             let (c, m) = naive(&g, &fps);
             assert_eq!(got.counts, c, "{landmarks} landmarks, {t} layers");
+            if landmarks < 255 {
+                // The optimiser's in-place update: add all, then take the
+                // first away again.
+                let mut inc = vec![0u8; g.voxels()];
+                for f in &fps {
+                    add_footprint(&g, &mut inc, f, 1);
+                }
+                assert_eq!(inc, c, "add_footprint, {landmarks} landmarks, {t} layers");
+                add_footprint(&g, &mut inc, &fps[0], -1);
+                assert_eq!(inc, naive(&g, &fps[1..]).0, "remove, {t} layers");
+            }
             if landmarks <= 64 {
                 assert_eq!(got.masks.unwrap(), m);
             } else {

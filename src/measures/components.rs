@@ -105,52 +105,81 @@ pub fn label_at_least(grid: &Grid, values: &[u8], min: u8) -> Components {
     })
 }
 
-/// Appends the runs of bytes >= `min` of one row. Eight bytes at a time
-/// (SWAR): for min <= 128, byte b >= min exactly when the high bit of
-/// ((b | 0x80) - min) | b is set, and no lane borrows from the next.
+/// Appends the runs of bytes >= `min` of one row. The row is first turned
+/// into a bit mask eight bytes at a time (SWAR, branch-free): for
+/// min <= 128, byte b >= min exactly when the high bit of
+/// ((b | 0x80) - min) | b is set, and no lane borrows from the next; the
+/// eight high bits are gathered into one byte by a multiplication. Runs are
+/// then read off the mask with trailing-zero counts, so the cost per row is
+/// a few operations per eight bytes plus one per run boundary.
 fn scan_at_least(row: &[u8], min: u8, runs: &mut Vec<Run>) {
-    const H: u64 = 0x8080_8080_8080_8080;
-    let lanes = min as u64 * 0x0101_0101_0101_0101;
-    let n = row.len();
-    let mut start: Option<usize> = None;
-    let mut j = 0;
-    while j < n {
-        if min <= 128 && j + 8 <= n {
-            let x = u64::from_le_bytes(row[j..j + 8].try_into().expect("8 bytes"));
-            let ge = (((x | H) - lanes) | x) & H;
-            if ge == 0 {
-                if let Some(s) = start.take() {
-                    runs.push(Run {
-                        start: s as u32,
-                        end: j as u32,
-                    });
-                }
-                j += 8;
-                continue;
-            }
-            if ge == H {
-                start.get_or_insert(j);
-                j += 8;
-                continue;
-            }
+    if min == 0 {
+        if !row.is_empty() {
+            runs.push(Run {
+                start: 0,
+                end: row.len() as u32,
+            });
         }
-        match (row[j] >= min, start) {
-            (true, None) => start = Some(j),
-            (false, Some(s)) => {
-                runs.push(Run {
-                    start: s as u32,
-                    end: j as u32,
-                });
-                start = None;
-            }
-            _ => {}
-        }
-        j += 1;
+        return;
     }
-    if let Some(s) = start {
+    const H: u64 = 0x8080_8080_8080_8080;
+    // Moves bit 8i (the low bit of byte i) to bit 56 + i, without carries.
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    let lanes = min as u64 * 0x0101_0101_0101_0101;
+    let mut inside = false;
+    let mut start = 0u32;
+    for (c, chunk) in row.chunks(64).enumerate() {
+        let mut mask = 0u64;
+        let mut words = chunk.chunks_exact(8);
+        for (w, b) in words.by_ref().enumerate() {
+            let x = u64::from_le_bytes(b.try_into().expect("8 bytes"));
+            let ge = if min <= 128 {
+                (((x | H) - lanes) | x) & H
+            } else {
+                // min > 128: only bytes with the high bit set qualify, and
+                // for those the same test on the low seven bits decides.
+                let low = x & !H;
+                let m7 = (min as u64 & 0x7f) * 0x0101_0101_0101_0101;
+                (((low | H) - m7) | low) & H & x
+            };
+            let bits = (ge >> 7).wrapping_mul(GATHER) >> 56;
+            mask |= bits << (8 * w);
+        }
+        let done = chunk.len() - words.remainder().len();
+        for (i, &v) in words.remainder().iter().enumerate() {
+            mask |= ((v >= min) as u64) << (done + i);
+        }
+        let base = (c * 64) as u32;
+        let mut b = 0u32;
+        while b < 64 {
+            // Inside a run look for its first clear bit, outside for the
+            // first set bit; bits past the row's end are clear.
+            let x = if inside { !mask } else { mask } & (u64::MAX << b);
+            let x = if inside && chunk.len() < 64 {
+                x | (u64::MAX << chunk.len())
+            } else {
+                x
+            };
+            if x == 0 {
+                break;
+            }
+            let p = x.trailing_zeros();
+            if inside {
+                runs.push(Run {
+                    start,
+                    end: base + p,
+                });
+            } else {
+                start = base + p;
+            }
+            inside = !inside;
+            b = p;
+        }
+    }
+    if inside {
         runs.push(Run {
-            start: s as u32,
-            end: n as u32,
+            start,
+            end: row.len() as u32,
         });
     }
 }
@@ -361,6 +390,46 @@ mod tests {
             let labels = c.labels(&g);
             for (x, &l) in labels.iter().enumerate() {
                 assert_eq!(l == NO_COMPONENT, v[x] == 0);
+            }
+        }
+    }
+
+    /// The byte scanner against the per-voxel one on rows wider than a mask
+    /// word, with long runs, runs across word boundaries and ragged tails.
+    #[test]
+    fn byte_scanner_matches_on_wide_rows() {
+        let mut s = 777u64;
+        let mut rnd = |n: u64| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) % n
+        };
+        for nx in [1usize, 7, 8, 63, 64, 65, 128, 130, 200] {
+            let g = grid(nx, 3, 4);
+            for _ in 0..20 {
+                // Runs of random length and value.
+                let mut v = Vec::with_capacity(g.voxels());
+                while v.len() < g.voxels() {
+                    let long = rnd(2) == 0;
+                    let len = 1 + rnd(if long { 90 } else { 5 }) as usize;
+                    let val = match rnd(4) {
+                        0 => 0,
+                        1 => rnd(256) as u8,
+                        _ => 1 + rnd(4) as u8,
+                    };
+                    v.extend(std::iter::repeat_n(val, len));
+                }
+                v.truncate(g.voxels());
+                for min in [0u8, 1, 2, 3, 5, 127, 128, 129, 200, 255] {
+                    let a = label(&g, |x| v[x] >= min);
+                    let b = label_at_least(&g, &v, min);
+                    assert_eq!(
+                        (a.count, &a.runs, &a.row_start, &a.voxels),
+                        (b.count, &b.runs, &b.row_start, &b.voxels),
+                        "nx {nx} min {min}"
+                    );
+                }
             }
         }
     }

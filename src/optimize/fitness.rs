@@ -22,7 +22,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// What the optimiser maximises; every objective is multiplied by the
 /// spacing factor K of the placement cost.
@@ -104,7 +104,13 @@ pub struct Evaluator<'e> {
     pub footprints_computed: u64,
     /// Candidates scored so far.
     pub evaluations: u64,
+    /// Counts buffers of discarded candidates, reused: a fresh buffer of a
+    /// megabyte per evaluation cost more in page faults than its copy.
+    spare: Mutex<Vec<Vec<u8>>>,
 }
+
+/// Most spare counts buffers kept.
+const SPARE_BUFFERS: usize = 64;
 
 /// Memory the footprint cache may hold, in bytes.
 const CACHE_BYTES: usize = 256 << 20;
@@ -122,6 +128,7 @@ impl<'e> Evaluator<'e> {
             capacity: (CACHE_BYTES / fp_bytes.max(1)).max(256),
             footprints_computed: 0,
             evaluations: 0,
+            spare: Mutex::new(Vec::new()),
         }
     }
 
@@ -156,6 +163,23 @@ impl<'e> Evaluator<'e> {
             self.cache.retain(|_, v| v.1 > cut);
         }
         Ok(())
+    }
+
+    /// Hands back a candidate that is no longer needed, so that its counts
+    /// buffer serves a later candidate (optional: dropping it is fine).
+    pub fn recycle(&self, s: Scored) {
+        if let Ok(v) = Arc::try_unwrap(s.counts) {
+            let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
+            if spare.len() < SPARE_BUFFERS && v.len() == self.engine.env.grid.voxels() {
+                spare.push(v);
+            }
+        }
+    }
+
+    /// A counts buffer of the grid's size with unspecified contents.
+    fn buffer(&self) -> Vec<u8> {
+        let v = self.spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        v.unwrap_or_else(|| vec![0u8; self.engine.env.grid.voxels()])
     }
 
     fn footprint(&self, p: DVec2) -> &[u32] {
@@ -217,7 +241,8 @@ impl<'e> Evaluator<'e> {
                 })
                 .collect();
             if added.len() + removed.len() < positions.len() {
-                let mut counts = (*b.counts).clone();
+                let mut counts = self.buffer();
+                counts.copy_from_slice(&b.counts);
                 for p in removed {
                     layers::add_footprint(g, &mut counts, self.footprint(p), -1);
                 }
@@ -227,7 +252,8 @@ impl<'e> Evaluator<'e> {
                 return counts;
             }
         }
-        let mut counts = vec![0u8; g.voxels()];
+        let mut counts = self.buffer();
+        counts.fill(0);
         for &p in positions {
             layers::add_footprint(g, &mut counts, self.footprint(p), 1);
         }

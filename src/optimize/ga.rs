@@ -20,18 +20,48 @@ use crate::error::{Error, Result};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-/// Tournament size.
-const TOURNAMENT: usize = 3;
-/// Probability of crossover (else the child copies its first parent).
-const CROSSOVER: f64 = 0.9;
-/// Generations without improvement after which the population restarts
-/// from random placements (the best so far is kept aside): keeps the search from
-/// settling in the first basin it finds.
-const STAGNATION: u64 = 8;
-/// Share of children that are one-landmark moves of the best member.
-const LOCAL: f64 = 0.35;
-/// Probability of a second mutated landmark.
-const SECOND_MUTATION: f64 = 0.3;
+/// The GA's knobs. [`GaParams::default`] is what `optimize` runs; the
+/// `ga_vs_climber` example varies them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GaParams {
+    /// Tournament size.
+    pub tournament: usize,
+    /// Probability of crossover (else the child copies its first parent).
+    pub crossover: f64,
+    /// Generations without improvement after which the population restarts
+    /// from random placements (the best so far is kept aside): keeps the
+    /// search from settling in the first basin it finds.
+    pub stagnation: u64,
+    /// Share of children that are one-landmark moves of the best member.
+    pub local: f64,
+    /// Probability of a second mutated landmark.
+    pub second_mutation: f64,
+    /// Random placements drawn at a start or restart, in populations (the
+    /// best `population` of them are kept).
+    #[serde(default = "one")]
+    pub init_factor: f64,
+    /// Members kept across a restart.
+    #[serde(default)]
+    pub keep: usize,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for GaParams {
+    fn default() -> GaParams {
+        GaParams {
+            tournament: 3,
+            crossover: 0.9,
+            stagnation: 8,
+            local: 0.35,
+            second_mutation: 0.3,
+            init_factor: 1.0,
+            keep: 0,
+        }
+    }
+}
 
 /// One member of a population.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,6 +93,8 @@ pub struct GaState {
     /// Generations since the best last improved.
     #[serde(default)]
     pub stale: u64,
+    #[serde(default)]
+    pub params: GaParams,
 }
 
 /// Refuses settings the GA cannot run with.
@@ -123,10 +155,17 @@ impl<'s> Ga<'s> {
                 best: None,
                 history: Vec::new(),
                 stale: 0,
+                params: GaParams::default(),
             },
             scored: Vec::new(),
             offspring: (population / 2).max(1),
         })
+    }
+
+    /// The same run with other knobs (before its first step).
+    pub fn with_params(mut self, params: GaParams) -> Ga<'s> {
+        self.state.params = params;
+        self
     }
 
     /// Continues a saved run: the population is scored again (not counted in
@@ -160,7 +199,7 @@ impl<'s> Ga<'s> {
     fn tournament(&mut self) -> usize {
         let p = self.state.population.len();
         let mut best = self.state.rng.below(p);
-        for _ in 1..TOURNAMENT {
+        for _ in 1..self.state.params.tournament {
             let c = self.state.rng.below(p);
             // Population is sorted best first: a smaller index is better.
             best = best.min(c);
@@ -197,7 +236,7 @@ impl<'s> Ga<'s> {
     }
 
     fn child(&mut self) -> Result<(Vec<Gene>, usize)> {
-        if self.state.rng.chance(LOCAL) {
+        if self.state.rng.chance(self.state.params.local) {
             // A local move from the best: the climber's step inside the GA.
             let mut genes = self.state.population[0].genes.clone();
             let i = self.state.rng.below(genes.len());
@@ -207,13 +246,13 @@ impl<'s> Ga<'s> {
         let pa = self.tournament();
         let pb = self.tournament();
         let a = self.state.population[pa].genes.clone();
-        let mut genes = if self.state.rng.chance(CROSSOVER) && pa != pb {
+        let mut genes = if self.state.rng.chance(self.state.params.crossover) && pa != pb {
             let b = self.state.population[pb].genes.clone();
             self.crossover(&a, &b)
         } else {
             a
         };
-        let moves = if self.state.rng.chance(SECOND_MUTATION) {
+        let moves = if self.state.rng.chance(self.state.params.second_mutation) {
             2
         } else {
             1
@@ -235,13 +274,17 @@ impl<'s> Ga<'s> {
         let n = self.state.n;
         let mut next: Vec<(Member, Scored)>;
         let spent;
-        let restart = self.state.stale >= STAGNATION;
+        let restart = self.state.stale >= self.state.params.stagnation;
         if self.state.population.is_empty() || restart {
             // Initial population, or a restart after stagnation: a fresh
             // random population (the best so far is kept in `best`).
-            let keep = 0;
+            let keep = self.state.params.keep.min(self.state.population.len());
             self.state.stale = 0;
-            let size = (self.state.population_size - keep).min(left);
+            let size = ((self.state.population_size as f64 * self.state.params.init_factor)
+                as usize)
+                .max(self.state.population_size)
+                .saturating_sub(keep)
+                .min(left);
             let mut placements = Vec::with_capacity(size);
             for _ in 0..size {
                 placements.push(self.space.sample_placement(n, &mut self.state.rng)?);
@@ -257,9 +300,11 @@ impl<'s> Ga<'s> {
             spent = size as u64;
             let old_pop = std::mem::take(&mut self.state.population);
             let old_scored = std::mem::take(&mut self.scored);
-            let kept: Vec<(Member, Scored)> =
-                old_pop.into_iter().zip(old_scored).take(keep).collect();
-            next = kept;
+            let mut old = old_pop.into_iter().zip(old_scored);
+            next = old.by_ref().take(keep).collect();
+            for (_, s) in old {
+                ev.recycle(s);
+            }
             next.extend(placements.into_iter().zip(scored).map(|(genes, s)| {
                 (
                     Member {
@@ -306,7 +351,9 @@ impl<'s> Ga<'s> {
         sort_best_first(&mut next);
         // Plus selection: parents and children compete, the best stay (elitism:
         // the best member is never lost); the population keeps its size.
-        next.truncate(self.state.population_size);
+        for (_, s) in next.drain(self.state.population_size.min(next.len())..) {
+            ev.recycle(s);
+        }
         let (members, scored): (Vec<Member>, Vec<Scored>) = next.into_iter().unzip();
         self.state.population = members;
         self.scored = scored;
@@ -375,16 +422,20 @@ pub fn hill_climb(
                 .collect();
             let scored = ev.evaluate_batch(&jobs)?;
             spent += k as u64;
-            let (bi, bs) = scored
-                .into_iter()
-                .enumerate()
-                .max_by(|a, b| {
-                    a.1.fitness
+            let mut scored = scored;
+            let bi = (0..scored.len())
+                .max_by(|&a, &b| {
+                    scored[a]
+                        .fitness
                         .value
-                        .total_cmp(&b.1.fitness.value)
-                        .then(b.0.cmp(&a.0))
+                        .total_cmp(&scored[b].fitness.value)
+                        .then(b.cmp(&a))
                 })
                 .expect("a batch");
+            let bs = scored.swap_remove(bi);
+            for s in scored {
+                ev.recycle(s);
+            }
             if bs.fitness.value > cur.value {
                 stale = 0;
             } else {
@@ -395,7 +446,9 @@ pub fn hill_climb(
                     genes: props[bi].clone(),
                     value: bs.fitness.value,
                 };
-                cur_scored = bs;
+                ev.recycle(std::mem::replace(&mut cur_scored, bs));
+            } else {
+                ev.recycle(bs);
             }
         }
         if best.as_ref().is_none_or(|b| cur.value > b.value) {

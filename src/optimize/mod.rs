@@ -22,7 +22,7 @@ pub mod space;
 pub mod sweep;
 
 pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
-pub use ga::{Ga, GaState, Member, hill_climb};
+pub use ga::{Ga, GaParams, GaState, Member, hill_climb};
 pub use rng::Rng;
 pub use space::{Gene, Mode, Space};
 pub use sweep::{SweepConfig, SweepState};
