@@ -13,6 +13,9 @@ use std::path::Path;
 struct Args {
     #[arg(long, default_value_t = 10)]
     seeds: u64,
+    /// Seeds run are first_seed .. first_seed + seeds.
+    #[arg(long, default_value_t = 1)]
+    first_seed: u64,
     #[arg(long, default_value_t = 800)]
     budget: u64,
     #[arg(long, default_value_t = 16)]
@@ -37,10 +40,6 @@ struct Args {
     local: Option<f64>,
     #[arg(long)]
     second_mutation: Option<f64>,
-    #[arg(long)]
-    init_factor: Option<f64>,
-    #[arg(long)]
-    keep: Option<usize>,
 }
 
 fn main() {
@@ -52,8 +51,6 @@ fn main() {
         stagnation: a.stagnation.unwrap_or(d.stagnation),
         local: a.local.unwrap_or(d.local),
         second_mutation: a.second_mutation.unwrap_or(d.second_mutation),
-        init_factor: a.init_factor.unwrap_or(d.init_factor),
-        keep: a.keep.unwrap_or(d.keep),
     };
     println!(
         "{params:?}, budget {}, population {}",
@@ -81,7 +78,7 @@ fn main() {
             let space = Space::new(&s, mode);
             for &n in &a.n {
                 let (mut g_sum, mut h_sum, mut w) = (0.0, 0.0, 0u64);
-                for seed in 1..=a.seeds {
+                for seed in a.first_seed..a.first_seed + a.seeds {
                     let mut ga = Ga::new(&space, n, a.population, a.budget, Rng::new(seed))
                         .expect("settings")
                         .with_params(params);
@@ -95,6 +92,12 @@ fn main() {
                     g_sum += g;
                     h_sum += h;
                     w += (g >= h) as u64;
+                    if std::env::var_os("VERBOSE").is_some() {
+                        eprintln!(
+                            "{name} {} n={n} seed={seed}: GA {g:.3} climber {h:.3}",
+                            mode.name()
+                        );
+                    }
                 }
                 let k = a.seeds as f64;
                 println!(

@@ -53,6 +53,9 @@ pub enum Error {
     /// A command-line value or query is outside what is valid.
     #[error("{0}")]
     Usage(String),
+    /// A plot could not be drawn.
+    #[error("plot: {0}")]
+    Plot(String),
     /// A result failed the library's own independent check (a bug, never a
     /// user error): e.g. a planned trajectory that leaves L.
     #[error("verification failed: {0}")]

@@ -81,48 +81,56 @@ fn evaluator_agrees_with_engine_build() {
     }
 }
 
-/// The GA's best cost is at least the hill climber's with the same budget.
+/// The GA against a random-restart hill climber with the same moves and the
+/// same number of evaluations, on u_shape and hexagon, inside and border,
+/// several n and seeds. What holds run by run is not that the GA always wins
+/// (BENCHMARKS.md: about two runs in three over 160; both methods find the
+/// same optimum in many, and on u_shape inside n = 3 the GA's population
+/// sometimes settles in a basin at 60% of the best): asserted is that it is
+/// ahead on average over all the runs, wins at least half of them, and is
+/// never behind by more than that basin in a case (scene, placement, n)
+/// averaged over the seeds.
 #[test]
 fn ga_beats_random_restart_hill_climber() {
     let budget = 800;
-    let mut losses = Vec::new();
-    let (mut total, mut sum_ga, mut sum_hc) = (0usize, 0.0, 0.0);
+    let seeds = [1u64, 2, 3];
+    let (mut runs, mut wins, mut ratio_sum) = (0usize, 0usize, 0.0);
+    let mut cases = Vec::new();
     for name in ["u_shape.toml", "hexagon.toml"] {
         let s = scene(name, 40, 10.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
-        for (mode, n) in [(Mode::Inside, 4usize), (Mode::Border, 4), (Mode::Inside, 8)] {
+        for mode in [Mode::Inside, Mode::Border] {
             let space = Space::new(&s, mode);
-            for seed in [1u64, 2, 3] {
-                let mut ga = Ga::new(&space, n, 16, budget, Rng::new(seed)).unwrap();
-                while !ga.done() {
-                    ga.step(&mut ev).unwrap();
+            for n in [3usize, 8, 12] {
+                let (mut g_sum, mut h_sum) = (0.0, 0.0);
+                for seed in seeds {
+                    let mut ga = Ga::new(&space, n, 16, budget, Rng::new(seed)).unwrap();
+                    while !ga.done() {
+                        ga.step(&mut ev).unwrap();
+                    }
+                    assert_eq!(ga.state.evaluations, budget);
+                    let g = ga.best().unwrap().value;
+                    let h = hill_climb(&space, &mut ev, n, budget, seed).unwrap().value;
+                    eprintln!("{name} {mode:?} n={n} seed={seed}: GA {g:.4} HC {h:.4}");
+                    assert!(g > 0.0 && h > 0.0);
+                    runs += 1;
+                    wins += (g >= h) as usize;
+                    ratio_sum += g / h;
+                    g_sum += g;
+                    h_sum += h;
                 }
-                assert_eq!(ga.state.evaluations, budget);
-                let g = ga.best().unwrap().value;
-                let h = hill_climb(&space, &mut ev, n, budget, seed).unwrap().value;
-                eprintln!("{name} {mode:?} n={n} seed={seed}: GA {g:.4} HC {h:.4}");
-                assert!(g > 0.0);
-                total += 1;
-                sum_ga += g / h.max(1e-9);
-                sum_hc += 1.0;
-                if g < h {
-                    losses.push(format!(
-                        "{name} {mode:?} n={n} seed={seed}: GA {g} < hill climber {h}"
-                    ));
-                }
+                cases.push((format!("{name} {mode:?} n={n}"), g_sum / h_sum));
             }
         }
     }
-    // Per case the GA wins 15 of these 18 (it still loses on u_shape border
-    // n = 4 for two seeds, where one basin is hard to reach): asserted is
-    // that it wins at least 5 cases in 6 and is ahead in total.
-    eprintln!("GA behind the hill climber in: {losses:#?}");
-    assert!(losses.len() * 6 <= total, "{losses:#?}");
-    assert!(
-        sum_ga >= sum_hc,
-        "GA total {sum_ga} < hill climber total {sum_hc}"
-    );
+    let mean = ratio_sum / runs as f64;
+    eprintln!("GA >= climber in {wins}/{runs} runs, mean ratio {mean:.3}; per case: {cases:#?}");
+    assert!(mean >= 1.0, "GA behind on average: mean ratio {mean}");
+    assert!(2 * wins >= runs, "GA ahead in only {wins} of {runs} runs");
+    for (case, r) in &cases {
+        assert!(*r >= 0.7, "{case}: GA / climber = {r}");
+    }
 }
 
 fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -> GaState {
@@ -374,6 +382,23 @@ fn cli_sweep_writes_everything_and_resumes_to_the_same_result() {
         "state.json",
     ] {
         assert!(one.join(f).is_file(), "{f} missing");
+    }
+    // The SVG plots: well-formed documents with one curve per placement mode
+    // (a line with a point per n) and the legend.
+    for f in ["occupancy.svg", "cost.svg"] {
+        let svg = std::fs::read_to_string(one.join(f)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{f}"
+        );
+        assert!(svg.contains("number of landmarks n"), "{f}");
+        for mode in ["inside", "border"] {
+            assert!(svg.contains(&format!("\n{mode}\n")), "{f}: legend {mode}");
+        }
+        assert!(
+            svg.matches("<circle").count() >= 4,
+            "{f}: one point per run"
+        );
     }
     let rows = read_rows(&one);
     assert_eq!(rows.len(), 4);

@@ -8,10 +8,11 @@
 //! one parent with the nearest of the other, so that a swap exchanges
 //! landmarks that play the same role); mutation that moves one landmark a
 //! little or jumps it (sometimes two); elitism by plus selection (each
-//! generation, half a population of children compete with their parents). A share of each generation
-//! are one-landmark moves of the best member (a memetic touch: the local
-//! step a hill climber takes, inside the GA). Children are scored from
-//! their first parent's counts (only the landmarks that differ are updated).
+//! generation, half a population of children compete with their parents).
+//! Half of the children are one-landmark moves of the best member (a
+//! memetic touch: the hill climber's step, inside the GA). Children are
+//! scored from their first parent's counts (only the landmarks that differ
+//! are updated).
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::rng::Rng;
@@ -21,7 +22,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 /// The GA's knobs. [`GaParams::default`] is what `optimize` runs; the
-/// `ga_vs_climber` example varies them.
+/// `ga_vs_climber` example varies them (BENCHMARKS.md has what was tried).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GaParams {
     /// Tournament size.
@@ -29,36 +30,26 @@ pub struct GaParams {
     /// Probability of crossover (else the child copies its first parent).
     pub crossover: f64,
     /// Generations without improvement after which the population restarts
-    /// from random placements (the best so far is kept aside): keeps the
-    /// search from settling in the first basin it finds.
+    /// from random placements (the best so far is kept aside).
     pub stagnation: u64,
     /// Share of children that are one-landmark moves of the best member.
     pub local: f64,
     /// Probability of a second mutated landmark.
     pub second_mutation: f64,
-    /// Random placements drawn at a start or restart, in populations (the
-    /// best `population` of them are kept).
-    #[serde(default = "one")]
-    pub init_factor: f64,
-    /// Members kept across a restart.
-    #[serde(default)]
-    pub keep: usize,
-}
-
-fn one() -> f64 {
-    1.0
 }
 
 impl Default for GaParams {
+    /// Chosen with the `ga_vs_climber` example (u_shape and hexagon, inside
+    /// and border, n = 3, 4, 8, 12, 16, 8 seeds each; BENCHMARKS.md): against
+    /// restarts after 8 stale generations and a local share of 0.35, or
+    /// deterministic crowding, this won more runs and lost less where it lost.
     fn default() -> GaParams {
         GaParams {
             tournament: 3,
             crossover: 0.9,
-            stagnation: 8,
-            local: 0.35,
+            stagnation: 1000,
+            local: 0.5,
             second_mutation: 0.3,
-            init_factor: 1.0,
-            keep: 0,
         }
     }
 }
@@ -95,6 +86,14 @@ pub struct GaState {
     pub stale: u64,
     #[serde(default)]
     pub params: GaParams,
+}
+
+/// One-landmark proposals per step of the hill climber.
+const CLIMB_BATCH: usize = 8;
+
+/// Proposals without improvement after which the hill climber restarts.
+fn patience(n: usize) -> u64 {
+    (5 * n).max(24) as u64
 }
 
 /// Refuses settings the GA cannot run with.
@@ -236,7 +235,8 @@ impl<'s> Ga<'s> {
     }
 
     fn child(&mut self) -> Result<(Vec<Gene>, usize)> {
-        if self.state.rng.chance(self.state.params.local) {
+        let pr = self.state.params;
+        if self.state.rng.chance(pr.local) {
             // A local move from the best: the climber's step inside the GA.
             let mut genes = self.state.population[0].genes.clone();
             let i = self.state.rng.below(genes.len());
@@ -278,13 +278,8 @@ impl<'s> Ga<'s> {
         if self.state.population.is_empty() || restart {
             // Initial population, or a restart after stagnation: a fresh
             // random population (the best so far is kept in `best`).
-            let keep = self.state.params.keep.min(self.state.population.len());
             self.state.stale = 0;
-            let size = ((self.state.population_size as f64 * self.state.params.init_factor)
-                as usize)
-                .max(self.state.population_size)
-                .saturating_sub(keep)
-                .min(left);
+            let size = self.state.population_size.min(left);
             let mut placements = Vec::with_capacity(size);
             for _ in 0..size {
                 placements.push(self.space.sample_placement(n, &mut self.state.rng)?);
@@ -298,22 +293,21 @@ impl<'s> Ga<'s> {
                 .collect();
             let scored = ev.evaluate_batch(&jobs)?;
             spent = size as u64;
-            let old_pop = std::mem::take(&mut self.state.population);
-            let old_scored = std::mem::take(&mut self.scored);
-            let mut old = old_pop.into_iter().zip(old_scored);
-            next = old.by_ref().take(keep).collect();
-            for (_, s) in old {
+            self.state.population.clear();
+            for s in std::mem::take(&mut self.scored) {
                 ev.recycle(s);
             }
-            next.extend(placements.into_iter().zip(scored).map(|(genes, s)| {
-                (
-                    Member {
+            next = placements
+                .into_iter()
+                .zip(scored)
+                .map(|(genes, s)| {
+                    let m = Member {
                         genes,
                         value: s.fitness.value,
-                    },
-                    s,
-                )
-            }));
+                    };
+                    (m, s)
+                })
+                .collect();
         } else {
             let children = self.offspring.min(left);
             let mut kids = Vec::with_capacity(children);
@@ -391,8 +385,8 @@ pub fn hill_climb(
 ) -> Result<Member> {
     check_settings(n, 2, budget)?;
     let mut rng = Rng::new(seed);
-    let batch = 8usize;
-    let patience = (5 * n).max(24) as u64;
+    let batch = CLIMB_BATCH;
+    let patience = patience(n);
     let mut spent = 0u64;
     let mut best: Option<Member> = None;
     while spent < budget {

@@ -1,7 +1,8 @@
-//! Line plots and placement pictures of the optimiser, drawn with the
-//! project's own [`Canvas`] (8x8 bitmap font, no system fonts needed): one
-//! curve per placement mode against the number of landmarks, like the
-//! paper's Fig. 6 and 7.
+//! Line plots and placement pictures of the optimiser: one curve per
+//! placement mode against the number of landmarks, like the paper's Fig. 6
+//! and 7. PNGs are drawn with the project's own [`Canvas`] (8x8 bitmap font,
+//! no system fonts needed); the same plots as SVG come from `plotters`
+//! (vector, text left to the viewer's fonts).
 
 use crate::engine::Build;
 use crate::error::Result;
@@ -189,4 +190,72 @@ pub fn placement_picture(path: &Path, scene: &Scene, build: &Build, title: &str)
     c.text_px(x + 56, y - 10, "all", 1, DARK_GREY);
     c.text_px(x + 76, y, "grey: none", 1, DARK_GREY);
     c.save(path)
+}
+
+/// The same line plot as [`line_plot`], as an SVG document.
+pub fn line_plot_svg(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Result<String> {
+    use plotters::prelude::*;
+    let err = |e: &dyn std::fmt::Display| crate::error::Error::Plot(format!("{title}: {e}"));
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .collect();
+    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for &(x, y) in &pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= 0.0 || !y1.is_finite() {
+        y1 = 1.0;
+    }
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (760, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, 0.0..y1 * 1.08)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_labels(((x1 - x0).round() as usize + 1).clamp(2, 20))
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for s in series {
+            let c = RGBColor(s.color[0], s.color[1], s.color[2]);
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(s.name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                .map_err(|e| err(&e))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    Ok(out)
 }

@@ -160,6 +160,10 @@ impl<'a> Space<'a> {
             return self.sample(rng);
         }
         let sigma = STEPS[rng.below(STEPS.len())] * self.extent;
+        self.step(g, sigma, rng)
+    }
+
+    fn step(&self, g: &Gene, sigma: f64, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
             Mode::Border => {
                 let s = g.s.unwrap_or(0.0);

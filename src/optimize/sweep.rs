@@ -601,29 +601,29 @@ pub fn write_results(
             })
             .collect()
     };
-    let p = dir.join("occupancy.png");
-    let s = curves(&|r| 100.0 * r.measures.volume_fraction);
-    save_atomic_with(&p, |t| {
-        plot::line_plot(
-            t,
+    let plots = [
+        (
+            "occupancy",
             "Localizable volume vs number of landmarks",
-            "number of landmarks n",
             "volume fraction of W x 2pi (%)",
-            &s,
-        )
-    })?;
-    files.push(p);
-    let p = dir.join("cost.png");
-    let s = curves(&|r| r.measures.cost);
-    save_atomic_with(&p, |t| {
-        plot::line_plot(
-            t,
+            curves(&|r| 100.0 * r.measures.volume_fraction),
+        ),
+        (
+            "cost",
             "Placement cost C = K * volume / components",
-            "number of landmarks n",
             "cost C (units^2 rad)",
-            &s,
-        )
-    })?;
-    files.push(p);
+            curves(&|r| r.measures.cost),
+        ),
+    ];
+    let xlabel = "number of landmarks n";
+    for (name, title, ylabel, s) in &plots {
+        let p = dir.join(format!("{name}.png"));
+        save_atomic_with(&p, |t| plot::line_plot(t, title, xlabel, ylabel, s))?;
+        files.push(p);
+        let p = dir.join(format!("{name}.svg"));
+        let svg = plot::line_plot_svg(title, xlabel, ylabel, s)?;
+        crate::output::atomic_write(&p, svg.as_bytes())?;
+        files.push(p);
+    }
     Ok(files)
 }
