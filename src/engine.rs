@@ -17,17 +17,17 @@ use glam::DVec2;
 use serde::Serialize;
 use std::time::Instant;
 
-/// What the user asked for with `--backend`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    /// A hardware GPU if there is one, else the CPU.
-    Auto,
-    /// A GPU adapter (software adapters such as lavapipe included); an error
-    /// when there is none.
-    Gpu,
-    /// The rayon CPU path.
-    Cpu,
+crate::named_enum! {
+    /// Which backend computes.
+    pub enum BackendChoice {
+        /// A hardware GPU if there is one, else the CPU.
+        Auto = "auto",
+        /// A GPU adapter (software adapters such as lavapipe included); an
+        /// error when there is none.
+        Gpu = "gpu",
+        /// The rayon CPU path.
+        Cpu = "cpu",
+    }
 }
 
 enum Backend {

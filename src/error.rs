@@ -1,7 +1,11 @@
 //! The library's error type: every failure a user can cause or meet, with
 //! the values needed to act on it in the message.
+//!
+//! Messages speak of the library's inputs (a scene file and its field, a
+//! parameter and its value), never of command-line flags: the binary maps
+//! [`Error::Parameter`] names to its flags.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Everything the library can refuse or fail at.
 #[non_exhaustive]
@@ -31,6 +35,21 @@ pub enum Error {
         line: Option<usize>,
         message: String,
     },
+    /// A parameter of a library call (not of a scene file) is outside what
+    /// is valid. `name` is the parameter's name in the library
+    /// ([`crate::scene::SceneOverrides`], [`crate::optimize::SweepConfig`],
+    /// [`crate::planner::PlanOptions`] fields); a front end may show its own
+    /// name for it.
+    #[error("{name} {value}: {message}")]
+    Parameter {
+        name: &'static str,
+        value: String,
+        message: String,
+    },
+    /// A planning query that cannot be asked (a pose outside W, in an
+    /// obstacle, off the grid, or with a pan beyond the limit).
+    #[error("{0}")]
+    Query(String),
     /// The voxel grid would not fit in memory; refused before allocating.
     #[error(
         "{origin}: the grid {nx} x {ny} cells x {layers} layers = {voxels} voxels needs about {needed_mib} MiB, more than the {limit_mib} MiB allowed; lower [grid] resolution, raise cell_size or theta_step_deg (or set LOCSPACE_MAX_MEMORY_MIB)"
@@ -50,16 +69,65 @@ pub enum Error {
     /// The GPU failed while computing (device lost, out of memory, validation).
     #[error("GPU error: {0}")]
     Gpu(String),
-    /// A command-line value or query is outside what is valid.
-    #[error("{0}")]
-    Usage(String),
-    /// A plot could not be drawn.
-    #[error("plot: {0}")]
-    Plot(String),
+    /// A picture or plot could not be drawn or encoded.
+    #[error("render: {0}")]
+    Render(String),
     /// A result failed the library's own independent check (a bug, never a
     /// user error): e.g. a planned trajectory that leaves L.
     #[error("verification failed: {0}")]
     Verification(String),
+    /// A contract between the library's own parts was broken (a bug, never a
+    /// user error): e.g. arrays of mismatched sizes handed to a writer.
+    #[error("internal error: {0}")]
+    Internal(String),
+    /// Temporary: being replaced by [`Error::Parameter`], [`Error::Query`]
+    /// and [`Error::Internal`] room by room.
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl Error {
+    /// The `map_err` closure for an I/O failure on `path`:
+    /// `std::fs::read(p).map_err(Error::io(p, "cannot read scene file"))`.
+    pub fn io(
+        path: impl AsRef<Path>,
+        action: &'static str,
+    ) -> impl FnOnce(std::io::Error) -> Error {
+        let path = path.as_ref().to_path_buf();
+        move |source| Error::Io {
+            path,
+            action,
+            source,
+        }
+    }
+
+    /// A [`Error::Parameter`] with the value shown as given.
+    pub fn parameter(
+        name: &'static str,
+        value: impl std::fmt::Display,
+        message: impl Into<String>,
+    ) -> Error {
+        Error::Parameter {
+            name,
+            value: value.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// Whether the user can fix this by changing an input (a file, a
+    /// parameter, a query), as opposed to a failure while computing.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            Error::Io { .. }
+                | Error::Parse { .. }
+                | Error::Invalid { .. }
+                | Error::Parameter { .. }
+                | Error::Query(_)
+                | Error::GridTooLarge { .. }
+                | Error::Usage(_)
+        )
+    }
 }
 
 /// Result with the library's [`Error`].

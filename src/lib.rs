@@ -16,6 +16,7 @@ pub mod graph;
 pub mod grid;
 pub mod layers;
 pub mod measures;
+mod named;
 pub mod optimize;
 pub mod output;
 pub mod planner;

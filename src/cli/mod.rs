@@ -104,7 +104,7 @@ impl SceneArgs {
 #[derive(Args, Clone, Debug)]
 pub struct BackendArgs {
     /// auto: a hardware GPU if there is one, else the CPU; gpu: any adapter (lavapipe too), an error if none; cpu: the rayon path.
-    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    #[arg(long, value_parser = named::<BackendChoice>(BackendChoice::names()), default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
     /// Use the adapter whose name contains this text (also WGPU_ADAPTER_NAME).
     #[arg(long)]
@@ -129,6 +129,19 @@ impl BackendArgs {
         }
         Ok(e)
     }
+}
+
+/// A clap parser for a library enum declared with `locspace::named_enum!`:
+/// the names it lists are the library's own, so flags, files and messages
+/// spell every value alike.
+pub fn named<T>(names: Vec<&'static str>) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: std::fmt::Debug,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names)
+        .map(|s| s.parse::<T>().expect("clap admits only the listed names"))
 }
 
 /// Runs the command line; returns the exit code.

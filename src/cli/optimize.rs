@@ -4,7 +4,7 @@
 //! `locspace::optimize`.
 
 use anyhow::Result;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
@@ -22,13 +22,6 @@ pub const DEFAULT_POPULATION: usize = 24;
 /// Default cells along the longer side while searching.
 pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PlacementArg {
-    Inside,
-    Border,
-    Both,
-}
-
 #[derive(Args)]
 pub struct OptimizeArgs {
     #[command(flatten)]
@@ -39,10 +32,10 @@ pub struct OptimizeArgs {
     #[arg(long, default_value = "2..20")]
     pub landmarks: String,
     /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
-    #[arg(long, value_enum)]
-    pub placement: Option<PlacementArg>,
+    #[arg(long, value_parser = super::named::<Placement>(Placement::names()))]
+    pub placement: Option<Placement>,
     /// What to maximise (each times the spacing factor K): the paper's cost C = K * volume / components, or a measure.
-    #[arg(long, value_enum, default_value_t = Objective::Cost)]
+    #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Cost)]
     pub objective: Objective,
     /// Seed of the search: same seed and backend, same result.
     #[arg(long, default_value_t = 1)]
@@ -174,12 +167,7 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         None => {
             let scene = a.scene.load()?;
             let landmarks = parse_landmarks(&a.landmarks)?;
-            let placement = match a.placement {
-                Some(PlacementArg::Inside) => Placement::Inside,
-                Some(PlacementArg::Border) => Placement::Border,
-                Some(PlacementArg::Both) => Placement::Both,
-                None => scene.optimize.placement,
-            };
+            let placement = a.placement.unwrap_or(scene.optimize.placement);
             let modes = match placement {
                 Placement::Inside => vec![Mode::Inside],
                 Placement::Border => vec![Mode::Border],

@@ -20,33 +20,22 @@ use crate::layers;
 use crate::measures;
 use glam::DVec2;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-/// What the optimiser maximises; every objective is multiplied by the
-/// spacing factor K of the placement cost.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Objective {
-    /// C = K * volume / components (paper section 4.3.1).
-    Cost,
-    /// K * volume.
-    Volume,
-    /// K * projected area fraction.
-    Projected,
-    /// K * secure area fraction.
-    Secure,
-}
-
-impl Objective {
-    pub fn name(self) -> &'static str {
-        match self {
-            Objective::Cost => "cost",
-            Objective::Volume => "volume",
-            Objective::Projected => "projected",
-            Objective::Secure => "secure",
-        }
+crate::named_enum! {
+    /// What the optimiser maximises; every objective is multiplied by the
+    /// spacing factor K of the placement cost.
+    pub enum Objective {
+        /// C = K * volume / components (paper section 4.3.1).
+        Cost = "cost",
+        /// K * volume.
+        Volume = "volume",
+        /// K * projected area fraction.
+        Projected = "projected",
+        /// K * secure area fraction.
+        Secure = "secure",
     }
 }
 

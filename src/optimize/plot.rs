@@ -195,7 +195,7 @@ pub fn placement_picture(path: &Path, scene: &Scene, build: &Build, title: &str)
 /// The same line plot as [`line_plot`], as an SVG document.
 pub fn line_plot_svg(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Result<String> {
     use plotters::prelude::*;
-    let err = |e: &dyn std::fmt::Display| crate::error::Error::Plot(format!("{title}: {e}"));
+    let err = |e: &dyn std::fmt::Display| crate::error::Error::Render(format!("{title}: {e}"));
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())

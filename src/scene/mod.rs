@@ -64,13 +64,29 @@ pub struct Robot {
     pub pan_limit: f64,
 }
 
-/// Where the optimiser may put landmarks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Placement {
-    Inside,
-    Border,
-    Both,
+crate::named_enum! {
+    /// Where the optimiser may put landmarks: anywhere in the closed W, only
+    /// on its boundary, or both compared (one run each).
+    pub enum Placement {
+        /// Anywhere in the closed workspace.
+        Inside = "inside",
+        /// On the boundary of W (outer ring and obstacles).
+        Border = "border",
+        /// Both of the above, compared run by run.
+        Both = "both",
+    }
+}
+
+impl Placement {
+    /// The single placements a choice stands for: `Both` is `Inside` then
+    /// `Border`; the others are themselves.
+    pub fn modes(self) -> &'static [Placement] {
+        match self {
+            Placement::Inside => &[Placement::Inside],
+            Placement::Border => &[Placement::Border],
+            Placement::Both => &[Placement::Inside, Placement::Border],
+        }
+    }
 }
 
 /// Defaults for `optimize`.
