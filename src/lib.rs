@@ -10,6 +10,7 @@
 
 pub mod engine;
 pub mod error;
+pub mod fmt;
 pub mod geometry;
 pub mod gpu;
 pub mod graph;

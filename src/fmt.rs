@@ -1,0 +1,45 @@
+//! Numbers as people read them in messages and summaries.
+
+/// `x` in its shortest round-trip form when that is short (`0.05`, `1e-7`,
+/// `12.5`), else in short scientific form (`1.000e300`, `1.234568e-9`), so a
+/// message never echoes a 300-digit number back at the user.
+///
+/// ```
+/// use locspace::fmt::short;
+/// assert_eq!(short(0.05), "0.05");
+/// assert_eq!(short(1e300), "1e300");
+/// assert_eq!(short(-2.5), "-2.5");
+/// assert_eq!(short(f64::INFINITY), "inf");
+/// assert_eq!(short(f64::NAN), "NaN");
+/// assert!(short(1.0 / 3.0).len() <= 12);
+/// ```
+pub fn short(x: f64) -> String {
+    if x.is_nan() {
+        return "NaN".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    let plain = format!("{x}");
+    if plain.len() <= 12 {
+        return plain;
+    }
+    let sci = format!("{x:e}");
+    if sci.len() <= 12 {
+        return sci;
+    }
+    // Six significant digits, then drop trailing zeros of the mantissa.
+    let s = format!("{x:.5e}");
+    match s.split_once('e') {
+        Some((m, e)) if m.contains('.') => {
+            format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+        }
+        _ => s,
+    }
+}
+
+/// Degrees for people: radians -> degrees round trips leave
+/// 59.99999999999999; this shows 60.
+pub fn deg(d: f64) -> String {
+    short((d * 1e6).round() / 1e6)
+}
