@@ -8,7 +8,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec2;
-use locspace::optimize::{Evaluator, Job, Mode, Objective, Rng, Space};
+use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::time::Duration;
 
@@ -37,7 +37,7 @@ fn bench(c: &mut Criterion) {
             }
         };
         let name = engine.backend_name();
-        let space = Space::new(&s, Mode::Inside);
+        let space = Space::new(&s, Placement::Inside);
         let mut rng = Rng::new(1);
         let genes = space.sample_placement(20, &mut rng).unwrap();
         let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();

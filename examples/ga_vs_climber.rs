@@ -5,7 +5,7 @@
 //! `cargo run --release --example ga_vs_climber -- --seeds 10 --budget 800`
 
 use clap::Parser;
-use locspace::optimize::{Evaluator, Ga, GaParams, Mode, Objective, Rng, Space, hill_climb};
+use locspace::optimize::{Evaluator, Ga, GaParams, Objective, Placement, Rng, Space, hill_climb};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
 
@@ -74,7 +74,7 @@ fn main() {
         .expect("scene");
         let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
-        for mode in [Mode::Inside, Mode::Border] {
+        for mode in [Placement::Inside, Placement::Border] {
             let space = Space::new(&s, mode);
             for &n in &a.n {
                 let (mut g_sum, mut h_sum, mut w) = (0.0, 0.0, 0u64);

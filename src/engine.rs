@@ -189,10 +189,14 @@ impl Engine {
 /// Refuses a scene the engine cannot hold.
 pub fn check_landmark_count(n: usize) -> Result<()> {
     if n > crate::scene::MAX_LANDMARKS {
-        return Err(Error::Usage(format!(
-            "{n} landmarks; at most {} are supported",
-            crate::scene::MAX_LANDMARKS
-        )));
+        return Err(Error::parameter(
+            "landmarks",
+            n,
+            format!(
+                "at most {} landmarks are supported (counts are stored in a byte)",
+                crate::scene::MAX_LANDMARKS
+            ),
+        ));
     }
     Ok(())
 }

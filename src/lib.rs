@@ -6,7 +6,7 @@
 //! [`scene`] -> [`grid`] -> [`visibility`] -> [`layers`] -> [`measures`] ->
 //! [`output`]; [`engine`] drives the stages on a backend ([`gpu`] or the
 //! CPU reference); [`pose`] is the independent judge used by tests.
-//! `../shared/DESIGN.md` (mirrored in ARCHITECTURE.md) is the contract.
+//! docs/DESIGN.md is the contract; ARCHITECTURE.md says how the code keeps it.
 
 pub mod engine;
 pub mod error;

@@ -5,5 +5,19 @@
 mod cli;
 
 fn main() {
+    lavapipe_threads();
     std::process::exit(cli::run());
+}
+
+/// Lavapipe (Mesa's software Vulkan) runs compute on one thread unless
+/// LP_NUM_THREADS is set: give it every core, unless the user chose. Set
+/// here, first thing, while the process has one thread; the library never
+/// sets the environment.
+fn lavapipe_threads() {
+    if std::env::var_os("LP_NUM_THREADS").is_none() {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // SAFETY: no other thread exists yet, so nothing reads the
+        // environment concurrently.
+        unsafe { std::env::set_var("LP_NUM_THREADS", n.to_string()) };
+    }
 }

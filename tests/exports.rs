@@ -76,8 +76,11 @@ fn npy_files_hold_the_voxel_arrays_in_c_order() {
     let (dict, data) = split_npy(&raw);
     assert!(dict.contains("'descr': '|u1'"), "{dict}");
     assert!(dict.contains("'fortran_order': False"), "{dict}");
+    // npyz writes tuples with a trailing comma, "(72, 256, 256, )": the
+    // same tuple to numpy's header parser.
     assert!(
-        dict.contains(&format!("'shape': ({}, {}, {})", g.layers, g.ny, g.nx)),
+        dict.replace(", )", ")")
+            .contains(&format!("'shape': ({}, {}, {})", g.layers, g.ny, g.nx)),
         "{dict}"
     );
     assert_eq!(data, &b.layers.counts[..]);

@@ -3,7 +3,10 @@
 
 use glam::DVec2;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
-use locspace::optimize::{Evaluator, Ga, GaState, Job, Mode, Objective, Rng, Space, hill_climb};
+use locspace::optimize::{
+    Evaluator, Ga, GaState, Job, Objective, Placement, Rng, Space, hill_climb,
+};
+use locspace::output::sweep::{SweepFolder, load_state};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -30,10 +33,10 @@ fn bin() -> Command {
 #[test]
 fn evaluator_agrees_with_engine_build() {
     for (name, mode) in [
-        ("u_shape.toml", Mode::Inside),
-        ("u_shape.toml", Mode::Border),
-        ("hexagon.toml", Mode::Inside),
-        ("hexagon.toml", Mode::Border),
+        ("u_shape.toml", Placement::Inside),
+        ("u_shape.toml", Placement::Border),
+        ("hexagon.toml", Placement::Inside),
+        ("hexagon.toml", Placement::Border),
     ] {
         let s = scene(name, 48, 5.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
@@ -100,7 +103,7 @@ fn ga_beats_random_restart_hill_climber() {
         let s = scene(name, 40, 10.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
-        for mode in [Mode::Inside, Mode::Border] {
+        for mode in [Placement::Inside, Placement::Border] {
             let space = Space::new(&s, mode);
             for n in [3usize, 8, 12] {
                 let (mut g_sum, mut h_sum) = (0.0, 0.0);
@@ -145,7 +148,7 @@ fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -
 fn same_seed_same_result_and_resume_in_two_halves() {
     let s = scene("u_shape.toml", 32, 10.0);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    for mode in [Mode::Inside, Mode::Border] {
+    for mode in [Placement::Inside, Placement::Border] {
         let space = Space::new(&s, mode);
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
         let a = run_ga(&space, &mut ev, 5, 7, 150);
@@ -195,7 +198,7 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
     let s = scene("u_shape.toml", 48, 10.0);
     let cfg = SweepConfig {
         landmarks: vec![3, 4],
-        modes: vec![Mode::Inside, Mode::Border],
+        modes: vec![Placement::Inside, Placement::Border],
         objective: Objective::Cost,
         seed: 3,
         budget: 60,
@@ -207,10 +210,10 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
     let one = tmp.path().join("one");
     let full = sweep::run(
         sweep::new_state(&s, cfg.clone()),
-        &one,
         BackendChoice::Cpu,
         None,
         &mut Never,
+        &mut SweepFolder::create(&one).unwrap(),
     )
     .unwrap();
     assert!(!full.interrupted);
@@ -219,18 +222,26 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
     // Stop part way through the second run, then resume repeatedly.
     let first = sweep::run(
         sweep::new_state(&s, cfg.clone()),
-        &two,
         BackendChoice::Cpu,
         None,
         &mut StopAfter(90),
+        &mut SweepFolder::create(&two).unwrap(),
     )
     .unwrap();
     assert!(first.interrupted);
     assert!(first.results.iter().any(|r| r.interrupted));
     let mut stops = 0;
     let last = loop {
-        let st = sweep::load_state(&two).unwrap();
-        let o = sweep::run(st, &two, BackendChoice::Cpu, None, &mut StopAfter(50)).unwrap();
+        let st = load_state(&two).unwrap();
+        let mut folder = SweepFolder::create(&two).unwrap();
+        let o = sweep::run(
+            st,
+            BackendChoice::Cpu,
+            None,
+            &mut StopAfter(50),
+            &mut folder,
+        )
+        .unwrap();
         if !o.interrupted {
             break o;
         }

@@ -5,16 +5,19 @@ use anyhow::Result;
 pub fn run() -> Result<i32> {
     let list = locspace::gpu::list_adapters();
     if list.is_empty() {
-        println!(
+        outln!(
             "no wgpu adapter found: every command runs on the CPU (install a Vulkan driver, e.g. mesa-vulkan-drivers, for a software GPU)"
         );
     }
     for (n, a) in list.iter().enumerate() {
-        println!(
+        outln!(
             "[{n}] {} ({}, {}, driver {})",
-            a.name, a.device_type, a.backend, a.driver
+            a.name,
+            a.device_type,
+            a.backend,
+            a.driver
         );
-        println!(
+        outln!(
             "    max storage binding {} MiB, max buffer {} MiB, {} workgroups per dimension, {} invocations per workgroup",
             a.max_storage_buffer_binding_size >> 20,
             a.max_buffer_size >> 20,
@@ -23,11 +26,11 @@ pub fn run() -> Result<i32> {
         );
     }
     match locspace::gpu::auto_adapter(std::env::var("WGPU_ADAPTER_NAME").ok().as_deref()) {
-        Ok(Some(a)) => println!("auto picks: gpu ({})", a.name),
-        Ok(None) => println!(
+        Ok(Some(a)) => outln!("auto picks: gpu ({})", a.name),
+        Ok(None) => outln!(
             "auto picks: cpu (only software adapters; the CPU path is faster on them; --backend gpu uses one)"
         ),
-        Err(e) => println!("auto picks: cpu ({e})"),
+        Err(e) => outln!("auto picks: cpu ({e})"),
     }
     Ok(0)
 }

@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
+use locspace::fmt::deg;
 use locspace::output::{OutputOptions, write_build};
 use std::path::PathBuf;
 
@@ -41,8 +42,8 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     let g = &engine.env.grid;
     let m = &build.measures;
     let tm = &build.timings;
-    println!("scene       {} ({})", scene.name, scene.origin);
-    println!(
+    outln!("scene       {} ({})", scene.name, scene.origin);
+    outln!(
         "grid        {} x {} cells of {:.4} x {} layers of {} deg = {} voxels",
         g.nx,
         g.ny,
@@ -51,7 +52,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         scene.grid.theta_step_deg,
         g.voxels()
     );
-    println!(
+    outln!(
         "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
         scene
             .sensor
@@ -62,13 +63,13 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         scene.sensor.min_landmarks,
         scene.landmarks.len()
     );
-    println!("backend     {}", engine.backend_description());
-    println!(
+    outln!("backend     {}", engine.backend_description());
+    outln!(
         "volume      {:.2}% of W x 2pi ({:.4} units^2 rad)",
         100.0 * m.volume_fraction,
         m.volume
     );
-    println!(
+    outln!(
         "components  {}{}",
         m.components,
         m.component_list
@@ -79,34 +80,40 @@ pub fn run(a: BuildArgs) -> Result<i32> {
             ))
             .unwrap_or_default()
     );
-    println!(
+    outln!(
         "projected   {:.2}% of W (some orientation)",
         100.0 * m.projected_area_fraction
     );
-    println!(
+    outln!(
         "secure      {:.2}% of W (every orientation)",
         100.0 * m.secure_area_fraction
     );
     match m.triangulation_quality {
-        Some(q) => println!(
+        Some(q) => outln!(
             "triangulation {:.1}% of the volume has a landmark pair at 30..150 deg",
             100.0 * q
         ),
-        None => println!("triangulation n/a (more than 64 landmarks)"),
+        None => outln!("triangulation n/a (more than 64 landmarks)"),
     }
-    println!(
+    outln!(
         "cost        C = K * volume / components = {:.4} (K = {:.3})",
-        m.cost, m.k_factor
+        m.cost,
+        m.k_factor
     );
-    println!(
+    outln!(
         "time        setup {:.3}s, visibility {:.3}s, layers {:.3}s, measures {:.3}s, total {:.3}s; writing {:.2}s",
-        tm.setup, tm.visibility, tm.layers, tm.measures, tm.total, write_s
+        tm.setup,
+        tm.visibility,
+        tm.layers,
+        tm.measures,
+        tm.total,
+        write_s
     );
     let mut written = files.len();
     if scene.robot.is_some() {
         written += robot_space(&scene, &engine, &build, &out)?;
     }
-    println!("wrote       {} files to {}", written, out.display());
+    outln!("wrote       {} files to {}", written, out.display());
     Ok(0)
 }
 
@@ -126,14 +133,14 @@ fn robot_space(
         &build.localizable,
     )?;
     let m = rs.measures(engine.env.area());
-    println!(
+    outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers); fits in {:.2}% of W",
         m.radius,
         m.pan_limit_deg,
         m.pan_layers,
         100.0 * m.fits_area_fraction
     );
-    println!(
+    outln!(
         "robot space volume {:.2}% (sensor-space L where the robot fits: {:.2}%), components {} (without pan: {}), projected {:.2}%, secure {:.2}%",
         100.0 * m.volume_fraction,
         100.0 * m.restricted_volume_fraction,
@@ -142,19 +149,6 @@ fn robot_space(
         100.0 * m.projected_area_fraction,
         100.0 * m.secure_area_fraction
     );
-    let json = out.join("robot_space.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&m)? + "\n").map_err(|source| {
-        locspace::Error::Io {
-            path: json.clone(),
-            action: "cannot write",
-            source,
-        }
-    })?;
+    locspace::output::write_json(&out.join("robot_space.json"), &m)?;
     Ok(1 + write_pictures(out, scene, &rs)?.len())
-}
-
-/// Degrees for people: radians -> degrees round trips leave 59.99999999999999.
-fn deg(d: f64) -> String {
-    let r = (d * 1e6).round() / 1e6;
-    format!("{r}")
 }

@@ -8,9 +8,10 @@ use clap::Args;
 use glam::DVec2;
 use locspace::measures::Measures;
 use locspace::optimize::{Evaluator, Objective};
+use locspace::output::files::EvaluationLine;
 use serde::Deserialize;
-use serde_json::{Value, json};
-use std::io::{BufRead, Write};
+use serde_json::Value;
+use std::io::BufRead;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -35,23 +36,6 @@ struct Line {
     id: Option<Value>,
 }
 
-/// The JSON object of one evaluated placement.
-fn record(positions: &[DVec2], m: &Measures) -> Value {
-    json!({
-        "landmarks": positions.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-        "cost": m.cost,
-        "volume": m.volume,
-        "volume_fraction": m.volume_fraction,
-        "components": m.components,
-        "projected_area_fraction": m.projected_area_fraction,
-        "secure_area_fraction": m.secure_area_fraction,
-        "triangulation_quality": m.triangulation_quality,
-        "d_min": m.d_min,
-        "d_lim": m.d_lim,
-        "k_factor": m.k_factor,
-    })
-}
-
 pub fn run(a: EvaluateArgs) -> Result<i32> {
     let scene = a.scene.load()?;
     let engine = a.backend.engine(&scene)?;
@@ -60,23 +44,26 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
         let pos = scene.landmark_positions();
         let m = ev.measures(&pos)?;
         if a.json {
-            println!("{}", record(&pos, &m));
+            outln!(
+                "{}",
+                json_line(&EvaluationLine::scored(None, None, &pos, &m))
+            );
         } else {
-            println!(
+            outln!(
                 "scene       {} ({}), {} landmarks",
                 scene.name,
                 scene.origin,
                 pos.len()
             );
-            println!("backend     {}", engine.backend_description());
-            println!("volume      {:.2}% of W x 2pi", 100.0 * m.volume_fraction);
-            println!("components  {}", m.components);
-            println!("projected   {:.2}% of W", 100.0 * m.projected_area_fraction);
-            println!("secure      {:.2}% of W", 100.0 * m.secure_area_fraction);
+            outln!("backend     {}", engine.backend_description());
+            outln!("volume      {:.2}% of W x 2pi", 100.0 * m.volume_fraction);
+            outln!("components  {}", m.components);
+            outln!("projected   {:.2}% of W", 100.0 * m.projected_area_fraction);
+            outln!("secure      {:.2}% of W", 100.0 * m.secure_area_fraction);
             if let Some(q) = m.triangulation_quality {
-                println!("triangulation {:.1}% of the volume", 100.0 * q);
+                outln!("triangulation {:.1}% of the volume", 100.0 * q);
             }
-            println!(
+            outln!(
                 "cost        C = {:.4} (K = {:.3}, d_min {}, d_lim {})",
                 m.cost,
                 m.k_factor,
@@ -89,64 +76,74 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
     let input: Box<dyn BufRead> = if path.as_os_str() == "-" {
         Box::new(std::io::stdin().lock())
     } else {
-        Box::new(std::io::BufReader::new(std::fs::File::open(path).map_err(
-            |source| locspace::Error::Io {
-                path: path.clone(),
-                action: "cannot read placements",
-                source,
-            },
-        )?))
+        Box::new(std::io::BufReader::new(
+            std::fs::File::open(path)
+                .map_err(locspace::Error::io(path, "cannot read placements"))?,
+        ))
     };
     let origin = path.display().to_string();
-    let mut out = std::io::stdout().lock();
     let mut failures = 0usize;
     for (k, line) in input.lines().enumerate() {
         let line = line.with_context(|| format!("{origin}: cannot read line {}", k + 1))?;
-        if line.trim().is_empty() {
+        // A byte-order mark (Windows editors) and CR line ends are fine.
+        let text = line.trim_start_matches('\u{feff}').trim_end_matches('\r');
+        if text.trim().is_empty() {
             continue;
         }
-        let result = (|| -> Result<Value, String> {
-            let l: Line = serde_json::from_str(&line).map_err(|e| {
-                format!(
-                    "{origin}:{}: not a placement ({e}); expected {{\"landmarks\": [[x, y], ...]}}",
-                    k + 1
-                )
-            })?;
-            let pts: Vec<DVec2> = l.landmarks.iter().map(|p| DVec2::new(p[0], p[1])).collect();
-            let placed = scene
-                .with_landmarks(&pts)
-                .map_err(|e| format!("{origin}:{}: {e}", k + 1))?;
-            // Snapped to a fixed point, so that a line fed back with this
-            // output's positions scores the very same positions.
-            let pos = placed
-                .landmark_positions()
-                .into_iter()
-                .map(|p| locspace::optimize::space::snap(&scene, p))
-                .collect::<locspace::Result<Vec<_>>>()
-                .map_err(|e| e.to_string())?;
-            let m = ev.measures(&pos).map_err(|e| e.to_string())?;
-            let mut v = record(&pos, &m);
-            if let Some(id) = l.id {
-                v["id"] = id;
-            }
-            Ok(v)
-        })();
-        let v = match result {
-            Ok(mut v) => {
-                v["line"] = json!(k + 1);
-                v
-            }
-            Err(e) => {
+        let printed = match score_line(&scene, &mut ev, &origin, k + 1, text) {
+            Ok((l, pos, m)) => json_line(&EvaluationLine::scored(
+                Some(k + 1),
+                l.id.as_ref(),
+                &pos,
+                &m,
+            )),
+            Err(error) => {
                 failures += 1;
-                json!({"line": k + 1, "error": e})
+                json_line(&EvaluationLine::Refused { line: k + 1, error })
             }
         };
-        writeln!(out, "{v}")?;
-        out.flush()?;
+        outln!("{printed}");
+        if super::term::stdout_closed() {
+            // Nobody reads the results any more.
+            break;
+        }
     }
     if failures > 0 {
-        eprintln!("error: {failures} placement line(s) refused (see their \"error\" fields)");
+        errln!("error: {failures} placement line(s) refused (see their \"error\" fields)");
         return Ok(2);
     }
     Ok(0)
+}
+
+fn json_line(v: &EvaluationLine) -> String {
+    serde_json::to_string(v).expect("plain data serialises")
+}
+
+/// Parses, snaps and scores one input line.
+fn score_line(
+    scene: &locspace::Scene,
+    ev: &mut Evaluator,
+    origin: &str,
+    line_no: usize,
+    text: &str,
+) -> Result<(Line, Vec<DVec2>, Measures), String> {
+    let l: Line = serde_json::from_str(text).map_err(|e| {
+        format!(
+            "{origin}:{line_no}: not a placement ({e}); expected {{\"landmarks\": [[x, y], ...]}}"
+        )
+    })?;
+    let pts: Vec<DVec2> = l.landmarks.iter().map(|p| DVec2::new(p[0], p[1])).collect();
+    let placed = scene
+        .with_landmarks(&pts)
+        .map_err(|e| format!("{origin}:{line_no}: {e}"))?;
+    // Snapped to a fixed point, so that a line fed back with this output's
+    // positions scores the very same positions.
+    let pos = placed
+        .landmark_positions()
+        .into_iter()
+        .map(|p| locspace::optimize::space::snap(scene, p))
+        .collect::<locspace::Result<Vec<_>>>()
+        .map_err(|e| e.to_string())?;
+    let m = ev.measures(&pos).map_err(|e| e.to_string())?;
+    Ok((l, pos, m))
 }

@@ -3,6 +3,8 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::graph::{RegionGraph, draw::layer_picture};
+use locspace::output::files::GraphFile;
+use locspace::output::{create_dir, write_json};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -16,7 +18,7 @@ pub struct GraphArgs {
     pub out: Option<PathBuf>,
     /// Orientation (degrees) of the layer whose partition is drawn; default:
     /// the layer with the most regions.
-    #[arg(long = "layer-deg")]
+    #[arg(long = "layer-deg", value_parser = super::finite, allow_hyphen_values = true)]
     pub layer_deg: Option<f64>,
 }
 
@@ -44,35 +46,22 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/graph-{}", a.scene.stem())));
-    std::fs::create_dir_all(&out).map_err(|source| locspace::Error::Io {
-        path: out.clone(),
-        action: "cannot create output folder",
-        source,
-    })?;
+    create_dir(&out)?;
     let pic = out.join(format!("graph_layer_{layer:03}.png"));
     layer_picture(&pic, &scene, g, &engine.env.free, &rg, layer)?;
-    let json = serde_json::json!({
-        "scene": scene.name,
-        "nodes": sum.nodes,
-        "edges": sum.edges,
-        "edges_in_layer": sum.edges_in_layer,
-        "edges_between_layers": sum.edges_between_layers,
-        "components": sum.components,
-        "voxel_components": build.measures.components,
-        "distinct_landmark_sets": sum.distinct_landmark_sets,
-        "layer_drawn": layer,
-        "seconds": secs,
-    });
     let jp = out.join("graph.json");
-    std::fs::write(&jp, serde_json::to_string_pretty(&json)? + "\n").map_err(|source| {
-        locspace::Error::Io {
-            path: jp.clone(),
-            action: "cannot write",
-            source,
-        }
-    })?;
-    println!("scene       {} ({})", scene.name, scene.origin);
-    println!(
+    write_json(
+        &jp,
+        &GraphFile {
+            scene: &scene.name,
+            summary: &sum,
+            voxel_components: build.measures.components,
+            layer_drawn: layer,
+            seconds: secs,
+        },
+    )?;
+    outln!("scene       {} ({})", scene.name, scene.origin);
+    outln!(
         "graph       {} nodes (regions), {} edges ({} in a layer, {} between layers), {} landmark sets",
         sum.nodes,
         sum.edges,
@@ -80,7 +69,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         sum.edges_between_layers,
         sum.distinct_landmark_sets
     );
-    println!(
+    outln!(
         "components  {} in the graph, {} voxel components of L{}",
         sum.components,
         build.measures.components,
@@ -90,8 +79,8 @@ pub fn run(a: GraphArgs) -> Result<i32> {
             " (MISMATCH)"
         }
     );
-    println!("time        graph {secs:.3}s");
-    println!("wrote       {} and {}", jp.display(), pic.display());
+    outln!("time        graph {secs:.3}s");
+    outln!("wrote       {} and {}", jp.display(), pic.display());
     if sum.components != build.measures.components {
         anyhow::bail!("graph components differ from voxel components");
     }

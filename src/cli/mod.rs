@@ -1,5 +1,8 @@
 //! Subcommands and the flags they share. One file per subcommand.
 
+#[macro_use]
+pub mod term;
+
 mod adapters;
 mod build;
 mod evaluate;
@@ -49,22 +52,22 @@ pub struct SceneArgs {
     #[arg(long)]
     pub resolution: Option<u32>,
     /// Cell size in scene units (instead of --resolution).
-    #[arg(long, conflicts_with = "resolution")]
+    #[arg(long, conflicts_with = "resolution", value_parser = finite, allow_hyphen_values = true)]
     pub cell_size: Option<f64>,
     /// Layer width in degrees (must divide 360).
-    #[arg(long = "theta-step")]
+    #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
     pub theta_step: Option<f64>,
     /// Sensor opening in degrees.
-    #[arg(long)]
+    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
     pub fov: Option<f64>,
     /// Sensor range in scene units, or "inf".
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
     /// Landmarks needed to localize (l).
     #[arg(long = "min-landmarks")]
     pub min_landmarks: Option<u32>,
     /// d_lim of the placement cost (default: the scene's [optimize] min_distance).
-    #[arg(long = "min-distance")]
+    #[arg(long = "min-distance", value_parser = finite, allow_hyphen_values = true)]
     pub min_distance: Option<f64>,
 }
 
@@ -75,7 +78,7 @@ impl SceneArgs {
             None => None,
             Some(r) if r.trim().eq_ignore_ascii_case("inf") => Some(None),
             Some(r) => Some(Some(r.trim().parse::<f64>().map_err(|_| {
-                locspace::Error::Usage(format!("--range {r}: give a number > 0 or inf"))
+                locspace::Error::parameter("range", r, "give a number > 0 or inf")
             })?)),
         };
         let ov = SceneOverrides {
@@ -125,9 +128,19 @@ impl BackendArgs {
     pub fn engine(&self, scene: &Scene) -> Result<locspace::Engine> {
         let e = locspace::Engine::new(scene, self.backend, self.adapter_name().as_deref())?;
         if let Some(n) = &e.notice {
-            eprintln!("{n}");
+            errln!("{n}");
         }
         Ok(e)
+    }
+}
+
+/// A clap parser for a number flag: NaN and infinities are refused here, so
+/// that no flag is silently turned into a default or a wrapped value.
+pub fn finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("give a finite number".into()),
+        Err(_) => Err("give a number".into()),
     }
 }
 
@@ -144,6 +157,55 @@ where
         .map(|s| s.parse::<T>().expect("clap admits only the listed names"))
 }
 
+/// The flag that sets each library parameter ([`locspace::Error::Parameter`]
+/// names), so that a refusal names what the user typed.
+const FLAGS: &[(&str, &str)] = &[
+    ("resolution", "--resolution"),
+    ("cell_size", "--cell-size"),
+    ("theta_step_deg", "--theta-step"),
+    ("fov_deg", "--fov"),
+    ("range", "--range"),
+    ("min_landmarks", "--min-landmarks"),
+    ("min_distance", "--min-distance"),
+    ("landmarks", "--landmarks"),
+    ("placement", "--placement"),
+    ("objective", "--objective"),
+    ("population", "--population"),
+    ("budget", "--budget"),
+    ("search_resolution", "--search-resolution"),
+    ("rotation_weight", "--rotation-weight"),
+    ("radius", "--radius"),
+    ("pan_limit_deg", "--pan-limit"),
+    ("start", "--start"),
+    ("goal", "--goal"),
+    ("start_pan", "--start-pan"),
+    ("goal_pan", "--goal-pan"),
+    ("layer_deg", "--layer-deg"),
+    ("placements", "--placements"),
+];
+
+/// The flag of a library parameter, or the parameter's own name.
+pub fn flag_of(name: &str) -> &str {
+    FLAGS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map_or(name, |(_, f)| f)
+}
+
+/// The message of an error for the user: library parameters under their
+/// flag names, the causes after a colon.
+pub fn message(e: &anyhow::Error) -> String {
+    if let Some(locspace::Error::Parameter {
+        name,
+        value,
+        message,
+    }) = e.downcast_ref::<locspace::Error>()
+    {
+        return format!("{} {value}: {message}", flag_of(name));
+    }
+    format!("{e:#}")
+}
+
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
     let cli = Cli::parse();
@@ -158,7 +220,7 @@ pub fn run() -> i32 {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            errln!("error: {}", message(&e));
             exit_code(&e)
         }
     }
@@ -167,13 +229,7 @@ pub fn run() -> i32 {
 /// 2 for bad input, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> i32 {
     match e.downcast_ref::<locspace::Error>() {
-        Some(
-            locspace::Error::Parse { .. }
-            | locspace::Error::Invalid { .. }
-            | locspace::Error::GridTooLarge { .. }
-            | locspace::Error::Usage(_)
-            | locspace::Error::Io { .. },
-        ) => 2,
+        Some(le) if le.is_bad_input() => 2,
         _ => 1,
     }
 }

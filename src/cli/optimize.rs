@@ -7,8 +7,9 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
+use locspace::optimize::Objective;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
-use locspace::optimize::{Mode, Objective};
+use locspace::output::sweep::{SweepFolder, load_state};
 use locspace::scene::Placement;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -66,9 +67,13 @@ pub struct OptimizeArgs {
 /// Parses "8", "2..20" or "2..=20" (inclusive).
 pub fn parse_landmarks(s: &str) -> Result<Vec<usize>, Error> {
     let bad = |why: &str| {
-        Error::Usage(format!(
-            "--landmarks {s:?}: {why}; give a number (8) or an inclusive range low..high (2..20) with 1 <= low <= high"
-        ))
+        Error::parameter(
+            "landmarks",
+            format!("{s:?}"),
+            format!(
+                "{why}; give a number (8) or an inclusive range low..high (2..20) with 1 <= low <= high"
+            ),
+        )
     };
     let num = |t: &str| -> Result<usize, Error> {
         t.trim()
@@ -151,7 +156,7 @@ impl Hooks for CliHooks {
             }
             if tenth > self.last_tenth || p.finished {
                 self.last_tenth = tenth;
-                eprintln!("{msg} ({}/{} evaluations)", p.evaluations, p.budget);
+                errln!("{msg} ({}/{} evaluations)", p.evaluations, p.budget);
             }
         }
     }
@@ -163,16 +168,12 @@ impl Hooks for CliHooks {
 
 pub fn run(a: OptimizeArgs) -> Result<i32> {
     let (state, out) = match &a.resume {
-        Some(dir) => (sweep::load_state(dir)?, dir.clone()),
+        Some(dir) => (load_state(dir)?, dir.clone()),
         None => {
             let scene = a.scene.load()?;
             let landmarks = parse_landmarks(&a.landmarks)?;
             let placement = a.placement.unwrap_or(scene.optimize.placement);
-            let modes = match placement {
-                Placement::Inside => vec![Mode::Inside],
-                Placement::Border => vec![Mode::Border],
-                Placement::Both => vec![Mode::Inside, Mode::Border],
-            };
+            let modes = placement.modes().to_vec();
             let config = SweepConfig {
                 landmarks,
                 modes,
@@ -210,27 +211,36 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         stop,
         stop_after: a.stop_after,
     };
+    let mut folder = SweepFolder::create(&out)?;
     let outcome = sweep::run(
         state,
-        &out,
         a.backend.backend,
         a.backend.adapter_name().as_deref(),
         &mut hooks,
+        &mut folder,
     )?;
     if let Some(b) = hooks.bar.take() {
         b.finish_and_clear();
     }
     for n in &outcome.notices {
-        eprintln!("{n}");
+        errln!("{n}");
     }
     if !a.quiet {
-        println!(
+        outln!(
             "{:>3} {:<7} {:>10} {:>8} {:>5} {:>10} {:>8} {:>6} {:>7}",
-            "n", "placing", "cost", "volume%", "comp", "projected%", "secure%", "evals", "seconds"
+            "n",
+            "placing",
+            "cost",
+            "volume%",
+            "comp",
+            "projected%",
+            "secure%",
+            "evals",
+            "seconds"
         );
         for r in &outcome.results {
             let m = &r.measures;
-            println!(
+            outln!(
                 "{:>3} {:<7} {:>10.4} {:>8.2} {:>5} {:>10.2} {:>8.2} {:>6} {:>7.1}{}",
                 r.n,
                 r.placement.name(),
@@ -244,14 +254,14 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
                 if r.interrupted { "  (interrupted)" } else { "" }
             );
         }
-        println!(
+        outln!(
             "backend {}; wrote results to {}",
             outcome.backend,
             out.display()
         );
     }
     if outcome.interrupted {
-        eprintln!(
+        errln!(
             "interrupted: best placements so far written to {}; continue with --resume {}",
             out.display(),
             out.display()

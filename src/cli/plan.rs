@@ -2,6 +2,8 @@
 
 use anyhow::Result;
 use clap::Args;
+use locspace::output::files::PlanFile;
+use locspace::output::{create_dir, write_json};
 use locspace::planner::draw::{plan_3d_picture, plan_picture};
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
@@ -45,24 +47,24 @@ pub struct PlanArgs {
     )]
     pub goal: Option<String>,
     /// Pan angle at the start, degrees (default 0).
-    #[arg(long = "start-pan", allow_hyphen_values = true)]
+    #[arg(long = "start-pan", allow_hyphen_values = true, value_parser = super::finite)]
     pub start_pan: Option<f64>,
     /// Pan angle at the goal, degrees (default 0).
-    #[arg(long = "goal-pan", allow_hyphen_values = true)]
+    #[arg(long = "goal-pan", allow_hyphen_values = true, value_parser = super::finite)]
     pub goal_pan: Option<f64>,
     /// w in cost = path length + w * rotation (scene units per radian of
     /// robot and pan rotation).
-    #[arg(long = "rotation-weight", default_value_t = 1.0)]
+    #[arg(long = "rotation-weight", default_value_t = 1.0, value_parser = super::finite, allow_hyphen_values = true)]
     pub rotation_weight: f64,
     /// When no reliable path exists, return the path that minimises the
     /// motion outside L, with its longest blind stretch.
     #[arg(long = "allow-blind")]
     pub allow_blind: bool,
     /// Override the scene's [robot] radius.
-    #[arg(long)]
+    #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
     pub radius: Option<f64>,
     /// Override the scene's [robot] pan_limit_deg.
-    #[arg(long = "pan-limit")]
+    #[arg(long = "pan-limit", value_parser = super::finite, allow_hyphen_values = true)]
     pub pan_limit: Option<f64>,
     /// Keep the raster path (no straight shortcuts).
     #[arg(long = "no-smooth")]
@@ -72,81 +74,63 @@ pub struct PlanArgs {
     pub out: Option<PathBuf>,
 }
 
-fn pose(flag: &str, s: &str) -> Result<[f64; 3]> {
+/// "X,Y,THETA" (degrees) -> [x, y, theta in radians].
+fn pose(name: &'static str, s: &str) -> Result<[f64; 3]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|_| {
-            locspace::Error::Usage(format!("--{flag} {s}: give X,Y,THETA as three numbers"))
-        })?;
+        .map_err(|_| locspace::Error::parameter(name, s, "give X,Y,THETA as three numbers"))?;
     if v.len() != 3 || v.iter().any(|c| !c.is_finite()) {
-        return Err(locspace::Error::Usage(format!(
-            "--{flag} {s}: give X,Y,THETA as three finite numbers, e.g. 1.5,2,90"
-        ))
+        return Err(locspace::Error::parameter(
+            name,
+            s,
+            "give X,Y,THETA as three finite numbers, e.g. 1.5,2,90",
+        )
         .into());
     }
     Ok([v[0], v[1], v[2].to_radians()])
 }
 
-fn write(path: &Path, text: String) -> Result<()> {
-    std::fs::write(path, text).map_err(|source| locspace::Error::Io {
-        path: path.to_path_buf(),
-        action: "cannot write",
-        source,
-    })?;
+/// The scene with --radius / --pan-limit applied.
+fn robot_override(a: &PlanArgs, scene: &mut locspace::Scene) -> Result<()> {
+    if a.radius.is_none() && a.pan_limit.is_none() {
+        return Ok(());
+    }
+    let (r0, p0) = locspace::robot::robot_params(scene);
+    let radius = a.radius.unwrap_or(r0);
+    let pan = a.pan_limit.map(f64::to_radians).unwrap_or(p0);
+    if radius < 0.0 {
+        return Err(locspace::Error::parameter("radius", radius, "give a length >= 0").into());
+    }
+    if !(0.0..=std::f64::consts::PI).contains(&pan) {
+        return Err(locspace::Error::parameter(
+            "pan_limit_deg",
+            locspace::fmt::deg(pan.to_degrees()),
+            "give degrees in [0, 180]",
+        )
+        .into());
+    }
+    scene.robot = Some(Robot {
+        radius,
+        pan_limit: pan,
+    });
     Ok(())
 }
 
-pub fn run(a: PlanArgs) -> Result<i32> {
-    let mut scene = a.scene.load()?;
-    if a.radius.is_some() || a.pan_limit.is_some() {
-        let (r0, p0) = locspace::robot::robot_params(&scene);
-        let radius = a.radius.unwrap_or(r0);
-        let pan = a.pan_limit.map(f64::to_radians).unwrap_or(p0);
-        if !(radius.is_finite() && radius >= 0.0) {
-            return Err(
-                locspace::Error::Usage(format!("--radius {radius}: give a length >= 0")).into(),
-            );
-        }
-        if !(pan.is_finite() && (0.0..=std::f64::consts::PI).contains(&pan)) {
-            return Err(
-                locspace::Error::Usage("--pan-limit: give degrees in [0, 180]".into()).into(),
-            );
-        }
-        scene.robot = Some(Robot {
-            radius,
-            pan_limit: pan,
-        });
-    }
-    if !(a.rotation_weight.is_finite() && a.rotation_weight >= 0.0) {
-        return Err(locspace::Error::Usage(format!(
-            "--rotation-weight {}: give a number >= 0",
-            a.rotation_weight
-        ))
-        .into());
-    }
-    let queries: Vec<PlanQuery> = match (&a.start, &a.goal) {
-        (Some(s), Some(g)) => {
-            let pan = |v: Option<f64>, f: &str| -> Result<f64> {
-                match v {
-                    None => Ok(0.0),
-                    Some(d) if d.is_finite() => Ok(d.to_radians()),
-                    Some(d) => {
-                        Err(locspace::Error::Usage(format!("--{f} {d}: give degrees")).into())
-                    }
-                }
-            };
-            vec![PlanQuery {
-                start: pose("start", s)?,
-                goal: pose("goal", g)?,
-                start_pan: pan(a.start_pan, "start-pan")?,
-                goal_pan: pan(a.goal_pan, "goal-pan")?,
-            }]
-        }
+/// The queries to plan: --start/--goal, else the scene's [[plan]] ones;
+/// --start-pan / --goal-pan apply to either.
+fn queries(a: &PlanArgs, scene: &locspace::Scene) -> Result<Vec<PlanQuery>> {
+    let mut qs = match (&a.start, &a.goal) {
+        (Some(s), Some(g)) => vec![PlanQuery {
+            start: pose("start", s)?,
+            goal: pose("goal", g)?,
+            start_pan: 0.0,
+            goal_pan: 0.0,
+        }],
         _ => {
             if scene.plans.is_empty() {
-                return Err(locspace::Error::Usage(format!(
+                return Err(locspace::Error::Query(format!(
                     "{}: no [[plan]] query in the scene; give --start X,Y,THETA --goal X,Y,THETA",
                     scene.origin
                 ))
@@ -155,6 +139,29 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             scene.plans.clone()
         }
     };
+    for q in &mut qs {
+        if let Some(p) = a.start_pan {
+            q.start_pan = p.to_radians();
+        }
+        if let Some(p) = a.goal_pan {
+            q.goal_pan = p.to_radians();
+        }
+    }
+    Ok(qs)
+}
+
+pub fn run(a: PlanArgs) -> Result<i32> {
+    let mut scene = a.scene.load()?;
+    robot_override(&a, &mut scene)?;
+    if a.rotation_weight < 0.0 {
+        return Err(locspace::Error::parameter(
+            "rotation_weight",
+            a.rotation_weight,
+            "give a number >= 0",
+        )
+        .into());
+    }
+    let queries = queries(&a, &scene)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
     let rs = RobotSpace::new(
@@ -171,17 +178,14 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     };
     let out = a
         .out
+        .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/plan-{}", a.scene.stem())));
-    std::fs::create_dir_all(&out).map_err(|source| locspace::Error::Io {
-        path: out.clone(),
-        action: "cannot create output folder",
-        source,
-    })?;
-    println!("scene       {} ({})", scene.name, scene.origin);
-    println!(
+    create_dir(&out)?;
+    outln!("scene       {} ({})", scene.name, scene.origin);
+    outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",
         rs.radius,
-        rs.pan_limit.to_degrees(),
+        locspace::fmt::deg(rs.pan_limit.to_degrees()),
         rs.pan_layers,
         scene.grid.theta_step_deg,
         build.timings.total,
@@ -194,68 +198,77 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         } else {
             format!("plan-{n}")
         };
-        println!(
-            "query {n}     start ({}, {}, {:.1} deg, pan {:.1}) -> goal ({}, {}, {:.1} deg, pan {:.1})",
-            q.start[0],
-            q.start[1],
-            q.start[2].to_degrees(),
-            q.start_pan.to_degrees(),
-            q.goal[0],
-            q.goal[1],
-            q.goal[2].to_degrees(),
-            q.goal_pan.to_degrees()
-        );
-        let outcome = planner.plan(q, &opts)?;
-        let json_path = out.join(format!("{stem}.json"));
-        match outcome {
-            Outcome::Found(p) => {
-                let mut v = serde_json::to_value(&*p)?;
-                v["found"] = serde_json::Value::Bool(true);
-                write(&json_path, serde_json::to_string_pretty(&v)? + "\n")?;
-                let pic = out.join(format!("{stem}.png"));
-                plan_picture(&pic, &scene, &rs, &p)?;
-                let pic3 = out.join(format!("{stem}_3d.png"));
-                plan_3d_picture(&pic3, &scene, &rs, &p)?;
-                println!(
-                    "            {} path: length {:.3}, rotation {:.1} deg, cost {:.3}, {} waypoints ({} raster steps), {} pan-only segment(s), verified on {} sampled poses; search {:.3}s",
-                    if p.reliable { "reliable" } else { "BLIND" },
-                    p.total_length,
-                    p.total_rotation_deg,
-                    p.cost,
-                    p.waypoints.len(),
-                    p.raster_steps,
-                    p.intern_only_segments,
-                    p.verification.poses_checked,
-                    p.seconds
-                );
-                if !p.reliable {
-                    println!(
-                        "            no reliable path: {:.3} travelled outside L, longest blind stretch {:.3}",
-                        p.blind_length, p.longest_blind_stretch
-                    );
-                }
-                println!(
-                    "wrote       {}, {}, {}",
-                    json_path.display(),
-                    pic.display(),
-                    pic3.display()
-                );
-            }
-            Outcome::NoPath(np) => {
-                let v = serde_json::json!({
-                    "found": false,
-                    "reliable": false,
-                    "kind": np.kind,
-                    "reason": np.reason,
-                    "waypoints": [],
-                    "segments": [],
-                });
-                write(&json_path, serde_json::to_string_pretty(&v)? + "\n")?;
-                println!("            no reliable path: {}", np.reason);
-                println!("wrote       {}", json_path.display());
-                code = NO_PATH_EXIT;
-            }
+        if !plan_one(&planner, &scene, &rs, &opts, &out, &stem, n, q)? {
+            code = NO_PATH_EXIT;
         }
     }
     Ok(code)
+}
+
+/// Plans one query, writes its files and prints its lines; false when there
+/// is no path.
+#[allow(clippy::too_many_arguments)]
+fn plan_one(
+    planner: &Planner,
+    scene: &locspace::Scene,
+    rs: &RobotSpace,
+    opts: &PlanOptions,
+    out: &Path,
+    stem: &str,
+    n: usize,
+    q: &PlanQuery,
+) -> Result<bool> {
+    outln!(
+        "query {n}     start ({}, {}, {:.1} deg, pan {:.1}) -> goal ({}, {}, {:.1} deg, pan {:.1})",
+        q.start[0],
+        q.start[1],
+        q.start[2].to_degrees(),
+        q.start_pan.to_degrees(),
+        q.goal[0],
+        q.goal[1],
+        q.goal[2].to_degrees(),
+        q.goal_pan.to_degrees()
+    );
+    let json_path = out.join(format!("{stem}.json"));
+    match planner.plan(q, opts)? {
+        Outcome::Found(p) => {
+            write_json(&json_path, &PlanFile::found(&p))?;
+            let pic = out.join(format!("{stem}.png"));
+            plan_picture(&pic, scene, rs, &p)?;
+            let pic3 = out.join(format!("{stem}_3d.png"));
+            plan_3d_picture(&pic3, scene, rs, &p)?;
+            outln!(
+                "            {} path: length {:.3}, rotation {:.1} deg, cost {:.3}, {} waypoints ({} raster steps), {} pan-only segment(s), verified on {} sampled poses; search {:.3}s",
+                if p.reliable { "reliable" } else { "BLIND" },
+                p.total_length,
+                p.total_rotation_deg,
+                p.cost,
+                p.waypoints.len(),
+                p.raster_steps,
+                p.intern_only_segments,
+                p.verification.poses_checked,
+                p.seconds
+            );
+            if !p.reliable {
+                outln!(
+                    "            no reliable path: {:.3} travelled outside L, longest blind stretch {:.3}",
+                    p.blind_length,
+                    p.longest_blind_stretch
+                );
+            }
+            outln!(
+                "wrote       {}, {}, {}",
+                json_path.display(),
+                pic.display(),
+                pic3.display()
+            );
+            Ok(true)
+        }
+        Outcome::NoPath(np) => {
+            write_json(&json_path, &PlanFile::no_path(&np))?;
+            outln!("            no reliable path: {}", np.reason);
+            outln!("wrote       {}", json_path.display());
+            Ok(false)
+        }
+    }
 }

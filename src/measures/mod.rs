@@ -31,7 +31,9 @@ pub struct Measures {
     pub localizable_voxels: u64,
     /// Number of connected components (6-connectivity, theta wraps).
     pub components: usize,
-    /// Components, largest first.
+    /// Components, largest first (left out of files when empty: L is empty,
+    /// or the writer dropped the list, as `evaluate` lines do).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub component_list: Vec<ComponentMeasure>,
     /// Cells localizable in at least one layer, as a fraction of area(W).
     pub projected_area_fraction: f64,

@@ -88,6 +88,10 @@ pub struct GaState {
     pub params: GaParams,
 }
 
+/// Candidates scored between two questions whether to stop (at least; more
+/// on many cores): a fraction of a second at the evaluator's speed.
+const STOP_POLL_JOBS: usize = 64;
+
 /// One-landmark proposals per step of the hill climber.
 const CLIMB_BATCH: usize = 8;
 
@@ -99,16 +103,20 @@ fn patience(n: usize) -> u64 {
 /// Refuses settings the GA cannot run with.
 pub fn check_settings(n: usize, population: usize, budget: u64) -> Result<()> {
     if n == 0 {
-        return Err(Error::Usage("--landmarks: give at least 1 landmark".into()));
+        return Err(Error::parameter("landmarks", n, "give at least 1 landmark"));
     }
     if population < 2 {
-        return Err(Error::Usage(format!(
-            "--population {population}: a population needs at least 2 members"
-        )));
+        return Err(Error::parameter(
+            "population",
+            population,
+            "a population needs at least 2 members",
+        ));
     }
     if budget == 0 {
-        return Err(Error::Usage(
-            "--budget 0: give at least 1 evaluation per run".into(),
+        return Err(Error::parameter(
+            "budget",
+            budget,
+            "give at least 1 evaluation per run",
         ));
     }
     Ok(())
@@ -267,9 +275,62 @@ impl<'s> Ga<'s> {
     /// One generation (the first call scores the initial population).
     /// Returns the number of evaluations it spent.
     pub fn step(&mut self, ev: &mut Evaluator) -> Result<u64> {
+        let spent = self.step_until(ev, &mut |_| true)?;
+        Ok(spent.expect("a generation that is never asked to stop completes"))
+    }
+
+    /// One generation, scored a chunk at a time: between chunks
+    /// `keep_going(evaluations so far in this generation)` is asked, and
+    /// when it says no the generation is abandoned and the run is left as it
+    /// was before it (`Ok(None)`), so that a stop comes within a chunk's
+    /// time, not a generation's, and a resumed run repeats the generation
+    /// with the same draws.
+    pub fn step_until(
+        &mut self,
+        ev: &mut Evaluator,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Option<u64>> {
         if self.done() {
-            return Ok(0);
+            return Ok(Some(0));
         }
+        let before = self.state.clone();
+        match self.generation(ev, keep_going)? {
+            Some(spent) => Ok(Some(spent)),
+            None => {
+                self.state = before;
+                Ok(None)
+            }
+        }
+    }
+
+    /// Scores jobs a chunk at a time (see [`Ga::step_until`]); `None` when
+    /// stopped, the chunks scored so far recycled.
+    fn score_chunked(
+        ev: &mut Evaluator,
+        jobs: &[Job],
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Option<Vec<Scored>>> {
+        let chunk = (8 * rayon::current_num_threads()).max(STOP_POLL_JOBS);
+        let mut out = Vec::with_capacity(jobs.len());
+        for part in jobs.chunks(chunk) {
+            if !out.is_empty() && !keep_going(out.len() as u64) {
+                for s in out {
+                    ev.recycle(s);
+                }
+                return Ok(None);
+            }
+            out.extend(ev.evaluate_batch(part)?);
+        }
+        Ok(Some(out))
+    }
+
+    /// The body of [`Ga::step_until`]; may leave `self.state` half changed
+    /// when it returns `None` (the caller restores it).
+    fn generation(
+        &mut self,
+        ev: &mut Evaluator,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Option<u64>> {
         let left = (self.state.budget - self.state.evaluations) as usize;
         let n = self.state.n;
         let mut next: Vec<(Member, Scored)>;
@@ -291,7 +352,9 @@ impl<'s> Ga<'s> {
                     base: None,
                 })
                 .collect();
-            let scored = ev.evaluate_batch(&jobs)?;
+            let Some(scored) = Self::score_chunked(ev, &jobs, keep_going)? else {
+                return Ok(None);
+            };
             spent = size as u64;
             self.state.population.clear();
             for s in std::mem::take(&mut self.scored) {
@@ -321,7 +384,9 @@ impl<'s> Ga<'s> {
                     base: Some(&self.scored[*base]),
                 })
                 .collect();
-            let scored = ev.evaluate_batch(&jobs)?;
+            let Some(scored) = Self::score_chunked(ev, &jobs, keep_going)? else {
+                return Ok(None);
+            };
             spent = children as u64;
             let old_pop = std::mem::take(&mut self.state.population);
             let old_scored = std::mem::take(&mut self.scored);
@@ -362,7 +427,7 @@ impl<'s> Ga<'s> {
         }
         let best = self.state.best.as_ref().map_or(0.0, |b| b.value);
         self.state.history.push((self.state.evaluations, best));
-        Ok(spent)
+        Ok(Some(spent))
     }
 
     /// The best member so far.

@@ -21,8 +21,9 @@ pub mod rng;
 pub mod space;
 pub mod sweep;
 
+pub use crate::scene::Placement;
 pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
 pub use ga::{Ga, GaParams, GaState, Member, hill_climb};
 pub use rng::Rng;
-pub use space::{Gene, Mode, Space};
+pub use space::{Gene, Space};
 pub use sweep::{SweepConfig, SweepState};

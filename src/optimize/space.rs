@@ -9,26 +9,9 @@
 
 use super::rng::Rng;
 use crate::error::{Error, Result};
-use crate::scene::Scene;
+use crate::scene::{Placement, Scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
-
-/// A placement mode (the paper compares the two).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Mode {
-    Inside,
-    Border,
-}
-
-impl Mode {
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Inside => "inside",
-            Mode::Border => "border",
-        }
-    }
-}
 
 /// One landmark of a candidate: its position, and its arc length along the
 /// boundary in border mode (what border mutations move).
@@ -62,10 +45,12 @@ pub fn snap(scene: &Scene, p: DVec2) -> Result<DVec2> {
     Ok(q)
 }
 
-/// The search space of one mode on one scene.
+/// The search space of one placement on one scene. `Placement::Both`
+/// stands for two runs ([`Placement::modes`]); a space of its own it searches
+/// as `Inside`, which contains the border.
 pub struct Space<'a> {
     pub scene: &'a Scene,
-    pub mode: Mode,
+    pub mode: Placement,
     lo: DVec2,
     hi: DVec2,
     perimeter: f64,
@@ -81,7 +66,7 @@ const JUMP: f64 = 0.25;
 const STEPS: [f64; 3] = [0.01, 0.04, 0.15];
 
 impl<'a> Space<'a> {
-    pub fn new(scene: &'a Scene, mode: Mode) -> Space<'a> {
+    pub fn new(scene: &'a Scene, mode: Placement) -> Space<'a> {
         let (lo, hi) = scene.workspace.bbox();
         Space {
             scene,
@@ -128,16 +113,17 @@ impl<'a> Space<'a> {
                 return Ok(p);
             }
         }
-        Err(Error::Usage(
-            "could not sample a point of the workspace (is it degenerate?)".into(),
-        ))
+        Err(Error::Internal(format!(
+            "{}: no point of the workspace found in 10000 draws in its bounding box (a validated workspace has a positive area)",
+            self.scene.origin
+        )))
     }
 
     /// A random landmark of this mode.
     pub fn sample(&self, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
-            Mode::Border => self.border_gene(rng.range(0.0, self.perimeter)),
-            Mode::Inside => {
+            Placement::Border => self.border_gene(rng.range(0.0, self.perimeter)),
+            Placement::Inside | Placement::Both => {
                 if rng.chance(WALL_JUMP) {
                     let s = rng.range(0.0, self.perimeter);
                     self.inside_gene(self.scene.workspace.point_at_arc_length(s))
@@ -165,11 +151,11 @@ impl<'a> Space<'a> {
 
     fn step(&self, g: &Gene, sigma: f64, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
-            Mode::Border => {
+            Placement::Border => {
                 let s = g.s.unwrap_or(0.0);
                 self.border_gene(s + sigma * rng.normal())
             }
-            Mode::Inside => {
+            Placement::Inside | Placement::Both => {
                 for _ in 0..16 {
                     let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * sigma;
                     if self.scene.workspace.contains(p) {

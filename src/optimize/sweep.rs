@@ -1,25 +1,25 @@
-//! A sweep: one GA run per (n, placement mode), with the search on a grid
-//! that may be coarser than the scene's, the best placements re-evaluated on
-//! the scene's grid with [`Engine::build`], and everything written to an
-//! output folder: results.csv / results.json, a scene file and a picture per
-//! best placement, occupancy.png and cost.png, and state.json.
+//! A sweep: one GA run per (n, placement), with the search on a grid that
+//! may be coarser than the scene's and the best placements re-evaluated on
+//! the scene's grid with [`Engine::build`].
 //!
-//! state.json is rewritten (atomically) after every generation; a sweep
-//! resumed from it makes exactly the draws and scores the uninterrupted
-//! sweep would have made, so it ends with the same placements.
+//! The sweep computes; it writes nothing itself. It hands its state after
+//! every generation, each run's best placement and the results so far to a
+//! [`SweepSink`] (the output layer's `output::sweep::SweepFolder` writes
+//! them), and reports progress and asks whether to stop through [`Hooks`]
+//! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
+//! saved state makes exactly the draws and scores the uninterrupted sweep
+//! would have made, so it ends with the same placements.
 
 use super::fitness::{Evaluator, Objective};
 use super::ga::{Ga, GaState, check_settings};
-use super::plot::{self, Series};
 use super::rng::Rng;
-use super::space::{Mode, Space};
-use crate::engine::{BackendChoice, Engine};
+use super::space::Space;
+use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::{Error, Result};
 use crate::measures::Measures;
-use crate::scene::{CellSpec, Scene, SceneOverrides, parse_scene};
+use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What a sweep does.
@@ -27,7 +27,8 @@ use std::time::Instant;
 pub struct SweepConfig {
     /// Numbers of landmarks, one run each.
     pub landmarks: Vec<usize>,
-    pub modes: Vec<Mode>,
+    /// Single placements (`Inside`, `Border`), one run each per n.
+    pub modes: Vec<Placement>,
     pub objective: Objective,
     pub seed: u64,
     /// Evaluations per run.
@@ -75,7 +76,7 @@ impl MeasureRow {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
     pub n: usize,
-    pub placement: Mode,
+    pub placement: Placement,
     pub objective: Objective,
     /// The best placement found.
     pub landmarks: Vec<[f64; 2]>,
@@ -100,7 +101,7 @@ pub struct RunResult {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurrentRun {
     pub n: usize,
-    pub placement: Mode,
+    pub placement: Placement,
     pub ga: GaState,
     pub seconds: f64,
     pub footprints_computed: u64,
@@ -125,7 +126,7 @@ pub struct Progress {
     pub run: usize,
     pub runs: usize,
     pub n: usize,
-    pub placement: Mode,
+    pub placement: Placement,
     pub generation: u64,
     pub evaluations: u64,
     pub budget: u64,
@@ -143,99 +144,91 @@ pub trait Hooks {
     }
 }
 
+/// Where a sweep's results go (the output layer writes them to a folder).
+pub trait SweepSink {
+    /// The state to resume from, after every generation and every run.
+    fn checkpoint(&mut self, state: &SweepState) -> Result<()>;
+    /// A run is over (its budget spent, or interrupted): the sweep's scene,
+    /// the best placement as a scene of its own, and that placement built on
+    /// the scene's grid.
+    fn best(
+        &mut self,
+        result: &RunResult,
+        scene: &Scene,
+        best: &Scene,
+        build: &Build,
+    ) -> Result<()>;
+    /// The results so far, after each run and once at the end (with the
+    /// interrupted run's partial result, if any).
+    fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()>;
+}
+
 /// How a sweep ended.
 pub struct Outcome {
     pub results: Vec<RunResult>,
     pub interrupted: bool,
-    pub files: Vec<PathBuf>,
     pub backend: String,
     pub notices: Vec<String>,
-}
-
-/// Writes a file atomically: a temporary file in the same folder, then a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = tmp_path(path);
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            action: "cannot write",
-            source,
-        })
-}
-
-/// A hidden temporary name beside `path` that keeps its extension (so that
-/// image encoders still know the format).
-fn tmp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".tmp-{}-{name}", std::process::id()))
-}
-
-fn save_atomic_with(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = tmp_path(path);
-    f(&tmp)?;
-    std::fs::rename(&tmp, path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        action: "cannot write",
-        source,
-    })
 }
 
 /// Refuses a configuration that cannot run, before any work.
 pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
     if c.landmarks.is_empty() {
-        return Err(Error::Usage("--landmarks: the range is empty".into()));
+        return Err(Error::parameter("landmarks", "[]", "the range is empty"));
     }
-    if c.modes.is_empty() {
-        return Err(Error::Usage("--placement: no placement mode".into()));
+    if c.modes.is_empty() || c.modes.contains(&Placement::Both) {
+        return Err(Error::parameter(
+            "placement",
+            format!("{:?}", c.modes),
+            "give one run per single placement: inside, border or both of them",
+        ));
     }
     for &n in &c.landmarks {
         check_settings(n, c.population, c.budget)?;
         crate::engine::check_landmark_count(n)?;
     }
-    if let (Some(d), true) = (c.d_lim, c.modes.contains(&Mode::Border)) {
+    if let (Some(d), true) = (c.d_lim, c.modes.contains(&Placement::Border)) {
         let per = scene.workspace.perimeter();
         let cap = (per / d).floor() as usize;
         let n = *c.landmarks.iter().max().expect("non-empty");
         if n > cap {
-            return Err(Error::Usage(format!(
-                "--landmarks {n}: the border of {} is {per:.3} long and holds at most {cap} landmarks {d} apart (d_lim, from --min-distance or [optimize] min_distance); ask for at most {cap}, lower d_lim, or use --placement inside",
-                scene.origin
-            )));
+            return Err(Error::parameter(
+                "landmarks",
+                n,
+                format!(
+                    "the border of {} is {per:.3} long and holds at most {cap} landmarks {d} apart (d_lim, the min_distance of [optimize] or its override); ask for at most {cap}, lower d_lim, or place inside",
+                    scene.origin
+                ),
+            ));
         }
     }
-    if let Some(r) = c.search_resolution
-        && r == 0
-    {
-        return Err(Error::Usage(
-            "--search-resolution 0: give at least 1 cell".into(),
+    if c.search_resolution == Some(0) {
+        return Err(Error::parameter(
+            "search_resolution",
+            0,
+            "give at least 1 cell",
         ));
     }
     Ok(())
 }
 
-/// Reads a sweep's saved state.
-pub fn load_state(dir: &Path) -> Result<SweepState> {
-    let path = dir.join("state.json");
-    let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
-        path: path.clone(),
-        action: "cannot read saved optimiser state (was this folder written by `optimize`?)",
-        source,
-    })?;
-    let st: SweepState = serde_json::from_str(&text).map_err(|e| Error::Parse {
-        origin: path.display().to_string(),
+/// Reads a saved state from its JSON text (`origin` names it in messages).
+pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
+    let st: SweepState = serde_json::from_str(text).map_err(|e| Error::Parse {
+        origin: origin.to_string(),
         line: Some(e.line()),
         message: format!("not a saved optimiser state: {e}"),
     })?;
     if st.version != STATE_VERSION {
-        return Err(Error::Usage(format!(
-            "{}: state version {} is not the version {STATE_VERSION} this program writes",
-            path.display(),
-            st.version
-        )));
+        return Err(Error::Invalid {
+            origin: origin.to_string(),
+            field: "version".into(),
+            line: None,
+            message: format!(
+                "state version {} is not the version {STATE_VERSION} this program writes",
+                st.version
+            ),
+        });
     }
     Ok(st)
 }
@@ -252,60 +245,78 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
     }
 }
 
-fn file_stem(n: usize, mode: Mode) -> String {
+/// The name shared by a run's files: `best_nNN_PLACEMENT`.
+pub fn file_stem(n: usize, mode: Placement) -> String {
     format!("best_n{n:02}_{}", mode.name())
 }
 
-/// Runs (or continues) a sweep, writing into `dir`.
+/// The engines of a sweep: the scene's grid (results), and a coarser one to
+/// search on when asked.
+struct Engines {
+    scene: Scene,
+    final_engine: Engine,
+    search_engine: Option<Engine>,
+    notices: Vec<String>,
+}
+
+impl Engines {
+    fn open(state: &SweepState, backend: BackendChoice, adapter: Option<&str>) -> Result<Engines> {
+        // Always work on the scene as saved, fresh or resumed: the same input.
+        let scene = parse_scene(
+            &state.scene_toml,
+            &state.scene_origin,
+            &SceneOverrides::default(),
+        )?;
+        validate(&scene, &state.config)?;
+        let final_engine = Engine::new(&scene, backend, adapter)?;
+        let notices = final_engine.notice.iter().cloned().collect();
+        let search_engine = match state.config.search_resolution {
+            Some(r) if final_engine.env.grid.nx.max(final_engine.env.grid.ny) > r as usize => {
+                let mut s = scene.clone();
+                s.grid.cells = CellSpec::Resolution(r);
+                Some(Engine::new(&s, backend, adapter)?)
+            }
+            _ => None,
+        };
+        Ok(Engines {
+            scene,
+            final_engine,
+            search_engine,
+            notices,
+        })
+    }
+
+    fn search(&self) -> &Engine {
+        self.search_engine.as_ref().unwrap_or(&self.final_engine)
+    }
+}
+
+/// Runs (or continues) a sweep.
 pub fn run(
     mut state: SweepState,
-    dir: &Path,
     backend: BackendChoice,
     adapter: Option<&str>,
     hooks: &mut dyn Hooks,
+    sink: &mut dyn SweepSink,
 ) -> Result<Outcome> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.to_path_buf(),
-        action: "cannot create output folder",
-        source,
-    })?;
-    // Always work on the scene as saved, fresh or resumed: the same input.
-    let scene = parse_scene(
-        &state.scene_toml,
-        &state.scene_origin,
-        &SceneOverrides::default(),
-    )?;
+    let engines = Engines::open(&state, backend, adapter)?;
     let config = state.config.clone();
-    validate(&scene, &config)?;
-    let mut notices = Vec::new();
-    let final_engine = Engine::new(&scene, backend, adapter)?;
-    notices.extend(final_engine.notice.clone());
-    let search_scene = match config.search_resolution {
-        Some(r) if final_engine.env.grid.nx.max(final_engine.env.grid.ny) > r as usize => {
-            let mut s = scene.clone();
-            s.grid.cells = CellSpec::Resolution(r);
-            Some(s)
-        }
-        _ => None,
+    let backend_name = engines.search().backend_name().to_string();
+    let mut ev = Evaluator::new(engines.search(), config.objective, config.d_lim);
+    let jobs: Vec<(usize, Placement)> = config
+        .landmarks
+        .iter()
+        .flat_map(|&n| config.modes.iter().map(move |&m| (n, m)))
+        .collect();
+    let mut ctx = RunCtx {
+        engines: &engines,
+        config: &config,
+        backend: &backend_name,
+        runs: jobs.len(),
+        spent_here: 0,
     };
-    let search_engine = match &search_scene {
-        Some(s) => Some(Engine::new(s, backend, adapter)?),
-        None => None,
-    };
-    let engine = search_engine.as_ref().unwrap_or(&final_engine);
-    let backend_name = engine.backend_name().to_string();
-    let mut ev = Evaluator::new(engine, config.objective, config.d_lim);
-
-    let mut jobs: Vec<(usize, Mode)> = Vec::new();
-    for &n in &config.landmarks {
-        for &m in &config.modes {
-            jobs.push((n, m));
-        }
-    }
-    let runs = jobs.len();
+    let mut partial = None;
     let mut interrupted = false;
-    let mut spent_here = 0u64;
-    let mut partial: Option<RunResult> = None;
     for (ri, &(n, mode)) in jobs.iter().enumerate() {
         if state
             .completed
@@ -314,316 +325,206 @@ pub fn run(
         {
             continue;
         }
-        let space = Space::new(&scene, mode);
-        let (mut ga, mut seconds, mut fps0) = match state.current.take() {
+        let Some(result) = ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)? else {
+            interrupted = true;
+            break;
+        };
+        if result.interrupted {
+            interrupted = true;
+            partial = Some(result);
+            break;
+        }
+        state.completed.push(result);
+        state.current = None;
+        sink.checkpoint(&state)?;
+        sink.results(&state.completed, &config)?;
+    }
+    let mut results = state.completed.clone();
+    results.extend(partial);
+    sink.results(&results, &config)?;
+    Ok(Outcome {
+        results,
+        interrupted,
+        backend: backend_name,
+        notices: engines.notices,
+    })
+}
+
+/// What every run of a sweep shares.
+struct RunCtx<'a> {
+    engines: &'a Engines,
+    config: &'a SweepConfig,
+    backend: &'a str,
+    runs: usize,
+    /// Evaluations spent in this invocation (what `Hooks::stop` is told).
+    spent_here: u64,
+}
+
+impl RunCtx<'_> {
+    /// One GA run, fresh or resumed from `state.current`, until its budget
+    /// is spent or the hooks ask to stop; returns its result (marked
+    /// interrupted when stopped), or `None` when it was stopped before its
+    /// first generation was whole.
+    #[allow(clippy::too_many_arguments)]
+    fn run_one(
+        &mut self,
+        state: &mut SweepState,
+        ev: &mut Evaluator,
+        ri: usize,
+        n: usize,
+        mode: Placement,
+        hooks: &mut dyn Hooks,
+        sink: &mut dyn SweepSink,
+    ) -> Result<Option<RunResult>> {
+        let space = Space::new(&self.engines.scene, mode);
+        let (mut ga, seconds0, fps0) = match state.current.take() {
             Some(c) if c.n == n && c.placement == mode => (
-                Ga::resume(&space, c.ga, &mut ev)?,
+                Ga::resume(&space, c.ga, ev)?,
                 c.seconds,
                 c.footprints_computed,
             ),
             _ => {
-                let rng = Rng::derive(config.seed, n as u64, mode as u64);
-                (
-                    Ga::new(&space, n, config.population, config.budget, rng)?,
-                    0.0,
-                    0,
-                )
+                let rng = Rng::derive(self.config.seed, n as u64, mode as u64);
+                let ga = Ga::new(&space, n, self.config.population, self.config.budget, rng)?;
+                (ga, 0.0, 0)
             }
         };
         let fp_start = ev.footprints_computed;
         let t0 = Instant::now();
-        let mut last = Instant::now();
-        let mut evals_since = 0u64;
+        let mut rate = Rate::new();
+        let mut interrupted = false;
         while !ga.done() {
-            let spent = ga.step(&mut ev)?;
-            spent_here += spent;
-            evals_since += spent;
-            let now = Instant::now();
-            let rate = evals_since as f64 / (now - last).as_secs_f64().max(1e-9);
-            if (now - last).as_secs_f64() > 1.0 {
-                last = now;
-                evals_since = 0;
-            }
+            let spent_before = self.spent_here;
+            let mut keep_going = |in_generation: u64| !hooks.stop(spent_before + in_generation);
+            let Some(spent) = ga.step_until(ev, &mut keep_going)? else {
+                // Stopped within a generation: the state saved after the
+                // last whole one is what a resumed run continues from.
+                interrupted = true;
+                break;
+            };
+            self.spent_here += spent;
             state.current = Some(CurrentRun {
                 n,
                 placement: mode,
                 ga: ga.state.clone(),
-                seconds: seconds + t0.elapsed().as_secs_f64(),
+                seconds: seconds0 + t0.elapsed().as_secs_f64(),
                 footprints_computed: fps0 + ev.footprints_computed - fp_start,
             });
-            write_atomic(
-                &dir.join("state.json"),
-                &serde_json::to_vec(&state).expect("state serialises"),
-            )?;
+            sink.checkpoint(state)?;
             hooks.progress(&Progress {
                 run: ri,
-                runs,
+                runs: self.runs,
                 n,
                 placement: mode,
                 generation: ga.state.generation,
                 evaluations: ga.state.evaluations,
                 budget: ga.state.budget,
                 best: ga.best().map_or(0.0, |b| b.value),
-                evals_per_second: rate,
+                evals_per_second: rate.update(spent),
                 finished: ga.done(),
             });
-            if !ga.done() && hooks.stop(spent_here) {
+            if !ga.done() && hooks.stop(self.spent_here) {
                 interrupted = true;
                 break;
             }
         }
-        seconds += t0.elapsed().as_secs_f64();
-        fps0 += ev.footprints_computed - fp_start;
-        let best = ga
-            .best()
-            .cloned()
-            .ok_or_else(|| Error::Usage("no evaluation was made".into()))?;
-        let positions = best.positions();
-        let stem = file_stem(n, mode);
-        let result = finish_run(
-            dir,
-            &scene,
-            &final_engine,
-            config.d_lim,
-            search_engine.as_ref(),
-            &positions,
-            RunInfo {
-                n,
-                mode,
-                objective: config.objective,
-                value: best.value,
-                evaluations: ga.state.evaluations,
-                generations: ga.state.generation,
-                footprints: fps0,
-                seconds,
-                backend: backend_name.clone(),
-                interrupted,
-                stem,
-            },
-        )?;
-        if interrupted {
-            partial = Some(result);
-            break;
-        }
-        state.completed.push(result);
-        state.current = None;
-        write_atomic(
-            &dir.join("state.json"),
-            &serde_json::to_vec(&state).expect("state serialises"),
-        )?;
-        write_results(dir, &state.completed, &config)?;
+        let Some(best) = ga.best().cloned() else {
+            // Stopped before its first generation was whole: nothing to
+            // report yet; resuming starts the run again from its seed.
+            return Ok(None);
+        };
+        let info = RunInfo {
+            n,
+            mode,
+            value: best.value,
+            evaluations: ga.state.evaluations,
+            generations: ga.state.generation,
+            footprints: fps0 + ev.footprints_computed - fp_start,
+            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            interrupted,
+        };
+        self.finish_run(&best.positions(), info, sink).map(Some)
     }
-    let mut results = state.completed.clone();
-    results.extend(partial);
-    let files = write_results(dir, &results, &config)?;
-    Ok(Outcome {
-        results,
-        interrupted,
-        files,
-        backend: backend_name,
-        notices,
-    })
+
+    /// Builds the best placement on the scene's grid (and the search grid),
+    /// hands it to the sink, and returns the run's result.
+    fn finish_run(
+        &self,
+        positions: &[DVec2],
+        info: RunInfo,
+        sink: &mut dyn SweepSink,
+    ) -> Result<RunResult> {
+        let (scene, d_lim) = (&self.engines.scene, self.config.d_lim);
+        let build = self.engines.final_engine.build(positions, d_lim)?;
+        let search_measures = match &self.engines.search_engine {
+            Some(e) => Some(MeasureRow::new(e, &e.build(positions, d_lim)?.measures)),
+            None => None,
+        };
+        let mut best_scene = scene.with_landmarks(positions)?;
+        best_scene.name = format!(
+            "{}: best {} placement of {} landmarks ({} objective)",
+            scene.name,
+            info.mode.name(),
+            info.n,
+            self.config.objective.name()
+        );
+        let stem = file_stem(info.n, info.mode);
+        let result = RunResult {
+            n: info.n,
+            placement: info.mode,
+            objective: self.config.objective,
+            landmarks: positions.iter().map(|p| [p.x, p.y]).collect(),
+            search_value: info.value,
+            measures: MeasureRow::new(&self.engines.final_engine, &build.measures),
+            search_measures,
+            evaluations: info.evaluations,
+            generations: info.generations,
+            footprints_computed: info.footprints,
+            seconds: info.seconds,
+            backend: self.backend.to_string(),
+            interrupted: info.interrupted,
+            scene_file: format!("{stem}.toml"),
+            picture: format!("{stem}.png"),
+        };
+        sink.best(&result, scene, &best_scene, &build)?;
+        Ok(result)
+    }
 }
 
+/// What a finished GA run tells [`RunCtx::finish_run`].
 struct RunInfo {
     n: usize,
-    mode: Mode,
-    objective: Objective,
+    mode: Placement,
     value: f64,
     evaluations: u64,
     generations: u64,
     footprints: u64,
     seconds: f64,
-    backend: String,
     interrupted: bool,
-    stem: String,
 }
 
-fn finish_run(
-    dir: &Path,
-    scene: &Scene,
-    final_engine: &Engine,
-    d_lim: Option<f64>,
-    search_engine: Option<&Engine>,
-    positions: &[DVec2],
-    info: RunInfo,
-) -> Result<RunResult> {
-    let build = final_engine.build(positions, d_lim)?;
-    let search_measures = match search_engine {
-        Some(e) => Some(MeasureRow::new(e, &e.build(positions, d_lim)?.measures)),
-        None => None,
-    };
-    let mut best_scene = scene.with_landmarks(positions)?;
-    best_scene.name = format!(
-        "{}: best {} placement of {} landmarks ({} objective)",
-        scene.name,
-        info.mode.name(),
-        info.n,
-        info.objective.name()
-    );
-    let toml_name = format!("{}.toml", info.stem);
-    let png_name = format!("{}.png", info.stem);
-    let header = format!(
-        "# Written by `locspace-gpu optimize` from {}: the best {} placement of {} landmarks\n# found with objective {} (seed {}, {} evaluations{}).\n",
-        scene.origin,
-        info.mode.name(),
-        info.n,
-        info.objective.name(),
-        "see results.json",
-        info.evaluations,
-        if info.interrupted {
-            ", interrupted"
-        } else {
-            ""
+/// Evaluations per second over the last second or so.
+struct Rate {
+    since: Instant,
+    evaluations: u64,
+}
+
+impl Rate {
+    fn new() -> Rate {
+        Rate {
+            since: Instant::now(),
+            evaluations: 0,
         }
-    );
-    write_atomic(
-        &dir.join(&toml_name),
-        format!("{header}{}", best_scene.to_toml()).as_bytes(),
-    )?;
-    let m = &build.measures;
-    let title = format!(
-        "{} {}: n = {}, volume {:.1}%, {} component{}, cost {:.3}",
-        scene.name,
-        info.mode.name(),
-        info.n,
-        100.0 * m.volume_fraction,
-        m.components,
-        if m.components == 1 { "" } else { "s" },
-        m.cost
-    );
-    save_atomic_with(&dir.join(&png_name), |p| {
-        plot::placement_picture(p, &best_scene, &build, &title)
-    })?;
-    Ok(RunResult {
-        n: info.n,
-        placement: info.mode,
-        objective: info.objective,
-        landmarks: positions.iter().map(|p| [p.x, p.y]).collect(),
-        search_value: info.value,
-        measures: MeasureRow::new(final_engine, m),
-        search_measures,
-        evaluations: info.evaluations,
-        generations: info.generations,
-        footprints_computed: info.footprints,
-        seconds: info.seconds,
-        backend: info.backend,
-        interrupted: info.interrupted,
-        scene_file: toml_name,
-        picture: png_name,
-    })
-}
+    }
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or(String::new(), |x| format!("{x}"))
-}
-
-/// Writes results.csv, results.json, occupancy.png and cost.png.
-pub fn write_results(
-    dir: &Path,
-    results: &[RunResult],
-    config: &SweepConfig,
-) -> Result<Vec<PathBuf>> {
-    let mut rows: Vec<&RunResult> = results.iter().collect();
-    rows.sort_by_key(|r| (r.n, r.placement as u8));
-    let mut csv = String::from(
-        "n,placement,objective,cost,volume_fraction,components,projected_area_fraction,secure_area_fraction,triangulation_quality,d_min,k_factor,grid,search_grid,search_cost,search_volume_fraction,search_components,evaluations,generations,seconds,backend,interrupted,scene_file\n",
-    );
-    for r in &rows {
-        let m = &r.measures;
-        let s = r.search_measures.as_ref();
-        let grid = format!("{}x{}x{}", m.grid[0], m.grid[1], m.grid[2]);
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{}\n",
-            r.n,
-            r.placement.name(),
-            r.objective.name(),
-            m.cost,
-            m.volume_fraction,
-            m.components,
-            m.projected_area_fraction,
-            m.secure_area_fraction,
-            opt(m.triangulation_quality),
-            opt(m.d_min),
-            m.k_factor,
-            grid,
-            s.map_or(String::new(), |s| format!(
-                "{}x{}x{}",
-                s.grid[0], s.grid[1], s.grid[2]
-            )),
-            s.map_or(String::new(), |s| format!("{}", s.cost)),
-            s.map_or(String::new(), |s| format!("{}", s.volume_fraction)),
-            s.map_or(String::new(), |s| format!("{}", s.components)),
-            r.evaluations,
-            r.generations,
-            r.seconds,
-            r.backend,
-            r.interrupted,
-            r.scene_file
-        ));
+    fn update(&mut self, spent: u64) -> f64 {
+        self.evaluations += spent;
+        let dt = self.since.elapsed().as_secs_f64();
+        let rate = self.evaluations as f64 / dt.max(1e-9);
+        if dt > 1.0 {
+            self.since = Instant::now();
+            self.evaluations = 0;
+        }
+        rate
     }
-    let mut files = Vec::new();
-    let p = dir.join("results.csv");
-    write_atomic(&p, csv.as_bytes())?;
-    files.push(p);
-    #[derive(Serialize)]
-    struct Doc<'a> {
-        config: &'a SweepConfig,
-        results: Vec<&'a RunResult>,
-    }
-    let p = dir.join("results.json");
-    let doc = Doc {
-        config,
-        results: rows.clone(),
-    };
-    write_atomic(
-        &p,
-        serde_json::to_string_pretty(&doc)
-            .expect("results serialise")
-            .as_bytes(),
-    )?;
-    files.push(p);
-    let curves = |f: &dyn Fn(&RunResult) -> f64| -> Vec<Series> {
-        [Mode::Inside, Mode::Border]
-            .into_iter()
-            .filter(|m| rows.iter().any(|r| r.placement == *m))
-            .map(|m| Series {
-                name: m.name().to_string(),
-                color: match m {
-                    Mode::Inside => crate::output::draw::BLUE,
-                    Mode::Border => crate::output::draw::RED,
-                },
-                points: rows
-                    .iter()
-                    .filter(|r| r.placement == m)
-                    .map(|r| (r.n as f64, f(r)))
-                    .collect(),
-            })
-            .collect()
-    };
-    let plots = [
-        (
-            "occupancy",
-            "Localizable volume vs number of landmarks",
-            "volume fraction of W x 2pi (%)",
-            curves(&|r| 100.0 * r.measures.volume_fraction),
-        ),
-        (
-            "cost",
-            "Placement cost C = K * volume / components",
-            "cost C (units^2 rad)",
-            curves(&|r| r.measures.cost),
-        ),
-    ];
-    let xlabel = "number of landmarks n";
-    for (name, title, ylabel, s) in &plots {
-        let p = dir.join(format!("{name}.png"));
-        save_atomic_with(&p, |t| plot::line_plot(t, title, xlabel, ylabel, s))?;
-        files.push(p);
-        let p = dir.join(format!("{name}.svg"));
-        let svg = plot::line_plot_svg(title, xlabel, ylabel, s)?;
-        crate::output::atomic_write(&p, svg.as_bytes())?;
-        files.push(p);
-    }
-    Ok(files)
 }

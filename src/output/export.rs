@@ -1,73 +1,55 @@
-//! The exports of DESIGN.md section 7 (counts.npy, masks.npy, free.npy,
-//! meta.json) and report.json.
+//! The exports of docs/DESIGN.md section 7 (counts.npy, masks.npy,
+//! free.npy, meta.json) and report.json.
 //!
-//! The .npy writer is our own (format version 1.0, little-endian, C order):
-//! the header is a dozen bytes of text and the data a straight copy of the
-//! voxel arrays, which is much faster than serialising element by element.
+//! .npy headers come from npyz; the data is a straight copy of the voxel
+//! arrays (npyz writes element by element, about ten times slower on the
+//! 100 MB masks of a large grid).
 
-use super::{OutputTimings, atomic_write, atomic_write_with};
+use super::{OutputTimings, atomic_write_with, write_json};
 use crate::engine::{Build, Engine};
 use crate::error::{Error, Result};
 use crate::gpu::AdapterSummary;
 use crate::measures::Measures;
 use crate::scene::Scene;
+use npyz::WriterBuilder;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Element types the .npy writer knows.
-pub trait NpyElement: bytemuck::Pod {
-    /// numpy `descr` string.
-    const DESCR: &'static str;
+/// Element types written to .npy files.
+pub trait NpyElement: bytemuck::Pod + npyz::AutoSerialize {
     fn to_le(self) -> Self;
 }
 
 impl NpyElement for u8 {
-    const DESCR: &'static str = "|u1";
     fn to_le(self) -> Self {
         self
     }
 }
 
 impl NpyElement for u64 {
-    const DESCR: &'static str = "<u8";
     fn to_le(self) -> Self {
         self.to_le()
     }
-}
-
-/// The .npy header (magic, version 1.0, length, dict padded to 64 bytes).
-pub fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
-    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let shape_txt = match dims.len() {
-        1 => format!("({},)", dims[0]),
-        _ => format!("({})", dims.join(", ")),
-    };
-    let mut dict =
-        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
-    let unpadded = 10 + dict.len() + 1;
-    dict.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
-    dict.push('\n');
-    let mut out = Vec::with_capacity(10 + dict.len());
-    out.extend_from_slice(b"\x93NUMPY\x01\x00");
-    out.extend_from_slice(&(dict.len() as u16).to_le_bytes());
-    out.extend_from_slice(dict.as_bytes());
-    out
 }
 
 /// Writes `data` (C order, `shape`) as a .npy file, atomically.
 pub fn write_npy<T: NpyElement>(path: &Path, shape: &[usize], data: &[T]) -> Result<()> {
     let n: usize = shape.iter().product();
     if n != data.len() {
-        return Err(Error::Usage(format!(
+        return Err(Error::Internal(format!(
             "{}: {} values do not fill the shape {shape:?}",
             path.display(),
             data.len()
         )));
     }
-    let header = npy_header(T::DESCR, shape);
+    let shape: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
     atomic_write_with(path, |w| {
-        w.write_all(&header)?;
+        npyz::WriteOptions::<T>::new()
+            .default_dtype()
+            .shape(&shape)
+            .writer(&mut *w)
+            .write_header_only()?;
         if cfg!(target_endian = "little") {
             w.write_all(bytemuck::cast_slice(data))
         } else {
@@ -187,17 +169,6 @@ pub fn write_exports(
     }
     files.extend([free, meta]);
     Ok(files)
-}
-
-/// Pretty JSON, atomically.
-pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Io {
-        path: path.to_path_buf(),
-        action: "cannot serialise",
-        source: std::io::Error::other(e.to_string()),
-    })?;
-    bytes.push(b'\n');
-    atomic_write(path, &bytes)
 }
 
 #[derive(Serialize)]
@@ -326,15 +297,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn header_is_padded_to_64_and_ends_with_newline() {
-        for shape in [vec![3usize], vec![72, 256, 256], vec![1, 1]] {
-            let h = npy_header("|u1", &shape);
-            assert_eq!(h.len() % 64, 0);
-            assert_eq!(*h.last().unwrap(), b'\n');
-            let len = u16::from_le_bytes([h[8], h[9]]) as usize;
-            assert_eq!(len + 10, h.len());
-        }
-        let h = npy_header("<u8", &[5]);
-        assert!(String::from_utf8_lossy(&h).contains("'shape': (5,)"));
+    fn npy_round_trips_through_npyz() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.npy");
+        let data: Vec<u64> = (0..24).map(|v| v * 0x0101_0101_0101).collect();
+        write_npy(&p, &[2, 3, 4], &data).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(npy.shape(), &[2, 3, 4]);
+        assert_eq!(npy.into_vec::<u64>().unwrap(), data);
+        assert!(matches!(
+            write_npy(&p, &[5], &data),
+            Err(Error::Internal(_))
+        ));
     }
 }

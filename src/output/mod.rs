@@ -1,15 +1,19 @@
-//! Everything written to disk: report.json, the exports of DESIGN.md
-//! section 7 (.npy, meta.json) and the pictures.
+//! Everything written to disk: report.json, the exports of docs/DESIGN.md
+//! section 7 (.npy, meta.json), the other JSON files ([`files`]), the
+//! optimiser's folder ([`sweep`]) and the pictures.
 //!
-//! Every file goes through [`atomic_write`] (or [`atomic_write_with`]): it is
-//! written under a temporary name in the same folder and renamed into place,
-//! so an interrupted run leaves either the old file or the new one, never
-//! half of one. This module reads a finished [`Build`]; it never computes
-//! the localization space itself.
+//! Every file goes through [`atomic_write`] (or [`atomic_write_with`], or
+//! [`write_json`] on top of it): it is written under a temporary name in the
+//! same folder, flushed to disk and renamed into place, so an interrupted
+//! run leaves either the old file or the new one, never half of one. This
+//! module reads finished results; it never computes the localization space
+//! itself.
 
 pub mod draw;
 pub mod export;
+pub mod files;
 pub mod pictures;
+pub mod sweep;
 pub mod view3d;
 
 use crate::engine::{Build, Engine};
@@ -43,14 +47,7 @@ where
     F: FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let io_err = |action: &'static str| {
-        let path = path.to_path_buf();
-        move |source| Error::Io {
-            path,
-            action,
-            source,
-        }
-    };
+    let io_err = |action: &'static str| Error::io(path, action);
     let name = path
         .file_name()
         .ok_or_else(|| {
@@ -83,13 +80,17 @@ where
     Ok(())
 }
 
+/// Pretty JSON with a final newline, atomically.
+pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::Internal(format!("{}: cannot serialise: {e}", path.display())))?;
+    bytes.push(b'\n');
+    atomic_write(path, &bytes)
+}
+
 /// Creates a folder (and its parents), with the path in the error.
 pub fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.to_path_buf(),
-        action: "cannot create output folder",
-        source,
-    })
+    std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create output folder"))
 }
 
 /// Seconds spent writing, per part.

@@ -1,0 +1,236 @@
+//! The optimiser's folder: state.json (to resume), a scene file and a
+//! picture per best placement, results.csv / results.json, and the
+//! occupancy and cost plots. [`SweepFolder`] is the [`SweepSink`] the
+//! command line hands to [`crate::optimize::sweep::run`].
+
+use super::{atomic_write, create_dir, write_json};
+use crate::engine::Build;
+use crate::error::{Error, Result};
+use crate::optimize::plot::{self, Series};
+use crate::optimize::sweep::{RunResult, SweepConfig, SweepSink, SweepState};
+use crate::scene::{Placement, Scene};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Writes a sweep's files into one folder.
+pub struct SweepFolder {
+    pub dir: PathBuf,
+    /// The files written so far by [`SweepSink::results`].
+    pub files: Vec<PathBuf>,
+}
+
+impl SweepFolder {
+    /// The folder, created if needed.
+    pub fn create(dir: &Path) -> Result<SweepFolder> {
+        create_dir(dir)?;
+        Ok(SweepFolder {
+            dir: dir.to_path_buf(),
+            files: Vec::new(),
+        })
+    }
+}
+
+/// Reads the state a sweep saved in `dir`.
+pub fn load_state(dir: &Path) -> Result<SweepState> {
+    let path = dir.join("state.json");
+    let text = std::fs::read_to_string(&path).map_err(Error::io(
+        &path,
+        "cannot read saved optimiser state (was this folder written by `optimize`?)",
+    ))?;
+    crate::optimize::sweep::parse_state(&text, &path.display().to_string())
+}
+
+impl SweepSink for SweepFolder {
+    fn checkpoint(&mut self, state: &SweepState) -> Result<()> {
+        // Compact: rewritten after every generation.
+        let bytes = serde_json::to_vec(state)
+            .map_err(|e| Error::Internal(format!("the optimiser state does not serialise: {e}")))?;
+        atomic_write(&self.dir.join("state.json"), &bytes)
+    }
+
+    fn best(&mut self, r: &RunResult, scene: &Scene, best: &Scene, build: &Build) -> Result<()> {
+        let header = format!(
+            "# Written by `locspace-gpu optimize` from {}: the best {} placement of {} landmarks\n# found with objective {} (seed see results.json, {} evaluations{}).\n",
+            scene.origin,
+            r.placement.name(),
+            r.n,
+            r.objective.name(),
+            r.evaluations,
+            if r.interrupted { ", interrupted" } else { "" }
+        );
+        atomic_write(
+            &self.dir.join(&r.scene_file),
+            format!("{header}{}", best.to_toml()).as_bytes(),
+        )?;
+        let m = &build.measures;
+        let title = format!(
+            "{} {}: n = {}, volume {:.1}%, {} component{}, cost {:.3}",
+            scene.name,
+            r.placement.name(),
+            r.n,
+            100.0 * m.volume_fraction,
+            m.components,
+            if m.components == 1 { "" } else { "s" },
+            m.cost
+        );
+        plot::placement_picture(&self.dir.join(&r.picture), best, build, &title)
+    }
+
+    fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()> {
+        self.files = write_results(&self.dir, results, config)?;
+        Ok(())
+    }
+}
+
+/// One row of results.csv.
+#[derive(Serialize)]
+struct CsvRow<'a> {
+    n: usize,
+    placement: Placement,
+    objective: &'a str,
+    cost: f64,
+    volume_fraction: f64,
+    components: usize,
+    projected_area_fraction: f64,
+    secure_area_fraction: f64,
+    triangulation_quality: Option<f64>,
+    d_min: Option<f64>,
+    k_factor: f64,
+    grid: String,
+    search_grid: Option<String>,
+    search_cost: Option<f64>,
+    search_volume_fraction: Option<f64>,
+    search_components: Option<usize>,
+    evaluations: u64,
+    generations: u64,
+    seconds: String,
+    backend: &'a str,
+    interrupted: bool,
+    scene_file: &'a str,
+}
+
+fn grid_text(g: [usize; 3]) -> String {
+    format!("{}x{}x{}", g[0], g[1], g[2])
+}
+
+impl<'a> CsvRow<'a> {
+    fn new(r: &'a RunResult) -> CsvRow<'a> {
+        let m = &r.measures;
+        let s = r.search_measures.as_ref();
+        CsvRow {
+            n: r.n,
+            placement: r.placement,
+            objective: r.objective.name(),
+            cost: m.cost,
+            volume_fraction: m.volume_fraction,
+            components: m.components,
+            projected_area_fraction: m.projected_area_fraction,
+            secure_area_fraction: m.secure_area_fraction,
+            triangulation_quality: m.triangulation_quality,
+            d_min: m.d_min,
+            k_factor: m.k_factor,
+            grid: grid_text(m.grid),
+            search_grid: s.map(|s| grid_text(s.grid)),
+            search_cost: s.map(|s| s.cost),
+            search_volume_fraction: s.map(|s| s.volume_fraction),
+            search_components: s.map(|s| s.components),
+            evaluations: r.evaluations,
+            generations: r.generations,
+            seconds: format!("{:.3}", r.seconds),
+            backend: &r.backend,
+            interrupted: r.interrupted,
+            scene_file: &r.scene_file,
+        }
+    }
+}
+
+/// results.json: the sweep's settings and one entry per run, by n then
+/// placement (fields: docs/DESIGN.md section 8).
+#[derive(Serialize)]
+pub struct ResultsFile<'a> {
+    pub config: &'a SweepConfig,
+    pub results: Vec<&'a RunResult>,
+}
+
+/// Writes results.csv, results.json, occupancy.png/.svg and cost.png/.svg.
+pub fn write_results(
+    dir: &Path,
+    results: &[RunResult],
+    config: &SweepConfig,
+) -> Result<Vec<PathBuf>> {
+    let mut rows: Vec<&RunResult> = results.iter().collect();
+    rows.sort_by_key(|r| (r.n, r.placement as u8));
+    let p = dir.join("results.csv");
+    atomic_write(&p, &csv_bytes(&rows)?)?;
+    let mut files = vec![p];
+    let p = dir.join("results.json");
+    write_json(
+        &p,
+        &ResultsFile {
+            config,
+            results: rows.clone(),
+        },
+    )?;
+    files.push(p);
+    files.extend(write_plots(dir, &rows)?);
+    Ok(files)
+}
+
+fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(CsvRow::new(r))
+            .map_err(|e| Error::Internal(format!("results.csv: {e}")))?;
+    }
+    w.into_inner()
+        .map_err(|e| Error::Internal(format!("results.csv: {e}")))
+}
+
+fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
+    let curves = |f: &dyn Fn(&RunResult) -> f64| -> Vec<Series> {
+        [Placement::Inside, Placement::Border]
+            .into_iter()
+            .filter(|m| rows.iter().any(|r| r.placement == *m))
+            .map(|m| Series {
+                name: m.name().to_string(),
+                color: match m {
+                    Placement::Border => crate::output::draw::RED,
+                    _ => crate::output::draw::BLUE,
+                },
+                points: rows
+                    .iter()
+                    .filter(|r| r.placement == m)
+                    .map(|r| (r.n as f64, f(r)))
+                    .collect(),
+            })
+            .collect()
+    };
+    let plots = [
+        (
+            "occupancy",
+            "Localizable volume vs number of landmarks",
+            "volume fraction of W x 2pi (%)",
+            curves(&|r| 100.0 * r.measures.volume_fraction),
+        ),
+        (
+            "cost",
+            "Placement cost C = K * volume / components",
+            "cost C (units^2 rad)",
+            curves(&|r| r.measures.cost),
+        ),
+    ];
+    let xlabel = "number of landmarks n";
+    let mut files = Vec::new();
+    for (name, title, ylabel, s) in &plots {
+        let p = dir.join(format!("{name}.png"));
+        plot::line_plot(&p, title, xlabel, ylabel, s)?;
+        files.push(p);
+        let p = dir.join(format!("{name}.svg"));
+        atomic_write(
+            &p,
+            plot::line_plot_svg(title, xlabel, ylabel, s)?.as_bytes(),
+        )?;
+        files.push(p);
+    }
+    Ok(files)
+}
