@@ -50,6 +50,14 @@ pub enum Error {
     /// obstacle, off the grid, or with a pan beyond the limit).
     #[error("{0}")]
     Query(String),
+    /// An output folder cannot be used as asked: another run is using it,
+    /// or it holds an earlier run that a fresh one would destroy.
+    #[error("{}: {message}", dir.display())]
+    Folder {
+        dir: PathBuf,
+        problem: FolderProblem,
+        message: String,
+    },
     /// The voxel grid would not fit in memory; refused before allocating.
     #[error(
         "{origin}: the grid {nx} x {ny} cells x {layers} layers = {voxels} voxels needs about {needed_mib} MiB, more than the {limit_mib} MiB allowed; lower [grid] resolution, raise cell_size or theta_step_deg (or set LOCSPACE_MAX_MEMORY_MIB)"
@@ -125,9 +133,20 @@ impl Error {
                 | Error::Parameter { .. }
                 | Error::Query(_)
                 | Error::GridTooLarge { .. }
+                | Error::Folder { .. }
                 | Error::Usage(_)
         )
     }
+}
+
+/// Why an output folder was refused ([`Error::Folder`]).
+#[non_exhaustive]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FolderProblem {
+    /// Another process holds the folder's lock.
+    Busy,
+    /// The folder holds the saved state of an earlier sweep.
+    HoldsSweep,
 }
 
 /// Result with the library's [`Error`].

@@ -27,5 +27,5 @@ pub mod scene;
 pub mod visibility;
 
 pub use engine::{BackendChoice, Build, Engine};
-pub use error::{Error, Result};
+pub use error::{Error, FolderProblem, Result};
 pub use scene::{Scene, SceneOverrides};

@@ -6,7 +6,7 @@ use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
     Evaluator, Ga, GaState, Job, Objective, Placement, Rng, Space, hill_climb,
 };
-use locspace::output::sweep::{SweepFolder, load_state};
+use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -213,7 +213,7 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
         BackendChoice::Cpu,
         None,
         &mut Never,
-        &mut SweepFolder::create(&one).unwrap(),
+        &mut SweepFolder::fresh(&one, false).unwrap(),
     )
     .unwrap();
     assert!(!full.interrupted);
@@ -225,15 +225,14 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
         BackendChoice::Cpu,
         None,
         &mut StopAfter(90),
-        &mut SweepFolder::create(&two).unwrap(),
+        &mut SweepFolder::fresh(&two, false).unwrap(),
     )
     .unwrap();
     assert!(first.interrupted);
     assert!(first.results.iter().any(|r| r.interrupted));
     let mut stops = 0;
     let last = loop {
-        let st = load_state(&two).unwrap();
-        let mut folder = SweepFolder::create(&two).unwrap();
+        let (mut folder, st) = SweepFolder::resume(&two).unwrap();
         let o = sweep::run(
             st,
             BackendChoice::Cpu,

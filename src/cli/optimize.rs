@@ -9,7 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::optimize::Objective;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
-use locspace::output::sweep::{SweepFolder, load_state};
+use locspace::optimize::sweep::SweepState;
+use locspace::output::sweep::SweepFolder;
 use locspace::scene::Placement;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -59,6 +60,9 @@ pub struct OptimizeArgs {
     /// Continue the sweep saved in DIR (scene and settings come from DIR/state.json; results go to DIR).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance"])]
     pub resume: Option<PathBuf>,
+    /// Start over in an output folder that holds an earlier sweep (its files are removed).
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
     /// Testing aid: stop as Ctrl-C would once this many evaluations are done in this invocation.
     #[arg(long, hide = true)]
     pub stop_after: Option<u64>,
@@ -166,32 +170,53 @@ impl Hooks for CliHooks {
     }
 }
 
-pub fn run(a: OptimizeArgs) -> Result<i32> {
-    let (state, out) = match &a.resume {
-        Some(dir) => (load_state(dir)?, dir.clone()),
-        None => {
-            let scene = a.scene.load()?;
-            let landmarks = parse_landmarks(&a.landmarks)?;
-            let placement = a.placement.unwrap_or(scene.optimize.placement);
-            let modes = placement.modes().to_vec();
-            let config = SweepConfig {
-                landmarks,
-                modes,
-                objective: a.objective,
-                seed: a.seed,
-                budget: a.budget,
-                population: a.population,
-                search_resolution: Some(a.search_resolution),
-                d_lim: scene.optimize.min_distance,
-            };
-            sweep::validate(&scene, &config)?;
-            let out = a
-                .out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("out/optimize-{}", a.scene.stem())));
-            (sweep::new_state(&scene, config), out)
-        }
+/// The state to run and the folder it goes to, fresh or resumed.
+fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder)> {
+    if let Some(dir) = &a.resume {
+        let (folder, state) = SweepFolder::resume(dir).map_err(|e| with_hint(e, dir))?;
+        return Ok((state, folder));
+    }
+    let scene = a.scene.load()?;
+    let landmarks = parse_landmarks(&a.landmarks)?;
+    let placement = a.placement.unwrap_or(scene.optimize.placement);
+    let config = SweepConfig {
+        landmarks,
+        modes: placement.modes().to_vec(),
+        objective: a.objective,
+        seed: a.seed,
+        budget: a.budget,
+        population: a.population,
+        search_resolution: Some(a.search_resolution),
+        d_lim: scene.optimize.min_distance,
     };
+    sweep::validate(&scene, &config)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/optimize-{}", a.scene.stem())));
+    let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out))?;
+    Ok((sweep::new_state(&scene, config), folder))
+}
+
+/// A folder refusal, with the flags that get past it.
+fn with_hint(e: Error, dir: &std::path::Path) -> anyhow::Error {
+    let hint = match &e {
+        Error::Folder {
+            problem: locspace::FolderProblem::HoldsSweep,
+            ..
+        } => format!(
+            "cannot start a fresh sweep there (continue the earlier one with --resume {}, start over with --force, or choose another --out)",
+            dir.display()
+        ),
+        Error::Folder { .. } => "cannot use the output folder (choose another --out)".to_string(),
+        _ => return e.into(),
+    };
+    anyhow::Error::new(e).context(hint)
+}
+
+pub fn run(a: OptimizeArgs) -> Result<i32> {
+    let (state, mut folder) = prepare(&a)?;
+    let out = folder.dir.clone();
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -211,7 +236,6 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         stop,
         stop_after: a.stop_after,
     };
-    let mut folder = SweepFolder::create(&out)?;
     let outcome = sweep::run(
         state,
         a.backend.backend,

@@ -5,39 +5,168 @@
 
 use super::{atomic_write, create_dir, write_json};
 use crate::engine::Build;
-use crate::error::{Error, Result};
+use crate::error::{Error, FolderProblem, Result};
 use crate::optimize::plot::{self, Series};
 use crate::optimize::sweep::{RunResult, SweepConfig, SweepSink, SweepState};
 use crate::scene::{Placement, Scene};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// Writes a sweep's files into one folder.
+/// Writes a sweep's files into one folder, which it holds locked
+/// ([`FolderLock`]) while it lives.
 pub struct SweepFolder {
     pub dir: PathBuf,
     /// The files written so far by [`SweepSink::results`].
     pub files: Vec<PathBuf>,
+    _lock: FolderLock,
 }
 
+/// The saved state's file name.
+pub const STATE_FILE: &str = "state.json";
+
 impl SweepFolder {
-    /// The folder, created if needed.
-    pub fn create(dir: &Path) -> Result<SweepFolder> {
+    /// The folder for a fresh sweep, created if needed and locked. A folder
+    /// holding an earlier sweep's state is refused ([`FolderProblem::HoldsSweep`])
+    /// unless `replace`, which removes that sweep's files first.
+    pub fn fresh(dir: &Path, replace: bool) -> Result<SweepFolder> {
         create_dir(dir)?;
+        let lock = FolderLock::take(dir)?;
+        if dir.join(STATE_FILE).exists() {
+            if !replace {
+                return Err(Error::Folder {
+                    dir: dir.to_path_buf(),
+                    problem: FolderProblem::HoldsSweep,
+                    message: "holds an earlier sweep (state.json); continue it, or replace it (its files are removed)".into(),
+                });
+            }
+            remove_sweep_files(dir)?;
+        }
         Ok(SweepFolder {
             dir: dir.to_path_buf(),
             files: Vec::new(),
+            _lock: lock,
         })
+    }
+
+    /// The folder of a saved sweep, locked, with its checked state.
+    pub fn resume(dir: &Path) -> Result<(SweepFolder, SweepState)> {
+        let lock = FolderLock::take(dir)?;
+        let state = load_state(dir)?;
+        let folder = SweepFolder {
+            dir: dir.to_path_buf(),
+            files: Vec::new(),
+            _lock: lock,
+        };
+        Ok((folder, state))
     }
 }
 
-/// Reads the state a sweep saved in `dir`.
+/// Reads and checks the state a sweep saved in `dir`.
 pub fn load_state(dir: &Path) -> Result<SweepState> {
-    let path = dir.join("state.json");
+    let path = dir.join(STATE_FILE);
     let text = std::fs::read_to_string(&path).map_err(Error::io(
         &path,
         "cannot read saved optimiser state (was this folder written by `optimize`?)",
     ))?;
     crate::optimize::sweep::parse_state(&text, &path.display().to_string())
+}
+
+/// Whether a file name is one a sweep writes.
+fn is_sweep_file(name: &str) -> bool {
+    let stem_ext = name.rsplit_once('.');
+    matches!(
+        name,
+        "state.json" | "results.json" | "results.csv" | "occupancy.png" | "occupancy.svg" | "cost.png" | "cost.svg"
+    ) || (name.starts_with("best_n") && matches!(stem_ext, Some((_, "toml" | "png"))))
+}
+
+/// Removes the files an earlier sweep wrote in `dir` (nothing else).
+fn remove_sweep_files(dir: &Path) -> Result<()> {
+    let entries = std::fs::read_dir(dir).map_err(Error::io(dir, "cannot list output folder"))?;
+    for e in entries {
+        let e = e.map_err(Error::io(dir, "cannot list output folder"))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if is_sweep_file(&name) {
+            std::fs::remove_file(e.path())
+                .map_err(Error::io(e.path(), "cannot remove an earlier sweep's file"))?;
+        }
+    }
+    Ok(())
+}
+
+/// A lock on an output folder: the file `.lock` in it, created exclusively
+/// and naming the process, removed when dropped. A lock whose process is
+/// gone (a run killed with SIGKILL) is taken over where that can be told
+/// (Linux: /proc).
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+impl FolderLock {
+    pub fn take(dir: &Path) -> Result<FolderLock> {
+        let path = dir.join(".lock");
+        let me = format!("{}\n", std::process::id());
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    f.write_all(me.as_bytes())
+                        .map_err(Error::io(&path, "cannot write lock file"))?;
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = holder.trim().parse::<u32>().ok();
+                    if pid.is_some_and(process_is_gone) {
+                        // Stale: its process died without cleaning up.
+                        let _ = std::fs::remove_file(&path);
+                        continue;
+                    }
+                    return Err(Error::Folder {
+                        dir: dir.to_path_buf(),
+                        problem: FolderProblem::Busy,
+                        message: format!(
+                            "in use by another run (process {}, lock file {}); wait for it, or use another folder (remove the lock file only if no run uses the folder)",
+                            pid.map_or("unknown".into(), |p| p.to_string()),
+                            path.display()
+                        ),
+                    });
+                }
+                Err(e) => return Err(Error::io(&path, "cannot create lock file")(e)),
+            }
+        }
+        Err(Error::Folder {
+            dir: dir.to_path_buf(),
+            problem: FolderProblem::Busy,
+            message: "another run took the folder while a stale lock was removed".into(),
+        })
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// True when no live process `pid` exists, as far as this system can tell
+/// (false where it cannot). A zombie (killed, not yet reaped) is gone.
+fn process_is_gone(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return false;
+    }
+    match std::fs::read_to_string(proc.join(pid.to_string()).join("stat")) {
+        Err(_) => true,
+        // "pid (name) S ...": the state follows the last ')'.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .is_some_and(|(_, rest)| rest.trim_start().starts_with(['Z', 'X'])),
+    }
 }
 
 impl SweepSink for SweepFolder {
