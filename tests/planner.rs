@@ -212,6 +212,93 @@ fn pan_pointer_needs_exactly_one_pan_move() {
     assert!(b.blind_length < 1e-9);
 }
 
+/// Issue 10 item 7, "Blind motion counts only distance": with pan limit 0
+/// the pan pointer's blind path turned the base 13 degrees outside L and
+/// reported nothing. The rotation is now reported, and it is what the pose
+/// test finds on re-sampling; the search's blind part counts w * rotation.
+#[test]
+fn blind_rotation_is_reported_and_counted() {
+    let mut s = scene("pan_pointer.toml", None);
+    s.robot = Some(Robot {
+        radius: 0.3,
+        pan_limit: 0.0,
+    });
+    let rs = robot_space(&s);
+    let q = s.plans[0].clone();
+    let blind_plan = |w: f64| {
+        let opts = PlanOptions {
+            allow_blind: true,
+            rotation_weight: w,
+            ..Default::default()
+        };
+        match plan(&s, &rs, &q, &opts) {
+            Outcome::Found(p) => {
+                verify(&s, &rs, &q, &p);
+                p
+            }
+            Outcome::NoPath(n) => panic!("no blind path: {}", n.reason),
+        }
+    };
+    let p = blind_plan(1.0);
+    assert!(!p.reliable);
+    assert!(p.blind_length < 1e-9, "{}", p.blind_length);
+    assert!(p.blind_rotation_deg > 0.0, "{}", p.blind_rotation_deg);
+
+    // Re-sample every extern segment with the pose test: the robot's
+    // rotation on the segments where the sensor pose leaves L is the
+    // reported figure; the rotation between samples that are not
+    // localizable is part of it.
+    let lms = s.landmark_positions();
+    let w = &p.waypoints;
+    let (mut on_segments, mut between_samples) = (0.0, 0.0);
+    for (n, seg) in p.segments.iter().enumerate() {
+        if seg.intern_only {
+            continue;
+        }
+        let (a, b) = (&w[n], &w[n + 1]);
+        let (pa, pb) = (DVec2::new(a.x, a.y), DVec2::new(b.x, b.y));
+        let ta = a.theta_deg.to_radians();
+        let dth = angdiff(b.theta_deg.to_radians(), ta);
+        let (ba, bb) = (a.beta_deg.to_radians(), b.beta_deg.to_radians());
+        let steps = 400;
+        let ok: Vec<bool> = (0..=steps)
+            .map(|st| {
+                let t = st as f64 / steps as f64;
+                let sensor = ta + dth * t + ba + (bb - ba) * t;
+                pose::localizable(&s.workspace, &s.sensor, &lms, pa + (pb - pa) * t, sensor)
+            })
+            .collect();
+        if ok.contains(&false) {
+            assert!(seg.blind, "segment {n} leaves L but is not marked blind");
+            on_segments += dth.abs().to_degrees();
+        }
+        for st in 0..steps {
+            if !ok[st] || !ok[st + 1] {
+                between_samples += dth.abs().to_degrees() / steps as f64;
+            }
+        }
+    }
+    assert!(
+        (on_segments - p.blind_rotation_deg).abs() < 1e-9,
+        "re-sampled {on_segments} deg, reported {} deg",
+        p.blind_rotation_deg
+    );
+    assert!(between_samples > 0.0 && between_samples <= p.blind_rotation_deg + 1e-9);
+
+    // Counted: at w = 1 the search travels to where the two landmarks'
+    // bearings are closest rather than turn blind on the spot; at w = 0
+    // rotation is free, blind or not, and it turns on the spot.
+    let free = blind_plan(0.0);
+    assert!(free.total_length < 1e-9, "{}", free.total_length);
+    assert!(p.total_length > 1.0, "{}", p.total_length);
+    assert!(
+        free.blind_rotation_deg > p.blind_rotation_deg + 10.0,
+        "w = 0: {} deg blind, w = 1: {} deg",
+        free.blind_rotation_deg,
+        p.blind_rotation_deg
+    );
+}
+
 #[test]
 fn blind_mode_minimises_and_reports_the_blind_stretch() {
     let s = scene("corridor.toml", Some(96));
@@ -343,8 +430,8 @@ y = 5.0
         goal_pan: 0.0,
     };
     let err = |qq: PlanQuery| match pl.plan(&qq, &PlanOptions::default()) {
-        Err(Error::Usage(m)) => m,
-        other => panic!("expected a usage error, got {other:?}"),
+        Err(Error::Query(m)) => m,
+        other => panic!("expected a query error, got {other:?}"),
     };
     let m = err(q([12.0, 2.0, 0.0], 0.0));
     assert!(m.contains("start (12, 2) is outside the workspace"), "{m}");
@@ -409,6 +496,7 @@ fn plan_command_exit_codes_and_files() {
         "total_length",
         "total_rotation_deg",
         "blind_length",
+        "blind_rotation_deg",
         "longest_blind_stretch",
     ] {
         assert!(v[key].is_number(), "{key}");

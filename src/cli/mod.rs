@@ -172,6 +172,7 @@ pub fn exit_code(e: &anyhow::Error) -> i32 {
             | locspace::Error::Invalid { .. }
             | locspace::Error::GridTooLarge { .. }
             | locspace::Error::Usage(_)
+            | locspace::Error::Query(_)
             | locspace::Error::Io { .. },
         ) => 2,
         _ => 1,

@@ -230,8 +230,8 @@ pub fn run(a: PlanArgs) -> Result<i32> {
                 );
                 if !p.reliable {
                     println!(
-                        "            no reliable path: {:.3} travelled outside L, longest blind stretch {:.3}",
-                        p.blind_length, p.longest_blind_stretch
+                        "            no reliable path: {:.3} travelled outside L, {:.1} deg turned outside L, longest blind stretch {:.3}",
+                        p.blind_length, p.blind_rotation_deg, p.longest_blind_stretch
                     );
                 }
                 println!(
