@@ -251,8 +251,9 @@ fn plan_one(
             );
             if !p.reliable {
                 outln!(
-                    "            no reliable path: {:.3} travelled outside L, longest blind stretch {:.3}",
+                    "            no reliable path: {:.3} travelled outside L, {:.1} deg turned outside L, longest blind stretch {:.3}",
                     p.blind_length,
+                    p.blind_rotation_deg,
                     p.longest_blind_stretch
                 );
             }
