@@ -261,9 +261,11 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
     let scene = parse_scene(&st.scene_toml, &st.scene_origin, &SceneOverrides::default())
         .map_err(|e| invalid("scene_toml", format!("the saved scene is not valid: {e}")))?;
     validate(&scene, &st.config).map_err(|e| match e {
-        Error::Parameter { name, value, message } => {
-            invalid(&format!("config.{name}"), format!("{value}: {message}"))
-        }
+        Error::Parameter {
+            name,
+            value,
+            message,
+        } => invalid(&format!("config.{name}"), format!("{value}: {message}")),
         e => invalid("config", e.to_string()),
     })?;
     check_counts(&st).map_err(|(field, m)| invalid(&field, m))?;
@@ -279,10 +281,19 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
     for (i, r) in st.completed.iter().enumerate() {
         let field = format!("completed[{i}]");
         if !known(r.n, r.placement) {
-            return Err((field, format!("n = {} {} is not a run of config", r.n, r.placement)));
+            return Err((
+                field,
+                format!("n = {} {} is not a run of config", r.n, r.placement),
+            ));
         }
-        if st.completed[..i].iter().any(|q| q.n == r.n && q.placement == r.placement) {
-            return Err((field, format!("n = {} {} is listed twice", r.n, r.placement)));
+        if st.completed[..i]
+            .iter()
+            .any(|q| q.n == r.n && q.placement == r.placement)
+        {
+            return Err((
+                field,
+                format!("n = {} {} is listed twice", r.n, r.placement),
+            ));
         }
         if r.evaluations > c.budget || r.landmarks.len() != r.n {
             return Err((
@@ -357,6 +368,7 @@ impl Engines {
         validate(&scene, &state.config)?;
         let final_engine = Engine::new(&scene, backend, adapter)?;
         let notices = final_engine.notice.iter().cloned().collect();
+        check_population_memory(&state.config, &final_engine)?;
         let search_engine = match state.config.search_resolution {
             Some(r) if final_engine.env.grid.nx.max(final_engine.env.grid.ny) > r as usize => {
                 let mut s = scene.clone();
@@ -376,6 +388,36 @@ impl Engines {
     fn search(&self) -> &Engine {
         self.search_engine.as_ref().unwrap_or(&self.final_engine)
     }
+}
+
+/// Refuses a population whose members' counts cannot be held: every member
+/// and child keeps one byte per voxel of the search grid (the scene's grid
+/// bounds it from above).
+fn check_population_memory(c: &SweepConfig, engine: &Engine) -> Result<()> {
+    let g = &engine.env.grid;
+    let voxels = match c.search_resolution {
+        Some(r) => {
+            let (nx, ny) = (g.nx as f64, g.ny as f64);
+            let s = (r as f64 / nx.max(ny)).min(1.0);
+            (nx * s).ceil() * (ny * s).ceil() * g.layers as f64
+        }
+        None => g.voxels() as f64,
+    };
+    let members = c.population as f64 * 1.5 + 64.0;
+    let need_mib = members * voxels / (1u64 << 20) as f64;
+    let limit = crate::grid::memory_limit_mib();
+    if need_mib > limit as f64 {
+        return Err(Error::parameter(
+            "population",
+            c.population,
+            format!(
+                "its members' counts need about {} MiB ({} voxels each), more than the {limit} MiB allowed; lower the population or search on a coarser grid",
+                crate::fmt::short(need_mib.ceil()),
+                crate::fmt::short(voxels)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Runs (or continues) a sweep.

@@ -76,7 +76,13 @@ fn is_sweep_file(name: &str) -> bool {
     let stem_ext = name.rsplit_once('.');
     matches!(
         name,
-        "state.json" | "results.json" | "results.csv" | "occupancy.png" | "occupancy.svg" | "cost.png" | "cost.svg"
+        "state.json"
+            | "results.json"
+            | "results.csv"
+            | "occupancy.png"
+            | "occupancy.svg"
+            | "cost.png"
+            | "cost.svg"
     ) || (name.starts_with("best_n") && matches!(stem_ext, Some((_, "toml" | "png"))))
 }
 

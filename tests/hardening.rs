@@ -1,0 +1,457 @@
+//! Regression tests for what a hostile but ordinary user broke (issue 10),
+//! each named after the defect. They run the release-like test binary as a
+//! user would.
+
+use locspace::optimize::sweep::{self, Hooks, SweepConfig};
+use locspace::optimize::{Objective, Placement};
+use locspace::output::sweep::SweepFolder;
+use locspace::{BackendChoice, Scene, SceneOverrides};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_locspace-gpu"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs with stdout (or stderr) a pipe whose reader has gone away.
+fn with_closed(args: &[&str], close_stderr: bool) -> std::process::ExitStatus {
+    let mut c = bin();
+    c.args(args).stdin(Stdio::null());
+    if close_stderr {
+        c.stdout(Stdio::null()).stderr(Stdio::piped());
+    } else {
+        c.stdout(Stdio::piped()).stderr(Stdio::null());
+    }
+    let mut child = c.spawn().expect("the binary starts");
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    child.wait().expect("the binary ends")
+}
+
+#[test]
+fn closed_stdout_does_not_panic_and_files_are_still_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |s: &str| dir.path().join(s).display().to_string();
+    let cases: Vec<(Vec<String>, Option<&str>)> = vec![
+        (vec!["adapters".into()], None),
+        (
+            vec![
+                "plan".into(),
+                "scenes/corridor.toml".into(),
+                "--backend".into(),
+                "cpu".into(),
+                "--out".into(),
+                d("plan"),
+            ],
+            Some("plan/plan.json"),
+        ),
+        (
+            vec![
+                "build".into(),
+                "--resolution".into(),
+                "48".into(),
+                "--backend".into(),
+                "cpu".into(),
+                "--out".into(),
+                d("build"),
+            ],
+            Some("build/report.json"),
+        ),
+        (
+            vec![
+                "graph".into(),
+                "--resolution".into(),
+                "48".into(),
+                "--backend".into(),
+                "cpu".into(),
+                "--out".into(),
+                d("graph"),
+            ],
+            Some("graph/graph.json"),
+        ),
+        (
+            vec![
+                "evaluate".into(),
+                "--resolution".into(),
+                "48".into(),
+                "--backend".into(),
+                "cpu".into(),
+            ],
+            None,
+        ),
+    ];
+    for (args, file) in cases {
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let status = with_closed(&a, false);
+        assert_eq!(
+            status.code(),
+            Some(0),
+            "{args:?} with stdout closed: {status}"
+        );
+        if let Some(f) = file {
+            assert!(dir.path().join(f).exists(), "{args:?} did not write {f}");
+        }
+    }
+}
+
+#[test]
+fn closed_stderr_does_not_kill_optimize_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o").display().to_string();
+    let status = with_closed(
+        &[
+            "optimize",
+            "--landmarks",
+            "3",
+            "--budget",
+            "40",
+            "--population",
+            "6",
+            "--resolution",
+            "32",
+            "--backend",
+            "cpu",
+            "--out",
+            &out,
+        ],
+        true,
+    );
+    assert_eq!(status.code(), Some(0), "{status}");
+    assert!(dir.path().join("o/results.json").exists());
+}
+
+#[test]
+fn non_finite_flags_are_refused_not_ignored() {
+    for args in [
+        &["graph", "--layer-deg=nan"][..],
+        &["graph", "--layer-deg=inf"],
+        &["plan", "scenes/pan_pointer.toml", "--start-pan=nan"],
+        &["build", "--fov", "nan"],
+        &["plan", "scenes/corridor.toml", "--rotation-weight", "inf"],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("finite"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn start_pan_flag_applies_to_the_scenes_own_queries() {
+    // pan_pointer's pan limit is 45 degrees: a start pan of 90 must be seen
+    // (and refused as beyond the limit), not silently replaced by 0.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().display().to_string();
+    let o = run(&[
+        "plan",
+        "scenes/pan_pointer.toml",
+        "--backend",
+        "cpu",
+        "--start-pan",
+        "90",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("start pan 90"), "{}", stderr(&o));
+    let o = run(&[
+        "plan",
+        "scenes/pan_pointer.toml",
+        "--backend",
+        "cpu",
+        "--start-pan",
+        "10",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("pan 10.0"));
+}
+
+#[test]
+fn landmark_count_message_names_the_flag() {
+    let o = run(&["optimize", "--landmarks", "1..300", "--backend", "cpu"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("--landmarks"), "{e}");
+    assert!(e.contains("255"), "{e}");
+}
+
+#[test]
+fn population_that_cannot_fit_is_refused_not_aborted() {
+    let o = run(&[
+        "optimize",
+        "--budget",
+        "100000000",
+        "--population",
+        "100000000",
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--population"), "{}", stderr(&o));
+}
+
+fn optimize_into(out: &Path, extra: &[&str]) -> Output {
+    let o = out.display().to_string();
+    let mut args = vec![
+        "optimize",
+        "--landmarks",
+        "3..4",
+        "--budget",
+        "60",
+        "--population",
+        "6",
+        "--resolution",
+        "32",
+        "--search-resolution",
+        "24",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--out",
+        &o,
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+#[test]
+fn fresh_optimize_refuses_to_destroy_an_interrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let first = optimize_into(&out, &["--stop-after", "70"]);
+    assert_eq!(first.status.code(), Some(130), "{}", stderr(&first));
+    let state = std::fs::read(out.join("state.json")).unwrap();
+    let again = optimize_into(&out, &[]);
+    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
+    let e = stderr(&again);
+    assert!(e.contains("--resume") && e.contains("--force"), "{e}");
+    assert_eq!(
+        std::fs::read(out.join("state.json")).unwrap(),
+        state,
+        "the refused run touched state.json"
+    );
+    // A stale best file of neither run must not survive a forced restart.
+    std::fs::write(out.join("best_n09_inside.toml"), "stale").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let forced = optimize_into(&out, &["--force"]);
+    assert_eq!(forced.status.code(), Some(0), "{}", stderr(&forced));
+    assert!(!out.join("best_n09_inside.toml").exists());
+    assert!(
+        out.join("notes.txt").exists(),
+        "--force removed a file the sweep did not write"
+    );
+    assert!(!out.join(".lock").exists(), "the lock outlived the run");
+}
+
+#[test]
+fn two_optimize_runs_into_one_folder_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o = out.display().to_string();
+    let mut first = bin()
+        .args([
+            "optimize",
+            "--landmarks",
+            "3..8",
+            "--budget",
+            "100000",
+            "--population",
+            "8",
+            "--resolution",
+            "32",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--out",
+            &o,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !out.join(".lock").exists() {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the first run never took the lock"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = optimize_into(&out, &["--force"]);
+    let resumed = run(&["optimize", "--resume", &o]);
+    first.kill().unwrap();
+    first.wait().unwrap();
+    for (what, r) in [("a fresh --force run", &second), ("a --resume", &resumed)] {
+        assert_eq!(r.status.code(), Some(2), "{what}: {}", stderr(r));
+        assert!(
+            stderr(r).contains("in use by another run"),
+            "{what}: {}",
+            stderr(r)
+        );
+    }
+    // The first run was killed: its lock is stale and a resume takes over.
+    let after = run(&["optimize", "--resume", &o, "--quiet", "--stop-after", "1"]);
+    assert!(
+        matches!(after.status.code(), Some(0 | 130)),
+        "{}",
+        stderr(&after)
+    );
+}
+
+#[test]
+fn hand_edited_state_is_refused_naming_state_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let first = optimize_into(&out, &[]);
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    let path = out.join("state.json");
+    let good: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let o = out.display().to_string();
+    let mut edits: Vec<(&str, serde_json::Value)> = Vec::new();
+    let mut v = good.clone();
+    v["scene_toml"] =
+        serde_json::Value::String(std::fs::read_to_string("scenes/hexagon.toml").unwrap());
+    edits.push(("digest", v));
+    let mut v = good.clone();
+    v["completed"][0]["evaluations"] = 999999.into();
+    edits.push(("completed[0]", v));
+    let mut v = good.clone();
+    v["config"]["budget"] = 0.into();
+    edits.push(("digest", v));
+    for (field, v) in edits {
+        std::fs::write(&path, serde_json::to_vec(&v).unwrap()).unwrap();
+        let r = run(&["optimize", "--resume", &o]);
+        assert_eq!(r.status.code(), Some(2), "{field}: {}", stderr(&r));
+        let e = stderr(&r);
+        assert!(
+            e.contains("state.json") && e.contains(field),
+            "{field}: {e}"
+        );
+        assert!(!e.contains("--budget") && !e.contains("<embedded"), "{e}");
+    }
+}
+
+struct StopAfter {
+    evaluations: u64,
+    asked: u64,
+}
+
+impl Hooks for StopAfter {
+    fn stop(&mut self, evaluations: u64) -> bool {
+        self.asked += 1;
+        evaluations >= self.evaluations
+    }
+}
+
+#[test]
+fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
+    let s = Scene::default_scene(&SceneOverrides {
+        resolution: Some(24),
+        theta_step_deg: Some(10.0),
+        ..Default::default()
+    })
+    .unwrap();
+    let cfg = SweepConfig {
+        landmarks: vec![3],
+        modes: vec![Placement::Inside],
+        objective: Objective::Cost,
+        seed: 5,
+        // One generation of children is 200 candidates: a stop asked after
+        // 70 must come long before the generation ends.
+        budget: 800,
+        population: 400,
+        search_resolution: None,
+        d_lim: None,
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let full = sweep::run(
+        sweep::new_state(&s, cfg.clone()),
+        BackendChoice::Cpu,
+        None,
+        &mut StopAfter {
+            evaluations: u64::MAX,
+            asked: 0,
+        },
+        &mut SweepFolder::fresh(&a, false).unwrap(),
+    )
+    .unwrap();
+    // First generation (400) whole, then stop 70 into the second.
+    let mut hooks = StopAfter {
+        evaluations: 470,
+        asked: 0,
+    };
+    let cut = sweep::run(
+        sweep::new_state(&s, cfg.clone()),
+        BackendChoice::Cpu,
+        None,
+        &mut hooks,
+        &mut SweepFolder::fresh(&b, false).unwrap(),
+    )
+    .unwrap();
+    assert!(cut.interrupted);
+    let saved = locspace::output::sweep::load_state(&b).unwrap();
+    let ga = &saved.current.as_ref().expect("a run in progress").ga;
+    assert_eq!(
+        ga.evaluations, 400,
+        "the abandoned generation left a trace in the state"
+    );
+    assert!(
+        hooks.asked >= 3,
+        "stop was asked only {} times",
+        hooks.asked
+    );
+    let (mut folder, st) = SweepFolder::resume(&b).unwrap();
+    let resumed = sweep::run(
+        st,
+        BackendChoice::Cpu,
+        None,
+        &mut StopAfter {
+            evaluations: u64::MAX,
+            asked: 0,
+        },
+        &mut folder,
+    )
+    .unwrap();
+    assert!(!resumed.interrupted);
+    assert_eq!(resumed.results[0].landmarks, full.results[0].landmarks);
+    assert_eq!(resumed.results[0].measures, full.results[0].measures);
+}
+
+#[test]
+fn placements_with_byte_order_mark_and_crlf_are_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p.jsonl");
+    std::fs::write(
+        &p,
+        "\u{feff}{\"landmarks\": [[5, 0], [0, 2]]}\r\n{\"landmarks\": [[5, 0], [10, 2]]}\r\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "evaluate",
+        "--resolution",
+        "32",
+        "--backend",
+        "cpu",
+        "--placements",
+        &p.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert!(lines.iter().all(|l| l.get("error").is_none()), "{lines:?}");
+}
