@@ -1,14 +1,17 @@
 // Footprints -> layers on the GPU: the twin of `layers::accumulate`
 // (src/layers/mod.rs). One invocation per 4 voxels along j (one u32 word of
 // four u8 counts) of one layer, looping over the landmarks of a group:
-// count (saturating at 255) and, with at most 64 landmarks, the set as a
-// vec2<u32> (lo, hi) = one little-endian u64 per voxel. Keep in sync.
+// count (saturating at 255) and, with at most 64 landmarks
+// (MAX_MASK_LANDMARKS), the set as a vec2<u32> (lo, hi) = one little-endian
+// u64 per voxel. Keep in sync; the footprint words are decoded as
+// `LayerRange` (src/visibility/mod.rs) does, by the helpers of the same
+// names.
 //
 // A chunk covers layers k0 .. k0 + kn of the rows of one band; landmarks come
 // in groups (one dispatch per group), the first group writing, the later
 // ones adding to what is there.
 
-// Keep in sync with `LayerParams` in src/gpu/mod.rs.
+// Keep in sync with `LayerParams` in src/gpu/uniforms.rs.
 struct LayerParams {
     nx: u32,
     // Count words per row: ceil(nx / 4).
@@ -26,8 +29,13 @@ struct LayerParams {
     _pad1: u32,
 }
 
-// Status words (keep in sync with STATUS_* in src/gpu/mod.rs).
+// Status words (keep in sync with STATUS_* in src/gpu/uniforms.rs).
 const ST_MASK_BIT_OUT_OF_RANGE: u32 = 4u;
+// What an output word holds before it is written (POISON in
+// src/gpu/uniforms.rs).
+const POISON: u32 = 0xffffffffu;
+// Bits of a landmark set: scene::MAX_MASK_LANDMARKS.
+const MAX_MASK_LANDMARKS: u32 = 64u;
 
 @group(0) @binding(0) var<uniform> params: LayerParams;
 // (landmark of the group, row of the band, nx): packed (k_lo << 16) | n.
@@ -37,6 +45,25 @@ const ST_MASK_BIT_OUT_OF_RANGE: u32 = 4u;
 // (layer of the chunk, row of the band, nx).
 @group(0) @binding(3) var<storage, read_write> masks: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read_write> status: array<atomic<u32>>;
+
+// LayerRange::k_lo and LayerRange::len of four footprint words.
+fn layer_range_k_lo(w: vec4<u32>) -> vec4<u32> {
+    return w >> vec4<u32>(16u);
+}
+
+fn layer_range_len(w: vec4<u32>) -> vec4<u32> {
+    return w & vec4<u32>(0xffffu);
+}
+
+// LayerRange::contains: layer k (< t) is in each word's range, i.e.
+// (k - k_lo) mod t < len. k, k_lo < t, so one conditional subtraction is the
+// modulo (an integer division per test would dominate on CPU adapters).
+fn layer_range_contains(w: vec4<u32>, k: u32, t: u32) -> vec4<bool> {
+    let tv = vec4<u32>(t);
+    var d = vec4<u32>(k + t) - layer_range_k_lo(w);
+    d = select(d, d - tv, d >= tv);
+    return d < layer_range_len(w);
+}
 
 // Layer words this workgroup completed: summed here, added to status[2]
 // once per workgroup (one global atomic per invocation would serialise
@@ -80,25 +107,17 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
                 mhi = vec4<u32>(m0.y, m1.y, m2.y, m3.y);
             }
         }
-        let kt = vec4<u32>(k + t);
-        let tv = vec4<u32>(t);
         for (var b = 0u; b < params.n_lms; b = b + 1u) {
             let fbase = (b * params.rows + il) * nx;
             let f = vec4<u32>(fp[fbase + jc.x], fp[fbase + jc.y], fp[fbase + jc.z],
                 fp[fbase + jc.w]);
-            let n = f & vec4<u32>(0xffffu);
-            // Layer k is covered when (k - k_lo) mod T < n; k, k_lo < T, so
-            // one conditional subtraction is the modulo (an integer division
-            // per test would dominate on CPU adapters).
-            var d = kt - (f >> vec4<u32>(16u));
-            d = select(d, d - tv, d >= tv);
-            let hit = (d < n) & valid;
+            let hit = layer_range_contains(f, k, t) & valid;
             c = select(c, min(c + vec4<u32>(1u), vec4<u32>(255u)), hit);
             if (masks_on) {
                 let bit = params.lm_base + b;
                 if (bit < 32u) {
                     mlo = select(mlo, mlo | vec4<u32>(1u << bit), hit);
-                } else if (bit < 64u) {
+                } else if (bit < MAX_MASK_LANDMARKS) {
                     mhi = select(mhi, mhi | vec4<u32>(1u << (bit - 32u)), hit);
                 } else if (any(hit)) {
                     atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
@@ -136,10 +155,10 @@ fn poison(@builtin(global_invocation_id) gid: vec3<u32>,
     let total = max(words, select(0u, vox, params.with_masks != 0u));
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
         if (idx < words) {
-            counts[idx] = 0xffffffffu;
+            counts[idx] = POISON;
         }
         if (params.with_masks != 0u && idx < vox) {
-            masks[idx] = vec2<u32>(0xffffffffu, 0xffffffffu);
+            masks[idx] = vec2<u32>(POISON, POISON);
         }
     }
 }

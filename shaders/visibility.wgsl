@@ -1,6 +1,8 @@
 // Per-landmark visibility on the GPU: the twin of src/visibility/mod.rs
-// (`shadow_spans`, `footprint`, `cell_footprint`), same stages, same names,
-// same loop shapes. Keep the two in sync.
+// (`shadow_spans`, `shadow_polygon`, `clip_half_plane`, `footprint`,
+// `cell_footprint`) and of src/grid/mod.rs (`convex_row_span`,
+// `span_to_cells`, `rows_between`): same stages, same names, same loop
+// shapes, so that the two read side by side. Keep them in sync.
 //
 // One dispatch chain per (row band, landmark group):
 //   poison         every footprint word of the chunk := 0xffffffff
@@ -10,7 +12,7 @@
 //   footprint      one invocation per (landmark, row): running sum along the
 //                  row, then per free, unshadowed cell the range / field of
 //                  view / free-cone test (`cell_footprint`), writing the packed
-//                  word (k_lo << 16) | n (stage B)
+//                  word (k_lo << 16) | n (`layer_range_new`, stage B)
 //
 // Everything is done in the landmark's frame, in cell units, in f32:
 // a landmark's cell position is passed as an integer part plus a two-float
@@ -19,9 +21,10 @@
 // result only. Edge endpoints come as (P - B) / h, computed in f64 on the CPU
 // and rounded once. Every inequality is tightened by the margins of
 // `Margins::gpu` (delta, angle, range), which exceed the f32 error by a wide
-// factor (see src/gpu/mod.rs), so a voxel may be lost here, never gained.
+// factor (see src/gpu/mod.rs, Margins), so a voxel may be lost here, never
+// gained.
 
-// Keep in sync with `VisParams` in src/gpu/mod.rs.
+// Keep in sync with `VisParams` in src/gpu/uniforms.rs.
 struct VisParams {
     nx: u32,
     ny: u32,
@@ -53,7 +56,7 @@ struct VisParams {
     _pad4: f32,
 }
 
-// Keep in sync with `GpuLandmark` in src/gpu/mod.rs.
+// Keep in sync with `GpuLandmark` in src/gpu/uniforms.rs.
 struct Landmark {
     // floor of the cell position, and the fraction as hi + lo.
     cell_int: vec2<i32>,
@@ -67,10 +70,13 @@ struct Landmark {
     _pad: u32,
 }
 
-// Status words (keep in sync with STATUS_* in src/gpu/mod.rs):
+// Status words (keep in sync with STATUS_* in src/gpu/uniforms.rs):
 // [0] error bits, [1] footprint rows completed, [2] layer words completed.
 const ST_POLY_OVERFLOW: u32 = 1u;
 const ST_DIFF_OUT_OF_RANGE: u32 = 2u;
+// What an output word holds before it is written (POISON in
+// src/gpu/uniforms.rs).
+const POISON: u32 = 0xffffffffu;
 
 const PI: f32 = 3.14159265358979;
 const TAU: f32 = 6.28318530717959;
@@ -82,7 +88,23 @@ const NO_EDGE: u32 = 0xffffffffu;
 // vectors carry ~1e-7 relative error (FLAT_SIN_CPU is the f64 twin).
 const FLAT_SIN: f32 = 1e-5;
 const BIG: f32 = 3.0e38;
+// Vertices a clipped shadow can have: the box's 4 plus one per half-plane,
+// with room to spare (more flags ST_POLY_OVERFLOW).
 const MAX_POLY: u32 = 10u;
+// Cephes `atanf` coefficients, highest degree first, and tan(pi / 8): the
+// values of ATAN_P and TAN_PI_8 in src/gpu/atan2.rs (a test there compares
+// them as naga parses them).
+const ATAN_P3: f32 = 8.05374449538e-2;
+const ATAN_P2: f32 = -1.38776856032e-1;
+const ATAN_P1: f32 = 1.99777106478e-1;
+const ATAN_P0: f32 = -3.33329491539e-1;
+const TAN_PI_8: f32 = 0.41421356237;
+
+// A convex polygon (the CPU's Vec<DVec2>): vertices v[0 .. n].
+struct Polygon {
+    v: array<vec2<f32>, MAX_POLY>,
+    n: u32,
+}
 
 @group(0) @binding(0) var<uniform> params: VisParams;
 @group(0) @binding(1) var<storage, read> landmarks: array<Landmark>;
@@ -101,8 +123,7 @@ const MAX_POLY: u32 = 10u;
 // (S. L. Moshier), relative error below 2e-7 on that interval.
 fn atan_kernel(x: f32) -> f32 {
     let z = x * x;
-    return (((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z
-        - 3.33329491539e-1) * z * x + x;
+    return (((ATAN_P3 * z + ATAN_P2) * z + ATAN_P1) * z + ATAN_P0) * z * x + x;
 }
 
 // atan2 without WGSL's built-in (whose specified accuracy is only 4096 ULP).
@@ -110,8 +131,8 @@ fn atan_kernel(x: f32) -> f32 {
 // atan t = pi / 4 + atan((t - 1) / (t + 1)); then octant symmetries.
 // Error bound: kernel 2e-7 rad, the divisions and the constants add a few
 // 1e-7; below 1e-6 rad overall (checked against f64 by tests/gpu.rs on the
-// device, entry point `atan2_probe`, and by a Rust f32 replica in
-// src/gpu/mod.rs). Margins::gpu's angle margin is 2e-4 rad.
+// device, entry point `atan2_probe`, and by a Rust f32 replica,
+// `atan2p_f32` in src/gpu/atan2.rs). Margins::gpu's angle margin is 2e-4 rad.
 fn atan2p(y: f32, x: f32) -> f32 {
     let ax = abs(x);
     let ay = abs(y);
@@ -121,7 +142,7 @@ fn atan2p(y: f32, x: f32) -> f32 {
     }
     let t = min(ax, ay) / mx;
     var a: f32;
-    if (t > 0.41421356237) {
+    if (t > TAN_PI_8) {
         a = QUARTER_PI + atan_kernel((t - 1.0) / (t + 1.0));
     } else {
         a = atan_kernel(t);
@@ -175,6 +196,149 @@ fn span_to_cells(lo: f32, hi: f32, delta: f32, bi: i32, frac: f32, n: i32) -> ve
     return vec2<i32>(j0, j1);
 }
 
+// Rows [i0, i1] whose closed strip [i, i + 1] meets [lo - delta, hi + delta],
+// lo and hi relative to the landmark; empty when i0 > i1.
+fn rows_between(lo: f32, hi: f32, delta: f32, lm: Landmark, ny: i32) -> vec2<i32> {
+    return span_to_cells(lo, hi, delta, lm.cell_int.y, lm.frac_hi.y + lm.frac_lo.y, ny);
+}
+
+// The footprint word of layers k_lo .. k_lo + len (mod T): LayerRange::new
+// in src/visibility/mod.rs.
+fn layer_range_new(k_lo: u32, len: u32) -> u32 {
+    return (k_lo << 16u) | len;
+}
+
+// Sutherland-Hodgman: the part of convex `poly` where n . X >= d. A result
+// beyond MAX_POLY vertices flags ST_POLY_OVERFLOW and keeps the first ones.
+fn clip_half_plane(poly_in: Polygon, n: vec2<f32>, d: f32) -> Polygon {
+    var poly = poly_in;
+    var out: Polygon;
+    var no = 0u;
+    for (var k = 0u; k < poly.n; k = k + 1u) {
+        let a = poly.v[k];
+        let b = poly.v[(k + 1u) % poly.n];
+        let da = dot(n, a) - d;
+        let db = dot(n, b) - d;
+        if (da >= 0.0) {
+            if (no < MAX_POLY) {
+                out.v[no] = a;
+            }
+            no = no + 1u;
+        }
+        if ((da >= 0.0) != (db >= 0.0)) {
+            let t = da / (da - db);
+            if (no < MAX_POLY) {
+                out.v[no] = a + (b - a) * t;
+            }
+            no = no + 1u;
+        }
+    }
+    if (no > MAX_POLY) {
+        atomicOr(&status[0], ST_POLY_OVERFLOW);
+        no = MAX_POLY;
+    }
+    out.n = no;
+    return out;
+}
+
+// The shadow of the edge pq = ((P - B) / h, (Q - B) / h) seen from the
+// landmark, as a convex polygon in its frame (cell units), clipped to the
+// grid's box plus one cell and inflated by delta; n = 0 when the clip is
+// empty.
+fn shadow_polygon(lm: Landmark, pq: vec4<f32>, delta: f32) -> Polygon {
+    var p = pq.xy;
+    var q = pq.zw;
+    // B within rounding of the edge keeps (a, b), since W is to the left of
+    // a -> b.
+    let cr = p.x * q.y - p.y * q.x;
+    let flat = abs(cr) <= FLAT_SIN * length(p) * length(q) && dot(p, q) < 0.0;
+    if (!flat && cr < 0.0) {
+        let s = p;
+        p = q;
+        q = s;
+    }
+    let ph = normalize_or_zero(p);
+    let qh = normalize_or_zero(q);
+    // Constraints n . X >= d.
+    var pn: array<vec2<f32>, 4>;
+    var pd: array<f32, 4>;
+    var np = 0u;
+    pn[np] = vec2<f32>(-ph.y, ph.x);
+    pd[np] = -delta;
+    np = np + 1u;
+    pn[np] = vec2<f32>(qh.y, -qh.x);
+    pd[np] = -delta;
+    np = np + 1u;
+    let ev = q - p;
+    if (length(ev) > 0.0) {
+        let eh = ev / length(ev);
+        let n3 = vec2<f32>(eh.y, -eh.x);
+        pn[np] = n3;
+        pd[np] = dot(n3, p) - delta;
+        np = np + 1u;
+    }
+    let m = ph + qh;
+    if (length(m) > 0.1) {
+        let mh = m / length(m);
+        pn[np] = mh;
+        pd[np] = min(dot(mh, p), dot(mh, q)) - delta;
+        np = np + 1u;
+    }
+    // The grid's box plus one cell, relative to B.
+    let nx = i32(params.nx);
+    let bx0 = rel_coord(-1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+    let bx1 = rel_coord(nx + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+    let by0 = rel_coord(-1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+    let by1 = rel_coord(i32(params.ny) + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
+    var poly: Polygon;
+    poly.n = 4u;
+    poly.v[0] = vec2<f32>(bx0, by0);
+    poly.v[1] = vec2<f32>(bx1, by0);
+    poly.v[2] = vec2<f32>(bx1, by1);
+    poly.v[3] = vec2<f32>(bx0, by1);
+    for (var c = 0u; c < np; c = c + 1u) {
+        poly = clip_half_plane(poly, pn[c], pd[c]);
+        if (poly.n == 0u) {
+            break;
+        }
+    }
+    return poly;
+}
+
+// [lo, hi] of u over the part of convex `poly` in the strip v0 <= v <= v1;
+// lo > hi when they do not meet.
+fn convex_row_span(poly_in: Polygon, v0: f32, v1: f32) -> vec2<f32> {
+    var poly = poly_in;
+    var lo = BIG;
+    var hi = -BIG;
+    for (var k = 0u; k < poly.n; k = k + 1u) {
+        let a = poly.v[k];
+        let b = poly.v[(k + 1u) % poly.n];
+        // Clip segment a-b to the strip.
+        var t0 = 0.0;
+        var t1 = 1.0;
+        let dv = b.y - a.y;
+        if (dv == 0.0) {
+            if (a.y < v0 || a.y > v1) {
+                continue;
+            }
+        } else {
+            let ta = (v0 - a.y) / dv;
+            let tb = (v1 - a.y) / dv;
+            t0 = max(t0, min(ta, tb));
+            t1 = min(t1, max(ta, tb));
+            if (t0 > t1) {
+                continue;
+            }
+        }
+        let ua = a.x + (b.x - a.x) * t0;
+        let ub = a.x + (b.x - a.x) * t1;
+        lo = min(lo, min(ua, ub));
+        hi = max(hi, max(ua, ub));
+    }
+    return vec2<f32>(lo, hi);
+}
+
 // Stage A: the shadow of one edge seen from one landmark, rasterised.
 @compute @workgroup_size(64)
 fn shadow_spans(@builtin(global_invocation_id) gid: vec3<u32>,
@@ -192,133 +356,26 @@ fn shadow_spans(@builtin(global_invocation_id) gid: vec3<u32>,
         if (e == lm.excluded0 || e == lm.excluded1) {
             continue;
         }
-        // shadow_polygon
-        let pq = edges[idx];
-        var p = pq.xy;
-        var q = pq.zw;
-        // As shadow_polygon: B within rounding of the edge keeps (a, b),
-        // since W is to the left of a -> b.
-        let cr = p.x * q.y - p.y * q.x;
-        let flat = abs(cr) <= FLAT_SIN * length(p) * length(q) && dot(p, q) < 0.0;
-        if (!flat && cr < 0.0) {
-            let s = p;
-            p = q;
-            q = s;
-        }
-        let ph = normalize_or_zero(p);
-        let qh = normalize_or_zero(q);
-        var pn: array<vec2<f32>, 4>;
-        var pd: array<f32, 4>;
-        var np = 0u;
-        pn[np] = vec2<f32>(-ph.y, ph.x);
-        pd[np] = -delta;
-        np = np + 1u;
-        pn[np] = vec2<f32>(qh.y, -qh.x);
-        pd[np] = -delta;
-        np = np + 1u;
-        let ev = q - p;
-        if (length(ev) > 0.0) {
-            let eh = ev / length(ev);
-            let n3 = vec2<f32>(eh.y, -eh.x);
-            pn[np] = n3;
-            pd[np] = dot(n3, p) - delta;
-            np = np + 1u;
-        }
-        let m = ph + qh;
-        if (length(m) > 0.1) {
-            let mh = m / length(m);
-            pn[np] = mh;
-            pd[np] = min(dot(mh, p), dot(mh, q)) - delta;
-            np = np + 1u;
-        }
-        // The grid's box plus one cell, relative to B.
-        let bx0 = rel_coord(-1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
-        let bx1 = rel_coord(nx + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
-        let by0 = rel_coord(-1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
-        let by1 = rel_coord(i32(params.ny) + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y);
-        var poly: array<vec2<f32>, 10>;
-        var n = 4u;
-        poly[0] = vec2<f32>(bx0, by0);
-        poly[1] = vec2<f32>(bx1, by0);
-        poly[2] = vec2<f32>(bx1, by1);
-        poly[3] = vec2<f32>(bx0, by1);
-        // clip_half_plane (Sutherland-Hodgman), keeping n . X >= d.
-        for (var c = 0u; c < np; c = c + 1u) {
-            var out: array<vec2<f32>, 10>;
-            var no = 0u;
-            for (var k = 0u; k < n; k = k + 1u) {
-                let a = poly[k];
-                let b = poly[(k + 1u) % n];
-                let da = dot(pn[c], a) - pd[c];
-                let db = dot(pn[c], b) - pd[c];
-                if (da >= 0.0) {
-                    if (no < MAX_POLY) {
-                        out[no] = a;
-                    }
-                    no = no + 1u;
-                }
-                if ((da >= 0.0) != (db >= 0.0)) {
-                    let t = da / (da - db);
-                    if (no < MAX_POLY) {
-                        out[no] = a + (b - a) * t;
-                    }
-                    no = no + 1u;
-                }
-            }
-            if (no > MAX_POLY) {
-                atomicOr(&status[0], ST_POLY_OVERFLOW);
-                no = MAX_POLY;
-            }
-            poly = out;
-            n = no;
-            if (n == 0u) {
-                break;
-            }
-        }
-        if (n == 0u) {
+        var poly = shadow_polygon(lm, edges[idx], delta);
+        if (poly.n == 0u) {
             continue;
         }
-        // Rows of the polygon (rows_between), restricted to the band.
         var vmin = BIG;
         var vmax = -BIG;
-        for (var k = 0u; k < n; k = k + 1u) {
-            vmin = min(vmin, poly[k].y);
-            vmax = max(vmax, poly[k].y);
+        for (var k = 0u; k < poly.n; k = k + 1u) {
+            vmin = min(vmin, poly.v[k].y);
+            vmax = max(vmax, poly.v[k].y);
         }
-        let rspan = span_to_cells(vmin, vmax, delta, lm.cell_int.y, lm.frac_hi.y + lm.frac_lo.y,
-            i32(params.ny));
+        // rows_between, restricted to the band.
+        let rspan = rows_between(vmin, vmax, delta, lm, i32(params.ny));
         let i0 = max(rspan.x, i32(params.row0));
         let i1 = min(rspan.y, i32(params.row0 + params.rows) - 1);
         for (var i = i0; i <= i1; i = i + 1) {
             let v0 = rel_coord(i, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y) - delta;
             let v1 = rel_coord(i + 1, lm.cell_int.y, lm.frac_hi.y, lm.frac_lo.y) + delta;
-            // convex_row_span
-            var lo = BIG;
-            var hi = -BIG;
-            for (var k = 0u; k < n; k = k + 1u) {
-                let a = poly[k];
-                let b = poly[(k + 1u) % n];
-                var t0 = 0.0;
-                var t1 = 1.0;
-                let dv = b.y - a.y;
-                if (dv == 0.0) {
-                    if (a.y < v0 || a.y > v1) {
-                        continue;
-                    }
-                } else {
-                    let ta = (v0 - a.y) / dv;
-                    let tb = (v1 - a.y) / dv;
-                    t0 = max(t0, min(ta, tb));
-                    t1 = min(t1, max(ta, tb));
-                    if (t0 > t1) {
-                        continue;
-                    }
-                }
-                let ua = a.x + (b.x - a.x) * t0;
-                let ub = a.x + (b.x - a.x) * t1;
-                lo = min(lo, min(ua, ub));
-                hi = max(hi, max(ua, ub));
-            }
+            let span = convex_row_span(poly, v0, v1);
+            let lo = span.x;
+            let hi = span.y;
             if (lo > hi) {
                 continue;
             }
@@ -389,8 +446,8 @@ fn cell_footprint(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32) -> u32 {
     // k_lo lies in [-2T, 2T]; take the remainder of a non-negative value
     // (GLSL leaves % of negative operands undefined, and the GL backend
     // translates WGSL to GLSL).
-    let k0 = i32(u32(k_lo + 4 * t) % u32(t));
-    return (u32(k0) << 16u) | u32(n);
+    let k0 = u32(k_lo + 4 * t) % u32(t);
+    return layer_range_new(k0, u32(n));
 }
 
 // Stage B: one row of one landmark's footprint.
@@ -434,7 +491,7 @@ fn poison(@builtin(global_invocation_id) gid: vec3<u32>,
           @builtin(num_workgroups) nwg: vec3<u32>) {
     let total = params.n_lms * params.rows * params.nx;
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
-        fp[idx] = 0xffffffffu;
+        fp[idx] = POISON;
     }
 }
 

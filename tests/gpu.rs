@@ -4,8 +4,11 @@
 //! every counted voxel confirmed by the independent pose test, chunked runs
 //! equal to unchunked ones, and clear errors for a missing adapter.
 //!
-//! Without any adapter these tests print why and return, except under CI
-//! (env CI set), where a missing adapter is a failure: CI installs lavapipe.
+//! Without any adapter these tests print a SKIPPED notice and return, except
+//! under CI (env CI set), where a missing adapter is a failure: CI installs
+//! lavapipe. Lavapipe runs at its default thread count here (the library
+//! never sets LP_NUM_THREADS, and the test harness gives no single-threaded
+//! place to set it): these tests check correctness, not speed.
 
 mod common;
 
@@ -13,15 +16,17 @@ use common::{Rng, check_conservative, random_scene};
 use glam::DVec2;
 use locspace::gpu::{ChunkLimits, GpuEngine};
 use locspace::layers::accumulate;
-use locspace::visibility::{Env, LandmarkGeom, Margins, footprints, unpack};
+use locspace::scene::MAX_MASK_LANDMARKS;
+use locspace::visibility::{Env, LandmarkGeom, LayerRange, Margins, footprints};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
-/// Why there is no engine, or a panic under CI.
+/// Why there is no engine, or a panic under CI. The test then returns and
+/// shows as passed, so the notice says plainly that it checked nothing.
 fn no_gpu(reason: &str) {
     if std::env::var_os("CI").is_some() {
         panic!("CI must run the GPU tests, but: {reason}");
     }
-    eprintln!("GPU test not run: {reason}");
+    eprintln!("SKIPPED: no GPU adapter ({reason}); this GPU test checked nothing");
 }
 
 /// A GPU engine for the scene, or `None` (printed) when there is no adapter.
@@ -66,16 +71,16 @@ fn landmarks(env: &Env, scene: &Scene) -> Vec<LandmarkGeom> {
         .collect()
 }
 
-/// Layer `k` is in the footprint word's range.
-fn has_layer(word: u32, k: usize, t: usize) -> bool {
-    let (k0, n) = unpack(word);
-    (k + t - k0) % t < n
-}
-
 /// Every layer of `inner` is in `outer`.
 fn within(inner: u32, outer: u32, t: usize) -> bool {
-    let (k0, n) = unpack(inner);
-    (0..n).all(|m| has_layer(outer, (k0 + m) % t, t))
+    let (inner, outer) = (LayerRange::from_word(inner), LayerRange::from_word(outer));
+    (0..inner.len()).all(|m| outer.contains((inner.k_lo() + m) % t, t))
+}
+
+/// (k_lo, len) of a footprint word, for messages.
+fn unpacked(word: u32) -> (usize, usize) {
+    let r = LayerRange::from_word(word);
+    (r.k_lo(), r.len())
 }
 
 #[test]
@@ -100,12 +105,12 @@ fn footprints_are_bracketed_by_the_cpu_ones() {
                     lms[b].pos,
                     c / env.grid.nx,
                     c % env.grid.nx,
-                    unpack(lo),
-                    unpack(gw),
-                    unpack(up)
+                    unpacked(lo),
+                    unpacked(gw),
+                    unpacked(up)
                 );
-                cells_lower += unpack(lo).1 as u64;
-                cells_gpu += unpack(gw).1 as u64;
+                cells_lower += LayerRange::from_word(lo).len() as u64;
+                cells_gpu += LayerRange::from_word(gw).len() as u64;
             }
         }
         scenes_seen += 1;
@@ -154,7 +159,12 @@ fn counts_saturate_at_255_like_the_cpu() {
     // 300 copies of the widest footprint and one of each other: counts pass
     // 255, sets are not kept.
     let widest = (0..fps.len())
-        .max_by_key(|&b| fps[b].iter().map(|&w| unpack(w).1).sum::<usize>())
+        .max_by_key(|&b| {
+            fps[b]
+                .iter()
+                .map(|&w| LayerRange::from_word(w).len())
+                .sum::<usize>()
+        })
         .unwrap();
     let mut refs: Vec<&[u32]> = vec![fps[widest].as_slice(); 300];
     refs.extend(fps.iter().map(|f| f.as_slice()));
@@ -233,7 +243,7 @@ fn chunked_runs_equal_unchunked_ones() {
         let (fc, lc) = paged.footprints_and_layers(&env, &lms, true).unwrap();
         assert_eq!(fa, fc, "footprints, {n} landmarks, paged");
         assert_eq!(la, lc, "layers, {n} landmarks, paged");
-        assert_eq!(la.masks.is_some(), n <= 64);
+        assert_eq!(la.masks.is_some(), n <= MAX_MASK_LANDMARKS);
         let refs: Vec<&[u32]> = fa.iter().map(|f| f.as_slice()).collect();
         assert_eq!(chunked.layers(&env, &refs, true).unwrap(), la);
         assert_eq!(

@@ -57,3 +57,46 @@ fn entry_points_the_engine_uses_exist() {
         }
     }
 }
+
+/// The WGSL helpers carry the names of their CPU twins
+/// (src/visibility/mod.rs, src/grid/mod.rs, `LayerRange`), so that the two
+/// can be read side by side; a rename on one side fails here.
+#[test]
+fn helpers_carry_the_names_of_their_cpu_twins() {
+    let want = [
+        (
+            "visibility.wgsl",
+            &[
+                "shadow_polygon",
+                "clip_half_plane",
+                "convex_row_span",
+                "span_to_cells",
+                "rows_between",
+                "cell_footprint",
+                "layer_range_new",
+            ][..],
+        ),
+        (
+            "layers.wgsl",
+            &[
+                "layer_range_k_lo",
+                "layer_range_len",
+                "layer_range_contains",
+            ][..],
+        ),
+    ];
+    for (file, names) in want {
+        let path = format!("{}/shaders/{file}", env!("CARGO_MANIFEST_DIR"));
+        let src = std::fs::read_to_string(&path).unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap();
+        for name in names {
+            assert!(
+                module
+                    .functions
+                    .iter()
+                    .any(|(_, f)| f.name.as_deref() == Some(*name)),
+                "{file}: no function {name}"
+            );
+        }
+    }
+}

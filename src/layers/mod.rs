@@ -6,7 +6,8 @@
 //! [`accumulate`].
 
 use crate::grid::Grid;
-use crate::visibility::unpack;
+use crate::scene::MAX_MASK_LANDMARKS;
+use crate::visibility::LayerRange;
 use rayon::prelude::*;
 
 /// The localization space on the grid.
@@ -16,7 +17,7 @@ pub struct Layers {
     /// Landmarks counted per voxel (saturating at 255).
     pub counts: Vec<u8>,
     /// Landmarks counted per voxel as a bit set (bit b = landmark b); `None`
-    /// with more than 64 landmarks.
+    /// with more than [`MAX_MASK_LANDMARKS`] landmarks.
     pub masks: Option<Vec<u64>>,
 }
 
@@ -35,12 +36,12 @@ impl Layers {
     }
 }
 
-/// Sums footprints into counts and (when `with_masks` and at most 64
-/// landmarks) sets, on the CPU. Parallel over rows: each row i owns its T
+/// Sums footprints into counts and (when `with_masks` and at most
+/// [`MAX_MASK_LANDMARKS`] landmarks) sets, on the CPU. Parallel over rows: each row i owns its T
 /// row slices of every layer.
 pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
     let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
-    let with_masks = with_masks && fps.len() <= 64;
+    let with_masks = with_masks && fps.len() <= MAX_MASK_LANDMARKS;
     let mut counts = vec![0u8; grid.voxels()];
     let mut masks = if with_masks {
         vec![0u64; grid.voxels()]
@@ -83,8 +84,8 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
                     if w == 0 {
                         continue;
                     }
-                    let (k0, n) = unpack(w);
-                    let end = k0 + n;
+                    let range = LayerRange::from_word(w);
+                    let (k0, end) = (range.k_lo(), range.k_lo() + range.len());
                     let mut toggle = |k: usize, d: i16| {
                         dc[k * nx + j] += d;
                         if with_masks {
@@ -139,10 +140,13 @@ pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
     if t < 128 {
         // Byte lanes: k0 < t and n <= t fit a byte, and so does k + t - k0.
         let t8 = t as u8;
-        let lo: Vec<u8> = fp.iter().map(|&w| (w >> 16) as u8).collect();
+        let lo: Vec<u8> = fp
+            .iter()
+            .map(|&w| LayerRange::from_word(w).k_lo() as u8)
+            .collect();
         let len: Vec<u8> = fp
             .iter()
-            .map(|&w| (w & 0xffff).min(t as u32) as u8)
+            .map(|&w| LayerRange::from_word(w).len().min(t) as u8)
             .collect();
         for (k, row) in (0..t8).zip(counts.chunks_exact_mut(cells)) {
             for ((v, &k0), &n) in row.iter_mut().zip(&lo).zip(&len) {
@@ -157,7 +161,8 @@ pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
         let t32 = t as u32;
         for (k, row) in (0..t32).zip(counts.chunks_exact_mut(cells)) {
             for (v, &w) in row.iter_mut().zip(fp) {
-                let (k0, n) = (w >> 16, w & 0xffff);
+                let range = LayerRange::from_word(w);
+                let (k0, n) = (range.k_lo() as u32, range.len() as u32);
                 let d = (k + t32).wrapping_sub(k0);
                 let d = if d >= t32 { d - t32 } else { d };
                 let hit = (d < n) as u8;
@@ -170,7 +175,6 @@ pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::visibility::pack;
     use glam::DVec2;
 
     fn grid() -> Grid {
@@ -189,8 +193,8 @@ mod tests {
         let g = grid();
         let mut a = vec![0u32; 6];
         let mut b = vec![0u32; 6];
-        a[4] = pack(3, 2, 4); // layers 3, 0
-        b[4] = pack(0, 1, 4); // layer 0
+        a[4] = LayerRange::new(3, 2).word(); // layers 3, 0
+        b[4] = LayerRange::new(0, 1).word(); // layer 0
         let l = accumulate(&g, &[&a, &b], true);
         let idx = |k: usize| (k * 2 + 1) * 3 + 1;
         assert_eq!(l.counts[idx(3)], 1);
@@ -209,11 +213,11 @@ mod tests {
         let mut m = vec![0u64; g.voxels()];
         for (b, fp) in fps.iter().enumerate() {
             for (cell, &w) in fp.iter().enumerate() {
-                let (k0, n) = unpack(w);
+                let range = LayerRange::from_word(w);
                 for k in 0..t {
-                    if (k + t - k0) % t < n {
+                    if range.contains(k, t) {
                         c[k * cells + cell] = c[k * cells + cell].saturating_add(1);
-                        if b < 64 {
+                        if b < MAX_MASK_LANDMARKS {
                             m[k * cells + cell] |= 1 << b;
                         }
                     }
@@ -243,8 +247,11 @@ mod tests {
                     (0..g.cells())
                         .map(|_| match rnd(4) {
                             0 => 0,
-                            1 => pack(rnd(t as u64) as i64, t as i64, t as i64),
-                            _ => pack(rnd(t as u64) as i64, 1 + rnd(t as u64) as i64, t as i64),
+                            1 => LayerRange::new(rnd(t as u64) as usize, t).word(),
+                            _ => {
+                                LayerRange::new(rnd(t as u64) as usize, 1 + rnd(t as u64) as usize)
+                                    .word()
+                            }
                         })
                         .collect()
                 })
@@ -264,7 +271,7 @@ mod tests {
                 add_footprint(&g, &mut inc, &fps[0], -1);
                 assert_eq!(inc, naive(&g, &fps[1..]).0, "remove, {t} layers");
             }
-            if landmarks <= 64 {
+            if landmarks <= MAX_MASK_LANDMARKS {
                 assert_eq!(got.masks.unwrap(), m);
             } else {
                 assert!(got.masks.is_none());

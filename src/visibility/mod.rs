@@ -3,8 +3,9 @@
 //! "footprint" of a landmark; a voxel's count is the number of footprints
 //! that cover it, so footprints are what the optimiser caches.
 //!
-//! A footprint word packs `(k_lo << 16) | n`: the voxels (k, i, j) with
-//! k in k_lo, k_lo+1, ..., k_lo+n-1 (mod T) count the landmark; 0 means none.
+//! A footprint word is a [`LayerRange`], packed `(k_lo << 16) | n`: the
+//! voxels (k, i, j) with k in k_lo, k_lo+1, ..., k_lo+n-1 (mod T) count the
+//! landmark; 0 means none.
 //!
 //! Line of sight does not depend on theta, so it is computed once per
 //! landmark and cell:
@@ -38,6 +39,74 @@ pub const FLAT_SIN_CPU: f64 = 1e-12;
 
 /// Marks an unused slot of [`LandmarkGeom::excluded`].
 pub const NO_EDGE: u32 = u32::MAX;
+
+/// Most layers a grid may have: the length of a [`LayerRange`] is a 16-bit
+/// field.
+pub const MAX_LAYERS: usize = 0xffff;
+
+/// The layers of one cell that count one landmark: k_lo, k_lo + 1, ...,
+/// k_lo + len - 1 (mod T), packed as the footprint word `(k_lo << 16) | len`
+/// (the shaders write the same word: `layer_range_new`, `layer_range_k_lo`,
+/// `layer_range_len` in shaders/visibility.wgsl and shaders/layers.wgsl).
+/// The word 0 ([`LayerRange::EMPTY`]) counts no layer. Footprints are kept
+/// as `Vec<u32>` of these words; every encode and decode goes through here.
+#[repr(transparent)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LayerRange(u32);
+
+impl LayerRange {
+    /// No layer.
+    pub const EMPTY: LayerRange = LayerRange(0);
+
+    /// Layers k_lo .. k_lo + len (mod T); `k_lo < T <= MAX_LAYERS`,
+    /// `len <= T`.
+    pub const fn new(k_lo: usize, len: usize) -> LayerRange {
+        debug_assert!(k_lo < MAX_LAYERS && len <= MAX_LAYERS);
+        LayerRange(((k_lo as u32) << 16) | len as u32)
+    }
+
+    /// [`LayerRange::new`] with `k_lo` taken mod `layers` (it may be
+    /// negative or beyond T, as the angle arithmetic gives it).
+    pub fn wrapping(k_lo: i64, len: usize, layers: usize) -> LayerRange {
+        LayerRange::new(k_lo.rem_euclid(layers as i64) as usize, len)
+    }
+
+    /// The range a footprint word holds.
+    pub const fn from_word(word: u32) -> LayerRange {
+        LayerRange(word)
+    }
+
+    /// The footprint word.
+    pub const fn word(self) -> u32 {
+        self.0
+    }
+
+    /// First layer.
+    pub const fn k_lo(self) -> usize {
+        (self.0 >> 16) as usize
+    }
+
+    /// Number of layers.
+    pub const fn len(self) -> usize {
+        (self.0 & 0xffff) as usize
+    }
+
+    /// Counts no layer.
+    pub const fn is_empty(self) -> bool {
+        self.len() == 0
+    }
+
+    /// Layer `k` (< `layers`) is in the range.
+    pub const fn contains(self, k: usize, layers: usize) -> bool {
+        (k + layers - self.k_lo()) % layers < self.len()
+    }
+
+    /// A word a grid of `layers` layers can hold: empty, or k_lo < T and
+    /// len <= T (what a shader's output is checked against).
+    pub const fn fits(self, layers: usize) -> bool {
+        self.0 == 0 || (self.k_lo() < layers && self.len() <= layers)
+    }
+}
 
 /// Conservative margins: every inequality of DESIGN.md 3 is tightened by
 /// these so that floating-point error can only lose a voxel, never gain one.
@@ -362,17 +431,7 @@ pub fn cell_footprint_with(
     }
     let t = g.layers as i64;
     let n = ((k_hi - k_lo) as i64 + 1).min(t);
-    pack(k_lo as i64, n, t)
-}
-
-/// Packs a layer range (k_lo taken mod T).
-pub fn pack(k_lo: i64, n: i64, layers: i64) -> u32 {
-    ((k_lo.rem_euclid(layers) as u32) << 16) | n as u32
-}
-
-/// Unpacks a footprint word into (k_lo, n).
-pub fn unpack(word: u32) -> (usize, usize) {
-    ((word >> 16) as usize, (word & 0xffff) as usize)
+    LayerRange::wrapping(k_lo as i64, n as usize, g.layers).word()
 }
 
 fn wrap_pi(a: f64) -> f64 {

@@ -1,0 +1,371 @@
+//! One call on the device, start to end: the buffers it needs, the stages
+//! recorded band by band and group by group, one submission, the status
+//! check and the unpacking. Owns the sequence; the pieces live in `plan`,
+//! `dispatch` and `readback`.
+
+use super::GpuEngine;
+use super::context::{ErrorScopes, GpuContext};
+use super::dispatch::Recording;
+use super::pipelines::{LayerBindings, VisBindings};
+use super::plan::{Band, Group, Plan};
+use super::readback::{self, Outputs, Target};
+use super::uniforms::{GpuLandmark, LayerParams, STATUS_WORDS, VisParams};
+use crate::error::{Error, Result};
+use crate::layers::Layers;
+use crate::scene::MAX_MASK_LANDMARKS;
+use crate::visibility::{Env, LandmarkGeom};
+
+/// What a call computes.
+#[derive(Clone, Copy)]
+pub(super) enum Job<'a> {
+    /// Footprints of landmarks.
+    Footprints(&'a [LandmarkGeom]),
+    /// Footprints of landmarks and the layers they make, in one submission.
+    FootprintsAndLayers {
+        landmarks: &'a [LandmarkGeom],
+        with_masks: bool,
+    },
+    /// Layers from the caller's footprints.
+    Layers {
+        footprints: &'a [&'a [u32]],
+        with_masks: bool,
+    },
+}
+
+impl<'a> Job<'a> {
+    /// The landmarks whose footprints are computed, if any.
+    fn landmarks(&self) -> Option<&'a [LandmarkGeom]> {
+        match *self {
+            Job::Footprints(l) | Job::FootprintsAndLayers { landmarks: l, .. } => Some(l),
+            Job::Layers { .. } => None,
+        }
+    }
+
+    fn n_lms(&self) -> usize {
+        match *self {
+            Job::Footprints(l) | Job::FootprintsAndLayers { landmarks: l, .. } => l.len(),
+            Job::Layers { footprints, .. } => footprints.len(),
+        }
+    }
+
+    fn wants_layers(&self) -> bool {
+        !matches!(self, Job::Footprints(_))
+    }
+
+    /// Sets are kept when asked for and there are few enough landmarks.
+    fn with_masks(&self) -> bool {
+        let asked = match *self {
+            Job::Footprints(_) => false,
+            Job::FootprintsAndLayers { with_masks, .. } | Job::Layers { with_masks, .. } => {
+                with_masks
+            }
+        };
+        asked && self.n_lms() <= MAX_MASK_LANDMARKS
+    }
+}
+
+/// What a call returns.
+pub(super) struct Output {
+    /// Empty when the footprints came from the caller.
+    pub(super) footprints: Vec<Vec<u32>>,
+    /// `None` for [`Job::Footprints`].
+    pub(super) layers: Option<Layers>,
+}
+
+impl Output {
+    /// The layers of a job that asked for them.
+    pub(super) fn layers(self) -> Result<(Vec<Vec<u32>>, Layers)> {
+        match self.layers {
+            Some(l) => Ok((self.footprints, l)),
+            None => Err(Error::Internal("a layer job returned no layers".into())),
+        }
+    }
+}
+
+/// The buffers of one landmark group's visibility stages.
+struct LandmarkGroupBuffers {
+    landmarks: wgpu::Buffer,
+    /// Per (landmark, edge): the edge's endpoints in the landmark's frame.
+    edges: wgpu::Buffer,
+    /// Its footprints over one band (reused by every band).
+    fp: wgpu::Buffer,
+}
+
+/// Where the layer stage reads footprints from.
+enum FootprintSource {
+    /// Computed on the device: one buffer per landmark group.
+    Device {
+        groups: Vec<LandmarkGroupBuffers>,
+        /// Difference arrays of one landmark group over one band.
+        diff: wgpu::Buffer,
+    },
+    /// Uploaded from the caller: one buffer per (band, landmark group).
+    Uploaded(Vec<wgpu::Buffer>),
+}
+
+/// Counts and sets of one layer group over one band.
+struct LayerBuffers {
+    counts: wgpu::Buffer,
+    masks: Option<wgpu::Buffer>,
+}
+
+/// Every buffer of one call.
+struct CallBuffers {
+    status: wgpu::Buffer,
+    footprints: FootprintSource,
+    layers: Option<LayerBuffers>,
+}
+
+const COPY: wgpu::BufferUsages = wgpu::BufferUsages::COPY_SRC.union(wgpu::BufferUsages::COPY_DST);
+
+impl CallBuffers {
+    fn new(ctx: &GpuContext, env: &Env, job: &Job, plan: &Plan) -> CallBuffers {
+        let nx = env.grid.nx as u64;
+        let max_rows = plan.max_rows as u64;
+        let footprints = match (job.landmarks(), job) {
+            (Some(lms), _) => {
+                let groups = (plan.landmarks.iter())
+                    .map(|g| landmark_group(ctx, env, &lms[g.range()], max_rows))
+                    .collect();
+                let lg = plan.landmarks_per_group() as u64;
+                let diff =
+                    ctx.storage_buffer("difference arrays", lg * max_rows * (nx + 1) * 4, COPY);
+                FootprintSource::Device { groups, diff }
+            }
+            (None, Job::Layers { footprints, .. }) => {
+                FootprintSource::Uploaded(upload_footprints(ctx, env, footprints, plan))
+            }
+            (None, _) => FootprintSource::Uploaded(Vec::new()),
+        };
+        let layers = job.wants_layers().then(|| {
+            let kg = plan.layers_per_group() as u64;
+            let words = nx.div_ceil(4);
+            LayerBuffers {
+                counts: ctx.storage_buffer("counts", kg * max_rows * words * 4, COPY),
+                masks: job
+                    .with_masks()
+                    .then(|| ctx.storage_buffer("sets", kg * max_rows * nx * 8, COPY)),
+            }
+        });
+        CallBuffers {
+            status: ctx.storage_buffer("status", STATUS_WORDS * 4, COPY),
+            footprints,
+            layers,
+        }
+    }
+}
+
+/// Landmarks and edges of one group in each landmark's frame.
+fn landmark_group(
+    ctx: &GpuContext,
+    env: &Env,
+    lms: &[LandmarkGeom],
+    max_rows: u64,
+) -> LandmarkGroupBuffers {
+    let g = &env.grid;
+    let gl: Vec<GpuLandmark> = lms.iter().map(GpuLandmark::new).collect();
+    let mut ev: Vec<[f32; 4]> = Vec::with_capacity(lms.len() * env.edges.len());
+    for lm in lms {
+        for e in &env.edges {
+            let p = (e.a - lm.pos) / g.h;
+            let q = (e.b - lm.pos) / g.h;
+            ev.push([p.x as f32, p.y as f32, q.x as f32, q.y as f32]);
+        }
+    }
+    let fp_size = lms.len() as u64 * max_rows * g.nx as u64 * 4;
+    LandmarkGroupBuffers {
+        landmarks: ctx.storage_init("landmarks", bytemuck::cast_slice(&gl)),
+        edges: ctx.storage_init("edges", bytemuck::cast_slice(&ev)),
+        fp: ctx.storage_buffer("footprints", fp_size, COPY),
+    }
+}
+
+/// The caller's footprints, cut by band and landmark group.
+fn upload_footprints(
+    ctx: &GpuContext,
+    env: &Env,
+    fps: &[&[u32]],
+    plan: &Plan,
+) -> Vec<wgpu::Buffer> {
+    let nx = env.grid.nx;
+    let mut bufs = Vec::new();
+    for band in &plan.bands {
+        for g in &plan.landmarks {
+            let mut data = Vec::with_capacity(g.len * band.rows * nx);
+            for f in &fps[g.range()] {
+                data.extend_from_slice(&f[band.cells(nx)]);
+            }
+            bufs.push(ctx.storage_init("footprints", bytemuck::cast_slice(&data)));
+        }
+    }
+    bufs
+}
+
+impl GpuEngine {
+    /// Records the whole call in one command buffer, submits it once, maps
+    /// the outputs, checks them and unpacks them.
+    pub(super) fn run(&self, env: &Env, job: Job) -> Result<Output> {
+        let g = self.grid;
+        let plan = Plan::new(
+            &g,
+            self.ctx.limits,
+            &self.free_pages,
+            job.n_lms(),
+            job.with_masks(),
+        );
+        let scopes = ErrorScopes::push(&self.ctx.device);
+        let bufs = CallBuffers::new(&self.ctx, env, &job, &plan);
+        let mut rec = Recording::new(&self.ctx, &self.pipelines);
+        rec.clear(&bufs.status, STATUS_WORDS * 4);
+        for (bi, band) in plan.bands.iter().enumerate() {
+            if let FootprintSource::Device { groups, diff } = &bufs.footprints {
+                for (lg, gb) in plan.landmarks.iter().zip(groups) {
+                    self.record_visibility(&mut rec, env, *band, *lg, gb, diff, &bufs.status);
+                }
+            }
+            if let Some(lb) = &bufs.layers {
+                let fps: Vec<&wgpu::Buffer> = match &bufs.footprints {
+                    FootprintSource::Device { groups, .. } => {
+                        groups.iter().map(|b| &b.fp).collect()
+                    }
+                    FootprintSource::Uploaded(all) => {
+                        let n = plan.landmarks.len();
+                        all[bi * n..(bi + 1) * n].iter().collect()
+                    }
+                };
+                self.record_layers(
+                    &mut rec,
+                    *band,
+                    &plan,
+                    &fps,
+                    lb,
+                    &bufs.status,
+                    job.with_masks(),
+                );
+            }
+        }
+        let status_read = self
+            .ctx
+            .readback_buffer("status readback", STATUS_WORDS * 4);
+        let staging = rec.submit(&bufs.status, &status_read);
+        let mut mapped: Vec<&wgpu::Buffer> = staging.iter().collect();
+        mapped.push(&status_read);
+        self.ctx.map_all(&mapped)?;
+        scopes.pop("computing on the GPU")?;
+        self.ctx.check_errors("computing on the GPU")?;
+
+        readback::check_status(&readback::status_words(&status_read)?, rec.expected)?;
+        let n_fps = job.landmarks().map_or(0, |l| l.len());
+        let mut out = Outputs::new(g, n_fps, job.wants_layers(), job.with_masks(), job.n_lms());
+        readback::unpack(&staging, &rec.readback.regions, &mut out)?;
+        Ok(Output {
+            footprints: out.footprints,
+            layers: out.layers,
+        })
+    }
+
+    /// `poison`, `shadow_spans` and `footprint` of one landmark group over
+    /// one band, then the copy of its footprints out.
+    #[allow(clippy::too_many_arguments)]
+    fn record_visibility<'a>(
+        &'a self,
+        rec: &mut Recording<'a>,
+        env: &Env,
+        band: Band,
+        lg: Group,
+        gb: &'a LandmarkGroupBuffers,
+        diff: &'a wgpu::Buffer,
+        status: &'a wgpu::Buffer,
+    ) {
+        let (nx, n_edges) = (self.grid.nx, env.edges.len());
+        let page = &self.free_pages[band.page];
+        let slot = rec.vis_params(&VisParams {
+            row0: band.row0 as u32,
+            rows: band.rows as u32,
+            n_lms: lg.len as u32,
+            n_edges: n_edges as u32,
+            free_row0: page.row0 as u32,
+            ..self.vis_base
+        });
+        let bind = rec.bind_vis(VisBindings {
+            landmarks: &gb.landmarks,
+            edges: &gb.edges,
+            free_bits: &page.buffer,
+            diff,
+            fp: &gb.fp,
+            status,
+        });
+        let (n, rows) = (lg.len, band.rows);
+        rec.clear(diff, (n * rows * (nx + 1) * 4) as u64);
+        rec.poison_footprints(bind, slot, (n * rows * nx) as u64);
+        rec.shadow_spans(bind, slot, (n * n_edges) as u64);
+        rec.footprint(bind, slot, (n * rows) as u64);
+        let target = Target::Footprints {
+            band,
+            landmarks: lg,
+        };
+        rec.read_back(&gb.fp, (n * rows * nx * 4) as u64, target);
+    }
+
+    /// Per layer group of one band: `poison`, then `accumulate` once per
+    /// landmark group (the first writing, the others adding), then the
+    /// copies of counts and sets out.
+    #[allow(clippy::too_many_arguments)]
+    fn record_layers<'a>(
+        &'a self,
+        rec: &mut Recording<'a>,
+        band: Band,
+        plan: &Plan,
+        fps: &[&'a wgpu::Buffer],
+        lb: &'a LayerBuffers,
+        status: &'a wgpu::Buffer,
+        with_masks: bool,
+    ) {
+        let (nx, t) = (self.grid.nx, self.grid.layers);
+        let words = nx.div_ceil(4);
+        let masks = lb.masks.as_ref().unwrap_or(&self.dummy);
+        let binds: Vec<_> = (fps.iter())
+            .map(|fp| {
+                rec.bind_layers(LayerBindings {
+                    fp,
+                    counts: &lb.counts,
+                    masks,
+                    status,
+                })
+            })
+            .collect();
+        for &kg in &plan.layers {
+            let vox_words = (kg.len * band.rows * words) as u64;
+            for (gi, (lg, &bind)) in plan.landmarks.iter().zip(&binds).enumerate() {
+                let slot = rec.layer_params(&LayerParams {
+                    nx: nx as u32,
+                    words: words as u32,
+                    rows: band.rows as u32,
+                    n_lms: lg.len as u32,
+                    lm_base: lg.start as u32,
+                    k0: kg.start as u32,
+                    kn: kg.len as u32,
+                    layers: t as u32,
+                    accumulate: (gi > 0) as u32,
+                    with_masks: with_masks as u32,
+                    ..Default::default()
+                });
+                if gi == 0 {
+                    // The first group's poison covers the chunk (binds[0]'s
+                    // counts and sets are every group's).
+                    rec.poison_layers(binds[0], slot, vox_words, (kg.len * band.rows * nx) as u64);
+                }
+                rec.accumulate(bind, slot, vox_words);
+            }
+            rec.read_back(
+                &lb.counts,
+                vox_words * 4,
+                Target::Counts { band, layers: kg },
+            );
+            if let Some(mb) = &lb.masks {
+                let size = (kg.len * band.rows * nx * 8) as u64;
+                rec.read_back(mb, size, Target::Masks { band, layers: kg });
+            }
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! One open device: the wgpu device and queue of the chosen adapter, the
+//! limits work is cut to, and how GPU failures become [`Error::Gpu`] (error
+//! scopes, the uncaptured-error and device-lost callbacks, mapping). Owns the
+//! device; never chooses the adapter (`adapter`) nor what runs on it.
+
+use super::adapter::{self, AdapterSummary};
+use super::plan::ChunkLimits;
+use super::uniforms::WG;
+use crate::error::{Error, Result};
+use std::sync::{Arc, Mutex};
+
+/// A GPU failure while doing `what`.
+pub(super) fn gpu_err(what: &str, e: impl std::fmt::Display) -> Error {
+    Error::Gpu(format!("{what}: {e}"))
+}
+
+/// The device and what is known of it.
+pub(super) struct GpuContext {
+    pub(super) adapter: AdapterSummary,
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    /// What the work is cut to (the adapter's, or smaller ones forced by tests).
+    pub(super) limits: ChunkLimits,
+    /// Largest buffer the device creates (staging buffers stay below it).
+    pub(super) max_buffer: u64,
+    /// Dynamic uniform offsets are multiples of this.
+    pub(super) uniform_align: u64,
+    /// Messages of errors outside any scope, and of a lost device.
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+impl GpuContext {
+    /// Opens the adapter `name` asks for (see `adapter::select`) with its
+    /// own limits; `force` shrinks the chunk limits (clamped to the real
+    /// ones).
+    pub(super) fn open(name: Option<&str>, force: Option<ChunkLimits>) -> Result<GpuContext> {
+        let adapter = adapter::select(name)?;
+        let summary = AdapterSummary::of(&adapter);
+        let al = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("locspace"),
+            required_features: wgpu::Features::empty(),
+            required_limits: al.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| gpu_err(&format!("opening {}", summary.name), e))?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        {
+            let errs = errors.clone();
+            device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                if let Ok(mut v) = errs.lock() {
+                    v.push(e.to_string());
+                }
+            }));
+            let errs = errors.clone();
+            device.set_device_lost_callback(move |reason, msg| {
+                if let Ok(mut v) = errs.lock() {
+                    v.push(format!("device lost ({reason:?}): {msg}"));
+                }
+            });
+        }
+        let real = ChunkLimits::of(&al);
+        Ok(GpuContext {
+            adapter: summary,
+            device,
+            queue,
+            limits: force.map_or(real, |f| f.clamped_to(real)),
+            max_buffer: al.max_buffer_size,
+            uniform_align: al.min_uniform_buffer_offset_alignment.max(256) as u64,
+            errors,
+        })
+    }
+
+    /// The errors the callbacks collected since the last check, as one.
+    pub(super) fn check_errors(&self, what: &str) -> Result<()> {
+        let mut v = self
+            .errors
+            .lock()
+            .map_err(|_| gpu_err(what, "poisoned lock"))?;
+        if v.is_empty() {
+            return Ok(());
+        }
+        let msg = v.join("; ");
+        v.clear();
+        Err(gpu_err(what, msg))
+    }
+
+    /// Workgroups for `invocations`, within the dispatch limit (the shaders
+    /// loop with a grid stride over the rest).
+    pub(super) fn workgroups(&self, invocations: u64) -> u32 {
+        invocations
+            .div_ceil(WG as u64)
+            .clamp(1, self.limits.max_workgroups as u64) as u32
+    }
+
+    /// A storage buffer of at least `size` bytes (never empty).
+    pub(super) fn storage_buffer(
+        &self,
+        label: &str,
+        size: u64,
+        extra: wgpu::BufferUsages,
+    ) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: size.max(16).next_multiple_of(4),
+            usage: wgpu::BufferUsages::STORAGE | extra,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// A storage buffer holding `contents`.
+    pub(super) fn storage_init(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        use wgpu::util::DeviceExt;
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+    }
+
+    /// A buffer the CPU maps to read what was copied into it.
+    pub(super) fn readback_buffer(&self, label: &str, size: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Maps every buffer for reading and waits for the device.
+    pub(super) fn map_all(&self, bufs: &[&wgpu::Buffer]) -> Result<()> {
+        let results: Arc<Mutex<Vec<Result<(), String>>>> = Arc::new(Mutex::new(Vec::new()));
+        for b in bufs {
+            let r = results.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |res| {
+                if let Ok(mut v) = r.lock() {
+                    v.push(res.map_err(|e| e.to_string()));
+                }
+            });
+        }
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| gpu_err("waiting for the GPU", e))?;
+        let v = results
+            .lock()
+            .map_err(|_| gpu_err("mapping", "poisoned lock"))?;
+        if v.len() != bufs.len() {
+            return Err(Error::Gpu(format!(
+                "only {} of {} readback buffers were mapped after the GPU finished",
+                v.len(),
+                bufs.len()
+            )));
+        }
+        if let Some(Err(e)) = v.iter().find(|r| r.is_err()) {
+            return Err(gpu_err("mapping the results", e));
+        }
+        Ok(())
+    }
+}
+
+/// Validation, out-of-memory and internal error scopes around one call.
+pub(super) struct ErrorScopes {
+    guards: Vec<wgpu::ErrorScopeGuard>,
+}
+
+impl ErrorScopes {
+    pub(super) fn push(device: &wgpu::Device) -> ErrorScopes {
+        ErrorScopes {
+            guards: vec![
+                device.push_error_scope(wgpu::ErrorFilter::Validation),
+                device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
+                device.push_error_scope(wgpu::ErrorFilter::Internal),
+            ],
+        }
+    }
+
+    /// The errors of the scopes, as one.
+    pub(super) fn pop(mut self, what: &str) -> Result<()> {
+        let mut errs = Vec::new();
+        while let Some(g) = self.guards.pop() {
+            if let Some(e) = pollster::block_on(g.pop()) {
+                errs.push(e.to_string());
+            }
+        }
+        if errs.is_empty() {
+            Ok(())
+        } else {
+            Err(gpu_err(what, errs.join("; ")))
+        }
+    }
+}

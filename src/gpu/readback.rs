@@ -1,0 +1,254 @@
+//! Results back from the device: where each output chunk lands in the
+//! staging buffers, the status word's verdict, and the unpacking into the
+//! CPU layouts with the check that no poison is left. Owns validation of
+//! what the shaders wrote; never records work.
+
+use super::context::{GpuContext, gpu_err};
+use super::plan::{Band, Group};
+use super::uniforms::{
+    POISON, STATUS_DIFF_OUT_OF_RANGE, STATUS_MASK_BIT_OUT_OF_RANGE, STATUS_POLY_OVERFLOW,
+};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::layers::Layers;
+use crate::scene::MAX_MASK_LANDMARKS;
+use crate::visibility::LayerRange;
+
+/// What an output chunk holds, and so where it lands in the result.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Target {
+    /// Footprints of a landmark group over a band.
+    Footprints { band: Band, landmarks: Group },
+    /// Counts of a layer group over a band (rows of `ceil(nx / 4)` u32).
+    Counts { band: Band, layers: Group },
+    /// Sets of a layer group over a band (one `vec2<u32>` per voxel).
+    Masks { band: Band, layers: Group },
+}
+
+/// A chunk's place in the staging buffers.
+pub(super) struct Region {
+    pub(super) staging: usize,
+    pub(super) offset: u64,
+    pub(super) size: u64,
+    pub(super) target: Target,
+}
+
+/// Staging buffers filled by copies, mapped once after the submission;
+/// each below `cap` bytes.
+pub(super) struct Readback {
+    cap: u64,
+    sizes: Vec<u64>,
+    pub(super) regions: Vec<Region>,
+}
+
+impl Readback {
+    pub(super) fn new(cap: u64) -> Readback {
+        Readback {
+            cap,
+            sizes: Vec::new(),
+            regions: Vec::new(),
+        }
+    }
+
+    /// Room for `size` bytes of `target`: (staging buffer, offset).
+    pub(super) fn add(&mut self, size: u64, target: Target) -> (usize, u64) {
+        let size = size.next_multiple_of(8);
+        if self.sizes.last().is_none_or(|&s| s + size > self.cap) {
+            self.sizes.push(0);
+        }
+        let staging = self.sizes.len() - 1;
+        let offset = self.sizes[staging];
+        self.sizes[staging] += size;
+        self.regions.push(Region {
+            staging,
+            offset,
+            size,
+            target,
+        });
+        (staging, offset)
+    }
+
+    /// The staging buffers the regions lie in.
+    pub(super) fn buffers(&self, ctx: &GpuContext) -> Vec<wgpu::Buffer> {
+        self.sizes
+            .iter()
+            .map(|&size| ctx.readback_buffer("readback", size))
+            .collect()
+    }
+}
+
+/// What the status word must count when every invocation ran.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Expected {
+    pub(super) footprint_rows: u64,
+    pub(super) layer_words: u64,
+}
+
+/// The status word's verdict: no overflow, and every invocation ran.
+pub(super) fn check_status(st: &[u32], want: Expected) -> Result<()> {
+    if st[0] != 0 {
+        let mut what = Vec::new();
+        if st[0] & STATUS_POLY_OVERFLOW != 0 {
+            what.push("a shadow polygon had more vertices than the shader holds");
+        }
+        if st[0] & STATUS_DIFF_OUT_OF_RANGE != 0 {
+            what.push("a shadow span fell outside its difference array");
+        }
+        if st[0] & STATUS_MASK_BIT_OUT_OF_RANGE != 0 {
+            what.push("a landmark set bit beyond 64 was asked for");
+        }
+        return Err(Error::Gpu(format!(
+            "the shaders reported overflow (status {:#x}: {})",
+            st[0],
+            what.join("; ")
+        )));
+    }
+    if st[1] as u64 != want.footprint_rows || st[2] as u64 != want.layer_words {
+        return Err(Error::Gpu(format!(
+            "the shaders completed {} footprint rows and {} layer words of {} and {} dispatched",
+            st[1], st[2], want.footprint_rows, want.layer_words
+        )));
+    }
+    Ok(())
+}
+
+fn poisoned(what: &str) -> Error {
+    Error::Gpu(format!(
+        "{what} still holds the poison value after the GPU ran: a dispatch did not cover its output"
+    ))
+}
+
+/// The result in the CPU layouts, filled chunk by chunk.
+pub(super) struct Outputs {
+    grid: Grid,
+    pub(super) footprints: Vec<Vec<u32>>,
+    pub(super) layers: Option<Layers>,
+    /// A count or a set may equal the poison value only when this many
+    /// landmarks can saturate it, so it is checked below that.
+    check_counts: bool,
+    check_masks: bool,
+}
+
+impl Outputs {
+    /// Room for `n_footprints` footprints (0 when the caller has them) and,
+    /// if `layers`, the layers of `n_lms` landmarks.
+    pub(super) fn new(
+        grid: Grid,
+        n_footprints: usize,
+        layers: bool,
+        with_masks: bool,
+        n_lms: usize,
+    ) -> Outputs {
+        Outputs {
+            grid,
+            footprints: vec![vec![0u32; grid.cells()]; n_footprints],
+            layers: layers.then(|| Layers {
+                grid,
+                counts: vec![0u8; grid.voxels()],
+                masks: with_masks.then(|| vec![0u64; grid.voxels()]),
+            }),
+            check_counts: n_lms < u8::MAX as usize,
+            check_masks: n_lms < MAX_MASK_LANDMARKS,
+        }
+    }
+
+    /// Takes one mapped chunk.
+    pub(super) fn take(&mut self, target: Target, bytes: &[u8]) -> Result<()> {
+        match target {
+            Target::Footprints { band, landmarks } => self.take_footprints(band, landmarks, bytes),
+            Target::Counts { band, layers } => self.take_counts(band, layers, bytes),
+            Target::Masks { band, layers } => self.take_masks(band, layers, bytes),
+        }
+    }
+
+    fn take_footprints(&mut self, band: Band, group: Group, bytes: &[u8]) -> Result<()> {
+        let (nx, t) = (self.grid.nx, self.grid.layers);
+        let per_lm = band.rows * nx;
+        let w: &[u32] = bytemuck::cast_slice(&bytes[..group.len * per_lm * 4]);
+        for (b, src) in group.range().zip(w.chunks_exact(per_lm)) {
+            let bad = |x: u32| x == POISON || !LayerRange::from_word(x).fits(t);
+            if src.iter().any(|&x| bad(x)) {
+                return Err(poisoned("a footprint"));
+            }
+            self.footprints[b][band.cells(nx)].copy_from_slice(src);
+        }
+        Ok(())
+    }
+
+    fn take_counts(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let words = nx.div_ceil(4);
+        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * words * 4]);
+        if self.check_counts && w.contains(&POISON) {
+            return Err(poisoned("a voxel count"));
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(w);
+        let out = &mut self
+            .layers
+            .as_mut()
+            .ok_or_else(|| Error::Internal("counts read back for a call without layers".into()))?
+            .counts;
+        for kl in 0..layers.len {
+            for i in 0..band.rows {
+                let src = &bytes[(kl * band.rows + i) * words * 4..][..nx];
+                let dst = ((layers.start + kl) * ny + band.row0 + i) * nx;
+                out[dst..dst + nx].copy_from_slice(src);
+            }
+        }
+        Ok(())
+    }
+
+    fn take_masks(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * nx * 8]);
+        let out = self
+            .layers
+            .as_mut()
+            .and_then(|l| l.masks.as_mut())
+            .ok_or_else(|| Error::Internal("sets read back for a call without sets".into()))?;
+        for kl in 0..layers.len {
+            for i in 0..band.rows {
+                let src = &w[(kl * band.rows + i) * nx * 2..][..nx * 2];
+                let dst = ((layers.start + kl) * ny + band.row0 + i) * nx;
+                for (d, s) in out[dst..dst + nx].iter_mut().zip(src.chunks_exact(2)) {
+                    *d = s[0] as u64 | (s[1] as u64) << 32;
+                }
+            }
+        }
+        if self.check_masks {
+            let rows = band.cells(nx);
+            for k in layers.range() {
+                let layer = k * ny * nx;
+                if out[layer + rows.start..layer + rows.end].contains(&u64::MAX) {
+                    return Err(poisoned("a voxel's landmark set"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads every region of the mapped `staging` buffers into `out`.
+pub(super) fn unpack(
+    staging: &[wgpu::Buffer],
+    regions: &[Region],
+    out: &mut Outputs,
+) -> Result<()> {
+    for r in regions {
+        let view = staging[r.staging]
+            .slice(r.offset..r.offset + r.size)
+            .get_mapped_range()
+            .map_err(|e| gpu_err("reading back", e))?;
+        out.take(r.target, &view)?;
+    }
+    Ok(())
+}
+
+/// The status words from the mapped status buffer.
+pub(super) fn status_words(status: &wgpu::Buffer) -> Result<Vec<u32>> {
+    let view = status
+        .slice(..)
+        .get_mapped_range()
+        .map_err(|e| gpu_err("reading the status word", e))?;
+    Ok(bytemuck::pod_collect_to_vec(&view))
+}

@@ -1,0 +1,296 @@
+//! The `#[repr(C)]` structs and constants shared with the WGSL of
+//! `shaders/`, byte for byte, and the slots that hold one uniform block per
+//! dispatch. Owns the layouts only: never decides what a dispatch computes.
+
+use crate::visibility::LandmarkGeom;
+use bytemuck::{Pod, Zeroable};
+
+/// WGSL of the visibility stages (twin of `src/visibility/mod.rs`).
+pub const VISIBILITY_WGSL: &str = include_str!("../../shaders/visibility.wgsl");
+/// WGSL of the layer accumulation (twin of `layers::accumulate`).
+pub const LAYERS_WGSL: &str = include_str!("../../shaders/layers.wgsl");
+
+/// Workgroup size of every entry point (`@workgroup_size(64)`).
+pub(super) const WG: u32 = 64;
+
+// Status words, keep in sync with shaders/visibility.wgsl and
+// shaders/layers.wgsl (ST_*): [0] error bits, [1] footprint rows completed,
+// [2] layer words completed.
+pub(super) const STATUS_POLY_OVERFLOW: u32 = 1;
+pub(super) const STATUS_DIFF_OUT_OF_RANGE: u32 = 2;
+pub(super) const STATUS_MASK_BIT_OUT_OF_RANGE: u32 = 4;
+pub(super) const STATUS_WORDS: u64 = 4;
+
+/// What every output word holds before a shader writes it; keep in sync with
+/// the `poison` entry points of shaders/visibility.wgsl and
+/// shaders/layers.wgsl.
+pub(super) const POISON: u32 = u32::MAX;
+
+/// Uniforms of the visibility stages; keep in sync with `VisParams` in
+/// shaders/visibility.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct VisParams {
+    pub nx: u32,
+    pub ny: u32,
+    pub row0: u32,
+    pub rows: u32,
+    pub n_lms: u32,
+    pub n_edges: u32,
+    pub layers: u32,
+    pub free_words: u32,
+    pub free_row0: u32,
+    pub has_range: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub delta: f32,
+    pub angle: f32,
+    pub range2: f32,
+    pub step: f32,
+    pub half_fov: f32,
+    pub _pad2: f32,
+    pub _pad3: f32,
+    pub _pad4: f32,
+}
+
+/// One landmark as the visibility stages see it; keep in sync with
+/// `Landmark` in shaders/visibility.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuLandmark {
+    pub cell_int: [i32; 2],
+    pub frac_hi: [f32; 2],
+    pub frac_lo: [f32; 2],
+    pub cone_start: f32,
+    pub cone_width: f32,
+    pub has_cone: u32,
+    pub excluded0: u32,
+    pub excluded1: u32,
+    pub _pad: u32,
+}
+
+/// Uniforms of the layer accumulation; keep in sync with `LayerParams` in
+/// shaders/layers.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct LayerParams {
+    pub nx: u32,
+    pub words: u32,
+    pub rows: u32,
+    pub n_lms: u32,
+    pub lm_base: u32,
+    pub k0: u32,
+    pub kn: u32,
+    pub layers: u32,
+    pub accumulate: u32,
+    pub with_masks: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+impl GpuLandmark {
+    /// The landmark's cell position split as integer + (hi + lo) so that
+    /// corner coordinates relative to it round only once, relative to
+    /// their size.
+    pub fn new(lm: &LandmarkGeom) -> GpuLandmark {
+        let split = |c: f64| {
+            let i = c.floor();
+            let frac = c - i; // exact in f64
+            let hi = frac as f32;
+            let lo = (frac - hi as f64) as f32;
+            (i as i32, hi, lo)
+        };
+        let (ix, hx, lx) = split(lm.cell.x);
+        let (iy, hy, ly) = split(lm.cell.y);
+        let (has_cone, start, width) = match lm.cone {
+            Some(c) => (1, c.start as f32, c.width as f32),
+            None => (0, 0.0, 0.0),
+        };
+        GpuLandmark {
+            cell_int: [ix, iy],
+            frac_hi: [hx, hy],
+            frac_lo: [lx, ly],
+            cone_start: start,
+            cone_width: width,
+            has_cone,
+            excluded0: lm.excluded[0],
+            excluded1: lm.excluded[1],
+            _pad: 0,
+        }
+    }
+}
+
+/// Uniform slots, one per dispatch, at the adapter's dynamic-offset
+/// alignment: all of a call's blocks go into one buffer written once.
+pub(super) struct Uniforms {
+    align: u64,
+    pub(super) bytes: Vec<u8>,
+}
+
+impl Uniforms {
+    pub(super) fn new(align: u64) -> Uniforms {
+        Uniforms {
+            align,
+            bytes: Vec::new(),
+        }
+    }
+
+    /// Appends one block; returns its dynamic offset.
+    pub(super) fn push<T: Pod>(&mut self, v: &T) -> u32 {
+        let off = self.bytes.len() as u64;
+        self.bytes.extend_from_slice(bytemuck::bytes_of(v));
+        self.bytes.resize((off + self.align) as usize, 0);
+        off as u32
+    }
+}
+
+#[cfg(test)]
+pub(super) mod tests {
+    use super::*;
+    use std::mem::offset_of;
+
+    /// The value of module-scope `const name` in `src`, as naga evaluates it
+    /// (comments and formatting play no part).
+    fn wgsl_const(src: &str, name: &str) -> naga::Literal {
+        let module = naga::front::wgsl::parse_str(src).unwrap();
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no const {name}"));
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(l) => l,
+            ref e => panic!("const {name} is not a literal: {e:?}"),
+        }
+    }
+
+    pub(in crate::gpu) fn wgsl_f32(src: &str, name: &str) -> f32 {
+        match wgsl_const(src, name) {
+            naga::Literal::F32(v) => v,
+            l => panic!("const {name} is not an f32: {l:?}"),
+        }
+    }
+
+    fn wgsl_u32(src: &str, name: &str) -> u32 {
+        match wgsl_const(src, name) {
+            naga::Literal::U32(v) => v,
+            l => panic!("const {name} is not a u32: {l:?}"),
+        }
+    }
+
+    /// The status bits the shaders set, the poison they write and the set
+    /// width they stop at are the ones the Rust side checks.
+    #[test]
+    fn shader_constants_match_the_rust_ones() {
+        let mask_width = crate::scene::MAX_MASK_LANDMARKS as u32;
+        for (src, name, want) in [
+            (VISIBILITY_WGSL, "ST_POLY_OVERFLOW", STATUS_POLY_OVERFLOW),
+            (
+                VISIBILITY_WGSL,
+                "ST_DIFF_OUT_OF_RANGE",
+                STATUS_DIFF_OUT_OF_RANGE,
+            ),
+            (
+                LAYERS_WGSL,
+                "ST_MASK_BIT_OUT_OF_RANGE",
+                STATUS_MASK_BIT_OUT_OF_RANGE,
+            ),
+            (VISIBILITY_WGSL, "POISON", POISON),
+            (LAYERS_WGSL, "POISON", POISON),
+            (LAYERS_WGSL, "MAX_MASK_LANDMARKS", mask_width),
+        ] {
+            assert_eq!(wgsl_u32(src, name), want, "{name}");
+        }
+    }
+
+    /// The Rust structs match the WGSL layouts (uniform and storage rules:
+    /// 4-byte scalars, vec2 aligned to 8, sizes rounded to 16 for uniforms).
+    #[test]
+    fn shared_struct_layouts_match_the_shaders() {
+        assert_eq!(size_of::<VisParams>(), 80);
+        assert_eq!(offset_of!(VisParams, free_row0), 32);
+        assert_eq!(offset_of!(VisParams, has_range), 36);
+        assert_eq!(offset_of!(VisParams, delta), 48);
+        assert_eq!(offset_of!(VisParams, half_fov), 64);
+        assert_eq!(size_of::<GpuLandmark>(), 48);
+        assert_eq!(offset_of!(GpuLandmark, frac_hi), 8);
+        assert_eq!(offset_of!(GpuLandmark, frac_lo), 16);
+        assert_eq!(offset_of!(GpuLandmark, cone_start), 24);
+        assert_eq!(offset_of!(GpuLandmark, has_cone), 32);
+        assert_eq!(offset_of!(GpuLandmark, excluded1), 40);
+        assert_eq!(size_of::<LayerParams>(), 48);
+        assert_eq!(offset_of!(LayerParams, k0), 20);
+        assert_eq!(offset_of!(LayerParams, with_masks), 36);
+    }
+
+    /// The same layouts as naga computes them from the WGSL source.
+    #[test]
+    fn naga_agrees_on_the_layouts() {
+        fn layout_of(src: &str, name: &str) -> (u32, Vec<(String, u32)>) {
+            let module = naga::front::wgsl::parse_str(src).unwrap();
+            let mut layouter = naga::proc::Layouter::default();
+            layouter.update(module.to_ctx()).unwrap();
+            for (h, ty) in module.types.iter() {
+                if ty.name.as_deref() == Some(name)
+                    && let naga::TypeInner::Struct { members, span } = &ty.inner
+                {
+                    let m = members
+                        .iter()
+                        .map(|m| (m.name.clone().unwrap(), m.offset))
+                        .collect();
+                    assert_eq!(layouter[h].size, *span);
+                    return (*span, m);
+                }
+            }
+            panic!("no struct {name}");
+        }
+        let (size, members) = layout_of(VISIBILITY_WGSL, "VisParams");
+        assert_eq!(size as usize, size_of::<VisParams>());
+        let rust = [
+            ("nx", offset_of!(VisParams, nx)),
+            ("row0", offset_of!(VisParams, row0)),
+            ("free_row0", offset_of!(VisParams, free_row0)),
+            ("has_range", offset_of!(VisParams, has_range)),
+            ("delta", offset_of!(VisParams, delta)),
+            ("angle", offset_of!(VisParams, angle)),
+            ("range2", offset_of!(VisParams, range2)),
+            ("step", offset_of!(VisParams, step)),
+            ("half_fov", offset_of!(VisParams, half_fov)),
+        ];
+        for (name, off) in rust {
+            let m = members.iter().find(|m| m.0 == name).unwrap();
+            assert_eq!(m.1 as usize, off, "VisParams.{name}");
+        }
+        let (size, members) = layout_of(VISIBILITY_WGSL, "Landmark");
+        assert_eq!(size as usize, size_of::<GpuLandmark>());
+        let rust = [
+            ("cell_int", offset_of!(GpuLandmark, cell_int)),
+            ("frac_hi", offset_of!(GpuLandmark, frac_hi)),
+            ("frac_lo", offset_of!(GpuLandmark, frac_lo)),
+            ("cone_start", offset_of!(GpuLandmark, cone_start)),
+            ("cone_width", offset_of!(GpuLandmark, cone_width)),
+            ("has_cone", offset_of!(GpuLandmark, has_cone)),
+            ("excluded0", offset_of!(GpuLandmark, excluded0)),
+            ("excluded1", offset_of!(GpuLandmark, excluded1)),
+        ];
+        for (name, off) in rust {
+            let m = members.iter().find(|m| m.0 == name).unwrap();
+            assert_eq!(m.1 as usize, off, "Landmark.{name}");
+        }
+        let (size, members) = layout_of(LAYERS_WGSL, "LayerParams");
+        assert_eq!(size as usize, size_of::<LayerParams>());
+        let rust = [
+            ("nx", offset_of!(LayerParams, nx)),
+            ("words", offset_of!(LayerParams, words)),
+            ("lm_base", offset_of!(LayerParams, lm_base)),
+            ("k0", offset_of!(LayerParams, k0)),
+            ("kn", offset_of!(LayerParams, kn)),
+            ("accumulate", offset_of!(LayerParams, accumulate)),
+            ("with_masks", offset_of!(LayerParams, with_masks)),
+        ];
+        for (name, off) in rust {
+            let m = members.iter().find(|m| m.0 == name).unwrap();
+            assert_eq!(m.1 as usize, off, "LayerParams.{name}");
+        }
+    }
+}
