@@ -122,20 +122,19 @@ impl CallBuffers {
     fn new(ctx: &GpuContext, env: &Env, job: &Job, plan: &Plan) -> CallBuffers {
         let nx = env.grid.nx as u64;
         let max_rows = plan.max_rows as u64;
-        let footprints = match (job.landmarks(), job) {
-            (Some(lms), _) => {
+        let footprints = match *job {
+            Job::Layers { footprints, .. } => {
+                FootprintSource::Uploaded(upload_footprints(ctx, env, footprints, plan))
+            }
+            Job::Footprints(lms) | Job::FootprintsAndLayers { landmarks: lms, .. } => {
                 let groups = (plan.landmarks.iter())
                     .map(|g| landmark_group(ctx, env, &lms[g.range()], max_rows))
                     .collect();
                 let lg = plan.landmarks_per_group() as u64;
-                let diff =
-                    ctx.storage_buffer("difference arrays", lg * max_rows * (nx + 1) * 4, COPY);
+                let size = lg * max_rows * (nx + 1) * 4;
+                let diff = ctx.storage_buffer("difference arrays", size, COPY);
                 FootprintSource::Device { groups, diff }
             }
-            (None, Job::Layers { footprints, .. }) => {
-                FootprintSource::Uploaded(upload_footprints(ctx, env, footprints, plan))
-            }
-            (None, _) => FootprintSource::Uploaded(Vec::new()),
         };
         let layers = job.wants_layers().then(|| {
             let kg = plan.layers_per_group() as u64;
@@ -205,48 +204,26 @@ impl GpuEngine {
     /// Records the whole call in one command buffer, submits it once, maps
     /// the outputs, checks them and unpacks them.
     pub(super) fn run(&self, env: &Env, job: Job) -> Result<Output> {
-        let g = self.grid;
+        let (n_lms, with_masks) = (job.n_lms(), job.with_masks());
         let plan = Plan::new(
-            &g,
+            &self.grid,
             self.ctx.limits,
             &self.free_pages,
-            job.n_lms(),
-            job.with_masks(),
+            n_lms,
+            with_masks,
         );
         let scopes = ErrorScopes::push(&self.ctx.device);
         let bufs = CallBuffers::new(&self.ctx, env, &job, &plan);
+        let call = Call {
+            engine: self,
+            env,
+            plan: &plan,
+            bufs: &bufs,
+            with_masks,
+        };
         let mut rec = Recording::new(&self.ctx, &self.pipelines);
-        rec.clear(&bufs.status, STATUS_WORDS * 4);
-        for (bi, band) in plan.bands.iter().enumerate() {
-            if let FootprintSource::Device { groups, diff } = &bufs.footprints {
-                for (lg, gb) in plan.landmarks.iter().zip(groups) {
-                    self.record_visibility(&mut rec, env, *band, *lg, gb, diff, &bufs.status);
-                }
-            }
-            if let Some(lb) = &bufs.layers {
-                let fps: Vec<&wgpu::Buffer> = match &bufs.footprints {
-                    FootprintSource::Device { groups, .. } => {
-                        groups.iter().map(|b| &b.fp).collect()
-                    }
-                    FootprintSource::Uploaded(all) => {
-                        let n = plan.landmarks.len();
-                        all[bi * n..(bi + 1) * n].iter().collect()
-                    }
-                };
-                self.record_layers(
-                    &mut rec,
-                    *band,
-                    &plan,
-                    &fps,
-                    lb,
-                    &bufs.status,
-                    job.with_masks(),
-                );
-            }
-        }
-        let status_read = self
-            .ctx
-            .readback_buffer("status readback", STATUS_WORDS * 4);
+        call.record(&mut rec);
+        let status_read = (self.ctx).readback_buffer("status readback", STATUS_WORDS * 4);
         let staging = rec.submit(&bufs.status, &status_read);
         let mut mapped: Vec<&wgpu::Buffer> = staging.iter().collect();
         mapped.push(&status_read);
@@ -256,36 +233,71 @@ impl GpuEngine {
 
         readback::check_status(&readback::status_words(&status_read)?, rec.expected)?;
         let n_fps = job.landmarks().map_or(0, |l| l.len());
-        let mut out = Outputs::new(g, n_fps, job.wants_layers(), job.with_masks(), job.n_lms());
+        let mut out = Outputs::new(self.grid, n_fps, job.wants_layers(), with_masks, n_lms);
         readback::unpack(&staging, &rec.readback.regions, &mut out)?;
         Ok(Output {
             footprints: out.footprints,
             layers: out.layers,
         })
     }
+}
+
+/// What recording one call needs to see.
+struct Call<'a> {
+    engine: &'a GpuEngine,
+    env: &'a Env,
+    plan: &'a Plan,
+    bufs: &'a CallBuffers,
+    with_masks: bool,
+}
+
+impl<'a> Call<'a> {
+    /// Band by band: the visibility stages of every landmark group, then
+    /// the layers of the band.
+    fn record(&self, rec: &mut Recording<'a>) {
+        let bufs = self.bufs;
+        rec.clear(&bufs.status, STATUS_WORDS * 4);
+        for (bi, band) in self.plan.bands.iter().enumerate() {
+            if let FootprintSource::Device { groups, diff } = &bufs.footprints {
+                for (lg, gb) in self.plan.landmarks.iter().zip(groups) {
+                    self.visibility(rec, *band, *lg, gb, diff);
+                }
+            }
+            if let Some(lb) = &bufs.layers {
+                let fps: Vec<&wgpu::Buffer> = match &bufs.footprints {
+                    FootprintSource::Device { groups, .. } => {
+                        groups.iter().map(|b| &b.fp).collect()
+                    }
+                    FootprintSource::Uploaded(all) => {
+                        let n = self.plan.landmarks.len();
+                        all[bi * n..(bi + 1) * n].iter().collect()
+                    }
+                };
+                self.layers(rec, *band, &fps, lb);
+            }
+        }
+    }
 
     /// `poison`, `shadow_spans` and `footprint` of one landmark group over
     /// one band, then the copy of its footprints out.
-    #[allow(clippy::too_many_arguments)]
-    fn record_visibility<'a>(
-        &'a self,
+    fn visibility(
+        &self,
         rec: &mut Recording<'a>,
-        env: &Env,
         band: Band,
         lg: Group,
         gb: &'a LandmarkGroupBuffers,
         diff: &'a wgpu::Buffer,
-        status: &'a wgpu::Buffer,
     ) {
-        let (nx, n_edges) = (self.grid.nx, env.edges.len());
-        let page = &self.free_pages[band.page];
+        let e = self.engine;
+        let (nx, n_edges) = (e.grid.nx, self.env.edges.len());
+        let page = &e.free_pages[band.page];
         let slot = rec.vis_params(&VisParams {
             row0: band.row0 as u32,
             rows: band.rows as u32,
             n_lms: lg.len as u32,
             n_edges: n_edges as u32,
             free_row0: page.row0 as u32,
-            ..self.vis_base
+            ..e.vis_base
         });
         let bind = rec.bind_vis(VisBindings {
             landmarks: &gb.landmarks,
@@ -293,7 +305,7 @@ impl GpuEngine {
             free_bits: &page.buffer,
             diff,
             fp: &gb.fp,
-            status,
+            status: &self.bufs.status,
         });
         let (n, rows) = (lg.len, band.rows);
         rec.clear(diff, (n * rows * (nx + 1) * 4) as u64);
@@ -308,35 +320,32 @@ impl GpuEngine {
     }
 
     /// Per layer group of one band: `poison`, then `accumulate` once per
-    /// landmark group (the first writing, the others adding), then the
-    /// copies of counts and sets out.
-    #[allow(clippy::too_many_arguments)]
-    fn record_layers<'a>(
-        &'a self,
+    /// landmark group, reading its footprints from `fps` (the first group
+    /// writing, the others adding), then the copies of counts and sets out.
+    fn layers(
+        &self,
         rec: &mut Recording<'a>,
         band: Band,
-        plan: &Plan,
         fps: &[&'a wgpu::Buffer],
         lb: &'a LayerBuffers,
-        status: &'a wgpu::Buffer,
-        with_masks: bool,
     ) {
-        let (nx, t) = (self.grid.nx, self.grid.layers);
+        let e = self.engine;
+        let (nx, t) = (e.grid.nx, e.grid.layers);
         let words = nx.div_ceil(4);
-        let masks = lb.masks.as_ref().unwrap_or(&self.dummy);
+        let masks = lb.masks.as_ref().unwrap_or(&e.dummy);
         let binds: Vec<_> = (fps.iter())
             .map(|fp| {
                 rec.bind_layers(LayerBindings {
                     fp,
                     counts: &lb.counts,
                     masks,
-                    status,
+                    status: &self.bufs.status,
                 })
             })
             .collect();
-        for &kg in &plan.layers {
+        for &kg in &self.plan.layers {
             let vox_words = (kg.len * band.rows * words) as u64;
-            for (gi, (lg, &bind)) in plan.landmarks.iter().zip(&binds).enumerate() {
+            for (gi, (lg, &bind)) in self.plan.landmarks.iter().zip(&binds).enumerate() {
                 let slot = rec.layer_params(&LayerParams {
                     nx: nx as u32,
                     words: words as u32,
@@ -347,21 +356,17 @@ impl GpuEngine {
                     kn: kg.len as u32,
                     layers: t as u32,
                     accumulate: (gi > 0) as u32,
-                    with_masks: with_masks as u32,
+                    with_masks: self.with_masks as u32,
                     ..Default::default()
                 });
                 if gi == 0 {
-                    // The first group's poison covers the chunk (binds[0]'s
-                    // counts and sets are every group's).
-                    rec.poison_layers(binds[0], slot, vox_words, (kg.len * band.rows * nx) as u64);
+                    let voxels = (kg.len * band.rows * nx) as u64;
+                    rec.poison_layers(bind, slot, vox_words, voxels);
                 }
                 rec.accumulate(bind, slot, vox_words);
             }
-            rec.read_back(
-                &lb.counts,
-                vox_words * 4,
-                Target::Counts { band, layers: kg },
-            );
+            let counts = Target::Counts { band, layers: kg };
+            rec.read_back(&lb.counts, vox_words * 4, counts);
             if let Some(mb) = &lb.masks {
                 let size = (kg.len * band.rows * nx * 8) as u64;
                 rec.read_back(mb, size, Target::Masks { band, layers: kg });

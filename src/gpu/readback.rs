@@ -89,13 +89,15 @@ pub(super) fn check_status(st: &[u32], want: Expected) -> Result<()> {
     if st[0] != 0 {
         let mut what = Vec::new();
         if st[0] & STATUS_POLY_OVERFLOW != 0 {
-            what.push("a shadow polygon had more vertices than the shader holds");
+            what.push("a shadow polygon had more vertices than the shader holds".to_string());
         }
         if st[0] & STATUS_DIFF_OUT_OF_RANGE != 0 {
-            what.push("a shadow span fell outside its difference array");
+            what.push("a shadow span fell outside its difference array".to_string());
         }
         if st[0] & STATUS_MASK_BIT_OUT_OF_RANGE != 0 {
-            what.push("a landmark set bit beyond 64 was asked for");
+            what.push(format!(
+                "a landmark set bit beyond {MAX_MASK_LANDMARKS} was asked for"
+            ));
         }
         return Err(Error::Gpu(format!(
             "the shaders reported overflow (status {:#x}: {})",

@@ -40,9 +40,12 @@ pub const FLAT_SIN_CPU: f64 = 1e-12;
 /// Marks an unused slot of [`LandmarkGeom::excluded`].
 pub const NO_EDGE: u32 = u32::MAX;
 
+/// Bits of the length field of a [`LayerRange`] (k_lo takes the rest).
+const LEN_BITS: u32 = 16;
+
 /// Most layers a grid may have: the length of a [`LayerRange`] is a 16-bit
 /// field.
-pub const MAX_LAYERS: usize = 0xffff;
+pub const MAX_LAYERS: usize = (1 << LEN_BITS) - 1;
 
 /// The layers of one cell that count one landmark: k_lo, k_lo + 1, ...,
 /// k_lo + len - 1 (mod T), packed as the footprint word `(k_lo << 16) | len`
@@ -62,7 +65,7 @@ impl LayerRange {
     /// `len <= T`.
     pub const fn new(k_lo: usize, len: usize) -> LayerRange {
         debug_assert!(k_lo < MAX_LAYERS && len <= MAX_LAYERS);
-        LayerRange(((k_lo as u32) << 16) | len as u32)
+        LayerRange(((k_lo as u32) << LEN_BITS) | len as u32)
     }
 
     /// [`LayerRange::new`] with `k_lo` taken mod `layers` (it may be
@@ -83,12 +86,12 @@ impl LayerRange {
 
     /// First layer.
     pub const fn k_lo(self) -> usize {
-        (self.0 >> 16) as usize
+        (self.0 >> LEN_BITS) as usize
     }
 
     /// Number of layers.
     pub const fn len(self) -> usize {
-        (self.0 & 0xffff) as usize
+        (self.0 & MAX_LAYERS as u32) as usize
     }
 
     /// Counts no layer.
@@ -494,6 +497,23 @@ mod tests {
     use crate::scene::{SceneOverrides, parse_scene};
 
     const ROOM: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [0, 10]]\nholes = [[[4, 4], [6, 4], [6, 6], [4, 6]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 1\n[grid]\nresolution = 32\ntheta_step_deg = 10\n";
+
+    /// The packed word round-trips, wraps past T - 1, and is the word the
+    /// shaders and the saved footprints use.
+    #[test]
+    fn layer_ranges_pack_and_wrap() {
+        let r = LayerRange::new(3, 2);
+        assert_eq!(r.word(), (3 << 16) | 2);
+        assert_eq!((r.k_lo(), r.len()), (3, 2));
+        assert_eq!(LayerRange::from_word(r.word()), r);
+        let in_r: Vec<usize> = (0..4).filter(|&k| r.contains(k, 4)).collect();
+        assert_eq!(in_r, [0, 3]);
+        assert_eq!(LayerRange::wrapping(-1, 1, 4), LayerRange::new(3, 1));
+        assert!(LayerRange::EMPTY.is_empty() && LayerRange::EMPTY.fits(4));
+        assert!((0..4).all(|k| !LayerRange::EMPTY.contains(k, 4)));
+        assert!(!LayerRange::new(4, 1).fits(4) && !LayerRange::new(0, 5).fits(4));
+        assert!(LayerRange::new(MAX_LAYERS - 1, MAX_LAYERS).fits(MAX_LAYERS));
+    }
 
     #[test]
     fn only_edges_exactly_through_the_landmark_are_left_out() {
