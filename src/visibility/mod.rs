@@ -3,8 +3,9 @@
 //! "footprint" of a landmark; a voxel's count is the number of footprints
 //! that cover it, so footprints are what the optimiser caches.
 //!
-//! A footprint word packs `(k_lo << 16) | n`: the voxels (k, i, j) with
-//! k in k_lo, k_lo+1, ..., k_lo+n-1 (mod T) count the landmark; 0 means none.
+//! A footprint word is a [`LayerRange`], packed `(k_lo << 16) | n`: the
+//! voxels (k, i, j) with k in k_lo, k_lo+1, ..., k_lo+n-1 (mod T) count the
+//! landmark; 0 means none.
 //!
 //! Line of sight does not depend on theta, so it is computed once per
 //! landmark and cell:
@@ -38,6 +39,77 @@ pub const FLAT_SIN_CPU: f64 = 1e-12;
 
 /// Marks an unused slot of [`LandmarkGeom::excluded`].
 pub const NO_EDGE: u32 = u32::MAX;
+
+/// Bits of the length field of a [`LayerRange`] (k_lo takes the rest).
+const LEN_BITS: u32 = 16;
+
+/// Most layers a grid may have: the length of a [`LayerRange`] is a 16-bit
+/// field.
+pub const MAX_LAYERS: usize = (1 << LEN_BITS) - 1;
+
+/// The layers of one cell that count one landmark: k_lo, k_lo + 1, ...,
+/// k_lo + len - 1 (mod T), packed as the footprint word `(k_lo << 16) | len`
+/// (the shaders write the same word: `layer_range_new`, `layer_range_k_lo`,
+/// `layer_range_len` in shaders/visibility.wgsl and shaders/layers.wgsl).
+/// The word 0 ([`LayerRange::EMPTY`]) counts no layer. Footprints are kept
+/// as `Vec<u32>` of these words; every encode and decode goes through here.
+#[repr(transparent)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LayerRange(u32);
+
+impl LayerRange {
+    /// No layer.
+    pub const EMPTY: LayerRange = LayerRange(0);
+
+    /// Layers k_lo .. k_lo + len (mod T); `k_lo < T <= MAX_LAYERS`,
+    /// `len <= T`.
+    pub const fn new(k_lo: usize, len: usize) -> LayerRange {
+        debug_assert!(k_lo < MAX_LAYERS && len <= MAX_LAYERS);
+        LayerRange(((k_lo as u32) << LEN_BITS) | len as u32)
+    }
+
+    /// [`LayerRange::new`] with `k_lo` taken mod `layers` (it may be
+    /// negative or beyond T, as the angle arithmetic gives it).
+    pub fn wrapping(k_lo: i64, len: usize, layers: usize) -> LayerRange {
+        LayerRange::new(k_lo.rem_euclid(layers as i64) as usize, len)
+    }
+
+    /// The range a footprint word holds.
+    pub const fn from_word(word: u32) -> LayerRange {
+        LayerRange(word)
+    }
+
+    /// The footprint word.
+    pub const fn word(self) -> u32 {
+        self.0
+    }
+
+    /// First layer.
+    pub const fn k_lo(self) -> usize {
+        (self.0 >> LEN_BITS) as usize
+    }
+
+    /// Number of layers.
+    pub const fn len(self) -> usize {
+        (self.0 & MAX_LAYERS as u32) as usize
+    }
+
+    /// Counts no layer.
+    pub const fn is_empty(self) -> bool {
+        self.len() == 0
+    }
+
+    /// Layer `k` (< `layers`) is in the range.
+    pub const fn contains(self, k: usize, layers: usize) -> bool {
+        (k + layers - self.k_lo()) % layers < self.len()
+    }
+
+    /// A word a grid of `layers` layers can hold: empty, or k_lo < T and
+    /// len <= T (what a shader's output is checked against).
+    pub const fn fits(self, layers: usize) -> bool {
+        self.0 == 0 || (self.k_lo() < layers && self.len() <= layers)
+    }
+}
 
 /// Conservative margins: every inequality of DESIGN.md 3 is tightened by
 /// these so that floating-point error can only lose a voxel, never gain one.
@@ -362,17 +434,7 @@ pub fn cell_footprint_with(
     }
     let t = g.layers as i64;
     let n = ((k_hi - k_lo) as i64 + 1).min(t);
-    pack(k_lo as i64, n, t)
-}
-
-/// Packs a layer range (k_lo taken mod T).
-pub fn pack(k_lo: i64, n: i64, layers: i64) -> u32 {
-    ((k_lo.rem_euclid(layers) as u32) << 16) | n as u32
-}
-
-/// Unpacks a footprint word into (k_lo, n).
-pub fn unpack(word: u32) -> (usize, usize) {
-    ((word >> 16) as usize, (word & 0xffff) as usize)
+    LayerRange::wrapping(k_lo as i64, n as usize, g.layers).word()
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -435,6 +497,23 @@ mod tests {
     use crate::scene::{SceneOverrides, parse_scene};
 
     const ROOM: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [0, 10]]\nholes = [[[4, 4], [6, 4], [6, 6], [4, 6]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 1\n[grid]\nresolution = 32\ntheta_step_deg = 10\n";
+
+    /// The packed word round-trips, wraps past T - 1, and is the word the
+    /// shaders and the saved footprints use.
+    #[test]
+    fn layer_ranges_pack_and_wrap() {
+        let r = LayerRange::new(3, 2);
+        assert_eq!(r.word(), (3 << 16) | 2);
+        assert_eq!((r.k_lo(), r.len()), (3, 2));
+        assert_eq!(LayerRange::from_word(r.word()), r);
+        let in_r: Vec<usize> = (0..4).filter(|&k| r.contains(k, 4)).collect();
+        assert_eq!(in_r, [0, 3]);
+        assert_eq!(LayerRange::wrapping(-1, 1, 4), LayerRange::new(3, 1));
+        assert!(LayerRange::EMPTY.is_empty() && LayerRange::EMPTY.fits(4));
+        assert!((0..4).all(|k| !LayerRange::EMPTY.contains(k, 4)));
+        assert!(!LayerRange::new(4, 1).fits(4) && !LayerRange::new(0, 5).fits(4));
+        assert!(LayerRange::new(MAX_LAYERS - 1, MAX_LAYERS).fits(MAX_LAYERS));
+    }
 
     #[test]
     fn only_edges_exactly_through_the_landmark_are_left_out() {
