@@ -14,10 +14,9 @@ fn main() {
 /// here, first thing, while the process has one thread; the library never
 /// sets the environment.
 fn lavapipe_threads() {
-    if std::env::var_os("LP_NUM_THREADS").is_none() {
-        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if let Some(n) = locspace::gpu::lavapipe_threads_value() {
         // SAFETY: no other thread exists yet, so nothing reads the
         // environment concurrently.
-        unsafe { std::env::set_var("LP_NUM_THREADS", n.to_string()) };
+        unsafe { std::env::set_var(locspace::gpu::LAVAPIPE_THREADS_VAR, n) };
     }
 }

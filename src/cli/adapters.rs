@@ -25,7 +25,7 @@ pub fn run() -> Result<i32> {
             a.max_compute_invocations_per_workgroup
         );
     }
-    match locspace::gpu::auto_adapter(std::env::var("WGPU_ADAPTER_NAME").ok().as_deref()) {
+    match locspace::gpu::auto_adapter(None) {
         Ok(Some(a)) => outln!("auto picks: gpu ({})", a.name),
         Ok(None) => outln!(
             "auto picks: cpu (only software adapters; the CPU path is faster on them; --backend gpu uses one)"

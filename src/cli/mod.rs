@@ -115,13 +115,10 @@ pub struct BackendArgs {
 }
 
 impl BackendArgs {
-    /// The adapter name asked for, from the flag or WGPU_ADAPTER_NAME.
+    /// The adapter name asked for (the library falls back to
+    /// WGPU_ADAPTER_NAME when the flag is absent).
     pub fn adapter_name(&self) -> Option<String> {
-        self.adapter.clone().or_else(|| {
-            std::env::var("WGPU_ADAPTER_NAME")
-                .ok()
-                .filter(|s| !s.is_empty())
-        })
+        self.adapter.clone()
     }
 
     /// Opens the engine, printing the backend notice if any.
