@@ -554,9 +554,77 @@ fn star_rooms_are_often_accepted() {
     assert!(accepted >= 30, "only {accepted} of 40 star rooms accepted");
 }
 
+/// How an extreme scene fared: refused (with the message), or accepted and
+/// built (with its measures).
+enum Outcome {
+    Refused(String),
+    Built(locspace::measures::Measures),
+}
+
+/// Parses `text` and, when accepted, builds it at a tiny resolution;
+/// Err on a panic, a refusal that names no file and field, an accepted
+/// scene that breaks an invariant, or measures out of their ranges.
+fn extreme_outcome(text: &str) -> Result<Outcome, String> {
+    let parsed = catch_unwind(AssertUnwindSafe(|| {
+        parse_scene(text, ORIGIN, &SceneOverrides::default())
+    }))
+    .map_err(|_| "parse_scene panicked".to_string())?;
+    let s = match parsed {
+        Err(e) => {
+            let m = e.to_string();
+            let named = m.contains(ORIGIN)
+                && (matches!(&e, locspace::Error::Invalid { field, .. } if !field.is_empty())
+                    || m.contains('`'));
+            return if named {
+                Ok(Outcome::Refused(m))
+            } else {
+                Err(format!("refused without naming the file and field: {m}"))
+            };
+        }
+        Ok(s) => s,
+    };
+    check_invariants(&s).map_err(|e| format!("accepted an invalid scene: {e}"))?;
+    let ov = SceneOverrides {
+        resolution: Some(6),
+        ..Default::default()
+    };
+    let built = catch_unwind(AssertUnwindSafe(|| -> locspace::Result<_> {
+        let s = parse_scene(text, ORIGIN, &ov)?;
+        let e = Engine::new(&s, BackendChoice::Cpu, None)?;
+        let b = e.build(&s.landmark_positions(), s.optimize.min_distance)?;
+        Ok((b.layers.counts.len() == b.layers.grid.voxels(), b.measures))
+    }))
+    .map_err(|_| "the engine panicked".to_string())?;
+    let (sizes_match, m) = built.map_err(|e| format!("accepted but does not build: {e}"))?;
+    if !sizes_match {
+        return Err("counts do not cover the grid".into());
+    }
+    let fractions = [
+        ("volume_fraction", m.volume_fraction),
+        ("projected_area_fraction", m.projected_area_fraction),
+        ("secure_area_fraction", m.secure_area_fraction),
+    ];
+    for (name, f) in fractions {
+        if !(0.0..=1.0).contains(&f) {
+            return Err(format!("{name} = {f}, outside [0, 1]"));
+        }
+    }
+    if !(m.volume.is_finite() && m.volume >= 0.0 && m.cost.is_finite() && m.cost >= 0.0) {
+        return Err(format!(
+            "volume {} or cost {} not finite and >= 0",
+            m.volume, m.cost
+        ));
+    }
+    if m.secure_area_fraction > m.projected_area_fraction {
+        return Err("more secure area than projected area".into());
+    }
+    Ok(Outcome::Built(m))
+}
+
 /// Extreme but valid geometry: tiny, huge, far from the origin, thin, many
-/// vertices. Each must be accepted or refused cleanly and, when accepted,
-/// build.
+/// vertices. Each is either refused with a message naming the file and the
+/// field, or accepted and then built without panic, with fractions in
+/// [0, 1], a finite volume and cost, and no more secure than projected area.
 #[test]
 fn extreme_geometry_is_handled() {
     let square = |lo: f64, size: f64| {
@@ -602,9 +670,19 @@ fn extreme_geometry_is_handled() {
         "2000 vertices",
         scene_toml(&many, &[square(4.0, 2.0)], &[many[10]]),
     ));
+    let mut built = Vec::new();
     for (what, text) in &cases {
-        let accepted = judge_and_build(text).unwrap_or_else(|e| panic!("{what}: {e}"));
-        eprintln!("{what}: {}", if accepted { "accepted" } else { "refused" });
+        match extreme_outcome(text).unwrap_or_else(|e| panic!("{what}: {e}")) {
+            Outcome::Refused(m) => eprintln!("{what}: refused: {m}"),
+            Outcome::Built(m) => {
+                eprintln!("{what}: built, volume fraction {}", m.volume_fraction);
+                built.push(*what);
+            }
+        }
+    }
+    // The accepting path is exercised, not only refusals.
+    for must in ["huge", "2000 vertices"] {
+        assert!(built.contains(&must), "{must} was not built: {built:?}");
     }
 }
 

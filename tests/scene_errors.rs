@@ -471,7 +471,7 @@ fn min_landmarks_zero_or_above_255() {
 
 #[test]
 fn theta_step_not_dividing_360() {
-    for v in ["7", "0", "-5", "360", "nan", "0.001"] {
+    for v in ["7", "0", "-5", "360", "nan"] {
         let m = refused(&with("theta_step_deg", &format!("theta_step_deg = {v}")));
         says(
             &m,
@@ -674,58 +674,225 @@ fn grid_too_large_for_memory() {
     assert!(matches!(parse(&t), Err(Error::GridTooLarge { .. })));
 }
 
+/// An override's refusal names the override (by its [`SceneOverrides`]
+/// field), the scene field it replaces and what is valid; never a line of
+/// the file, never a command-line flag.
 #[test]
 fn overrides_are_checked_and_named() {
-    let bad = |ov: SceneOverrides| parse_scene(BASE, ORIGIN, &ov).unwrap_err().to_string();
-    says(
-        &bad(SceneOverrides {
-            fov_deg: Some(0.0),
+    let bad = |ov: SceneOverrides| match parse_scene(BASE, ORIGIN, &ov) {
+        Err(e @ Error::Parameter { .. }) => {
+            let Error::Parameter { name, .. } = &e else {
+                unreachable!()
+            };
+            (*name, e.to_string())
+        }
+        other => panic!("expected Error::Parameter, got {other:?}"),
+    };
+    let cases = [
+        (
+            SceneOverrides {
+                fov_deg: Some(0.0),
+                ..Default::default()
+            },
+            "fov_deg",
+            &["fov_deg 0: ", "`sensor.fov_deg` of bad.toml", "(0, 360]"][..],
+        ),
+        (
+            SceneOverrides {
+                theta_step_deg: Some(7.0),
+                ..Default::default()
+            },
+            "theta_step_deg",
+            &["theta_step_deg 7: ", "`grid.theta_step_deg`", "divide 360"],
+        ),
+        (
+            SceneOverrides {
+                resolution: Some(0),
+                ..Default::default()
+            },
+            "resolution",
+            &["resolution 0: ", "`grid.resolution`", "1 to 16384"],
+        ),
+        (
+            SceneOverrides {
+                range: Some(Some(-1.0)),
+                ..Default::default()
+            },
+            "range",
+            &["range -1: ", "`sensor.range`", "> 0"],
+        ),
+        (
+            SceneOverrides {
+                min_landmarks: Some(0),
+                ..Default::default()
+            },
+            "min_landmarks",
+            &["min_landmarks 0: ", "`sensor.min_landmarks`", "1 to 255"],
+        ),
+        (
+            SceneOverrides {
+                min_distance: Some(0.0),
+                ..Default::default()
+            },
+            "min_distance",
+            &["min_distance 0: ", "`optimize.min_distance`", "> 0"],
+        ),
+        (
+            SceneOverrides {
+                cell_size: Some(-1.0),
+                ..Default::default()
+            },
+            "cell_size",
+            &["cell_size -1: ", "`grid.cell_size`", "> 0"],
+        ),
+    ];
+    for (ov, want, parts) in cases {
+        let (name, m) = bad(ov);
+        assert_eq!(name, want, "{m}");
+        says(&m, parts);
+        says(&m, &["overrides", "bad.toml"]);
+        // No flag, and no line of the file: the value did not come from it.
+        let line = m
+            .split("bad.toml:")
+            .skip(1)
+            .any(|rest| rest.starts_with(|c: char| c.is_ascii_digit()));
+        assert!(!m.contains("--") && !line, "{m}");
+    }
+    // A valid override replaces the file's value.
+    let s = parse_scene(
+        BASE,
+        ORIGIN,
+        &SceneOverrides {
+            range: Some(None),
+            cell_size: Some(0.5),
             ..Default::default()
-        }),
-        &["bad.toml", "(from --fov)", "(0, 360]"],
+        },
+    )
+    .unwrap();
+    assert_eq!(s.sensor.range, None);
+    assert_eq!(s.grid.cells, locspace::scene::CellSpec::CellSize(0.5));
+}
+
+#[test]
+fn regression_theta_step_below_the_layer_cap_is_not_said_to_not_divide_360() {
+    // 0.001 divides 360; 360000 layers are over the cap, which is the reason.
+    let m = refused(&with("theta_step_deg", "theta_step_deg = 0.001"));
+    says(
+        &m,
+        &[
+            "bad.toml:11:",
+            "`grid.theta_step_deg`",
+            "too many layers",
+            "360000",
+            "cap of 65535",
+            "smallest step allowed is 360 / 65535",
+        ],
+    );
+    assert!(!m.contains("does not divide"), "{m}");
+    let ov = SceneOverrides {
+        theta_step_deg: Some(0.001),
+        ..Default::default()
+    };
+    let m = parse_scene(BASE, ORIGIN, &ov).unwrap_err().to_string();
+    says(&m, &["theta_step_deg 0.001: ", "too many layers", "65535"]);
+    // The cap itself is fine: 360 / 65535 (times a finer opening check).
+    assert!(parse(&with("theta_step_deg", "theta_step_deg = 0.01")).is_ok());
+}
+
+#[test]
+fn regression_cell_size_1e_300_printed_wrapped_cell_counts() {
+    // It used to say "18446744073709551615 x 18446744073709551615 cells".
+    let m = refused(&with("resolution", "cell_size = 1e-300"));
+    says(
+        &m,
+        &[
+            "bad.toml:10:",
+            "`grid.cell_size`",
+            "about 10^301 x 10^301 cells",
+            "about 10^603 voxels",
+            "at least 0.00001",
+        ],
+    );
+    assert!(!m.contains("18446744073709551615"), "{m}");
+    let ov = SceneOverrides {
+        cell_size: Some(1e-300),
+        ..Default::default()
+    };
+    let m = parse_scene(BASE, ORIGIN, &ov).unwrap_err().to_string();
+    says(&m, &["cell_size 1e-300: ", "`grid.cell_size`", "10^301"]);
+    // The smallest positive float too (whose ratios overflow to infinity).
+    let m = refused(&with("resolution", "cell_size = 5e-324"));
+    says(&m, &["`grid.cell_size`", "about 10^324 x 10^324 cells"]);
+    assert!(!m.contains("inf"), "{m}");
+}
+
+#[test]
+fn regression_huge_inputs_were_echoed_as_300_digit_numbers() {
+    for (key, line, field) in [
+        ("fov_deg", "fov_deg = 1e300", "`sensor.fov_deg`"),
+        ("range", "range = -1e300", "`sensor.range`"),
+        ("resolution", "cell_size = -1e300", "`grid.cell_size`"),
+        ("x =", "x = 1e300", "`landmarks[0]`"),
+    ] {
+        let m = refused(&with(key, line));
+        says(&m, &[field, "1e300"]);
+        assert!(!m.contains("00000000000"), "{m}");
+    }
+    let m = refused(
+        &(BASE.to_string()
+            + "[robot]
+radius = -1e300
+"),
+    );
+    says(&m, &["`robot.radius`", "-1e300 is not valid"]);
+}
+
+#[test]
+fn regression_radius_override_was_blamed_on_the_files_robot_radius() {
+    let s = parse(BASE).unwrap();
+    let e = s.with_robot(Some(1e9), None).unwrap_err();
+    assert!(
+        matches!(e, Error::Parameter { name: "radius", .. }),
+        "{e:?}"
     );
     says(
-        &bad(SceneOverrides {
-            theta_step_deg: Some(7.0),
-            ..Default::default()
-        }),
-        &["(from --theta-step)", "divide 360"],
+        &e.to_string(),
+        &[
+            "radius 1000000000: ",
+            "overrides `robot.radius` of bad.toml",
+            "does not fit",
+            "10 x 10",
+            "below 5",
+        ],
     );
+    let e = s.with_robot(Some(-1.0), None).unwrap_err().to_string();
+    says(&e, &["radius -1: ", "`robot.radius`", ">= 0"]);
+    let e = s.with_robot(None, Some(200.0)).unwrap_err().to_string();
     says(
-        &bad(SceneOverrides {
-            resolution: Some(0),
-            ..Default::default()
-        }),
-        &["(from --resolution)", "1 to 16384"],
+        &e,
+        &["pan_limit_deg 200: ", "`robot.pan_limit_deg`", "[0, 180]"],
     );
-    says(
-        &bad(SceneOverrides {
-            range: Some(Some(-1.0)),
-            ..Default::default()
-        }),
-        &["(from --range)", "> 0"],
-    );
-    says(
-        &bad(SceneOverrides {
-            min_landmarks: Some(0),
-            ..Default::default()
-        }),
-        &["(from --min-landmarks)", "1 to 255"],
-    );
-    says(
-        &bad(SceneOverrides {
-            min_distance: Some(0.0),
-            ..Default::default()
-        }),
-        &["(from --min-distance)", "> 0"],
-    );
-    says(
-        &bad(SceneOverrides {
-            cell_size: Some(-1.0),
-            ..Default::default()
-        }),
-        &["(from --cell-size)", "> 0"],
-    );
+    let ok = s.with_robot(Some(0.25), Some(30.0)).unwrap();
+    let r = ok.robot.unwrap();
+    assert_eq!((r.radius, r.pan_limit), (0.25, 30f64.to_radians()));
+    // The file's pan limit is kept exactly when only the radius is given.
+    let f = parse(
+        &(BASE.to_string()
+            + "[robot]
+radius = 0.1
+pan_limit_deg = 33.3
+"),
+    )
+    .unwrap();
+    let g = f.with_robot(Some(0.2), None).unwrap();
+    assert_eq!(g.robot.unwrap().pan_limit, f.robot.unwrap().pan_limit);
+    assert!(matches!(
+        locspace::scene::Robot::new(0.1, f64::NAN),
+        Err(Error::Parameter {
+            name: "pan_limit_deg",
+            ..
+        })
+    ));
 }
 
 #[test]

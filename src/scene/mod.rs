@@ -2,17 +2,52 @@
 //! landmarks and the planning queries, as read from a TOML file (DESIGN.md
 //! section 6) and validated.
 //!
-//! This module owns the validated [`Scene`]; nothing downstream re-checks
-//! its invariants. It never touches the voxel grid.
+//! Owns TOML -> validated [`Scene`] and every refusal on the way (each
+//! names the file, the line, the field and what would be valid; a value
+//! given by [`SceneOverrides`] is refused by its own name instead), the
+//! snapping of landmarks onto walls, and writing a scene back. Nothing
+//! downstream re-checks a scene's invariants. It never builds or touches
+//! the voxel grid: it only asks the grid for its size, to refuse a grid
+//! that cannot exist before anything is allocated.
+//!
+//! The steps, one file each: raw.rs reads the text into the schema,
+//! overrides.rs puts the overrides in place of the file's values,
+//! validate.rs (with polygon.rs for the rings and place.rs for the
+//! landmarks) judges every section, write.rs writes a scene back. Nothing
+//! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
+//! hold it to that.
 
-mod parse;
+mod overrides;
+mod place;
+mod polygon;
+mod raw;
+mod validate;
+mod write;
 
-pub use parse::{SceneOverrides, parse_scene};
+pub use overrides::SceneOverrides;
 
 use crate::error::{Error, Result};
 use crate::geometry::Workspace;
 use glam::DVec2;
 use std::path::Path;
+
+/// Largest grid side accepted, in cells.
+pub const MAX_RESOLUTION: u32 = 16384;
+/// Largest coordinate magnitude accepted: far beyond any real building, and
+/// small enough that squared lengths and areas never overflow an f64.
+pub const MAX_COORDINATE: f64 = 1e12;
+/// Most layers a grid may have: the engine stores layer indices in 16 bits.
+pub const MAX_LAYERS: usize = 65535;
+
+/// Parses and validates a scene. `origin` names the file in messages.
+pub fn parse_scene(text: &str, origin: &str, overrides: &SceneOverrides) -> Result<Scene> {
+    let mut raw = raw::read(text, origin)?;
+    overrides.apply(&mut raw);
+    let scene = validate::scene(raw, origin, text)?;
+    // Refuses a grid too large for memory before anything is allocated.
+    crate::grid::Grid::new(&scene)?;
+    Ok(scene)
+}
 
 /// The embedded default scene (the U-shaped hall of the paper's Fig. 5).
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/u_shape.toml");
@@ -62,6 +97,25 @@ pub struct Robot {
     pub radius: f64,
     /// beta_lim in radians.
     pub pan_limit: f64,
+}
+
+impl Robot {
+    /// A robot checked as the scene file's `[robot]` is: a radius >= 0 and
+    /// a pan limit in [0, 180] degrees. A refusal is an
+    /// [`Error::Parameter`] named `"radius"` or `"pan_limit_deg"`.
+    pub fn new(radius: f64, pan_limit_deg: f64) -> Result<Robot> {
+        if let Some(m) = validate::radius_problem(radius) {
+            return Err(Error::parameter("radius", crate::fmt::short(radius), m));
+        }
+        if let Some(m) = validate::pan_limit_problem(pan_limit_deg) {
+            let v = crate::fmt::short(pan_limit_deg);
+            return Err(Error::parameter("pan_limit_deg", v, m));
+        }
+        Ok(Robot {
+            radius,
+            pan_limit: pan_limit_deg.to_radians(),
+        })
+    }
 }
 
 crate::named_enum! {
@@ -165,20 +219,26 @@ impl Scene {
         snap_tolerance(&self.workspace)
     }
 
-    /// Same scene with other landmarks (validated and snapped like the file's).
+    /// Same scene with other landmarks (validated and snapped like the
+    /// file's). More than [`MAX_LANDMARKS`] is an [`Error::Parameter`]
+    /// named `"positions"`.
     pub fn with_landmarks(&self, positions: &[DVec2]) -> Result<Scene> {
         if positions.len() > MAX_LANDMARKS {
-            return Err(Error::Usage(format!(
-                "{} landmarks given; at most {MAX_LANDMARKS} are supported",
-                positions.len()
-            )));
+            let n = positions.len();
+            return Err(Error::parameter(
+                "positions",
+                format!("({n} landmarks)"),
+                format!(
+                    "{n} landmarks given; at most {MAX_LANDMARKS} are supported (counts are stored in a byte)"
+                ),
+            ));
         }
         let mut s = self.clone();
         s.landmarks = positions
             .iter()
             .enumerate()
             .map(|(i, &p)| {
-                let pos = parse::place_landmark(&self.workspace, p).map_err(|message| {
+                let pos = place::place_landmark(&self.workspace, p).map_err(|message| {
                     Error::Invalid {
                         origin: self.origin.clone(),
                         field: format!("landmarks[{i}]"),
@@ -205,9 +265,51 @@ impl Scene {
             .unwrap_or_else(|| format!("L{b}"))
     }
 
+    /// Same scene with the robot's radius and pan limit (degrees) replaced
+    /// where given (the rest from the scene's `[robot]`, else 0). Checked
+    /// like the file's, and a radius too large for the workspace's bounding
+    /// box is refused too; a refusal is an [`Error::Parameter`] named
+    /// `"radius"` or `"pan_limit_deg"` that says which field it overrides.
+    pub fn with_robot(&self, radius: Option<f64>, pan_limit_deg: Option<f64>) -> Result<Scene> {
+        let short = crate::fmt::short;
+        let refuse = |name, field, v: f64, message| {
+            overrides::refusal(name, field, &self.origin, short(v), message)
+        };
+        let mut robot = self.robot.clone().unwrap_or(Robot {
+            radius: 0.0,
+            pan_limit: 0.0,
+        });
+        if let Some(r) = radius {
+            let (lo, hi) = self.workspace.bbox();
+            let room = (hi - lo).min_element() / 2.0;
+            let too_big = (r > room).then(|| {
+                format!(
+                    "a robot of radius {} does not fit in the workspace, whose bounding box is {} x {}; give a radius below {}",
+                    short(r),
+                    short(hi.x - lo.x),
+                    short(hi.y - lo.y),
+                    short(room)
+                )
+            });
+            if let Some(m) = validate::radius_problem(r).or(too_big) {
+                return Err(refuse("radius", "robot.radius", r, m));
+            }
+            robot.radius = r;
+        }
+        if let Some(p) = pan_limit_deg {
+            if let Some(m) = validate::pan_limit_problem(p) {
+                return Err(refuse("pan_limit_deg", "robot.pan_limit_deg", p, m));
+            }
+            robot.pan_limit = p.to_radians();
+        }
+        let mut s = self.clone();
+        s.robot = Some(robot);
+        Ok(s)
+    }
+
     /// The scene as TOML that [`Scene::load`] reads back to the same scene.
     pub fn to_toml(&self) -> String {
-        parse::write_scene(self)
+        write::write_scene(self)
     }
 }
 

@@ -1,0 +1,365 @@
+//! Raw scene -> validated [`Scene`], one function per section of the file
+//! (workspace, sensor, grid, robot, optimize, landmarks, plan). A value
+//! given by an override is judged by the same check as the file's and
+//! refused as an [`Error::Parameter`] naming the override.
+//!
+//! Never reads text (raw.rs does) and never builds the grid: it asks
+//! [`Shape`] only whether a cell size gives a grid that can be counted.
+
+use super::overrides;
+use super::place::place_landmark;
+use super::polygon;
+use super::raw::{
+    At, Given, Lines, RawGrid, RawLandmark, RawOptimize, RawPlan, RawRobot, RawScene, RawSensor,
+};
+use super::{
+    CellSpec, GridParams, Landmark, MAX_LANDMARKS, MAX_LAYERS, MAX_RESOLUTION, OptimizeParams,
+    Placement, PlanQuery, Robot, Scene, Sensor,
+};
+use crate::error::{Error, Result};
+use crate::fmt::short;
+use crate::geometry::Workspace;
+use crate::grid::Shape;
+use glam::DVec2;
+
+/// Where messages point: the file's name and its lines.
+pub(super) struct Ctx<'a> {
+    pub origin: &'a str,
+    pub lines: Lines<'a>,
+}
+
+impl Ctx<'_> {
+    /// A refusal of a field of the file.
+    pub fn invalid(
+        &self,
+        field: impl Into<String>,
+        line: Option<usize>,
+        message: impl Into<String>,
+    ) -> Error {
+        Error::Invalid {
+            origin: self.origin.to_string(),
+            field: field.into(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    /// A refusal of `field`'s value, which the file or an override gave;
+    /// `value` is the value as shown to the user.
+    pub fn refuse<T>(&self, field: &str, g: &Given<T>, value: String, message: String) -> Error {
+        match g.at {
+            At::Span(_) => self.invalid(field, self.lines.of(&g.at), message),
+            At::Override(name) => overrides::refusal(name, field, self.origin, value, message),
+        }
+    }
+}
+
+/// A vertex for messages.
+pub(super) fn pt(p: DVec2) -> String {
+    format!("[{}, {}]", short(p.x), short(p.y))
+}
+
+/// A list of numbers for messages.
+pub(super) fn list(v: &[f64]) -> String {
+    let v: Vec<String> = v.iter().map(|&c| short(c)).collect();
+    format!("[{}]", v.join(", "))
+}
+
+/// Validates every section; `text` is the file the spans point into.
+pub(super) fn scene(raw: RawScene, origin: &str, text: &str) -> Result<Scene> {
+    let cx = Ctx {
+        origin,
+        lines: Lines(text),
+    };
+    let holes = raw.workspace.holes.as_ref().map(|h| h.value.as_slice());
+    let workspace = polygon::workspace(&cx, &raw.workspace.outer, holes)?;
+    let sensor = sensor(&cx, &raw.sensor)?;
+    let grid = grid(&cx, &raw.grid, raw.sensor.fov_deg.value, &workspace)?;
+    let robot = raw.robot.as_ref().map(|r| robot(&cx, r)).transpose()?;
+    let optimize = optimize(&cx, raw.optimize.as_ref())?;
+    let landmarks = landmarks(&cx, &raw.landmarks, &workspace)?;
+    let plans = raw
+        .plan
+        .iter()
+        .enumerate()
+        .map(|(q, p)| plan(&cx, q, &p.value))
+        .collect::<Result<_>>()?;
+    let name = raw.name.unwrap_or_else(|| {
+        std::path::Path::new(origin)
+            .file_stem()
+            .map(|s| s.to_string_lossy().trim_start_matches('<').to_string())
+            .unwrap_or_else(|| "scene".into())
+    });
+    Ok(Scene {
+        name,
+        origin: origin.to_string(),
+        workspace,
+        sensor,
+        grid,
+        robot,
+        optimize,
+        landmarks,
+        plans,
+    })
+}
+
+fn sensor(cx: &Ctx, raw: &RawSensor) -> Result<Sensor> {
+    let range = range(cx, &raw.range)?;
+    let f = &raw.fov_deg;
+    if !(f.value.is_finite() && f.value > 0.0 && f.value <= 360.0) {
+        let v = short(f.value);
+        let m = format!("{v} is not a valid opening; give degrees in (0, 360]");
+        return Err(cx.refuse("sensor.fov_deg", f, v, m));
+    }
+    let l = &raw.min_landmarks;
+    if !(1..=MAX_LANDMARKS as i64).contains(&l.value) {
+        let v = l.value.to_string();
+        let m = format!("{v} is not valid; give a whole number from 1 to {MAX_LANDMARKS}");
+        return Err(cx.refuse("sensor.min_landmarks", l, v, m));
+    }
+    Ok(Sensor {
+        range,
+        fov: f.value.to_radians(),
+        min_landmarks: l.value as u32,
+    })
+}
+
+/// A range > 0, or `None` for "inf" (a string in any case, or TOML's inf).
+fn range(cx: &Ctx, g: &Given<toml::Value>) -> Result<Option<f64>> {
+    use toml::Value::{Float, Integer, String};
+    let shown = match &g.value {
+        Float(r) if r.is_finite() && *r > 0.0 => return Ok(Some(*r)),
+        Float(r) if r.is_infinite() && *r > 0.0 => return Ok(None),
+        Integer(r) if *r > 0 => return Ok(Some(*r as f64)),
+        String(t) if t.trim().eq_ignore_ascii_case("inf") => return Ok(None),
+        Float(r) => short(*r),
+        Integer(r) => r.to_string(),
+        String(t) => format!("\"{t}\""),
+        other => format!("a {}", other.type_str()),
+    };
+    let m = format!(
+        "{shown} is not a valid range; give a number > 0, or \"inf\" for an unlimited range"
+    );
+    Err(cx.refuse("sensor.range", g, shown, m))
+}
+
+/// The layer width and the grid's size; `fov_deg` is the validated opening.
+fn grid(cx: &Ctx, raw: &RawGrid, fov_deg: f64, ws: &Workspace) -> Result<GridParams> {
+    let g = &raw.theta_step_deg;
+    let s = short(g.value);
+    let layers = theta_layers(g.value).map_err(|m| cx.refuse("grid.theta_step_deg", g, s, m))?;
+    // Exactly 360 / T, so that T * step is a full turn whatever the
+    // rounding of the decimal in the file.
+    let step = 360.0 / layers as f64;
+    if step >= fov_deg {
+        let (s, f) = (short(step), short(fov_deg));
+        let m = format!(
+            "{s} is not smaller than the opening {f} (sensor.fov_deg); the effective opening fov - step must be positive: give a step below {f} that divides 360"
+        );
+        return Err(cx.refuse("grid.theta_step_deg", g, s, m));
+    }
+    let cells = cells(cx, raw)?;
+    if let Some(c) = &raw.cell_size
+        && let Some(m) = Shape::of(ws, cells).uncountable(layers)
+    {
+        return Err(cx.refuse("grid.cell_size", c, short(c.value), m));
+    }
+    Ok(GridParams {
+        cells,
+        theta_step_deg: step,
+    })
+}
+
+/// The number of layers a step gives, or why it gives none.
+fn theta_layers(step: f64) -> std::result::Result<usize, String> {
+    let s = short(step);
+    let examples = "such as 1, 2, 2.5, 5 or 10";
+    if !(step.is_finite() && step > 0.0 && step < 360.0) {
+        return Err(format!(
+            "{s} is not a valid step: it must lie in (0, 360) and divide 360 into a whole number of layers; give one {examples}"
+        ));
+    }
+    let layers = 360.0 / step;
+    if layers.round() > MAX_LAYERS as f64 {
+        return Err(format!(
+            "{s} gives too many layers: 360 / {s} = {}, more than the cap of {MAX_LAYERS} (layer indices are stored in 16 bits); the smallest step allowed is 360 / {MAX_LAYERS} = {}: give a step at least that large which divides 360, such as 0.01, 0.1 or 1",
+            short(layers.round()),
+            short(360.0 / MAX_LAYERS as f64)
+        ));
+    }
+    if (layers - layers.round()).abs() > 1e-9 * layers {
+        return Err(format!(
+            "{s} does not divide 360 into a whole number of layers (360 / {s} = {layers:.2}); give a step {examples}"
+        ));
+    }
+    Ok(layers.round() as usize)
+}
+
+/// Exactly one of resolution and cell size, each in its range.
+fn cells(cx: &Ctx, raw: &RawGrid) -> Result<CellSpec> {
+    match (&raw.resolution, &raw.cell_size) {
+        (Some(_), Some(c)) => Err(cx.invalid(
+            "grid.cell_size",
+            cx.lines.of(&c.at),
+            "both resolution and cell_size are given; give exactly one of them",
+        )),
+        (Some(r), None) => {
+            if !(1..=MAX_RESOLUTION as i64).contains(&r.value) {
+                let v = r.value.to_string();
+                let m = format!(
+                    "{v} is not valid; give 1 to {MAX_RESOLUTION} cells along the longer side"
+                );
+                return Err(cx.refuse("grid.resolution", r, v, m));
+            }
+            Ok(CellSpec::Resolution(r.value as u32))
+        }
+        (None, Some(c)) => {
+            if !(c.value.is_finite() && c.value > 0.0) {
+                let v = short(c.value);
+                let m = format!("{v} is not valid; give a length > 0");
+                return Err(cx.refuse("grid.cell_size", c, v, m));
+            }
+            Ok(CellSpec::CellSize(c.value))
+        }
+        (None, None) => Err(cx.invalid(
+            "grid",
+            cx.lines.of(&raw.theta_step_deg.at),
+            "neither resolution nor cell_size is given; give one of them: resolution = 256 (cells along the longer side) or cell_size = 0.05",
+        )),
+    }
+}
+
+/// Why a robot radius is not valid, or `None`.
+pub(super) fn radius_problem(radius: f64) -> Option<String> {
+    (!(radius.is_finite() && radius >= 0.0))
+        .then(|| format!("{} is not valid; give a length >= 0", short(radius)))
+}
+
+/// Why a pan limit in degrees is not valid, or `None`.
+pub(super) fn pan_limit_problem(deg: f64) -> Option<String> {
+    (!(deg.is_finite() && (0.0..=180.0).contains(&deg)))
+        .then(|| format!("{} is not valid; give degrees in [0, 180]", short(deg)))
+}
+
+fn robot(cx: &Ctx, raw: &RawRobot) -> Result<Robot> {
+    let r = &raw.radius;
+    if let Some(m) = radius_problem(r.value) {
+        return Err(cx.refuse("robot.radius", r, short(r.value), m));
+    }
+    let pan = match &raw.pan_limit_deg {
+        None => 0.0,
+        Some(p) => {
+            if let Some(m) = pan_limit_problem(p.value) {
+                return Err(cx.refuse("robot.pan_limit_deg", p, short(p.value), m));
+            }
+            p.value
+        }
+    };
+    Ok(Robot {
+        radius: r.value,
+        pan_limit: pan.to_radians(),
+    })
+}
+
+fn optimize(cx: &Ctx, raw: Option<&RawOptimize>) -> Result<OptimizeParams> {
+    let mut optimize = OptimizeParams {
+        placement: Placement::Both,
+        min_distance: None,
+    };
+    let Some(raw) = raw else {
+        return Ok(optimize);
+    };
+    if let Some(p) = &raw.placement {
+        optimize.placement = p.value.parse().map_err(|_| {
+            let v = format!("\"{}\"", p.value);
+            let m = format!("{v} is not valid; give {}", one_of(&Placement::names()));
+            cx.refuse("optimize.placement", p, v, m)
+        })?;
+    }
+    if let Some(d) = &raw.min_distance {
+        if !(d.value.is_finite() && d.value > 0.0) {
+            let v = short(d.value);
+            let m = format!("{v} is not valid; give a length > 0");
+            return Err(cx.refuse("optimize.min_distance", d, v, m));
+        }
+        optimize.min_distance = Some(d.value);
+    }
+    Ok(optimize)
+}
+
+/// `"a", "b" or "c"`.
+fn one_of(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
+    match quoted.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => quoted.concat(),
+    }
+}
+
+fn landmarks(cx: &Ctx, raw: &[Given<RawLandmark>], ws: &Workspace) -> Result<Vec<Landmark>> {
+    if raw.len() > MAX_LANDMARKS {
+        return Err(cx.invalid(
+            format!("landmarks[{MAX_LANDMARKS}]"),
+            cx.lines.of(&raw[MAX_LANDMARKS].at),
+            format!(
+                "{} landmarks given; at most {MAX_LANDMARKS} are supported (counts are stored in a byte): remove {}",
+                raw.len(),
+                raw.len() - MAX_LANDMARKS
+            ),
+        ));
+    }
+    raw.iter()
+        .enumerate()
+        .map(|(b, l)| {
+            let l = &l.value;
+            let p = DVec2::new(l.x.value, l.y.value);
+            let pos = place_landmark(ws, p)
+                .map_err(|m| cx.invalid(format!("landmarks[{b}]"), cx.lines.of(&l.x.at), m))?;
+            Ok(Landmark {
+                pos,
+                name: l.name.clone(),
+            })
+        })
+        .collect()
+}
+
+/// Query `q` of the file: poses of 3 finite numbers, pans in [-180, 180].
+fn plan(cx: &Ctx, q: usize, raw: &RawPlan) -> Result<PlanQuery> {
+    let pose = |v: &Given<Vec<f64>>, what: &str| -> Result<[f64; 3]> {
+        let c = &v.value;
+        let finite = c.iter().all(|c| c.is_finite());
+        if c.len() != 3 || !finite {
+            return Err(cx.invalid(
+                format!("plan[{q}].{what}"),
+                cx.lines.of(&v.at),
+                format!(
+                    "{} is not a pose ({} numbers{}); give [x, y, theta_deg] with 3 finite numbers",
+                    list(c),
+                    c.len(),
+                    if finite { "" } else { ", not all finite" }
+                ),
+            ));
+        }
+        Ok([c[0], c[1], c[2].to_radians()])
+    };
+    let pan = |v: &Option<Given<f64>>, what: &str| -> Result<f64> {
+        match v {
+            None => Ok(0.0),
+            Some(s) if s.value.is_finite() && s.value.abs() <= 180.0 => Ok(s.value.to_radians()),
+            Some(s) => Err(cx.invalid(
+                format!("plan[{q}].{what}"),
+                cx.lines.of(&s.at),
+                format!(
+                    "{} is not valid; give degrees in [-180, 180]",
+                    short(s.value)
+                ),
+            )),
+        }
+    };
+    Ok(PlanQuery {
+        start: pose(&raw.start, "start")?,
+        goal: pose(&raw.goal, "goal")?,
+        start_pan: pan(&raw.start_pan_deg, "start_pan_deg")?,
+        goal_pan: pan(&raw.goal_pan_deg, "goal_pan_deg")?,
+    })
+}

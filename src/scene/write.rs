@@ -1,0 +1,188 @@
+//! [`Scene`] -> TOML that reads back to the same scene: a `Serialize`
+//! mirror of the file's schema (raw.rs), written by `toml::to_string`.
+//!
+//! Owns the exactness of the round trip: angles are stored in radians and
+//! written in degrees, as the decimal that converts back to the same
+//! radians. Never validates (a written scene is read like any other).
+
+use super::{CellSpec, Placement, Scene};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct SceneFile<'a> {
+    name: &'a str,
+    workspace: WorkspaceFile,
+    sensor: SensorFile,
+    grid: GridFile,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robot: Option<RobotFile>,
+    optimize: OptimizeFile,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    landmarks: Vec<LandmarkFile<'a>>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    plan: Vec<PlanFile>,
+}
+
+type RingFile = Vec<[f64; 2]>;
+
+#[derive(Serialize)]
+struct WorkspaceFile {
+    outer: RingFile,
+    holes: Vec<RingFile>,
+}
+
+#[derive(Serialize)]
+struct SensorFile {
+    /// A number, or the string "inf".
+    range: toml::Value,
+    fov_deg: f64,
+    min_landmarks: u32,
+}
+
+#[derive(Serialize)]
+struct GridFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resolution: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cell_size: Option<f64>,
+    theta_step_deg: f64,
+}
+
+#[derive(Serialize)]
+struct RobotFile {
+    radius: f64,
+    pan_limit_deg: f64,
+}
+
+#[derive(Serialize)]
+struct OptimizeFile {
+    placement: Placement,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_distance: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct LandmarkFile<'a> {
+    x: f64,
+    y: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    name: Option<&'a str>,
+}
+
+#[derive(Serialize)]
+struct PlanFile {
+    start: [f64; 3],
+    goal: [f64; 3],
+    start_pan_deg: f64,
+    goal_pan_deg: f64,
+}
+
+/// The shortest decimal `d` of at most 17 digits with `d.to_radians() == rad`,
+/// so that a scene written in degrees reads back to the same radians. (TOML
+/// writes a float in its shortest round-trip form, so `d` is what appears.)
+pub(super) fn exact_degrees(rad: f64) -> f64 {
+    let x = rad.to_degrees();
+    let mut best: Option<(usize, f64)> = None;
+    // The degrees the file held lie within a few ulps of `x`.
+    for k in -4i64..=4 {
+        let c = f64::from_bits((x.to_bits() as i64 + k) as u64);
+        if !c.is_finite() {
+            continue;
+        }
+        for digits in 1..=17 {
+            let s = format!("{:.*e}", digits - 1, c);
+            let Ok(v) = s.parse::<f64>() else { continue };
+            if v.to_radians() == rad {
+                let len = format!("{v:?}").len();
+                if best.is_none_or(|(b, _)| len < b) {
+                    best = Some((len, v));
+                }
+                break;
+            }
+        }
+    }
+    best.map_or(x, |(_, v)| v)
+}
+
+fn pose(p: &[f64; 3]) -> [f64; 3] {
+    [p[0], p[1], exact_degrees(p[2])]
+}
+
+/// Writes a scene back as TOML (landmarks as they are now).
+pub(super) fn write_scene(s: &Scene) -> String {
+    let ring = |r: &[glam::DVec2]| r.iter().map(|p| [p.x, p.y]).collect::<RingFile>();
+    let (resolution, cell_size) = match s.grid.cells {
+        CellSpec::Resolution(r) => (Some(r), None),
+        CellSpec::CellSize(c) => (None, Some(c)),
+    };
+    let file = SceneFile {
+        name: &s.name,
+        workspace: WorkspaceFile {
+            outer: ring(&s.workspace.outer),
+            holes: s.workspace.holes.iter().map(|h| ring(h)).collect(),
+        },
+        sensor: SensorFile {
+            range: match s.sensor.range {
+                Some(r) => toml::Value::Float(r),
+                None => toml::Value::String("inf".into()),
+            },
+            fov_deg: exact_degrees(s.sensor.fov),
+            min_landmarks: s.sensor.min_landmarks,
+        },
+        grid: GridFile {
+            resolution,
+            cell_size,
+            theta_step_deg: s.grid.theta_step_deg,
+        },
+        robot: s.robot.as_ref().map(|r| RobotFile {
+            radius: r.radius,
+            pan_limit_deg: exact_degrees(r.pan_limit),
+        }),
+        optimize: OptimizeFile {
+            placement: s.optimize.placement,
+            min_distance: s.optimize.min_distance,
+        },
+        landmarks: s
+            .landmarks
+            .iter()
+            .map(|l| LandmarkFile {
+                x: l.pos.x,
+                y: l.pos.y,
+                name: l.name.as_deref(),
+            })
+            .collect(),
+        plan: s
+            .plans
+            .iter()
+            .map(|p| PlanFile {
+                start: pose(&p.start),
+                goal: pose(&p.goal),
+                start_pan_deg: exact_degrees(p.start_pan),
+                goal_pan_deg: exact_degrees(p.goal_pan),
+            })
+            .collect(),
+    };
+    // Every field is a string, a number, an array or a table of those:
+    // nothing the serialiser refuses.
+    toml::to_string(&file).expect("a scene's fields are all TOML values")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn degrees_read_back_exactly() {
+        for d in [90.0, 60.0, 45.0, 0.1, 359.99, -170.0, 1.0 / 3.0, 0.0] {
+            let r: f64 = f64::to_radians(d);
+            let v = exact_degrees(r);
+            let written = toml::Value::Float(v).to_string();
+            let back: f64 = written.parse().unwrap();
+            assert_eq!(back.to_radians(), r, "{d} -> {written}");
+        }
+        assert_eq!(
+            toml::Value::Float(exact_degrees(90f64.to_radians())).to_string(),
+            "90.0"
+        );
+    }
+}
