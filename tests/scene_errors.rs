@@ -996,6 +996,23 @@ fn cli_exits_with_code_2_and_the_message() {
     says(&err, &["bad.toml:7:", "`sensor.fov`", "unknown field"]);
 }
 
+#[test]
+fn regression_cli_override_refusal_exits_with_code_2() {
+    // An override refused as Error::Parameter is bad input like the file's.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ok.toml");
+    std::fs::write(&path, BASE).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_locspace-gpu"))
+        .args(["build", path.to_str().unwrap(), "--backend", "cpu"])
+        .args(["--resolution", "0", "--out"])
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    says(&err, &["resolution 0", "`grid.resolution`", "1 to 16384"]);
+}
+
 /// Every file in tests/regressions/ (inputs that once went wrong) is
 /// refused with the message its `# expect:` lines give ("bad.toml" standing
 /// for the file's path), or, marked `# accept`, read and written back.

@@ -170,6 +170,7 @@ pub fn exit_code(e: &anyhow::Error) -> i32 {
         Some(
             locspace::Error::Parse { .. }
             | locspace::Error::Invalid { .. }
+            | locspace::Error::Parameter { .. }
             | locspace::Error::GridTooLarge { .. }
             | locspace::Error::Usage(_)
             | locspace::Error::Io { .. },
