@@ -179,6 +179,7 @@ const FLAGS: &[(&str, &str)] = &[
     ("goal_pan", "--goal-pan"),
     ("layer_deg", "--layer-deg"),
     ("placements", "--placements"),
+    ("positions", "--landmarks"),
 ];
 
 /// The flag of a library parameter, or the parameter's own name.

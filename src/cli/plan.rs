@@ -7,7 +7,7 @@ use locspace::output::{create_dir, write_json};
 use locspace::planner::draw::{plan_3d_picture, plan_picture};
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
-use locspace::scene::{PlanQuery, Robot};
+use locspace::scene::PlanQuery;
 use std::path::{Path, PathBuf};
 
 /// Exit code when a valid query has no reliable path (and `--allow-blind`
@@ -92,32 +92,6 @@ fn pose(name: &'static str, s: &str) -> Result<[f64; 3]> {
     Ok([v[0], v[1], v[2].to_radians()])
 }
 
-/// The scene with --radius / --pan-limit applied.
-fn robot_override(a: &PlanArgs, scene: &mut locspace::Scene) -> Result<()> {
-    if a.radius.is_none() && a.pan_limit.is_none() {
-        return Ok(());
-    }
-    let (r0, p0) = locspace::robot::robot_params(scene);
-    let radius = a.radius.unwrap_or(r0);
-    let pan = a.pan_limit.map(f64::to_radians).unwrap_or(p0);
-    if radius < 0.0 {
-        return Err(locspace::Error::parameter("radius", radius, "give a length >= 0").into());
-    }
-    if !(0.0..=std::f64::consts::PI).contains(&pan) {
-        return Err(locspace::Error::parameter(
-            "pan_limit_deg",
-            locspace::fmt::deg(pan.to_degrees()),
-            "give degrees in [0, 180]",
-        )
-        .into());
-    }
-    scene.robot = Some(Robot {
-        radius,
-        pan_limit: pan,
-    });
-    Ok(())
-}
-
 /// The queries to plan: --start/--goal, else the scene's [[plan]] ones;
 /// --start-pan / --goal-pan apply to either.
 fn queries(a: &PlanArgs, scene: &locspace::Scene) -> Result<Vec<PlanQuery>> {
@@ -152,7 +126,9 @@ fn queries(a: &PlanArgs, scene: &locspace::Scene) -> Result<Vec<PlanQuery>> {
 
 pub fn run(a: PlanArgs) -> Result<i32> {
     let mut scene = a.scene.load()?;
-    robot_override(&a, &mut scene)?;
+    if a.radius.is_some() || a.pan_limit.is_some() {
+        scene = scene.with_robot(a.radius, a.pan_limit)?;
+    }
     if a.rotation_weight < 0.0 {
         return Err(locspace::Error::parameter(
             "rotation_weight",

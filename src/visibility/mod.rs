@@ -44,8 +44,9 @@ pub const NO_EDGE: u32 = u32::MAX;
 const LEN_BITS: u32 = 16;
 
 /// Most layers a grid may have: the length of a [`LayerRange`] is a 16-bit
-/// field.
-pub const MAX_LAYERS: usize = (1 << LEN_BITS) - 1;
+/// field (the scene reader refuses more, with this cap).
+pub use crate::scene::MAX_LAYERS;
+const _: () = assert!(MAX_LAYERS == (1 << LEN_BITS) - 1);
 
 /// The layers of one cell that count one landmark: k_lo, k_lo + 1, ...,
 /// k_lo + len - 1 (mod T), packed as the footprint word `(k_lo << 16) | len`
