@@ -88,10 +88,6 @@ pub enum Error {
     /// user error): e.g. arrays of mismatched sizes handed to a writer.
     #[error("internal error: {0}")]
     Internal(String),
-    /// Temporary: being replaced by [`Error::Parameter`], [`Error::Query`]
-    /// and [`Error::Internal`] room by room.
-    #[error("{0}")]
-    Usage(String),
 }
 
 impl Error {
@@ -134,7 +130,6 @@ impl Error {
                 | Error::Query(_)
                 | Error::GridTooLarge { .. }
                 | Error::Folder { .. }
-                | Error::Usage(_)
         )
     }
 }

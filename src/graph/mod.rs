@@ -12,6 +12,7 @@ pub mod draw;
 
 use crate::error::{Error, Result};
 use crate::layers::Layers;
+use crate::scene::MAX_MASK_LANDMARKS;
 use petgraph::graph::{NodeIndex, UnGraph};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -96,9 +97,12 @@ impl RegionGraph {
     /// (T, ny, nx)) with the landmark sets of `layers`.
     pub fn build(layers: &Layers, loc: &[u8]) -> Result<RegionGraph> {
         let masks = layers.masks.as_ref().ok_or_else(|| {
-            Error::Usage(
-                "the region graph needs per-voxel landmark sets, kept for at most 64 landmarks"
-                    .into(),
+            Error::parameter(
+                "landmarks",
+                format!("more than {MAX_MASK_LANDMARKS}"),
+                format!(
+                    "the region graph needs per-voxel landmark sets, kept for at most {MAX_MASK_LANDMARKS} landmarks"
+                ),
             )
         })?;
         let g = &layers.grid;
@@ -117,9 +121,11 @@ impl RegionGraph {
             total += info.len();
         }
         if total >= NO_REGION as usize {
-            return Err(Error::Usage(format!(
-                "{total} regions: more than the graph can index"
-            )));
+            return Err(Error::parameter(
+                "regions",
+                total,
+                format!("more than the {} a region graph can index", NO_REGION - 1),
+            ));
         }
         let mut graph = UnGraph::<Region, ()>::with_capacity(total, 0);
         for (k, (_, info)) in per_layer.iter().enumerate() {
