@@ -203,7 +203,7 @@ fn gpu_builds_are_conservative() {
 fn crowded(seed: u64, resolution: u32, n: usize) -> Scene {
     let base = random_scene(seed, resolution);
     let (lo, hi) = base.workspace.bbox();
-    let mut r = Rng(seed + 1000);
+    let mut r = Rng::new(seed + 1000);
     let mut pts = base.landmark_positions();
     while pts.len() < n {
         let p = DVec2::new(r.range(lo.x, hi.x), r.range(lo.y, hi.y));

@@ -281,10 +281,10 @@ fn two_optimize_runs_into_one_folder_are_refused() {
         .spawn()
         .unwrap();
     let t0 = std::time::Instant::now();
-    while !out.join(".lock").exists() {
+    while !(out.join(".lock").exists() && out.join("state.json").exists()) {
         assert!(
             t0.elapsed().as_secs() < 60,
-            "the first run never took the lock"
+            "the first run never took the lock and saved its state"
         );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }

@@ -351,7 +351,7 @@ fn random_scenes_paths_are_verified() {
     let mut tried = 0;
     for seed in 0..30 {
         let mut s = random_scene(900 + seed, 40);
-        let mut r = Rng(seed);
+        let mut r = Rng::new(seed);
         let step = s.grid.theta_step();
         s.robot = Some(Robot {
             radius: [0.0, 0.1, 0.25][r.below(3)],

@@ -32,7 +32,7 @@ fn robot_cells_keep_the_whole_disk_in_w() {
         };
         let g = e.env.grid;
         let ws = &scene.workspace;
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let mut allowed = 0;
         for i in 0..g.ny {
             for j in 0..g.nx {
@@ -145,7 +145,7 @@ fn pan_dilation_matches_brute_force_and_is_conservative() {
         // A robot pose in a robot-space voxel is localizable with some pan
         // within the limit: the witness layer's offset.
         let lms = scene.landmark_positions();
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let vox: Vec<usize> = (0..g.voxels()).filter(|&x| rs.robot_loc[x] != 0).collect();
         for _ in 0..(vox.len().min(400)) {
             let x = vox[rng.below(vox.len())];

@@ -52,7 +52,7 @@ fn random_scenes_round_trip() {
 fn random_scenes_with_every_table_round_trip() {
     for seed in 0..40 {
         let mut s = random_scene(seed, 32);
-        let mut r = Rng(seed ^ 0xA5A5);
+        let mut r = Rng::new(seed ^ 0xA5A5);
         s.name = format!("scene \"{seed}\" \\ \t é\u{1}");
         s.robot = Some(Robot {
             radius: r.range(0.0, 0.5),

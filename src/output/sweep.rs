@@ -50,6 +50,10 @@ impl SweepFolder {
 
     /// The folder of a saved sweep, locked, with its checked state.
     pub fn resume(dir: &Path) -> Result<(SweepFolder, SweepState)> {
+        if !dir.join(STATE_FILE).is_file() {
+            // Say what is missing (state.json), not that no lock fits there.
+            load_state(dir)?;
+        }
         let lock = FolderLock::take(dir)?;
         let state = load_state(dir)?;
         let folder = SweepFolder {

@@ -7,32 +7,13 @@ use locspace::layers::Layers;
 use locspace::scene::Scene;
 use locspace::{SceneOverrides, pose};
 
-/// Small deterministic RNG (SplitMix64) so failures replay from the seed.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        z ^ (z >> 31)
-    }
-    pub fn f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f64()
-    }
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
+/// The library's seeded RNG (SplitMix64), so failures replay from the seed.
+pub use locspace::optimize::Rng;
 
 /// A random star-shaped outer polygon with random rectangular-ish holes,
 /// landmarks inside and on walls, random sensor and step. Always valid.
 pub fn random_scene(seed: u64, resolution: u32) -> Scene {
-    let mut r = Rng(seed);
+    let mut r = Rng::new(seed);
     loop {
         let n = 5 + r.below(8);
         let c = DVec2::new(10.0, 10.0);
@@ -133,7 +114,7 @@ pub fn check_conservative(
     if vox.is_empty() {
         return (0, 0);
     }
-    let mut r = Rng(seed);
+    let mut r = Rng::new(seed);
     let (mut fails, mut checked) = (0, 0);
     for s in 0..samples {
         let x = vox[r.below(vox.len())];
