@@ -20,10 +20,16 @@ pub fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
 
 /// Twice the signed area of a closed polygon (> 0 when counter-clockwise).
 pub fn signed_area2(points: &[DVec2]) -> f64 {
+    // Relative to the first vertex: far from the origin (1e9, say) the
+    // products of absolute coordinates would cancel to a few digits, and
+    // differences of nearby coordinates are exact (Sterbenz).
+    let Some(&o) = points.first() else {
+        return 0.0;
+    };
     let n = points.len();
     (0..n)
         .map(|i| {
-            let (a, b) = (points[i], points[(i + 1) % n]);
+            let (a, b) = (points[i] - o, points[(i + 1) % n] - o);
             a.x * b.y - a.y * b.x
         })
         .sum()

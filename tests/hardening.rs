@@ -455,3 +455,52 @@ fn placements_with_byte_order_mark_and_crlf_are_accepted() {
     assert_eq!(lines.len(), 2);
     assert!(lines.iter().all(|l| l.get("error").is_none()), "{lines:?}");
 }
+
+/// A 10 x 10 square with three landmarks, its lower-left corner at `at`.
+fn square_at(at: f64) -> Scene {
+    let c = |v: f64| format!("{:?}", at + v);
+    let text = format!(
+        "[workspace]\nouter = [[{a}, {a}], [{b}, {a}], [{b}, {b}], [{a}, {b}]]\n\
+         [sensor]\nrange = 8.0\nfov_deg = 120\nmin_landmarks = 2\n\
+         [grid]\nresolution = 64\ntheta_step_deg = 10\n\
+         [[landmarks]]\nx = {l1}\ny = {a}\n[[landmarks]]\nx = {a}\ny = {l2}\n[[landmarks]]\nx = {l3}\ny = {l3}\n",
+        a = c(0.0),
+        b = c(10.0),
+        l1 = c(5.0),
+        l2 = c(5.0),
+        l3 = c(6.5),
+    );
+    locspace::scene::parse_scene(&text, "square.toml", &SceneOverrides::default()).unwrap()
+}
+
+#[test]
+fn fractions_far_from_the_origin_equal_those_at_the_origin() {
+    let measure = |s: &Scene| {
+        let e = locspace::Engine::new(s, BackendChoice::Cpu, None).unwrap();
+        let b = e.build(&s.landmark_positions(), None).unwrap();
+        (e.env.area(), b.measures)
+    };
+    let (area0, m0) = measure(&square_at(0.0));
+    assert!((area0 - 100.0).abs() < 1e-12, "{area0}");
+    assert!(m0.volume_fraction > 0.01, "the reference sees too little");
+    // Up to the largest coordinate the validator accepts.
+    for at in [1e3, 1e6, 1e9, locspace::scene::MAX_COORDINATE - 10.0] {
+        let (area, m) = measure(&square_at(at));
+        assert!((area - 100.0).abs() < 1e-9, "at {at}: area of W {area}");
+        for (what, a, b) in [
+            ("volume fraction", m.volume_fraction, m0.volume_fraction),
+            (
+                "projected",
+                m.projected_area_fraction,
+                m0.projected_area_fraction,
+            ),
+            ("secure", m.secure_area_fraction, m0.secure_area_fraction),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-9 * b.max(1e-3),
+                "at {at}: {what} {a} vs {b} at the origin"
+            );
+        }
+        assert_eq!(m.components, m0.components, "at {at}");
+    }
+}
