@@ -23,9 +23,9 @@ use serde::Serialize;
 #[derive(Clone, Debug)]
 pub struct RobotSpace {
     pub grid: Grid,
-    /// Robot radius r (0 without a [robot] table).
+    /// Robot radius r (0 without a `[robot]` table).
     pub radius: f64,
-    /// beta_lim in radians (0 without a [robot] table).
+    /// beta_lim in radians (0 without a `[robot]` table).
     pub pan_limit: f64,
     /// D = floor(beta_lim / step), capped so that 2 D < T (a pan never wraps
     /// all the way round).
@@ -61,7 +61,7 @@ pub struct RobotMeasures {
     pub restricted_components: usize,
 }
 
-/// Radius and pan limit of a scene (0, 0 without a [robot] table).
+/// Radius and pan limit of a scene (0, 0 without a `[robot]` table).
 pub fn robot_params(scene: &Scene) -> (f64, f64) {
     scene
         .robot
@@ -213,8 +213,8 @@ pub fn max_clearance(grid: &Grid, ws: &Workspace, free: &[u8]) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
-/// Dilation along theta (with wrap) by `d` layers: out[k] = OR of
-/// loc[k - d ..= k + d]. Layout (T, ny, nx).
+/// Dilation along theta (with wrap) by `d` layers: `out[k]` = OR of
+/// `loc[k - d ..= k + d]`. Layout (T, ny, nx).
 pub fn dilate_theta(grid: &Grid, loc: &[u8], d: usize) -> Vec<u8> {
     let (cells, t) = (grid.cells(), grid.layers);
     if d == 0 {
