@@ -22,6 +22,7 @@ pub mod optimize;
 pub mod output;
 pub mod planner;
 pub mod pose;
+pub mod render;
 pub mod robot;
 pub mod scene;
 pub mod visibility;

@@ -118,7 +118,8 @@ fn robot_space(
     build: &locspace::Build,
     out: &std::path::Path,
 ) -> Result<usize> {
-    use locspace::robot::{RobotSpace, draw::write_pictures};
+    use locspace::output::pictures::write_robot_pictures;
+    use locspace::robot::RobotSpace;
     let rs = RobotSpace::new(
         scene,
         &engine.env.grid,
@@ -150,7 +151,7 @@ fn robot_space(
             source,
         }
     })?;
-    Ok(1 + write_pictures(out, scene, &rs)?.len())
+    Ok(1 + write_robot_pictures(out, scene, &rs)?.len())
 }
 
 /// Degrees for people: radians -> degrees round trips leave 59.99999999999999.

@@ -2,7 +2,8 @@
 
 use anyhow::Result;
 use clap::Args;
-use locspace::graph::{RegionGraph, draw::layer_picture};
+use locspace::graph::RegionGraph;
+use locspace::output::pictures::write_graph_layer;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -50,7 +51,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         source,
     })?;
     let pic = out.join(format!("graph_layer_{layer:03}.png"));
-    layer_picture(&pic, &scene, g, &engine.env.free, &rg, layer)?;
+    write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer)?;
     let json = serde_json::json!({
         "scene": scene.name,
         "nodes": sum.nodes,

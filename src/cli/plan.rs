@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use locspace::planner::draw::{plan_3d_picture, plan_picture};
+use locspace::output::pictures::{write_plan_3d_picture, write_plan_picture};
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
 use locspace::scene::{PlanQuery, Robot};
@@ -213,9 +213,9 @@ pub fn run(a: PlanArgs) -> Result<i32> {
                 v["found"] = serde_json::Value::Bool(true);
                 write(&json_path, serde_json::to_string_pretty(&v)? + "\n")?;
                 let pic = out.join(format!("{stem}.png"));
-                plan_picture(&pic, &scene, &rs, &p)?;
+                write_plan_picture(&pic, &scene, &rs, &p)?;
                 let pic3 = out.join(format!("{stem}_3d.png"));
-                plan_3d_picture(&pic3, &scene, &rs, &p)?;
+                write_plan_3d_picture(&pic3, &scene, &rs, &p)?;
                 println!(
                     "            {} path: length {:.3}, rotation {:.1} deg, cost {:.3}, {} waypoints ({} raster steps), {} pan-only segment(s), verified on {} sampled poses; search {:.3}s",
                     if p.reliable { "reliable" } else { "BLIND" },

@@ -8,8 +8,6 @@
 //! components of L (tests check it). This module only reads layers; it never
 //! decides what is localizable.
 
-pub mod draw;
-
 use crate::error::{Error, Result};
 use crate::layers::Layers;
 use petgraph::graph::{NodeIndex, UnGraph};

@@ -11,12 +11,10 @@
 //!   is tested against.
 //! - [`sweep`]: one run per (n, mode), re-evaluation on the scene's grid,
 //!   result files, saved state for `--resume`.
-//! - [`plot`]: occupancy and cost plots, placement pictures.
 //! - [`rng`]: the seeded portable RNG; same seed and backend, same result.
 
 pub mod fitness;
 pub mod ga;
-pub mod plot;
 pub mod rng;
 pub mod space;
 pub mod sweep;

@@ -10,12 +10,12 @@
 
 use super::fitness::{Evaluator, Objective};
 use super::ga::{Ga, GaState, check_settings};
-use super::plot::{self, Series};
 use super::rng::Rng;
 use super::space::{Mode, Space};
 use crate::engine::{BackendChoice, Engine};
 use crate::error::{Error, Result};
 use crate::measures::Measures;
+use crate::output::pictures::{LinePlot, Series, write_line_plots, write_placement_picture};
 use crate::scene::{CellSpec, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -172,16 +172,6 @@ fn tmp_path(path: &Path) -> PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     path.with_file_name(format!(".tmp-{}-{name}", std::process::id()))
-}
-
-fn save_atomic_with(path: &Path, f: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = tmp_path(path);
-    f(&tmp)?;
-    std::fs::rename(&tmp, path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        action: "cannot write",
-        source,
-    })
 }
 
 /// Refuses a configuration that cannot run, before any work.
@@ -492,9 +482,7 @@ fn finish_run(
         if m.components == 1 { "" } else { "s" },
         m.cost
     );
-    save_atomic_with(&dir.join(&png_name), |p| {
-        plot::placement_picture(p, &best_scene, &build, &title)
-    })?;
+    write_placement_picture(&dir.join(&png_name), &best_scene, &build, &title)?;
     Ok(RunResult {
         n: info.n,
         placement: info.mode,
@@ -589,10 +577,7 @@ pub fn write_results(
             .filter(|m| rows.iter().any(|r| r.placement == *m))
             .map(|m| Series {
                 name: m.name().to_string(),
-                color: match m {
-                    Mode::Inside => crate::output::draw::BLUE,
-                    Mode::Border => crate::output::draw::RED,
-                },
+                key: m as usize,
                 points: rows
                     .iter()
                     .filter(|r| r.placement == m)
@@ -616,14 +601,14 @@ pub fn write_results(
         ),
     ];
     let xlabel = "number of landmarks n";
-    for (name, title, ylabel, s) in &plots {
-        let p = dir.join(format!("{name}.png"));
-        save_atomic_with(&p, |t| plot::line_plot(t, title, xlabel, ylabel, s))?;
-        files.push(p);
-        let p = dir.join(format!("{name}.svg"));
-        let svg = plot::line_plot_svg(title, xlabel, ylabel, s)?;
-        crate::output::atomic_write(&p, svg.as_bytes())?;
-        files.push(p);
+    for (name, title, ylabel, series) in &plots {
+        let plot = LinePlot {
+            title,
+            xlabel,
+            ylabel,
+            series,
+        };
+        files.extend(write_line_plots(dir, name, &plot)?);
     }
     Ok(files)
 }

@@ -7,10 +7,8 @@
 //! half of one. This module reads a finished [`Build`]; it never computes
 //! the localization space itself.
 
-pub mod draw;
 pub mod export;
 pub mod pictures;
-pub mod view3d;
 
 use crate::engine::{Build, Engine};
 use crate::error::{Error, Result};

@@ -26,8 +26,6 @@
 //! every voxel where the robot fits and minimises first the motion outside
 //! L (length + w * rotation of the blind parts), then the cost.
 
-pub mod draw;
-
 use crate::error::{Error, Result};
 use crate::geometry::angle_of;
 use crate::grid::Grid;

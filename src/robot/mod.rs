@@ -8,8 +8,6 @@
 //! against W, never against an eroded W: the robot's other positions are not
 //! obstacles to sight. This module never recomputes visibility.
 
-pub mod draw;
-
 use crate::error::{Error, Result};
 use crate::geometry::{Workspace, closest_on_segment, segments_intersect};
 use crate::grid::Grid;

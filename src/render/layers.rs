@@ -1,0 +1,262 @@
+//! What every picture of a build shares: the per-cell summaries (in how
+//! many layers a cell is localizable, the smallest component it is part
+//! of), the colour rules (count, component) and the keys (counts,
+//! landmarks, sensor). Reads a finished [`Build`]; never computes measures.
+//!
+//! Colours mean the same in every picture: grey = the cell is not wholly in
+//! W, white = free but not localizable, colour = localizable (by count,
+//! number of layers or component, as the key says).
+
+use super::canvas::Canvas;
+use super::colour::{Color, GREY, WHITE, ramp};
+use super::layout::{Legend, fmt_deg, pct};
+use crate::engine::{Build, Engine};
+use crate::grid::Grid;
+use crate::measures::NO_COMPONENT;
+use crate::scene::Scene;
+use glam::DVec2;
+use rayon::prelude::*;
+
+/// Cells not wholly in W.
+pub const NOT_FREE: Color = GREY;
+/// Free cells that are not localizable.
+pub const NOT_LOCALIZABLE: Color = WHITE;
+
+pub use super::colour::component as component_colour;
+
+/// Colour of a localizable voxel's count, from `l` (dark) to `max` (bright).
+pub fn count_colour(c: u8, l: u32, max: u8) -> Color {
+    let (l, max) = (l as f64, max.max(1) as f64);
+    if max <= l {
+        return ramp(0.6);
+    }
+    // The darkest end of the ramp would hide the outline and labels.
+    ramp(0.12 + 0.88 * (c as f64 - l) / (max - l))
+}
+
+/// Everything the pictures share.
+pub struct Ctx<'a> {
+    pub scene: &'a Scene,
+    pub grid: Grid,
+    pub free: &'a [u8],
+    pub counts: &'a [u8],
+    pub l: u32,
+    /// Largest count anywhere.
+    pub max_count: u8,
+    pub points: Vec<DVec2>,
+    pub labels: Vec<String>,
+    /// Per cell: layers in which it is localizable.
+    pub loc_layers: Vec<u16>,
+    /// Per cell: rank (0 = largest) of the smallest component it belongs
+    /// to in any layer, or [`NO_COMPONENT`].
+    pub smallest_rank: Vec<u32>,
+    /// Per voxel: component rank, or [`NO_COMPONENT`].
+    pub ranks: Vec<u32>,
+    pub build: &'a Build,
+    pub step_deg: f64,
+}
+
+impl<'a> Ctx<'a> {
+    pub fn new(scene: &'a Scene, engine: &'a Engine, build: &'a Build) -> Ctx<'a> {
+        let grid = engine.env.grid;
+        let comps = &build.components;
+        let mut rank_of = vec![NO_COMPONENT; comps.count];
+        for (r, id) in comps.by_size().into_iter().enumerate() {
+            rank_of[id] = r as u32;
+        }
+        let mut ranks = comps.labels(&grid);
+        ranks.par_iter_mut().for_each(|x| {
+            if *x != NO_COMPONENT {
+                *x = rank_of[*x as usize];
+            }
+        });
+        let (nx, cells) = (grid.nx, grid.cells());
+        let per_row: Vec<(Vec<u16>, Vec<u32>)> = (0..grid.ny)
+            .into_par_iter()
+            .map(|i| {
+                let mut n = vec![0u16; nx];
+                let mut best = vec![NO_COMPONENT; nx];
+                for k in 0..grid.layers {
+                    let base = k * cells + i * nx;
+                    for j in 0..nx {
+                        let r = ranks[base + j];
+                        if r != NO_COMPONENT {
+                            n[j] += 1;
+                            best[j] = if best[j] == NO_COMPONENT {
+                                r
+                            } else {
+                                best[j].max(r)
+                            };
+                        }
+                    }
+                }
+                (n, best)
+            })
+            .collect();
+        let mut loc_layers = Vec::with_capacity(cells);
+        let mut smallest_rank = Vec::with_capacity(cells);
+        for (n, b) in per_row {
+            loc_layers.extend(n);
+            smallest_rank.extend(b);
+        }
+        Ctx {
+            scene,
+            grid,
+            free: &engine.env.free,
+            counts: &build.layers.counts,
+            l: scene.sensor.min_landmarks,
+            max_count: build.layers.counts.par_iter().copied().max().unwrap_or(0),
+            points: scene.landmark_positions(),
+            labels: (0..scene.landmarks.len())
+                .map(|b| scene.landmark_label(b))
+                .collect(),
+            loc_layers,
+            smallest_rank,
+            ranks,
+            build,
+            step_deg: scene.grid.theta_step_deg,
+        }
+    }
+
+    /// A map canvas over the grid's extent.
+    pub fn map(&self, pixels: u32, margin: u32) -> Canvas {
+        Canvas::over_grid(&self.grid, pixels, margin)
+    }
+
+    /// Outline and landmarks: with their labels, or with their indices
+    /// (small tiles, the key says which is which).
+    pub fn decorate(&self, c: &mut Canvas, full_labels: bool) {
+        c.workspace(&self.scene.workspace, if full_labels { 2.0 } else { 1.0 });
+        if full_labels {
+            c.landmarks(&self.points, &self.labels);
+        } else {
+            c.landmark_indices(&self.points);
+        }
+    }
+
+    /// Colour of cell `c` of layer `k` by count.
+    pub fn count_cell(&self, k: usize, c: usize) -> Color {
+        if self.free[c] == 0 {
+            return NOT_FREE;
+        }
+        let n = self.counts[k * self.grid.cells() + c];
+        if (n as u32) < self.l {
+            NOT_LOCALIZABLE
+        } else {
+            count_colour(n, self.l, self.max_count)
+        }
+    }
+
+    /// Key of the count colours.
+    pub fn count_legend(&self) -> Vec<Legend> {
+        let mut v = vec![Legend::Heading("Landmarks counted".into())];
+        let lo = self.l.min(255) as u8;
+        if self.max_count < lo {
+            v.push(Legend::Text("(no voxel is localizable)".into()));
+        } else if self.max_count - lo < 16 {
+            for n in lo..=self.max_count {
+                let what = if n == lo && lo == 1 {
+                    "1 landmark".to_string()
+                } else {
+                    format!("{n} landmarks")
+                };
+                v.push(Legend::Swatch(
+                    count_colour(n, self.l, self.max_count),
+                    what,
+                ));
+            }
+        } else {
+            v.push(Legend::Bar(
+                ramp,
+                vec![(0.0, lo.to_string()), (1.0, self.max_count.to_string())],
+            ));
+        }
+        v.push(Legend::Swatch(
+            NOT_LOCALIZABLE,
+            format!("fewer than l = {}: not localizable", self.l),
+        ));
+        v.push(Legend::Swatch(NOT_FREE, "cell not wholly in W".into()));
+        v
+    }
+
+    /// Key of the landmarks (index, label, position).
+    pub fn landmark_legend(&self, with_index: bool) -> Vec<Legend> {
+        let mut v = vec![Legend::Gap, Legend::Heading("Landmarks (red dots)".into())];
+        for (b, p) in self.points.iter().enumerate() {
+            let name = if with_index {
+                format!("{b}: {} ({:.2}, {:.2})", self.labels[b], p.x, p.y)
+            } else {
+                format!("{} ({:.2}, {:.2})", self.labels[b], p.x, p.y)
+            };
+            v.push(Legend::Text(name));
+        }
+        if self.points.is_empty() {
+            v.push(Legend::Text("(none)".into()));
+        }
+        v
+    }
+
+    /// The subtitle lines: scene, sensor, grid.
+    pub fn sensor_text(&self) -> Vec<String> {
+        let s = &self.scene.sensor;
+        let range = s.range.map_or("infinite".into(), |r| format!("{r}"));
+        vec![
+            format!(
+                "{}: sensor opening {} deg (voxels counted with {} deg), range {}, l = {} landmarks needed, {} landmarks",
+                self.scene.name,
+                fmt_deg(s.fov.to_degrees()),
+                fmt_deg(s.fov.to_degrees() - self.step_deg),
+                range,
+                s.min_landmarks,
+                self.points.len(),
+            ),
+            format!(
+                "grid {} x {} cells of {:.4} x {} layers of {} deg; north up",
+                self.grid.nx,
+                self.grid.ny,
+                self.grid.h,
+                self.grid.layers,
+                fmt_deg(self.step_deg),
+            ),
+        ]
+    }
+
+    /// The subtitle lines after a line of its own.
+    pub fn subtitle(&self, first: String) -> Vec<String> {
+        let mut v = vec![first];
+        v.extend(self.sensor_text());
+        v
+    }
+}
+
+/// Key of the component colours: count and the largest ones with sizes.
+pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
+    let m = &ctx.build.measures;
+    let mut v = vec![Legend::Heading(format!(
+        "{} component{} (6-connected,",
+        m.components,
+        if m.components == 1 { "" } else { "s" }
+    ))];
+    v.push(Legend::Heading("theta wraps), largest first".into()));
+    let total = m.volume.max(f64::MIN_POSITIVE);
+    for (r, comp) in m.component_list.iter().take(shown).enumerate() {
+        v.push(Legend::Swatch(
+            component_colour(r),
+            format!(
+                "#{}: {} of L, {} voxels",
+                r + 1,
+                pct(comp.volume / total),
+                comp.voxels
+            ),
+        ));
+    }
+    if m.components > shown {
+        let rest: f64 = m.component_list[shown..].iter().map(|c| c.volume).sum();
+        v.push(Legend::Text(format!(
+            "+ {} smaller: {} of L together",
+            m.components - shown,
+            pct(rest / total)
+        )));
+    }
+    v
+}
