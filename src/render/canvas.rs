@@ -223,6 +223,11 @@ impl Canvas {
 
     /// An open polyline through pixel positions.
     pub fn polyline_px(&mut self, pts: &[(f64, f64)], width: f64, c: Color) {
+        self.polyline_px_alpha(pts, width, c, 255);
+    }
+
+    /// An open polyline, `alpha` in [0, 255].
+    pub fn polyline_px_alpha(&mut self, pts: &[(f64, f64)], width: f64, c: Color, alpha: u8) {
         if let [a, b] = pts
             && (a.0 - b.0).hypot(a.1 - b.1) < 1e-6
         {
@@ -230,13 +235,9 @@ impl Canvas {
             return;
         }
         if let Some(path) = polyline_path(pts, false) {
-            self.pix.stroke_path(
-                &path,
-                &paint(c, 255),
-                &stroke(width),
-                Transform::identity(),
-                None,
-            );
+            let (p, s) = (paint(c, alpha), stroke(width));
+            self.pix
+                .stroke_path(&path, &p, &s, Transform::identity(), None);
         }
     }
 

@@ -95,7 +95,7 @@ impl DrawingBackend for CanvasBackend<'_> {
             1 => (pts.iter().map(|p| (p.0 + 0.5, p.1 + 0.5)).collect(), 1.0),
             w => (pts, w as f64),
         };
-        self.canvas.polyline_px(&pts, w, rgb(&c));
+        self.canvas.polyline_px_alpha(&pts, w, rgb(&c), alpha(&c));
         Ok(())
     }
 
