@@ -324,6 +324,11 @@ impl Canvas {
         }
     }
 
+    /// The labels placed and boxes reserved so far.
+    pub fn taken(&self) -> &[Rect] {
+        &self.taken
+    }
+
     /// Keeps later labels clear of `r` (a title, a key drawn over the map).
     pub fn reserve(&mut self, r: Rect) {
         self.taken.push(r);

@@ -389,7 +389,16 @@ mod tests {
         let build = engine.build(&scene.landmark_positions(), None).unwrap();
         let ctx = Ctx::new(&scene, &engine, &build);
         let fig = projected(&ctx);
-        let map = ctx.map(MAP_PIXELS, MAP_MARGIN);
+        let mut map = ctx.map(MAP_PIXELS, MAP_MARGIN);
+        // The same decoration as the figure's map: where its labels went.
+        ctx.decorate(&mut map, true);
+        let halo = crate::render::text::PAD + 1;
+        let under_label = |x: f64, y: f64| {
+            let (x, y) = (x as i64, y as i64);
+            map.taken()
+                .iter()
+                .any(|r| x >= r.x0 - halo && x < r.x1 + halo && y >= r.y0 - halo && y < r.y1 + halo)
+        };
         let top = super::super::layout::figure_top(ctx.subtitle(String::new()).len()) as u32;
         let g = &ctx.grid;
         let (mut checked, mut grey, mut coloured) = (0, 0, 0);
@@ -404,6 +413,9 @@ mod tests {
                     continue;
                 }
                 let (x, y) = map.px(centre);
+                if under_label(x, y) {
+                    continue;
+                }
                 let p = fig.get(x as u32, y as u32 + top);
                 let want = if ctx.free[c] == 0 {
                     grey += 1;
