@@ -125,7 +125,8 @@ fn robot_space(
     build: &locspace::Build,
     out: &std::path::Path,
 ) -> Result<usize> {
-    use locspace::robot::{RobotSpace, draw::write_pictures};
+    use locspace::output::pictures::write_robot_pictures;
+    use locspace::robot::RobotSpace;
     let rs = RobotSpace::new(
         scene,
         &engine.env.grid,
@@ -150,5 +151,5 @@ fn robot_space(
         100.0 * m.secure_area_fraction
     );
     locspace::output::write_json(&out.join("robot_space.json"), &m)?;
-    Ok(1 + write_pictures(out, scene, &rs)?.len())
+    Ok(1 + write_robot_pictures(out, scene, &rs)?.len())
 }

@@ -2,8 +2,9 @@
 
 use anyhow::Result;
 use clap::Args;
-use locspace::graph::{RegionGraph, draw::layer_picture};
+use locspace::graph::RegionGraph;
 use locspace::output::files::GraphFile;
+use locspace::output::pictures::write_graph_layer;
 use locspace::output::{create_dir, write_json};
 use std::path::PathBuf;
 
@@ -61,7 +62,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         .unwrap_or_else(|| PathBuf::from(format!("out/graph-{}", a.scene.stem())));
     create_dir(&out)?;
     let pic = out.join(format!("graph_layer_{layer:03}.png"));
-    layer_picture(&pic, &scene, g, &engine.env.free, &rg, layer)?;
+    write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer)?;
     let jp = out.join("graph.json");
     write_json(
         &jp,

@@ -3,8 +3,8 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::output::files::PlanFile;
+use locspace::output::pictures::{write_plan_3d_picture, write_plan_picture};
 use locspace::output::{create_dir, write_json};
-use locspace::planner::draw::{plan_3d_picture, plan_picture};
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
 use locspace::scene::PlanQuery;
@@ -210,9 +210,9 @@ fn plan_one(
         Outcome::Found(p) => {
             write_json(&json_path, &PlanFile::found(&p))?;
             let pic = out.join(format!("{stem}.png"));
-            plan_picture(&pic, scene, rs, &p)?;
+            write_plan_picture(&pic, scene, rs, &p)?;
             let pic3 = out.join(format!("{stem}_3d.png"));
-            plan_3d_picture(&pic3, scene, rs, &p)?;
+            write_plan_3d_picture(&pic3, scene, rs, &p)?;
             outln!(
                 "            {} path: length {:.3}, rotation {:.1} deg, cost {:.3}, {} waypoints ({} raster steps), {} pan-only segment(s), verified on {} sampled poses; search {:.3}s",
                 if p.reliable { "reliable" } else { "BLIND" },

@@ -9,12 +9,10 @@
 //! module reads finished results; it never computes the localization space
 //! itself.
 
-pub mod draw;
 pub mod export;
 pub mod files;
 pub mod pictures;
 pub mod sweep;
-pub mod view3d;
 
 use crate::engine::{Build, Engine};
 use crate::error::{Error, Result};

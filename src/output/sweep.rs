@@ -3,10 +3,10 @@
 //! occupancy and cost plots. [`SweepFolder`] is the [`SweepSink`] the
 //! command line hands to [`crate::optimize::sweep::run`].
 
+use super::pictures::{LinePlot, Series, write_line_plots, write_placement_picture};
 use super::{atomic_write, create_dir, write_json};
 use crate::engine::Build;
 use crate::error::{Error, FolderProblem, Result};
-use crate::optimize::plot::{self, Series};
 use crate::optimize::sweep::{RunResult, SweepConfig, SweepSink, SweepState};
 use crate::scene::{Placement, Scene};
 use serde::Serialize;
@@ -212,7 +212,7 @@ impl SweepSink for SweepFolder {
             if m.components == 1 { "" } else { "s" },
             m.cost
         );
-        plot::placement_picture(&self.dir.join(&r.picture), best, build, &title)
+        write_placement_picture(&self.dir.join(&r.picture), best, build, &title)
     }
 
     fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()> {
@@ -332,10 +332,7 @@ fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
             .filter(|m| rows.iter().any(|r| r.placement == *m))
             .map(|m| Series {
                 name: m.name().to_string(),
-                color: match m {
-                    Placement::Border => crate::output::draw::RED,
-                    _ => crate::output::draw::BLUE,
-                },
+                key: m as usize,
                 points: rows
                     .iter()
                     .filter(|r| r.placement == m)
@@ -358,18 +355,15 @@ fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
             curves(&|r| r.measures.cost),
         ),
     ];
-    let xlabel = "number of landmarks n";
     let mut files = Vec::new();
-    for (name, title, ylabel, s) in &plots {
-        let p = dir.join(format!("{name}.png"));
-        plot::line_plot(&p, title, xlabel, ylabel, s)?;
-        files.push(p);
-        let p = dir.join(format!("{name}.svg"));
-        atomic_write(
-            &p,
-            plot::line_plot_svg(title, xlabel, ylabel, s)?.as_bytes(),
-        )?;
-        files.push(p);
+    for (name, title, ylabel, series) in &plots {
+        let plot = LinePlot {
+            title,
+            xlabel: "number of landmarks n",
+            ylabel,
+            series,
+        };
+        files.extend(write_line_plots(dir, name, &plot)?);
     }
     Ok(files)
 }

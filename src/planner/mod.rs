@@ -35,7 +35,6 @@
 //! L) and `verify.rs` (dense sampling and the plan's figures). It never
 //! draws: the pictures are [`draw`]'s.
 
-pub mod draw;
 mod query;
 mod search;
 mod smooth;
