@@ -224,7 +224,7 @@ pub fn memory_limit_mib() -> u64 {
         cgroup_headroom_bytes(),
     ];
     match limits.into_iter().flatten().min() {
-        Some(b) => b / 4 * 3 >> 20,
+        Some(b) => (b / 4 * 3) >> 20,
         None => 8192,
     }
 }
