@@ -45,8 +45,8 @@ fn bench(c: &mut Criterion) {
         let lms = cpu.landmarks(&pos);
         let fps = footprints(env, &lms, &m);
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
-        let layers = accumulate(&env.grid, &refs, true);
-        let loc = layers.localizable(s.sensor.min_landmarks);
+        let layers = accumulate(&env.grid, &refs, true).unwrap();
+        let loc = layers.localizable(s.sensor.min_landmarks).unwrap();
 
         let mut g = c.benchmark_group(format!("office_{res}"));
         g.sample_size(10);

@@ -150,7 +150,7 @@ impl Engine {
     /// Counts and (when asked and at most 64 footprints) sets from footprints.
     pub fn layers(&self, fps: &[&[u32]], with_masks: bool) -> Result<Layers> {
         match &self.backend {
-            Backend::Cpu => Ok(accumulate(&self.env.grid, fps, with_masks)),
+            Backend::Cpu => accumulate(&self.env.grid, fps, with_masks),
             Backend::Gpu(g) => g.layers(&self.env, fps, with_masks),
         }
     }
@@ -165,7 +165,7 @@ impl Engine {
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = self.layers(&refs, true)?;
         let t2 = Instant::now();
-        let localizable = layers.localizable(self.env.sensor.min_landmarks);
+        let localizable = layers.localizable(self.env.sensor.min_landmarks)?;
         let (measures, components) =
             measure(&layers, &localizable, self.env.area(), positions, d_lim);
         let t3 = Instant::now();

@@ -71,6 +71,13 @@ pub enum Error {
         needed_mib: u64,
         limit_mib: u64,
     },
+    /// A large buffer could not be allocated (a process or cgroup limit
+    /// below what the memory check foresaw); refused, not aborted.
+    #[error(
+        "cannot allocate {what} ({} MiB): out of memory; lower [grid] resolution, raise cell_size or theta_step_deg (or lower LOCSPACE_MAX_MEMORY_MIB so that the check refuses earlier)",
+        bytes.div_ceil(1 << 20)
+    )]
+    OutOfMemory { what: String, bytes: u64 },
     /// No GPU adapter matched what was asked for.
     #[error("no GPU adapter: {0}")]
     NoAdapter(String),
@@ -130,6 +137,7 @@ impl Error {
                 | Error::Query(_)
                 | Error::GridTooLarge { .. }
                 | Error::Folder { .. }
+                | Error::OutOfMemory { .. }
         )
     }
 }

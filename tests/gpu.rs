@@ -132,7 +132,7 @@ fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
         let lms = landmarks(&env, &scene);
         let (fps, fused) = g.footprints_and_layers(&env, &lms, true).unwrap();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
-        let cpu = accumulate(&env.grid, &refs, true);
+        let cpu = accumulate(&env.grid, &refs, true).unwrap();
         assert_eq!(fused.counts, cpu.counts, "{}: counts (fused)", scene.origin);
         assert_eq!(fused.masks, cpu.masks, "{}: sets (fused)", scene.origin);
         let separate = g.layers(&env, &refs, true).unwrap();
@@ -168,7 +168,7 @@ fn counts_saturate_at_255_like_the_cpu() {
         .unwrap();
     let mut refs: Vec<&[u32]> = vec![fps[widest].as_slice(); 300];
     refs.extend(fps.iter().map(|f| f.as_slice()));
-    let cpu = accumulate(&env.grid, &refs, true);
+    let cpu = accumulate(&env.grid, &refs, true).unwrap();
     assert!(cpu.masks.is_none());
     assert!(
         cpu.counts.contains(&255),

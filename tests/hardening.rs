@@ -504,3 +504,50 @@ fn fractions_far_from_the_origin_equal_those_at_the_origin() {
         assert_eq!(m.components, m0.components, "at {at}");
     }
 }
+
+/// Width and height of a PNG file.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn contact_sheet_of_a_fine_theta_step_stays_a_picture() {
+    // 7200 layers once made a contact sheet of some 10^4 x 10^4 pixels.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().display().to_string();
+    let o = run(&[
+        "build",
+        "--resolution",
+        "16",
+        "--theta-step",
+        "0.05",
+        "--backend",
+        "cpu",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (w, h) = png_size(&dir.path().join("contact_sheet.png"));
+    assert!(w <= 4000 && h <= 4000, "contact sheet {w} x {h}");
+}
+
+#[test]
+fn memory_check_reads_the_process_limit_not_only_mem_available() {
+    // Under an address-space limit of 1.5 GB a 1400-cell grid (141 M voxels,
+    // about 1.8 GB) must be refused with the estimate, not abort.
+    let exe = env!("CARGO_BIN_EXE_locspace-gpu");
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1500000 && exec '{exe}' build --resolution 1400 --backend cpu --out '{}'",
+            dir.path().display()
+        ))
+        .env_remove("LOCSPACE_MAX_MEMORY_MIB")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("MiB allowed"), "{}", stderr(&o));
+}

@@ -188,7 +188,7 @@ impl GpuEngine {
             ));
         }
         if fps.is_empty() {
-            return Ok(crate::layers::accumulate(&self.grid, fps, with_masks));
+            return crate::layers::accumulate(&self.grid, fps, with_masks);
         }
         let job = Job::Layers {
             footprints: fps,
@@ -209,7 +209,7 @@ impl GpuEngine {
         if lms.is_empty() {
             return Ok((
                 Vec::new(),
-                crate::layers::accumulate(&self.grid, &[], with_masks),
+                crate::layers::accumulate(&self.grid, &[], with_masks)?,
             ));
         }
         let job = Job::FootprintsAndLayers {

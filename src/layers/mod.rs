@@ -5,6 +5,7 @@
 //! index `(k * ny + i) * nx + j`. `shaders/layers.wgsl` is the GPU twin of
 //! [`accumulate`].
 
+use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::scene::MAX_MASK_LANDMARKS;
 use crate::visibility::LayerRange;
@@ -28,23 +29,40 @@ impl Layers {
     }
 
     /// Voxels with at least `l` landmarks, as 0/1 bytes (same layout).
-    pub fn localizable(&self, l: u32) -> Vec<u8> {
-        self.counts
-            .par_iter()
-            .map(|&c| (c as u32 >= l) as u8)
-            .collect()
+    /// Allocated fallibly, like the layers themselves.
+    pub fn localizable(&self, l: u32) -> Result<Vec<u8>> {
+        let mut out = zeroed::<u8>(self.counts.len(), "the localizable voxels")?;
+        out.par_iter_mut()
+            .zip(self.counts.par_iter())
+            .for_each(|(o, &c)| *o = (c as u32 >= l) as u8);
+        Ok(out)
     }
+}
+
+/// `n` zeroed values, or [`Error::OutOfMemory`] naming `what`.
+pub fn zeroed<T: Clone + Default>(n: usize, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| Error::OutOfMemory {
+        what: what.to_string(),
+        bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+    })?;
+    v.resize(n, T::default());
+    Ok(v)
 }
 
 /// Sums footprints into counts and (when `with_masks` and at most
 /// [`MAX_MASK_LANDMARKS`] landmarks) sets, on the CPU. Parallel over rows: each row i owns its T
 /// row slices of every layer.
-pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
+///
+/// The voxel arrays are allocated fallibly: when memory runs out (a process
+/// limit the estimate did not foresee), the answer is [`Error::OutOfMemory`],
+/// not an abort.
+pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Result<Layers> {
     let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
     let with_masks = with_masks && fps.len() <= MAX_MASK_LANDMARKS;
-    let mut counts = vec![0u8; grid.voxels()];
+    let mut counts = zeroed::<u8>(grid.voxels(), "the voxel counts")?;
     let mut masks = if with_masks {
-        vec![0u64; grid.voxels()]
+        zeroed::<u64>(grid.voxels(), "the voxel landmark sets")?
     } else {
         Vec::new()
     };
@@ -118,11 +136,11 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_masks: bool) -> Layers {
                 }
             }
         });
-    Layers {
+    Ok(Layers {
         grid: *grid,
         counts,
         masks: with_masks.then_some(masks),
-    }
+    })
 }
 
 /// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
@@ -195,7 +213,7 @@ mod tests {
         let mut b = vec![0u32; 6];
         a[4] = LayerRange::new(3, 2).word(); // layers 3, 0
         b[4] = LayerRange::new(0, 1).word(); // layer 0
-        let l = accumulate(&g, &[&a, &b], true);
+        let l = accumulate(&g, &[&a, &b], true).unwrap();
         let idx = |k: usize| (k * 2 + 1) * 3 + 1;
         assert_eq!(l.counts[idx(3)], 1);
         assert_eq!(l.counts[idx(0)], 2);
@@ -257,7 +275,7 @@ mod tests {
                 })
                 .collect();
             let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
-            let got = accumulate(&g, &refs, true);
+            let got = accumulate(&g, &refs, true).unwrap();
             let (c, m) = naive(&g, &fps);
             assert_eq!(got.counts, c, "{landmarks} landmarks, {t} layers");
             if landmarks < 255 {

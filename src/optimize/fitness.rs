@@ -313,7 +313,7 @@ impl<'e> Evaluator<'e> {
             .collect();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = self.engine.layers(&refs, true)?;
-        let loc = layers.localizable(self.engine.env.sensor.min_landmarks);
+        let loc = layers.localizable(self.engine.env.sensor.min_landmarks)?;
         let (m, _) =
             measures::measure(&layers, &loc, self.engine.env.area(), positions, self.d_lim);
         self.evaluations += 1;

@@ -27,6 +27,22 @@ const TILE_INSET_R: f64 = 10.0;
 const INSET_ROOM: i64 = 76;
 const INSET_R: f64 = 32.0;
 
+/// Most tiles a contact sheet shows: beyond it the layers are sampled evenly
+/// (and the key says so), so that a fine theta step cannot ask for a
+/// picture of gigapixels.
+pub const MAX_SHEET_TILES: usize = 144;
+
+/// The layers a contact sheet shows: all of them, or [`MAX_SHEET_TILES`]
+/// evenly spaced ones starting at layer 0.
+pub fn sheet_layers(layers: usize) -> Vec<usize> {
+    if layers <= MAX_SHEET_TILES {
+        return (0..layers).collect();
+    }
+    (0..MAX_SHEET_TILES)
+        .map(|n| n * layers / MAX_SHEET_TILES)
+        .collect()
+}
+
 /// Columns of a contact sheet of `t` tiles of width/height `aspect`: about
 /// 1.2 times wider than tall, a count that fills the last row when one is
 /// near.
@@ -48,14 +64,15 @@ fn sheet_columns(t: usize, aspect: f64) -> usize {
 /// All T layers as tiles, titled with theta_k, coloured by count.
 pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     let g = &ctx.grid;
-    let t = g.layers;
+    let shown = sheet_layers(g.layers);
+    let t = shown.len();
     let cols = sheet_columns(t, g.nx as f64 / g.ny as f64);
     let rows = t.div_ceil(cols);
     let tile_px = (SHEET_PIXELS / cols as u32).clamp(60, 220);
     let fov = ctx.scene.sensor.fov;
-    let tiles: Vec<Canvas> = (0..t)
-        .into_par_iter()
-        .map(|k| {
+    let tiles: Vec<Canvas> = shown
+        .par_iter()
+        .map(|&k| {
             let mut c = ctx.map(tile_px, TILE_MARGIN);
             c.raster_cells(g, |cell| Some(ctx.count_cell(k, cell)));
             ctx.decorate(&mut c, false);
@@ -65,8 +82,8 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     let band = TILE_BAND;
     let (tw, th) = (tiles[0].width() as i64, tiles[0].img_height() as i64 + band);
     let mut sheet = Canvas::blank((cols as i64 * tw) as u32, (rows as i64 * th) as u32);
-    for (k, tile) in tiles.iter().enumerate() {
-        let (x, y) = ((k % cols) as i64 * tw, (k / cols) as i64 * th);
+    for (n, (tile, &k)) in tiles.iter().zip(&shown).enumerate() {
+        let (x, y) = ((n % cols) as i64 * tw, (n / cols) as i64 * th);
         sheet.blit(tile, x, y + band);
         let theta = k as f64 * ctx.step_deg;
         sheet.text_px(
@@ -86,10 +103,17 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
         sheet.rect_px(x, y, x + tw - 1, y + th - 1, GREY);
     }
     let mut legend = ctx.count_legend();
+    legend.extend([Legend::Gap, Legend::Heading("Tiles".into())]);
+    if t == g.layers {
+        legend.push(Legend::Text("one per layer k, titled theta_k".into()));
+    } else {
+        legend.push(Legend::Text(format!(
+            "{t} of the {} layers, evenly spaced,",
+            g.layers
+        )));
+        legend.push(Legend::Text("each titled theta_k".into()));
+    }
     legend.extend([
-        Legend::Gap,
-        Legend::Heading("Tiles".into()),
-        Legend::Text("one per layer k, titled theta_k".into()),
         Legend::Text(format!(
             "(covers theta_k +- {} deg)",
             fmt_deg(ctx.step_deg / 2.0)

@@ -194,11 +194,8 @@ pub const MAX_MASK_LANDMARKS: usize = 64;
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &Path, overrides: &SceneOverrides) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            action: "cannot read scene file",
-            source,
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(Error::io(path, "cannot read scene file"))?;
         parse_scene(&text, &path.display().to_string(), overrides)
     }
 
