@@ -33,7 +33,7 @@
 //! not localizable), `search.rs` (A* over the voxels), `trajectory.rs`
 //! (raster path to poses and segments), `smooth.rs` (shortcuts that stay in
 //! L) and `verify.rs` (dense sampling and the plan's figures). It never
-//! draws: the pictures are [`draw`]'s.
+//! draws: the render room draws plans (`render::plan`).
 
 mod query;
 mod search;
