@@ -66,6 +66,9 @@ pub struct SceneArgs {
     /// Landmarks needed to localize (l).
     #[arg(long = "min-landmarks")]
     pub min_landmarks: Option<u32>,
+    /// Landmarks from a CSV file (header x,y or x,y,name; scene or map frame, scene units) instead of the scene's own.
+    #[arg(long = "landmarks-file", value_name = "FILE.csv")]
+    pub landmarks_file: Option<PathBuf>,
     /// d_lim of the placement cost (default: the scene's [optimize] min_distance).
     #[arg(long = "min-distance", value_parser = finite, allow_hyphen_values = true)]
     pub min_distance: Option<f64>,
@@ -90,7 +93,11 @@ impl SceneArgs {
             min_landmarks: self.min_landmarks,
             min_distance: self.min_distance,
         };
-        Ok(Scene::load_or_default(self.scene.as_deref(), &ov)?)
+        let scene = Scene::load_or_default(self.scene.as_deref(), &ov)?;
+        Ok(match &self.landmarks_file {
+            Some(f) => scene.with_landmarks_file(f)?,
+            None => scene,
+        })
     }
 
     /// A short name for output folders: the file stem, or "u_shape".

@@ -58,7 +58,7 @@ pub struct OptimizeArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Continue the sweep saved in DIR (scene and settings come from DIR/state.json; results go to DIR).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance", "landmarks_file"])]
     pub resume: Option<PathBuf>,
     /// Start over in an output folder that holds an earlier sweep (its files are removed).
     #[arg(long, conflicts_with = "resume")]

@@ -1,0 +1,147 @@
+//! Landmarks from a CSV file (`x,y[,name]`, one landmark per line, scene or
+//! map frame, scene units), in place of a scene's own: how a user brings the
+//! markers surveyed in a building to any command. Each position is checked
+//! and snapped onto a wall exactly as a scene file's landmark is; a refusal
+//! names the CSV file, its line and what is valid. Reads only; never touches
+//! the grid.
+
+use super::{Landmark, MAX_LANDMARKS, Scene, place};
+use crate::error::{Error, Result};
+use crate::fmt::short;
+use glam::DVec2;
+use std::path::Path;
+
+/// One row as the csv crate reads it.
+#[derive(serde::Deserialize)]
+struct Row {
+    x: f64,
+    y: f64,
+    #[serde(default)]
+    name: Option<String>,
+}
+
+impl Scene {
+    /// The same scene with the landmarks of the CSV file at `path` (header
+    /// `x,y` or `x,y,name`; a UTF-8 byte-order mark and CRLF line ends are
+    /// fine). Landmark b is the file's b-th data line.
+    pub fn with_landmarks_file(&self, path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path)
+            .map_err(Error::io(path, "cannot read the landmarks file"))?;
+        self.with_landmarks_csv(&text, &path.display().to_string())
+    }
+
+    /// [`Scene::with_landmarks_file`] on text; `origin` names it in messages.
+    pub fn with_landmarks_csv(&self, text: &str, origin: &str) -> Result<Scene> {
+        let invalid = |line: Option<usize>, field: &str, message: String| Error::Invalid {
+            origin: origin.to_string(),
+            field: field.to_string(),
+            line,
+            message,
+        };
+        let text = text.trim_start_matches('\u{feff}');
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let header = reader
+            .headers()
+            .map_err(|e| invalid(Some(1), "header", format!("not CSV: {e}")))?
+            .clone();
+        let names: Vec<&str> = header.iter().collect();
+        if !(names == ["x", "y"] || names == ["x", "y", "name"]) {
+            return Err(invalid(
+                Some(1),
+                "header",
+                format!(
+                    "{:?}: the first line must be `x,y` or `x,y,name`",
+                    header.iter().collect::<Vec<_>>().join(",")
+                ),
+            ));
+        }
+        let mut landmarks = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| {
+                let line = e.position().map(|p| p.line() as usize);
+                invalid(line, "row", format!("not a CSV row: {e}"))
+            })?;
+            let line = record.position().map(|p| p.line() as usize);
+            let row: Row = record.deserialize(Some(&header)).map_err(|e| {
+                invalid(
+                    line,
+                    "x,y",
+                    format!("{e}; give two numbers (scene units) and an optional name"),
+                )
+            })?;
+            let p = DVec2::new(row.x, row.y);
+            if !p.is_finite() {
+                return Err(invalid(
+                    line,
+                    "x,y",
+                    format!("({}, {}) is not a finite position", short(p.x), short(p.y)),
+                ));
+            }
+            let pos =
+                place::place_landmark(&self.workspace, p).map_err(|m| invalid(line, "x,y", m))?;
+            landmarks.push(Landmark {
+                pos,
+                name: row.name.filter(|n| !n.is_empty()),
+            });
+            if landmarks.len() > MAX_LANDMARKS {
+                return Err(invalid(
+                    line,
+                    "row",
+                    format!("more than {MAX_LANDMARKS} landmarks (counts are stored in a byte)"),
+                ));
+            }
+        }
+        let mut s = self.clone();
+        s.landmarks = landmarks;
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::SceneOverrides;
+
+    fn scene() -> Scene {
+        Scene::default_scene(&SceneOverrides::default()).unwrap()
+    }
+
+    #[test]
+    fn reads_names_bom_and_crlf() {
+        let s = scene()
+            .with_landmarks_csv("\u{feff}x,y,name\r\n5,0,door\r\n0,2,\r\n", "m.csv")
+            .unwrap();
+        assert_eq!(s.landmarks.len(), 2);
+        assert_eq!(s.landmarks[0].name.as_deref(), Some("door"));
+        assert_eq!(s.landmarks[1].name, None);
+        assert_eq!(s.landmarks[1].pos, DVec2::new(0.0, 2.0));
+    }
+
+    #[test]
+    fn refusals_name_the_file_and_line() {
+        let cases = [
+            ("a,b\n1,2\n", "header", 1),
+            ("x,y\n1,2\n5,oops\n", "x,y", 3),
+            ("x,y\n1,2\nNaN,1\n", "x,y", 3),
+            ("x,y\n5,5\n", "x,y", 2),
+            ("x,y\n1,2\n50,50\n", "x,y", 3),
+        ];
+        for (text, field, line) in cases {
+            match scene().with_landmarks_csv(text, "m.csv") {
+                Err(Error::Invalid {
+                    origin,
+                    field: f,
+                    line: l,
+                    message,
+                }) => {
+                    assert_eq!(origin, "m.csv");
+                    assert_eq!(f, field, "{text:?}: {message}");
+                    assert_eq!(l, Some(line), "{text:?}: {message}");
+                }
+                other => panic!("{text:?}: {other:?}"),
+            }
+        }
+    }
+}
