@@ -17,6 +17,7 @@ pub mod graph;
 pub mod grid;
 pub mod layers;
 pub mod measures;
+pub mod memory;
 mod named;
 pub mod optimize;
 pub mod output;

@@ -79,3 +79,91 @@ fn render_writes_no_file() {
         }
     }
 }
+
+/// The top-level module a source file belongs to (`src/gpu/call.rs` ->
+/// `gpu`, `src/engine.rs` -> `engine`); `None` for the binary and lib.rs.
+fn module_of(rel: &str) -> Option<String> {
+    let rest = rel.strip_prefix("src/")?;
+    let top = rest.split('/').next()?.trim_end_matches(".rs");
+    (!matches!(top, "cli" | "main" | "lib")).then(|| top.to_string())
+}
+
+/// `crate::NAME` references of a file's non-test code, comments dropped.
+fn crate_refs(text: &str) -> Vec<String> {
+    let code = text.split("#[cfg(test)]").next().unwrap_or("");
+    let mut out = Vec::new();
+    for line in code.lines() {
+        let line = line.split("//").next().unwrap_or("");
+        let mut rest = line;
+        while let Some(i) = rest.find("crate::") {
+            rest = &rest[i + "crate::".len()..];
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            out.push(name);
+        }
+    }
+    out
+}
+
+#[test]
+fn top_level_modules_import_no_cycle() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    rust_files(&root.join("src"), &mut files);
+    let mut deps: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> =
+        Default::default();
+    for f in &files {
+        let rel = f
+            .strip_prefix(root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        let Some(m) = module_of(&rel) else { continue };
+        let refs = crate_refs(&std::fs::read_to_string(f).unwrap());
+        let entry = deps.entry(m.clone()).or_default();
+        entry.extend(refs.into_iter().filter(|r| *r != m));
+    }
+    assert!(deps.len() >= 15, "found only {:?}", deps.keys());
+    // Depth-first search for a back edge.
+    fn visit(
+        m: &str,
+        deps: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+        state: &mut std::collections::HashMap<String, u8>,
+        stack: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
+        state.insert(m.to_string(), 1);
+        stack.push(m.to_string());
+        for d in deps.get(m).into_iter().flatten() {
+            if !deps.contains_key(d) {
+                continue;
+            }
+            match state.get(d.as_str()) {
+                Some(1) => {
+                    let i = stack.iter().position(|s| s == d).unwrap();
+                    let mut c = stack[i..].to_vec();
+                    c.push(d.clone());
+                    return Some(c);
+                }
+                Some(_) => {}
+                None => {
+                    if let Some(c) = visit(d, deps, state, stack) {
+                        return Some(c);
+                    }
+                }
+            }
+        }
+        stack.pop();
+        state.insert(m.to_string(), 2);
+        None
+    }
+    let mut state = std::collections::HashMap::new();
+    for m in deps.keys() {
+        if !state.contains_key(m.as_str())
+            && let Some(cycle) = visit(m, &deps, &mut state, &mut Vec::new())
+        {
+            panic!("import cycle between modules: {}", cycle.join(" -> "));
+        }
+    }
+}

@@ -3,13 +3,13 @@
 //!
 //! Owns the mapping between scene coordinates and cell units
 //! (u = (x - x0) / h, v = (y - y0) / h; cell (i, j) is [j, j+1] x [i, i+1]),
-//! the memory estimate that refuses oversized grids before anything is
-//! allocated, and the conservative free-cell mask shared by both backends.
+//! and the conservative free-cell mask shared by both backends. (How large a
+//! scene's grid would be, and whether it fits, is the scene reader's:
+//! [`crate::scene::check_grid`].)
 
-use crate::error::{Error, Result};
-use crate::fmt::short;
+use crate::error::Result;
 use crate::geometry::{Edge, Workspace};
-use crate::scene::{CellSpec, Scene};
+use crate::scene::Scene;
 use glam::DVec2;
 use rayon::prelude::*;
 
@@ -25,116 +25,19 @@ pub struct Grid {
     pub step: f64,
 }
 
-/// Bytes per voxel the engine may hold at once: count (1), landmark set (8),
-/// component label (4).
-pub const BYTES_PER_VOXEL: u64 = 13;
-
-/// Most cells along a side of a grid.
-pub const MAX_SIDE_CELLS: f64 = 1e6;
-
-/// Cell size, columns and rows of a workspace's grid before any limit, in
-/// f64 so that an absurd size is seen as such rather than wrapped around.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Shape {
-    pub h: f64,
-    pub nx: f64,
-    pub ny: f64,
-    /// Width and height of the workspace's bounding box.
-    pub extent: DVec2,
-}
-
-impl Shape {
-    /// The shape of the grid over `ws` sized by `cells`.
-    pub fn of(ws: &Workspace, cells: CellSpec) -> Shape {
-        let (lo, hi) = ws.bbox();
-        let extent = hi - lo;
-        let h = match cells {
-            CellSpec::Resolution(r) => extent.max_element() / r as f64,
-            CellSpec::CellSize(c) => c,
-        };
-        Shape {
-            h,
-            nx: (extent.x / h).ceil().max(1.0),
-            ny: (extent.y / h).ceil().max(1.0),
-            extent,
-        }
-    }
-
-    /// Why a grid of this shape with `layers` layers cannot even be
-    /// counted (more voxels than a u64 holds), or `None`. Counts are shown
-    /// as powers of ten: the exact ones would be meaningless digits.
-    pub fn uncountable(&self, layers: usize) -> Option<String> {
-        // Logs, since nx * ny may overflow to infinity.
-        let log = |n: f64, side: f64| {
-            if n.is_finite() {
-                n.log10()
-            } else {
-                side.log10() - self.h.log10()
-            }
-        };
-        let (lx, ly) = (log(self.nx, self.extent.x), log(self.ny, self.extent.y));
-        let lv = lx + ly + (layers.max(1) as f64).log10();
-        if !(lv.is_nan() || lv > (u64::MAX as f64).log10()) {
-            return None;
-        }
-        let pow = |l: f64| format!("10^{}", short(l.floor()));
-        Some(format!(
-            "cell size {} gives about {} x {} cells (about {} voxels with {layers} layers), far more than any memory holds; give a cell size of at least {} (at most {} cells along a side), or a resolution such as 256",
-            short(self.h),
-            pow(lx),
-            pow(ly),
-            pow(lv),
-            short(self.extent.max_element() / MAX_SIDE_CELLS),
-            short(MAX_SIDE_CELLS)
-        ))
-    }
-}
-
 impl Grid {
-    /// The grid of a scene, refused when it would not fit in memory.
+    /// The grid of a scene, refused when it would not fit in memory
+    /// ([`crate::scene::check_grid`], which the scene reader runs too).
     pub fn new(scene: &Scene) -> Result<Grid> {
         let (lo, _) = scene.workspace.bbox();
-        let shape = Shape::of(&scene.workspace, scene.grid.cells);
-        let Shape { h, nx, ny, .. } = shape;
-        let layers = scene.grid.layers();
-        // The scene reader refuses these with the field's line; this is for
-        // scenes built in code.
-        if let Some(message) = shape.uncountable(layers) {
-            return Err(Error::Invalid {
-                origin: scene.origin.clone(),
-                field: "grid.cell_size".into(),
-                line: None,
-                message,
-            });
-        }
-        let limit_mib = memory_limit_mib();
-        let voxels = nx * ny * layers as f64;
-        let needed =
-            voxels * BYTES_PER_VOXEL as f64 + nx * ny * 4.0 * scene.landmarks.len().max(1) as f64;
-        let needed_mib = (needed / 1048576.0).ceil();
-        if !needed_mib.is_finite()
-            || needed_mib > limit_mib as f64
-            || nx > MAX_SIDE_CELLS
-            || ny > MAX_SIDE_CELLS
-        {
-            // Countable, so nx, ny and voxels are below 2^64 and their
-            // conversions do not saturate.
-            return Err(Error::GridTooLarge {
-                origin: scene.origin.clone(),
-                nx: nx as usize,
-                ny: ny as usize,
-                layers,
-                voxels: voxels as u64,
-                needed_mib: needed_mib.min(u64::MAX as f64) as u64,
-                limit_mib,
-            });
-        }
+        let shape = crate::scene::check_grid(scene)?;
+        // Checked: nx and ny are whole numbers below MAX_SIDE_CELLS.
         Ok(Grid {
             origin: lo,
-            h,
-            nx: nx as usize,
-            ny: ny as usize,
-            layers,
+            h: shape.h,
+            nx: shape.nx as usize,
+            ny: shape.ny as usize,
+            layers: scene.grid.layers(),
             step: scene.grid.theta_step(),
         })
     }
@@ -203,78 +106,6 @@ impl Grid {
     pub fn cell_area(&self) -> f64 {
         self.h * self.h
     }
-}
-
-/// Memory the engine may use, in MiB: `LOCSPACE_MAX_MEMORY_MIB` when set,
-/// else 75% of the least of what the system reports available
-/// (MemAvailable), what the process may still map under its limits
-/// (RLIMIT_AS and RLIMIT_DATA, minus what it maps already) and what its
-/// cgroup still allows (memory.max minus memory.current); 8 GiB when none
-/// of these can be read.
-pub fn memory_limit_mib() -> u64 {
-    if let Some(v) = std::env::var("LOCSPACE_MAX_MEMORY_MIB")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-    {
-        return v;
-    }
-    let limits = [
-        mem_available_bytes(),
-        rlimit_headroom_bytes(),
-        cgroup_headroom_bytes(),
-    ];
-    match limits.into_iter().flatten().min() {
-        Some(b) => (b / 4 * 3) >> 20,
-        None => 8192,
-    }
-}
-
-/// A `Key:   123 kB` line of a /proc file, in bytes.
-fn proc_kb(text: &str, key: &str) -> Option<u64> {
-    let line = text.lines().find(|l| l.starts_with(key))?;
-    let kb: u64 = line[key.len()..].split_whitespace().next()?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-fn mem_available_bytes() -> Option<u64> {
-    proc_kb(
-        &std::fs::read_to_string("/proc/meminfo").ok()?,
-        "MemAvailable:",
-    )
-}
-
-/// The soft RLIMIT_AS / RLIMIT_DATA (from /proc/self/limits, so no libc
-/// call), less what the process maps already.
-fn rlimit_headroom_bytes() -> Option<u64> {
-    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
-    let soft = |name: &str| -> Option<u64> {
-        let l = limits.lines().find(|l| l.starts_with(name))?;
-        l[name.len()..].split_whitespace().next()?.parse().ok()
-    };
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let headroom =
-        |limit: Option<u64>, used: Option<u64>| limit.map(|l| l.saturating_sub(used.unwrap_or(0)));
-    [
-        headroom(soft("Max address space"), proc_kb(&status, "VmSize:")),
-        headroom(soft("Max data size"), proc_kb(&status, "VmData:")),
-    ]
-    .into_iter()
-    .flatten()
-    .min()
-}
-
-/// What the process's cgroup still allows (v2: memory.max, v1:
-/// memory.limit_in_bytes; "max" or an absurd value means no limit).
-fn cgroup_headroom_bytes() -> Option<u64> {
-    let read = |p: &str| -> Option<u64> { std::fs::read_to_string(p).ok()?.trim().parse().ok() };
-    let (max, used) = match read("/sys/fs/cgroup/memory.max") {
-        Some(m) => (m, read("/sys/fs/cgroup/memory.current")),
-        None => (
-            read("/sys/fs/cgroup/memory/memory.limit_in_bytes")?,
-            read("/sys/fs/cgroup/memory/memory.usage_in_bytes"),
-        ),
-    };
-    (max < 1 << 60).then(|| max.saturating_sub(used.unwrap_or(0)))
 }
 
 /// u-range of a convex polygon (vertices in order, or a segment given as two

@@ -405,7 +405,7 @@ fn check_population_memory(c: &SweepConfig, engine: &Engine) -> Result<()> {
     };
     let members = c.population as f64 * 1.5 + 64.0;
     let need_mib = members * voxels / (1u64 << 20) as f64;
-    let limit = crate::grid::memory_limit_mib();
+    let limit = crate::memory::memory_limit_mib();
     if need_mib > limit as f64 {
         return Err(Error::parameter(
             "population",

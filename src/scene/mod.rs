@@ -22,10 +22,12 @@ mod overrides;
 mod place;
 mod polygon;
 mod raw;
+mod shape;
 mod validate;
 mod write;
 
 pub use overrides::SceneOverrides;
+pub use shape::{BYTES_PER_VOXEL, MAX_SIDE_CELLS, Shape, check_grid};
 
 use crate::error::{Error, Result};
 use crate::geometry::Workspace;
@@ -47,7 +49,7 @@ pub fn parse_scene(text: &str, origin: &str, overrides: &SceneOverrides) -> Resu
     overrides.apply(&mut raw);
     let scene = validate::scene(raw, origin, text)?;
     // Refuses a grid too large for memory before anything is allocated.
-    crate::grid::Grid::new(&scene)?;
+    check_grid(&scene)?;
     Ok(scene)
 }
 

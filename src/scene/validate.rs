@@ -6,6 +6,7 @@
 //! Never reads text (raw.rs does) and never builds the grid: it asks
 //! [`Shape`] only whether a cell size gives a grid that can be counted.
 
+use super::Shape;
 use super::overrides;
 use super::place::place_landmark;
 use super::polygon;
@@ -19,7 +20,6 @@ use super::{
 use crate::error::{Error, Result};
 use crate::fmt::short;
 use crate::geometry::Workspace;
-use crate::grid::Shape;
 use glam::DVec2;
 
 /// Where messages point: the file's name and its lines.
