@@ -24,6 +24,7 @@ pub mod planner;
 pub mod pose;
 pub mod render;
 pub mod robot;
+pub mod route;
 pub mod scene;
 pub mod visibility;
 

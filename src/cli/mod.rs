@@ -5,6 +5,7 @@ pub mod term;
 
 mod adapters;
 mod build;
+mod check_route;
 mod evaluate;
 mod graph;
 mod optimize;
@@ -41,6 +42,8 @@ enum Command {
     Optimize(optimize::OptimizeArgs),
     /// Measures and cost of the scene's landmarks or of many placements (JSON lines).
     Evaluate(evaluate::EvaluateArgs),
+    /// Is a route safe with the scene's markers? Samples it with the pose test: route.json, route.png.
+    CheckRoute(check_route::CheckRouteArgs),
 }
 
 /// The scene and the values that override it.
@@ -214,6 +217,7 @@ pub fn run() -> i32 {
         Command::Plan(a) => plan::run(a),
         Command::Optimize(a) => optimize::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::CheckRoute(a) => check_route::run(a),
     };
     match result {
         Ok(code) => code,

@@ -12,6 +12,7 @@
 pub mod export;
 pub mod files;
 pub mod pictures;
+pub mod route;
 pub mod sweep;
 
 use crate::engine::{Build, Engine};

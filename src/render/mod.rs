@@ -27,6 +27,7 @@ pub mod plan;
 pub mod plot;
 pub mod plot_backend;
 pub mod robot;
+pub mod route;
 pub mod text;
 pub mod view3d;
 
