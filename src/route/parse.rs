@@ -26,6 +26,28 @@ fn invalid(origin: &str, field: impl Into<String>, line: u64, message: String) -
     }
 }
 
+/// The 1-based line of the record csv places at `byte`: csv's position
+/// is where the previous record ended, before the line ends, empty lines
+/// and comments it skipped (and its line count leaves empty lines out).
+fn line_at(text: &str, byte: u64) -> u64 {
+    let b = text.as_bytes();
+    let mut i = (byte as usize).min(b.len());
+    loop {
+        while i < b.len() && (b[i] == b'\r' || b[i] == b'\n') {
+            i += 1;
+        }
+        let line_start = i == 0 || b[i - 1] == b'\n' || b[i - 1] == b'\r';
+        if i < b.len() && b[i] == b'#' && line_start {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+        } else {
+            break;
+        }
+    }
+    1 + b[..i].iter().filter(|&&c| c == b'\n').count() as u64
+}
+
 /// Parses and validates a route against the workspace. `origin` names the
 /// file in messages.
 pub fn parse_route(bytes: &[u8], origin: &str, ws: &Workspace) -> Result<Route> {
@@ -52,10 +74,11 @@ pub fn parse_route(bytes: &[u8], origin: &str, ws: &Workspace) -> Result<Route> 
     for rec in reader.records() {
         let rec = rec.map_err(|e| Error::Parse {
             origin: origin.to_string(),
-            line: e.position().map(|p| p.line() as usize),
+            line: e.position().map(|p| line_at(text, p.byte()) as usize),
             message: format!("not CSV: {e}"),
         })?;
-        let line = rec.position().map_or(0, |p| p.line());
+        // csv's own line count skips empty lines; count the text's.
+        let line = rec.position().map_or(0, |p| line_at(text, p.byte()));
         if !header_seen {
             let got: Vec<&str> = rec.iter().collect();
             if got != COLUMNS {
