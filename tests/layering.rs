@@ -15,6 +15,7 @@ const DOMAIN: &[&str] = &[
     "src/graph",
     "src/planner",
     "src/optimize",
+    "src/route",
     "src/engine.rs",
     "src/geometry.rs",
     "src/pose.rs",
