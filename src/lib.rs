@@ -16,6 +16,7 @@ pub mod gpu;
 pub mod graph;
 pub mod grid;
 pub mod layers;
+pub mod map;
 pub mod measures;
 mod named;
 pub mod optimize;

@@ -10,6 +10,10 @@
 //! the voxel grid: it only asks the grid for its size, to refuse a grid
 //! that cannot exist before anything is allocated.
 //!
+//! A workspace is given as rings or as a ROS map YAML file (`[workspace]
+//! map = ...`, read by [`crate::map`]); a map-built workspace is valid by
+//! construction and skips the rings' pairwise checks.
+//!
 //! The steps, one file each: raw.rs reads the text into the schema,
 //! overrides.rs puts the overrides in place of the file's values,
 //! validate.rs (with polygon.rs for the rings and place.rs for the
@@ -44,7 +48,7 @@ pub const MAX_LAYERS: usize = 65535;
 pub fn parse_scene(text: &str, origin: &str, overrides: &SceneOverrides) -> Result<Scene> {
     let mut raw = raw::read(text, origin)?;
     overrides.apply(&mut raw);
-    let scene = validate::scene(raw, origin, text)?;
+    let scene = validate::scene(raw, origin, text, None)?;
     // Refuses a grid too large for memory before anything is allocated.
     crate::grid::Grid::new(&scene)?;
     Ok(scene)
@@ -184,7 +188,34 @@ pub struct Scene {
     pub optimize: OptimizeParams,
     pub landmarks: Vec<Landmark>,
     pub plans: Vec<PlanQuery>,
+    /// The map the workspace was outlined from (`[workspace] map = ...`, or
+    /// [`Scene::from_map_yaml`]): its file, thresholds, region and edge
+    /// counts; `None` for a workspace given as rings.
+    pub map: Option<crate::map::MapInfo>,
 }
+
+/// The sensor and grid of a scene made from a bare map
+/// ([`Scene::from_map_yaml`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapDefaults {
+    /// Metres.
+    pub range: f64,
+    pub fov_deg: f64,
+    pub min_landmarks: u32,
+    pub theta_step_deg: f64,
+    /// Metres; the map's resolution instead when that is coarser.
+    pub cell_size: f64,
+}
+
+/// What [`Scene::from_map_yaml`] gives a bare map: a 10 m, 180 degree
+/// sensor that needs 2 landmarks, 5 degree layers, 0.1 m cells.
+pub const MAP_DEFAULTS: MapDefaults = MapDefaults {
+    range: 10.0,
+    fov_deg: 180.0,
+    min_landmarks: 2,
+    theta_step_deg: 5.0,
+    cell_size: 0.1,
+};
 
 /// Most landmarks a scene may hold: counts are stored in a byte.
 pub const MAX_LANDMARKS: usize = 255;
@@ -197,6 +228,29 @@ impl Scene {
         let text =
             std::fs::read_to_string(path).map_err(Error::io(path, "cannot read scene file"))?;
         parse_scene(&text, &path.display().to_string(), overrides)
+    }
+
+    /// A scene made from a bare ROS map YAML file: the largest free region
+    /// of the map (unknown pixels as obstacles), no landmarks, and the
+    /// sensor and grid of [`MAP_DEFAULTS`] (range 10 m, opening 180
+    /// degrees, 2 landmarks needed, theta step 5 degrees, cell size 0.1 m or
+    /// the map's resolution if coarser), each replaced by `overrides` where
+    /// given. The scene is named after the file; refusals of the map name
+    /// the YAML file and its field.
+    pub fn from_map_yaml(path: &Path, overrides: &SceneOverrides) -> Result<Scene> {
+        let world = crate::map::load(path, &crate::map::MapOptions::default())?;
+        let d = MAP_DEFAULTS;
+        let cell = d.cell_size.max(world.info.resolution);
+        let text = format!(
+            "[workspace]\n[sensor]\nrange = {:?}\nfov_deg = {:?}\nmin_landmarks = {}\n[grid]\ncell_size = {cell:?}\ntheta_step_deg = {:?}\n",
+            d.range, d.fov_deg, d.min_landmarks, d.theta_step_deg
+        );
+        let origin = path.display().to_string();
+        let mut raw = raw::read(&text, &origin)?;
+        overrides.apply(&mut raw);
+        let scene = validate::scene(raw, &origin, &text, Some(world))?;
+        crate::grid::Grid::new(&scene)?;
+        Ok(scene)
     }
 
     /// The embedded default scene.

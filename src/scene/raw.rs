@@ -71,9 +71,15 @@ pub(crate) type RawRing = Given<Vec<Given<Vec<f64>>>>;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawWorkspace {
-    pub outer: RawRing,
+    /// Either the rings (`outer`, `holes`) or a map (`map`, `unknown`,
+    /// `region`); validate.rs refuses a mix.
+    pub outer: Option<RawRing>,
     #[serde(default)]
     pub holes: Option<Given<Vec<RawRing>>>,
+    /// A ROS map YAML file, relative to the scene file.
+    pub map: Option<Given<String>>,
+    pub unknown: Option<Given<String>>,
+    pub region: Option<Given<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]

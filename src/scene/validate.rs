@@ -11,6 +11,7 @@ use super::place::place_landmark;
 use super::polygon;
 use super::raw::{
     At, Given, Lines, RawGrid, RawLandmark, RawOptimize, RawPlan, RawRobot, RawScene, RawSensor,
+    RawWorkspace,
 };
 use super::{
     CellSpec, GridParams, Landmark, MAX_LANDMARKS, MAX_LAYERS, MAX_RESOLUTION, OptimizeParams,
@@ -20,7 +21,9 @@ use crate::error::{Error, Result};
 use crate::fmt::short;
 use crate::geometry::Workspace;
 use crate::grid::Shape;
+use crate::map::{MapOptions, MapWorld, UnknownAs};
 use glam::DVec2;
+use std::path::Path;
 
 /// Where messages point: the file's name and its lines.
 pub(super) struct Ctx<'a> {
@@ -66,18 +69,24 @@ pub(super) fn list(v: &[f64]) -> String {
 }
 
 /// Validates every section; `text` is the file the spans point into.
-pub(super) fn scene(raw: RawScene, origin: &str, text: &str) -> Result<Scene> {
+/// `map` is a map already read, for a scene whose workspace table is empty
+/// (a bare map YAML made into a scene).
+pub(super) fn scene(
+    raw: RawScene,
+    origin: &str,
+    text: &str,
+    map: Option<MapWorld>,
+) -> Result<Scene> {
     let cx = Ctx {
         origin,
         lines: Lines(text),
     };
-    let holes = raw.workspace.holes.as_ref().map(|h| h.value.as_slice());
-    let workspace = polygon::workspace(&cx, &raw.workspace.outer, holes)?;
+    let (workspace, map) = workspace(&cx, &raw.workspace, map)?;
     let sensor = sensor(&cx, &raw.sensor)?;
     let grid = grid(&cx, &raw.grid, raw.sensor.fov_deg.value, &workspace)?;
     let robot = raw.robot.as_ref().map(|r| robot(&cx, r)).transpose()?;
     let optimize = optimize(&cx, raw.optimize.as_ref())?;
-    let landmarks = landmarks(&cx, &raw.landmarks, &workspace)?;
+    let landmarks = landmarks(&cx, &raw.landmarks, &workspace, map.as_ref())?;
     let plans = raw
         .plan
         .iter()
@@ -100,6 +109,109 @@ pub(super) fn scene(raw: RawScene, origin: &str, text: &str) -> Result<Scene> {
         optimize,
         landmarks,
         plans,
+        map: map.map(|m| m.info),
+    })
+}
+
+/// The workspace from its rings, or from a map (returned too).
+fn workspace(
+    cx: &Ctx,
+    raw: &RawWorkspace,
+    preloaded: Option<MapWorld>,
+) -> Result<(Workspace, Option<MapWorld>)> {
+    let line = |at: &At| cx.lines.of(at);
+    let holes = raw.holes.as_ref().map(|h| h.value.as_slice());
+    match (&raw.outer, &raw.map) {
+        (Some(outer), None) => {
+            let map_only = [
+                raw.unknown.as_ref().map(|g| ("unknown", &g.at)),
+                raw.region.as_ref().map(|g| ("region", &g.at)),
+            ];
+            if let Some((name, at)) = map_only.into_iter().flatten().next() {
+                return Err(cx.invalid(
+                    format!("workspace.{name}"),
+                    line(at),
+                    "applies only to a map; give map = \"floor.yaml\" instead of outer and holes, or remove it",
+                ));
+            }
+            Ok((polygon::workspace(cx, outer, holes)?, None))
+        }
+        (Some(_), Some(m)) => Err(cx.invalid(
+            "workspace.map",
+            line(&m.at),
+            "both outer and map are given; give either the rings (outer and holes) or a map YAML file",
+        )),
+        (None, Some(m)) => {
+            if let Some(h) = &raw.holes {
+                return Err(cx.invalid(
+                    "workspace.holes",
+                    line(&h.at),
+                    "holes apply only to outer; a map's obstacles are its occupied pixels: remove holes",
+                ));
+            }
+            let world = match preloaded {
+                Some(w) => w,
+                None => map_world(cx, raw, m)?,
+            };
+            Ok((world.workspace.clone(), Some(world)))
+        }
+        (None, None) => match preloaded {
+            Some(w) => Ok((w.workspace.clone(), Some(w))),
+            None => Err(cx.invalid(
+                "workspace",
+                None,
+                "neither outer nor map is given; give outer = [[x, y], ...] (with holes if any) or map = \"floor.yaml\" (a ROS map YAML file, relative to this file)",
+            )),
+        },
+    }
+}
+
+/// Reads the scene's map with its `unknown` and `region`; a refusal of the
+/// map names the scene's field and, in its message, the map's file and
+/// field.
+fn map_world(cx: &Ctx, raw: &RawWorkspace, m: &Given<String>) -> Result<MapWorld> {
+    let mut options = MapOptions::default();
+    if let Some(u) = &raw.unknown {
+        options.unknown = u.value.parse().map_err(|_| {
+            let names: Vec<String> = UnknownAs::names()
+                .iter()
+                .map(|n| format!("\"{n}\""))
+                .collect();
+            cx.invalid(
+                "workspace.unknown",
+                cx.lines.of(&u.at),
+                format!("\"{}\" is not valid; give {}", u.value, names.join(" or ")),
+            )
+        })?;
+    }
+    if let Some(r) = &raw.region {
+        let v = &r.value;
+        if v.len() != 2 || !v.iter().all(|c| c.is_finite()) {
+            return Err(cx.invalid(
+                "workspace.region",
+                cx.lines.of(&r.at),
+                format!(
+                    "{} is not a point; give [x, y] in the map frame (metres)",
+                    list(v)
+                ),
+            ));
+        }
+        options.region = Some(DVec2::new(v[0], v[1]));
+    }
+    let folder = Path::new(cx.origin).parent().unwrap_or(Path::new(""));
+    let path = folder.join(&m.value);
+    crate::map::load(&path, &options).map_err(|e| {
+        let (field, at) = match (&e, &raw.region) {
+            (Error::Invalid { field, .. }, Some(r)) if field == "region" => {
+                ("workspace.region", &r.at)
+            }
+            _ => ("workspace.map", &m.at),
+        };
+        let message = match &e {
+            Error::Io { source, .. } => format!("{e}: {source}"),
+            _ => e.to_string(),
+        };
+        cx.invalid(field, cx.lines.of(at), message)
     })
 }
 
@@ -296,7 +408,12 @@ fn one_of(names: &[&str]) -> String {
     }
 }
 
-fn landmarks(cx: &Ctx, raw: &[Given<RawLandmark>], ws: &Workspace) -> Result<Vec<Landmark>> {
+fn landmarks(
+    cx: &Ctx,
+    raw: &[Given<RawLandmark>],
+    ws: &Workspace,
+    map: Option<&MapWorld>,
+) -> Result<Vec<Landmark>> {
     if raw.len() > MAX_LANDMARKS {
         return Err(cx.invalid(
             format!("landmarks[{MAX_LANDMARKS}]"),
@@ -313,8 +430,14 @@ fn landmarks(cx: &Ctx, raw: &[Given<RawLandmark>], ws: &Workspace) -> Result<Vec
         .map(|(b, l)| {
             let l = &l.value;
             let p = DVec2::new(l.x.value, l.y.value);
-            let pos = place_landmark(ws, p)
-                .map_err(|m| cx.invalid(format!("landmarks[{b}]"), cx.lines.of(&l.x.at), m))?;
+            let pos = place_landmark(ws, p).map_err(|m| {
+                // On a map, the pixel says more than the nearest wall.
+                let m = match map {
+                    Some(w) if p.is_finite() => w.landmark_problem(p),
+                    _ => m,
+                };
+                cx.invalid(format!("landmarks[{b}]"), cx.lines.of(&l.x.at), m)
+            })?;
             Ok(Landmark {
                 pos,
                 name: l.name.clone(),

@@ -25,10 +25,20 @@ struct SceneFile<'a> {
 
 type RingFile = Vec<[f64; 2]>;
 
+/// The rings, or the map they were outlined from (its YAML file's path as
+/// found, so that the written scene reads the same map from anywhere).
 #[derive(Serialize)]
 struct WorkspaceFile {
-    outer: RingFile,
-    holes: Vec<RingFile>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    outer: Option<RingFile>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    holes: Option<Vec<RingFile>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    map: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unknown: Option<crate::map::UnknownAs>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    region: Option<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -117,9 +127,21 @@ pub(super) fn write_scene(s: &Scene) -> String {
     };
     let file = SceneFile {
         name: &s.name,
-        workspace: WorkspaceFile {
-            outer: ring(&s.workspace.outer),
-            holes: s.workspace.holes.iter().map(|h| ring(h)).collect(),
+        workspace: match &s.map {
+            None => WorkspaceFile {
+                outer: Some(ring(&s.workspace.outer)),
+                holes: Some(s.workspace.holes.iter().map(|h| ring(h)).collect()),
+                map: None,
+                unknown: None,
+                region: None,
+            },
+            Some(m) => WorkspaceFile {
+                outer: None,
+                holes: None,
+                map: Some(m.yaml.display().to_string()),
+                unknown: Some(m.unknown),
+                region: m.region,
+            },
         },
         sensor: SensorFile {
             range: match s.sensor.range {
