@@ -692,8 +692,11 @@ fn extreme_geometry_is_handled() {
 #[test]
 fn near_wall_landmarks_snap_into_w() {
     let texts = shipped();
+    // Map scenes name their map relative to their own file, which ORIGIN
+    // is not; their landmarks are judged in tests/map.rs.
     let scenes: Vec<Scene> = texts
         .iter()
+        .filter(|t| !t.contains("\nmap = "))
         .map(|t| parse_scene(t, ORIGIN, &SceneOverrides::default()).unwrap())
         .collect();
     let offset = prop_oneof![
