@@ -160,17 +160,7 @@ pub fn parse(text: &str, path: &Path) -> Result<MapYaml> {
         );
         return Err(invalid("free_thresh", free_line, m));
     }
-    let mode = match &raw.mode {
-        None => Mode::Trinary,
-        Some(m) => m.value.trim().parse().map_err(|_| {
-            let names: Vec<String> = Mode::names().iter().map(|n| format!("\"{n}\"")).collect();
-            invalid(
-                "mode",
-                line(m),
-                format!("\"{}\" is not valid; give {}", m.value, names.join(", ")),
-            )
-        })?,
-    };
+    let mode = mode(raw.mode.as_ref(), &invalid)?;
     Ok(MapYaml {
         image: folder.join(image.value.trim()),
         resolution: res.value,
@@ -179,5 +169,23 @@ pub fn parse(text: &str, path: &Path) -> Result<MapYaml> {
         occupied_thresh: occupied,
         free_thresh: free,
         mode,
+    })
+}
+
+/// `mode`, trinary when absent.
+fn mode(
+    m: Option<&Spanned<String>>,
+    invalid: &dyn Fn(&str, Option<usize>, String) -> Error,
+) -> Result<Mode> {
+    let Some(m) = m else {
+        return Ok(Mode::Trinary);
+    };
+    m.value.trim().parse().map_err(|_| {
+        let names: Vec<String> = Mode::names().iter().map(|n| format!("\"{n}\"")).collect();
+        invalid(
+            "mode",
+            line(m),
+            format!("\"{}\" is not valid; give {}", m.value, names.join(", ")),
+        )
     })
 }
