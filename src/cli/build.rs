@@ -43,6 +43,10 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     let m = &build.measures;
     let tm = &build.timings;
     outln!("scene       {} ({})", scene.name, scene.origin);
+    let bare = a.scene.scene.as_deref().is_some_and(super::is_map_yaml);
+    for l in super::map_lines(&scene, bare) {
+        outln!("{l}");
+    }
     outln!(
         "grid        {} x {} cells of {:.4} x {} layers of {} deg = {} voxels",
         g.nx,

@@ -46,10 +46,47 @@ enum Command {
     CheckRoute(check_route::CheckRouteArgs),
 }
 
+/// A ROS map_server YAML file rather than a scene: by its extension.
+pub fn is_map_yaml(p: &std::path::Path) -> bool {
+    p.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"))
+}
+
+/// The summary line of a map-based scene, and for a bare map YAML the
+/// sensor it was given (printed so the user knows what was assumed).
+pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
+    let Some(m) = &scene.map else {
+        return Vec::new();
+    };
+    let mut lines = vec![format!(
+        "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); region of {} px, outline of {} edges ({} holes, {} corner contacts closed)",
+        m.yaml.display(),
+        m.width,
+        m.height,
+        locspace::fmt::short(m.resolution),
+        m.free_pixels,
+        m.occupied_pixels,
+        m.unknown_pixels,
+        m.unknown,
+        m.region_pixels,
+        m.edges,
+        m.holes,
+        m.pinches
+    )];
+    if bare {
+        let d = locspace::scene::MAP_DEFAULTS;
+        lines.push(format!(
+            "defaults    a bare map: range {} m, opening {} deg, l = {}, theta step {} deg, cell {} m (override with --range, --fov, --min-landmarks, --theta-step, --cell-size); landmarks from --landmarks-file",
+            d.range, d.fov_deg, d.min_landmarks, d.theta_step_deg, d.cell_size
+        ));
+    }
+    lines
+}
+
 /// The scene and the values that override it.
 #[derive(Args, Clone, Debug)]
 pub struct SceneArgs {
-    /// Scene file (TOML); the embedded U-shaped hall when omitted.
+    /// Scene file (TOML) or a ROS map YAML (map_server / map_saver); the embedded U-shaped hall when omitted.
     pub scene: Option<PathBuf>,
     /// Cells along the longer side of the workspace.
     #[arg(long)]
@@ -96,7 +133,10 @@ impl SceneArgs {
             min_landmarks: self.min_landmarks,
             min_distance: self.min_distance,
         };
-        let scene = Scene::load_or_default(self.scene.as_deref(), &ov)?;
+        let scene = match self.scene.as_deref() {
+            Some(p) if is_map_yaml(p) => Scene::from_map_yaml(p, &ov)?,
+            p => Scene::load_or_default(p, &ov)?,
+        };
         Ok(match &self.landmarks_file {
             Some(f) => scene.with_landmarks_file(f)?,
             None => scene,

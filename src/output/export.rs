@@ -65,7 +65,7 @@ pub fn write_npy<T: NpyElement>(path: &Path, shape: &[usize], data: &[T]) -> Res
 /// meta.json: what a reader of the .npy files needs (DESIGN.md section 7),
 /// with the measures of section 4 at the top level.
 #[derive(Serialize)]
-pub struct Meta {
+pub struct Meta<'a> {
     /// How to index the arrays, in words.
     pub layout: &'static str,
     pub origin: [f64; 2],
@@ -87,6 +87,8 @@ pub struct Meta {
     pub backend: String,
     /// The arrays written ("masks" is null with more than 64 landmarks).
     pub files: MetaFiles,
+    /// The occupancy map the workspace came from (null for a drawn one).
+    pub map: Option<&'a crate::map::MapInfo>,
     #[serde(flatten)]
     pub measures: Measures,
 }
@@ -98,8 +100,8 @@ pub struct MetaFiles {
     pub free: &'static str,
 }
 
-impl Meta {
-    pub fn new(scene: &Scene, engine: &Engine, build: &Build) -> Meta {
+impl<'a> Meta<'a> {
+    pub fn new(scene: &'a Scene, engine: &Engine, build: &Build) -> Meta<'a> {
         let g = &engine.env.grid;
         let step = scene.grid.theta_step_deg;
         Meta {
@@ -124,6 +126,7 @@ impl Meta {
                 free: "free.npy",
             },
             measures: build.measures.clone(),
+            map: scene.map.as_ref(),
         }
     }
 }
@@ -223,6 +226,8 @@ struct ReportTimings<'a> {
 #[derive(Serialize)]
 struct Report<'a> {
     scene: ReportScene<'a>,
+    /// The occupancy map the workspace came from (null for a drawn one).
+    map: Option<&'a crate::map::MapInfo>,
     grid: ReportGrid,
     sensor: ReportSensor,
     landmarks: Vec<ReportLandmark>,
@@ -249,6 +254,7 @@ pub fn write_report(
             name: &scene.name,
             origin: &scene.origin,
         },
+        map: scene.map.as_ref(),
         grid: ReportGrid {
             origin: [g.origin.x, g.origin.y],
             cell_size: g.h,
