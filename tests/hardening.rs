@@ -551,3 +551,60 @@ fn memory_check_reads_the_process_limit_not_only_mem_available() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("MiB allowed"), "{}", stderr(&o));
 }
+
+#[test]
+fn two_builds_into_one_folder_are_refused_not_mixed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    let o = out.display().to_string();
+    let mut first = bin()
+        .args([
+            "build",
+            "--resolution",
+            "900",
+            "--backend",
+            "cpu",
+            "--out",
+            &o,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let mut saw_lock = false;
+    while first.try_wait().unwrap().is_none() {
+        if out.join(".lock").exists() {
+            saw_lock = true;
+            break;
+        }
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "the first build neither locked nor ended"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    if saw_lock {
+        let second = run(&[
+            "build",
+            "--resolution",
+            "32",
+            "--backend",
+            "cpu",
+            "--out",
+            &o,
+        ]);
+        let still_running = first.try_wait().unwrap().is_none();
+        if still_running {
+            assert_eq!(second.status.code(), Some(2), "{}", stderr(&second));
+            assert!(
+                stderr(&second).contains("in use by another run"),
+                "{}",
+                stderr(&second)
+            );
+        }
+    }
+    assert_eq!(first.wait().unwrap().code(), Some(0));
+    assert!(saw_lock, "the build never took the folder's lock");
+    assert!(!out.join(".lock").exists(), "the lock outlived the build");
+}

@@ -11,6 +11,7 @@
 
 pub mod export;
 pub mod files;
+pub mod lock;
 pub mod pictures;
 pub mod route;
 pub mod sweep;
@@ -109,6 +110,7 @@ pub fn write_build(
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
     create_dir(dir)?;
+    let _lock = lock::FolderLock::take(dir)?;
     let t0 = Instant::now();
     let mut files = export::write_exports(dir, scene, engine, build)?;
     let t1 = Instant::now();
