@@ -92,7 +92,8 @@ fn evaluator_agrees_with_engine_build() {
 /// sometimes settles in a basin at 60% of the best): asserted is that it is
 /// ahead on average over all the runs, wins at least half of them, and is
 /// never behind by more than that basin in a case (scene, placement, n)
-/// averaged over the seeds.
+/// averaged over the seeds. Both keep the scene's min_distance as a hard
+/// constraint, as a sweep does, and neither returns a placement that breaks it.
 #[test]
 fn ga_beats_random_restart_hill_climber() {
     let budget = 800;
@@ -102,9 +103,11 @@ fn ga_beats_random_restart_hill_climber() {
     for name in ["u_shape.toml", "hexagon.toml"] {
         let s = scene(name, 40, 10.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+        let d_lim = s.optimize.min_distance;
+        assert!(d_lim.is_some(), "{name}: a comparison under a spacing");
+        let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
         for mode in [Placement::Inside, Placement::Border] {
-            let space = Space::new(&s, mode);
+            let space = Space::new(&s, mode).with_min_distance(d_lim);
             for n in [3usize, 8, 12] {
                 let (mut g_sum, mut h_sum) = (0.0, 0.0);
                 for seed in seeds {
@@ -113,8 +116,10 @@ fn ga_beats_random_restart_hill_climber() {
                         ga.step(&mut ev).unwrap();
                     }
                     assert_eq!(ga.state.evaluations, budget);
-                    let g = ga.best().unwrap().value;
-                    let h = hill_climb(&space, &mut ev, n, budget, seed).unwrap().value;
+                    let gm = ga.best().unwrap().clone();
+                    let hm = hill_climb(&space, &mut ev, n, budget, seed).unwrap();
+                    assert!(space.keeps_spacing(&gm.genes) && space.keeps_spacing(&hm.genes));
+                    let (g, h) = (gm.value, hm.value);
                     eprintln!("{name} {mode:?} n={n} seed={seed}: GA {g:.4} HC {h:.4}");
                     assert!(g > 0.0 && h > 0.0);
                     runs += 1;
@@ -310,33 +315,32 @@ fn bad_arguments_are_refused() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {text}");
         assert!(text.contains(want), "{args:?}: {text}");
     }
-    // Inside placement is not limited by the border.
+    // Inside placement is not limited by the border's capacity; 12 landmarks
+    // 5 apart do not fit in the 10 x 10 hall, which the search says (the
+    // spacing is a hard constraint), and 8 landmarks 2 apart do.
     let tmp = tempfile::tempdir().unwrap();
-    let o = bin()
-        .args([
-            "optimize",
-            "--landmarks",
-            "12",
-            "--placement",
-            "inside",
-            "--min-distance",
-            "5",
-        ])
-        .args([
-            "--budget",
-            "4",
-            "--population",
-            "2",
-            "--resolution",
-            "16",
-            "--theta-step",
-            "30",
-            "--quiet",
-            "--out",
-        ])
-        .arg(tmp.path())
-        .output()
-        .unwrap();
+    let inside = |n: &str, d: &str, out: &Path| {
+        bin()
+            .args(["optimize", "--landmarks", n, "--placement", "inside"])
+            .args(["--min-distance", d, "--budget", "4", "--population", "2"])
+            .args([
+                "--resolution",
+                "16",
+                "--theta-step",
+                "30",
+                "--quiet",
+                "--out",
+            ])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let o = inside("12", "5", &tmp.path().join("a"));
+    let text = out_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{text}");
+    assert!(!text.contains("holds at most"), "{text}");
+    assert!(text.contains("no placement of 12 landmarks"), "{text}");
+    let o = inside("8", "2", &tmp.path().join("b"));
     assert_eq!(o.status.code(), Some(0), "{}", out_of(&o));
 }
 

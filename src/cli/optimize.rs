@@ -7,9 +7,9 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
-use locspace::optimize::Objective;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
+use locspace::optimize::{Objective, default_min_distance};
 use locspace::output::sweep::SweepFolder;
 use locspace::scene::Placement;
 use std::io::IsTerminal;
@@ -170,15 +170,32 @@ impl Hooks for CliHooks {
     }
 }
 
-/// The state to run and the folder it goes to, fresh or resumed.
-fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder)> {
+/// The state to run, the folder it goes to, fresh or resumed, and the
+/// spacing line of the summary.
+fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
     if let Some(dir) = &a.resume {
         let (folder, state) = SweepFolder::resume(dir).map_err(|e| with_hint(e, dir))?;
-        return Ok((state, folder));
+        let scene = locspace::scene::parse_scene(
+            &state.scene_toml,
+            &state.scene_origin,
+            &Default::default(),
+        )?;
+        let from = if scene.optimize.min_distance.is_some() {
+            "the saved scene's [optimize] min_distance"
+        } else {
+            DEFAULT_SPACING
+        };
+        let line = spacing_line(state.config.d_lim, from);
+        return Ok((state, folder, line));
     }
     let scene = a.scene.load()?;
     let landmarks = parse_landmarks(&a.landmarks)?;
     let placement = a.placement.unwrap_or(scene.optimize.placement);
+    let (d_lim, from) = match (a.scene.min_distance, scene.optimize.min_distance) {
+        (Some(_), Some(d)) => (d, "--min-distance"),
+        (None, Some(d)) => (d, "the scene's [optimize] min_distance"),
+        _ => (default_min_distance(&scene), DEFAULT_SPACING),
+    };
     let config = SweepConfig {
         landmarks,
         modes: placement.modes().to_vec(),
@@ -187,7 +204,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder)> {
         budget: a.budget,
         population: a.population,
         search_resolution: Some(a.search_resolution),
-        d_lim: scene.optimize.min_distance,
+        d_lim: Some(d_lim),
     };
     sweep::validate(&scene, &config)?;
     let out = a
@@ -195,7 +212,25 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder)> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/optimize-{}", a.scene.stem())));
     let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out))?;
-    Ok((sweep::new_state(&scene, config), folder))
+    Ok((
+        sweep::new_state(&scene, config),
+        folder,
+        spacing_line(Some(d_lim), from),
+    ))
+}
+
+/// Where the default d_lim comes from, in the summary.
+const DEFAULT_SPACING: &str = "default: 2% of the workspace diagonal";
+
+/// The summary's line on the spacing every placement keeps.
+fn spacing_line(d_lim: Option<f64>, from: &str) -> String {
+    match d_lim {
+        Some(d) => format!(
+            "spacing     landmarks at least {} apart (d_lim; {from})",
+            locspace::fmt::short(d)
+        ),
+        None => "spacing     none: the saved sweep sets no d_lim, landmarks may coincide".into(),
+    }
 }
 
 /// A folder refusal, with the flags that get past it.
@@ -215,8 +250,11 @@ fn with_hint(e: Error, dir: &std::path::Path) -> anyhow::Error {
 }
 
 pub fn run(a: OptimizeArgs) -> Result<i32> {
-    let (state, mut folder) = prepare(&a)?;
+    let (state, mut folder, spacing) = prepare(&a)?;
     let out = folder.dir.clone();
+    if !a.quiet {
+        outln!("{spacing}");
+    }
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();

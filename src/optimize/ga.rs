@@ -248,7 +248,7 @@ impl<'s> Ga<'s> {
             // A local move from the best: the climber's step inside the GA.
             let mut genes = self.state.population[0].genes.clone();
             let i = self.state.rng.below(genes.len());
-            genes[i] = self.space.mutate(&genes[i], &mut self.state.rng)?;
+            genes[i] = self.space.mutate_spaced(&genes, i, &mut self.state.rng)?;
             return Ok((genes, 0));
         }
         let pa = self.tournament();
@@ -256,7 +256,9 @@ impl<'s> Ga<'s> {
         let a = self.state.population[pa].genes.clone();
         let mut genes = if self.state.rng.chance(self.state.params.crossover) && pa != pb {
             let b = self.state.population[pb].genes.clone();
-            self.crossover(&a, &b)
+            let mut c = self.crossover(&a, &b);
+            self.space.mend(&mut c, &a, &mut self.state.rng)?;
+            c
         } else {
             a
         };
@@ -267,7 +269,7 @@ impl<'s> Ga<'s> {
         };
         for _ in 0..moves {
             let i = self.state.rng.below(genes.len());
-            genes[i] = self.space.mutate(&genes[i], &mut self.state.rng)?;
+            genes[i] = self.space.mutate_spaced(&genes, i, &mut self.state.rng)?;
         }
         Ok((genes, pa))
     }
@@ -364,11 +366,8 @@ impl<'s> Ga<'s> {
                 .into_iter()
                 .zip(scored)
                 .map(|(genes, s)| {
-                    let m = Member {
-                        genes,
-                        value: s.fitness.value,
-                    };
-                    (m, s)
+                    let value = self.space.rank(&genes, s.fitness.value);
+                    (Member { genes, value }, s)
                 })
                 .collect();
         } else {
@@ -396,13 +395,8 @@ impl<'s> Ga<'s> {
                 .into_iter()
                 .zip(scored)
                 .map(|((genes, _), s)| {
-                    (
-                        Member {
-                            genes,
-                            value: s.fitness.value,
-                        },
-                        s,
-                    )
+                    let value = self.space.rank(&genes, s.fitness.value);
+                    (Member { genes, value }, s)
                 })
                 .collect();
             next.extend(old_pop.into_iter().zip(old_scored));
@@ -439,8 +433,10 @@ impl<'s> Ga<'s> {
 /// Random-restart hill climber with the same moves as the GA: from a random
 /// placement, propose one-landmark mutations (a batch at a time, scored in
 /// parallel), take the best proposal when it is at least as good, restart
-/// after `patience` proposals without improvement. Spends exactly `budget`
-/// evaluations; returns the best member found.
+/// after `patience` proposals without improvement. Values are ranked as the
+/// GA ranks them ([`Space::rank`]: a placement that breaks the spacing below
+/// any that keeps it). Spends exactly `budget` evaluations; returns the best
+/// member found, or refuses when none kept the spacing.
 pub fn hill_climb(
     space: &Space,
     ev: &mut Evaluator,
@@ -459,8 +455,8 @@ pub fn hill_climb(
         let mut cur_scored = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
         spent += 1;
         let mut cur = Member {
+            value: space.rank(&genes, cur_scored.fitness.value),
             genes,
-            value: cur_scored.fitness.value,
         };
         let mut stale = 0u64;
         while spent < budget && stale < patience {
@@ -469,7 +465,7 @@ pub fn hill_climb(
             for _ in 0..k {
                 let mut g = cur.genes.clone();
                 let i = rng.below(n);
-                g[i] = space.mutate(&g[i], &mut rng)?;
+                g[i] = space.mutate_spaced(&g, i, &mut rng)?;
                 props.push(g);
             }
             let jobs: Vec<Job> = props
@@ -479,31 +475,29 @@ pub fn hill_climb(
                     base: Some(&cur_scored),
                 })
                 .collect();
-            let scored = ev.evaluate_batch(&jobs)?;
+            let mut scored = ev.evaluate_batch(&jobs)?;
             spent += k as u64;
-            let mut scored = scored;
-            let bi = (0..scored.len())
-                .max_by(|&a, &b| {
-                    scored[a]
-                        .fitness
-                        .value
-                        .total_cmp(&scored[b].fitness.value)
-                        .then(b.cmp(&a))
-                })
+            let values: Vec<f64> = props
+                .iter()
+                .zip(&scored)
+                .map(|(g, s)| space.rank(g, s.fitness.value))
+                .collect();
+            let bi = (0..values.len())
+                .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
                 .expect("a batch");
             let bs = scored.swap_remove(bi);
             for s in scored {
                 ev.recycle(s);
             }
-            if bs.fitness.value > cur.value {
+            if values[bi] > cur.value {
                 stale = 0;
             } else {
                 stale += k as u64;
             }
-            if bs.fitness.value >= cur.value {
+            if values[bi] >= cur.value {
                 cur = Member {
                     genes: props[bi].clone(),
-                    value: bs.fitness.value,
+                    value: values[bi],
                 };
                 ev.recycle(std::mem::replace(&mut cur_scored, bs));
             } else {
@@ -514,5 +508,7 @@ pub fn hill_climb(
             best = Some(cur);
         }
     }
-    Ok(best.expect("budget > 0"))
+    let best = best.expect("budget > 0");
+    space.check_spacing(&best.genes, budget)?;
+    Ok(best)
 }

@@ -6,7 +6,8 @@
 //!   incremental counts, components of many candidates in parallel); it only
 //!   calls the engine's stages and never computes visibility itself.
 //! - [`space`]: the search space of a placement mode (inside W, or on its
-//!   border by arc length), sampling and mutation moves.
+//!   border by arc length), sampling and mutation moves, and the spacing
+//!   d_lim they keep (a hard constraint; its default for `optimize`).
 //! - [`ga`]: the genetic algorithm, and the random-restart hill climber it
 //!   is tested against.
 //! - [`sweep`]: one run per (n, mode), re-evaluation on the scene's grid,
@@ -23,5 +24,5 @@ pub use crate::scene::Placement;
 pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
 pub use ga::{Ga, GaParams, GaState, Member, hill_climb};
 pub use rng::Rng;
-pub use space::{Gene, Space};
+pub use space::{DEFAULT_MIN_DISTANCE_SHARE, Gene, Space, default_min_distance};
 pub use sweep::{SweepConfig, SweepState};

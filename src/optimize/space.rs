@@ -6,6 +6,12 @@
 //! Every position handed out is snapped exactly as a scene file's landmark
 //! would be ([`Scene::with_landmarks`]), so a placement written as a scene
 //! and built again gives the same footprints.
+//!
+//! Spacing (the paper's d_lim) is a hard constraint of the space when it is
+//! given ([`Space::with_min_distance`]): landmarks closer than it are not two
+//! landmarks. Placements are drawn and moved so that every pair stays at
+//! least d_lim apart, and [`Space::rank`] puts any candidate that still
+//! breaks it below every one that keeps it.
 
 use super::rng::Rng;
 use crate::error::{Error, Result};
@@ -56,6 +62,36 @@ pub struct Space<'a> {
     perimeter: f64,
     /// Larger side of the bounding box: the scale of mutation steps.
     extent: f64,
+    /// d_lim as a hard constraint (`None`: landmarks may coincide).
+    min_distance: Option<f64>,
+}
+
+/// Share of the workspace's bounding-box diagonal that is the default d_lim.
+pub const DEFAULT_MIN_DISTANCE_SHARE: f64 = 0.02;
+
+/// Draws per landmark before a spaced draw gives up (then the farthest
+/// draw, or the parent's gene, is kept).
+const SPACING_TRIES: usize = 32;
+
+/// The d_lim `optimize` uses on a scene that sets no `min_distance`: 2% of
+/// the diagonal of the workspace's bounding box, rounded to three
+/// significant digits so that the number printed is the number used.
+pub fn default_min_distance(scene: &Scene) -> f64 {
+    let (lo, hi) = scene.workspace.bbox();
+    round_significant(DEFAULT_MIN_DISTANCE_SHARE * lo.distance(hi), 3)
+}
+
+/// `x` rounded to `digits` significant digits (x > 0 and finite; else x).
+fn round_significant(x: f64, digits: i32) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.log10().floor() as i32);
+    let r = (x * scale).round() / scale;
+    // Formatting and parsing gives the shortest decimal of that value.
+    format!("{:.*e}", (digits - 1) as usize, r)
+        .parse()
+        .unwrap_or(r)
 }
 
 /// Probability that an inside mutation jumps onto a wall.
@@ -75,6 +111,79 @@ impl<'a> Space<'a> {
             hi,
             perimeter: scene.workspace.perimeter(),
             extent: (hi - lo).max_element(),
+            min_distance: None,
+        }
+    }
+
+    /// The same space with d_lim as a hard constraint (`None`: none).
+    pub fn with_min_distance(mut self, d_lim: Option<f64>) -> Space<'a> {
+        self.min_distance = d_lim.filter(|d| *d > 0.0);
+        self
+    }
+
+    /// The spacing this space keeps.
+    pub fn min_distance(&self) -> Option<f64> {
+        self.min_distance
+    }
+
+    /// `p` is at least d_lim from every gene of `genes` but `skip`.
+    fn clear_of(&self, genes: &[Gene], skip: usize, p: DVec2) -> bool {
+        let Some(d) = self.min_distance else {
+            return true;
+        };
+        genes
+            .iter()
+            .enumerate()
+            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
+    }
+
+    /// Distance from `p` to the nearest gene of `genes` but `skip`.
+    fn clearance(genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+        genes
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != skip)
+            .map(|(_, g)| g.pos().distance(p))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Every pair of landmarks is at least d_lim apart (always true
+    /// without a spacing).
+    pub fn keeps_spacing(&self, genes: &[Gene]) -> bool {
+        (0..genes.len()).all(|i| self.clear_of(&genes[..i], usize::MAX, genes[i].pos()))
+    }
+
+    /// Refuses a search's result that breaks the spacing (no placement that
+    /// keeps it was found in `evaluations`), so that none is ever returned.
+    pub fn check_spacing(&self, genes: &[Gene], evaluations: u64) -> Result<()> {
+        match self.min_distance {
+            Some(d) if !self.keeps_spacing(genes) => Err(Error::parameter(
+                "min_distance",
+                crate::fmt::short(d),
+                format!(
+                    "no placement of {} landmarks at least that far apart was found on {} ({} placement) in {evaluations} evaluations; lower min_distance, ask for fewer landmarks or spend a larger budget",
+                    genes.len(),
+                    self.scene.origin,
+                    self.mode.name()
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// The value the search ranks a candidate by: its objective value when
+    /// it keeps the spacing; otherwise a number in [-2, -1), below every
+    /// candidate that keeps it (objectives are >= 0), higher the nearer its
+    /// closest pair is to d_lim. So a placement closer than d_lim is never
+    /// the best of a search that has seen one that is not.
+    pub fn rank(&self, genes: &[Gene], value: f64) -> f64 {
+        match self.min_distance {
+            Some(d) if !self.keeps_spacing(genes) => {
+                let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+                let d_min = crate::measures::d_min(&pos).unwrap_or(d);
+                -2.0 + (d_min / d).clamp(0.0, 1.0 - f64::EPSILON)
+            }
+            _ => value,
         }
     }
 
@@ -135,9 +244,72 @@ impl<'a> Space<'a> {
         }
     }
 
-    /// A random placement of n landmarks.
+    /// A random placement of n landmarks, each drawn again (a bounded
+    /// number of times) while it lies within d_lim of an earlier one; when
+    /// every draw does, the draw farthest from the others is kept and the
+    /// placement breaks the spacing ([`Space::rank`] ranks it last).
     pub fn sample_placement(&self, n: usize, rng: &mut Rng) -> Result<Vec<Gene>> {
-        (0..n).map(|_| self.sample(rng)).collect()
+        let mut genes: Vec<Gene> = Vec::with_capacity(n);
+        for _ in 0..n {
+            let mut keep = self.sample(rng)?;
+            if self.min_distance.is_some() && !self.clear_of(&genes, usize::MAX, keep.pos()) {
+                let mut far = Self::clearance(&genes, usize::MAX, keep.pos());
+                for _ in 1..SPACING_TRIES {
+                    let g = self.sample(rng)?;
+                    if self.clear_of(&genes, usize::MAX, g.pos()) {
+                        keep = g;
+                        break;
+                    }
+                    let c = Self::clearance(&genes, usize::MAX, g.pos());
+                    if c > far {
+                        (keep, far) = (g, c);
+                    }
+                }
+            }
+            genes.push(keep);
+        }
+        Ok(genes)
+    }
+
+    /// A move of landmark `i` of `genes` ([`Space::mutate`]) that keeps it at
+    /// least d_lim from the others: drawn again a bounded number of times,
+    /// then the parent's gene `genes[i]` is kept.
+    pub fn mutate_spaced(&self, genes: &[Gene], i: usize, rng: &mut Rng) -> Result<Gene> {
+        for _ in 0..SPACING_TRIES {
+            let g = self.mutate(&genes[i], rng)?;
+            if self.clear_of(genes, i, g.pos()) {
+                return Ok(g);
+            }
+        }
+        Ok(genes[i])
+    }
+
+    /// Mends a crossover child in place: each landmark within d_lim of an
+    /// earlier one is replaced by `fallback[i]` (its first parent's gene)
+    /// when that is clear of the earlier ones, else by a move of it that is
+    /// (a bounded number of draws); failing that it stays, and the child
+    /// breaks the spacing ([`Space::rank`] ranks it last).
+    pub fn mend(&self, genes: &mut [Gene], fallback: &[Gene], rng: &mut Rng) -> Result<()> {
+        if self.min_distance.is_none() {
+            return Ok(());
+        }
+        for i in 1..genes.len() {
+            if self.clear_of(&genes[..i], usize::MAX, genes[i].pos()) {
+                continue;
+            }
+            if self.clear_of(&genes[..i], usize::MAX, fallback[i].pos()) {
+                genes[i] = fallback[i];
+                continue;
+            }
+            for _ in 0..SPACING_TRIES {
+                let g = self.mutate(&genes[i], rng)?;
+                if self.clear_of(&genes[..i], usize::MAX, g.pos()) {
+                    genes[i] = g;
+                    break;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Moves one landmark a little (a step of a random scale) or jumps it.

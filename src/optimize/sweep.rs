@@ -36,7 +36,10 @@ pub struct SweepConfig {
     pub population: usize,
     /// Cells along the longer side during the search (`None`: the scene's).
     pub search_resolution: Option<u32>,
-    /// d_lim of the cost.
+    /// d_lim: the spacing factor K of the cost, and a hard constraint of
+    /// the search (no returned placement has two landmarks closer). `None`:
+    /// neither; the command line always gives one (the scene's
+    /// `min_distance`, else [`default_min_distance`](super::default_min_distance)).
     pub d_lim: Option<f64>,
 }
 
@@ -212,7 +215,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
                 "landmarks",
                 n,
                 format!(
-                    "the border of {} is {per:.3} long and holds at most {cap} landmarks {d} apart (d_lim, the min_distance of [optimize] or its override); ask for at most {cap}, lower d_lim, or place inside",
+                    "the border of {} is {per:.3} long and holds at most {cap} landmarks {d} apart (d_lim: the min_distance of [optimize], or its default of 2% of the workspace diagonal); ask for at most {cap}, lower d_lim, or place inside",
                     scene.origin
                 ),
             ));
@@ -505,7 +508,7 @@ impl RunCtx<'_> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
-        let space = Space::new(&self.engines.scene, mode);
+        let space = Space::new(&self.engines.scene, mode).with_min_distance(self.config.d_lim);
         let (mut ga, seconds0, fps0) = match state.current.take() {
             Some(c) if c.n == n && c.placement == mode => (
                 Ga::resume(&space, c.ga, ev)?,
@@ -562,6 +565,7 @@ impl RunCtx<'_> {
             // report yet; resuming starts the run again from its seed.
             return Ok(None);
         };
+        space.check_spacing(&best.genes, ga.state.evaluations)?;
         let info = RunInfo {
             n,
             mode,
@@ -590,6 +594,8 @@ impl RunCtx<'_> {
             None => None,
         };
         let mut best_scene = scene.with_landmarks(positions)?;
+        // The scene file says under which spacing it was placed.
+        best_scene.optimize.min_distance = d_lim;
         best_scene.name = format!(
             "{}: best {} placement of {} landmarks ({} objective)",
             scene.name,
