@@ -233,7 +233,7 @@ fn spaced_moves_and_ranking() {
     near[1].x = stacked[0].x + 0.9 * d;
     near[1].y = stacked[0].y;
     let r0 = space.rank(&stacked, 1e9);
-    assert!(r0 < 0.0 && r0 >= -2.0, "{r0}");
+    assert!((-2.0..0.0).contains(&r0), "{r0}");
     assert!(space.rank(&near, 0.0) > r0 && space.rank(&near, 0.0) < 0.0);
     let spaced = space.sample_placement(4, &mut rng).unwrap();
     assert_eq!(space.rank(&spaced, 0.0), 0.0);
