@@ -75,7 +75,7 @@ fn main() {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
         for mode in [Placement::Inside, Placement::Border] {
-            let space = Space::new(&s, mode);
+            let space = Space::new(&s, mode).with_min_distance(s.optimize.min_distance);
             for &n in &a.n {
                 let (mut g_sum, mut h_sum, mut w) = (0.0, 0.0, 0u64);
                 for seed in a.first_seed..a.first_seed + a.seeds {

@@ -109,7 +109,7 @@ pub struct SceneArgs {
     /// Landmarks from a CSV file (header x,y or x,y,name; scene or map frame, scene units) instead of the scene's own.
     #[arg(long = "landmarks-file", value_name = "FILE.csv")]
     pub landmarks_file: Option<PathBuf>,
-    /// d_lim of the placement cost (default: the scene's [optimize] min_distance).
+    /// d_lim: the placement cost's spacing, and for optimize a hard minimum distance between landmarks (default: the scene's [optimize] min_distance; for optimize, else 2% of the workspace diagonal).
     #[arg(long = "min-distance", value_parser = finite, allow_hyphen_values = true)]
     pub min_distance: Option<f64>,
 }
