@@ -254,7 +254,7 @@ fn outline_area_is_exact_and_rings_pass_the_validator() {
             pinches += i.pinches;
             // Area: the region's pixels less CHAMFER^2 pixel per pinch (two
             // corner triangles of legs CHAMFER), up to rounding.
-            let res2 = i.resolution * i.resolution;
+            let res2 = i.meta.resolution * i.meta.resolution;
             let exact = (i.region_pixels as f64 - i.pinches as f64 * CHAMFER * CHAMFER) * res2;
             let area = world.workspace.area();
             assert!(

@@ -63,7 +63,7 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         m.yaml.display(),
         m.width,
         m.height,
-        locspace::fmt::short(m.resolution),
+        locspace::fmt::short(m.meta.resolution),
         m.free_pixels,
         m.occupied_pixels,
         m.unknown_pixels,

@@ -70,14 +70,10 @@ impl Default for MapOptions {
 pub struct MapInfo {
     /// The YAML file, as found (absolute when it could be made so).
     pub yaml: PathBuf,
-    pub image: PathBuf,
-    pub resolution: f64,
-    /// Map-frame position of the image's lower-left corner.
-    pub origin: [f64; 2],
-    pub negate: bool,
-    pub occupied_thresh: f64,
-    pub free_thresh: f64,
-    pub mode: Mode,
+    /// The YAML's fields: image, resolution, origin (the image's lower-left
+    /// corner in the map frame), negate, thresholds, mode.
+    #[serde(flatten)]
+    pub meta: MapYaml,
     pub width: usize,
     pub height: usize,
     pub free_pixels: usize,
@@ -191,13 +187,7 @@ pub fn from_raster(
     let ws = outline.workspace;
     let info = MapInfo {
         yaml: path.to_path_buf(),
-        image: meta.image.clone(),
-        resolution: meta.resolution,
-        origin: meta.origin,
-        negate: meta.negate,
-        occupied_thresh: meta.occupied_thresh,
-        free_thresh: meta.free_thresh,
-        mode: meta.mode,
+        meta: meta.clone(),
         width: w,
         height: h,
         free_pixels,
@@ -245,8 +235,8 @@ impl MapWorld {
     /// squares), and that pixel (row, column).
     pub fn nearest_region_pixel(&self, p: DVec2) -> (f64, (usize, usize)) {
         let (w, h) = (self.raster.width, self.raster.height);
-        let res = self.info.resolution;
-        let o = DVec2::from(self.info.origin);
+        let res = self.info.meta.resolution;
+        let o = DVec2::from(self.info.meta.origin);
         let mut best = (f64::INFINITY, (0, 0));
         for (k, _) in self.region.iter().enumerate().filter(|(_, r)| **r) {
             let (r, c) = (k / w, k % w);
@@ -263,9 +253,9 @@ impl MapWorld {
     /// Why landmark position `p` is not on the region taken, in words
     /// (which pixel it is on, how far the nearest free pixel is).
     pub fn landmark_problem(&self, p: DVec2) -> String {
-        let meta = self.meta();
+        let meta = &self.info.meta;
         let (w, h) = (self.raster.width, self.raster.height);
-        let on = match pixel_of(&meta, w, h, p) {
+        let on = match pixel_of(meta, w, h, p) {
             None => "is outside the map".to_string(),
             Some((r, c)) => format!(
                 "is on {} (row {r}, column {c}) of {}",
@@ -280,17 +270,5 @@ impl MapWorld {
             short(p.y),
             short(d)
         )
-    }
-
-    fn meta(&self) -> MapYaml {
-        MapYaml {
-            image: self.info.image.clone(),
-            resolution: self.info.resolution,
-            origin: self.info.origin,
-            negate: self.info.negate,
-            occupied_thresh: self.info.occupied_thresh,
-            free_thresh: self.info.free_thresh,
-            mode: self.info.mode,
-        }
     }
 }

@@ -12,8 +12,8 @@ use serde::Deserialize;
 use serde_saphyr::Spanned;
 use std::path::{Path, PathBuf};
 
-/// A map's YAML fields, validated.
-#[derive(Clone, Debug, PartialEq)]
+/// A map's YAML fields, validated (also the first fields of [`super::MapInfo`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MapYaml {
     /// The image, resolved against the YAML file's folder.
     pub image: PathBuf,

@@ -243,7 +243,7 @@ impl Scene {
     pub fn from_map_yaml(path: &Path, overrides: &SceneOverrides) -> Result<Scene> {
         let world = crate::map::load(path, &crate::map::MapOptions::default())?;
         let d = MAP_DEFAULTS;
-        let cell = d.cell_size.max(world.info.resolution);
+        let cell = d.cell_size.max(world.info.meta.resolution);
         let text = format!(
             "[workspace]\n[sensor]\nrange = {:?}\nfov_deg = {:?}\nmin_landmarks = {}\n[grid]\ncell_size = {cell:?}\ntheta_step_deg = {:?}\n",
             d.range, d.fov_deg, d.min_landmarks, d.theta_step_deg
