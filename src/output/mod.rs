@@ -95,7 +95,7 @@ pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create output folder"))
 }
 
-/// Seconds spent writing, per part.
+/// Seconds spent writing, per part (the two parts run side by side).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct OutputTimings {
     pub exports: f64,
@@ -113,21 +113,26 @@ pub fn write_build(
 ) -> Result<Vec<PathBuf>> {
     create_dir(dir)?;
     let _lock = lock::FolderLock::take(dir)?;
-    let t0 = Instant::now();
-    let mut files = export::write_exports(dir, scene, engine, build, opts.sets)?;
-    let t1 = Instant::now();
-    let map = crate::map::backdrop::for_map(scene.map.as_ref())?;
-    files.extend(pictures::write_pictures(
-        dir,
-        scene,
-        engine,
-        build,
-        opts,
-        map.as_ref(),
-    )?);
+    // The exports (mostly file writing) and the pictures (mostly drawing)
+    // run side by side; each part's time is its own.
+    let timed = |f: &dyn Fn() -> Result<Vec<PathBuf>>| {
+        let t = Instant::now();
+        f().map(|files| (files, t.elapsed().as_secs_f64()))
+    };
+    let (exports, pictures) = rayon::join(
+        || timed(&|| export::write_exports(dir, scene, engine, build, opts.sets)),
+        || {
+            timed(&|| {
+                let map = crate::map::backdrop::for_map(scene.map.as_ref())?;
+                pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())
+            })
+        },
+    );
+    let ((mut files, exports), (pictures, pictures_s)) = (exports?, pictures?);
+    files.extend(pictures);
     let timings = OutputTimings {
-        exports: (t1 - t0).as_secs_f64(),
-        pictures: t1.elapsed().as_secs_f64(),
+        exports,
+        pictures: pictures_s,
     };
     let report = dir.join("report.json");
     let mut names: Vec<String> = files

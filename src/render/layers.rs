@@ -14,7 +14,7 @@ use super::layout::{Legend, fmt_deg, pct};
 use crate::engine::{Build, Engine};
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
-use crate::measures::NO_COMPONENT;
+use crate::measures::{Components, NO_COMPONENT};
 use crate::scene::Scene;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -36,6 +36,23 @@ pub fn count_colour(c: u8, l: u32, max: u8) -> Color {
     ramp(0.12 + 0.88 * (c as f64 - l) / (max - l))
 }
 
+/// The runs of voxel row `row` (layout (T, ny)) with the rank of their
+/// component.
+fn ranked_runs<'c>(
+    comps: &'c Components,
+    rank_of: &'c [u32],
+    row: usize,
+) -> impl Iterator<Item = (usize, usize, u32)> + 'c {
+    (comps.row_start[row]..comps.row_start[row + 1]).map(move |x| {
+        let run = comps.runs[x];
+        (
+            run.start as usize,
+            run.end as usize,
+            rank_of[comps.run_label[x] as usize],
+        )
+    })
+}
+
 /// Everything the pictures share.
 pub struct Ctx<'a> {
     pub scene: &'a Scene,
@@ -52,8 +69,8 @@ pub struct Ctx<'a> {
     /// Per cell: rank (0 = largest) of the smallest component it belongs
     /// to in any layer, or [`NO_COMPONENT`].
     pub smallest_rank: Vec<u32>,
-    /// Per voxel: component rank, or [`NO_COMPONENT`].
-    pub ranks: Vec<u32>,
+    /// Per component id: its rank (0 = largest).
+    rank_of: Vec<u32>,
     pub build: &'a Build,
     pub step_deg: f64,
     /// The map under the pictures of a map-based scene.
@@ -68,23 +85,15 @@ impl<'a> Ctx<'a> {
         for (r, id) in comps.by_size().into_iter().enumerate() {
             rank_of[id] = r as u32;
         }
-        let mut ranks = comps.labels(&grid);
-        ranks.par_iter_mut().for_each(|x| {
-            if *x != NO_COMPONENT {
-                *x = rank_of[*x as usize];
-            }
-        });
-        let (nx, cells) = (grid.nx, grid.cells());
-        let per_row: Vec<(Vec<u16>, Vec<u32>)> = (0..grid.ny)
+        let (nx, ny, cells) = (grid.nx, grid.ny, grid.cells());
+        let per_row: Vec<(Vec<u16>, Vec<u32>)> = (0..ny)
             .into_par_iter()
             .map(|i| {
                 let mut n = vec![0u16; nx];
                 let mut best = vec![NO_COMPONENT; nx];
                 for k in 0..grid.layers {
-                    let base = k * cells + i * nx;
-                    for j in 0..nx {
-                        let r = ranks[base + j];
-                        if r != NO_COMPONENT {
+                    for (a, b, r) in ranked_runs(comps, &rank_of, k * ny + i) {
+                        for j in a..b {
                             n[j] += 1;
                             best[j] = if best[j] == NO_COMPONENT {
                                 r
@@ -116,7 +125,7 @@ impl<'a> Ctx<'a> {
                 .collect(),
             loc_layers,
             smallest_rank,
-            ranks,
+            rank_of,
             build,
             step_deg: scene.grid.theta_step_deg,
             backdrop: None,
@@ -127,6 +136,17 @@ impl<'a> Ctx<'a> {
     pub fn with_backdrop(mut self, backdrop: Option<&'a Backdrop>) -> Ctx<'a> {
         self.backdrop = backdrop;
         self
+    }
+
+    /// The localizable runs of row `i` in layer `k`: `(first cell, one
+    /// past the last, component rank)`, from the components' own runs (no
+    /// label per voxel is ever made).
+    pub fn ranked_runs(
+        &self,
+        k: usize,
+        i: usize,
+    ) -> impl Iterator<Item = (usize, usize, u32)> + '_ {
+        ranked_runs(&self.build.components, &self.rank_of, k * self.grid.ny + i)
     }
 
     /// A map canvas over the grid's extent, `pixels` along its longer side

@@ -248,7 +248,6 @@ struct Extent {
 /// Plane extents of the components of rank < `n`.
 fn component_extents(ctx: &Ctx, n: usize) -> Vec<Option<Extent>> {
     let g = &ctx.grid;
-    let (nx, cells) = (g.nx, g.cells());
     let merge = |mut a: Vec<Option<Extent>>, b: Vec<Option<Extent>>| {
         for (x, y) in a.iter_mut().zip(b) {
             *x = match (*x, y) {
@@ -265,18 +264,20 @@ fn component_extents(ctx: &Ctx, n: usize) -> Vec<Option<Extent>> {
         .into_par_iter()
         .map(|k| {
             let mut e: Vec<Option<Extent>> = vec![None; n];
-            for c in 0..cells {
-                let r = ctx.ranks[k * cells + c] as usize;
-                if r < n {
-                    let p = DVec2::new((c % nx) as f64, (c / nx) as f64);
-                    let q = p + DVec2::ONE;
-                    e[r] = Some(match e[r] {
-                        Some(x) => Extent {
-                            lo: x.lo.min(p),
-                            hi: x.hi.max(q),
-                        },
-                        None => Extent { lo: p, hi: q },
-                    });
+            for i in 0..g.ny {
+                for (a, b, r) in ctx.ranked_runs(k, i) {
+                    let r = r as usize;
+                    if r < n {
+                        let p = DVec2::new(a as f64, i as f64);
+                        let q = DVec2::new(b as f64, (i + 1) as f64);
+                        e[r] = Some(match e[r] {
+                            Some(x) => Extent {
+                                lo: x.lo.min(p),
+                                hi: x.hi.max(q),
+                            },
+                            None => Extent { lo: p, hi: q },
+                        });
+                    }
                 }
             }
             e

@@ -67,21 +67,29 @@ impl Blocks {
         let b = g.nx.max(g.ny).div_ceil(MAX_CELLS).max(1);
         let bt = g.layers.div_ceil(MAX_LAYERS).max(1);
         let (nx, ny, nt) = (g.nx.div_ceil(b), g.ny.div_ceil(b), g.layers.div_ceil(bt));
-        let cells = g.cells();
+        // Free cells per block, once: the same in every layer.
+        let col: Vec<usize> = (0..g.nx).map(|j| j / b).collect();
+        let mut free_cells = vec![0u32; nx * ny];
+        for i in 0..g.ny {
+            let base = (i / b) * nx;
+            for j in 0..g.nx {
+                free_cells[base + col[j]] += ctx.free[i * g.nx + j] as u32;
+            }
+        }
         let rank: Vec<u32> = (0..nt)
             .into_par_iter()
             .flat_map_iter(|kc| {
                 let mut loc = vec![0u32; nx * ny];
-                let mut free = vec![0u32; nx * ny];
                 let mut best = vec![NO_COMPONENT; nx * ny];
-                for k in kc * bt..((kc + 1) * bt).min(g.layers) {
+                let k_end = ((kc + 1) * bt).min(g.layers);
+                let block_layers = (k_end - kc * bt) as u32;
+                let free: Vec<u32> = free_cells.iter().map(|f| f * block_layers).collect();
+                for k in kc * bt..k_end {
                     for i in 0..g.ny {
-                        for j in 0..g.nx {
-                            let c = i * g.nx + j;
-                            let x = (i / b) * nx + j / b;
-                            free[x] += ctx.free[c] as u32;
-                            let r = ctx.ranks[k * cells + c];
-                            if r != NO_COMPONENT {
+                        let base = (i / b) * nx;
+                        for (s, e, r) in ctx.ranked_runs(k, i) {
+                            for &c in &col[s..e] {
+                                let x = base + c;
                                 loc[x] += 1;
                                 best[x] = best[x].min(r);
                             }
