@@ -108,32 +108,50 @@ fn accurate_volume_equals_brute_force_and_the_measures() {
     }
 }
 
-/// A child derived from a base (one landmark moved) scores the accurate
-/// volume the same as from scratch: the cells no moved landmark sees are
-/// copied from the base.
+/// A child derived from a base (one to three landmarks moved, now and then
+/// onto another landmark's position) scores the accurate volume and the
+/// good-pair layers of every cell the same as from scratch, with a finite
+/// and an infinite range and with l = 2 and 3.
 #[test]
 fn accurate_volume_of_children_equals_fresh() {
-    let s = room("5.0", 2);
-    let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let mut ev = Evaluator::new(&engine, Objective::Accuracy, None);
-    let space = Space::new(&s, Placement::Inside);
-    let mut rng = Rng::new(3);
-    let mut base = ev.evaluate(&placements(&s, 6, 1, 11)[0]).unwrap();
-    for step in 0..30 {
-        let mut p = base.positions.clone();
-        let i = rng.below(p.len());
-        p[i] = space.sample(&mut rng).unwrap().pos();
-        let child = ev
-            .evaluate_batch(&[Job {
-                positions: p.clone(),
-                base: Some(&base),
-            }])
-            .unwrap()
-            .remove(0);
-        let fresh = ev.evaluate(&p).unwrap();
-        assert_eq!(child.fitness, fresh.fitness, "step {step}");
-        assert_eq!(child.accurate, fresh.accurate, "step {step}");
-        base = child;
+    for (range, l) in [("5.0", 2), ("inf", 2), ("inf", 3), ("4.0", 3)] {
+        let s = room(range, l);
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let mut ev = Evaluator::new(&engine, Objective::Accuracy, None);
+        let space = Space::new(&s, Placement::Inside);
+        let mut rng = Rng::new(3);
+        let mut base = ev.evaluate(&placements(&s, 6, 1, 11)[0]).unwrap();
+        for step in 0..30 {
+            let mut p = base.positions.clone();
+            for _ in 0..1 + rng.below(3) {
+                let i = rng.below(p.len());
+                p[i] = if rng.below(6) == 0 {
+                    p[rng.below(p.len())]
+                } else {
+                    space.sample(&mut rng).unwrap().pos()
+                };
+            }
+            let child = ev
+                .evaluate_batch(&[Job {
+                    positions: p.clone(),
+                    base: Some(&base),
+                }])
+                .unwrap()
+                .remove(0);
+            let fresh = ev.evaluate(&p).unwrap();
+            assert_eq!(child.fitness, fresh.fitness, "{range} l={l} step {step}");
+            assert_eq!(child.accurate, fresh.accurate, "{range} l={l} step {step}");
+            assert!(
+                (child.fitness.accurate_volume.unwrap()
+                    - brute_accurate(&engine, &p) as f64
+                        * engine.env.grid.cell_area()
+                        * engine.env.grid.step)
+                    .abs()
+                    < 1e-9 * child.fitness.accurate_volume.unwrap().max(1.0),
+                "{range} l={l} step {step}"
+            );
+            base = child;
+        }
     }
 }
 

@@ -35,32 +35,31 @@ pub fn has_good_pair(dirs: &[DVec2]) -> bool {
     (0..n).any(|a| (a + 1..n).any(|b| good_pair(dirs[a], dirs[b])))
 }
 
-/// Bits of the layers of `r` in `out` (`words` u64, layer k = bit k % 64
-/// of word k / 64); `out` is cleared first.
-fn range_bits(r: LayerRange, layers: usize, out: &mut [u64]) {
-    out.fill(0);
-    let (lo, n) = (r.k_lo(), r.len().min(layers));
-    if lo + n <= layers {
-        set_bits(out, lo, lo + n);
-    } else {
-        set_bits(out, lo, layers);
-        set_bits(out, 0, lo + n - layers);
-    }
+/// What a child placement's accurate layers are derived from: its base's
+/// good-pair layers ([`GoodLayers`]), the footprints of the base's
+/// landmarks that left, and which of the child's landmarks came (indices
+/// into its footprints; the others are the base's, unchanged).
+pub struct Reuse<'a> {
+    pub base: &'a GoodLayers,
+    pub removed: &'a [&'a [u32]],
+    pub added: &'a [usize],
 }
 
-/// Sets bits a .. b of `out`, a word at a time.
-fn set_bits(out: &mut [u64], a: usize, b: usize) {
-    let mut k = a;
-    while k < b {
-        let (w, bit) = (k / 64, k % 64);
-        let n = (b - k).min(64 - bit);
-        let ones = if n == 64 {
-            u64::MAX
-        } else {
-            ((1u64 << n) - 1) << bit
-        };
-        out[w] |= ones;
-        k += n;
+/// Per cell, the layers where two landmarks whose footprints cover the
+/// layer make a good pair at the cell centre (`words` u64 a cell, layer k
+/// = bit k % 64 of word k / 64), before the counts decide (l > 2); and the
+/// number of accurate layers of each cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoodLayers {
+    pub words: usize,
+    pub bits: Vec<u64>,
+    pub accurate: Vec<u16>,
+}
+
+impl GoodLayers {
+    /// Accurate voxels in all.
+    pub fn voxels(&self) -> u64 {
+        self.accurate.iter().map(|&x| x as u64).sum()
     }
 }
 
@@ -70,109 +69,264 @@ fn set_bits(out: &mut [u64], a: usize, b: usize) {
 /// the layer make a good pair at the cell centre. The same voxels as
 /// [`super::accuracy_of`] finds in full layers with sets, without building
 /// the sets: per cell only the landmarks whose footprint is not empty there
-/// are paired, and each good pair adds the layers both cover (bitsets, one
-/// word per 64 layers).
+/// are paired, and each good pair adds the layers both cover (bitsets of
+/// up to 256 layers in registers; more layers are judged 256 at a time).
 ///
-/// `reuse`: the per-cell result of a base placement and the footprints of
-/// the landmarks that differ from it (left or came). A cell where none of
-/// those is non-empty has the same landmarks, ranges and counts as in the
-/// base, so its value is copied.
+/// `reuse` derives a child from its base. A cell that no landmark that left
+/// or came sees keeps the base's layers. Elsewhere: the pairs among the
+/// unchanged landmarks cover, outside the layers of the landmarks that
+/// left, exactly what the base's pairs cover there (a pair with a landmark
+/// that left covers only that landmark's layers), so those layers are
+/// known; the pairs with a landmark that came are judged; only the base's
+/// good layers that a landmark that left covered and no new pair covers
+/// are open, and the pairs among the unchanged landmarks are judged for
+/// those alone, stopping when none is left. The result is the one a fresh
+/// count gives (tests/objectives.rs).
 pub fn accurate_cells(
     grid: &Grid,
     counts: &[u8],
     l: u8,
     footprints: &[&[u32]],
     landmarks: &[DVec2],
-    reuse: Option<(&[u16], &[&[u32]])>,
-) -> Vec<u16> {
+    reuse: Option<&Reuse>,
+) -> GoodLayers {
+    let words = grid.layers.div_ceil(64);
+    match words {
+        1 => accurate_cells_in::<1>(grid, counts, l, footprints, landmarks, reuse),
+        2 => accurate_cells_in::<2>(grid, counts, l, footprints, landmarks, reuse),
+        3 => accurate_cells_in::<3>(grid, counts, l, footprints, landmarks, reuse),
+        _ => accurate_cells_in::<4>(grid, counts, l, footprints, landmarks, reuse),
+    }
+}
+
+/// [`accurate_cells`] with the layers judged in slabs of `W` words.
+fn accurate_cells_in<const W: usize>(
+    grid: &Grid,
+    counts: &[u8],
+    l: u8,
+    footprints: &[&[u32]],
+    landmarks: &[DVec2],
+    reuse: Option<&Reuse>,
+) -> GoodLayers {
     let (nx, cells) = (grid.nx, grid.cells());
-    let mut out = vec![0u16; cells];
-    out.par_chunks_mut(nx).enumerate().for_each(|(i, row)| {
-        let mut scratch = Scratch::default();
-        for (j, v) in row.iter_mut().enumerate() {
-            let c = i * nx + j;
-            if let Some((base, moved)) = reuse
-                && moved.iter().all(|fp| fp[c] == 0)
-            {
-                *v = base[c];
-                continue;
-            }
-            *v = scratch.cell(grid, counts, l, footprints, landmarks, i, j);
-        }
+    let words = grid.layers.div_ceil(64);
+    let mut bits = vec![0u64; cells * words];
+    let mut accurate = vec![0u16; cells];
+    let mut added = vec![false; footprints.len()];
+    for &a in reuse.map_or(&[][..], |r| r.added) {
+        added[a] = true;
+    }
+    let came: Vec<&[u32]> = reuse.map_or(Vec::new(), |r| {
+        r.added.iter().map(|&a| footprints[a]).collect()
     });
-    out
+    let cx = CellCx {
+        grid,
+        footprints,
+        landmarks,
+        added: &added,
+        reuse,
+    };
+    bits.par_chunks_mut(nx * words)
+        .zip(accurate.par_chunks_mut(nx))
+        .enumerate()
+        .for_each(|(i, (row_bits, row_acc))| {
+            let mut scratch = Scratch::<W>::default();
+            let mut loc = vec![0u64; words];
+            for j in 0..nx {
+                let c = i * nx + j;
+                let out = &mut row_bits[j * words..(j + 1) * words];
+                if let Some(r) = reuse
+                    && r.removed.iter().chain(&came).all(|fp| fp[c] == 0)
+                {
+                    out.copy_from_slice(&r.base.bits[c * words..(c + 1) * words]);
+                    row_acc[j] = r.base.accurate[c];
+                    continue;
+                }
+                scratch.gather(&cx, c, grid.cell_center(i, j));
+                for (s, chunk) in out.chunks_mut(W).enumerate() {
+                    let good = scratch.good(&cx, c, s);
+                    chunk.copy_from_slice(&good[..chunk.len()]);
+                }
+                row_acc[j] = count_accurate(grid, counts, l, c, out, &mut loc);
+            }
+        });
+    GoodLayers {
+        words,
+        bits,
+        accurate,
+    }
 }
 
-/// Buffers of one row's worker.
-#[derive(Default)]
-struct Scratch {
+/// What every cell of one [`accurate_cells`] call reads.
+struct CellCx<'a> {
+    grid: &'a Grid,
+    footprints: &'a [&'a [u32]],
+    landmarks: &'a [DVec2],
+    added: &'a [bool],
+    reuse: Option<&'a Reuse<'a>>,
+}
+
+/// The landmarks that see one cell, reused from cell to cell.
+struct Scratch<const W: usize> {
     dirs: Vec<DVec2>,
-    bits: Vec<u64>,
-    good: Vec<u64>,
-    loc: Vec<u64>,
+    ranges: Vec<LayerRange>,
+    added: Vec<bool>,
+    bits: Vec<[u64; W]>,
 }
 
-impl Scratch {
-    /// Accurate layers of cell (i, j).
-    #[allow(clippy::too_many_arguments)]
-    fn cell(
-        &mut self,
-        grid: &Grid,
-        counts: &[u8],
-        l: u8,
-        footprints: &[&[u32]],
-        landmarks: &[DVec2],
-        i: usize,
-        j: usize,
-    ) -> u16 {
-        let (t, cells) = (grid.layers, grid.cells());
-        let words = t.div_ceil(64);
-        let c = i * grid.nx + j;
+impl<const W: usize> Default for Scratch<W> {
+    fn default() -> Self {
+        Scratch {
+            dirs: Vec::new(),
+            ranges: Vec::new(),
+            added: Vec::new(),
+            bits: Vec::new(),
+        }
+    }
+}
+
+impl<const W: usize> Scratch<W> {
+    /// The landmarks whose footprint is not empty at cell `c`.
+    fn gather(&mut self, cx: &CellCx, c: usize, centre: DVec2) {
         self.dirs.clear();
-        self.bits.clear();
-        let centre = grid.cell_center(i, j);
-        for (fp, &b) in footprints.iter().zip(landmarks) {
+        self.ranges.clear();
+        self.added.clear();
+        for ((fp, &b), &new) in cx.footprints.iter().zip(cx.landmarks).zip(cx.added) {
             let r = LayerRange::from_word(fp[c]);
             if !r.is_empty() {
                 self.dirs.push(b - centre);
-                let at = self.bits.len();
-                self.bits.resize(at + words, 0);
-                range_bits(r, t, &mut self.bits[at..]);
+                self.ranges.push(r);
+                self.added.push(new);
             }
         }
-        let m = self.dirs.len();
-        if m < 2 {
-            return 0;
+    }
+
+    /// Good-pair layers of cell `c` in slab `s` (layers 64 W s ..).
+    fn good(&mut self, cx: &CellCx, c: usize, s: usize) -> [u64; W] {
+        let (t, k0) = (cx.grid.layers, 64 * W * s);
+        self.bits.clear();
+        self.bits
+            .extend(self.ranges.iter().map(|&r| slab_bits::<W>(r, t, k0)));
+        let (m, dirs, bits, new) = (self.dirs.len(), &self.dirs, &self.bits, &self.added);
+        let mut good = [0u64; W];
+        let Some(r) = cx.reuse else {
+            for a in 0..m {
+                for b in a + 1..m {
+                    let both = and(bits[a], bits[b]);
+                    if any(andnot(both, good)) && good_pair(dirs[a], dirs[b]) {
+                        good = or(good, both);
+                    }
+                }
+            }
+            return good;
+        };
+        let words = r.base.words;
+        let mut base = [0u64; W];
+        let from = (s * W).min(words);
+        let n = (words - from).min(W);
+        base[..n].copy_from_slice(&r.base.bits[c * words + from..c * words + from + n]);
+        let mut removed = [0u64; W];
+        for fp in r.removed {
+            removed = or(removed, slab_bits::<W>(LayerRange::from_word(fp[c]), t, k0));
         }
-        self.good.clear();
-        self.good.resize(words, 0);
-        let (dirs, bits, good) = (&self.dirs, &self.bits, &mut self.good);
-        for a in 0..m {
-            let ba = &bits[a * words..(a + 1) * words];
-            for b in a + 1..m {
-                let bb = &bits[b * words..(b + 1) * words];
-                // Only pairs that share a layer not yet accurate are judged.
-                let new = (0..words).any(|w| ba[w] & bb[w] & !good[w] != 0);
-                if new && good_pair(dirs[a], dirs[b]) {
-                    for w in 0..words {
-                        good[w] |= ba[w] & bb[w];
+        // Known: the base's layers outside those of the landmarks that left,
+        // and what the pairs with a landmark that came cover.
+        good = andnot(base, removed);
+        for a in (0..m).filter(|&a| new[a]) {
+            for b in (0..m).filter(|&b| b != a && (!new[b] || b > a)) {
+                let both = and(bits[a], bits[b]);
+                if any(andnot(both, good)) && good_pair(dirs[a], dirs[b]) {
+                    good = or(good, both);
+                }
+            }
+        }
+        let mut open = andnot(and(base, removed), good);
+        if !any(open) {
+            return good;
+        }
+        for a in (0..m).filter(|&a| !new[a]) {
+            for b in (a + 1..m).filter(|&b| !new[b]) {
+                let both = and(bits[a], bits[b]);
+                if any(and(both, open)) && good_pair(dirs[a], dirs[b]) {
+                    good = or(good, both);
+                    open = andnot(open, both);
+                    if !any(open) {
+                        return good;
                     }
                 }
             }
         }
-        if l > 2 {
-            // A good pair makes two; beyond that the counts decide.
-            self.loc.clear();
-            self.loc.resize(words, 0);
-            for k in 0..t {
-                if counts[k * cells + c] >= l {
-                    self.loc[k / 64] |= 1 << (k % 64);
-                }
-            }
-            for w in 0..words {
-                self.good[w] &= self.loc[w];
-            }
-        }
-        self.good.iter().map(|w| w.count_ones() as u16).sum()
+        good
     }
+}
+
+/// Accurate layers of cell `c` from its good-pair layers: with l > 2
+/// only the layers whose counts reach l (a good pair makes two).
+fn count_accurate(
+    grid: &Grid,
+    counts: &[u8],
+    l: u8,
+    c: usize,
+    good: &[u64],
+    loc: &mut [u64],
+) -> u16 {
+    if l <= 2 {
+        return good.iter().map(|w| w.count_ones() as u16).sum();
+    }
+    let (t, cells) = (grid.layers, grid.cells());
+    loc.fill(0);
+    for k in 0..t {
+        if counts[k * cells + c] >= l {
+            loc[k / 64] |= 1 << (k % 64);
+        }
+    }
+    good.iter()
+        .zip(loc.iter())
+        .map(|(g, m)| (g & m).count_ones() as u16)
+        .sum()
+}
+
+/// Bits of the layers of `r` (of `t`) among layers k0 .. k0 + 64 W,
+/// layer k0 + x = bit x % 64 of word x / 64.
+fn slab_bits<const W: usize>(r: LayerRange, t: usize, k0: usize) -> [u64; W] {
+    if r.is_empty() {
+        return [0; W];
+    }
+    let (lo, n) = (r.k_lo(), r.len().min(t));
+    // The range is [lo, lo + n) and, when it wraps, [0, lo + n - t).
+    let (end, wrap) = ((lo + n).min(t), (lo + n).saturating_sub(t));
+    // Computed word by word in registers: bits set one at a time in an
+    // array in memory and read back whole stalled store forwarding.
+    std::array::from_fn(|w| {
+        let base = k0 + 64 * w;
+        interval_word(lo, end, base) | interval_word(0, wrap, base)
+    })
+}
+
+/// Bits of layers a .. b among layers base .. base + 64.
+fn interval_word(a: usize, b: usize, base: usize) -> u64 {
+    let (lo, hi) = (a.max(base), b.min(base + 64));
+    if lo >= hi {
+        return 0;
+    }
+    let n = hi - lo;
+    let ones = if n == 64 { u64::MAX } else { (1u64 << n) - 1 };
+    ones << (lo - base)
+}
+
+fn and<const W: usize>(a: [u64; W], b: [u64; W]) -> [u64; W] {
+    std::array::from_fn(|w| a[w] & b[w])
+}
+
+fn or<const W: usize>(a: [u64; W], b: [u64; W]) -> [u64; W] {
+    std::array::from_fn(|w| a[w] | b[w])
+}
+
+/// `a` without `b`.
+fn andnot<const W: usize>(a: [u64; W], b: [u64; W]) -> [u64; W] {
+    std::array::from_fn(|w| a[w] & !b[w])
+}
+
+fn any<const W: usize>(a: [u64; W]) -> bool {
+    a.iter().any(|&w| w != 0)
 }

@@ -24,6 +24,7 @@ use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::layers;
 use crate::measures;
+use crate::measures::accuracy::{GoodLayers, Reuse};
 use crate::route::{self, Route};
 use crate::scene::Roi;
 use glam::DVec2;
@@ -91,10 +92,10 @@ pub struct Scored {
     pub positions: Vec<DVec2>,
     pub fitness: Fitness,
     pub counts: Arc<Vec<u8>>,
-    /// Accurate layers per cell ([`measures::accuracy::accurate_cells`]),
-    /// when the accurate volume was computed: what a child's cells that no
-    /// moved landmark sees are copied from.
-    pub accurate: Option<Arc<Vec<u16>>>,
+    /// Good-pair and accurate layers per cell
+    /// ([`measures::accuracy::accurate_cells`]), when the accurate volume
+    /// was computed: what a child's are derived from.
+    pub accurate: Option<Arc<GoodLayers>>,
 }
 
 /// One candidate to score, with an optional base to derive its counts from.
@@ -104,6 +105,13 @@ pub struct Job<'a> {
 }
 
 type Key = (u64, u64);
+
+/// How a candidate differs from its base: the base's positions that left,
+/// and the indices of the candidate's positions that came.
+struct Moved {
+    removed: Vec<DVec2>,
+    added: Vec<usize>,
+}
 
 fn key(p: DVec2) -> Key {
     (p.x.to_bits(), p.y.to_bits())
@@ -267,9 +275,10 @@ impl<'e> Evaluator<'e> {
         Ok(v.remove(0))
     }
 
-    /// Counts of a candidate (footprints must be cached), and the positions
-    /// that differ from the base's (left or came) when derived from it.
-    fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> (Vec<u8>, Option<Vec<DVec2>>) {
+    /// Counts of a candidate (footprints must be cached) and, when derived
+    /// from the base, how it differs: the base's positions that left and the
+    /// indices of ours that came.
+    fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> (Vec<u8>, Option<Moved>) {
         let g = &self.engine.env.grid;
         if let Some(b) = base {
             // Multiset difference between the base's landmarks and ours.
@@ -278,10 +287,10 @@ impl<'e> Evaluator<'e> {
                 *left.entry(key(p)).or_default() += 1;
             }
             let mut added = Vec::new();
-            for &p in positions {
+            for (i, &p) in positions.iter().enumerate() {
                 match left.get_mut(&key(p)) {
                     Some(c) if *c > 0 => *c -= 1,
-                    _ => added.push(p),
+                    _ => added.push(i),
                 }
             }
             let removed: Vec<DVec2> = b
@@ -304,12 +313,10 @@ impl<'e> Evaluator<'e> {
                 for &p in &removed {
                     layers::add_footprint(g, &mut counts, self.footprint(p), -1);
                 }
-                for &p in &added {
-                    layers::add_footprint(g, &mut counts, self.footprint(p), 1);
+                for &i in &added {
+                    layers::add_footprint(g, &mut counts, self.footprint(positions[i]), 1);
                 }
-                let mut moved = removed;
-                moved.extend(added);
-                return (counts, Some(moved));
+                return (counts, Some(Moved { removed, added }));
             }
         }
         let mut counts = self.buffer();
@@ -322,8 +329,8 @@ impl<'e> Evaluator<'e> {
 
     fn score(&self, positions: &[DVec2], base: Option<&Scored>) -> Scored {
         let (counts, moved) = self.counts(positions, base);
-        let reuse = match (base.and_then(|b| b.accurate.as_ref()), &moved) {
-            (Some(a), Some(m)) => Some((a.as_slice(), m.as_slice())),
+        let reuse = match (base.and_then(|b| b.accurate.as_deref()), &moved) {
+            (Some(a), Some(m)) => Some((a, m)),
             _ => None,
         };
         let (fitness, accurate) = self.fitness_with(positions, &counts, reuse);
@@ -340,15 +347,15 @@ impl<'e> Evaluator<'e> {
         self.fitness_with(positions, counts, None).0
     }
 
-    /// [`Self::fitness_of`], reusing a base's accurate cells where no moved
-    /// position sees (`reuse`: the base's cells and the moved positions),
-    /// and returning this candidate's accurate cells when computed.
+    /// [`Self::fitness_of`], deriving the accurate layers from a base's
+    /// (`reuse`: the base's and how this candidate differs from it), and
+    /// returning this candidate's when computed.
     fn fitness_with(
         &self,
         positions: &[DVec2],
         counts: &[u8],
-        reuse: Option<(&[u16], &[DVec2])>,
-    ) -> (Fitness, Option<Vec<u16>>) {
+        reuse: Option<(&GoodLayers, &Moved)>,
+    ) -> (Fitness, Option<GoodLayers>) {
         let env = &self.engine.env;
         let g = &env.grid;
         let l = env.sensor.min_landmarks.min(255) as u8;
@@ -372,15 +379,19 @@ impl<'e> Evaluator<'e> {
         let k = measures::k_factor(d_min, self.d_lim);
         let cells = (self.all_measures || self.objective == Objective::Accuracy).then(|| {
             let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
-            let moved: Option<Vec<&[u32]>> =
-                reuse.map(|(_, m)| m.iter().map(|&p| self.footprint(p)).collect());
-            let reuse = reuse.zip(moved.as_deref()).map(|((b, _), m)| (b, m));
-            measures::accuracy::accurate_cells(g, counts, l, &fps, positions, reuse)
+            let removed: Vec<&[u32]> = reuse.map_or(Vec::new(), |(_, m)| {
+                m.removed.iter().map(|&p| self.footprint(p)).collect()
+            });
+            let reuse = reuse.map(|(base, m)| Reuse {
+                base,
+                removed: &removed,
+                added: &m.added,
+            });
+            measures::accuracy::accurate_cells(g, counts, l, &fps, positions, reuse.as_ref())
         });
-        let accurate = cells.as_ref().map(|c| {
-            let v: u64 = c.iter().map(|&x| x as u64).sum();
-            measures::voxel_volume(g, v)
-        });
+        let accurate = cells
+            .as_ref()
+            .map(|c| measures::voxel_volume(g, c.voxels()));
         let roi = self
             .roi
             .as_ref()
