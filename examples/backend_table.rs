@@ -1,0 +1,180 @@
+//! CPU and GPU paths side by side, for a machine with a real GPU (issue
+//! 12's prepared script; `scripts/device_bench.sh` builds and runs it):
+//!
+//! - the engine end to end (footprints, layers with sets, localizable set,
+//!   measures with components) on benches/office.toml at 512 and 1024 cells
+//!   a side x 72 layers, with its own 20 landmarks and with 64 (the 20 and
+//!   44 more sampled inside W, seed 1);
+//! - fitness evaluations per second of a population of 256 children (one
+//!   landmark of a 20-landmark placement moved each to a new position, so
+//!   that 256 footprints are computed per batch, in one call to the
+//!   backend) at 128 cells. Today the device computes the footprints; the
+//!   counts and components of the children are on the CPU in both columns.
+//!
+//! Each figure is the median of `--reps` runs after one warm-up run, both
+//! paths in the same process. Prints a markdown table (and writes it to
+//! `--out FILE` when given), with the adapter and the CPU threads.
+//!
+//! `cargo run --release --example backend_table -- [--reps N] [--out FILE]
+//! [--quick]` (`--quick`: 256 and 512 cells, for a software adapter).
+
+use glam::DVec2;
+use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
+use std::time::Instant;
+
+fn office(res: u32) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/office.toml");
+    Scene::load(
+        &path,
+        &SceneOverrides {
+            resolution: Some(res),
+            ..Default::default()
+        },
+    )
+    .expect("benches/office.toml")
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median seconds of one end-to-end build.
+fn build_seconds(engine: &Engine, pos: &[DVec2], reps: usize) -> Result<f64, String> {
+    engine.build(pos, None).map_err(|e| e.to_string())?;
+    let mut t = Vec::new();
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        std::hint::black_box(engine.build(pos, None).map_err(|e| e.to_string())?);
+        t.push(t0.elapsed().as_secs_f64());
+    }
+    Ok(median(t))
+}
+
+/// Evaluations per second of 256 children of one base.
+fn fitness_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> {
+    let space = Space::new(s, Placement::Inside);
+    let mut rng = Rng::new(1);
+    let genes = space
+        .sample_placement(20, &mut rng)
+        .map_err(|e| e.to_string())?;
+    let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+    let mut ev = Evaluator::new(engine, Objective::Cost, s.optimize.min_distance);
+    let base = ev.evaluate(&pos).map_err(|e| e.to_string())?;
+    let mut rates = Vec::new();
+    for rep in 0..=reps {
+        let jobs: Vec<Job> = (0..256)
+            .map(|_| {
+                let mut p = pos.clone();
+                if let Ok(g) = space.sample(&mut rng) {
+                    p[rng.below(20)] = g.pos();
+                }
+                Job {
+                    positions: p,
+                    base: Some(&base),
+                }
+            })
+            .collect();
+        let t0 = Instant::now();
+        let scored = ev.evaluate_batch(&jobs).map_err(|e| e.to_string())?;
+        let dt = t0.elapsed().as_secs_f64();
+        for sc in scored {
+            ev.recycle(sc);
+        }
+        if rep > 0 {
+            rates.push(256.0 / dt);
+        }
+    }
+    Ok(median(rates))
+}
+
+fn cell(r: Result<f64, String>, fmt: impl Fn(f64) -> String) -> String {
+    match r {
+        Ok(x) => fmt(x),
+        Err(e) => format!("failed: {e}"),
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let opt = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1).cloned())
+    };
+    let reps: usize = opt("--reps").and_then(|s| s.parse().ok()).unwrap_or(5);
+    let quick = args.iter().any(|a| a == "--quick");
+    let sizes: &[u32] = if quick { &[256, 512] } else { &[512, 1024] };
+    let mut out = Vec::new();
+    let probe = office(128);
+    let gpu_probe = Engine::new(&probe, BackendChoice::Gpu, None);
+    out.push(format!(
+        "CPU: {} threads; GPU: {}\n",
+        rayon::current_num_threads(),
+        match &gpu_probe {
+            Ok(e) => e.backend_description(),
+            Err(e) => format!("none ({e})"),
+        }
+    ));
+    out.push("| case | CPU | GPU | GPU / CPU |".into());
+    out.push("|---|---|---|---|".into());
+    for &res in sizes {
+        let s = office(res);
+        let own = s.landmark_positions();
+        let mut rng = Rng::new(1);
+        let space = Space::new(&s, Placement::Inside);
+        let mut more = own.clone();
+        while more.len() < 64 {
+            match space.sample(&mut rng) {
+                Ok(g) => more.push(g.pos()),
+                Err(_) => break,
+            }
+        }
+        let cpu = Engine::new(&s, BackendChoice::Cpu, None).expect("cpu engine");
+        let gpu = Engine::new(&s, BackendChoice::Gpu, None);
+        for pos in [&own, &more] {
+            let c = build_seconds(&cpu, pos, reps);
+            let g = match &gpu {
+                Ok(e) => build_seconds(e, pos, reps),
+                Err(e) => Err(e.to_string()),
+            };
+            let ratio = match (&c, &g) {
+                (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+                _ => "-".into(),
+            };
+            let (nx, ny, t) = (cpu.env.grid.nx, cpu.env.grid.ny, cpu.env.grid.layers);
+            let ms = |x: f64| format!("{:.1} ms", x * 1e3);
+            out.push(format!(
+                "| engine {nx} x {ny} x {t}, {} landmarks | {} | {} | {ratio} |",
+                pos.len(),
+                cell(c, ms),
+                cell(g, ms)
+            ));
+        }
+    }
+    let c = fitness_rate(
+        &Engine::new(&probe, BackendChoice::Cpu, None).expect("cpu engine"),
+        &probe,
+        reps,
+    );
+    let g = match &gpu_probe {
+        Ok(e) => fitness_rate(e, &probe, reps),
+        Err(e) => Err(e.to_string()),
+    };
+    let ratio = match (&c, &g) {
+        (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+        _ => "-".into(),
+    };
+    let per_s = |x: f64| format!("{x:.0} evals/s");
+    out.push(format!(
+        "| fitness, 256 children at 128 x 128 x 72, 20 landmarks | {} | {} | {ratio} |",
+        cell(c, per_s),
+        cell(g, per_s)
+    ));
+    let text = out.join("\n") + "\n";
+    print!("{text}");
+    if let Some(path) = opt("--out") {
+        std::fs::write(&path, &text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    }
+}
