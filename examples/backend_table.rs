@@ -152,6 +152,51 @@ fn main() {
                 cell(g, ms)
             ));
         }
+        // Components alone, of the own landmarks' counts.
+        let b = cpu.build(&own, None).expect("cpu build");
+        let (grid, l) = (cpu.env.grid, s.sensor.min_landmarks.min(255) as u8);
+        let timed = |f: &dyn Fn() -> Result<(), String>| -> Result<f64, String> {
+            f()?;
+            let mut t = Vec::new();
+            for _ in 0..reps {
+                let t0 = Instant::now();
+                f()?;
+                t.push(t0.elapsed().as_secs_f64());
+            }
+            Ok(median(t))
+        };
+        let c = timed(&|| {
+            std::hint::black_box(locspace::measures::label_at_least(
+                &grid,
+                &b.layers.counts,
+                l,
+            ));
+            Ok(())
+        });
+        let g = match &gpu {
+            Ok(e) => match e.gpu() {
+                Some(dev) => timed(&|| {
+                    dev.component_counts(&grid, &b.layers.counts, l, 0)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                }),
+                None => Err("no device".into()),
+            },
+            Err(e) => Err(e.to_string()),
+        };
+        let ratio = match (&c, &g) {
+            (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+            _ => "-".into(),
+        };
+        let ms = |x: f64| format!("{:.1} ms", x * 1e3);
+        out.push(format!(
+            "| components alone, {} x {} x {} (counts uploaded) | {} | {} | {ratio} |",
+            grid.nx,
+            grid.ny,
+            grid.layers,
+            cell(c, ms),
+            cell(g, ms)
+        ));
     }
     let c = fitness_rate(
         &Engine::new(&probe, BackendChoice::Cpu, None).expect("cpu engine"),

@@ -114,6 +114,14 @@ impl Engine {
         })
     }
 
+    /// The GPU engine, on the GPU path.
+    pub fn gpu(&self) -> Option<&GpuEngine> {
+        match &self.backend {
+            Backend::Cpu => None,
+            Backend::Gpu(g) => Some(g),
+        }
+    }
+
     /// "cpu" or "gpu".
     pub fn backend_name(&self) -> &'static str {
         match self.backend {

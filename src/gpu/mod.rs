@@ -88,6 +88,7 @@
 mod adapter;
 mod atan2;
 mod call;
+mod components;
 mod context;
 mod dispatch;
 mod pipelines;
@@ -100,6 +101,7 @@ pub use adapter::{
     lavapipe_threads_value, list_adapters,
 };
 pub use atan2::atan2p_f32;
+pub use components::{COMPONENTS_WGSL, ComponentCounts, ComponentParams};
 pub use plan::ChunkLimits;
 pub use uniforms::{GpuLandmark, LAYERS_WGSL, LayerParams, VISIBILITY_WGSL, VisParams};
 
@@ -123,6 +125,8 @@ pub struct GpuEngine {
     dummy: wgpu::Buffer,
     /// Scene-wide uniforms, completed per dispatch.
     vis_base: VisParams,
+    /// The components pipelines, made at their first use.
+    components: std::sync::OnceLock<components::ComponentPipelines>,
 }
 
 impl GpuEngine {
@@ -160,6 +164,7 @@ impl GpuEngine {
             free_pages,
             dummy,
             vis_base: scene_params(env, free_words),
+            components: std::sync::OnceLock::new(),
         })
     }
 

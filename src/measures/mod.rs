@@ -132,6 +132,25 @@ pub fn voxel_volume(grid: &Grid, voxels: u64) -> f64 {
     voxels as f64 * grid.cell_area() * grid.step
 }
 
+/// The fewest voxels whose volume is at least `min_component`: a
+/// component counts in C exactly when it has that many
+/// ([`counted_components`] in voxels, for counters that see no volumes).
+pub fn min_voxels(grid: &Grid, min_component: f64) -> u64 {
+    if min_component.is_nan() || min_component <= 0.0 {
+        return 0;
+    }
+    let per = voxel_volume(grid, 1);
+    let mut v = (min_component / per).floor().clamp(0.0, 1e18) as u64;
+    // The division may round either way: settle on the exact boundary.
+    while v > 0 && voxel_volume(grid, v - 1) >= min_component {
+        v -= 1;
+    }
+    while voxel_volume(grid, v) < min_component {
+        v += 1;
+    }
+    v
+}
+
 /// Projected and secure cell counts of a localizable voxel set (0/1 bytes):
 /// cells localizable in some layer, and in every layer.
 pub fn projected_secure(grid: &Grid, loc: &[u8]) -> (u64, u64) {
