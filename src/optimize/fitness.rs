@@ -450,11 +450,7 @@ pub fn roi_cells(
     for i in 0..grid.ny {
         for j in 0..grid.nx {
             let c = grid.cell_center(i, j);
-            if ws.contains(c)
-                && rois
-                    .iter()
-                    .any(|r| crate::geometry::inside_ring(&r.polygon, c))
-            {
+            if ws.contains(c) && rois.iter().any(|r| r.contains(c)) {
                 out.push(i * grid.nx + j);
             }
         }

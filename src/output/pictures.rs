@@ -144,15 +144,18 @@ pub fn write_plan_3d_picture(
 }
 
 /// Writes the optimiser's placement picture (best_nNN_MODE.png) to
-/// `path`, over `map` if given.
+/// `path`, over `map` if given, with the poses `[x, y, theta_deg]` of
+/// the optimiser's `--route` if given.
 pub fn write_placement_picture(
     path: &Path,
     scene: &Scene,
     build: &Build,
     title: &str,
     map: Option<&Backdrop>,
+    route: Option<&[[f64; 3]]>,
 ) -> Result<()> {
-    write_png(path, render::placement::placement(scene, build, title, map))
+    let c = render::placement::placement(scene, build, title, map, route);
+    write_png(path, c)
 }
 
 /// Writes `stem`.png and `stem`.svg of one line plot to `dir`.

@@ -23,6 +23,11 @@ pub struct SweepFolder {
     pub files: Vec<PathBuf>,
     /// The map under the placement pictures, read at the first one.
     map: Option<Option<crate::map::backdrop::Backdrop>>,
+    /// The poses of the sweep's `--route`, drawn on the placement
+    /// pictures: taken from the state, which [`SweepSink::checkpoint`]
+    /// hands over after every generation (so before any best placement)
+    /// and [`SweepFolder::resume`] reads.
+    route: Option<Vec<[f64; 3]>>,
     _lock: FolderLock,
 }
 
@@ -50,6 +55,7 @@ impl SweepFolder {
             dir: dir.to_path_buf(),
             files: Vec::new(),
             map: None,
+            route: None,
             _lock: lock,
         })
     }
@@ -66,10 +72,16 @@ impl SweepFolder {
             dir: dir.to_path_buf(),
             files: Vec::new(),
             map: None,
+            route: route_poses(&state),
             _lock: lock,
         };
         Ok((folder, state))
     }
+}
+
+/// The poses of the sweep's route, if it was given one.
+fn route_poses(state: &SweepState) -> Option<Vec<[f64; 3]>> {
+    state.config.route.as_ref().map(|r| r.poses.clone())
 }
 
 /// Reads and checks the state a sweep saved in `dir`.
@@ -113,6 +125,9 @@ fn remove_sweep_files(dir: &Path) -> Result<()> {
 
 impl SweepSink for SweepFolder {
     fn checkpoint(&mut self, state: &SweepState) -> Result<()> {
+        if self.route.is_none() {
+            self.route = route_poses(state);
+        }
         // Compact: rewritten after every generation.
         let bytes = serde_json::to_vec(state)
             .map_err(|e| Error::Internal(format!("the optimiser state does not serialise: {e}")))?;
@@ -149,7 +164,8 @@ impl SweepSink for SweepFolder {
             self.map = Some(crate::map::backdrop::for_map(scene.map.as_ref())?);
         }
         let map = self.map.as_ref().and_then(Option::as_ref);
-        write_placement_picture(&self.dir.join(&r.picture), best, build, &title, map)
+        let path = self.dir.join(&r.picture);
+        write_placement_picture(&path, best, build, &title, map, self.route.as_deref())
     }
 
     fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()> {

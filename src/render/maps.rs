@@ -151,7 +151,9 @@ pub fn projected(ctx: &Ctx) -> Canvas {
             Some(layers_colour(ctx.loc_layers[cell] as f64 / t))
         }
     });
+    let names = super::placement::draw_rois(&mut c, g, &ctx.scene.roi, Some(ctx.free));
     ctx.decorate(&mut c, true);
+    super::placement::draw_roi_names(&mut c, &names);
     let t = g.layers;
     let mut legend = vec![
         Legend::Heading("Orientations in which".into()),
@@ -169,6 +171,7 @@ pub fn projected(ctx: &Ctx) -> Canvas {
         )),
     ];
     legend.extend(ctx.ground_legend("none: not localizable"));
+    legend.extend(super::placement::roi_legend(&ctx.scene.roi));
     legend.extend(scale_legend(&c));
     legend.extend(ctx.landmark_legend(false));
     figure(

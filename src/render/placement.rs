@@ -2,23 +2,45 @@
 //! orientations in which it is localizable (grey: none; over a map, the
 //! map shows there), the walls, every marker labelled without overlaps, a
 //! title, and a key listing the chosen markers with their coordinates and
-//! a scale bar. Returns a canvas; never writes files.
+//! a scale bar; the scene's regions of interest (polygons outlined, masks'
+//! cells tinted, each named) and the route of `--route` with its poses,
+//! when there are any. Returns a canvas; never writes files.
 
 use super::backdrop;
 use super::canvas::Canvas;
-use super::colour::{GREY, WHITE, ramp};
+use super::colour::{BLACK, BLUE, Color, GREY, WHITE, ramp};
 use super::layout::{Legend, figure, scale_legend};
 use crate::engine::Build;
+use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
-use crate::scene::Scene;
+use crate::scene::{Roi, RoiShape, Scene};
+use glam::DVec2;
 
 /// Pixels along the longer side of the map, and its margin.
 const MAP_PIXELS: u32 = 560;
 const MAP_MARGIN: u32 = 24;
 
+/// Regions of interest: outlines, a mask's tint and the names.
+const ROI: Color = [225, 0, 140];
+/// Weight of the tint over a mask's cells.
+const ROI_TINT: f32 = 0.4;
+/// Widths of a region's outline and of the white halo under it, pixels.
+const ROI_W: f64 = 2.5;
+const HALO_W: f64 = 5.0;
+/// The route: its width and the heading arrows at its poses, pixels.
+const ROUTE_W: f64 = 2.5;
+const ARROW: f64 = 14.0;
+
 /// A placement of `scene`'s landmarks with its build, under `title`, over
-/// the map of a map-based scene.
-pub fn placement(scene: &Scene, build: &Build, title: &str, map: Option<&Backdrop>) -> Canvas {
+/// the map of a map-based scene; `route`: the poses `[x, y, theta_deg]` of
+/// the route the optimiser was given, drawn as a polyline.
+pub fn placement(
+    scene: &Scene,
+    build: &Build,
+    title: &str,
+    map: Option<&Backdrop>,
+    route: Option<&[[f64; 3]]>,
+) -> Canvas {
     let g = &build.layers.grid;
     let (lo, hi) = scene.workspace.bbox();
     let pixels = backdrop::picture_pixels(MAP_PIXELS, g, map.is_some());
@@ -44,10 +66,15 @@ pub fn placement(scene: &Scene, build: &Build, title: &str, map: Option<&Backdro
             Some(WHITE)
         }
     });
+    let names = draw_rois(&mut c, g, &scene.roi, None);
     c.workspace(&scene.workspace, if map.is_some() { 1.0 } else { 2.0 });
+    if let Some(r) = route {
+        draw_route(&mut c, r);
+    }
     let pts = scene.landmark_positions();
     let labels: Vec<String> = (0..pts.len()).map(|b| scene.landmark_label(b)).collect();
     c.landmarks(&pts, &labels);
+    draw_roi_names(&mut c, &names);
     let mut legend = vec![
         Legend::Heading("Orientations in which".into()),
         Legend::Heading("the cell is localizable".into()),
@@ -57,6 +84,10 @@ pub fn placement(scene: &Scene, build: &Build, title: &str, map: Option<&Backdro
         legend.extend(backdrop::legend());
     } else {
         legend.push(Legend::Swatch(GREY, "none".into()));
+    }
+    legend.extend(roi_legend(&scene.roi));
+    if route.is_some() {
+        legend.extend(route_legend());
     }
     legend.extend(scale_legend(&c));
     legend.extend(marker_table(&labels, &pts));
@@ -73,4 +104,112 @@ fn marker_table(labels: &[String], pts: &[glam::DVec2]) -> Vec<Legend> {
         v.push(Legend::Text(format!("{l}: ({:.2}, {:.2})", p.x, p.y)));
     }
     v
+}
+
+/// Draws the regions of interest on `c` over `grid`: each polygon outlined
+/// over a white halo, each mask's cells (centre on a pixel that matters,
+/// and free when `free` is given: what the `roi` objective counts)
+/// tinted. Returns where each named region's name goes, for
+/// [`draw_roi_names`] once the markers are drawn.
+pub(super) fn draw_rois(
+    c: &mut Canvas,
+    grid: &Grid,
+    rois: &[Roi],
+    free: Option<&[u8]>,
+) -> Vec<(DVec2, String)> {
+    let mut names = Vec::new();
+    for r in rois {
+        let anchor = match &r.shape {
+            RoiShape::Polygon(ring) => {
+                c.ring(ring, HALO_W, WHITE);
+                c.ring(ring, ROI_W, ROI);
+                ring.iter().copied().max_by(|a, b| a.y.total_cmp(&b.y))
+            }
+            RoiShape::Mask(_) => tint_cells(c, grid, r, free),
+        };
+        if let (Some(p), Some(n)) = (anchor, &r.name) {
+            names.push((p, n.clone()));
+        }
+    }
+    names
+}
+
+/// Tints the cells of `grid` whose centre is in the region `r` (and free,
+/// when `free` is given); returns the centre of the topmost such cell.
+fn tint_cells(c: &mut Canvas, grid: &Grid, r: &Roi, free: Option<&[u8]>) -> Option<DVec2> {
+    let inside: Vec<bool> = (0..grid.cells())
+        .map(|x| {
+            free.is_none_or(|f| f.get(x).is_some_and(|&v| v != 0))
+                && r.contains(grid.cell_center(x / grid.nx, x % grid.nx))
+        })
+        .collect();
+    let top = (0..grid.cells())
+        .rev()
+        .find(|&x| inside[x])
+        .map(|x| grid.cell_center(x / grid.nx, x % grid.nx))?;
+    let (w, h) = (c.width() as i64, c.img_height() as i64);
+    for y in 0..h {
+        for x in 0..w {
+            if c.cell_at(grid, x, y).is_some_and(|cell| inside[cell]) {
+                c.blend(x, y, ROI, ROI_TINT);
+            }
+        }
+    }
+    Some(top)
+}
+
+/// The regions' names, clear of the markers and labels drawn so far.
+pub(super) fn draw_roi_names(c: &mut Canvas, names: &[(DVec2, String)]) {
+    for (p, n) in names {
+        c.label(*p, n, ROI);
+    }
+}
+
+/// The key's entries for the regions of interest (none without any).
+pub(super) fn roi_legend(rois: &[Roi]) -> Vec<Legend> {
+    if rois.is_empty() {
+        return Vec::new();
+    }
+    let polygons = rois.iter().filter(|r| r.polygon().is_some()).count();
+    let masks = rois.len() - polygons;
+    let mut v = vec![
+        Legend::Gap,
+        Legend::Heading(format!("Regions of interest: {}", rois.len())),
+    ];
+    if polygons > 0 {
+        v.push(Legend::Swatch(ROI, "outline: a polygon".into()));
+    }
+    if masks > 0 {
+        v.push(Legend::Swatch(
+            super::colour::lighten(ROI, 1.0 - ROI_TINT as f64),
+            "tint: a mask's cells".into(),
+        ));
+    }
+    v.push(Legend::Text("(what the roi objective".into()));
+    v.push(Legend::Text("counts: cell centres in W)".into()));
+    v
+}
+
+/// The route as a polyline over a white halo, a dot and a heading arrow at
+/// each pose.
+fn draw_route(c: &mut Canvas, poses: &[[f64; 3]]) {
+    let px: Vec<(f64, f64)> = poses.iter().map(|p| c.px(DVec2::new(p[0], p[1]))).collect();
+    if px.len() >= 2 {
+        c.polyline_px(&px, ROUTE_W + 2.5, WHITE);
+        c.polyline_px(&px, ROUTE_W, BLUE);
+    }
+    for (at, p) in px.iter().zip(poses) {
+        c.disk_px(at.0, at.1, 3.0, BLACK);
+        c.arrow_px(*at, p[2].to_radians(), ARROW, 1.5, BLACK);
+    }
+}
+
+/// The key's entries for the route.
+fn route_legend() -> Vec<Legend> {
+    vec![
+        Legend::Gap,
+        Legend::Swatch(BLUE, "the route (--route)".into()),
+        Legend::Text("arrows: heading at each".into()),
+        Legend::Text("pose of the route file".into()),
+    ]
 }

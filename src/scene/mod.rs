@@ -26,11 +26,13 @@ mod overrides;
 mod place;
 mod polygon;
 mod raw;
+mod roi;
 mod shape;
 mod validate;
 mod write;
 
 pub use overrides::SceneOverrides;
+pub use roi::{MASK_WHITE, Roi, RoiMask, RoiShape};
 pub use shape::{BYTES_PER_VOXEL, MAX_SIDE_CELLS, Shape, check_grid};
 
 use crate::error::{Error, Result};
@@ -256,16 +258,6 @@ pub struct PlanQuery {
     /// Pan angles in radians at start and goal (0 unless given).
     pub start_pan: f64,
     pub goal_pan: f64,
-}
-
-/// A region of interest (`[[roi]]`): where it matters that the robot
-/// localizes (the `roi` objective of `optimize`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Roi {
-    pub name: Option<String>,
-    /// A simple polygon, as given (it may reach beyond W: only its cells in
-    /// W count).
-    pub polygon: Vec<DVec2>,
 }
 
 /// A validated scene.

@@ -63,14 +63,17 @@ pub(crate) struct RawScene {
     #[serde(default)]
     pub plan: Vec<Given<RawPlan>>,
     #[serde(default)]
-    pub roi: Vec<RawRoi>,
+    pub roi: Vec<Given<RawRoi>>,
 }
 
-/// A region of interest: a simple polygon.
+/// A region of interest: a simple polygon, or a mask image in the map's
+/// frame (a path relative to the scene file); roi.rs refuses both or
+/// neither.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawRoi {
-    pub polygon: RawRing,
+    pub polygon: Option<RawRing>,
+    pub mask: Option<Given<String>>,
     pub name: Option<String>,
 }
 

@@ -108,17 +108,7 @@ pub(super) fn scene(
         .enumerate()
         .map(|(q, p)| plan(&cx, q, &p.value))
         .collect::<Result<_>>()?;
-    let roi = raw
-        .roi
-        .iter()
-        .enumerate()
-        .map(|(q, r)| {
-            Ok(super::Roi {
-                name: r.name.clone(),
-                polygon: polygon::ring(&cx, &format!("roi[{q}].polygon"), &r.polygon)?,
-            })
-        })
-        .collect::<Result<_>>()?;
+    let roi = super::roi::rois(&cx, &raw.roi, map.as_ref(), &workspace)?;
     let name = raw.name.unwrap_or_else(|| {
         std::path::Path::new(origin)
             .file_stem()

@@ -29,7 +29,11 @@ struct SceneFile<'a> {
 
 #[derive(Serialize)]
 struct RoiFile<'a> {
-    polygon: RingFile,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    polygon: Option<RingFile>,
+    /// A mask's image file as found, so that it loads from anywhere.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mask: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     name: Option<&'a str>,
 }
@@ -257,7 +261,8 @@ pub(super) fn write_scene(s: &Scene) -> String {
             .roi
             .iter()
             .map(|r| RoiFile {
-                polygon: ring(&r.polygon),
+                polygon: r.polygon().map(ring),
+                mask: r.mask().map(|m| m.file.display().to_string()),
                 name: r.name.as_deref(),
             })
             .collect(),
