@@ -151,7 +151,8 @@ pub fn projected(ctx: &Ctx) -> Canvas {
             Some(layers_colour(ctx.loc_layers[cell] as f64 / t))
         }
     });
-    let names = super::placement::draw_rois(&mut c, g, &ctx.scene.roi, Some(ctx.free));
+    let free = |cell: usize| ctx.free.get(cell).is_some_and(|&v| v != 0);
+    let names = super::placement::draw_rois(&mut c, g, &ctx.scene.roi, &free);
     ctx.decorate(&mut c, true);
     super::placement::draw_roi_names(&mut c, &names);
     let t = g.layers;

@@ -12,6 +12,7 @@ use super::colour::{BLACK, BLUE, Color, GREY, WHITE, ramp};
 use super::layout::{Legend, figure, scale_legend};
 use crate::engine::Build;
 use crate::grid::Grid;
+use crate::map::Pixel;
 use crate::map::backdrop::Backdrop;
 use crate::scene::{Roi, RoiShape, Scene};
 use glam::DVec2;
@@ -66,7 +67,12 @@ pub fn placement(
             Some(WHITE)
         }
     });
-    let names = draw_rois(&mut c, g, &scene.roi, None);
+    // Without the free cells, the map's free pixels stand for W under a
+    // mask's tint (the region taken is a part of them).
+    let on_free = |cell: usize| {
+        map.is_none_or(|b| b.class_at(g.cell_center(cell / g.nx, cell % g.nx)) == Some(Pixel::Free))
+    };
+    let names = draw_rois(&mut c, g, &scene.roi, &on_free);
     c.workspace(&scene.workspace, if map.is_some() { 1.0 } else { 2.0 });
     if let Some(r) = route {
         draw_route(&mut c, r);
@@ -108,14 +114,14 @@ fn marker_table(labels: &[String], pts: &[glam::DVec2]) -> Vec<Legend> {
 
 /// Draws the regions of interest on `c` over `grid`: each polygon outlined
 /// over a white halo, each mask's cells (centre on a pixel that matters,
-/// and free when `free` is given: what the `roi` objective counts)
-/// tinted. Returns where each named region's name goes, for
-/// [`draw_roi_names`] once the markers are drawn.
+/// and `free(cell)`: what the `roi` objective counts) tinted. Returns
+/// where each named region's name goes, for [`draw_roi_names`] once the
+/// markers are drawn.
 pub(super) fn draw_rois(
     c: &mut Canvas,
     grid: &Grid,
     rois: &[Roi],
-    free: Option<&[u8]>,
+    free: &dyn Fn(usize) -> bool,
 ) -> Vec<(DVec2, String)> {
     let mut names = Vec::new();
     for r in rois {
@@ -134,14 +140,11 @@ pub(super) fn draw_rois(
     names
 }
 
-/// Tints the cells of `grid` whose centre is in the region `r` (and free,
-/// when `free` is given); returns the centre of the topmost such cell.
-fn tint_cells(c: &mut Canvas, grid: &Grid, r: &Roi, free: Option<&[u8]>) -> Option<DVec2> {
+/// Tints the cells of `grid` whose centre is in the region `r` and that
+/// are `free`; returns the centre of the topmost such cell.
+fn tint_cells(c: &mut Canvas, grid: &Grid, r: &Roi, free: &dyn Fn(usize) -> bool) -> Option<DVec2> {
     let inside: Vec<bool> = (0..grid.cells())
-        .map(|x| {
-            free.is_none_or(|f| f.get(x).is_some_and(|&v| v != 0))
-                && r.contains(grid.cell_center(x / grid.nx, x % grid.nx))
-        })
+        .map(|x| r.contains(grid.cell_center(x / grid.nx, x % grid.nx)) && free(x))
         .collect();
     let top = (0..grid.cells())
         .rev()
