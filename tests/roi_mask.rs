@@ -169,7 +169,9 @@ fn the_roi_objective_on_a_mask_equals_a_direct_count() {
     // A ragged mask: a disc and a checkerboard strip, drawn as a PNG with
     // colour and transparency (grey >= 128 and opaque matters).
     let disc = |p: DVec2| (p - DVec2::new(4.0, 5.0)).length() < 2.3;
-    let strip = |p: DVec2, r: usize, c: usize| p.x > 10.0 && p.x < 14.0 && (r / 6 + c / 6) % 2 == 0;
+    let strip = |p: DVec2, r: usize, c: usize| {
+        p.x > 10.0 && p.x < 14.0 && (r / 6 + c / 6).is_multiple_of(2)
+    };
     let mut img = image::RgbaImage::new(W as u32, H as u32);
     for (c, r, px) in img.enumerate_pixels_mut() {
         let (r, c) = (r as usize, c as usize);

@@ -1056,3 +1056,24 @@ fn regression_files_behave_as_recorded() {
     }
     assert!(n >= 5, "only {n} regression files");
 }
+
+#[test]
+fn roi_mask_without_a_map_is_refused() {
+    let text = format!("{BASE}[[roi]]\nmask = \"dock.png\"\n");
+    let m = refused(&text);
+    says(
+        &m,
+        &["bad.toml:16", "roi[0].mask", "map-based scene", "polygon"],
+    );
+}
+
+#[test]
+fn roi_with_both_or_neither_shape_is_refused() {
+    let both = format!("{BASE}[[roi]]\npolygon = [[0, 0], [1, 0], [1, 1]]\nmask = \"dock.png\"\n");
+    says(&refused(&both), &["roi[0].mask", "both polygon and mask"]);
+    let neither = format!("{BASE}[[roi]]\nname = \"dock\"\n");
+    says(
+        &refused(&neither),
+        &["roi[0]", "neither polygon nor mask", "mask = "],
+    );
+}
