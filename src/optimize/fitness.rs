@@ -50,7 +50,8 @@ crate::named_enum! {
         /// landmarks subtend [30, 150] degrees at the cell centre.
         Accuracy = "accuracy",
         /// K * the share of the regions of interest's voxels (cells whose
-        /// centre lies in a `[[roi]]` polygon and in W) that is localizable.
+        /// centre lies in a `[[roi]]` polygon or on a white pixel of its mask, and
+        /// in W) that is localizable.
         Roi = "roi",
         /// K * the share of a route's length (`--route`) whose samples lie
         /// in localizable voxels.
@@ -181,7 +182,7 @@ impl<'e> Evaluator<'e> {
                 "objective",
                 "roi",
                 format!(
-                    "no cell centre of the {} cell grid lies in both a [[roi]] polygon and the workspace; give a region that covers part of W",
+                    "no cell centre of the {} cell grid lies in both a [[roi]] region and the workspace; give a region that covers part of W",
                     crate::fmt::short(env.grid.h)
                 ),
             ));

@@ -281,9 +281,9 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
         }
     }
     let needs = match c.objective {
-        Objective::Roi if scene.roi.is_empty() => {
-            Some("needs a region of interest: give [[roi]] polygon = [[x, y], ...] in the scene")
-        }
+        Objective::Roi if scene.roi.is_empty() => Some(
+            "needs a region of interest: give [[roi]] polygon = [[x, y], ...] (or mask = \"FILE.png\" on a map) in the scene",
+        ),
         Objective::Route if c.route.is_none() => Some("needs a route: give --route ROUTE.csv"),
         _ => None,
     };
