@@ -91,23 +91,29 @@ pub fn read(meta: &MapYaml, yaml: &Path) -> Result<Raster> {
     if width == 0 || height == 0 {
         return Err(refuse(format!("the image {shown} has no pixels")));
     }
-    let colour = img.color().has_color();
-    let rgba = img.to_rgba8();
-    let pixels = rgba
-        .pixels()
-        .map(|p| {
-            let [r, g, b, a] = p.0;
-            let v = if colour {
-                (r as f64 + g as f64 + b as f64) / 3.0
-            } else {
-                r as f64
-            };
-            classify(meta, v, a)
-        })
+    let pixels = grey_and_alpha(&img)
+        .map(|(v, a)| classify(meta, v, a))
         .collect();
     Ok(Raster {
         width,
         height,
         pixels,
+    })
+}
+
+/// Each pixel's grey value (the mean of its colour channels, or its grey
+/// level) and alpha, row by row from the top: how a map image (and a
+/// region-of-interest mask in its frame) is read.
+pub(crate) fn grey_and_alpha(img: &image::DynamicImage) -> impl Iterator<Item = (f64, u8)> {
+    let colour = img.color().has_color();
+    let rgba = img.to_rgba8();
+    (0..rgba.len() / 4).map(move |i| {
+        let [r, g, b, a] = [0, 1, 2, 3].map(|c| rgba.as_raw()[4 * i + c]);
+        let v = if colour {
+            (r as f64 + g as f64 + b as f64) / 3.0
+        } else {
+            r as f64
+        };
+        (v, a)
     })
 }

@@ -228,19 +228,8 @@ fn read_mask(path: &Path) -> std::result::Result<(usize, usize, Vec<bool>), Stri
     // is allocated.
     let img = reader.decode().map_err(|e| e.to_string())?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let colour = img.color().has_color();
-    let pixels = img
-        .to_rgba8()
-        .pixels()
-        .map(|p| {
-            let [r, g, b, a] = p.0;
-            let v = if colour {
-                (r as f64 + g as f64 + b as f64) / 3.0
-            } else {
-                r as f64
-            };
-            a == 255 && v >= MASK_WHITE
-        })
+    let pixels = crate::map::raster::grey_and_alpha(&img)
+        .map(|(v, a)| a == 255 && v >= MASK_WHITE)
         .collect();
     Ok((w, h, pixels))
 }
