@@ -53,6 +53,10 @@ struct Args {
     /// Share of the other initial members that are moves of the greedy one.
     #[arg(long)]
     around: Option<f64>,
+    /// What the three maximise: cost (the paper's C, jumpy: it divides by
+    /// the components) or accuracy (optimize's default), or another.
+    #[arg(long, default_value = "cost")]
+    objective: String,
 }
 
 /// Totals over all runs.
@@ -67,6 +71,11 @@ struct Tally {
 
 fn main() {
     let a = Args::parse();
+    let objective = Objective::ALL
+        .iter()
+        .copied()
+        .find(|o| o.name() == a.objective)
+        .unwrap_or_else(|| panic!("--objective {}: not an objective", a.objective));
     let d = GaParams::default();
     let params = GaParams {
         tournament: a.tournament.unwrap_or(d.tournament),
@@ -78,8 +87,12 @@ fn main() {
         around: a.around.unwrap_or(d.around),
     };
     println!(
-        "{params:?}, budget {}, population {}, grid {} cells, {} deg",
-        a.budget, a.population, a.resolution, a.theta_step
+        "{params:?}, objective {}, budget {}, population {}, grid {} cells, {} deg",
+        objective.name(),
+        a.budget,
+        a.population,
+        a.resolution,
+        a.theta_step
     );
     println!(
         "| scene | mode | n | default | climber | greedy | default / best other (mean, min) | >= 1 | >= 0.95 |"
@@ -108,7 +121,7 @@ fn main() {
             .min_distance
             .or(Some(locspace::optimize::default_min_distance(&s)));
         let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
-        let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
+        let mut ev = Evaluator::new(&engine, objective, d_lim);
         for mode in [Placement::Inside, Placement::Border] {
             let space = Space::new(&s, mode).with_min_distance(d_lim);
             for &n in &a.n {
