@@ -1,11 +1,16 @@
 // Footprints -> layers on the GPU: the twin of `layers::accumulate`
-// (src/layers/mod.rs). One invocation per 4 voxels along j (one u32 word of
-// four u8 counts) of one layer, looping over the landmarks of a group:
-// count (saturating at 255) and, with at most 64 landmarks
-// (MAX_MASK_LANDMARKS), the set as a vec2<u32> (lo, hi) = one little-endian
-// u64 per voxel. Keep in sync; the footprint words are decoded as
-// `LayerRange` (src/visibility/mod.rs) does, by the helpers of the same
-// names.
+// (src/layers/mod.rs), with its algorithmic shape: per cell, each
+// landmark's footprint word is read once and becomes toggles of a
+// difference array over the layers, then one pass over the layers keeps a
+// running count (and a running XOR of the set) and writes each voxel:
+// O(landmarks + T) per cell instead of O(landmarks x T).
+//
+// One invocation per (slice of at most LAYER_SLICE layers, row of the band,
+// 4 voxels along j: one u32 word of four u8 counts). Counts saturate at
+// 255; with at most 64 landmarks (MAX_MASK_LANDMARKS) the set is a
+// vec2<u32> (lo, hi) = one little-endian u64 per voxel. Keep in sync; the
+// footprint words are decoded as `LayerRange` (src/visibility/mod.rs)
+// does, by the helpers of the same names.
 //
 // A chunk covers layers k0 .. k0 + kn of the rows of one band; landmarks come
 // in groups (one dispatch per group), the first group writing, the later
@@ -65,76 +70,174 @@ fn layer_range_contains(w: vec4<u32>, k: u32, t: u32) -> vec4<bool> {
     return d < layer_range_len(w);
 }
 
-// Layer words this workgroup completed: summed here, added to status[2]
+// Layers per slice: the length of the private difference arrays (one more
+// slot takes the toggles that fall outside the slice, so that every toggle
+// is an unconditional write). Keep in sync with LAYER_SLICE in
+// src/gpu/uniforms.rs.
+const LAYER_SLICE: u32 = 128u;
+// Landmarks summed per batch: the four counts of a word share one u32 of
+// the difference array, one byte each, and the running sum of the packed
+// toggles is exact while every count stays below 256.
+const BATCH: u32 = 255u;
+
+// Invocations this workgroup completed: summed here, added to status[2]
 // once per workgroup (one global atomic per invocation would serialise
 // on CPU adapters).
 var<workgroup> wg_done: atomic<u32>;
+
+// Per slice: the packed count toggles (byte c for voxel j = 4w + c) and the
+// set toggles (lane c for voxel 4w + c), indexed by layer - s0. Private,
+// zeroed as the pass consumes them. Dynamic indexing into private arrays is
+// slow on CPU adapters, so they are touched twice per footprint word and
+// once per layer, never per (landmark, layer).
+var<private> dc: array<u32, LAYER_SLICE + 1u>;
+var<private> dlo: array<vec4<u32>, LAYER_SLICE + 1u>;
+var<private> dhi: array<vec4<u32>, LAYER_SLICE + 1u>;
+
+// Where the entries and exits of four ranges fall in the slice s0 .. s0 + n:
+// their offsets from s0, or LAYER_SLICE (the spare slot) when they fall
+// outside (1 .. n - 1) or the range is empty or whole. The layer s0 itself is
+// `layer_range_contains(w, s0, t)`.
+fn layer_range_toggles(w: vec4<u32>, s0: u32, n: u32, t: u32) -> array<vec4<u32>, 2> {
+    let tv = vec4<u32>(t);
+    let lo = layer_range_k_lo(w);
+    let len = layer_range_len(w);
+    let part = (len > vec4<u32>(0u)) & (len < tv);
+    // k_lo, s0 < t and len < t: each sum is below 3t, each conditional
+    // subtraction brings it back below t.
+    var e = lo + tv - vec4<u32>(s0);
+    e = select(e, e - tv, e >= tv);
+    var x = e + len;
+    x = select(x, x - tv, x >= tv);
+    let inside_e = part & (e > vec4<u32>(0u)) & (e < vec4<u32>(n));
+    let inside_x = part & (x > vec4<u32>(0u)) & (x < vec4<u32>(n));
+    let spare = vec4<u32>(LAYER_SLICE);
+    return array<vec4<u32>, 2>(select(spare, e, inside_e), select(spare, x, inside_x));
+}
+
+// Toggles landmark bit `m` of the sets at offsets e (entries) and x (exits).
+fn toggle_lo(e: vec4<u32>, x: vec4<u32>, m: u32) {
+    dlo[e.x].x ^= m;
+    dlo[e.y].y ^= m;
+    dlo[e.z].z ^= m;
+    dlo[e.w].w ^= m;
+    dlo[x.x].x ^= m;
+    dlo[x.y].y ^= m;
+    dlo[x.z].z ^= m;
+    dlo[x.w].w ^= m;
+}
+
+fn toggle_hi(e: vec4<u32>, x: vec4<u32>, m: u32) {
+    dhi[e.x].x ^= m;
+    dhi[e.y].y ^= m;
+    dhi[e.z].z ^= m;
+    dhi[e.w].w ^= m;
+    dhi[x.x].x ^= m;
+    dhi[x.y].y ^= m;
+    dhi[x.z].z ^= m;
+    dhi[x.w].w ^= m;
+}
+
+// The counts of the four voxels in their bytes, and their sets, at layer
+// s0 of the slice.
+struct Start {
+    count: u32,
+    lo: vec4<u32>,
+    hi: vec4<u32>,
+}
+
+// Landmarks b0 .. b1 of the group into the difference arrays of the slice
+// s0 .. s0 + n of row il, words j (clamped to jc, valid lanes only).
+fn scatter(b0: u32, b1: u32, il: u32, jc: vec4<u32>, valid: vec4<bool>, s0: u32,
+           n: u32) -> Start {
+    let t = params.layers;
+    let nx = params.nx;
+    let masks_on = params.with_masks != 0u;
+    var st = Start(0u, vec4<u32>(0u), vec4<u32>(0u));
+    let one = vec4<u32>(1u, 0x100u, 0x10000u, 0x1000000u);
+    for (var b = b0; b < b1; b = b + 1u) {
+        let fbase = (b * params.rows + il) * nx;
+        var f = vec4<u32>(fp[fbase + jc.x], fp[fbase + jc.y], fp[fbase + jc.z],
+            fp[fbase + jc.w]);
+        f = select(vec4<u32>(0u), f, valid);
+        let in0 = layer_range_contains(f, s0, t);
+        let tg = layer_range_toggles(f, s0, n, t);
+        let e = tg[0];
+        let x = tg[1];
+        st.count += dot(select(vec4<u32>(0u), one, in0), vec4<u32>(1u));
+        dc[e.x] += one.x;
+        dc[e.y] += one.y;
+        dc[e.z] += one.z;
+        dc[e.w] += one.w;
+        dc[x.x] -= one.x;
+        dc[x.y] -= one.y;
+        dc[x.z] -= one.z;
+        dc[x.w] -= one.w;
+        if (masks_on) {
+            let bit = params.lm_base + b;
+            if (bit < 32u) {
+                let m = 1u << bit;
+                st.lo |= select(vec4<u32>(0u), vec4<u32>(m), in0);
+                toggle_lo(e, x, m);
+            } else if (bit < MAX_MASK_LANDMARKS) {
+                let m = 1u << (bit - 32u);
+                st.hi |= select(vec4<u32>(0u), vec4<u32>(m), in0);
+                toggle_hi(e, x, m);
+            } else if (any(layer_range_len(f) > vec4<u32>(0u))) {
+                atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
+            }
+        }
+    }
+    return st;
+}
 
 @compute @workgroup_size(64)
 fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
               @builtin(local_invocation_index) lid: u32,
               @builtin(num_workgroups) nwg: vec3<u32>) {
     var done = 0u;
-    let per_layer = params.rows * params.words;
-    let total = params.kn * per_layer;
-    let t = params.layers;
+    let per_slice = params.rows * params.words;
+    let slices = (params.kn + LAYER_SLICE - 1u) / LAYER_SLICE;
+    let total = slices * per_slice;
     let nx = params.nx;
     let masks_on = params.with_masks != 0u;
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
-        let kl = idx / per_layer;
-        let rest = idx - kl * per_layer;
+        let sl = idx / per_slice;
+        let rest = idx - sl * per_slice;
         let il = rest / params.words;
         let w = rest - il * params.words;
-        let k = params.k0 + kl;
-        // The four voxels j = 4w .. 4w + 3 as vector lanes (no private
-        // arrays: dynamic indexing into them is slow on CPU adapters).
+        // Layers kl0 .. kl0 + n of the chunk, s0 .. s0 + n of the grid.
+        let kl0 = sl * LAYER_SLICE;
+        let n = min(LAYER_SLICE, params.kn - kl0);
+        let s0 = params.k0 + kl0;
         let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
         let valid = j < vec4<u32>(nx);
         let jc = min(j, vec4<u32>(nx - 1u));
-        var c = vec4<u32>(0u);
-        var mlo = vec4<u32>(0u);
-        var mhi = vec4<u32>(0u);
-        let mbase = (kl * params.rows + il) * nx;
-        if (params.accumulate != 0u) {
-            let word = counts[idx];
-            c = (vec4<u32>(word) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
-            if (masks_on) {
-                let m0 = masks[mbase + jc.x];
-                let m1 = masks[mbase + jc.y];
-                let m2 = masks[mbase + jc.z];
-                let m3 = masks[mbase + jc.w];
-                mlo = vec4<u32>(m0.x, m1.x, m2.x, m3.x);
-                mhi = vec4<u32>(m0.y, m1.y, m2.y, m3.y);
-            }
-        }
-        for (var b = 0u; b < params.n_lms; b = b + 1u) {
-            let fbase = (b * params.rows + il) * nx;
-            let f = vec4<u32>(fp[fbase + jc.x], fp[fbase + jc.y], fp[fbase + jc.z],
-                fp[fbase + jc.w]);
-            let hit = layer_range_contains(f, k, t) & valid;
-            c = select(c, min(c + vec4<u32>(1u), vec4<u32>(255u)), hit);
-            if (masks_on) {
-                let bit = params.lm_base + b;
-                if (bit < 32u) {
-                    mlo = select(mlo, mlo | vec4<u32>(1u << bit), hit);
-                } else if (bit < MAX_MASK_LANDMARKS) {
-                    mhi = select(mhi, mhi | vec4<u32>(1u << (bit - 32u)), hit);
-                } else if (any(hit)) {
-                    atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
+        for (var b0 = 0u; b0 < params.n_lms; b0 = b0 + BATCH) {
+            let st = scatter(b0, min(b0 + BATCH, params.n_lms), il, jc, valid, s0, n);
+            // The first batch of the first group writes; the rest add.
+            let add = params.accumulate != 0u || b0 > 0u;
+            var r = st.count;
+            var mlo = st.lo;
+            var mhi = st.hi;
+            for (var d = 0u; d < n; d = d + 1u) {
+                r += dc[d];
+                dc[d] = 0u;
+                let ci = ((kl0 + d) * params.rows + il) * params.words + w;
+                var c = (vec4<u32>(r) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
+                if (add) {
+                    let old = (vec4<u32>(counts[ci]) >> vec4<u32>(0u, 8u, 16u, 24u))
+                        & vec4<u32>(0xffu);
+                    c = min(c + old, vec4<u32>(255u));
                 }
-            }
-        }
-        counts[idx] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
-        if (masks_on) {
-            masks[mbase + j.x] = vec2<u32>(mlo.x, mhi.x);
-            if (valid.y) {
-                masks[mbase + j.y] = vec2<u32>(mlo.y, mhi.y);
-            }
-            if (valid.z) {
-                masks[mbase + j.z] = vec2<u32>(mlo.z, mhi.z);
-            }
-            if (valid.w) {
-                masks[mbase + j.w] = vec2<u32>(mlo.w, mhi.w);
+                counts[ci] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
+                if (masks_on) {
+                    mlo ^= dlo[d];
+                    mhi ^= dhi[d];
+                    dlo[d] = vec4<u32>(0u);
+                    dhi[d] = vec4<u32>(0u);
+                    write_sets(((kl0 + d) * params.rows + il) * nx, j, jc, valid, mlo, mhi, add);
+                }
             }
         }
         done = done + 1u;
@@ -143,6 +246,32 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
     workgroupBarrier();
     if (lid == 0u) {
         atomicAdd(&status[2], atomicLoad(&wg_done));
+    }
+}
+
+// The sets of the four voxels j of one layer's row starting at `base`,
+// OR-ed into what is there when `add` (jc: j clamped to the row).
+fn write_sets(base: u32, j: vec4<u32>, jc: vec4<u32>, valid: vec4<bool>, lo: vec4<u32>,
+              hi: vec4<u32>, add: bool) {
+    var m0 = vec2<u32>(lo.x, hi.x);
+    var m1 = vec2<u32>(lo.y, hi.y);
+    var m2 = vec2<u32>(lo.z, hi.z);
+    var m3 = vec2<u32>(lo.w, hi.w);
+    if (add) {
+        m0 |= masks[base + j.x];
+        m1 |= select(vec2<u32>(0u), masks[base + jc.y], valid.y);
+        m2 |= select(vec2<u32>(0u), masks[base + jc.z], valid.z);
+        m3 |= select(vec2<u32>(0u), masks[base + jc.w], valid.w);
+    }
+    masks[base + j.x] = m0;
+    if (valid.y) {
+        masks[base + j.y] = m1;
+    }
+    if (valid.z) {
+        masks[base + j.z] = m2;
+    }
+    if (valid.w) {
+        masks[base + j.w] = m3;
     }
 }
 

@@ -10,7 +10,7 @@ use super::dispatch::Recording;
 use super::pipelines::{LayerBindings, VisBindings};
 use super::plan::{Band, Group, Plan};
 use super::readback::{self, Outputs, Target};
-use super::uniforms::{GpuLandmark, LayerParams, STATUS_WORDS, VisParams};
+use super::uniforms::{GpuLandmark, LAYER_SLICE, LayerParams, STATUS_WORDS, VisParams};
 use crate::error::{Error, Result};
 use crate::layers::Layers;
 use crate::visibility::{Env, LandmarkGeom};
@@ -354,6 +354,7 @@ impl<'a> Call<'a> {
             .collect();
         for &kg in &self.plan.layers {
             let vox_words = (kg.len * band.rows * words) as u64;
+            let slice_words = (kg.len.div_ceil(LAYER_SLICE) * band.rows * words) as u64;
             for (gi, (lg, &bind)) in self.plan.landmarks.iter().zip(&binds).enumerate() {
                 let slot = rec.layer_params(&LayerParams {
                     nx: nx as u32,
@@ -372,7 +373,7 @@ impl<'a> Call<'a> {
                     let voxels = (kg.len * band.rows * nx) as u64;
                     rec.poison_layers(bind, slot, vox_words, voxels);
                 }
-                rec.accumulate(bind, slot, vox_words);
+                rec.accumulate(bind, slot, slice_words);
             }
             let counts = Target::Counts { band, layers: kg };
             rec.read_back(&lb.counts, vox_words * 4, counts);

@@ -135,7 +135,8 @@ impl<'a> Recording<'a> {
         self.dispatch(&self.pipes.layers.poison, bind, slot, words.max(voxels));
     }
 
-    /// `accumulate`, one invocation per count word (four voxels).
+    /// `accumulate`, one invocation per slice of layers of a count word
+    /// (four voxels): `words` invocations.
     pub(super) fn accumulate(&mut self, bind: Bind, slot: u32, words: u64) {
         self.dispatch(&self.pipes.layers.accumulate, bind, slot, words);
         self.expected.layer_words += words;

@@ -15,11 +15,15 @@ pub(super) const WG: u32 = 64;
 
 // Status words, keep in sync with shaders/visibility.wgsl and
 // shaders/layers.wgsl (ST_*): [0] error bits, [1] footprint rows completed,
-// [2] layer words completed.
+// [2] layer invocations completed (slice, row, count word).
 pub(super) const STATUS_POLY_OVERFLOW: u32 = 1;
 pub(super) const STATUS_DIFF_OUT_OF_RANGE: u32 = 2;
 pub(super) const STATUS_MASK_BIT_OUT_OF_RANGE: u32 = 4;
 pub(super) const STATUS_WORDS: u64 = 4;
+
+/// Layers one invocation of `accumulate` sums in one pass (the length of
+/// its private difference arrays); keep in sync with shaders/layers.wgsl.
+pub(super) const LAYER_SLICE: usize = 128;
 
 /// What every output word holds before a shader writes it; keep in sync with
 /// the `poison` entry points of shaders/visibility.wgsl and
@@ -232,6 +236,7 @@ pub(super) mod tests {
             (VISIBILITY_WGSL, "POISON", POISON),
             (LAYERS_WGSL, "POISON", POISON),
             (LAYERS_WGSL, "MAX_MASK_LANDMARKS", mask_width),
+            (LAYERS_WGSL, "LAYER_SLICE", LAYER_SLICE as u32),
         ] {
             assert_eq!(wgsl_u32(src, name), want, "{name}");
         }
