@@ -211,6 +211,74 @@ fn counts_saturate_at_255_like_the_cpu() {
     assert_eq!(g.layers(&env, &refs, true).unwrap(), cpu);
 }
 
+/// Random footprint words of every kind (empty, empty with a k_lo, whole
+/// circle, wrapping and not) on a grid of 288 layers: the layer kernel's
+/// slices of layers (more than one, the last one short), its batches of
+/// landmarks (beyond 255) and set bits in both halves of the 64-bit mask,
+/// whole and cut into layer and landmark groups, against the CPU.
+#[test]
+fn synthetic_footprints_over_many_layers_equal_the_cpu() {
+    let ov = SceneOverrides {
+        resolution: Some(20),
+        theta_step_deg: Some(1.25),
+        ..Default::default()
+    };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/hexagon.toml");
+    let scene = Scene::load(std::path::Path::new(path), &ov).unwrap();
+    let env = Env::new(&scene).unwrap();
+    let t = env.grid.layers;
+    assert_eq!(t, 288);
+    let Some(whole) = gpu(&env) else { return };
+    let nx = env.grid.nx as u64;
+    let tiny = ChunkLimits {
+        binding: (nx + 1) * 8 * 3,
+        max_workgroups: 3,
+    };
+    let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+    let mut s = 7u64;
+    let mut rnd = |n: usize| {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 33) % n as u64) as usize
+    };
+    // Beyond the first 40 landmarks, every other cell is covered whole: its
+    // voxels count past 255.
+    let fps: Vec<Vec<u32>> = (0..300)
+        .map(|b| {
+            (0..env.grid.cells())
+                .map(|c| match rnd(6) {
+                    _ if b >= 40 && c % 2 == 0 => LayerRange::new(rnd(t), t).word(),
+                    0 => 0,
+                    1 => LayerRange::new(rnd(t), 0).word(),
+                    2 => LayerRange::new(rnd(t), t).word(),
+                    3 => LayerRange::new(rnd(t), 1 + rnd(3)).word(),
+                    _ => LayerRange::new(rnd(t), 1 + rnd(t - 1)).word(),
+                })
+                .collect()
+        })
+        .collect();
+    for n in [40, 300] {
+        let refs: Vec<&[u32]> = fps[..n].iter().map(|f| f.as_slice()).collect();
+        let cpu = accumulate(&env.grid, &refs, true).unwrap();
+        if n > 255 {
+            assert!(cpu.counts.contains(&255), "nothing saturates");
+        }
+        assert_eq!(
+            whole.layers(&env, &refs, true).unwrap(),
+            cpu,
+            "{n} landmarks"
+        );
+        assert_eq!(
+            chunked.layers(&env, &refs, true).unwrap(),
+            cpu,
+            "{n} landmarks, chunked"
+        );
+        let counts = whole.layers(&env, &refs, false).unwrap().counts;
+        assert_eq!(counts, cpu.counts, "{n} landmarks, counts only");
+    }
+}
+
 #[test]
 fn gpu_builds_are_conservative() {
     let mut checked = 0;
