@@ -115,7 +115,15 @@ enum FootprintSource {
 struct LayerBuffers {
     counts: wgpu::Buffer,
     masks: Option<wgpu::Buffer>,
+    /// Poison, copied over each chunk's counts and sets before the shader
+    /// writes them.
+    poison: wgpu::Buffer,
+    poison_size: u64,
 }
+
+/// Most bytes of the poison source: each chunk's outputs are filled by
+/// copies of it.
+const POISON_PIECE: u64 = 1 << 20;
 
 /// Every buffer of one call.
 struct CallBuffers {
@@ -147,11 +155,14 @@ impl CallBuffers {
         let layers = job.wants_layers().then(|| {
             let kg = plan.layers_per_group() as u64;
             let words = nx.div_ceil(4);
+            let counts_size = kg * max_rows * words * 4;
+            let masks_size = job.with_masks().then_some(kg * max_rows * nx * 8);
+            let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
             LayerBuffers {
-                counts: ctx.storage_buffer("counts", kg * max_rows * words * 4, COPY),
-                masks: job
-                    .with_masks()
-                    .then(|| ctx.storage_buffer("sets", kg * max_rows * nx * 8, COPY)),
+                counts: ctx.storage_buffer("counts", counts_size, COPY),
+                masks: masks_size.map(|size| ctx.storage_buffer("sets", size, COPY)),
+                poison: ctx.storage_buffer("poison", poison_size, COPY),
+                poison_size,
             }
         });
         CallBuffers {
@@ -266,6 +277,9 @@ impl<'a> Call<'a> {
     fn record(&self, rec: &mut Recording<'a>) {
         let bufs = self.bufs;
         rec.clear(&bufs.status, STATUS_WORDS * 4);
+        if let Some(lb) = &bufs.layers {
+            self.poison_source(rec, lb);
+        }
         for (bi, band) in self.plan.bands.iter().enumerate() {
             if let FootprintSource::Device { groups, diff } = &bufs.footprints {
                 for (lg, gb) in self.plan.landmarks.iter().zip(groups) {
@@ -328,7 +342,27 @@ impl<'a> Call<'a> {
         rec.read_back(&gb.fp, (n * rows * nx * 4) as u64, target);
     }
 
-    /// Per layer group of one band: `poison`, then `accumulate` once per
+    /// `poison` over the poison source (bound as the counts; the counts
+    /// bound as the unused footprints).
+    fn poison_source(&self, rec: &mut Recording<'a>, lb: &'a LayerBuffers) {
+        let words = lb.poison_size / 4;
+        let slot = rec.layer_params(&LayerParams {
+            nx: 1,
+            words: words as u32,
+            rows: 1,
+            kn: 1,
+            ..Default::default()
+        });
+        let bind = rec.bind_layers(LayerBindings {
+            fp: &lb.counts,
+            counts: &lb.poison,
+            masks: &self.engine.dummy,
+            status: &self.bufs.status,
+        });
+        rec.poison_layers(bind, slot, words, 0);
+    }
+
+    /// Per layer group of one band: poison, then `accumulate` once per
     /// landmark group, reading its footprints from `fps` (the first group
     /// writing, the others adding), then the copies of counts and sets out.
     fn layers(
@@ -370,8 +404,12 @@ impl<'a> Call<'a> {
                     ..Default::default()
                 });
                 if gi == 0 {
-                    let voxels = (kg.len * band.rows * nx) as u64;
-                    rec.poison_layers(bind, slot, vox_words, voxels);
+                    let piece = lb.poison_size;
+                    rec.fill(&lb.poison, piece, &lb.counts, vox_words * 4);
+                    if let Some(mb) = &lb.masks {
+                        let size = (kg.len * band.rows * nx * 8) as u64;
+                        rec.fill(&lb.poison, piece, mb, size);
+                    }
                 }
                 rec.accumulate(bind, slot, slice_words);
             }

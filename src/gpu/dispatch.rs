@@ -1,6 +1,6 @@
 //! Recording one call: one function per stage (`poison`, `shadow_spans`,
 //! `footprint` of shaders/visibility.wgsl; `poison`, `accumulate` of
-//! shaders/layers.wgsl), buffer clears and copies to staging, then one
+//! shaders/layers.wgsl), buffer clears, fills and copies to staging, then one
 //! command buffer encoded and submitted once. Owns the order of the work;
 //! never sizes it (`plan`) nor reads results (`readback`).
 
@@ -30,6 +30,14 @@ enum Command<'a> {
     },
     Clear {
         buffer: &'a wgpu::Buffer,
+        size: u64,
+    },
+    /// The first `size` bytes of `dst` from copies of the first `piece`
+    /// bytes of `src`.
+    Fill {
+        src: &'a wgpu::Buffer,
+        piece: u64,
+        dst: &'a wgpu::Buffer,
         size: u64,
     },
     /// `size` bytes from the start of `src` into a staging buffer.
@@ -103,6 +111,23 @@ impl<'a> Recording<'a> {
         self.commands.push(Command::Clear { buffer, size });
     }
 
+    /// Fills the first `size` bytes of `dst` with copies of the first
+    /// `piece` bytes of `src` (a multiple of 4, as `size` is).
+    pub(super) fn fill(
+        &mut self,
+        src: &'a wgpu::Buffer,
+        piece: u64,
+        dst: &'a wgpu::Buffer,
+        size: u64,
+    ) {
+        self.commands.push(Command::Fill {
+            src,
+            piece,
+            dst,
+            size,
+        });
+    }
+
     /// Copies the first `size` bytes of `src`, which hold `target`, out.
     pub(super) fn read_back(&mut self, src: &'a wgpu::Buffer, size: u64, target: Target) {
         let (staging, offset) = self.readback.add(size, target);
@@ -130,7 +155,10 @@ impl<'a> Recording<'a> {
         self.expected.footprint_rows += lm_rows;
     }
 
-    /// `poison` of layers.wgsl over `words` count words and `voxels` sets.
+    /// `poison` of layers.wgsl over `words` count words and `voxels` sets
+    /// (the engine poisons one small buffer so, and copies it over the
+    /// outputs: a shader's stores are far slower than a copy on CPU
+    /// adapters).
     pub(super) fn poison_layers(&mut self, bind: Bind, slot: u32, words: u64, voxels: u64) {
         self.dispatch(&self.pipes.layers.poison, bind, slot, words.max(voxels));
     }
@@ -171,6 +199,20 @@ impl<'a> Recording<'a> {
             match &self.commands[i] {
                 Command::Clear { buffer, size } => {
                     enc.clear_buffer(buffer, 0, Some(*size));
+                    i += 1;
+                }
+                Command::Fill {
+                    src,
+                    piece,
+                    dst,
+                    size,
+                } => {
+                    let mut off = 0;
+                    while off < *size {
+                        let n = (*piece).min(*size - off);
+                        enc.copy_buffer_to_buffer(src, 0, dst, off, n);
+                        off += n;
+                    }
                     i += 1;
                 }
                 Command::Copy {
