@@ -8,7 +8,7 @@
 // One invocation per (slice of at most LAYER_SLICE layers, row of the band,
 // 4 voxels along j: one u32 word of four u8 counts). Counts saturate at
 // 255; with at most 64 landmarks (MAX_MASK_LANDMARKS) the set is a
-// vec2<u32> (lo, hi) = one little-endian u64 per voxel. Keep in sync; the
+// (lo, hi) pair of u32 = one little-endian u64 per voxel. Keep in sync; the
 // footprint words are decoded as `LayerRange` (src/visibility/mod.rs)
 // does, by the helpers of the same names.
 //
@@ -47,8 +47,10 @@ const MAX_MASK_LANDMARKS: u32 = 64u;
 @group(0) @binding(1) var<storage, read> fp: array<u32>;
 // (layer of the chunk, row of the band, words).
 @group(0) @binding(2) var<storage, read_write> counts: array<u32>;
-// (layer of the chunk, row of the band, nx).
-@group(0) @binding(3) var<storage, read_write> masks: array<vec2<u32>>;
+// (layer of the chunk, row of the band, 2 * words): the sets of two voxels
+// per vec4 (lo, hi, lo, hi), rows padded to 4 * words voxels, so that an
+// invocation stores its four voxels' sets in two aligned vec4s.
+@group(0) @binding(3) var<storage, read_write> masks: array<vec4<u32>>;
 @group(0) @binding(4) var<storage, read_write> status: array<atomic<u32>>;
 
 // LayerRange::k_lo and LayerRange::len of four footprint words.
@@ -236,7 +238,7 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
                     mhi ^= dhi[d];
                     dlo[d] = vec4<u32>(0u);
                     dhi[d] = vec4<u32>(0u);
-                    write_sets(((kl0 + d) * params.rows + il) * nx, j, jc, valid, mlo, mhi, add);
+                    write_sets(2u * ci, mlo, mhi, add);
                 }
             }
         }
@@ -249,30 +251,17 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
     }
 }
 
-// The sets of the four voxels j of one layer's row starting at `base`,
-// OR-ed into what is there when `add` (jc: j clamped to the row).
-fn write_sets(base: u32, j: vec4<u32>, jc: vec4<u32>, valid: vec4<bool>, lo: vec4<u32>,
-              hi: vec4<u32>, add: bool) {
-    var m0 = vec2<u32>(lo.x, hi.x);
-    var m1 = vec2<u32>(lo.y, hi.y);
-    var m2 = vec2<u32>(lo.z, hi.z);
-    var m3 = vec2<u32>(lo.w, hi.w);
+// The sets of the four voxels of one layer's row word starting at vec4
+// `base`, OR-ed into what is there when `add`.
+fn write_sets(base: u32, lo: vec4<u32>, hi: vec4<u32>, add: bool) {
+    var a = vec4<u32>(lo.x, hi.x, lo.y, hi.y);
+    var b = vec4<u32>(lo.z, hi.z, lo.w, hi.w);
     if (add) {
-        m0 |= masks[base + j.x];
-        m1 |= select(vec2<u32>(0u), masks[base + jc.y], valid.y);
-        m2 |= select(vec2<u32>(0u), masks[base + jc.z], valid.z);
-        m3 |= select(vec2<u32>(0u), masks[base + jc.w], valid.w);
+        a |= masks[base];
+        b |= masks[base + 1u];
     }
-    masks[base + j.x] = m0;
-    if (valid.y) {
-        masks[base + j.y] = m1;
-    }
-    if (valid.z) {
-        masks[base + j.z] = m2;
-    }
-    if (valid.w) {
-        masks[base + j.w] = m3;
-    }
+    masks[base] = a;
+    masks[base + 1u] = b;
 }
 
 // Fills the chunk's counts (and sets) with the poison value.
@@ -280,14 +269,14 @@ fn write_sets(base: u32, j: vec4<u32>, jc: vec4<u32>, valid: vec4<bool>, lo: vec
 fn poison(@builtin(global_invocation_id) gid: vec3<u32>,
           @builtin(num_workgroups) nwg: vec3<u32>) {
     let words = params.kn * params.rows * params.words;
-    let vox = params.kn * params.rows * params.nx;
+    let vox = params.kn * params.rows * params.words * 2u;
     let total = max(words, select(0u, vox, params.with_masks != 0u));
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
         if (idx < words) {
             counts[idx] = POISON;
         }
         if (params.with_masks != 0u && idx < vox) {
-            masks[idx] = vec2<u32>(POISON, POISON);
+            masks[idx] = vec4<u32>(POISON);
         }
     }
 }

@@ -156,7 +156,8 @@ impl CallBuffers {
             let kg = plan.layers_per_group() as u64;
             let words = nx.div_ceil(4);
             let counts_size = kg * max_rows * words * 4;
-            let masks_size = job.with_masks().then_some(kg * max_rows * nx * 8);
+            // Sets: rows padded to whole count words (4 voxels, 32 bytes).
+            let masks_size = job.with_masks().then_some(kg * max_rows * words * 32);
             let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
             LayerBuffers {
                 counts: ctx.storage_buffer("counts", counts_size, COPY),
@@ -407,8 +408,7 @@ impl<'a> Call<'a> {
                     let piece = lb.poison_size;
                     rec.fill(&lb.poison, piece, &lb.counts, vox_words * 4);
                     if let Some(mb) = &lb.masks {
-                        let size = (kg.len * band.rows * nx * 8) as u64;
-                        rec.fill(&lb.poison, piece, mb, size);
+                        rec.fill(&lb.poison, piece, mb, vox_words * 32);
                     }
                 }
                 rec.accumulate(bind, slot, slice_words);
@@ -416,8 +416,8 @@ impl<'a> Call<'a> {
             let counts = Target::Counts { band, layers: kg };
             rec.read_back(&lb.counts, vox_words * 4, counts);
             if let Some(mb) = &lb.masks {
-                let size = (kg.len * band.rows * nx * 8) as u64;
-                rec.read_back(mb, size, Target::Masks { band, layers: kg });
+                let sets = Target::Masks { band, layers: kg };
+                rec.read_back(mb, vox_words * 32, sets);
             }
         }
     }

@@ -31,10 +31,16 @@
 //!   invocation per (landmark, row)) runs the sum along the row and, for
 //!   every free unshadowed cell, applies `cell_footprint` (range, field of
 //!   view, free cone) exactly as the CPU does, writing the packed word.
-//! - `shaders/layers.wgsl`, per (row band, layer group): `poison`, then
-//!   `accumulate` once per landmark group (one invocation per four voxels
-//!   along j: four u8 counts in a u32, sets as `vec2<u32>` per voxel), the
-//!   first group writing and the others adding.
+//! - `shaders/layers.wgsl`, per (row band, layer group): the outputs
+//!   filled with poison (copies of one buffer that `poison` filled once per
+//!   call), then `accumulate` once per landmark group, the first group
+//!   writing and the others adding. It has the shape of
+//!   [`crate::layers::accumulate`]: one invocation per (slice of up to 128
+//!   layers, four voxels along j) reads each footprint word once, turns it
+//!   into toggles of private difference arrays over the slice's layers
+//!   (counts as four bytes of a u32, sets by XOR), then runs one pass over
+//!   the layers writing four u8 counts in a u32 and the sets as (lo, hi)
+//!   u32 pairs per voxel, rows padded to whole count words.
 //!
 //! Everything of one call is recorded in one command buffer and submitted
 //! once; footprints stay on the device between the two shaders

@@ -138,9 +138,11 @@ impl Plan {
     ) -> Plan {
         let b = limits.binding;
         let (nx, ny) = (g.nx as u64, g.ny as u64);
-        // One landmark's difference array and one layer of sets per binding;
-        // all footprints of a band within four bindings.
-        let r = (b / ((nx + 1) * 8))
+        // One landmark's difference array and one layer of sets (rows
+        // padded to whole count words) per binding; all footprints of a band
+        // within four bindings.
+        let sets_row = nx.div_ceil(4) * 32;
+        let r = (b / ((nx + 1) * 8).max(sets_row))
             .min(4 * b / (n_lms.max(1) as u64 * nx * 4))
             .clamp(1, ny) as usize;
         let mut bands = Vec::new();
@@ -160,7 +162,7 @@ impl Plan {
         let r = r as u64;
         let lg = (b / (r * (nx + 1) * 4)).clamp(1, n_lms.max(1) as u64) as usize;
         let per_layer = if with_masks {
-            r * nx * 8
+            r * sets_row
         } else {
             r * nx.div_ceil(4) * 4
         };

@@ -21,7 +21,8 @@ pub(super) enum Target {
     Footprints { band: Band, landmarks: Group },
     /// Counts of a layer group over a band (rows of `ceil(nx / 4)` u32).
     Counts { band: Band, layers: Group },
-    /// Sets of a layer group over a band (one `vec2<u32>` per voxel).
+    /// Sets of a layer group over a band (a (lo, hi) pair of u32 per voxel,
+    /// rows padded to `4 * ceil(nx / 4)` voxels).
     Masks { band: Band, layers: Group },
 }
 
@@ -205,14 +206,15 @@ impl Outputs {
 
     fn take_masks(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * nx * 8]);
+        let row = nx.next_multiple_of(4) * 2;
+        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * row * 4]);
         let out = self
             .masks
             .as_mut()
             .ok_or_else(|| Error::Internal("sets read back for a call without sets".into()))?;
         for kl in 0..layers.len {
             for i in 0..band.rows {
-                let src = &w[(kl * band.rows + i) * nx * 2..][..nx * 2];
+                let src = &w[(kl * band.rows + i) * row..][..nx * 2];
                 let dst = ((layers.start + kl) * ny + band.row0 + i) * nx;
                 for (d, s) in out[dst..dst + nx].iter_mut().zip(src.chunks_exact(2)) {
                     *d = s[0] as u64 | (s[1] as u64) << 32;
