@@ -90,35 +90,10 @@ pub fn accurate_cells(
     landmarks: &[DVec2],
     reuse: Option<&Reuse>,
 ) -> GoodLayers {
-    let words = grid.layers.div_ceil(64);
-    match words {
-        1 => accurate_cells_in::<1>(grid, counts, l, footprints, landmarks, reuse),
-        2 => accurate_cells_in::<2>(grid, counts, l, footprints, landmarks, reuse),
-        3 => accurate_cells_in::<3>(grid, counts, l, footprints, landmarks, reuse),
-        _ => accurate_cells_in::<4>(grid, counts, l, footprints, landmarks, reuse),
-    }
-}
-
-/// [`accurate_cells`] with the layers judged in slabs of `W` words.
-fn accurate_cells_in<const W: usize>(
-    grid: &Grid,
-    counts: &[u8],
-    l: u8,
-    footprints: &[&[u32]],
-    landmarks: &[DVec2],
-    reuse: Option<&Reuse>,
-) -> GoodLayers {
-    let (nx, cells) = (grid.nx, grid.cells());
-    let words = grid.layers.div_ceil(64);
-    let mut bits = vec![0u64; cells * words];
-    let mut accurate = vec![0u16; cells];
     let mut added = vec![false; footprints.len()];
     for &a in reuse.map_or(&[][..], |r| r.added) {
         added[a] = true;
     }
-    let came: Vec<&[u32]> = reuse.map_or(Vec::new(), |r| {
-        r.added.iter().map(|&a| footprints[a]).collect()
-    });
     let cx = CellCx {
         grid,
         footprints,
@@ -126,6 +101,24 @@ fn accurate_cells_in<const W: usize>(
         added: &added,
         reuse,
     };
+    match grid.layers.div_ceil(64) {
+        1 => accurate_cells_in::<1>(&cx, counts, l),
+        2 => accurate_cells_in::<2>(&cx, counts, l),
+        3 => accurate_cells_in::<3>(&cx, counts, l),
+        _ => accurate_cells_in::<4>(&cx, counts, l),
+    }
+}
+
+/// [`accurate_cells`] with the layers judged in slabs of `W` words.
+fn accurate_cells_in<const W: usize>(cx: &CellCx, counts: &[u8], l: u8) -> GoodLayers {
+    let (grid, reuse) = (cx.grid, cx.reuse);
+    let (nx, cells) = (grid.nx, grid.cells());
+    let words = grid.layers.div_ceil(64);
+    let mut bits = vec![0u64; cells * words];
+    let mut accurate = vec![0u16; cells];
+    let came: Vec<&[u32]> = reuse.map_or(Vec::new(), |r| {
+        r.added.iter().map(|&a| cx.footprints[a]).collect()
+    });
     bits.par_chunks_mut(nx * words)
         .zip(accurate.par_chunks_mut(nx))
         .enumerate()
@@ -142,9 +135,9 @@ fn accurate_cells_in<const W: usize>(
                     row_acc[j] = r.base.accurate[c];
                     continue;
                 }
-                scratch.gather(&cx, c, grid.cell_center(i, j));
+                scratch.gather(cx, c, grid.cell_center(i, j));
                 for (s, chunk) in out.chunks_mut(W).enumerate() {
-                    let good = scratch.good(&cx, c, s);
+                    let good = scratch.good(cx, c, s);
                     chunk.copy_from_slice(&good[..chunk.len()]);
                 }
                 row_acc[j] = count_accurate(grid, counts, l, c, out, &mut loc);
