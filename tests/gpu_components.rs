@@ -66,7 +66,7 @@ fn device_components_equal_the_cpus_on_random_volumes() {
         let p = [0.1, 0.25, 0.3, 0.35, 0.5, 0.8][rng.below(6)];
         let counts: Vec<u8> = (0..grid.voxels())
             .map(|v| {
-                let block = (v / nx / 4 + v % nx / 4) % 3 == 0;
+                let block = (v / nx / 4 + v % nx / 4).is_multiple_of(3);
                 if rng.chance(p) || (block && rng.chance(0.9)) {
                     2 + rng.below(3) as u8
                 } else {
