@@ -98,6 +98,12 @@ fn accurate_volume_equals_brute_force_and_the_measures() {
             assert!((scored.fitness.value - want).abs() <= 1e-9 * want.max(1.0));
             let m = ev.measures(&pos).unwrap();
             assert!((m.accurate_volume.unwrap() - want).abs() <= 1e-9 * want.max(1.0));
+            // Components are not needed for this objective, so not made;
+            // the localizable voxels are counted all the same.
+            assert_eq!(scored.fitness.components, None);
+            assert_eq!(scored.fitness.cost, None);
+            assert_eq!(scored.fitness.localizable_voxels, m.localizable_voxels);
+            assert_eq!(scored.fitness.volume, m.volume);
             let frac = want / (s.workspace.area() * std::f64::consts::TAU);
             assert!((m.accurate_fraction.unwrap() - frac).abs() < 1e-12);
             if brute > 0 {

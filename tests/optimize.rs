@@ -65,14 +65,14 @@ fn evaluator_agrees_with_engine_build() {
                 let f = &sc.fitness;
                 assert_eq!(*sc.counts, b.layers.counts, "{name} {mode:?} n={n}: counts");
                 assert_eq!(f.localizable_voxels, m.localizable_voxels);
-                assert_eq!(f.components, m.components, "{name} {mode:?} n={n}");
+                assert_eq!(f.components, Some(m.components), "{name} {mode:?} n={n}");
                 assert_eq!(f.volume, m.volume);
                 assert_eq!(f.volume_fraction, m.volume_fraction);
                 assert_eq!(f.projected_area_fraction, Some(m.projected_area_fraction));
                 assert_eq!(f.secure_area_fraction, Some(m.secure_area_fraction));
                 assert_eq!(f.d_min, m.d_min);
                 assert_eq!(f.k_factor, m.k_factor);
-                assert_eq!(f.cost, m.cost);
+                assert_eq!(f.cost, Some(m.cost));
                 assert_eq!(f.value, m.cost);
                 let full = ev.measures(p).unwrap();
                 assert_eq!(&full, m);
@@ -624,9 +624,9 @@ fn slivers_below_min_component_do_not_divide_the_cost() {
     // The evaluator divides by the same count.
     let mut ev = Evaluator::new(&engine, Objective::Cost, None);
     let f = ev.evaluate(&pos).unwrap().fitness;
-    assert_eq!(f.components, m.components);
-    assert_eq!(f.components_counted, m.components_counted);
-    assert!((f.cost - m.cost).abs() < 1e-9 * m.cost);
+    assert_eq!(f.components, Some(m.components));
+    assert_eq!(f.components_counted, Some(m.components_counted));
+    assert!((f.cost.unwrap() - m.cost).abs() < 1e-9 * m.cost);
     // min_component 0 counts every component, as the paper's C does.
     let mut s0 = s.clone();
     s0.optimize.min_component = Some(0.0);

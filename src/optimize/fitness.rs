@@ -67,9 +67,12 @@ pub struct Fitness {
     pub volume: f64,
     pub volume_fraction: f64,
     pub localizable_voxels: u64,
-    pub components: usize,
-    /// Components of at least the engine's `min_component` volume.
-    pub components_counted: usize,
+    /// Components, and those of at least the engine's `min_component`
+    /// volume: computed for the cost objective or when the evaluator is
+    /// asked for all measures (no other objective needs them, and they are
+    /// a large part of an evaluation).
+    pub components: Option<usize>,
+    pub components_counted: Option<usize>,
     /// Projected and secure area fractions (computed for those objectives,
     /// or when the evaluator is asked for all measures).
     pub projected_area_fraction: Option<f64>,
@@ -82,8 +85,8 @@ pub struct Fitness {
     pub route_fraction: Option<f64>,
     pub d_min: Option<f64>,
     pub k_factor: f64,
-    /// C = K * volume / max(1, components_counted).
-    pub cost: f64,
+    /// C = K * volume / max(1, components_counted), with the components.
+    pub cost: Option<f64>,
 }
 
 /// A scored candidate, with its counts kept so that its children can be
@@ -360,8 +363,12 @@ impl<'e> Evaluator<'e> {
         let env = &self.engine.env;
         let g = &env.grid;
         let l = env.sensor.min_landmarks.min(255) as u8;
-        let comps = measures::label_at_least(g, counts, l);
-        let voxels: u64 = comps.voxels.iter().sum();
+        let comps = (self.all_measures || self.objective == Objective::Cost)
+            .then(|| measures::label_at_least(g, counts, l));
+        let voxels: u64 = match &comps {
+            Some(c) => c.voxels.iter().sum(),
+            None => count_at_least(counts, l),
+        };
         let volume = measures::voxel_volume(g, voxels);
         let area = env.area();
         let (projected, secure) = if self.all_measures
@@ -398,10 +405,12 @@ impl<'e> Evaluator<'e> {
             .as_ref()
             .map(|cells| roi_fraction(g, counts, l, cells));
         let route = self.route.as_ref().map(|v| route_fraction(counts, l, v));
-        let counted = measures::counted_components(g, &comps.voxels, self.engine.min_component);
-        let cost = measures::cost(volume, counted, k);
+        let counted = comps
+            .as_ref()
+            .map(|c| measures::counted_components(g, &c.voxels, self.engine.min_component));
+        let cost = counted.map(|n| measures::cost(volume, n, k));
         let value = match self.objective {
-            Objective::Cost => cost,
+            Objective::Cost => cost.unwrap_or(0.0),
             Objective::Volume => k * volume,
             Objective::Projected => k * projected.unwrap_or(0.0),
             Objective::Secure => k * secure.unwrap_or(0.0),
@@ -414,7 +423,7 @@ impl<'e> Evaluator<'e> {
             volume,
             volume_fraction: volume / (area * std::f64::consts::TAU),
             localizable_voxels: voxels,
-            components: comps.count,
+            components: comps.map(|c| c.count),
             components_counted: counted,
             projected_area_fraction: projected,
             secure_area_fraction: secure,
@@ -468,6 +477,15 @@ pub fn roi_cells(
         }
     }
     out
+}
+
+/// Voxels with counts >= l (the localizable voxels, without their
+/// components).
+fn count_at_least(counts: &[u8], l: u8) -> u64 {
+    counts
+        .par_chunks(1 << 16)
+        .map(|c| c.iter().filter(|&&x| x >= l).count() as u64)
+        .sum()
 }
 
 /// Share of the voxels of `cells` (every layer) with counts >= l.
