@@ -9,6 +9,7 @@ use super::context::{ErrorScopes, GpuContext};
 use super::dispatch::Recording;
 use super::pipelines::{LayerBindings, VisBindings};
 use super::plan::{Band, Group, Plan};
+use super::pool::Lease;
 use super::readback::{self, Outputs, Target};
 use super::uniforms::{GpuLandmark, LAYER_SLICE, LayerParams, STATUS_WORDS, VisParams};
 use crate::error::{Error, Result};
@@ -135,20 +136,20 @@ struct CallBuffers {
 const COPY: wgpu::BufferUsages = wgpu::BufferUsages::COPY_SRC.union(wgpu::BufferUsages::COPY_DST);
 
 impl CallBuffers {
-    fn new(ctx: &GpuContext, env: &Env, job: &Job, plan: &Plan) -> CallBuffers {
+    fn new(ctx: &GpuContext, lease: &mut Lease, env: &Env, job: &Job, plan: &Plan) -> CallBuffers {
         let nx = env.grid.nx as u64;
         let max_rows = plan.max_rows as u64;
         let footprints = match *job {
             Job::Layers { footprints, .. } => {
-                FootprintSource::Uploaded(upload_footprints(ctx, env, footprints, plan))
+                FootprintSource::Uploaded(upload_footprints(ctx, lease, env, footprints, plan))
             }
             Job::Footprints(lms) | Job::FootprintsAndLayers { landmarks: lms, .. } => {
                 let groups = (plan.landmarks.iter())
-                    .map(|g| landmark_group(ctx, env, &lms[g.range()], max_rows))
+                    .map(|g| landmark_group(ctx, lease, env, &lms[g.range()], max_rows))
                     .collect();
                 let lg = plan.landmarks_per_group() as u64;
                 let size = lg * max_rows * (nx + 1) * 4;
-                let diff = ctx.storage_buffer("difference arrays", size, COPY);
+                let diff = lease.storage("difference arrays", size, COPY);
                 FootprintSource::Device { groups, diff }
             }
         };
@@ -160,14 +161,14 @@ impl CallBuffers {
             let masks_size = job.with_masks().then_some(kg * max_rows * words * 32);
             let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
             LayerBuffers {
-                counts: ctx.storage_buffer("counts", counts_size, COPY),
-                masks: masks_size.map(|size| ctx.storage_buffer("sets", size, COPY)),
-                poison: ctx.storage_buffer("poison", poison_size, COPY),
+                counts: lease.storage("counts", counts_size, COPY),
+                masks: masks_size.map(|size| lease.storage("sets", size, COPY)),
+                poison: lease.storage("poison", poison_size, COPY),
                 poison_size,
             }
         });
         CallBuffers {
-            status: ctx.storage_buffer("status", STATUS_WORDS * 4, COPY),
+            status: lease.storage("status", STATUS_WORDS * 4, COPY),
             footprints,
             layers,
         }
@@ -177,6 +178,7 @@ impl CallBuffers {
 /// Landmarks and edges of one group in each landmark's frame.
 fn landmark_group(
     ctx: &GpuContext,
+    lease: &mut Lease,
     env: &Env,
     lms: &[LandmarkGeom],
     max_rows: u64,
@@ -195,13 +197,15 @@ fn landmark_group(
     LandmarkGroupBuffers {
         landmarks: ctx.storage_init("landmarks", bytemuck::cast_slice(&gl)),
         edges: ctx.storage_init("edges", bytemuck::cast_slice(&ev)),
-        fp: ctx.storage_buffer("footprints", fp_size, COPY),
+        fp: lease.storage("footprints", fp_size, COPY),
     }
 }
 
-/// The caller's footprints, cut by band and landmark group.
+/// The caller's footprints, cut by band and landmark group, written into
+/// pooled buffers.
 fn upload_footprints(
     ctx: &GpuContext,
+    lease: &mut Lease,
     env: &Env,
     fps: &[&[u32]],
     plan: &Plan,
@@ -214,7 +218,9 @@ fn upload_footprints(
             for f in &fps[g.range()] {
                 data.extend_from_slice(&f[band.cells(nx)]);
             }
-            bufs.push(ctx.storage_init("footprints", bytemuck::cast_slice(&data)));
+            let buf = lease.storage("uploaded footprints", data.len() as u64 * 4, COPY);
+            ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&data));
+            bufs.push(buf);
         }
     }
     bufs
@@ -233,7 +239,8 @@ impl GpuEngine {
             with_masks,
         );
         let scopes = ErrorScopes::push(&self.ctx.device);
-        let bufs = CallBuffers::new(&self.ctx, env, &job, &plan);
+        let mut lease = self.pool.lease(&self.ctx);
+        let bufs = CallBuffers::new(&self.ctx, &mut lease, env, &job, &plan);
         let call = Call {
             engine: self,
             env,
@@ -243,8 +250,9 @@ impl GpuEngine {
         };
         let mut rec = Recording::new(&self.ctx, &self.pipelines);
         call.record(&mut rec);
-        let status_read = (self.ctx).readback_buffer("status readback", STATUS_WORDS * 4);
-        let staging = rec.submit(&bufs.status, &status_read);
+        let status_read = lease.readback("status readback", STATUS_WORDS * 4);
+        let staging = rec.readback.buffers(&mut lease);
+        rec.submit(&bufs.status, &status_read, &staging);
         let mut mapped: Vec<&wgpu::Buffer> = staging.iter().collect();
         mapped.push(&status_read);
         self.ctx.map_all(&mapped)?;
@@ -255,6 +263,7 @@ impl GpuEngine {
         let n_fps = job.landmarks().map_or(0, |l| l.len());
         let mut out = Outputs::new(self.grid, n_fps, job.wants_layers(), with_masks, n_lms);
         readback::unpack(&staging, &rec.readback.regions, &mut out)?;
+        lease.complete();
         Ok(Output {
             footprints: out.footprints,
             layers: out.layers,

@@ -172,12 +172,13 @@ impl<'a> Recording<'a> {
 
     /// Makes the uniform buffer and bind groups, encodes every command and
     /// then the copy of `status` into `status_read`, and submits once.
-    /// Returns the staging buffers (to map).
+    /// `staging` holds the buffers of `self.readback`.
     pub(super) fn submit(
         &self,
         status: &wgpu::Buffer,
         status_read: &wgpu::Buffer,
-    ) -> Vec<wgpu::Buffer> {
+        staging: &[wgpu::Buffer],
+    ) {
         use wgpu::util::DeviceExt;
         let device = &self.ctx.device;
         let uniform_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -191,7 +192,6 @@ impl<'a> Recording<'a> {
         let layers: Vec<wgpu::BindGroup> = (self.layer_binds.iter())
             .map(|b| b.bind_group(device, &self.pipes.layers, &uniform_buf))
             .collect();
-        let staging = self.readback.buffers(self.ctx);
         let mut enc =
             device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         let mut i = 0;
@@ -252,6 +252,5 @@ impl<'a> Recording<'a> {
         }
         enc.copy_buffer_to_buffer(status, 0, status_read, 0, super::uniforms::STATUS_WORDS * 4);
         self.ctx.queue.submit([enc.finish()]);
-        staging
     }
 }

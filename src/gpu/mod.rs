@@ -18,6 +18,8 @@
 //! - `plan`: free-cell pages, row bands, landmark and layer groups;
 //! - `dispatch`: one recording function per stage, one submission;
 //! - `readback`: staging, status word, poison checks, unpacking;
+//! - `pool`: the big per-call buffers (chunks, outputs, staging), leased
+//!   per call and kept across calls;
 //! - `call`: one call from buffers to results;
 //! - `atan2`: the CPU replica of the shader's `atan2p` and the device probe.
 //!
@@ -46,7 +48,9 @@
 //! once; footprints stay on the device between the two shaders
 //! ([`GpuEngine::footprints_and_layers`]) and are read back only because the
 //! caller keeps them. Pipelines, layouts and the free-cell mask are made once
-//! in [`GpuEngine::new`].
+//! in [`GpuEngine::new`]; the big buffers of a call come from the engine's
+//! pool and go back to it when the call has succeeded, so a repeated call
+//! reuses them (each output is still filled with poison by every call).
 //!
 //! # Margins, and why they suffice
 //! The shaders work in f32 in the landmark's frame, in cell units. A
@@ -99,6 +103,7 @@ mod context;
 mod dispatch;
 mod pipelines;
 mod plan;
+mod pool;
 mod readback;
 mod uniforms;
 
@@ -133,6 +138,8 @@ pub struct GpuEngine {
     vis_base: VisParams,
     /// The components pipelines, made at their first use.
     components: std::sync::OnceLock<components::ComponentPipelines>,
+    /// The big per-call buffers, kept across calls.
+    pool: pool::BufferPool,
 }
 
 impl GpuEngine {
@@ -171,6 +178,7 @@ impl GpuEngine {
             dummy,
             vis_base: scene_params(env, free_words),
             components: std::sync::OnceLock::new(),
+            pool: pool::BufferPool::default(),
         })
     }
 

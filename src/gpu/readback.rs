@@ -4,8 +4,9 @@
 //! what the shaders wrote; never records work.
 
 use super::MAX_MASK_LANDMARKS;
-use super::context::{GpuContext, gpu_err};
+use super::context::gpu_err;
 use super::plan::{Band, Group};
+use super::pool::Lease;
 use super::uniforms::{
     POISON, STATUS_DIFF_OUT_OF_RANGE, STATUS_MASK_BIT_OUT_OF_RANGE, STATUS_POLY_OVERFLOW,
 };
@@ -69,11 +70,11 @@ impl Readback {
         (staging, offset)
     }
 
-    /// The staging buffers the regions lie in.
-    pub(super) fn buffers(&self, ctx: &GpuContext) -> Vec<wgpu::Buffer> {
+    /// The staging buffers the regions lie in, from the call's lease.
+    pub(super) fn buffers(&self, lease: &mut Lease) -> Vec<wgpu::Buffer> {
         self.sizes
             .iter()
-            .map(|&size| ctx.readback_buffer("readback", size))
+            .map(|&size| lease.readback("readback", size))
             .collect()
     }
 }
