@@ -14,6 +14,7 @@ use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::layers::Layers;
 use crate::visibility::LayerRange;
+use rayon::prelude::*;
 
 /// What an output chunk holds, and so where it lands in the result.
 #[derive(Clone, Copy, Debug)]
@@ -184,54 +185,71 @@ impl Outputs {
 
     fn take_counts(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let words = nx.div_ceil(4);
-        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * words * 4]);
-        if self.check_counts && w.contains(&POISON) {
+        let row = nx.div_ceil(4) * 4;
+        let src = &bytes[..layers.len * band.rows * row];
+        if self.check_counts && bytemuck::cast_slice::<u8, u32>(src).contains(&POISON) {
             return Err(poisoned("a voxel count"));
         }
-        let bytes: &[u8] = bytemuck::cast_slice(w);
         let out = &mut self
             .layers
             .as_mut()
             .ok_or_else(|| Error::Internal("counts read back for a call without layers".into()))?
             .counts;
-        for kl in 0..layers.len {
-            for i in 0..band.rows {
-                let src = &bytes[(kl * band.rows + i) * words * 4..][..nx];
-                let dst = ((layers.start + kl) * ny + band.row0 + i) * nx;
-                out[dst..dst + nx].copy_from_slice(src);
+        let band_cells = band.cells(nx);
+        (out.par_chunks_mut(ny * nx)
+            .skip(layers.start)
+            .take(layers.len))
+        .zip(src.par_chunks(band.rows * row))
+        .for_each(|(layer, src)| {
+            let dst = &mut layer[band_cells.clone()];
+            for (d, s) in dst.chunks_exact_mut(nx).zip(src.chunks_exact(row)) {
+                d.copy_from_slice(&s[..nx]);
             }
-        }
+        });
         Ok(())
     }
 
+    /// Sets, row by row straight into the final storage, in parallel over
+    /// layers (the unpacking of the sets is the larger part of a call's
+    /// host time).
     fn take_masks(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let row = nx.next_multiple_of(4) * 2;
-        let w: &[u32] = bytemuck::cast_slice(&bytes[..layers.len * band.rows * row * 4]);
+        let row = nx.next_multiple_of(4) * 8;
+        let src = &bytes[..layers.len * band.rows * row];
         let out = self
             .masks
             .as_mut()
             .ok_or_else(|| Error::Internal("sets read back for a call without sets".into()))?;
-        for kl in 0..layers.len {
-            for i in 0..band.rows {
-                let src = &w[(kl * band.rows + i) * row..][..nx * 2];
-                let dst = ((layers.start + kl) * ny + band.row0 + i) * nx;
-                for (d, s) in out[dst..dst + nx].iter_mut().zip(src.chunks_exact(2)) {
-                    *d = s[0] as u64 | (s[1] as u64) << 32;
-                }
+        let (band_cells, check) = (band.cells(nx), self.check_masks);
+        let clean = (out
+            .par_chunks_mut(ny * nx)
+            .skip(layers.start)
+            .take(layers.len))
+        .zip(src.par_chunks(band.rows * row))
+        .all(|(layer, src)| {
+            let dst = &mut layer[band_cells.clone()];
+            for (d, s) in dst.chunks_exact_mut(nx).zip(src.chunks_exact(row)) {
+                unpack_set_row(d, &s[..nx * 8]);
             }
-        }
-        if self.check_masks {
-            let rows = band.cells(nx);
-            for k in layers.range() {
-                let layer = k * ny * nx;
-                if out[layer + rows.start..layer + rows.end].contains(&u64::MAX) {
-                    return Err(poisoned("a voxel's landmark set"));
-                }
-            }
+            !(check && dst.contains(&u64::MAX))
+        });
+        if !clean {
+            return Err(poisoned("a voxel's landmark set"));
         }
         Ok(())
+    }
+}
+
+/// One row of sets from (lo, hi) u32 pairs: on a little-endian host the
+/// pair's bytes are the u64's (the device writes host-order words).
+fn unpack_set_row(dst: &mut [u64], src: &[u8]) {
+    if cfg!(target_endian = "little") {
+        bytemuck::cast_slice_mut::<u64, u8>(dst).copy_from_slice(src);
+    } else {
+        for (d, s) in dst.iter_mut().zip(src.chunks_exact(8)) {
+            let w = |i: usize| u32::from_ne_bytes([s[i], s[i + 1], s[i + 2], s[i + 3]]) as u64;
+            *d = w(0) | w(4) << 32;
+        }
     }
 }
 
