@@ -22,6 +22,8 @@ struct Free {
     entries: Vec<Entry>,
     /// Counts handed-back leases, for least-recently-used eviction.
     clock: u64,
+    /// Bytes of the last [`RECENT_LEASES`] leases handed back.
+    recent: std::collections::VecDeque<u64>,
 }
 
 /// The free buffers of one engine, shared by the threads calling it.
@@ -30,10 +32,13 @@ pub(super) struct BufferPool {
     free: Mutex<Free>,
 }
 
-/// Pooled bytes are kept within this many times the bytes of the lease
-/// handed back last: two calls of one shape in flight at once find their
-/// buffers, and a call of a smaller shape lets the larger buffers go.
+/// Pooled bytes are kept within this many times the largest of the last
+/// [`RECENT_LEASES`] leases: calls of different shapes that alternate (a
+/// build's footprints call, then its layers call) each find their buffers,
+/// as do two calls of one shape in flight at once, while the buffers of a
+/// shape no longer called go.
 const KEPT_LEASES: u64 = 2;
+const RECENT_LEASES: usize = 8;
 
 impl BufferPool {
     /// A lease for one call's buffers.
@@ -81,7 +86,11 @@ impl BufferPool {
             stamp,
         }));
         let mut pooled: u64 = free.entries.iter().map(|e| e.buffer.size()).sum();
-        let budget = KEPT_LEASES * leased;
+        if free.recent.len() == RECENT_LEASES {
+            free.recent.pop_front();
+        }
+        free.recent.push_back(leased);
+        let budget = KEPT_LEASES * free.recent.iter().max().copied().unwrap_or(0);
         while pooled > budget {
             let Some((oldest, _)) = (free.entries.iter().enumerate())
                 .min_by_key(|(_, e)| (e.stamp, std::cmp::Reverse(e.buffer.size())))
