@@ -183,6 +183,25 @@ fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
     }
 }
 
+/// The engine keeps its big buffers between calls (gpu::pool): calls of
+/// growing and shrinking size on one engine, each reusing buffers a larger
+/// or smaller call left with other contents, give what the CPU gives.
+#[test]
+fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
+    let scene = crowded(21, 48, 40);
+    let env = Env::new(&scene).unwrap();
+    let Some(g) = gpu(&env) else { return };
+    let lms = landmarks(&env, &scene);
+    for (round, n) in [40usize, 1, 25, 3, 40, 2].into_iter().enumerate() {
+        let some = &lms[..n];
+        let (fps, fused) = g.footprints_and_layers(&env, some, round % 2 == 0).unwrap();
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let cpu = accumulate(&env.grid, &refs, round % 2 == 0).unwrap();
+        assert_eq!(fused, cpu, "round {round}: {n} landmarks");
+        assert_eq!(fps, g.footprints(&env, some).unwrap(), "round {round}");
+    }
+}
+
 #[test]
 fn counts_saturate_at_255_like_the_cpu() {
     let scene = random_scene(3, 32);
