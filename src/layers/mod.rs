@@ -113,6 +113,89 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_sets: bool) -> Result<Layers
     })
 }
 
+/// A footprint as two byte lanes per cell, its range's first layer and its
+/// length, with the byte added per covered voxel (1, or 255 to take one
+/// away): what the branch-free, vectorised count updates read (`t` < 128).
+struct Lanes {
+    lo: Vec<u8>,
+    len: Vec<u8>,
+    delta: u8,
+}
+
+impl Lanes {
+    fn new(fp: &[u32], t: usize, sign: i8) -> Lanes {
+        Lanes {
+            lo: fp
+                .iter()
+                .map(|&w| LayerRange::from_word(w).k_lo() as u8)
+                .collect(),
+            len: fp
+                .iter()
+                .map(|&w| LayerRange::from_word(w).len().min(t) as u8)
+                .collect(),
+            delta: if sign >= 0 { 1 } else { u8::MAX },
+        }
+    }
+
+    /// The byte to add at layer `k` (of `t8`) of the cell whose first layer
+    /// is `k0` and length `n`: `delta` when covered, else 0.
+    #[inline(always)]
+    fn hit(k: u8, t8: u8, k0: u8, n: u8, delta: u8) -> u8 {
+        // Position of layer k in the cyclic range k0 .. k0 + n.
+        let d = (k + t8).wrapping_sub(k0);
+        let d = d.min(d.wrapping_sub(t8));
+        delta & ((d < n) as u8).wrapping_neg()
+    }
+}
+
+/// A child's counts from its base's: `out` = `base` with each of `changes`
+/// (a footprint and a sign, as [`add_footprint`] takes them) applied. The
+/// first two changes are applied while copying, in one pass over the counts
+/// (the optimiser's step moves one landmark: one footprint away, one in);
+/// further ones in place. The same counts as a copy followed by
+/// [`add_footprint`] for each change.
+pub fn derive_counts(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u32], i8)]) {
+    let (cells, t) = (grid.cells(), grid.layers);
+    assert_eq!(base.len(), cells * t, "counts of the grid");
+    assert_eq!(out.len(), base.len(), "counts of the grid");
+    let fused = if t < 128 { changes.len().min(2) } else { 0 };
+    if fused == 0 {
+        out.copy_from_slice(base);
+    } else {
+        let t8 = t as u8;
+        let lanes: Vec<Lanes> = changes[..fused]
+            .iter()
+            .map(|&(fp, sign)| {
+                assert_eq!(fp.len(), cells, "one footprint word per cell");
+                Lanes::new(fp, t, sign)
+            })
+            .collect();
+        let rows = base.chunks_exact(cells).zip(out.chunks_exact_mut(cells));
+        for (k, (src, dst)) in (0..t8).zip(rows) {
+            match &lanes[..] {
+                [a] => {
+                    let lanes = a.lo.iter().zip(&a.len);
+                    for ((d, &s), (&k0, &n)) in dst.iter_mut().zip(src).zip(lanes) {
+                        *d = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
+                    }
+                }
+                [a, b] => {
+                    let lanes = a.lo.iter().zip(&a.len).zip(b.lo.iter().zip(&b.len));
+                    for ((d, &s), ((&ak, &an), (&bk, &bn))) in dst.iter_mut().zip(src).zip(lanes) {
+                        let ha = Lanes::hit(k, t8, ak, an, a.delta);
+                        let hb = Lanes::hit(k, t8, bk, bn, b.delta);
+                        *d = s.wrapping_add(ha).wrapping_add(hb);
+                    }
+                }
+                _ => unreachable!("one or two fused changes"),
+            }
+        }
+    }
+    for &(fp, sign) in &changes[fused..] {
+        add_footprint(grid, out, fp, sign);
+    }
+}
+
 /// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
 /// place: the optimiser's update when one landmark moves. Counts must not
 /// have saturated.
@@ -128,21 +211,10 @@ pub fn add_footprint(grid: &Grid, counts: &mut [u8], fp: &[u32], sign: i8) {
     if t < 128 {
         // Byte lanes: k0 < t and n <= t fit a byte, and so does k + t - k0.
         let t8 = t as u8;
-        let lo: Vec<u8> = fp
-            .iter()
-            .map(|&w| LayerRange::from_word(w).k_lo() as u8)
-            .collect();
-        let len: Vec<u8> = fp
-            .iter()
-            .map(|&w| LayerRange::from_word(w).len().min(t) as u8)
-            .collect();
+        let a = Lanes::new(fp, t, sign);
         for (k, row) in (0..t8).zip(counts.chunks_exact_mut(cells)) {
-            for ((v, &k0), &n) in row.iter_mut().zip(&lo).zip(&len) {
-                // Position of layer k in the cyclic range k0 .. k0 + n.
-                let d = (k + t8).wrapping_sub(k0);
-                let d = d.min(d.wrapping_sub(t8));
-                let hit = (d < n) as u8;
-                *v = v.wrapping_add(delta & hit.wrapping_neg());
+            for ((v, &k0), &n) in row.iter_mut().zip(&a.lo).zip(&a.len) {
+                *v = v.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
             }
         }
     } else {
@@ -262,6 +334,25 @@ mod tests {
                 assert_eq!(inc, c, "add_footprint, {landmarks} landmarks, {t} layers");
                 add_footprint(&g, &mut inc, &fps[0], -1);
                 assert_eq!(inc, naive(&g, &fps[1..]).0, "remove, {t} layers");
+                // A child derived in one pass: one to three changes.
+                let base = naive(&g, &fps[1..landmarks - 1]).0;
+                let mut out = vec![7u8; g.voxels()];
+                let (first, last) = (&fps[0][..], &fps[landmarks - 1][..]);
+                derive_counts(&g, &c, &mut out, &[(first, -1)]);
+                assert_eq!(
+                    out,
+                    naive(&g, &fps[1..]).0,
+                    "derived, one change, {t} layers"
+                );
+                derive_counts(&g, &base, &mut out, &[(first, 1), (last, 1)]);
+                assert_eq!(out, c, "derived, two changes, {t} layers");
+                let middle = &fps[1][..];
+                derive_counts(&g, &c, &mut out, &[(first, -1), (last, -1), (middle, -1)]);
+                assert_eq!(
+                    out,
+                    naive(&g, &fps[2..landmarks - 1]).0,
+                    "derived, three changes, {t} layers"
+                );
             }
             let sets = got.sets.unwrap();
             assert_eq!(sets.words(), landmarks.div_ceil(64));

@@ -135,10 +135,21 @@ fn accurate_cells_in<const W: usize>(cx: &CellCx, counts: &[u8], l: u8) -> GoodL
                     row_acc[j] = r.base.accurate[c];
                     continue;
                 }
-                scratch.gather(cx, c, grid.cell_center(i, j));
-                for (s, chunk) in out.chunks_mut(W).enumerate() {
-                    let good = scratch.good(cx, c, s);
-                    chunk.copy_from_slice(&good[..chunk.len()]);
+                let centre = grid.cell_center(i, j);
+                match reuse {
+                    Some(r) => {
+                        for (s, chunk) in out.chunks_mut(W).enumerate() {
+                            let good = scratch.derived(cx, r, c, s, centre);
+                            chunk.copy_from_slice(&good[..chunk.len()]);
+                        }
+                    }
+                    None => {
+                        scratch.gather(cx, c, centre);
+                        for (s, chunk) in out.chunks_mut(W).enumerate() {
+                            let good = scratch.good(cx, s);
+                            chunk.copy_from_slice(&good[..chunk.len()]);
+                        }
+                    }
                 }
                 row_acc[j] = count_accurate(grid, counts, l, c, out, &mut loc);
             }
@@ -183,48 +194,79 @@ impl<const W: usize> Scratch<W> {
     fn gather(&mut self, cx: &CellCx, c: usize, centre: DVec2) {
         self.dirs.clear();
         self.ranges.clear();
-        self.added.clear();
-        for ((fp, &b), &new) in cx.footprints.iter().zip(cx.landmarks).zip(cx.added) {
+        for (fp, &b) in cx.footprints.iter().zip(cx.landmarks) {
             let r = LayerRange::from_word(fp[c]);
             if !r.is_empty() {
                 self.dirs.push(b - centre);
                 self.ranges.push(r);
-                self.added.push(new);
             }
         }
     }
 
-    /// Good-pair layers of cell `c` in slab `s` (layers 64 W s ..).
-    fn good(&mut self, cx: &CellCx, c: usize, s: usize) -> [u64; W] {
+    /// Good-pair layers of cell `c` in slab `s` (layers 64 W s ..), from
+    /// every landmark that sees the cell ([`Scratch::gather`] first).
+    fn good(&mut self, cx: &CellCx, s: usize) -> [u64; W] {
         let (t, k0) = (cx.grid.layers, 64 * W * s);
         self.bits.clear();
         self.bits
             .extend(self.ranges.iter().map(|&r| slab_bits::<W>(r, t, k0)));
-        let (m, dirs, bits, new) = (self.dirs.len(), &self.dirs, &self.bits, &self.added);
+        let (m, dirs, bits) = (self.dirs.len(), &self.dirs, &self.bits);
         let mut good = [0u64; W];
-        let Some(r) = cx.reuse else {
-            for a in 0..m {
-                for b in a + 1..m {
-                    let both = and(bits[a], bits[b]);
-                    if any(andnot(both, good)) && good_pair(dirs[a], dirs[b]) {
-                        good = or(good, both);
-                    }
+        for a in 0..m {
+            for b in a + 1..m {
+                let both = and(bits[a], bits[b]);
+                if any(andnot(both, good)) && good_pair(dirs[a], dirs[b]) {
+                    good = or(good, both);
                 }
             }
-            return good;
-        };
+        }
+        good
+    }
+
+    /// Good-pair layers of cell `c` in slab `s` of a child derived from its
+    /// base (`r`), gathering only the landmarks that can change them.
+    fn derived(&mut self, cx: &CellCx, r: &Reuse, c: usize, s: usize, centre: DVec2) -> [u64; W] {
+        let (t, k0) = (cx.grid.layers, 64 * W * s);
+        let slab = |fp: &[u32]| slab_bits::<W>(LayerRange::from_word(fp[c]), t, k0);
         let words = r.base.words;
         let mut base = [0u64; W];
         let from = (s * W).min(words);
         let n = (words - from).min(W);
         base[..n].copy_from_slice(&r.base.bits[c * words + from..c * words + from + n]);
-        let mut removed = [0u64; W];
-        for fp in r.removed {
-            removed = or(removed, slab_bits::<W>(LayerRange::from_word(fp[c]), t, k0));
+        let removed = r
+            .removed
+            .iter()
+            .fold([0u64; W], |acc, fp| or(acc, slab(fp)));
+        let came = r
+            .added
+            .iter()
+            .fold([0u64; W], |acc, &a| or(acc, slab(cx.footprints[a])));
+        // Known: the base's layers outside those of the landmarks that left.
+        let mut good = andnot(base, removed);
+        // A pair with a landmark that came adds only layers that landmark
+        // covers; a pair among the others only the base's good layers of
+        // the landmarks that left. A landmark that covers neither changes
+        // nothing and is not gathered.
+        let interest = or(came, and(base, removed));
+        if !any(interest) {
+            return good;
         }
-        // Known: the base's layers outside those of the landmarks that left,
-        // and what the pairs with a landmark that came cover.
-        good = andnot(base, removed);
+        self.dirs.clear();
+        self.bits.clear();
+        self.added.clear();
+        for ((fp, &b), &new) in cx.footprints.iter().zip(cx.landmarks).zip(cx.added) {
+            let r = LayerRange::from_word(fp[c]);
+            if r.is_empty() {
+                continue;
+            }
+            let bits = slab_bits::<W>(r, t, k0);
+            if any(and(bits, interest)) {
+                self.dirs.push(b - centre);
+                self.bits.push(bits);
+                self.added.push(new);
+            }
+        }
+        let (m, dirs, bits, new) = (self.dirs.len(), &self.dirs, &self.bits, &self.added);
         for a in (0..m).filter(|&a| new[a]) {
             for b in (0..m).filter(|&b| b != a && (!new[b] || b > a)) {
                 let both = and(bits[a], bits[b]);
@@ -233,6 +275,9 @@ impl<const W: usize> Scratch<W> {
                 }
             }
         }
+        // Open: the base's good layers that a landmark that left covered and
+        // no new pair covers; the pairs among the others are judged for
+        // those alone, stopping when none is left.
         let mut open = andnot(and(base, removed), good);
         if !any(open) {
             return good;

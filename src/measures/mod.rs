@@ -151,6 +151,20 @@ pub fn min_voxels(grid: &Grid, min_component: f64) -> u64 {
     v
 }
 
+/// Voxels whose count is at least `l`: the localizable voxels when `l` is
+/// the sensor's minimum, without their components. Counted in byte lanes
+/// (blocks short enough that a lane cannot overflow), which the compiler
+/// vectorises 16 or 32 bytes at a time; a plain `filter().count()` widened
+/// every byte to a 64-bit lane and was a third of the evaluator's time.
+pub fn count_at_least(counts: &[u8], l: u8) -> u64 {
+    const BLOCK: usize = 240;
+    let blocks = counts.chunks_exact(BLOCK);
+    let tail = blocks.remainder().iter().filter(|&&c| c >= l).count() as u64;
+    tail + blocks
+        .map(|b| b.iter().fold(0u8, |a, &c| a + (c >= l) as u8) as u64)
+        .sum::<u64>()
+}
+
 /// Projected and secure cell counts of a localizable voxel set (0/1 bytes):
 /// cells localizable in some layer, and in every layer.
 pub fn projected_secure(grid: &Grid, loc: &[u8]) -> (u64, u64) {

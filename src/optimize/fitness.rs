@@ -8,7 +8,7 @@
 //!   a rayon loop over landmarks on the CPU).
 //! - Counts of a candidate are derived from those of a base candidate (its
 //!   parent) by removing the footprints of the landmarks that left and
-//!   adding those that came ([`layers::add_footprint`]); counts are exact
+//!   adding those that came, in one pass ([`layers::derive_counts`]); counts are exact
 //!   integers, so the result is the same as summing from zero.
 //! - Components ([`measures::label_at_least`]) of all the candidates of a batch are
 //!   computed in parallel with rayon; results come back in input order, so
@@ -313,13 +313,12 @@ impl<'e> Evaluator<'e> {
                 .collect();
             if added.len() + removed.len() < positions.len() {
                 let mut counts = self.buffer();
-                counts.copy_from_slice(&b.counts);
-                for &p in &removed {
-                    layers::add_footprint(g, &mut counts, self.footprint(p), -1);
-                }
-                for &i in &added {
-                    layers::add_footprint(g, &mut counts, self.footprint(positions[i]), 1);
-                }
+                let changes: Vec<(&[u32], i8)> = removed
+                    .iter()
+                    .map(|&p| (self.footprint(p), -1))
+                    .chain(added.iter().map(|&i| (self.footprint(positions[i]), 1)))
+                    .collect();
+                layers::derive_counts(g, &b.counts, &mut counts, &changes);
                 return (counts, Some(Moved { removed, added }));
             }
         }
@@ -484,7 +483,7 @@ pub fn roi_cells(
 fn count_at_least(counts: &[u8], l: u8) -> u64 {
     counts
         .par_chunks(1 << 16)
-        .map(|c| c.iter().filter(|&&x| x >= l).count() as u64)
+        .map(|c| measures::count_at_least(c, l))
         .sum()
 }
 

@@ -35,7 +35,7 @@ pub struct Built {
 /// objective is then 0), so that the first landmarks go where they overlap
 /// most with each other rather than to the first candidate drawn.
 fn covered(counts: &[u8], k: u8) -> u64 {
-    counts.iter().map(|&c| (c >= k) as u64).sum()
+    crate::measures::count_at_least(counts, k)
 }
 
 /// Adds landmarks to `start` (none, or a warm start) until there are `n`,

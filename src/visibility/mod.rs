@@ -622,19 +622,40 @@ pub fn cell_footprint_with(
         }
     }
     let half = env.fov_eff * 0.5;
-    let k_lo = ((phi_max + m.angle - half) / g.step).ceil();
-    let k_hi = ((phi_min - m.angle + half) / g.step).floor();
+    let k_lo = ceil_i64((phi_max + m.angle - half) / g.step);
+    let k_hi = floor_i64((phi_min - m.angle + half) / g.step);
     if k_hi < k_lo {
         return 0;
     }
     let t = g.layers as i64;
-    let n = ((k_hi - k_lo) as i64 + 1).min(t);
-    LayerRange::wrapping(k_lo as i64, n as usize, g.layers).word()
+    let n = (k_hi - k_lo + 1).min(t);
+    LayerRange::wrapping(k_lo, n as usize, g.layers).word()
 }
 
+/// `a` (in (-2 pi, 2 pi): the difference of two atan2 values) wrapped into
+/// (-pi, pi]. One rounding, as `(a + pi).rem_euclid(tau) - pi` would have
+/// (within the angle margin either way), without its `fmod` call.
 fn wrap_pi(a: f64) -> f64 {
-    let r = (a + PI).rem_euclid(TAU) - PI;
-    if r <= -PI { r + TAU } else { r }
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
+    }
+}
+
+/// `x.ceil() as i64` for the finite layer positions of a footprint, inline
+/// (without SSE4.1, `f64::ceil` is a libm call, a few per cell).
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x { t + 1 } else { t }
+}
+
+/// `x.floor() as i64`, as [`ceil_i64`].
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t - 1 } else { t }
 }
 
 /// Line (0: bottom, 1: top) and column offset of each cell corner, in the
@@ -649,44 +670,85 @@ pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
     let g = &env.grid;
     let reach = Reach::new(env, lm, m);
     let diff = shadow_spans(env, lm, m, &reach);
-    let stride = g.nx + 1;
     let mut out = vec![0u32; g.cells()];
     let ((i0, i1), (j0, j1)) = (reach.rows, reach.cols);
-    out.par_chunks_mut(g.nx).enumerate().for_each(|(i, row)| {
-        if (i as i64) < i0 || (i as i64) > i1 || j0 > j1 {
-            return;
-        }
-        let (j0, j1) = (j0 as usize, j1 as usize);
-        let mut run = 0i32;
-        let v0 = i as f64 - lm.cell.y;
-        // Corner angles are shared by neighbouring cells: computed once per
-        // grid point of the row's two lines, on first use (NaN: not yet).
-        let mut lines = [vec![f64::NAN; g.nx + 1], vec![f64::NAN; g.nx + 1]];
-        let lines_ptr = std::cell::RefCell::new(&mut lines);
-        for (j, word) in row.iter_mut().enumerate().take(j1 + 1).skip(j0) {
-            run += diff[i * stride + j];
-            if run > 0 || env.free[i * g.nx + j] == 0 {
-                continue;
+    // Bands of rows, each a task: a band walks its rows in order, so the
+    // top line of corner angles of a row is the bottom line of the next,
+    // and each grid point's atan2 is computed once per band, not twice.
+    out.par_chunks_mut(g.nx * FOOTPRINT_BAND)
+        .enumerate()
+        .for_each(|(b, band)| {
+            if j0 > j1 {
+                return;
             }
-            let u0 = j as f64 - lm.cell.x;
-            let rel = [
-                DVec2::new(u0, v0),
-                DVec2::new(u0 + 1.0, v0),
-                DVec2::new(u0 + 1.0, v0 + 1.0),
-                DVec2::new(u0, v0 + 1.0),
-            ];
-            // Corner k lies on line CORNER_LINE[k] at column j + CORNER_COL[k].
-            *word = cell_footprint_with(env, lm, (i, j), rel, m, |k| {
-                let mut l = lines_ptr.borrow_mut();
-                let slot = &mut l[CORNER_LINE[k]][j + CORNER_COL[k]];
-                if slot.is_nan() {
-                    *slot = (-rel[k].y).atan2(-rel[k].x);
+            let (j0, j1) = (j0 as usize, j1 as usize);
+            // Corner angles of the band's current two lines, on first use
+            // (NaN: not yet).
+            let mut lines = [vec![f64::NAN; g.nx + 1], vec![f64::NAN; g.nx + 1]];
+            let mut fresh = true;
+            for (r, row) in band.chunks_mut(g.nx).enumerate() {
+                let i = b * FOOTPRINT_BAND + r;
+                if (i as i64) < i0 || (i as i64) > i1 {
+                    fresh = true;
+                    continue;
                 }
-                *slot
-            });
-        }
-    });
+                if fresh {
+                    lines[0].fill(f64::NAN);
+                    fresh = false;
+                } else {
+                    lines.swap(0, 1);
+                }
+                lines[1].fill(f64::NAN);
+                footprint_row(env, lm, m, &diff, i, (j0, j1), row, &mut lines);
+            }
+        });
     out
+}
+
+/// Rows of a footprint per rayon task ([`footprint`]).
+const FOOTPRINT_BAND: usize = 8;
+
+/// Row `i` of a landmark's footprint, columns `j0 ..= j1`, from the shadow
+/// spans' difference array; `lines` holds the corner angles of the row's
+/// bottom and top grid lines, filled on first use (NaN: not yet).
+#[allow(clippy::too_many_arguments)]
+fn footprint_row(
+    env: &Env,
+    lm: &LandmarkGeom,
+    m: &Margins,
+    diff: &[i32],
+    i: usize,
+    (j0, j1): (usize, usize),
+    row: &mut [u32],
+    lines: &mut [Vec<f64>; 2],
+) {
+    let g = &env.grid;
+    let stride = g.nx + 1;
+    let mut run = 0i32;
+    let v0 = i as f64 - lm.cell.y;
+    let lines = std::cell::RefCell::new(lines);
+    for (j, word) in row.iter_mut().enumerate().take(j1 + 1).skip(j0) {
+        run += diff[i * stride + j];
+        if run > 0 || env.free[i * g.nx + j] == 0 {
+            continue;
+        }
+        let u0 = j as f64 - lm.cell.x;
+        let rel = [
+            DVec2::new(u0, v0),
+            DVec2::new(u0 + 1.0, v0),
+            DVec2::new(u0 + 1.0, v0 + 1.0),
+            DVec2::new(u0, v0 + 1.0),
+        ];
+        // Corner k lies on line CORNER_LINE[k] at column j + CORNER_COL[k].
+        *word = cell_footprint_with(env, lm, (i, j), rel, m, |k| {
+            let mut l = lines.borrow_mut();
+            let slot = &mut l[CORNER_LINE[k]][j + CORNER_COL[k]];
+            if slot.is_nan() {
+                *slot = (-rel[k].y).atan2(-rel[k].x);
+            }
+            *slot
+        });
+    }
 }
 
 /// Footprints of many landmarks, in parallel.
