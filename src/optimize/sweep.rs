@@ -3,8 +3,9 @@
 //! run are scored again on the scene's grid ([`super::rerank`]) and the
 //! best there is returned and built with [`Engine::build`].
 //!
-//! The sweep computes; it writes nothing itself. It hands its state after
-//! every generation, each run's best placement and the results so far to a
+//! The sweep computes; it writes nothing itself. It hands its state (after
+//! a run's first generation, then at most once a second, on a stop and after
+//! every run), each run's best placement and the results so far to a
 //! [`SweepSink`] (the output layer's `output::sweep::SweepFolder` writes
 //! them), and reports progress and asks whether to stop through [`Hooks`]
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
@@ -187,6 +188,13 @@ pub struct Progress {
     pub finished: bool,
 }
 
+/// Least time between two states handed to [`SweepSink::checkpoint`]
+/// within a run. Writing the state (a few hundred kilobytes, synced to disk)
+/// after every generation stalled the search for a third of a default
+/// sweep's wall time; a process killed without warning now loses at most
+/// this much work, a stop request (Ctrl-C) none.
+pub const CHECKPOINT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// The caller's side of a sweep: progress display and stop requests.
 pub trait Hooks {
     fn progress(&mut self, _p: &Progress) {}
@@ -198,7 +206,9 @@ pub trait Hooks {
 
 /// Where a sweep's results go (the output layer writes them to a folder).
 pub trait SweepSink {
-    /// The state to resume from, after every generation and every run.
+    /// The state to resume from: after the first generation of every run,
+    /// then at most once every [`CHECKPOINT_INTERVAL`], when the sweep is
+    /// stopped, and after every run. It always holds whole generations.
     fn checkpoint(&mut self, state: &SweepState) -> Result<()>;
     /// A run is over (its budget spent, or interrupted): the sweep's scene,
     /// the best placement as a scene of its own, and that placement built on
@@ -505,12 +515,19 @@ impl RunCtx<'_> {
         let t0 = Instant::now();
         let mut rate = Rate::new();
         let mut interrupted = false;
+        // When the state was last handed to the sink (None: not in this
+        // run), and whether `state.current` has changed since.
+        let mut saved: Option<Instant> = None;
+        let mut unsaved = false;
         while !ga.done() {
             let spent_before = self.spent_here;
             let mut keep_going = |in_generation: u64| !hooks.stop(spent_before + in_generation);
             let Some(spent) = ga.step_until(ev, &mut keep_going)? else {
-                // Stopped within a generation: the state saved after the
-                // last whole one is what a resumed run continues from.
+                // Stopped within a generation: the state after the last
+                // whole one is what a resumed run continues from.
+                if unsaved {
+                    sink.checkpoint(state)?;
+                }
                 interrupted = true;
                 break;
             };
@@ -522,7 +539,11 @@ impl RunCtx<'_> {
                 seconds: seconds0 + t0.elapsed().as_secs_f64(),
                 footprints_computed: fps0 + ev.footprints_computed - fp_start,
             });
-            sink.checkpoint(state)?;
+            unsaved = true;
+            if saved.is_none_or(|t| t.elapsed() >= CHECKPOINT_INTERVAL) {
+                sink.checkpoint(state)?;
+                (saved, unsaved) = (Some(Instant::now()), false);
+            }
             hooks.progress(&Progress {
                 run: ri,
                 runs: self.runs,
@@ -536,6 +557,9 @@ impl RunCtx<'_> {
                 finished: ga.done(),
             });
             if !ga.done() && hooks.stop(self.spent_here) {
+                if unsaved {
+                    sink.checkpoint(state)?;
+                }
                 interrupted = true;
                 break;
             }

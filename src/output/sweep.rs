@@ -25,7 +25,7 @@ pub struct SweepFolder {
     map: Option<Option<crate::map::backdrop::Backdrop>>,
     /// The poses of the sweep's `--route`, drawn on the placement
     /// pictures: taken from the state, which [`SweepSink::checkpoint`]
-    /// hands over after every generation (so before any best placement)
+    /// hands over after a run's first generation (so before any best placement)
     /// and [`SweepFolder::resume`] reads.
     route: Option<Vec<[f64; 3]>>,
     _lock: FolderLock,
@@ -128,7 +128,7 @@ impl SweepSink for SweepFolder {
         if self.route.is_none() {
             self.route = route_poses(state);
         }
-        // Compact: rewritten after every generation.
+        // Compact: rewritten up to once a second (`CHECKPOINT_INTERVAL`).
         let bytes = serde_json::to_vec(state)
             .map_err(|e| Error::Internal(format!("the optimiser state does not serialise: {e}")))?;
         atomic_write(&self.dir.join("state.json"), &bytes)

@@ -1,0 +1,192 @@
+//! When a sweep hands its state to the sink: not after every generation
+//! (that stalled the search), but after a run's first generation, at most
+//! once a second, on a stop and after every run; a stop loses nothing, and
+//! a sweep resumed from the last state handed over ends as an uninterrupted
+//! one does.
+
+use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig, SweepSink, SweepState};
+use locspace::optimize::{Objective, Placement};
+use locspace::{BackendChoice, Scene, SceneOverrides};
+use std::time::Instant;
+
+fn scene() -> Scene {
+    Scene::default_scene(&SceneOverrides {
+        resolution: Some(24),
+        theta_step_deg: Some(15.0),
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+fn config(s: &Scene) -> SweepConfig {
+    SweepConfig {
+        landmarks: vec![3, 4],
+        modes: vec![Placement::Inside],
+        objective: Objective::Cost,
+        seed: 7,
+        budget: 400,
+        population: 8,
+        search_resolution: None,
+        d_lim: Some(locspace::optimize::default_min_distance(s)),
+        target: None,
+        route: None,
+    }
+}
+
+/// Keeps every state handed over, writes nothing.
+#[derive(Default)]
+struct Keep {
+    states: Vec<SweepState>,
+}
+
+impl SweepSink for Keep {
+    fn checkpoint(&mut self, state: &SweepState) -> locspace::Result<()> {
+        self.states.push(state.clone());
+        Ok(())
+    }
+    fn best(
+        &mut self,
+        _: &sweep::RunResult,
+        _: &Scene,
+        _: &Scene,
+        _: &locspace::Build,
+    ) -> locspace::Result<()> {
+        Ok(())
+    }
+    fn results(&mut self, _: &[sweep::RunResult], _: &SweepConfig) -> locspace::Result<()> {
+        Ok(())
+    }
+}
+
+/// Counts generations; asks to stop once `stop_at` evaluations are spent.
+struct Watch {
+    generations: u64,
+    last_generation: u64,
+    stop_at: u64,
+}
+
+impl Hooks for Watch {
+    fn progress(&mut self, p: &Progress) {
+        self.generations += 1;
+        self.last_generation = p.generation;
+    }
+    fn stop(&mut self, spent: u64) -> bool {
+        spent >= self.stop_at
+    }
+}
+
+fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
+    for x in &mut r {
+        x.seconds = 0.0;
+        x.footprints_computed = 0;
+    }
+    r
+}
+
+#[test]
+fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
+    let s = scene();
+    let (mut sink, mut hooks) = (
+        Keep::default(),
+        Watch {
+            generations: 0,
+            last_generation: 0,
+            stop_at: u64::MAX,
+        },
+    );
+    let t0 = Instant::now();
+    let o = sweep::run(
+        sweep::new_state(&s, config(&s)),
+        BackendChoice::Cpu,
+        None,
+        &mut hooks,
+        &mut sink,
+    )
+    .unwrap();
+    let seconds = t0.elapsed().as_secs_f64();
+    assert_eq!(o.results.len(), 2);
+    // Per run: its first generation and its end, plus one a second at most.
+    let most = 2 * 2 + seconds.ceil() as usize + 1;
+    assert!(
+        sink.states.len() <= most,
+        "{} states for {} generations in {seconds:.2} s (at most {most})",
+        sink.states.len(),
+        hooks.generations
+    );
+    assert!(
+        hooks.generations as usize > most,
+        "the case is too slow to tell: {} generations",
+        hooks.generations
+    );
+    // Each run's first generation is handed over.
+    for n in [3, 4] {
+        assert!(
+            sink.states.iter().any(|st| st
+                .current
+                .as_ref()
+                .is_some_and(|c| c.n == n && c.ga.generation == 1)),
+            "run n = {n}: its first generation was not handed over"
+        );
+    }
+    let last = sink.states.last().unwrap();
+    assert_eq!(last.completed.len(), 2);
+    assert!(last.current.is_none());
+}
+
+#[test]
+fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterrupted_sweep() {
+    let s = scene();
+    let whole = sweep::run(
+        sweep::new_state(&s, config(&s)),
+        BackendChoice::Cpu,
+        None,
+        &mut Watch {
+            generations: 0,
+            last_generation: 0,
+            stop_at: u64::MAX,
+        },
+        &mut Keep::default(),
+    )
+    .unwrap();
+    // Stops in the middle of the first and of the second run.
+    for stop_at in [150, 530] {
+        let mut sink = Keep::default();
+        let mut hooks = Watch {
+            generations: 0,
+            last_generation: 0,
+            stop_at,
+        };
+        let o = sweep::run(
+            sweep::new_state(&s, config(&s)),
+            BackendChoice::Cpu,
+            None,
+            &mut hooks,
+            &mut sink,
+        )
+        .unwrap();
+        assert!(o.interrupted, "stop at {stop_at}");
+        let last = sink.states.last().unwrap().clone();
+        let current = last.current.as_ref().expect("a run in progress");
+        assert_eq!(
+            current.ga.generation, hooks.last_generation,
+            "stop at {stop_at}: the state handed over is not the last whole generation"
+        );
+        let resumed = sweep::run(
+            last,
+            BackendChoice::Cpu,
+            None,
+            &mut Watch {
+                generations: 0,
+                last_generation: 0,
+                stop_at: u64::MAX,
+            },
+            &mut Keep::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            strip(resumed.results),
+            strip(whole.results.clone()),
+            "stop at {stop_at}"
+        );
+    }
+}
