@@ -58,8 +58,25 @@ pub fn zeroed<T: Clone + Default>(n: usize, what: &str) -> Result<Vec<T>> {
 /// limit the estimate did not foresee), the answer is [`Error::OutOfMemory`],
 /// not an abort.
 pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_sets: bool) -> Result<Layers> {
-    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
     let mut counts = zeroed::<u8>(grid.voxels(), "the voxel counts")?;
+    sum_counts(grid, fps, &mut counts);
+    Ok(Layers {
+        grid: *grid,
+        counts,
+        sets: if with_sets {
+            Some(LandmarkSets::from_footprints(grid, fps)?)
+        } else {
+            None
+        },
+    })
+}
+
+/// The counts of [`accumulate`] written into `counts` (every voxel of the
+/// grid; its contents before do not matter): what the optimiser scores a
+/// placement from scratch with, into a reused buffer.
+pub fn sum_counts(grid: &Grid, fps: &[&[u32]], counts: &mut [u8]) {
+    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
+    assert_eq!(counts.len(), grid.voxels(), "counts of the grid");
     let mut count_rows: Vec<Vec<&mut [u8]>> = (0..ny).map(|_| Vec::with_capacity(t)).collect();
     for layer in counts.chunks_mut(nx * ny) {
         for (i, row) in layer.chunks_mut(nx).enumerate() {
@@ -102,15 +119,6 @@ pub fn accumulate(grid: &Grid, fps: &[&[u32]], with_sets: bool) -> Result<Layers
                 }
             }
         });
-    Ok(Layers {
-        grid: *grid,
-        counts,
-        sets: if with_sets {
-            Some(LandmarkSets::from_footprints(grid, fps)?)
-        } else {
-            None
-        },
-    })
 }
 
 /// A footprint as two byte lanes per cell, its range's first layer and its
@@ -324,6 +332,9 @@ mod tests {
             let got = accumulate(&g, &refs, true).unwrap();
             let (c, m) = naive(&g, &fps);
             assert_eq!(got.counts, c, "{landmarks} landmarks, {t} layers");
+            let mut dirty = vec![9u8; g.voxels()];
+            sum_counts(&g, &refs, &mut dirty);
+            assert_eq!(dirty, c, "sum_counts, {landmarks} landmarks, {t} layers");
             if landmarks < 255 {
                 // The optimiser's in-place update: add all, then take the
                 // first away again.

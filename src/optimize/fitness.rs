@@ -323,10 +323,8 @@ impl<'e> Evaluator<'e> {
             }
         }
         let mut counts = self.buffer();
-        counts.fill(0);
-        for &p in positions {
-            layers::add_footprint(g, &mut counts, self.footprint(p), 1);
-        }
+        let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
+        layers::sum_counts(g, &fps, &mut counts);
         (counts, None)
     }
 
