@@ -65,6 +65,14 @@ struct Watch {
     stop_at: u64,
 }
 
+fn watch(stop_at: u64) -> Watch {
+    Watch {
+        generations: 0,
+        last_generation: 0,
+        stop_at,
+    }
+}
+
 impl Hooks for Watch {
     fn progress(&mut self, p: &Progress) {
         self.generations += 1;
@@ -73,6 +81,18 @@ impl Hooks for Watch {
     fn stop(&mut self, spent: u64) -> bool {
         spent >= self.stop_at
     }
+}
+
+/// A fresh sweep of `s` with [`config`].
+fn fresh(s: &Scene, hooks: &mut dyn Hooks, sink: &mut dyn SweepSink) -> sweep::Outcome {
+    sweep::run(
+        sweep::new_state(s, config(s)),
+        BackendChoice::Cpu,
+        None,
+        hooks,
+        sink,
+    )
+    .unwrap()
 }
 
 fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
@@ -86,23 +106,9 @@ fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
 #[test]
 fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
     let s = scene();
-    let (mut sink, mut hooks) = (
-        Keep::default(),
-        Watch {
-            generations: 0,
-            last_generation: 0,
-            stop_at: u64::MAX,
-        },
-    );
+    let (mut sink, mut hooks) = (Keep::default(), watch(u64::MAX));
     let t0 = Instant::now();
-    let o = sweep::run(
-        sweep::new_state(&s, config(&s)),
-        BackendChoice::Cpu,
-        None,
-        &mut hooks,
-        &mut sink,
-    )
-    .unwrap();
+    let o = fresh(&s, &mut hooks, &mut sink);
     let seconds = t0.elapsed().as_secs_f64();
     assert_eq!(o.results.len(), 2);
     // Per run: its first generation and its end, plus one a second at most.
@@ -136,18 +142,7 @@ fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
 #[test]
 fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterrupted_sweep() {
     let s = scene();
-    let whole = sweep::run(
-        sweep::new_state(&s, config(&s)),
-        BackendChoice::Cpu,
-        None,
-        &mut Watch {
-            generations: 0,
-            last_generation: 0,
-            stop_at: u64::MAX,
-        },
-        &mut Keep::default(),
-    )
-    .unwrap();
+    let whole = fresh(&s, &mut watch(u64::MAX), &mut Keep::default());
     // Stops in the middle of the first and of the second run.
     for stop_at in [150, 530] {
         let mut sink = Keep::default();
@@ -156,14 +151,7 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
             last_generation: 0,
             stop_at,
         };
-        let o = sweep::run(
-            sweep::new_state(&s, config(&s)),
-            BackendChoice::Cpu,
-            None,
-            &mut hooks,
-            &mut sink,
-        )
-        .unwrap();
+        let o = fresh(&s, &mut hooks, &mut sink);
         assert!(o.interrupted, "stop at {stop_at}");
         let last = sink.states.last().unwrap().clone();
         let current = last.current.as_ref().expect("a run in progress");
@@ -175,11 +163,7 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
             last,
             BackendChoice::Cpu,
             None,
-            &mut Watch {
-                generations: 0,
-                last_generation: 0,
-                stop_at: u64::MAX,
-            },
+            &mut watch(u64::MAX),
             &mut Keep::default(),
         )
         .unwrap();
