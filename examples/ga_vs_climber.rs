@@ -11,7 +11,8 @@
 
 use clap::Parser;
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, Objective, Placement, Rng, Space, greedy, hill_climb,
+    Evaluator, Ga, GaParams, IlsParams, Objective, Placement, Rng, Search, Space, greedy,
+    hill_climb,
 };
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
@@ -53,6 +54,22 @@ struct Args {
     /// Share of the other initial members that are moves of the greedy one.
     #[arg(long)]
     around: Option<f64>,
+    /// The search after the first member: ils or ga.
+    #[arg(long)]
+    search: Option<String>,
+    /// Local search knobs (see `IlsParams`).
+    #[arg(long)]
+    batch: Option<usize>,
+    #[arg(long)]
+    jump: Option<f64>,
+    #[arg(long)]
+    sigma: Option<f64>,
+    #[arg(long)]
+    grow: Option<f64>,
+    #[arg(long)]
+    patience: Option<f64>,
+    #[arg(long)]
+    kick: Option<usize>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -85,6 +102,20 @@ fn main() {
         second_mutation: a.second_mutation.unwrap_or(d.second_mutation),
         greedy: a.greedy.unwrap_or(d.greedy),
         around: a.around.unwrap_or(d.around),
+        search: match a.search.as_deref() {
+            None => d.search,
+            Some("ils") => Search::Ils,
+            Some("ga") => Search::Ga,
+            Some(other) => panic!("--search {other}: ils or ga"),
+        },
+        ils: IlsParams {
+            batch: a.batch.unwrap_or(d.ils.batch),
+            jump: a.jump.unwrap_or(d.ils.jump),
+            sigma: a.sigma.unwrap_or(d.ils.sigma),
+            grow: a.grow.unwrap_or(d.ils.grow),
+            patience: a.patience.unwrap_or(d.ils.patience),
+            kick: a.kick.unwrap_or(d.ils.kick),
+        },
     };
     println!(
         "{params:?}, objective {}, budget {}, population {}, grid {} cells, {} deg",

@@ -18,6 +18,7 @@
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::greedy;
+use super::ils::{IlsParams, IlsState};
 use super::rng::Rng;
 use super::space::{Gene, Space};
 use crate::error::{Error, Result};
@@ -47,6 +48,28 @@ pub struct GaParams {
     /// Share of the other initial members that are one-landmark moves of
     /// the greedy first member (the rest are random).
     pub around: f64,
+    /// What searches after the first member. A state saved before there
+    /// was a choice ran the GA, and goes on with it.
+    #[serde(default = "Search::saved")]
+    pub search: Search,
+    /// The knobs of [`Search::Ils`].
+    pub ils: IlsParams,
+}
+
+/// The search a [`Ga`] runs after its first member.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Search {
+    /// The genetic algorithm (a population; [`GaParams`]' other knobs).
+    Ga,
+    /// Iterated local search of the first member ([`super::ils`]).
+    Ils,
+}
+
+impl Search {
+    fn saved() -> Search {
+        Search::Ga
+    }
 }
 
 impl Default for GaParams {
@@ -67,6 +90,8 @@ impl Default for GaParams {
             second_mutation: 0.3,
             greedy: 0.25,
             around: 0.0,
+            search: Search::Ils,
+            ils: IlsParams::default(),
         }
     }
 }
@@ -108,6 +133,9 @@ pub struct GaState {
     /// plus one landmark drawn beside it.
     #[serde(default)]
     pub seed: Option<Vec<Gene>>,
+    /// The local search's state ([`Search::Ils`], after its first member).
+    #[serde(default)]
+    pub ils: Option<IlsState>,
 }
 
 /// Candidates scored between two questions whether to stop (at least; more
@@ -152,10 +180,12 @@ pub struct Ga<'s> {
     scored: Vec<Scored>,
     /// Children per generation.
     offspring: usize,
+    /// Counts of the local search's current placement ([`Search::Ils`]).
+    pub(super) current: Option<Scored>,
 }
 
 /// What [`Ga::first_member`] made.
-enum First {
+pub(super) enum First {
     Built(Box<greedy::Built>),
     None,
     Stopped,
@@ -193,9 +223,11 @@ impl<'s> Ga<'s> {
                 stale: 0,
                 params: GaParams::default(),
                 seed: None,
+                ils: None,
             },
             scored: Vec::new(),
             offspring: (population / 2).max(1),
+            current: None,
         })
     }
 
@@ -224,16 +256,24 @@ impl<'s> Ga<'s> {
             state.budget,
             state.rng.clone(),
         )?;
-        let jobs: Vec<Job> = state
-            .population
+        // The local search needs only its current placement's counts.
+        let rescored: Vec<&Member> = match &state.ils {
+            Some(ils) => ils.current.iter().collect(),
+            None => state.population.iter().collect(),
+        };
+        let jobs: Vec<Job> = rescored
             .iter()
             .map(|m| Job {
                 positions: m.positions(),
                 base: None,
             })
             .collect();
-        ga.scored = ev.evaluate_batch(&jobs)?;
+        let scored = ev.evaluate_batch(&jobs)?;
         ev.evaluations -= jobs.len() as u64;
+        match state.ils {
+            Some(_) => ga.current = scored.into_iter().next(),
+            None => ga.scored = scored,
+        }
         ga.state = state;
         Ok(ga)
     }
@@ -335,7 +375,11 @@ impl<'s> Ga<'s> {
             return Ok(Some(0));
         }
         let before = self.state.clone();
-        match self.generation(ev, keep_going)? {
+        let done = match self.state.params.search {
+            Search::Ga => self.generation(ev, keep_going)?,
+            Search::Ils => self.ils_generation(ev, keep_going)?,
+        };
+        match done {
             Some(spent) => Ok(Some(spent)),
             None => {
                 self.state = before;
@@ -346,7 +390,7 @@ impl<'s> Ga<'s> {
 
     /// Scores jobs a chunk at a time (see [`Ga::step_until`]); `None` when
     /// stopped, the chunks scored so far recycled.
-    fn score_chunked(
+    pub(super) fn score_chunked(
         ev: &mut Evaluator,
         jobs: &[Job],
         keep_going: &mut dyn FnMut(u64) -> bool,
@@ -503,6 +547,13 @@ impl<'s> Ga<'s> {
         let (members, scored): (Vec<Member>, Vec<Scored>) = next.into_iter().unzip();
         self.state.population = members;
         self.scored = scored;
+        self.close_generation(spent);
+        Ok(Some(spent))
+    }
+
+    /// Counts a whole generation: its evaluations, the best so far (the
+    /// population's first member, when better) and the history.
+    pub(super) fn close_generation(&mut self, spent: u64) {
         self.state.evaluations += spent;
         self.state.generation += 1;
         let top = &self.state.population[0];
@@ -514,14 +565,13 @@ impl<'s> Ga<'s> {
         }
         let best = self.state.best.as_ref().map_or(0.0, |b| b.value);
         self.state.history.push((self.state.evaluations, best));
-        Ok(Some(spent))
     }
 
     /// The initial population's first member: built greedily (from the
     /// warm start when there is one) with the `greedy` share of the budget
     /// when that leaves room for the rest of the population; else, with a
     /// warm start, the start plus one landmark drawn beside it; else none.
-    fn first_member(
+    pub(super) fn first_member(
         &mut self,
         ev: &mut Evaluator,
         size: usize,

@@ -8,8 +8,11 @@
 //! - [`space`]: the search space of a placement mode (inside W, or on its
 //!   border by arc length), sampling and mutation moves, and the spacing
 //!   d_lim they keep (a hard constraint; its default for `optimize`).
-//! - [`ga`]: the genetic algorithm, and the random-restart hill climber it
-//!   is tested against.
+//! - [`ga`]: the default search's driver (its first member built greedily,
+//!   then an iterated local search or a genetic algorithm), and the
+//!   random-restart hill climber it is tested against.
+//! - [`ils`]: the iterated local search's moves and state.
+//! - [`greedy`]: the greedy baseline, and its construction.
 //! - [`rerank`]: the best distinct candidates of a run scored again on the
 //!   reported (scene's) grid, the best there returned.
 //! - [`sweep`]: one run per (n, mode), result records, saved state for
@@ -21,6 +24,7 @@
 pub mod fitness;
 pub mod ga;
 pub mod greedy;
+pub mod ils;
 pub mod rerank;
 pub mod rng;
 pub mod space;
@@ -30,7 +34,8 @@ pub mod target;
 
 pub use crate::scene::Placement;
 pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
-pub use ga::{Ga, GaParams, GaState, Member, hill_climb};
+pub use ga::{Ga, GaParams, GaState, Member, Search, hill_climb};
+pub use ils::IlsParams;
 pub use greedy::greedy;
 pub use rng::Rng;
 pub use space::{DEFAULT_MIN_DISTANCE_SHARE, Gene, Space, default_min_distance};

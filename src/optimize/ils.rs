@@ -1,0 +1,389 @@
+//! Iterated local search of one placement: the moves and the bookkeeping of
+//! the default search ([`super::ga::Search::Ils`]) after its greedy first
+//! member. Each step proposes one-landmark moves of the current placement
+//! (a Gaussian step whose scale each landmark adapts to its own success, or
+//! now and then a relocation anywhere: a drop-add); the best proposal is
+//! taken when it is at least as good. After too many proposals without an
+//! improvement, the best placement so far is kicked (some of its landmarks
+//! relocated) and the search goes on from there.
+//!
+//! Owns the proposals and what they do to the state; never scores (the GA
+//! driver in [`super::ga`] does, in batches, so that stops, checkpoints and
+//! resumes work as for the GA), never decides a budget.
+
+use super::fitness::{Evaluator, Job};
+use super::ga::{First, Ga, Member};
+use super::greedy;
+use super::rng::Rng;
+use super::space::{Gene, Space};
+use crate::error::Result;
+use crate::scene::Placement;
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+/// The knobs of the local search (in [`super::ga::GaParams`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct IlsParams {
+    /// Proposals per step (scored in parallel).
+    pub batch: usize,
+    /// Probability that a proposal relocates its landmark anywhere.
+    pub jump: f64,
+    /// First step scale of every landmark, as a fraction of the workspace's
+    /// larger side.
+    pub sigma: f64,
+    /// Factor on a landmark's scale after its move improved (and, to the
+    /// power -1/4, after it did not).
+    pub grow: f64,
+    /// Proposals without improvement before a kick, per landmark (at least
+    /// 24 in all).
+    pub patience: f64,
+    /// Landmarks relocated by a kick.
+    pub kick: usize,
+}
+
+impl Default for IlsParams {
+    fn default() -> IlsParams {
+        IlsParams {
+            batch: 8,
+            jump: 0.1,
+            sigma: 0.04,
+            grow: 1.5,
+            patience: 4.0,
+            kick: 1,
+        }
+    }
+}
+
+/// Smallest and largest step scales (fractions of the extent).
+const SIGMA_MIN: f64 = 0.004;
+const SIGMA_MAX: f64 = 0.3;
+
+/// Draws before a spaced step gives up and relocates instead.
+const STEP_TRIES: usize = 32;
+
+/// What the local search keeps between steps (saved with the GA's state).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct IlsState {
+    /// The placement the moves start from.
+    pub current: Option<Member>,
+    /// Step scale of each landmark.
+    pub sigma: Vec<f64>,
+    /// Landmarks still to move in this pass (each pass moves every landmark
+    /// once, in a random order).
+    pub order: Vec<usize>,
+    /// Proposals since the current placement last improved.
+    pub stale: u64,
+    /// Kicks so far.
+    pub kicks: u64,
+}
+
+/// A proposal: the placement and the landmark that moved.
+pub struct Proposal {
+    pub genes: Vec<Gene>,
+    pub moved: usize,
+}
+
+impl IlsState {
+    /// A search starting from `start`.
+    pub fn new(start: Member, p: &IlsParams) -> IlsState {
+        let n = start.genes.len();
+        IlsState {
+            current: Some(start),
+            sigma: vec![p.sigma; n],
+            order: Vec::new(),
+            stale: 0,
+            kicks: 0,
+        }
+    }
+
+    fn next_landmark(&mut self, n: usize, rng: &mut Rng) -> usize {
+        if self.order.is_empty() {
+            self.order = (0..n).collect();
+            for i in (1..n).rev() {
+                let j = rng.below(i + 1);
+                self.order.swap(i, j);
+            }
+        }
+        self.order.pop().expect("a landmark")
+    }
+
+    /// The proposals of one step (`k` of them).
+    pub fn propose(
+        &mut self,
+        space: &Space,
+        p: &IlsParams,
+        k: usize,
+        rng: &mut Rng,
+    ) -> Result<Vec<Proposal>> {
+        let cur = self.current.as_ref().expect("a current placement").genes.clone();
+        let n = cur.len();
+        let mut out = Vec::with_capacity(k);
+        for _ in 0..k {
+            let i = self.next_landmark(n, rng);
+            let mut genes = cur.clone();
+            genes[i] = if rng.chance(p.jump) {
+                relocate(space, &genes, i, rng)?
+            } else {
+                // A scale of the landmark's own, a quarter of it or four
+                // times it: the plateaus of a voxel-counted objective come
+                // in many sizes.
+                let scale = self.sigma[i] * [0.25, 1.0, 4.0][rng.below(3)];
+                step_spaced(space, &genes, i, scale, rng)?
+            };
+            out.push(Proposal { genes, moved: i });
+        }
+        Ok(out)
+    }
+
+    /// Takes the outcome of a step: `values[j]` is the ranked value of
+    /// `props[j]`. Returns the index of the proposal that became current,
+    /// if any.
+    pub fn accept(&mut self, props: &[Proposal], values: &[f64], p: &IlsParams) -> Option<usize> {
+        let cur = self.current.as_ref().expect("a current placement").value;
+        let shrink = p.grow.powf(-0.25);
+        for (q, &v) in props.iter().zip(values) {
+            if v <= cur {
+                let s = &mut self.sigma[q.moved];
+                *s = (*s * shrink).max(SIGMA_MIN);
+            }
+        }
+        let bi = (0..values.len())
+            .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))?;
+        if values[bi] > cur {
+            let s = &mut self.sigma[props[bi].moved];
+            *s = (*s * p.grow).min(SIGMA_MAX);
+            self.stale = 0;
+        } else {
+            self.stale += values.len() as u64;
+        }
+        if values[bi] >= cur {
+            self.current = Some(Member {
+                genes: props[bi].genes.clone(),
+                value: values[bi],
+            });
+            Some(bi)
+        } else {
+            None
+        }
+    }
+
+    /// Whether the current placement has gone stale and the next step is a
+    /// kick.
+    pub fn stuck(&self, p: &IlsParams) -> bool {
+        let n = self.sigma.len() as f64;
+        self.stale as f64 >= (p.patience * n).max(24.0)
+    }
+
+    /// A kick of `best`: `p.kick` of its landmarks (distinct, at random)
+    /// relocated anywhere; the scales start again.
+    pub fn kick(
+        &mut self,
+        space: &Space,
+        best: &[Gene],
+        p: &IlsParams,
+        rng: &mut Rng,
+    ) -> Result<Vec<Gene>> {
+        let n = best.len();
+        let mut genes = best.to_vec();
+        let mut left: Vec<usize> = (0..n).collect();
+        for _ in 0..p.kick.clamp(1, n) {
+            let i = left.swap_remove(rng.below(left.len()));
+            genes[i] = relocate(space, &genes, i, rng)?;
+        }
+        self.sigma = vec![p.sigma; n];
+        self.order.clear();
+        self.stale = 0;
+        self.kicks += 1;
+        Ok(genes)
+    }
+}
+
+/// Landmark `i` of `genes` relocated anywhere, at least d_lim from the
+/// others when the draws allow ([`Space::sample_beside`]).
+fn relocate(space: &Space, genes: &[Gene], i: usize, rng: &mut Rng) -> Result<Gene> {
+    let others: Vec<Gene> = genes
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| *j != i)
+        .map(|(_, g)| *g)
+        .collect();
+    space.sample_beside(&others, rng)
+}
+
+/// Larger side of the workspace's bounding box: the scale of steps.
+fn extent(space: &Space) -> f64 {
+    let (lo, hi) = space.scene.workspace.bbox();
+    (hi - lo).max_element()
+}
+
+/// `p` at least d_lim from every gene of `genes` but `skip`.
+fn clear(space: &Space, genes: &[Gene], skip: usize, p: DVec2) -> bool {
+    space.min_distance().is_none_or(|d| {
+        genes
+            .iter()
+            .enumerate()
+            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
+    })
+}
+
+/// A Gaussian step of landmark `i` of scale `sigma` (a fraction of the
+/// extent; along the boundary in border mode), snapped as a scene's
+/// landmark and at least d_lim from the others; drawn again a bounded
+/// number of times, then a relocation.
+fn step_spaced(space: &Space, genes: &[Gene], i: usize, sigma: f64, rng: &mut Rng) -> Result<Gene> {
+    let ws = &space.scene.workspace;
+    let scale = sigma * extent(space);
+    let g = genes[i];
+    for _ in 0..STEP_TRIES {
+        let cand = match space.mode {
+            Placement::Border => {
+                let per = ws.perimeter();
+                let s = (g.s.unwrap_or(0.0) + scale * rng.normal()).rem_euclid(per);
+                let q = space.snap(ws.point_at_arc_length(s))?;
+                Gene {
+                    x: q.x,
+                    y: q.y,
+                    s: Some(s),
+                }
+            }
+            Placement::Inside | Placement::Both => {
+                let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * scale;
+                if !ws.contains(p) {
+                    continue;
+                }
+                let q = space.snap(p)?;
+                Gene {
+                    x: q.x,
+                    y: q.y,
+                    s: None,
+                }
+            }
+        };
+        if clear(space, genes, i, cand.pos()) {
+            return Ok(cand);
+        }
+    }
+    relocate(space, genes, i, rng)
+}
+
+impl<'s> Ga<'s> {
+    /// One step of [`super::ga::Search::Ils`] (the first builds the start
+    /// greedily); like [`Ga::step_until`]'s body it may leave `self.state`
+    /// half changed when it returns `None` (the caller restores it), never
+    /// `self.current`.
+    pub(super) fn ils_generation(
+        &mut self,
+        ev: &mut Evaluator,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Option<u64>> {
+        let left = self.state.budget - self.state.evaluations;
+        let p = self.state.params.ils;
+        let space = self.space;
+        let (member, scored, spent) = match self.state.ils.take() {
+            None => {
+                let Some(b) = self.start(ev, left, keep_going)? else {
+                    return Ok(None);
+                };
+                let m = Member {
+                    value: space.rank(&b.genes, b.scored.fitness.value),
+                    genes: b.genes,
+                };
+                self.state.ils = Some(IlsState::new(m.clone(), &p));
+                (Some(m), Some(b.scored), b.spent)
+            }
+            Some(mut ils) if ils.stuck(&p) => {
+                let best = self.state.best.as_ref().expect("a best").genes.clone();
+                let genes = ils.kick(space, &best, &p, &mut self.state.rng)?;
+                let job = [Job {
+                    positions: genes.iter().map(|g| g.pos()).collect(),
+                    base: self.current.as_ref(),
+                }];
+                let Some(mut s) = Ga::score_chunked(ev, &job, keep_going)? else {
+                    return Ok(None);
+                };
+                let s = s.remove(0);
+                let m = Member {
+                    value: space.rank(&genes, s.fitness.value),
+                    genes,
+                };
+                ils.current = Some(m.clone());
+                self.state.ils = Some(ils);
+                (Some(m), Some(s), 1)
+            }
+            Some(mut ils) => {
+                let k = (p.batch.max(1) as u64).min(left) as usize;
+                let props = ils.propose(space, &p, k, &mut self.state.rng)?;
+                let jobs: Vec<Job> = props
+                    .iter()
+                    .map(|q| Job {
+                        positions: q.genes.iter().map(|g| g.pos()).collect(),
+                        base: self.current.as_ref(),
+                    })
+                    .collect();
+                let Some(mut scored) = Ga::score_chunked(ev, &jobs, keep_going)? else {
+                    return Ok(None);
+                };
+                let values: Vec<f64> = props
+                    .iter()
+                    .zip(&scored)
+                    .map(|(q, s)| space.rank(&q.genes, s.fitness.value))
+                    .collect();
+                let taken = ils.accept(&props, &values, &p);
+                let kept = taken.map(|bi| scored.swap_remove(bi));
+                scored.into_iter().for_each(|s| ev.recycle(s));
+                let m = ils.current.clone().filter(|_| taken.is_some());
+                self.state.ils = Some(ils);
+                (m, kept, k as u64)
+            }
+        };
+        if let Some(s) = scored {
+            if let Some(old) = self.current.replace(s) {
+                ev.recycle(old);
+            }
+        }
+        if let Some(m) = member {
+            self.archive(m);
+        }
+        self.close_generation(spent);
+        Ok(Some(spent))
+    }
+
+    /// The first member: built greedily ([`Ga::first_member`]), or, when
+    /// the budget leaves no room for that, a random placement.
+    fn start(
+        &mut self,
+        ev: &mut Evaluator,
+        left: u64,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Option<greedy::Built>> {
+        match self.first_member(ev, 1, left as usize, keep_going)? {
+            First::Built(b) => Ok(Some(*b)),
+            First::Stopped => Ok(None),
+            First::None => {
+                let genes = self.space.sample_placement(self.state.n, &mut self.state.rng)?;
+                let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
+                Ok(Some(greedy::Built {
+                    value: self.space.rank(&genes, s.fitness.value),
+                    genes,
+                    scored: s,
+                    spent: 1,
+                }))
+            }
+        }
+    }
+
+    /// Keeps a placement the local search reached among the population
+    /// (the best distinct ones, best first: what the re-ranking on the
+    /// reported grid chooses from).
+    fn archive(&mut self, m: Member) {
+        let pop = &mut self.state.population;
+        if pop.iter().any(|o| o.genes == m.genes) {
+            return;
+        }
+        let at = pop.partition_point(|o| o.value >= m.value);
+        pop.insert(at, m);
+        pop.truncate(self.state.population_size);
+    }
+}
