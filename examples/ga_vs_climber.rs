@@ -70,6 +70,8 @@ struct Args {
     patience: Option<f64>,
     #[arg(long)]
     kick: Option<usize>,
+    #[arg(long)]
+    refine: Option<f64>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -115,6 +117,7 @@ fn main() {
             grow: a.grow.unwrap_or(d.ils.grow),
             patience: a.patience.unwrap_or(d.ils.patience),
             kick: a.kick.unwrap_or(d.ils.kick),
+            refine: a.refine.unwrap_or(d.ils.refine),
         },
     };
     println!(

@@ -11,7 +11,7 @@
 //! driver in [`super::ga`] does, in batches, so that stops, checkpoints and
 //! resumes work as for the GA), never decides a budget.
 
-use super::fitness::{Evaluator, Job};
+use super::fitness::{Evaluator, Job, Scored};
 use super::ga::{First, Ga, Member};
 use super::greedy;
 use super::rng::Rng;
@@ -36,21 +36,26 @@ pub struct IlsParams {
     /// power -1/4, after it did not).
     pub grow: f64,
     /// Proposals without improvement before a kick, per landmark (at least
-    /// 24 in all).
+    /// 24 in all); 0: never kicked.
     pub patience: f64,
     /// Landmarks relocated by a kick.
     pub kick: usize,
+    /// Share of each new landmark's candidates in the greedy construction
+    /// that are steps around the best so far ([`construct`]; 0: the
+    /// baseline's construction).
+    pub refine: f64,
 }
 
 impl Default for IlsParams {
     fn default() -> IlsParams {
         IlsParams {
-            batch: 8,
-            jump: 0.1,
+            batch: 4,
+            jump: 0.15,
             sigma: 0.04,
-            grow: 1.5,
-            patience: 4.0,
+            grow: 2.0,
+            patience: 0.0,
             kick: 1,
+            refine: 0.0,
         }
     }
 }
@@ -117,7 +122,12 @@ impl IlsState {
         k: usize,
         rng: &mut Rng,
     ) -> Result<Vec<Proposal>> {
-        let cur = self.current.as_ref().expect("a current placement").genes.clone();
+        let cur = self
+            .current
+            .as_ref()
+            .expect("a current placement")
+            .genes
+            .clone();
         let n = cur.len();
         let mut out = Vec::with_capacity(k);
         for _ in 0..k {
@@ -149,8 +159,8 @@ impl IlsState {
                 *s = (*s * shrink).max(SIGMA_MIN);
             }
         }
-        let bi = (0..values.len())
-            .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))?;
+        let bi =
+            (0..values.len()).max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))?;
         if values[bi] > cur {
             let s = &mut self.sigma[props[bi].moved];
             *s = (*s * p.grow).min(SIGMA_MAX);
@@ -173,7 +183,7 @@ impl IlsState {
     /// kick.
     pub fn stuck(&self, p: &IlsParams) -> bool {
         let n = self.sigma.len() as f64;
-        self.stale as f64 >= (p.patience * n).max(24.0)
+        p.patience > 0.0 && self.stale as f64 >= (p.patience * n).max(24.0)
     }
 
     /// A kick of `best`: `p.kick` of its landmarks (distinct, at random)
@@ -338,10 +348,8 @@ impl<'s> Ga<'s> {
                 (m, kept, k as u64)
             }
         };
-        if let Some(s) = scored {
-            if let Some(old) = self.current.replace(s) {
-                ev.recycle(old);
-            }
+        if let Some(old) = scored.and_then(|s| self.current.replace(s)) {
+            ev.recycle(old);
         }
         if let Some(m) = member {
             self.archive(m);
@@ -362,7 +370,9 @@ impl<'s> Ga<'s> {
             First::Built(b) => Ok(Some(*b)),
             First::Stopped => Ok(None),
             First::None => {
-                let genes = self.space.sample_placement(self.state.n, &mut self.state.rng)?;
+                let genes = self
+                    .space
+                    .sample_placement(self.state.n, &mut self.state.rng)?;
                 let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
                 Ok(Some(greedy::Built {
                     value: self.space.rank(&genes, s.fitness.value),
@@ -386,4 +396,121 @@ impl<'s> Ga<'s> {
         pop.insert(at, m);
         pop.truncate(self.state.population_size);
     }
+}
+
+/// Steps per batch while a new landmark is refined ([`construct`]).
+const REFINE_BATCH: usize = 4;
+
+/// Voxels seen by at least `k` landmarks: the tie-break of the construction
+/// while fewer landmarks are placed than a voxel needs (as in
+/// [`greedy::construct`]).
+fn covered(counts: &[u8], k: u8) -> u64 {
+    counts.iter().map(|&c| (c >= k) as u64).sum()
+}
+
+/// The greedy construction with each new landmark refined in place: of its
+/// `per_step` candidates, a `1 - refine` share drawn anywhere
+/// ([`Space::sample_beside`], as [`greedy::construct`] does) and the rest
+/// Gaussian steps around the best so far, a few at a time, so that the
+/// next landmark is added beside a placement that is locally good rather
+/// than the best of a sample. Spends `per_step` evaluations per landmark
+/// added (at least one); `None` when `keep_going` said no.
+#[allow(clippy::too_many_arguments)]
+pub fn construct(
+    space: &Space,
+    ev: &mut Evaluator,
+    start: &[Gene],
+    n: usize,
+    per_step: usize,
+    refine: f64,
+    rng: &mut Rng,
+    keep_going: &mut dyn FnMut(u64) -> bool,
+) -> Result<Option<greedy::Built>> {
+    let per_step = per_step.max(1);
+    let steps = ((per_step as f64 * refine.clamp(0.0, 1.0)) as usize).min(per_step - 1);
+    let l = ev.engine.env.sensor.min_landmarks.clamp(1, 255) as u8;
+    let mut genes: Vec<Gene> = start.to_vec();
+    let mut base: Option<Scored> = None;
+    let mut spent = 0u64;
+    let mut best_key = (f64::NEG_INFINITY, 0u64);
+    while genes.len() < n || base.is_none() {
+        let adding = genes.len() < n;
+        let k = (genes.len() + adding as usize).min(u8::MAX as usize) as u8;
+        let k = k.min(l);
+        // The new landmark's candidates: a sample, then steps around the best.
+        let mut chosen: Option<(Vec<Gene>, Scored, (f64, u64))> = None;
+        let mut left = if adding { per_step } else { 1 };
+        let mut sample = if adding { per_step - steps } else { 1 };
+        let sigma = 0.04;
+        while left > 0 {
+            if spent > 0 && !keep_going(spent) {
+                base.into_iter().for_each(|s| ev.recycle(s));
+                chosen.into_iter().for_each(|c| ev.recycle(c.1));
+                return Ok(None);
+            }
+            let m = if sample > 0 {
+                sample
+            } else {
+                REFINE_BATCH.min(left)
+            };
+            let mut cands = Vec::with_capacity(m);
+            for _ in 0..m {
+                let mut g = genes.clone();
+                match (&chosen, sample > 0 || !adding) {
+                    (Some((c, _, _)), false) => {
+                        let i = c.len() - 1;
+                        let scale = sigma * [0.25, 1.0, 4.0][rng.below(3)];
+                        let mut c = c.clone();
+                        c[i] = step_spaced(space, &c, i, scale, rng)?;
+                        g = c;
+                    }
+                    _ if adding => g.push(space.sample_beside(&genes, rng)?),
+                    _ => {}
+                }
+                cands.push(g);
+            }
+            sample = 0;
+            left -= m;
+            let jobs: Vec<Job> = cands
+                .iter()
+                .map(|g| Job {
+                    positions: g.iter().map(|x| x.pos()).collect(),
+                    base: base.as_ref(),
+                })
+                .collect();
+            let mut scored = ev.evaluate_batch(&jobs)?;
+            spent += jobs.len() as u64;
+            let keys: Vec<(f64, u64)> = cands
+                .iter()
+                .zip(&scored)
+                .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
+                .collect();
+            let cmp = |x: (f64, u64), y: (f64, u64)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
+            let bi = (0..keys.len())
+                .max_by(|&a, &b| cmp(keys[a], keys[b]).then(b.cmp(&a)))
+                .expect("a candidate per batch");
+            let s = scored.swap_remove(bi);
+            scored.into_iter().for_each(|s| ev.recycle(s));
+            // Ties go to the newer: the refinement drifts across plateaus.
+            if chosen.as_ref().is_none_or(|c| cmp(keys[bi], c.2).is_ge()) {
+                if let Some(old) = chosen.replace((cands.swap_remove(bi), s, keys[bi])) {
+                    ev.recycle(old.1);
+                }
+            } else {
+                ev.recycle(s);
+            }
+        }
+        let (g, s, key) = chosen.expect("at least one batch");
+        if let Some(old) = base.replace(s) {
+            ev.recycle(old);
+        }
+        genes = g;
+        best_key = key;
+    }
+    Ok(Some(greedy::Built {
+        genes,
+        scored: base.expect("at least one step"),
+        value: best_key.0,
+        spent,
+    }))
 }

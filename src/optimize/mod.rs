@@ -12,6 +12,7 @@
 //!   then an iterated local search or a genetic algorithm), and the
 //!   random-restart hill climber it is tested against.
 //! - [`ils`]: the iterated local search's moves and state.
+//! - [`climber`]: the random-restart hill climber (a yardstick).
 //! - [`greedy`]: the greedy baseline, and its construction.
 //! - [`rerank`]: the best distinct candidates of a run scored again on the
 //!   reported (scene's) grid, the best there returned.
@@ -21,6 +22,7 @@
 //! - [`target`]: what a `--target` sweep found, and its warm starts.
 //! - [`rng`]: the seeded portable RNG; same seed and backend, same result.
 
+pub mod climber;
 pub mod fitness;
 pub mod ga;
 pub mod greedy;
@@ -33,10 +35,11 @@ pub mod sweep;
 pub mod target;
 
 pub use crate::scene::Placement;
+pub use climber::hill_climb;
 pub use fitness::{Evaluator, Fitness, Job, Objective, Scored};
-pub use ga::{Ga, GaParams, GaState, Member, Search, hill_climb};
-pub use ils::IlsParams;
+pub use ga::{Ga, GaParams, GaState, Member, Search};
 pub use greedy::greedy;
+pub use ils::IlsParams;
 pub use rng::Rng;
 pub use space::{DEFAULT_MIN_DISTANCE_SHARE, Gene, Space, default_min_distance};
 pub use sweep::{SweepConfig, SweepState};
