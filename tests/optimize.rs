@@ -143,12 +143,14 @@ fn ga_beats_random_restart_hill_climber() {
 
 /// The default search against the greedy baseline (add the landmark that
 /// gains most of a sample of spaced candidates, then improving moves) at
-/// equal evaluations on six fixed cases, two seeds each. The bar (the
-/// default at least the best of greedy and climber in 90% of runs) is NOT met
-/// (BENCHMARKS.md: about half the runs); asserted is what holds: the greedy
-/// baseline spends its budget, keeps the spacing and is deterministic; the
-/// default is level with it on average (within 3%) and never far behind in a
-/// run, and ahead of a GA without its greedy first member on average.
+/// equal evaluations on six fixed cases, two seeds each, with optimize's
+/// default objective (accuracy). The bar (the default at least the
+/// best of greedy and climber in 90% of runs) is NOT met (BENCHMARKS.md:
+/// 63% of 160 runs); asserted is what holds: the greedy baseline spends its
+/// budget, keeps the spacing and is deterministic; the default is at least
+/// level with it on average and never far behind in a run, and ahead of the
+/// same search without its greedy start on average. (With the objective
+/// cost the default is behind the climber on u_shape: BENCHMARKS.md.)
 #[test]
 fn default_search_level_with_greedy_baseline() {
     let budget = 800;
@@ -164,7 +166,7 @@ fn default_search_level_with_greedy_baseline() {
         let s = scene(name, 32, 10.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let d_lim = s.optimize.min_distance;
-        let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
+        let mut ev = Evaluator::new(&engine, Objective::Accuracy, d_lim);
         let space = Space::new(&s, mode).with_min_distance(d_lim);
         for seed in [1u64, 2] {
             let before = ev.evaluations;
@@ -208,12 +210,12 @@ fn default_search_level_with_greedy_baseline() {
         sum_d / sum_plain
     );
     assert!(
-        sum_d >= 0.97 * sum_g,
+        sum_d >= sum_g,
         "default / greedy = {}",
         sum_d / sum_g
     );
     assert!(worst >= 0.85, "a run at {worst} of greedy");
-    assert!(sum_d >= sum_plain, "the greedy first member does not pay");
+    assert!(sum_d >= sum_plain, "the greedy start does not pay");
 }
 
 fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -> GaState {
@@ -725,4 +727,59 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
 
 fn cfg_d_lim(s: &Scene) -> Option<f64> {
     Some(locspace::optimize::default_min_distance(s))
+}
+
+/// A state saved before the default became the local search has no
+/// `search` (nor `ils`) field: it reads back as the GA it was running, so
+/// that its resumed run continues as it began; a state saved now reads back
+/// as it was written.
+#[test]
+fn saved_params_without_search_resume_the_ga() {
+    let mut v = serde_json::to_value(GaParams::default()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("search");
+    o.remove("ils");
+    let old: GaParams = serde_json::from_value(v).unwrap();
+    assert_eq!(old.search, locspace::optimize::Search::Ga);
+    let now = GaParams::default();
+    assert_eq!(now.search, locspace::optimize::Search::Ils);
+    let back: GaParams = serde_json::from_str(&serde_json::to_string(&now).unwrap()).unwrap();
+    assert_eq!(back, now);
+}
+
+/// The local search stopped within a step (between chunks) leaves its state
+/// as it was after the last whole step, and going on from there gives the
+/// run that was never stopped; a warm start keeps the given landmarks'
+/// count right.
+#[test]
+fn local_search_stopped_within_a_step_continues_identically() {
+    let s = scene("hexagon.toml", 24, 15.0);
+    let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+    let d_lim = s.optimize.min_distance;
+    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let mut ev = Evaluator::new(&engine, Objective::Accuracy, d_lim);
+    let whole = run_ga(&space, &mut ev, 4, 3, 120);
+    let mut ga = Ga::new(&space, 4, 12, 120, Rng::new(3)).unwrap();
+    let mut stops = 0;
+    while !ga.done() {
+        let before = ga.state.clone();
+        // Refuse the first chunk after each whole step once: the step is
+        // abandoned and the state is the one before it.
+        let mut asked = false;
+        let r = ga
+            .step_until(&mut ev, &mut |_| {
+                let first = !asked;
+                asked = true;
+                !first
+            })
+            .unwrap();
+        if r.is_none() {
+            stops += 1;
+            assert_eq!(ga.state, before, "an abandoned step changed the state");
+            ga.step(&mut ev).unwrap();
+        }
+    }
+    assert!(stops > 0, "no step was ever stopped");
+    assert_eq!(ga.state, whole);
+    assert!(space.keeps_spacing(&whole.best.unwrap().genes));
 }

@@ -1,20 +1,36 @@
-//! The genetic algorithm and the random-restart hill climber it is measured
-//! against. Both spend a budget of evaluations; both are deterministic for a
-//! seed: every random draw is made on one thread in a fixed order, and
-//! batches are scored in parallel but returned in order.
+//! The default search's driver, [`Ga`]: a first member built greedily with
+//! a share of the budget (from the warm start of `--target` when there is
+//! one), then one of two searches ([`Search`]). Both spend a budget of
+//! evaluations and are deterministic for a seed: every random draw is made
+//! on one thread in a fixed order, and batches are scored in parallel but
+//! returned in order. The state is saved after every step (a generation)
+//! and a resumed run continues identically.
 //!
-//! GA: a population of placements; tournament selection; crossover that
-//! swaps landmarks between the two parents (after pairing each landmark of
-//! one parent with the nearest of the other, so that a swap exchanges
+//! The default ([`Search::Ils`], [`super::ils`]): the greedy construction
+//! of the baseline with each new landmark refined in place, then
+//! one-landmark moves of that one placement with per-landmark adaptive
+//! step sizes, ties accepted. Why (`ga_vs_climber`, 160 runs at equal
+//! evaluations against the better of the random-restart climber and the
+//! greedy baseline, objective accuracy, optimize's default): at least as
+//! good in 63% of runs and within 0.95 in 93% (worst 0.84), where the GA
+//! below reached 41% and 82% (worst 0.69); the GA's half-random population
+//! spent its budget on crossover children far from any good placement.
+//! The bar (90% and never below 0.95) is not met; with the
+//! objective cost the GA's random members still find better basins on
+//! u_shape (BENCHMARKS.md).
+//!
+//! [`Search::Ga`] (what states saved before the choice existed run): a
+//! population of placements; tournament selection; crossover that swaps
+//! landmarks between the two parents (after pairing each landmark of one
+//! parent with the nearest of the other, so that a swap exchanges
 //! landmarks that play the same role); mutation that moves one landmark a
 //! little or jumps it (sometimes two); elitism by plus selection (each
 //! generation, half a population of children compete with their parents).
-//! Half of the children are one-landmark moves of the best member (a
-//! memetic touch: the hill climber's step, inside the GA). Children are
-//! scored from their first parent's counts (only the landmarks that differ
-//! are updated). The initial population's first member is built greedily
-//! ([`super::greedy::construct`]) with a share of the budget, from the warm
-//! start of `--target` when there is one; the others are random.
+//! Half of the children are one-landmark moves of the best member.
+//! Children are scored from their first parent's counts (only the
+//! landmarks that differ are updated). The initial population's first
+//! member is built greedily ([`super::greedy::construct`]); the others are
+//! random.
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::greedy;
@@ -73,14 +89,18 @@ impl Search {
 }
 
 impl Default for GaParams {
-    /// Chosen with the `ga_vs_climber` example (u_shape and hexagon, inside
-    /// and border, n = 3, 4, 8, 12, 16, 8 seeds each; BENCHMARKS.md): against
-    /// restarts after 8 stale generations and a local share of 0.35, or
-    /// deterministic crowding, this won more runs and lost less where it lost.
-    /// A greedy first member with a quarter of the budget: against the greedy
-    /// baseline and the climber together, at least the better of them in
-    /// about half the runs instead of a quarter (a random initial population
-    /// lost to greedy by a third on average on hexagon border).
+    /// What `optimize` runs: [`Search::Ils`] from a greedy first member
+    /// built with half the budget (the greedy baseline's share), each new
+    /// landmark's candidates a quarter steps around the best
+    /// ([`IlsParams::default`]). Chosen with the `ga_vs_climber` example
+    /// (u_shape and hexagon, inside and border, n = 3, 4, 8, 12, 16, 8 seeds
+    /// each, objective accuracy): at least the better of climber and greedy
+    /// in 63% of 160 runs, within 0.95 of it in 93%, worst 0.84; the GA
+    /// with a quarter-budget greedy member (the default before): 41%, 82%,
+    /// 0.69. Refining half the candidates: 63%, 92%, 0.80; three quarters:
+    /// 52%, 85%; no refinement: 55%, 91%; kicks (relocating a landmark of
+    /// the best after 4n or 12n stale proposals) lost runs. The GA knobs
+    /// (used by [`Search::Ga`]) are those tuned for it before.
     fn default() -> GaParams {
         GaParams {
             tournament: 3,

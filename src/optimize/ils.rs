@@ -55,7 +55,7 @@ impl Default for IlsParams {
             grow: 2.0,
             patience: 0.0,
             kick: 1,
-            refine: 0.0,
+            refine: 0.25,
         }
     }
 }
