@@ -1,9 +1,11 @@
-//! The default optimiser (the GA, its first member built greedily) against
-//! the random-restart hill climber and the greedy baseline at equal
-//! evaluations, over many seeds and cases: the quality figure of
-//! BENCHMARKS.md, and the harness the GA's knobs were tuned with.
+//! The default optimiser (a greedy construction refined in place, then an
+//! iterated local search: `Search::Ils`) against the random-restart hill
+//! climber and the greedy baseline at equal evaluations, over many seeds
+//! and cases: the quality figure of BENCHMARKS.md, and the harness the
+//! default's knobs were tuned with (`--search ga --greedy 0.25` runs the GA
+//! that was the default before).
 //!
-//! `cargo run --release --example ga_vs_climber -- --seeds 8 --n 3,4,8,12,16`
+//! `cargo run --release --example ga_vs_climber -- --seeds 8 --n 3,4,8,12,16 --objective accuracy`
 //!
 //! Per case (scene, placement, n) it prints the mean of each method and of
 //! the ratio default / best other, and the runs where that ratio is at least

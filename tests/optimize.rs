@@ -84,16 +84,16 @@ fn evaluator_agrees_with_engine_build() {
     }
 }
 
-/// The GA against a random-restart hill climber with the same moves and the
-/// same number of evaluations, on u_shape and hexagon, inside and border,
-/// several n and seeds. What holds run by run is not that the GA always wins
-/// (BENCHMARKS.md: about two runs in three over 160; both methods find the
-/// same optimum in many, and on u_shape inside n = 3 the GA's population
-/// sometimes settles in a basin at 60% of the best): asserted is that it is
-/// ahead on average over all the runs, wins at least half of them, and is
-/// never behind by more than that basin in a case (scene, placement, n)
-/// averaged over the seeds. Both keep the scene's min_distance as a hard
-/// constraint, as a sweep does, and neither returns a placement that breaks it.
+/// The default search (once the GA, now the local search: the test keeps
+/// its name) against a random-restart hill climber with the same number of
+/// evaluations, on u_shape and hexagon, inside and border, several n and
+/// seeds, objective cost. What holds run by run is not that the default
+/// always wins (with cost the climber's restarts find better basins on
+/// u_shape: BENCHMARKS.md): asserted is that it is ahead on average over
+/// all the runs, wins at least half of them, and is never behind by more
+/// than 30% in a case (scene, placement, n) averaged over the seeds. Both
+/// keep the scene's min_distance as a hard constraint, as a sweep does, and
+/// neither returns a placement that breaks it.
 #[test]
 fn ga_beats_random_restart_hill_climber() {
     let budget = 800;
@@ -209,11 +209,7 @@ fn default_search_level_with_greedy_baseline() {
         sum_d / sum_g,
         sum_d / sum_plain
     );
-    assert!(
-        sum_d >= sum_g,
-        "default / greedy = {}",
-        sum_d / sum_g
-    );
+    assert!(sum_d >= sum_g, "default / greedy = {}", sum_d / sum_g);
     assert!(worst >= 0.85, "a run at {worst} of greedy");
     assert!(sum_d >= sum_plain, "the greedy start does not pay");
 }

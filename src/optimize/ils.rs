@@ -1,15 +1,18 @@
-//! Iterated local search of one placement: the moves and the bookkeeping of
-//! the default search ([`super::ga::Search::Ils`]) after its greedy first
-//! member. Each step proposes one-landmark moves of the current placement
-//! (a Gaussian step whose scale each landmark adapts to its own success, or
+//! Iterated local search of one placement: the default search
+//! ([`super::ga::Search::Ils`]), run by the [`Ga`] driver so that stops
+//! between chunks, checkpoints after every step, resumes and warm starts
+//! work as for the GA. Its first member is the greedy baseline's
+//! construction with each new landmark refined in place ([`construct`]).
+//! Each step then proposes one-landmark moves of the current placement (a
+//! Gaussian step whose scale each landmark adapts to its own success, or
 //! now and then a relocation anywhere: a drop-add); the best proposal is
-//! taken when it is at least as good. After too many proposals without an
-//! improvement, the best placement so far is kicked (some of its landmarks
-//! relocated) and the search goes on from there.
+//! taken when it is at least as good (ties too: the search drifts across
+//! the plateaus of a voxel-counted objective). Optionally (`patience` > 0;
+//! off by default, it lost runs) the best placement is kicked after too
+//! many proposals without an improvement.
 //!
-//! Owns the proposals and what they do to the state; never scores (the GA
-//! driver in [`super::ga`] does, in batches, so that stops, checkpoints and
-//! resumes work as for the GA), never decides a budget.
+//! Owns the proposals, the construction and what a step does to the
+//! state; never decides a budget, never writes.
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::ga::{First, Ga, Member};
