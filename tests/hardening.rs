@@ -408,11 +408,13 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
     assert!(cut.interrupted);
     let saved = locspace::output::sweep::load_state(&b).unwrap();
     let ga = &saved.current.as_ref().expect("a run in progress").ga;
-    // The state holds whole generations only: the last boundary before the
-    // stop, not the evaluations of the generation abandoned.
+    // The state holds whole steps only (a step of the default local search
+    // is a few evaluations, a GA generation 200 here): a boundary near the
+    // stop, never the evaluations of a step abandoned.
     assert!(
-        ga.evaluations < stop_at && ga.evaluations + 200 > stop_at,
-        "the abandoned generation left a trace in the state: {} evaluations",
+        ga.history.last().map(|h| h.0) == Some(ga.evaluations)
+            && ga.evaluations.abs_diff(stop_at) < 200,
+        "the abandoned step left a trace in the state: {} evaluations",
         ga.evaluations
     );
     assert!(
