@@ -1,9 +1,11 @@
-//! The default optimiser (the GA, its first member built greedily) against
-//! the random-restart hill climber and the greedy baseline at equal
-//! evaluations, over many seeds and cases: the quality figure of
-//! BENCHMARKS.md, and the harness the GA's knobs were tuned with.
+//! The default optimiser (a greedy construction refined in place, then an
+//! iterated local search: `Search::Ils`) against the random-restart hill
+//! climber and the greedy baseline at equal evaluations, over many seeds
+//! and cases: the quality figure of BENCHMARKS.md, and the harness the
+//! default's knobs were tuned with (`--search ga --greedy 0.25` runs the GA
+//! that was the default before).
 //!
-//! `cargo run --release --example ga_vs_climber -- --seeds 8 --n 3,4,8,12,16`
+//! `cargo run --release --example ga_vs_climber -- --seeds 8 --n 3,4,8,12,16 --objective accuracy`
 //!
 //! Per case (scene, placement, n) it prints the mean of each method and of
 //! the ratio default / best other, and the runs where that ratio is at least
@@ -11,7 +13,8 @@
 
 use clap::Parser;
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, Objective, Placement, Rng, Space, greedy, hill_climb,
+    Evaluator, Ga, GaParams, IlsParams, Objective, Placement, Rng, Search, Space, greedy,
+    hill_climb,
 };
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
@@ -53,6 +56,24 @@ struct Args {
     /// Share of the other initial members that are moves of the greedy one.
     #[arg(long)]
     around: Option<f64>,
+    /// The search after the first member: ils or ga.
+    #[arg(long)]
+    search: Option<String>,
+    /// Local search knobs (see `IlsParams`).
+    #[arg(long)]
+    batch: Option<usize>,
+    #[arg(long)]
+    jump: Option<f64>,
+    #[arg(long)]
+    sigma: Option<f64>,
+    #[arg(long)]
+    grow: Option<f64>,
+    #[arg(long)]
+    patience: Option<f64>,
+    #[arg(long)]
+    kick: Option<usize>,
+    #[arg(long)]
+    refine: Option<f64>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -85,6 +106,21 @@ fn main() {
         second_mutation: a.second_mutation.unwrap_or(d.second_mutation),
         greedy: a.greedy.unwrap_or(d.greedy),
         around: a.around.unwrap_or(d.around),
+        search: match a.search.as_deref() {
+            None => d.search,
+            Some("ils") => Search::Ils,
+            Some("ga") => Search::Ga,
+            Some(other) => panic!("--search {other}: ils or ga"),
+        },
+        ils: IlsParams {
+            batch: a.batch.unwrap_or(d.ils.batch),
+            jump: a.jump.unwrap_or(d.ils.jump),
+            sigma: a.sigma.unwrap_or(d.ils.sigma),
+            grow: a.grow.unwrap_or(d.ils.grow),
+            patience: a.patience.unwrap_or(d.ils.patience),
+            kick: a.kick.unwrap_or(d.ils.kick),
+            refine: a.refine.unwrap_or(d.ils.refine),
+        },
     };
     println!(
         "{params:?}, objective {}, budget {}, population {}, grid {} cells, {} deg",

@@ -1,23 +1,40 @@
-//! The genetic algorithm and the random-restart hill climber it is measured
-//! against. Both spend a budget of evaluations; both are deterministic for a
-//! seed: every random draw is made on one thread in a fixed order, and
-//! batches are scored in parallel but returned in order.
+//! The default search's driver, [`Ga`]: a first member built greedily with
+//! a share of the budget (from the warm start of `--target` when there is
+//! one), then one of two searches ([`Search`]). Both spend a budget of
+//! evaluations and are deterministic for a seed: every random draw is made
+//! on one thread in a fixed order, and batches are scored in parallel but
+//! returned in order. The state is saved after every step (a generation)
+//! and a resumed run continues identically.
 //!
-//! GA: a population of placements; tournament selection; crossover that
-//! swaps landmarks between the two parents (after pairing each landmark of
-//! one parent with the nearest of the other, so that a swap exchanges
+//! The default ([`Search::Ils`], [`super::ils`]): the greedy construction
+//! of the baseline with each new landmark refined in place, then
+//! one-landmark moves of that one placement with per-landmark adaptive
+//! step sizes, ties accepted. Why (`ga_vs_climber`, 160 runs at equal
+//! evaluations against the better of the random-restart climber and the
+//! greedy baseline, objective accuracy, optimize's default): at least as
+//! good in 63% of runs and within 0.95 in 93% (worst 0.84), where the GA
+//! below reached 41% and 82% (worst 0.69); the GA's half-random population
+//! spent its budget on crossover children far from any good placement.
+//! The bar (90% and never below 0.95) is not met; with the
+//! objective cost the GA's random members still find better basins on
+//! u_shape (BENCHMARKS.md).
+//!
+//! [`Search::Ga`] (what states saved before the choice existed run): a
+//! population of placements; tournament selection; crossover that swaps
+//! landmarks between the two parents (after pairing each landmark of one
+//! parent with the nearest of the other, so that a swap exchanges
 //! landmarks that play the same role); mutation that moves one landmark a
 //! little or jumps it (sometimes two); elitism by plus selection (each
 //! generation, half a population of children compete with their parents).
-//! Half of the children are one-landmark moves of the best member (a
-//! memetic touch: the hill climber's step, inside the GA). Children are
-//! scored from their first parent's counts (only the landmarks that differ
-//! are updated). The initial population's first member is built greedily
-//! ([`super::greedy::construct`]) with a share of the budget, from the warm
-//! start of `--target` when there is one; the others are random.
+//! Half of the children are one-landmark moves of the best member.
+//! Children are scored from their first parent's counts (only the
+//! landmarks that differ are updated). The initial population's first
+//! member is built greedily ([`super::greedy::construct`]); the others are
+//! random.
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::greedy;
+use super::ils::{IlsParams, IlsState};
 use super::rng::Rng;
 use super::space::{Gene, Space};
 use crate::error::{Error, Result};
@@ -47,17 +64,43 @@ pub struct GaParams {
     /// Share of the other initial members that are one-landmark moves of
     /// the greedy first member (the rest are random).
     pub around: f64,
+    /// What searches after the first member. A state saved before there
+    /// was a choice ran the GA, and goes on with it.
+    #[serde(default = "Search::saved")]
+    pub search: Search,
+    /// The knobs of [`Search::Ils`].
+    pub ils: IlsParams,
+}
+
+/// The search a [`Ga`] runs after its first member.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Search {
+    /// The genetic algorithm (a population; [`GaParams`]' other knobs).
+    Ga,
+    /// Iterated local search of the first member ([`super::ils`]).
+    Ils,
+}
+
+impl Search {
+    fn saved() -> Search {
+        Search::Ga
+    }
 }
 
 impl Default for GaParams {
-    /// Chosen with the `ga_vs_climber` example (u_shape and hexagon, inside
-    /// and border, n = 3, 4, 8, 12, 16, 8 seeds each; BENCHMARKS.md): against
-    /// restarts after 8 stale generations and a local share of 0.35, or
-    /// deterministic crowding, this won more runs and lost less where it lost.
-    /// A greedy first member with a quarter of the budget: against the greedy
-    /// baseline and the climber together, at least the better of them in
-    /// about half the runs instead of a quarter (a random initial population
-    /// lost to greedy by a third on average on hexagon border).
+    /// What `optimize` runs: [`Search::Ils`] from a greedy first member
+    /// built with half the budget (the greedy baseline's share), each new
+    /// landmark's candidates a quarter steps around the best
+    /// ([`IlsParams::default`]). Chosen with the `ga_vs_climber` example
+    /// (u_shape and hexagon, inside and border, n = 3, 4, 8, 12, 16, 8 seeds
+    /// each, objective accuracy): at least the better of climber and greedy
+    /// in 63% of 160 runs, within 0.95 of it in 93%, worst 0.84; the GA
+    /// with a quarter-budget greedy member (the default before): 41%, 82%,
+    /// 0.69. Refining half the candidates: 63%, 92%, 0.80; three quarters:
+    /// 52%, 85%; no refinement: 55%, 91%; kicks (relocating a landmark of
+    /// the best after 4n or 12n stale proposals) lost runs. The GA knobs
+    /// (used by [`Search::Ga`]) are those tuned for it before.
     fn default() -> GaParams {
         GaParams {
             tournament: 3,
@@ -65,8 +108,10 @@ impl Default for GaParams {
             stagnation: 1000,
             local: 0.5,
             second_mutation: 0.3,
-            greedy: 0.25,
+            greedy: 0.5,
             around: 0.0,
+            search: Search::Ils,
+            ils: IlsParams::default(),
         }
     }
 }
@@ -108,19 +153,14 @@ pub struct GaState {
     /// plus one landmark drawn beside it.
     #[serde(default)]
     pub seed: Option<Vec<Gene>>,
+    /// The local search's state ([`Search::Ils`], after its first member).
+    #[serde(default)]
+    pub ils: Option<IlsState>,
 }
 
 /// Candidates scored between two questions whether to stop (at least; more
 /// on many cores): a fraction of a second at the evaluator's speed.
 const STOP_POLL_JOBS: usize = 64;
-
-/// One-landmark proposals per step of the hill climber.
-const CLIMB_BATCH: usize = 8;
-
-/// Proposals without improvement after which the hill climber restarts.
-fn patience(n: usize) -> u64 {
-    (5 * n).max(24) as u64
-}
 
 /// Refuses settings the GA cannot run with.
 pub fn check_settings(n: usize, population: usize, budget: u64) -> Result<()> {
@@ -152,10 +192,12 @@ pub struct Ga<'s> {
     scored: Vec<Scored>,
     /// Children per generation.
     offspring: usize,
+    /// Counts of the local search's current placement ([`Search::Ils`]).
+    pub(super) current: Option<Scored>,
 }
 
 /// What [`Ga::first_member`] made.
-enum First {
+pub(super) enum First {
     Built(Box<greedy::Built>),
     None,
     Stopped,
@@ -193,9 +235,11 @@ impl<'s> Ga<'s> {
                 stale: 0,
                 params: GaParams::default(),
                 seed: None,
+                ils: None,
             },
             scored: Vec::new(),
             offspring: (population / 2).max(1),
+            current: None,
         })
     }
 
@@ -224,16 +268,24 @@ impl<'s> Ga<'s> {
             state.budget,
             state.rng.clone(),
         )?;
-        let jobs: Vec<Job> = state
-            .population
+        // The local search needs only its current placement's counts.
+        let rescored: Vec<&Member> = match &state.ils {
+            Some(ils) => ils.current.iter().collect(),
+            None => state.population.iter().collect(),
+        };
+        let jobs: Vec<Job> = rescored
             .iter()
             .map(|m| Job {
                 positions: m.positions(),
                 base: None,
             })
             .collect();
-        ga.scored = ev.evaluate_batch(&jobs)?;
+        let scored = ev.evaluate_batch(&jobs)?;
         ev.evaluations -= jobs.len() as u64;
+        match state.ils {
+            Some(_) => ga.current = scored.into_iter().next(),
+            None => ga.scored = scored,
+        }
         ga.state = state;
         Ok(ga)
     }
@@ -335,7 +387,11 @@ impl<'s> Ga<'s> {
             return Ok(Some(0));
         }
         let before = self.state.clone();
-        match self.generation(ev, keep_going)? {
+        let done = match self.state.params.search {
+            Search::Ga => self.generation(ev, keep_going)?,
+            Search::Ils => self.ils_generation(ev, keep_going)?,
+        };
+        match done {
             Some(spent) => Ok(Some(spent)),
             None => {
                 self.state = before;
@@ -346,7 +402,7 @@ impl<'s> Ga<'s> {
 
     /// Scores jobs a chunk at a time (see [`Ga::step_until`]); `None` when
     /// stopped, the chunks scored so far recycled.
-    fn score_chunked(
+    pub(super) fn score_chunked(
         ev: &mut Evaluator,
         jobs: &[Job],
         keep_going: &mut dyn FnMut(u64) -> bool,
@@ -503,6 +559,13 @@ impl<'s> Ga<'s> {
         let (members, scored): (Vec<Member>, Vec<Scored>) = next.into_iter().unzip();
         self.state.population = members;
         self.scored = scored;
+        self.close_generation(spent);
+        Ok(Some(spent))
+    }
+
+    /// Counts a whole generation: its evaluations, the best so far (the
+    /// population's first member, when better) and the history.
+    pub(super) fn close_generation(&mut self, spent: u64) {
         self.state.evaluations += spent;
         self.state.generation += 1;
         let top = &self.state.population[0];
@@ -514,14 +577,13 @@ impl<'s> Ga<'s> {
         }
         let best = self.state.best.as_ref().map_or(0.0, |b| b.value);
         self.state.history.push((self.state.evaluations, best));
-        Ok(Some(spent))
     }
 
     /// The initial population's first member: built greedily (from the
     /// warm start when there is one) with the `greedy` share of the budget
     /// when that leaves room for the rest of the population; else, with a
     /// warm start, the start plus one landmark drawn beside it; else none.
-    fn first_member(
+    pub(super) fn first_member(
         &mut self,
         ev: &mut Evaluator,
         size: usize,
@@ -546,107 +608,22 @@ impl<'s> Ga<'s> {
         } else {
             1
         };
-        Ok(
-            match greedy::construct(
-                self.space,
-                ev,
-                &start,
-                n,
-                per,
-                &mut self.state.rng,
-                keep_going,
-            )? {
-                Some(b) => First::Built(Box::new(b)),
-                None => First::Stopped,
-            },
-        )
+        let rng = &mut self.state.rng;
+        let built = match self.state.params.search {
+            Search::Ga => greedy::construct(self.space, ev, &start, n, per, rng, keep_going)?,
+            Search::Ils => {
+                let refine = self.state.params.ils.refine;
+                super::ils::construct(self.space, ev, &start, n, per, refine, rng, keep_going)?
+            }
+        };
+        Ok(match built {
+            Some(b) => First::Built(Box::new(b)),
+            None => First::Stopped,
+        })
     }
 
     /// The best member so far.
     pub fn best(&self) -> Option<&Member> {
         self.state.best.as_ref()
     }
-}
-
-/// Random-restart hill climber with the same moves as the GA: from a random
-/// placement, propose one-landmark mutations (a batch at a time, scored in
-/// parallel), take the best proposal when it is at least as good, restart
-/// after `patience` proposals without improvement. Values are ranked as the
-/// GA ranks them ([`Space::rank`]: a placement that breaks the spacing below
-/// any that keeps it). Spends exactly `budget` evaluations; returns the best
-/// member found, or refuses when none kept the spacing.
-pub fn hill_climb(
-    space: &Space,
-    ev: &mut Evaluator,
-    n: usize,
-    budget: u64,
-    seed: u64,
-) -> Result<Member> {
-    check_settings(n, 2, budget)?;
-    let mut rng = Rng::new(seed);
-    let batch = CLIMB_BATCH;
-    let patience = patience(n);
-    let mut spent = 0u64;
-    let mut best: Option<Member> = None;
-    while spent < budget {
-        let genes = space.sample_placement(n, &mut rng)?;
-        let mut cur_scored = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
-        spent += 1;
-        let mut cur = Member {
-            value: space.rank(&genes, cur_scored.fitness.value),
-            genes,
-        };
-        let mut stale = 0u64;
-        while spent < budget && stale < patience {
-            let k = batch.min((budget - spent) as usize);
-            let mut props = Vec::with_capacity(k);
-            for _ in 0..k {
-                let mut g = cur.genes.clone();
-                let i = rng.below(n);
-                g[i] = space.mutate_spaced(&g, i, &mut rng)?;
-                props.push(g);
-            }
-            let jobs: Vec<Job> = props
-                .iter()
-                .map(|g| Job {
-                    positions: g.iter().map(|x| x.pos()).collect(),
-                    base: Some(&cur_scored),
-                })
-                .collect();
-            let mut scored = ev.evaluate_batch(&jobs)?;
-            spent += k as u64;
-            let values: Vec<f64> = props
-                .iter()
-                .zip(&scored)
-                .map(|(g, s)| space.rank(g, s.fitness.value))
-                .collect();
-            let bi = (0..values.len())
-                .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
-                .expect("a batch");
-            let bs = scored.swap_remove(bi);
-            for s in scored {
-                ev.recycle(s);
-            }
-            if values[bi] > cur.value {
-                stale = 0;
-            } else {
-                stale += k as u64;
-            }
-            if values[bi] >= cur.value {
-                cur = Member {
-                    genes: props[bi].clone(),
-                    value: values[bi],
-                };
-                ev.recycle(std::mem::replace(&mut cur_scored, bs));
-            } else {
-                ev.recycle(bs);
-            }
-        }
-        if best.as_ref().is_none_or(|b| cur.value > b.value) {
-            best = Some(cur);
-        }
-    }
-    let best = best.expect("budget > 0");
-    space.check_spacing(&best.genes, budget)?;
-    Ok(best)
 }
