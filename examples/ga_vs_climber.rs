@@ -97,7 +97,8 @@ fn main() {
         .copied()
         .find(|o| o.name() == a.objective)
         .unwrap_or_else(|| panic!("--objective {}: not an objective", a.objective));
-    let d = GaParams::default();
+    // The default is what optimize runs for the objective.
+    let d = GaParams::for_objective(objective);
     let params = GaParams {
         tournament: a.tournament.unwrap_or(d.tournament),
         crossover: a.crossover.unwrap_or(d.crossover),

@@ -174,3 +174,37 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
         );
     }
 }
+
+#[test]
+fn the_sweep_runs_the_search_chosen_for_its_objective() {
+    use locspace::optimize::{GaParams, Search};
+    let s = scene();
+    for (objective, search) in [
+        (Objective::Accuracy, Search::Ils),
+        (Objective::Cost, Search::Ga),
+        (Objective::Volume, Search::Ga),
+    ] {
+        let cfg = SweepConfig {
+            objective,
+            landmarks: vec![3],
+            budget: 120,
+            ..config(&s)
+        };
+        let mut sink = Keep::default();
+        sweep::run(
+            sweep::new_state(&s, cfg),
+            BackendChoice::Cpu,
+            None,
+            &mut watch(u64::MAX),
+            &mut sink,
+        )
+        .unwrap();
+        let run = sink
+            .states
+            .iter()
+            .find_map(|st| st.current.as_ref())
+            .expect("a run in progress was handed over");
+        assert_eq!(run.ga.params.search, search, "{}", objective.name());
+        assert_eq!(run.ga.params, GaParams::for_objective(objective));
+    }
+}

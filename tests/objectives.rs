@@ -5,7 +5,7 @@
 
 use glam::DVec2;
 use locspace::optimize::fitness::{RouteSpec, roi_cells, route_voxels};
-use locspace::optimize::{Evaluator, Ga, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
 use locspace::route::{Route, check_route, parse_route, weighted_samples};
 use locspace::scene::parse_scene;
 use locspace::visibility::LayerRange;
@@ -293,7 +293,10 @@ theta_step_deg = 10
         let mut ev = Evaluator::new(&engine, objective, Some(0.5))
             .with_route(&r)
             .unwrap();
-        let mut ga = Ga::new(&space, 4, 16, 800, Rng::new(2)).unwrap();
+        // What optimize runs for the objective.
+        let mut ga = Ga::new(&space, 4, 16, 800, Rng::new(2))
+            .unwrap()
+            .with_params(GaParams::for_objective(objective));
         while !ga.done() {
             ga.step(&mut ev).unwrap();
         }

@@ -6,7 +6,10 @@
 //! returned in order. The state is saved after every step (a generation)
 //! and a resumed run continues identically.
 //!
-//! The default ([`Search::Ils`], [`super::ils`]): the greedy construction
+//! What `optimize` runs depends on the objective
+//! ([`GaParams::for_objective`]): the local search for accuracy, the GA for
+//! the others. The local search ([`Search::Ils`], [`super::ils`]; also
+//! [`GaParams::default`]): the greedy construction
 //! of the baseline with each new landmark refined in place, then
 //! one-landmark moves of that one placement with per-landmark adaptive
 //! step sizes, ties accepted. Why (`ga_vs_climber`, 160 runs at equal
@@ -32,7 +35,7 @@
 //! member is built greedily ([`super::greedy::construct`]); the others are
 //! random.
 
-use super::fitness::{Evaluator, Job, Scored};
+use super::fitness::{Evaluator, Job, Objective, Scored};
 use super::greedy;
 use super::ils::{IlsParams, IlsState};
 use super::rng::Rng;
@@ -112,6 +115,29 @@ impl Default for GaParams {
             around: 0.0,
             search: Search::Ils,
             ils: IlsParams::default(),
+        }
+    }
+}
+
+impl GaParams {
+    /// What `optimize` runs for `objective`: the search that measured better
+    /// for it. [`GaParams::default`] (the local search) for
+    /// [`Objective::Accuracy`], optimize's default objective; for the
+    /// others the GA with a quarter-budget greedy first member, the default
+    /// before: with cost it stays ahead of the local search on the harness
+    /// (at least the better of climber and greedy in 45% of runs and within
+    /// 0.95 in 82.5%, against 39% and 78%), and on a route or region whose
+    /// score is 0 for every placement near the start single moves never
+    /// leave that plateau, where the GA's random members do. The other
+    /// objectives were not measured and keep the GA they had.
+    pub fn for_objective(objective: Objective) -> GaParams {
+        match objective {
+            Objective::Accuracy => GaParams::default(),
+            _ => GaParams {
+                search: Search::Ga,
+                greedy: 0.25,
+                ..GaParams::default()
+            },
         }
     }
 }

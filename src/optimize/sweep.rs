@@ -13,7 +13,7 @@
 //! would have made, so it ends with the same placements.
 
 use super::fitness::{Evaluator, Objective, RouteSpec};
-use super::ga::{Ga, GaState, check_settings};
+use super::ga::{Ga, GaParams, GaState, check_settings};
 use super::rerank::{self, Candidate, RERANK};
 use super::rng::Rng;
 use super::space::Space;
@@ -500,7 +500,8 @@ impl RunCtx<'_> {
             ),
             _ => {
                 let rng = Rng::derive(self.config.seed, n as u64, mode as u64);
-                let mut ga = Ga::new(&space, n, self.config.population, self.config.budget, rng)?;
+                let mut ga = Ga::new(&space, n, self.config.population, self.config.budget, rng)?
+                    .with_params(GaParams::for_objective(self.config.objective));
                 let seed = state
                     .seeds
                     .iter()
