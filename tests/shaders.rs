@@ -41,6 +41,11 @@ fn entry_points_the_engine_uses_exist() {
             &["shadow_spans", "footprint", "poison", "atan2_probe"][..],
         ),
         ("layers.wgsl", &["accumulate", "poison"][..]),
+        ("fitness.wgsl", &["derive"][..]),
+        (
+            "components.wgsl",
+            &["init", "merge", "compress", "tally"][..],
+        ),
     ];
     for (file, entries) in want {
         let path = format!("{}/shaders/{file}", env!("CARGO_MANIFEST_DIR"));
@@ -78,6 +83,14 @@ fn helpers_carry_the_names_of_their_cpu_twins() {
         ),
         (
             "layers.wgsl",
+            &[
+                "layer_range_k_lo",
+                "layer_range_len",
+                "layer_range_contains",
+            ][..],
+        ),
+        (
+            "fitness.wgsl",
             &[
                 "layer_range_k_lo",
                 "layer_range_len",

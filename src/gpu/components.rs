@@ -41,8 +41,8 @@ pub struct ComponentCounts {
 
 /// The four pipelines, in the order they run, and their layout.
 pub(super) struct ComponentPipelines {
-    layout: wgpu::BindGroupLayout,
-    passes: [wgpu::ComputePipeline; 4],
+    pub(super) layout: wgpu::BindGroupLayout,
+    pub(super) passes: [wgpu::ComputePipeline; 4],
 }
 
 /// The entry points, in the order they run.
@@ -130,24 +130,31 @@ impl GpuEngine {
                 ),
             ));
         }
+        let pipelines = self.component_pipelines()?;
+        let scopes = ErrorScopes::push(&ctx.device);
+        let out = run(ctx, pipelines, grid, counts, l, min_voxels);
+        scopes.pop("counting components")?;
+        ctx.check_errors("counting components")?;
+        out
+    }
+}
+
+impl GpuEngine {
+    /// The components pipelines, made at their first use inside error
+    /// scopes, so that a compile error is reported as itself and never
+    /// cached.
+    pub(super) fn component_pipelines(&self) -> Result<&ComponentPipelines> {
+        let ctx = &self.ctx;
         if self.components.get().is_none() {
-            // Made inside error scopes, so that a compile error is reported
-            // as itself and never cached.
             let scopes = ErrorScopes::push(&ctx.device);
             let made = ComponentPipelines::new(&ctx.device);
             scopes.pop("compiling shaders/components.wgsl")?;
             ctx.check_errors("compiling shaders/components.wgsl")?;
             let _ = self.components.set(made);
         }
-        let pipelines = self
-            .components
+        self.components
             .get()
-            .ok_or_else(|| Error::Internal("components pipelines not made".into()))?;
-        let scopes = ErrorScopes::push(&ctx.device);
-        let out = run(ctx, pipelines, grid, counts, l, min_voxels);
-        scopes.pop("counting components")?;
-        ctx.check_errors("counting components")?;
-        out
+            .ok_or_else(|| Error::Internal("components pipelines not made".into()))
     }
 }
 

@@ -21,6 +21,9 @@
 //! - `pool`: the big per-call buffers (chunks, outputs, staging), leased
 //!   per call and kept across calls;
 //! - `call`: one call from buffers to results;
+//! - `components`: connected components of counts on the device;
+//! - `fitness`: a batch of children's counts derived from their bases' and
+//!   their components, one submission, the counts kept on the device;
 //! - `atan2`: the CPU replica of the shader's `atan2p` and the device probe.
 //!
 //! # Stages
@@ -101,6 +104,7 @@ mod call;
 mod components;
 mod context;
 mod dispatch;
+mod fitness;
 mod pipelines;
 mod plan;
 mod pool;
@@ -113,6 +117,7 @@ pub use adapter::{
 };
 pub use atan2::atan2p_f32;
 pub use components::{COMPONENTS_WGSL, ComponentCounts, ComponentParams};
+pub use fitness::{ChildJob, DeriveParams, DeviceCounts, FITNESS_WGSL};
 pub use plan::ChunkLimits;
 pub use uniforms::{GpuLandmark, LAYERS_WGSL, LayerParams, VISIBILITY_WGSL, VisParams};
 
@@ -138,6 +143,8 @@ pub struct GpuEngine {
     vis_base: VisParams,
     /// The components pipelines, made at their first use.
     components: std::sync::OnceLock<components::ComponentPipelines>,
+    /// The fitness pipeline and spare counts buffers, made at first use.
+    fitness: std::sync::OnceLock<fitness::FitnessPipelines>,
     /// The big per-call buffers, kept across calls.
     pool: pool::BufferPool,
 }
@@ -178,6 +185,7 @@ impl GpuEngine {
             dummy,
             vis_base: scene_params(env, free_words),
             components: std::sync::OnceLock::new(),
+            fitness: std::sync::OnceLock::new(),
             pool: pool::BufferPool::default(),
         })
     }
