@@ -8,19 +8,29 @@
 //! - fitness evaluations per second of a population of 256 children (one
 //!   landmark of a 20-landmark placement moved each to a new position, so
 //!   that 256 footprints are computed per batch, in one call to the
-//!   backend) at 128 cells. Today the device computes the footprints; the
-//!   counts and components of the children are on the CPU in both columns.
+//!   backend) at 128 cells, through `optimize::Evaluator` (cost objective):
+//!   the device computes the footprints, the counts and components of the
+//!   children are on the CPU in both columns;
+//! - the same population on the device (`GpuEngine::score_children`: each
+//!   child's counts derived from its base's on the device, its components
+//!   there too, one submission, three words a child read back), against
+//!   the CPU `Evaluator`; and both without the footprints (the counts and
+//!   components of 256 children alone: `layers::derive_counts` +
+//!   `measures::label_at_least` in parallel against `score_children`).
 //!
 //! Each figure is the median of `--reps` runs after one warm-up run, both
 //! paths in the same process. Prints a markdown table (and writes it to
 //! `--out FILE` when given), with the adapter and the CPU threads.
 //!
 //! `cargo run --release --example backend_table -- [--reps N] [--out FILE]
-//! [--quick]` (`--quick`: 256 and 512 cells, for a software adapter).
+//! [--quick] [--fitness-only]` (`--quick`: 256 and 512 cells, for a
+//! software adapter; `--fitness-only`: the fitness rows alone).
 
 use glam::DVec2;
+use locspace::gpu::ChildJob;
 use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
+use rayon::prelude::*;
 use std::time::Instant;
 
 fn office(res: u32) -> Scene {
@@ -89,6 +99,119 @@ fn fitness_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> 
     Ok(median(rates))
 }
 
+/// The 20-landmark base of the fitness rows and 256 moves of one landmark
+/// per repetition (the same draws as [`fitness_rate`]).
+struct Population {
+    pos: Vec<DVec2>,
+    /// Per repetition, (landmark moved, where to) of each child.
+    moves: Vec<Vec<(usize, DVec2)>>,
+}
+
+fn population(s: &Scene, reps: usize) -> Result<Population, String> {
+    let space = Space::new(s, Placement::Inside);
+    let mut rng = Rng::new(1);
+    let genes = space
+        .sample_placement(20, &mut rng)
+        .map_err(|e| e.to_string())?;
+    let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+    let moves = (0..=reps)
+        .map(|_| {
+            (0..256)
+                .filter_map(|_| {
+                    let g = space.sample(&mut rng).ok()?;
+                    Some((rng.below(20), g.pos()))
+                })
+                .collect()
+        })
+        .collect();
+    Ok(Population { pos, moves })
+}
+
+/// Evaluations per second of 256 children on the device
+/// (`GpuEngine::score_children`), with the children's footprints computed
+/// by the engine in the timed part (`with_footprints`) or before it.
+fn device_fitness_rate(
+    engine: &Engine,
+    s: &Scene,
+    reps: usize,
+    with_footprints: bool,
+) -> Result<f64, String> {
+    let e = |e: locspace::Error| e.to_string();
+    let dev = engine.gpu().ok_or("no device")?;
+    let grid = engine.env.grid;
+    let p = population(s, reps)?;
+    let fps0 = engine.footprints(&engine.landmarks(&p.pos)).map_err(e)?;
+    let mut counts = vec![0u8; grid.voxels()];
+    for f in &fps0 {
+        locspace::layers::add_footprint(&grid, &mut counts, f, 1);
+    }
+    let base = dev.upload_counts(&grid, &counts).map_err(e)?;
+    let l = s.sensor.min_landmarks.min(255) as u8;
+    let min = locspace::measures::min_voxels(&grid, engine.min_component);
+    let mut rates = Vec::new();
+    for (rep, moves) in p.moves.iter().enumerate() {
+        let to: Vec<DVec2> = moves.iter().map(|m| m.1).collect();
+        let footprints = || engine.footprints(&engine.landmarks(&to)).map_err(e);
+        let (fps, t0) = if with_footprints {
+            let t0 = Instant::now();
+            (footprints()?, t0)
+        } else {
+            let f = footprints()?;
+            (f, Instant::now())
+        };
+        let jobs: Vec<ChildJob> = (moves.iter().zip(&fps))
+            .map(|(&(i, _), f)| ChildJob {
+                base: &base,
+                removed: vec![fps0[i].as_slice()],
+                added: vec![f.as_slice()],
+            })
+            .collect();
+        let scored = dev.score_children(&grid, &jobs, l, min).map_err(e)?;
+        let dt = t0.elapsed().as_secs_f64();
+        for (d, _) in scored {
+            dev.recycle_counts(d);
+        }
+        if rep > 0 {
+            rates.push(moves.len() as f64 / dt);
+        }
+    }
+    Ok(median(rates))
+}
+
+/// [`device_fitness_rate`] without footprints on the CPU: 256 children's
+/// counts (`layers::derive_counts`) and components
+/// (`measures::label_at_least`) in parallel, footprints computed before.
+fn cpu_counts_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> {
+    let e = |e: locspace::Error| e.to_string();
+    let grid = engine.env.grid;
+    let p = population(s, reps)?;
+    let fps0 = engine.footprints(&engine.landmarks(&p.pos)).map_err(e)?;
+    let mut base = vec![0u8; grid.voxels()];
+    for f in &fps0 {
+        locspace::layers::add_footprint(&grid, &mut base, f, 1);
+    }
+    let l = s.sensor.min_landmarks.min(255) as u8;
+    let mut rates = Vec::new();
+    for (rep, moves) in p.moves.iter().enumerate() {
+        let to: Vec<DVec2> = moves.iter().map(|m| m.1).collect();
+        let fps = engine.footprints(&engine.landmarks(&to)).map_err(e)?;
+        let t0 = Instant::now();
+        let n: usize = (moves.par_iter().zip(&fps))
+            .map(|(&(i, _), f)| {
+                let mut c = vec![0u8; grid.voxels()];
+                let changes = [(fps0[i].as_slice(), -1), (f.as_slice(), 1)];
+                locspace::layers::derive_counts(&grid, &base, &mut c, &changes);
+                locspace::measures::label_at_least(&grid, &c, l).count
+            })
+            .sum();
+        std::hint::black_box(n);
+        if rep > 0 {
+            rates.push(moves.len() as f64 / t0.elapsed().as_secs_f64());
+        }
+    }
+    Ok(median(rates))
+}
+
 fn cell(r: Result<f64, String>, fmt: impl Fn(f64) -> String) -> String {
     match r {
         Ok(x) => fmt(x),
@@ -105,7 +228,11 @@ fn main() {
     };
     let reps: usize = opt("--reps").and_then(|s| s.parse().ok()).unwrap_or(5);
     let quick = args.iter().any(|a| a == "--quick");
-    let sizes: &[u32] = if quick { &[256, 512] } else { &[512, 1024] };
+    let sizes: &[u32] = match (args.iter().any(|a| a == "--fitness-only"), quick) {
+        (true, _) => &[],
+        (false, true) => &[256, 512],
+        (false, false) => &[512, 1024],
+    };
     let mut out = Vec::new();
     let probe = office(128);
     let gpu_probe = Engine::new(&probe, BackendChoice::Gpu, None);
@@ -214,9 +341,39 @@ fn main() {
     let per_s = |x: f64| format!("{x:.0} evals/s");
     out.push(format!(
         "| fitness, 256 children at 128 x 128 x 72, 20 landmarks | {} | {} | {ratio} |",
-        cell(c, per_s),
+        cell(c.clone(), per_s),
         cell(g, per_s)
     ));
+    // The device path: counts and components of the children on the device.
+    let rows = [
+        (
+            "fitness on the device, 256 children at 128 x 128 x 72, 20 landmarks (CPU: Evaluator; GPU: footprints + score_children)",
+            c,
+            true,
+        ),
+        (
+            "counts + components alone, 256 children at 128 x 128 x 72 (CPU: derive_counts + label_at_least)",
+            Engine::new(&probe, BackendChoice::Cpu, None)
+                .map_err(|e| e.to_string())
+                .and_then(|cpu| cpu_counts_rate(&cpu, &probe, reps)),
+            false,
+        ),
+    ];
+    for (name, c, with_footprints) in rows {
+        let g = match &gpu_probe {
+            Ok(e) => device_fitness_rate(e, &probe, reps, with_footprints),
+            Err(e) => Err(e.to_string()),
+        };
+        let ratio = match (&c, &g) {
+            (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+            _ => "-".into(),
+        };
+        out.push(format!(
+            "| {name} | {} | {} | {ratio} |",
+            cell(c, per_s),
+            cell(g, per_s)
+        ));
+    }
     let text = out.join("\n") + "\n";
     print!("{text}");
     if let Some(path) = opt("--out") {
