@@ -243,6 +243,15 @@ fn device_children_equal_the_cpus_with_small_bindings() {
     }
 }
 
+/// The evaluator keeps a child's counts in its `Scored` and scores batches
+/// from rayon threads.
+#[test]
+fn device_counts_cross_threads() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<DeviceCounts>();
+    send_sync::<GpuEngine>();
+}
+
 #[test]
 fn bases_of_another_grid_and_short_footprints_are_refused() {
     let env = small_env();
