@@ -38,6 +38,23 @@ fn covered(counts: &[u8], k: u8) -> u64 {
     crate::measures::count_at_least(counts, k)
 }
 
+/// Each candidate's rank and [`covered`] voxels at `k`, the construction's
+/// keys: counted in parallel (a pass over each candidate's counts, which
+/// on one thread left the others idle between batches).
+pub(super) fn keys(
+    space: &Space,
+    cands: &[Vec<Gene>],
+    scored: &[Scored],
+    k: u8,
+) -> Vec<(f64, u64)> {
+    use rayon::prelude::*;
+    cands
+        .par_iter()
+        .zip(scored)
+        .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
+        .collect()
+}
+
 /// Adds landmarks to `start` (none, or a warm start) until there are `n`,
 /// each the best of `per_step` candidates drawn by [`Space::sample_beside`]
 /// (so the spacing is kept whenever the draws allow), scored from the
@@ -83,11 +100,7 @@ pub fn construct(
         let mut scored = ev.evaluate_batch(&jobs)?;
         spent += jobs.len() as u64;
         let k = (cands[0].len().min(u8::MAX as usize) as u8).min(l);
-        let keys: Vec<(f64, u64)> = cands
-            .iter()
-            .zip(&scored)
-            .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
-            .collect();
+        let keys = keys(space, &cands, &scored, k);
         let bi = (0..keys.len())
             .max_by(|&a, &b| {
                 let (x, y) = (keys[a], keys[b]);

@@ -404,13 +404,6 @@ impl<'s> Ga<'s> {
 /// Steps per batch while a new landmark is refined ([`construct`]).
 const REFINE_BATCH: usize = 4;
 
-/// Voxels seen by at least `k` landmarks: the tie-break of the construction
-/// while fewer landmarks are placed than a voxel needs (as in
-/// [`greedy::construct`]).
-fn covered(counts: &[u8], k: u8) -> u64 {
-    counts.iter().map(|&c| (c >= k) as u64).sum()
-}
-
 /// The greedy construction with each new landmark refined in place: of its
 /// `per_step` candidates, a `1 - refine` share drawn anywhere
 /// ([`Space::sample_beside`], as [`greedy::construct`] does) and the rest
@@ -483,11 +476,8 @@ pub fn construct(
                 .collect();
             let mut scored = ev.evaluate_batch(&jobs)?;
             spent += jobs.len() as u64;
-            let keys: Vec<(f64, u64)> = cands
-                .iter()
-                .zip(&scored)
-                .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
-                .collect();
+            // Ranks, ties broken by coverage, as in [`greedy::construct`].
+            let keys = greedy::keys(space, &cands, &scored, k);
             let cmp = |x: (f64, u64), y: (f64, u64)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
             let bi = (0..keys.len())
                 .max_by(|&a, &b| cmp(keys[a], keys[b]).then(b.cmp(&a)))
