@@ -7,6 +7,7 @@
 
 use super::GpuEngine;
 use super::context::{ErrorScopes, GpuContext, gpu_err};
+use super::pipelines::{Module, bind_layout, storage, whole_uniform};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use bytemuck::{Pod, Zeroable};
@@ -50,46 +51,19 @@ const PASSES: [&str; 4] = ["init", "merge", "compress", "tally"];
 
 impl ComponentPipelines {
     pub(super) fn new(device: &wgpu::Device) -> ComponentPipelines {
-        let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let store = |read_only| wgpu::BufferBindingType::Storage { read_only };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("components"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, store(true)),
-                entry(2, store(false)),
-                entry(3, store(false)),
-                entry(4, store(false)),
+        let layout = bind_layout(
+            device,
+            "components",
+            &[
+                whole_uniform(),
+                storage(1, true),
+                storage(2, false),
+                storage(3, false),
+                storage(4, false),
             ],
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("components.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(COMPONENTS_WGSL.into()),
-        });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("components"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let passes = PASSES.map(|e| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(e),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some(e),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        });
+        );
+        let module = Module::new(device, COMPONENTS_WGSL, &layout);
+        let passes = PASSES.map(|e| module.pipeline(e));
         ComponentPipelines { layout, passes }
     }
 }

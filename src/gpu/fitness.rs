@@ -11,6 +11,7 @@
 use super::GpuEngine;
 use super::components::{ComponentCounts, ComponentParams, ComponentPipelines};
 use super::context::{ErrorScopes, GpuContext, gpu_err};
+use super::pipelines::{Module, bind_layout, storage, whole_uniform};
 use super::pool::Lease;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -110,44 +111,18 @@ const SPARE_BYTES: u64 = 256 << 20;
 
 impl FitnessPipelines {
     fn new(device: &wgpu::Device) -> FitnessPipelines {
-        let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let store = |read_only| wgpu::BufferBindingType::Storage { read_only };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fitness"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, store(true)),
-                entry(2, store(false)),
-                entry(3, store(true)),
-                entry(4, store(true)),
+        let layout = bind_layout(
+            device,
+            "fitness",
+            &[
+                whole_uniform(),
+                storage(1, true),
+                storage(2, false),
+                storage(3, true),
+                storage(4, true),
             ],
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("fitness.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(FITNESS_WGSL.into()),
-        });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("fitness"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let derive = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("derive"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("derive"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        );
+        let derive = Module::new(device, FITNESS_WGSL, &layout).pipeline("derive");
         FitnessPipelines {
             layout,
             derive,

@@ -47,7 +47,7 @@ pub(super) struct Pipelines {
     pub(super) layers: LayerPipelines,
 }
 
-fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+pub(super) fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -74,15 +74,45 @@ fn uniform(size: usize) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// `@binding(0)`: a uniform block bound whole (no dynamic offset).
+pub(super) fn whole_uniform() -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// A bind group layout of `entries`, for compute shaders.
+pub(super) fn bind_layout(
+    device: &wgpu::Device,
+    label: &str,
+    entries: &[wgpu::BindGroupLayoutEntry],
+) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries,
+    })
+}
+
 /// One shader module and the pipeline layout of its single bind group.
-struct Module<'a> {
+pub(super) struct Module<'a> {
     device: &'a wgpu::Device,
     module: wgpu::ShaderModule,
     layout: wgpu::PipelineLayout,
 }
 
 impl Module<'_> {
-    fn new<'a>(device: &'a wgpu::Device, src: &str, bind: &wgpu::BindGroupLayout) -> Module<'a> {
+    pub(super) fn new<'a>(
+        device: &'a wgpu::Device,
+        src: &str,
+        bind: &wgpu::BindGroupLayout,
+    ) -> Module<'a> {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: None,
             source: wgpu::ShaderSource::Wgsl(src.into()),
@@ -99,7 +129,7 @@ impl Module<'_> {
         }
     }
 
-    fn pipeline(&self, entry: &str) -> wgpu::ComputePipeline {
+    pub(super) fn pipeline(&self, entry: &str) -> wgpu::ComputePipeline {
         self.device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
