@@ -41,18 +41,45 @@ fn covered(counts: &[u8], k: u8) -> u64 {
 /// Each candidate's rank and [`covered`] voxels at `k`, the construction's
 /// keys: counted in parallel (a pass over each candidate's counts, which
 /// on one thread left the others idle between batches).
-pub(super) fn keys(
-    space: &Space,
-    cands: &[Vec<Gene>],
-    scored: &[Scored],
-    k: u8,
-) -> Vec<(f64, u64)> {
+fn keys(space: &Space, cands: &[Vec<Gene>], scored: &[Scored], k: u8) -> Vec<(f64, u64)> {
     use rayon::prelude::*;
     cands
         .par_iter()
         .zip(scored)
         .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
         .collect()
+}
+
+/// A construction step's candidates scored from `base`: every one's score,
+/// and the index and key (rank, then [`covered`] voxels at `k`) of the best,
+/// the first of equals (shared with [`super::ils`]'s construction).
+pub(super) fn best_of(
+    space: &Space,
+    ev: &mut Evaluator,
+    cands: &[Vec<Gene>],
+    base: Option<&Scored>,
+    k: u8,
+) -> Result<(Vec<Scored>, usize, (f64, u64))> {
+    let jobs: Vec<Job> = cands
+        .iter()
+        .map(|g| Job {
+            positions: g.iter().map(|x| x.pos()).collect(),
+            base,
+        })
+        .collect();
+    let scored = ev.evaluate_batch(&jobs)?;
+    let keys = keys(space, cands, &scored, k);
+    let bi = (0..keys.len())
+        .max_by(|&a, &b| key_order(keys[a], keys[b]).then(b.cmp(&a)))
+        .ok_or_else(|| {
+            crate::error::Error::Internal("a construction step without candidates".into())
+        })?;
+    Ok((scored, bi, keys[bi]))
+}
+
+/// The order of construction keys: rank, then coverage.
+pub(super) fn key_order(x: (f64, u64), y: (f64, u64)) -> std::cmp::Ordering {
+    x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
 }
 
 /// Adds landmarks to `start` (none, or a warm start) until there are `n`,
@@ -90,30 +117,16 @@ pub fn construct(
             }
             cands.push(g);
         }
-        let jobs: Vec<Job> = cands
-            .iter()
-            .map(|g| Job {
-                positions: g.iter().map(|x| x.pos()).collect(),
-                base: base.as_ref(),
-            })
-            .collect();
-        let mut scored = ev.evaluate_batch(&jobs)?;
-        spent += jobs.len() as u64;
         let k = (cands[0].len().min(u8::MAX as usize) as u8).min(l);
-        let keys = keys(space, &cands, &scored, k);
-        let bi = (0..keys.len())
-            .max_by(|&a, &b| {
-                let (x, y) = (keys[a], keys[b]);
-                x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(b.cmp(&a))
-            })
-            .expect("a candidate per step");
+        let (mut scored, bi, key) = best_of(space, ev, &cands, base.as_ref(), k)?;
+        spent += cands.len() as u64;
         let best = scored.swap_remove(bi);
         scored.into_iter().for_each(|s| ev.recycle(s));
         if let Some(old) = base.replace(best) {
             ev.recycle(old);
         }
         genes = cands.swap_remove(bi);
-        value = keys[bi].0;
+        value = key.0;
     }
     Ok(Some(Built {
         genes,

@@ -467,26 +467,17 @@ pub fn construct(
             }
             sample = 0;
             left -= m;
-            let jobs: Vec<Job> = cands
-                .iter()
-                .map(|g| Job {
-                    positions: g.iter().map(|x| x.pos()).collect(),
-                    base: base.as_ref(),
-                })
-                .collect();
-            let mut scored = ev.evaluate_batch(&jobs)?;
-            spent += jobs.len() as u64;
             // Ranks, ties broken by coverage, as in [`greedy::construct`].
-            let keys = greedy::keys(space, &cands, &scored, k);
-            let cmp = |x: (f64, u64), y: (f64, u64)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
-            let bi = (0..keys.len())
-                .max_by(|&a, &b| cmp(keys[a], keys[b]).then(b.cmp(&a)))
-                .expect("a candidate per batch");
+            let (mut scored, bi, key) = greedy::best_of(space, ev, &cands, base.as_ref(), k)?;
+            spent += cands.len() as u64;
             let s = scored.swap_remove(bi);
             scored.into_iter().for_each(|s| ev.recycle(s));
             // Ties go to the newer: the refinement drifts across plateaus.
-            if chosen.as_ref().is_none_or(|c| cmp(keys[bi], c.2).is_ge()) {
-                if let Some(old) = chosen.replace((cands.swap_remove(bi), s, keys[bi])) {
+            if chosen
+                .as_ref()
+                .is_none_or(|c| greedy::key_order(key, c.2).is_ge())
+            {
+                if let Some(old) = chosen.replace((cands.swap_remove(bi), s, key)) {
                     ev.recycle(old.1);
                 }
             } else {
