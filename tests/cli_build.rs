@@ -2,8 +2,11 @@
 //! the embedded default, checking the summary it prints and every file it
 //! writes; bad scene files exit with code 2 and name the file.
 
+mod common;
+
+use common::shipped_scenes;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 const PICTURES: [&str; 5] = [
@@ -29,18 +32,6 @@ fn run_build(scene: Option<&Path>, out: &Path, extra: &[&str]) -> Output {
         .args(["--backend", "cpu", "--resolution", "64"])
         .args(extra);
     c.output().expect("cannot run the binary")
-}
-
-fn shipped_scenes() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    v.sort();
-    assert!(!v.is_empty(), "no scene in {}", dir.display());
-    v
 }
 
 fn check_png(path: &Path) {

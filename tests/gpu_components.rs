@@ -92,16 +92,8 @@ fn device_components_equal_the_cpus_on_random_volumes() {
 
 #[test]
 fn device_components_equal_the_cpus_on_the_shipped_scenes() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
     // warehouse.toml is the sample map (scenes/maps/) with its landmarks.
-    files.sort();
-    assert!(files.len() >= 6, "{files:?}");
-    for f in files {
+    for f in common::shipped_scenes() {
         let s = Scene::load(
             &f,
             &SceneOverrides {

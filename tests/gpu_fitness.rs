@@ -286,15 +286,7 @@ fn bases_of_another_grid_and_short_footprints_are_refused() {
 
 #[test]
 fn device_children_equal_the_cpus_on_the_shipped_scenes() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 6, "{files:?}");
-    for f in files {
+    for f in common::shipped_scenes() {
         let s = Scene::load(
             &f,
             &SceneOverrides {

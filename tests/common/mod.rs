@@ -9,6 +9,19 @@ use locspace::layers::Layers;
 use locspace::scene::Scene;
 use locspace::{SceneOverrides, pose};
 
+/// The shipped scene files (scenes/*.toml), sorted; at least six.
+pub fn shipped_scenes() -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 6, "{v:?}");
+    v
+}
+
 /// The library's seeded RNG (SplitMix64), so failures replay from the seed.
 pub use locspace::optimize::Rng;
 
