@@ -81,8 +81,15 @@ fn unite(a0: u32, b0: u32) {
 fn init(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
     for (var v = gid.x; v < params.voxels; v = v + nwg.x * 64u) {
-        atomicStore(&labels[v], select(NONE, v, count_at(v) >= params.l));
-        atomicStore(&sizes[v], 0u);
+        // Labels, sizes and the counts agree: a voxel is localizable
+        // exactly when its count reaches l, so the later passes read the
+        // plain counts to skip the others (on lavapipe every atomic access
+        // is a scalar operation) and only roots' sizes are ever read.
+        let inside = count_at(v) >= params.l;
+        atomicStore(&labels[v], select(NONE, v, inside));
+        if (inside) {
+            atomicStore(&sizes[v], 0u);
+        }
     }
     if (gid.x < 3u) {
         atomicStore(&totals[gid.x], 0u);
@@ -94,18 +101,19 @@ fn merge(@builtin(global_invocation_id) gid: vec3<u32>,
          @builtin(num_workgroups) nwg: vec3<u32>) {
     let nx = params.nx;
     let cells = params.nx * params.ny;
+    let l = params.l;
     for (var v = gid.x; v < params.voxels; v = v + nwg.x * 64u) {
-        if (atomicLoad(&labels[v]) == NONE) {
+        if (count_at(v) < l) {
             continue;
         }
         let k = v / cells;
         let c = v - k * cells;
         let i = c / nx;
         let j = c - i * nx;
-        if (j > 0u && atomicLoad(&labels[v - 1u]) != NONE) {
+        if (j > 0u && count_at(v - 1u) >= l) {
             unite(v, v - 1u);
         }
-        if (i > 0u && atomicLoad(&labels[v - nx]) != NONE) {
+        if (i > 0u && count_at(v - nx) >= l) {
             unite(v, v - nx);
         }
         if (params.layers > 1u) {
@@ -113,7 +121,7 @@ fn merge(@builtin(global_invocation_id) gid: vec3<u32>,
             if (k == 0u) {
                 w = v + (params.layers - 1u) * cells;
             }
-            if (atomicLoad(&labels[w]) != NONE) {
+            if (count_at(w) >= l) {
                 unite(v, w);
             }
         }
@@ -124,7 +132,7 @@ fn merge(@builtin(global_invocation_id) gid: vec3<u32>,
 fn compress(@builtin(global_invocation_id) gid: vec3<u32>,
             @builtin(num_workgroups) nwg: vec3<u32>) {
     for (var v = gid.x; v < params.voxels; v = v + nwg.x * 64u) {
-        if (atomicLoad(&labels[v]) == NONE) {
+        if (count_at(v) < params.l) {
             continue;
         }
         let r = find(v);
@@ -137,7 +145,7 @@ fn compress(@builtin(global_invocation_id) gid: vec3<u32>,
 fn tally(@builtin(global_invocation_id) gid: vec3<u32>,
          @builtin(num_workgroups) nwg: vec3<u32>) {
     for (var v = gid.x; v < params.voxels; v = v + nwg.x * 64u) {
-        if (atomicLoad(&labels[v]) != v) {
+        if (count_at(v) < params.l || atomicLoad(&labels[v]) != v) {
             continue;
         }
         let s = atomicLoad(&sizes[v]);
