@@ -8,12 +8,13 @@
 //! - [`space`]: the search space of a placement mode (inside W, or on its
 //!   border by arc length), sampling and mutation moves, and the spacing
 //!   d_lim they keep (a hard constraint; its default for `optimize`).
-//! - [`ga`]: the default search's driver (its first member built greedily,
-//!   then an iterated local search or a genetic algorithm), and the
-//!   random-restart hill climber it is tested against.
+//! - [`ga`]: the search's driver (its first member built greedily, then a
+//!   local search or a genetic algorithm, chosen per objective by
+//!   [`GaParams::for_objective`]).
 //! - [`ils`]: the iterated local search's moves and state.
 //! - [`climber`]: the random-restart hill climber (a yardstick).
-//! - [`greedy`]: the greedy baseline, and its construction.
+//! - [`mod@greedy`]: the greedy baseline, and its construction step (shared
+//!   with the local search's).
 //! - [`rerank`]: the best distinct candidates of a run scored again on the
 //!   reported (scene's) grid, the best there returned.
 //! - [`sweep`]: one run per (n, mode), result records, saved state for
