@@ -15,6 +15,7 @@
 //! - [`climber`]: the random-restart hill climber (a yardstick).
 //! - [`mod@greedy`]: the greedy baseline, and its construction step (shared
 //!   with the local search's).
+//! - [`record`]: what a sweep records of each run (results.json's rows).
 //! - [`rerank`]: the best distinct candidates of a run scored again on the
 //!   reported (scene's) grid, the best there returned.
 //! - [`sweep`]: one run per (n, mode), result records, saved state for
@@ -28,6 +29,7 @@ pub mod fitness;
 pub mod ga;
 pub mod greedy;
 pub mod ils;
+pub mod record;
 pub mod rerank;
 pub mod rng;
 pub mod space;

@@ -14,6 +14,7 @@
 
 use super::fitness::{Evaluator, Objective, RouteSpec};
 use super::ga::{Ga, GaParams, GaState, check_settings};
+pub use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Candidate, RERANK};
 use super::rng::Rng;
 use super::space::Space;
@@ -22,7 +23,6 @@ use super::target::reached_below;
 pub use super::target::{Seed, TargetOutcome, target_outcome};
 use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::{Error, Result};
-use crate::measures::Measures;
 use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -57,91 +57,6 @@ pub struct SweepConfig {
     /// check-route fraction every result reports.
     #[serde(default)]
     pub route: Option<RouteSpec>,
-}
-
-/// Measures of a placement on one grid.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct MeasureRow {
-    /// [nx, ny, layers].
-    pub grid: [usize; 3],
-    pub cost: f64,
-    pub volume_fraction: f64,
-    /// All components of L.
-    pub components: usize,
-    /// Components of at least `min_component` volume (those C divides by).
-    pub components_counted: usize,
-    pub min_component: f64,
-    pub projected_area_fraction: f64,
-    pub secure_area_fraction: f64,
-    pub triangulation_quality: Option<f64>,
-    #[serde(default)]
-    pub accurate_volume: Option<f64>,
-    #[serde(default)]
-    pub accurate_fraction: Option<f64>,
-    pub d_min: Option<f64>,
-    pub k_factor: f64,
-}
-
-impl MeasureRow {
-    fn new(engine: &Engine, m: &Measures) -> MeasureRow {
-        let g = &engine.env.grid;
-        MeasureRow {
-            grid: [g.nx, g.ny, g.layers],
-            cost: m.cost,
-            volume_fraction: m.volume_fraction,
-            components: m.components,
-            components_counted: m.components_counted,
-            min_component: m.min_component,
-            projected_area_fraction: m.projected_area_fraction,
-            secure_area_fraction: m.secure_area_fraction,
-            triangulation_quality: m.triangulation_quality,
-            accurate_volume: m.accurate_volume,
-            accurate_fraction: m.accurate_fraction,
-            d_min: m.d_min,
-            k_factor: m.k_factor,
-        }
-    }
-}
-
-/// The outcome of one run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunResult {
-    pub n: usize,
-    pub placement: Placement,
-    pub objective: Objective,
-    /// The placement returned: the best on the reported grid of the
-    /// run's re-ranked candidates.
-    pub landmarks: Vec<[f64; 2]>,
-    /// [nx, ny, layers] of the grid searched on.
-    pub search_grid: [usize; 3],
-    /// [nx, ny, layers] of the grid reported on (the scene's).
-    pub reported_grid: [usize; 3],
-    /// The objective of the returned placement on the reported grid.
-    pub value: f64,
-    /// The objective of the returned placement on the search grid.
-    pub search_value: f64,
-    /// The best objective the search reached on its grid (that of
-    /// `candidates[0]`).
-    pub search_best_value: f64,
-    /// The candidates re-ranked, best searched first.
-    pub candidates: Vec<Candidate>,
-    /// Measures on the scene's grid.
-    pub measures: MeasureRow,
-    /// Measures on the search grid when it differs from the scene's.
-    pub search_measures: Option<MeasureRow>,
-    pub evaluations: u64,
-    pub generations: u64,
-    pub footprints_computed: u64,
-    pub seconds: f64,
-    pub backend: String,
-    /// True when the run was stopped before its budget was spent.
-    pub interrupted: bool,
-    /// With `--route`: the route's localized fraction for the returned
-    /// placement by check-route's pose test (the final judge).
-    #[serde(default)]
-    pub route_check_fraction: Option<f64>,
-    pub scene_file: String,
-    pub picture: String,
 }
 
 /// The run in progress.

@@ -34,6 +34,7 @@
 pub mod brute;
 pub mod contact;
 pub mod marker;
+mod row;
 
 pub use marker::{MarkerCone, MarkerGeom};
 
@@ -42,6 +43,7 @@ use crate::grid::{Grid, cell_box, convex_row_span, rows_between, span_to_cells};
 use crate::scene::{Marker, MarkerDefaults, Scene, Sensor};
 use glam::DVec2;
 use rayon::prelude::*;
+use row::{FOOTPRINT_BAND, ceil_i64, floor_i64, footprint_row, wrap_pi};
 use std::f64::consts::{PI, TAU};
 
 /// Below this sine of (angle P B Q - pi), B counts as on the edge when
@@ -632,37 +634,6 @@ pub fn cell_footprint_with(
     LayerRange::wrapping(k_lo, n as usize, g.layers).word()
 }
 
-/// `a` (in (-2 pi, 2 pi): the difference of two atan2 values) wrapped into
-/// (-pi, pi]. One rounding, as `(a + pi).rem_euclid(tau) - pi` would have
-/// (within the angle margin either way), without its `fmod` call.
-fn wrap_pi(a: f64) -> f64 {
-    if a > PI {
-        a - TAU
-    } else if a <= -PI {
-        a + TAU
-    } else {
-        a
-    }
-}
-
-/// `x.ceil() as i64` for the finite layer positions of a footprint, inline
-/// (without SSE4.1, `f64::ceil` is a libm call, a few per cell).
-fn ceil_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) < x { t + 1 } else { t }
-}
-
-/// `x.floor() as i64`, as [`ceil_i64`].
-fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x { t - 1 } else { t }
-}
-
-/// Line (0: bottom, 1: top) and column offset of each cell corner, in the
-/// order of `rel` (counter-clockwise from the bottom left).
-const CORNER_LINE: [usize; 4] = [0, 0, 1, 1];
-const CORNER_COL: [usize; 4] = [0, 1, 1, 0];
-
 /// The footprint of one landmark on the CPU (f64): (ny, nx) packed words.
 /// Only the cells of the landmark's [`Reach`] are visited; the others are
 /// beyond range and stay 0.
@@ -703,52 +674,6 @@ pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
             }
         });
     out
-}
-
-/// Rows of a footprint per rayon task ([`footprint`]).
-const FOOTPRINT_BAND: usize = 8;
-
-/// Row `i` of a landmark's footprint, columns `j0 ..= j1`, from the shadow
-/// spans' difference array; `lines` holds the corner angles of the row's
-/// bottom and top grid lines, filled on first use (NaN: not yet).
-#[allow(clippy::too_many_arguments)]
-fn footprint_row(
-    env: &Env,
-    lm: &LandmarkGeom,
-    m: &Margins,
-    diff: &[i32],
-    i: usize,
-    (j0, j1): (usize, usize),
-    row: &mut [u32],
-    lines: &mut [Vec<f64>; 2],
-) {
-    let g = &env.grid;
-    let stride = g.nx + 1;
-    let mut run = 0i32;
-    let v0 = i as f64 - lm.cell.y;
-    let lines = std::cell::RefCell::new(lines);
-    for (j, word) in row.iter_mut().enumerate().take(j1 + 1).skip(j0) {
-        run += diff[i * stride + j];
-        if run > 0 || env.free[i * g.nx + j] == 0 {
-            continue;
-        }
-        let u0 = j as f64 - lm.cell.x;
-        let rel = [
-            DVec2::new(u0, v0),
-            DVec2::new(u0 + 1.0, v0),
-            DVec2::new(u0 + 1.0, v0 + 1.0),
-            DVec2::new(u0, v0 + 1.0),
-        ];
-        // Corner k lies on line CORNER_LINE[k] at column j + CORNER_COL[k].
-        *word = cell_footprint_with(env, lm, (i, j), rel, m, |k| {
-            let mut l = lines.borrow_mut();
-            let slot = &mut l[CORNER_LINE[k]][j + CORNER_COL[k]];
-            if slot.is_nan() {
-                *slot = (-rel[k].y).atan2(-rel[k].x);
-            }
-            *slot
-        });
-    }
 }
 
 /// Footprints of many landmarks, in parallel.
