@@ -4,7 +4,9 @@
 //! a sweep resumed from the last state handed over ends as an uninterrupted
 //! one does.
 
-use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig, SweepSink, SweepState};
+mod common;
+
+use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig, SweepSink};
 use locspace::optimize::{Objective, Placement};
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::time::Instant;
@@ -30,31 +32,6 @@ fn config(s: &Scene) -> SweepConfig {
         d_lim: Some(locspace::optimize::default_min_distance(s)),
         target: None,
         route: None,
-    }
-}
-
-/// Keeps every state handed over, writes nothing.
-#[derive(Default)]
-struct Keep {
-    states: Vec<SweepState>,
-}
-
-impl SweepSink for Keep {
-    fn checkpoint(&mut self, state: &SweepState) -> locspace::Result<()> {
-        self.states.push(state.clone());
-        Ok(())
-    }
-    fn best(
-        &mut self,
-        _: &sweep::RunResult,
-        _: &Scene,
-        _: &Scene,
-        _: &locspace::Build,
-    ) -> locspace::Result<()> {
-        Ok(())
-    }
-    fn results(&mut self, _: &[sweep::RunResult], _: &SweepConfig) -> locspace::Result<()> {
-        Ok(())
     }
 }
 
@@ -106,7 +83,7 @@ fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
 #[test]
 fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
     let s = scene();
-    let (mut sink, mut hooks) = (Keep::default(), watch(u64::MAX));
+    let (mut sink, mut hooks) = (common::Keep::default(), watch(u64::MAX));
     let t0 = Instant::now();
     let o = fresh(&s, &mut hooks, &mut sink);
     let seconds = t0.elapsed().as_secs_f64();
@@ -142,10 +119,10 @@ fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
 #[test]
 fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterrupted_sweep() {
     let s = scene();
-    let whole = fresh(&s, &mut watch(u64::MAX), &mut Keep::default());
+    let whole = fresh(&s, &mut watch(u64::MAX), &mut common::Keep::default());
     // Stops in the middle of the first and of the second run.
     for stop_at in [150, 530] {
-        let mut sink = Keep::default();
+        let mut sink = common::Keep::default();
         let mut hooks = Watch {
             generations: 0,
             last_generation: 0,
@@ -164,7 +141,7 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
             BackendChoice::Cpu,
             None,
             &mut watch(u64::MAX),
-            &mut Keep::default(),
+            &mut common::Keep::default(),
         )
         .unwrap();
         assert_eq!(
@@ -190,7 +167,7 @@ fn the_sweep_runs_the_search_chosen_for_its_objective() {
             budget: 120,
             ..config(&s)
         };
-        let mut sink = Keep::default();
+        let mut sink = common::Keep::default();
         sweep::run(
             sweep::new_state(&s, cfg),
             BackendChoice::Cpu,

@@ -93,15 +93,7 @@ fn device_components_equal_the_cpus_on_random_volumes() {
 #[test]
 fn device_components_equal_the_cpus_on_the_shipped_scenes() {
     // warehouse.toml is the sample map (scenes/maps/) with its landmarks.
-    for f in common::shipped_scenes() {
-        let s = Scene::load(
-            &f,
-            &SceneOverrides {
-                resolution: Some(96),
-                ..Default::default()
-            },
-        )
-        .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+    for (f, s) in common::shipped_scenes_at(96) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let Some(g) = gpu(&engine.env) else { return };
         let b = engine.build(&s.landmark_positions(), None).unwrap();

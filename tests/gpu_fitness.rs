@@ -286,15 +286,7 @@ fn bases_of_another_grid_and_short_footprints_are_refused() {
 
 #[test]
 fn device_children_equal_the_cpus_on_the_shipped_scenes() {
-    for f in common::shipped_scenes() {
-        let s = Scene::load(
-            &f,
-            &SceneOverrides {
-                resolution: Some(40),
-                ..Default::default()
-            },
-        )
-        .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+    for (f, s) in common::shipped_scenes_at(40) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let Some(g) = gpu(&engine.env, None) else {
             return;

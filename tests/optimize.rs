@@ -1,6 +1,8 @@
 //! The placement optimiser: evaluator against the engine, GA against a
 //! hill climber, determinism, resume equivalence, bad arguments, outputs.
 
+mod common;
+
 use glam::DVec2;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
@@ -634,26 +636,6 @@ fn slivers_below_min_component_do_not_divide_the_cost() {
     assert!((m0.cost - m0.volume / m0.components as f64).abs() < 1e-9 * m0.cost);
 }
 
-/// Collects what a sweep hands over, writes nothing.
-struct Collect;
-impl sweep::SweepSink for Collect {
-    fn checkpoint(&mut self, _: &sweep::SweepState) -> locspace::Result<()> {
-        Ok(())
-    }
-    fn best(
-        &mut self,
-        _: &sweep::RunResult,
-        _: &Scene,
-        _: &Scene,
-        _: &locspace::Build,
-    ) -> locspace::Result<()> {
-        Ok(())
-    }
-    fn results(&mut self, _: &[sweep::RunResult], _: &SweepConfig) -> locspace::Result<()> {
-        Ok(())
-    }
-}
-
 #[test]
 fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
     // A coarse search grid, where components and volume differ from the
@@ -678,7 +660,7 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
             BackendChoice::Cpu,
             None,
             &mut Never,
-            &mut Collect,
+            &mut common::Keep::default(),
         )
         .unwrap();
         for r in &o.results {

@@ -22,6 +22,53 @@ pub fn shipped_scenes() -> Vec<std::path::PathBuf> {
     v
 }
 
+/// Every shipped scene loaded at `resolution` cells, with its file.
+pub fn shipped_scenes_at(resolution: u32) -> Vec<(std::path::PathBuf, Scene)> {
+    shipped_scenes()
+        .into_iter()
+        .map(|f| {
+            let o = SceneOverrides {
+                resolution: Some(resolution),
+                ..Default::default()
+            };
+            let s = Scene::load(&f, &o).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            (f, s)
+        })
+        .collect()
+}
+
+/// A sweep's sink that keeps every state handed over and writes nothing.
+#[derive(Default)]
+pub struct Keep {
+    pub states: Vec<locspace::optimize::sweep::SweepState>,
+}
+
+impl locspace::optimize::sweep::SweepSink for Keep {
+    fn checkpoint(
+        &mut self,
+        state: &locspace::optimize::sweep::SweepState,
+    ) -> locspace::Result<()> {
+        self.states.push(state.clone());
+        Ok(())
+    }
+    fn best(
+        &mut self,
+        _: &locspace::optimize::sweep::RunResult,
+        _: &Scene,
+        _: &Scene,
+        _: &locspace::Build,
+    ) -> locspace::Result<()> {
+        Ok(())
+    }
+    fn results(
+        &mut self,
+        _: &[locspace::optimize::sweep::RunResult],
+        _: &locspace::optimize::SweepConfig,
+    ) -> locspace::Result<()> {
+        Ok(())
+    }
+}
+
 /// The library's seeded RNG (SplitMix64), so failures replay from the seed.
 pub use locspace::optimize::Rng;
 
