@@ -18,7 +18,6 @@
 
 use super::{FreeCone, LandmarkGeom, NO_EDGE};
 use crate::geometry::{Edge, on_segment, orient};
-use crate::grid::box_corners;
 use glam::DVec2;
 
 /// -1, 0 or 1 (`f64::signum` gives 1 for 0).
@@ -32,14 +31,35 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-/// Every corner c has orient(a, b, c) of sign `want` or 0; with `want` 0,
-/// all on one closed side, either one.
-fn on_closed_side(a: DVec2, b: DVec2, want: f64, corners: &[DVec2; 4]) -> bool {
-    if want != 0.0 {
-        return corners.iter().all(|&c| orient(a, b, c) * want >= 0.0);
+/// The corner of the box (lo, hi) where orient(a, b, .) is least. The exact
+/// orientation is affine in its third point with gradient (a.y - b.y,
+/// b.x - a.x), so its least value over the box is at the corner that each
+/// gradient component's sign picks (either, for a zero component). The
+/// signs of the floating-point differences are exact: a difference of two
+/// floats is 0 only when they are equal and otherwise has the exact sign.
+fn least_corner(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> DVec2 {
+    DVec2::new(
+        if a.y - b.y > 0.0 { lo.x } else { hi.x },
+        if b.x - a.x > 0.0 { lo.y } else { hi.y },
+    )
+}
+
+/// Every corner c of the box (lo, hi) has orient(a, b, c) of sign `want`
+/// or 0; with `want` 0, all on one closed side, either one. Exact, and the
+/// same as testing the four corners: the extreme corners decide (the least
+/// for `want` 1, the greatest for -1, both for 0; [`least_corner`]), and
+/// the sign of the robust orientation at a corner is exact.
+fn on_closed_side(a: DVec2, b: DVec2, want: f64, lo: DVec2, hi: DVec2) -> bool {
+    // The greatest corner of orient(a, b, .) is the least of orient(b, a, .).
+    let least = || orient(a, b, least_corner(a, b, lo, hi));
+    let greatest = || orient(a, b, least_corner(b, a, lo, hi));
+    if want > 0.0 {
+        least() >= 0.0
+    } else if want < 0.0 {
+        greatest() <= 0.0
+    } else {
+        least() >= 0.0 || greatest() <= 0.0
     }
-    let o = corners.map(|c| orient(a, b, c));
-    o.iter().all(|&s| s >= 0.0) || o.iter().all(|&s| s <= 0.0)
 }
 
 /// The three lines that bound the shadow of one edge seen from one landmark,
@@ -71,10 +91,9 @@ impl ShadowSides {
         if !self.usable {
             return false;
         }
-        let c = box_corners(lo, hi);
         self.lines
             .iter()
-            .any(|&(a, b, want)| on_closed_side(a, b, want, &c))
+            .any(|&(a, b, want)| on_closed_side(a, b, want, lo, hi))
     }
 }
 
@@ -91,8 +110,7 @@ pub fn in_free_cone(edges: &[Edge], lm: &LandmarkGeom, lo: DVec2, hi: DVec2) -> 
     if width <= 0.0 {
         return false;
     }
-    let c = box_corners(lo, hi);
-    let inner = |e: &Edge| on_closed_side(e.a, e.b, 1.0, &c);
+    let inner = |e: &Edge| on_closed_side(e.a, e.b, 1.0, lo, hi);
     match lm.excluded {
         [e, NO_EDGE] | [NO_EDGE, e] if e != NO_EDGE => inner(&edges[e as usize]),
         [e0, e1] if e0 != NO_EDGE && e1 != NO_EDGE => {
@@ -115,5 +133,59 @@ pub fn in_free_cone(edges: &[Edge], lm: &LandmarkGeom, lo: DVec2, hi: DVec2) -> 
             }
         }
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::box_corners;
+
+    /// The four-corner test `on_closed_side` replaces.
+    fn four_corners(a: DVec2, b: DVec2, want: f64, lo: DVec2, hi: DVec2) -> bool {
+        let o = box_corners(lo, hi).map(|c| orient(a, b, c));
+        if want != 0.0 {
+            return o.iter().all(|&s| s * want >= 0.0);
+        }
+        o.iter().all(|&s| s >= 0.0) || o.iter().all(|&s| s <= 0.0)
+    }
+
+    #[test]
+    fn extreme_corners_decide_as_the_four_corners_do() {
+        // Lines through box corners, along its sides, axis-aligned and
+        // degenerate (a == b), on a coarse lattice (many exact zeros) and at
+        // irrational-looking offsets.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut coord = |lattice: bool| {
+            let r = next();
+            if lattice {
+                (r % 7) as f64 * 0.5 - 1.5
+            } else {
+                (r >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+            }
+        };
+        let (mut disagreements, mut trues) = (0, 0);
+        for t in 0..20_000 {
+            let lattice = t % 2 == 0;
+            let p = |c: &mut dyn FnMut(bool) -> f64| DVec2::new(c(lattice), c(lattice));
+            let (a, b, u, v) = (p(&mut coord), p(&mut coord), p(&mut coord), p(&mut coord));
+            let (lo, hi) = (u.min(v), u.max(v));
+            for want in [-1.0, 0.0, 1.0] {
+                let got = on_closed_side(a, b, want, lo, hi);
+                trues += got as usize;
+                disagreements += (got != four_corners(a, b, want, lo, hi)) as usize;
+            }
+        }
+        assert_eq!(disagreements, 0);
+        assert!(
+            trues > 1000,
+            "the cases must include boxes on a closed side"
+        );
     }
 }
