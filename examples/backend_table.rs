@@ -9,8 +9,10 @@
 //!   landmark of a 20-landmark placement moved each to a new position, so
 //!   that 256 footprints are computed per batch, in one call to the
 //!   backend) at 128 cells, through `optimize::Evaluator` (cost objective):
-//!   the device computes the footprints, the counts and components of the
-//!   children are on the CPU in both columns;
+//!   on the GPU engine twice, the device computing the footprints with the
+//!   counts and components on the CPU, then everything on the device
+//!   (`Evaluator::use_device`, what the evaluator does by default on a
+//!   hardware GPU);
 //! - the same population on the device (`GpuEngine::score_children`: each
 //!   child's counts derived from its base's on the device, its components
 //!   there too, one submission, three words a child read back), against
@@ -62,8 +64,9 @@ fn build_seconds(engine: &Engine, pos: &[DVec2], reps: usize) -> Result<f64, Str
     Ok(median(t))
 }
 
-/// Evaluations per second of 256 children of one base.
-fn fitness_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> {
+/// Evaluations per second of 256 children of one base, scored on the
+/// device (`device`: `Evaluator::use_device`) or on the CPU.
+fn fitness_rate(engine: &Engine, s: &Scene, reps: usize, device: bool) -> Result<f64, String> {
     let space = Space::new(s, Placement::Inside);
     let mut rng = Rng::new(1);
     let genes = space
@@ -71,6 +74,7 @@ fn fitness_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> 
         .map_err(|e| e.to_string())?;
     let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
     let mut ev = Evaluator::new(engine, Objective::Cost, s.optimize.min_distance);
+    ev.use_device(device).map_err(|e| e.to_string())?;
     let base = ev.evaluate(&pos).map_err(|e| e.to_string())?;
     let mut rates = Vec::new();
     for rep in 0..=reps {
@@ -95,6 +99,9 @@ fn fitness_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> 
         if rep > 0 {
             rates.push(256.0 / dt);
         }
+    }
+    if let Some(n) = &ev.device_notice {
+        return Err(n.clone());
     }
     Ok(median(rates))
 }
@@ -267,7 +274,7 @@ fn main() {
                 Err(e) => Err(e.to_string()),
             };
             let ratio = match (&c, &g) {
-                (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+                (Ok(c), Ok(g)) => ratio_text(g / c),
                 _ => "-".into(),
             };
             let (nx, ny, t) = (cpu.env.grid.nx, cpu.env.grid.ny, cpu.env.grid.layers);
@@ -312,7 +319,7 @@ fn main() {
             Err(e) => Err(e.to_string()),
         };
         let ratio = match (&c, &g) {
-            (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+            (Ok(c), Ok(g)) => ratio_text(g / c),
             _ => "-".into(),
         };
         let ms = |x: f64| format!("{:.1} ms", x * 1e3);
@@ -329,22 +336,37 @@ fn main() {
         &Engine::new(&probe, BackendChoice::Cpu, None).expect("cpu engine"),
         &probe,
         reps,
+        false,
     );
-    let g = match &gpu_probe {
-        Ok(e) => fitness_rate(e, &probe, reps),
-        Err(e) => Err(e.to_string()),
-    };
-    let ratio = match (&c, &g) {
-        (Ok(c), Ok(g)) => format!("{:.2}", g / c),
-        _ => "-".into(),
-    };
     let per_s = |x: f64| format!("{x:.0} evals/s");
-    out.push(format!(
-        "| fitness, 256 children at 128 x 128 x 72, 20 landmarks | {} | {} | {ratio} |",
-        cell(c.clone(), per_s),
-        cell(g, per_s)
-    ));
-    // The device path: counts and components of the children on the device.
+    // The optimiser's evaluator on the GPU engine: footprints on the
+    // device, scored on the CPU; then scored on the device too (what it
+    // does by default on a hardware GPU).
+    for (name, device) in [
+        (
+            "fitness (Evaluator), 256 children at 128 x 128 x 72, 20 landmarks; GPU: footprints on the device, scoring on the CPU",
+            false,
+        ),
+        (
+            "fitness (Evaluator), 256 children at 128 x 128 x 72, 20 landmarks; GPU: footprints, counts and components on the device",
+            true,
+        ),
+    ] {
+        let g = match &gpu_probe {
+            Ok(e) => fitness_rate(e, &probe, reps, device),
+            Err(e) => Err(e.to_string()),
+        };
+        let ratio = match (&c, &g) {
+            (Ok(c), Ok(g)) => ratio_text(g / c),
+            _ => "-".into(),
+        };
+        out.push(format!(
+            "| {name} | {} | {} | {ratio} |",
+            cell(c.clone(), per_s),
+            cell(g, per_s)
+        ));
+    }
+    // The device path's own calls, without the evaluator.
     let rows = [
         (
             "fitness on the device, 256 children at 128 x 128 x 72, 20 landmarks (CPU: Evaluator; GPU: footprints + score_children)",
@@ -365,7 +387,7 @@ fn main() {
             Err(e) => Err(e.to_string()),
         };
         let ratio = match (&c, &g) {
-            (Ok(c), Ok(g)) => format!("{:.2}", g / c),
+            (Ok(c), Ok(g)) => ratio_text(g / c),
             _ => "-".into(),
         };
         out.push(format!(
@@ -378,5 +400,15 @@ fn main() {
     print!("{text}");
     if let Some(path) = opt("--out") {
         std::fs::write(&path, &text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    }
+}
+
+/// A ratio with two significant digits (0.0046, not 0.00).
+fn ratio_text(r: f64) -> String {
+    if r >= 0.1 || r == 0.0 || !r.is_finite() {
+        format!("{r:.2}")
+    } else {
+        let digits = (1.0 - r.log10().floor()) as usize;
+        format!("{r:.digits$}")
     }
 }

@@ -22,6 +22,7 @@
 
 use crate::engine::Engine;
 use crate::error::{Error, Result};
+use crate::gpu::DeviceCounts;
 use crate::layers;
 use crate::measures;
 use crate::measures::accuracy::{GoodLayers, Reuse};
@@ -31,7 +32,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 crate::named_enum! {
     /// What the optimiser maximises; every objective is multiplied by the
@@ -90,16 +91,80 @@ pub struct Fitness {
 }
 
 /// A scored candidate, with its counts kept so that its children can be
-/// derived from it.
+/// derived from it (on the host, on the device, or both: [`Held`]).
 #[derive(Clone, Debug)]
 pub struct Scored {
     pub positions: Vec<DVec2>,
     pub fitness: Fitness,
-    pub counts: Arc<Vec<u8>>,
+    pub(super) counts: Held,
     /// Good-pair and accurate layers per cell
     /// ([`measures::accuracy::accurate_cells`]), when the accurate volume
     /// was computed: what a child's are derived from.
     pub accurate: Option<Arc<GoodLayers>>,
+}
+
+/// Where a candidate's counts are. Scored on the CPU, on the host; scored
+/// on the device ([`super::device`]), there, and copied back to the host
+/// only when a CPU stage asks for them; a host base of a device child is
+/// copied to the device once. Each is set at most once, and both hold the
+/// same counts.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Held {
+    pub(super) host: OnceLock<Arc<Vec<u8>>>,
+    pub(super) device: OnceLock<Arc<DeviceCounts>>,
+}
+
+impl Held {
+    pub(super) fn on_host(counts: Vec<u8>) -> Held {
+        let h = Held::default();
+        let _ = h.host.set(Arc::new(counts));
+        h
+    }
+
+    pub(super) fn on_device(counts: DeviceCounts) -> Held {
+        let h = Held::default();
+        let _ = h.device.set(Arc::new(counts));
+        h
+    }
+}
+
+impl Scored {
+    /// The counts (layout (T, ny, nx)), copied back from the device the
+    /// first time when they are only there.
+    pub fn counts(&self) -> Result<&[u8]> {
+        if let Some(h) = self.counts.host.get() {
+            return Ok(h);
+        }
+        let d = self.counts.device.get().ok_or_else(|| {
+            Error::Internal("a scored candidate without counts on the host or the device".into())
+        })?;
+        let host = d.read()?;
+        Ok(self.counts.host.get_or_init(|| Arc::new(host)))
+    }
+
+    /// Voxels with counts >= k, for k at most the sensor's l: the
+    /// localizable voxels when k = l (no pass over the counts), else
+    /// counted on the host counts.
+    pub fn voxels_at_least(&self, k: u8, l: u8) -> Result<u64> {
+        if k == l {
+            return Ok(self.fitness.localizable_voxels);
+        }
+        Ok(count_at_least(self.counts()?, k))
+    }
+}
+
+/// What was measured of a candidate, before [`Evaluator::assemble`] makes
+/// its [`Fitness`]: localizable voxels, (components, those counted), and
+/// the measures the objective or `all_measures` asked for.
+#[derive(Default)]
+pub(super) struct Parts {
+    pub(super) voxels: u64,
+    pub(super) components: Option<(usize, usize)>,
+    pub(super) projected: Option<f64>,
+    pub(super) secure: Option<f64>,
+    pub(super) accurate: Option<f64>,
+    pub(super) roi: Option<f64>,
+    pub(super) route: Option<f64>,
 }
 
 /// One candidate to score, with an optional base to derive its counts from.
@@ -112,13 +177,40 @@ type Key = (u64, u64);
 
 /// How a candidate differs from its base: the base's positions that left,
 /// and the indices of the candidate's positions that came.
-struct Moved {
-    removed: Vec<DVec2>,
-    added: Vec<usize>,
+pub(super) struct Moved {
+    pub(super) removed: Vec<DVec2>,
+    pub(super) added: Vec<usize>,
 }
 
 fn key(p: DVec2) -> Key {
     (p.x.to_bits(), p.y.to_bits())
+}
+
+/// How `positions` differ from `base`'s (a multiset difference), when
+/// deriving from the base beats summing from zero: fewer landmarks left and
+/// came than there are.
+pub(super) fn moved(positions: &[DVec2], base: &Scored) -> Option<Moved> {
+    let mut left: HashMap<Key, usize> = HashMap::new();
+    for &p in &base.positions {
+        *left.entry(key(p)).or_default() += 1;
+    }
+    let mut added = Vec::new();
+    for (i, &p) in positions.iter().enumerate() {
+        match left.get_mut(&key(p)) {
+            Some(c) if *c > 0 => *c -= 1,
+            _ => added.push(i),
+        }
+    }
+    let removed: Vec<DVec2> = (base.positions.iter().copied())
+        .filter(|&p| match left.get_mut(&key(p)) {
+            Some(c) if *c > 0 => {
+                *c -= 1;
+                true
+            }
+            _ => false,
+        })
+        .collect();
+    (added.len() + removed.len() < positions.len()).then_some(Moved { removed, added })
 }
 
 /// Scores landmark sets of one scene on one engine.
@@ -143,6 +235,13 @@ pub struct Evaluator<'e> {
     /// Counts buffers of discarded candidates, reused: a fresh buffer of a
     /// megabyte per evaluation cost more in page faults than its copy.
     spare: Mutex<Vec<Vec<u8>>>,
+    /// Children scored on the device ([`super::device`]): decided by
+    /// [`Evaluator::new`], changed by [`Evaluator::use_device`].
+    device: bool,
+    /// Why the device path was given up, once it was.
+    pub device_notice: Option<String>,
+    /// Candidates scored on the device so far.
+    pub device_evaluations: u64,
 }
 
 /// Most spare counts buffers kept.
@@ -167,7 +266,46 @@ impl<'e> Evaluator<'e> {
             footprints_computed: 0,
             evaluations: 0,
             spare: Mutex::new(Vec::new()),
+            device: super::device::by_default(engine, objective),
+            device_notice: None,
+            device_evaluations: 0,
         }
+    }
+
+    /// Scores children on the device or not ([`super::device`]): asking
+    /// for it is refused when the engine has no GPU or the objective is not
+    /// one the device computes (cost, volume); the default is the device
+    /// on a hardware GPU, the CPU otherwise.
+    pub fn use_device(&mut self, on: bool) -> Result<()> {
+        if on && !super::device::supports(self.engine, self.objective) {
+            return Err(Error::parameter(
+                "device fitness",
+                format!(
+                    "{} on {}",
+                    self.objective.name(),
+                    self.engine.backend_name()
+                ),
+                "the GPU path (--backend gpu) and the cost or volume objective",
+            ));
+        }
+        self.device = on;
+        Ok(())
+    }
+
+    /// Whether children are scored on the device now (after
+    /// [`Self::with_roi`] or [`Self::with_route`], never: those read counts
+    /// on the host).
+    pub fn device_fitness(&self) -> bool {
+        self.device && !self.all_measures && self.roi.is_none() && self.route.is_none()
+    }
+
+    /// Gives the device path up after it failed (`why`), for the rest of
+    /// this evaluator's life.
+    pub(super) fn device_failed(&mut self, why: String) {
+        self.device = false;
+        self.device_notice = Some(format!(
+            "notice: scoring on the GPU failed ({why}); scoring on the CPU from now on"
+        ));
     }
 
     /// Scores the regions of interest `rois` on this evaluator's grid
@@ -237,11 +375,17 @@ impl<'e> Evaluator<'e> {
     /// Hands back a candidate that is no longer needed, so that its counts
     /// buffer serves a later candidate (optional: dropping it is fine).
     pub fn recycle(&self, s: Scored) {
-        if let Ok(v) = Arc::try_unwrap(s.counts) {
+        let Held { host, device } = s.counts;
+        if let Some(Ok(v)) = host.into_inner().map(Arc::try_unwrap) {
             let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
             if spare.len() < SPARE_BUFFERS && v.len() == self.engine.env.grid.voxels() {
                 spare.push(v);
             }
+        }
+        if let (Some(Ok(d)), Some(gpu)) =
+            (device.into_inner().map(Arc::try_unwrap), self.engine.gpu())
+        {
+            gpu.recycle_counts(d);
         }
     }
 
@@ -251,7 +395,7 @@ impl<'e> Evaluator<'e> {
         v.unwrap_or_else(|| vec![0u8; self.engine.env.grid.voxels()])
     }
 
-    fn footprint(&self, p: DVec2) -> &[u32] {
+    pub(super) fn footprint(&self, p: DVec2) -> &[u32] {
         &self.cache[&key(p)].0
     }
 
@@ -263,10 +407,20 @@ impl<'e> Evaluator<'e> {
             .collect();
         self.prefetch(&all)?;
         self.evaluations += jobs.len() as u64;
+        let mut out: Vec<Option<Scored>> = if self.device_fitness() {
+            super::device::score_batch(self, jobs)?
+        } else {
+            jobs.iter().map(|_| None).collect()
+        };
         let this = &*self;
-        Ok(jobs
-            .par_iter()
-            .map(|j| this.score(&j.positions, j.base))
+        let cpu: Vec<Scored> = (jobs.par_iter().zip(&out))
+            .filter(|(_, done)| done.is_none())
+            .map(|(j, _)| this.score(&j.positions, j.base))
+            .collect::<Result<_>>()?;
+        let mut cpu = cpu.into_iter();
+        Ok(out
+            .iter_mut()
+            .map(|o| o.take().or_else(|| cpu.next()).expect("one score a job"))
             .collect())
     }
 
@@ -282,65 +436,40 @@ impl<'e> Evaluator<'e> {
     /// Counts of a candidate (footprints must be cached) and, when derived
     /// from the base, how it differs: the base's positions that left and the
     /// indices of ours that came.
-    fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> (Vec<u8>, Option<Moved>) {
+    fn counts(
+        &self,
+        positions: &[DVec2],
+        base: Option<&Scored>,
+    ) -> Result<(Vec<u8>, Option<Moved>)> {
         let g = &self.engine.env.grid;
-        if let Some(b) = base {
-            // Multiset difference between the base's landmarks and ours.
-            let mut left: HashMap<Key, usize> = HashMap::new();
-            for &p in &b.positions {
-                *left.entry(key(p)).or_default() += 1;
-            }
-            let mut added = Vec::new();
-            for (i, &p) in positions.iter().enumerate() {
-                match left.get_mut(&key(p)) {
-                    Some(c) if *c > 0 => *c -= 1,
-                    _ => added.push(i),
-                }
-            }
-            let removed: Vec<DVec2> = b
-                .positions
-                .iter()
-                .copied()
-                .filter(|&p| {
-                    let c = left.get_mut(&key(p)).expect("base key");
-                    if *c > 0 {
-                        *c -= 1;
-                        true
-                    } else {
-                        false
-                    }
-                })
+        if let Some((b, m)) = base.and_then(|b| Some((b, moved(positions, b)?))) {
+            let mut counts = self.buffer();
+            let changes: Vec<(&[u32], i8)> = (m.removed.iter())
+                .map(|&p| (self.footprint(p), -1))
+                .chain(m.added.iter().map(|&i| (self.footprint(positions[i]), 1)))
                 .collect();
-            if added.len() + removed.len() < positions.len() {
-                let mut counts = self.buffer();
-                let changes: Vec<(&[u32], i8)> = removed
-                    .iter()
-                    .map(|&p| (self.footprint(p), -1))
-                    .chain(added.iter().map(|&i| (self.footprint(positions[i]), 1)))
-                    .collect();
-                layers::derive_counts(g, &b.counts, &mut counts, &changes);
-                return (counts, Some(Moved { removed, added }));
-            }
+            layers::derive_counts(g, b.counts()?, &mut counts, &changes);
+            return Ok((counts, Some(m)));
         }
         let mut counts = self.buffer();
         let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
         layers::sum_counts(g, &fps, &mut counts);
-        (counts, None)
+        Ok((counts, None))
     }
 
-    fn score(&self, positions: &[DVec2], base: Option<&Scored>) -> Scored {
-        let (counts, moved) = self.counts(positions, base);
+    fn score(&self, positions: &[DVec2], base: Option<&Scored>) -> Result<Scored> {
+        let (counts, moved) = self.counts(positions, base)?;
         let reuse = match (base.and_then(|b| b.accurate.as_deref()), &moved) {
             (Some(a), Some(m)) => Some((a, m)),
             _ => None,
         };
         let (fitness, accurate) = self.fitness_with(positions, &counts, reuse);
-        Scored {
+        Ok(Scored {
             positions: positions.to_vec(),
             fitness,
-            counts: Arc::new(counts),
+            counts: Held::on_host(counts),
             accurate: accurate.map(Arc::new),
-        }
+        })
     }
 
     /// The measures of a candidate from its counts.
@@ -366,7 +495,6 @@ impl<'e> Evaluator<'e> {
             Some(c) => c.voxels.iter().sum(),
             None => count_at_least(counts, l),
         };
-        let volume = measures::voxel_volume(g, voxels);
         let area = env.area();
         let (projected, secure) = if self.all_measures
             || matches!(self.objective, Objective::Projected | Objective::Secure)
@@ -380,8 +508,6 @@ impl<'e> Evaluator<'e> {
         } else {
             (None, None)
         };
-        let d_min = measures::d_min(positions);
-        let k = measures::k_factor(d_min, self.d_lim);
         let cells = (self.all_measures || self.objective == Objective::Accuracy).then(|| {
             let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
             let removed: Vec<&[u32]> = reuse.map_or(Vec::new(), |(_, m)| {
@@ -394,44 +520,58 @@ impl<'e> Evaluator<'e> {
             });
             measures::accuracy::accurate_cells(g, counts, l, &fps, positions, reuse.as_ref())
         });
-        let accurate = cells
-            .as_ref()
-            .map(|c| measures::voxel_volume(g, c.voxels()));
-        let roi = self
-            .roi
-            .as_ref()
-            .map(|cells| roi_fraction(g, counts, l, cells));
-        let route = self.route.as_ref().map(|v| route_fraction(counts, l, v));
-        let counted = comps
-            .as_ref()
-            .map(|c| measures::counted_components(g, &c.voxels, self.engine.min_component));
-        let cost = counted.map(|n| measures::cost(volume, n, k));
+        let parts = Parts {
+            voxels,
+            components: comps.as_ref().map(|c| {
+                let counted = measures::counted_components(g, &c.voxels, self.engine.min_component);
+                (c.count, counted)
+            }),
+            projected,
+            secure,
+            accurate: cells
+                .as_ref()
+                .map(|c| measures::voxel_volume(g, c.voxels())),
+            roi: (self.roi.as_ref()).map(|cells| roi_fraction(g, counts, l, cells)),
+            route: self.route.as_ref().map(|v| route_fraction(counts, l, v)),
+        };
+        (self.assemble(positions, parts), cells)
+    }
+
+    /// A candidate's [`Fitness`] from what was measured of it (on the CPU,
+    /// or its totals on the device): the objective's value, the spacing
+    /// factor and the cost.
+    pub(super) fn assemble(&self, positions: &[DVec2], p: Parts) -> Fitness {
+        let env = &self.engine.env;
+        let volume = measures::voxel_volume(&env.grid, p.voxels);
+        let area = env.area();
+        let d_min = measures::d_min(positions);
+        let k = measures::k_factor(d_min, self.d_lim);
+        let cost = p.components.map(|(_, n)| measures::cost(volume, n, k));
         let value = match self.objective {
             Objective::Cost => cost.unwrap_or(0.0),
             Objective::Volume => k * volume,
-            Objective::Projected => k * projected.unwrap_or(0.0),
-            Objective::Secure => k * secure.unwrap_or(0.0),
-            Objective::Accuracy => k * accurate.unwrap_or(0.0),
-            Objective::Roi => k * roi.unwrap_or(0.0),
-            Objective::Route => k * route.unwrap_or(0.0),
+            Objective::Projected => k * p.projected.unwrap_or(0.0),
+            Objective::Secure => k * p.secure.unwrap_or(0.0),
+            Objective::Accuracy => k * p.accurate.unwrap_or(0.0),
+            Objective::Roi => k * p.roi.unwrap_or(0.0),
+            Objective::Route => k * p.route.unwrap_or(0.0),
         };
-        let fitness = Fitness {
+        Fitness {
             value,
             volume,
             volume_fraction: volume / (area * std::f64::consts::TAU),
-            localizable_voxels: voxels,
-            components: comps.map(|c| c.count),
-            components_counted: counted,
-            projected_area_fraction: projected,
-            secure_area_fraction: secure,
-            accurate_volume: accurate,
-            roi_fraction: roi,
-            route_fraction: route,
+            localizable_voxels: p.voxels,
+            components: p.components.map(|c| c.0),
+            components_counted: p.components.map(|c| c.1),
+            projected_area_fraction: p.projected,
+            secure_area_fraction: p.secure,
+            accurate_volume: p.accurate,
+            roi_fraction: p.roi,
+            route_fraction: p.route,
             d_min,
             k_factor: k,
             cost,
-        };
-        (fitness, cells)
+        }
     }
 
     /// Every measure of DESIGN section 4 (triangulation included) of one

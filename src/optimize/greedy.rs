@@ -30,23 +30,25 @@ pub struct Built {
     pub spent: u64,
 }
 
-/// Voxels seen by at least `k` landmarks: what decides between candidates
-/// while fewer landmarks are placed than a voxel needs (every candidate's
-/// objective is then 0), so that the first landmarks go where they overlap
-/// most with each other rather than to the first candidate drawn.
-fn covered(counts: &[u8], k: u8) -> u64 {
-    crate::measures::count_at_least(counts, k)
-}
-
-/// Each candidate's rank and [`covered`] voxels at `k`, the construction's
-/// keys: counted in parallel (a pass over each candidate's counts, which
-/// on one thread left the others idle between batches).
-fn keys(space: &Space, cands: &[Vec<Gene>], scored: &[Scored], k: u8) -> Vec<(f64, u64)> {
+/// Each candidate's rank and its voxels seen by at least `k` landmarks
+/// (k <= l), the construction's keys. The coverage decides between
+/// candidates while fewer landmarks are placed than a voxel needs (every
+/// candidate's objective is then 0), so that the first landmarks go where
+/// they overlap most with each other rather than to the first candidate
+/// drawn. Counted in parallel (a pass over each candidate's counts, which
+/// on one thread left the others idle between batches; none at k = l).
+fn keys(
+    space: &Space,
+    cands: &[Vec<Gene>],
+    scored: &[Scored],
+    k: u8,
+    l: u8,
+) -> Result<Vec<(f64, u64)>> {
     use rayon::prelude::*;
     cands
         .par_iter()
         .zip(scored)
-        .map(|(g, s)| (space.rank(g, s.fitness.value), covered(&s.counts, k)))
+        .map(|(g, s)| Ok((space.rank(g, s.fitness.value), s.voxels_at_least(k, l)?)))
         .collect()
 }
 
@@ -68,7 +70,8 @@ pub(super) fn best_of(
         })
         .collect();
     let scored = ev.evaluate_batch(&jobs)?;
-    let keys = keys(space, cands, &scored, k);
+    let l = ev.engine.env.sensor.min_landmarks.min(255) as u8;
+    let keys = keys(space, cands, &scored, k, l)?;
     let bi = (0..keys.len())
         .max_by(|&a, &b| key_order(keys[a], keys[b]).then(b.cmp(&a)))
         .ok_or_else(|| {

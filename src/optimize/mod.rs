@@ -5,6 +5,9 @@
 //! - [`fitness`]: the fast evaluator (cached per-landmark footprints,
 //!   incremental counts, components of many candidates in parallel); it only
 //!   calls the engine's stages and never computes visibility itself.
+//! - `device`: the evaluator's device path (children derived from a base
+//!   scored on the GPU in one submission, for cost and volume; on a
+//!   hardware GPU by default, [`Evaluator::use_device`] overrides).
 //! - [`space`]: the search space of a placement mode (inside W, or on its
 //!   border by arc length), sampling and mutation moves, and the spacing
 //!   d_lim they keep (a hard constraint; its default for `optimize`).
@@ -25,6 +28,7 @@
 //! - [`rng`]: the seeded portable RNG; same seed and backend, same result.
 
 pub mod climber;
+mod device;
 pub mod fitness;
 pub mod ga;
 pub mod greedy;

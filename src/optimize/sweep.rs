@@ -369,12 +369,20 @@ pub fn run(
     let mut results = state.completed.clone();
     results.extend(partial);
     sink.results(&results, &config)?;
+    let mut notices = engines.notices.clone();
+    if ev.device_evaluations > 0 {
+        notices.push(format!(
+            "notice: {} of {} candidates scored on the GPU (counts and components on the device)",
+            ev.device_evaluations, ev.evaluations
+        ));
+    }
+    notices.extend(ev.device_notice.take());
     Ok(Outcome {
         target: target_outcome(&results, &config),
         results,
         interrupted,
         backend: backend_name,
-        notices: engines.notices,
+        notices,
     })
 }
 

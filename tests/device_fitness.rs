@@ -1,0 +1,192 @@
+//! The optimiser's fitness on the device (src/optimize/device.rs) against
+//! the same evaluator scoring on the CPU: on one GPU engine (so both read
+//! the same footprints), a whole search with the device path on and off
+//! spends the same evaluations and returns the same placement and value,
+//! for the cost and volume objectives, on shipped scenes; each candidate's
+//! fitness and counts are the same; the device path did score children
+//! (a search it never touched would pass the first check too). Skipped
+//! with a notice when there is no adapter, except under CI (as
+//! tests/gpu.rs).
+
+mod common;
+
+use glam::DVec2;
+use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
+use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
+
+fn gpu_engine(s: &Scene) -> Option<Engine> {
+    match Engine::new(s, BackendChoice::Gpu, None) {
+        Ok(e) => Some(e),
+        Err(Error::NoAdapter(m)) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("CI must run the GPU tests, but: {m}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({m}); this GPU test checked nothing");
+            None
+        }
+        Err(e) => panic!("GPU engine: {e}"),
+    }
+}
+
+fn scene(name: &str, resolution: u32) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{name}.toml"));
+    let o = SceneOverrides {
+        resolution: Some(resolution),
+        theta_step_deg: Some(10.0),
+        ..Default::default()
+    };
+    Scene::load(&path, &o).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Best genes' positions, best value, evaluations and device evaluations
+/// of a GA run (the objective's default search).
+fn run(
+    engine: &Engine,
+    s: &Scene,
+    objective: Objective,
+    device: bool,
+    n: usize,
+    seed: u64,
+) -> (Vec<DVec2>, f64, u64, u64) {
+    let d_lim = Some(locspace::optimize::default_min_distance(s));
+    let space = Space::new(s, Placement::Inside).with_min_distance(d_lim);
+    let mut ev = Evaluator::new(engine, objective, d_lim);
+    ev.use_device(device).unwrap();
+    let mut ga = Ga::new(&space, n, 8, 120, Rng::new(seed))
+        .unwrap()
+        .with_params(GaParams::for_objective(objective));
+    while !ga.done() {
+        ga.step(&mut ev).unwrap();
+    }
+    assert!(ev.device_notice.is_none(), "{:?}", ev.device_notice);
+    let best = ga.best().unwrap();
+    (
+        best.genes.iter().map(|g| g.pos()).collect(),
+        best.value,
+        ev.evaluations,
+        ev.device_evaluations,
+    )
+}
+
+#[test]
+fn a_search_scored_on_the_device_ends_as_on_the_cpu() {
+    for name in ["u_shape", "hexagon", "warehouse"] {
+        let s = scene(name, 40);
+        let Some(engine) = gpu_engine(&s) else { return };
+        for objective in [Objective::Cost, Objective::Volume] {
+            for (n, seed) in [(3, 1), (6, 2)] {
+                let cpu = run(&engine, &s, objective, false, n, seed);
+                let dev = run(&engine, &s, objective, true, n, seed);
+                let what = format!("{name} {} n = {n} seed {seed}", objective.name());
+                assert_eq!(cpu.3, 0, "{what}: the CPU run used the device");
+                assert!(
+                    dev.3 > dev.2 / 2,
+                    "{what}: {} of {} on the device",
+                    dev.3,
+                    dev.2
+                );
+                assert_eq!((&dev.0, dev.1, dev.2), (&cpu.0, cpu.1, cpu.2), "{what}");
+                assert!(cpu.1 > 0.0, "{what}: nothing localizable to compare");
+            }
+        }
+    }
+}
+
+#[test]
+fn each_child_scored_on_the_device_has_the_cpus_fitness_and_counts() {
+    let s = scene("u_shape", 48);
+    let Some(engine) = gpu_engine(&s) else { return };
+    let d_lim = Some(locspace::optimize::default_min_distance(&s));
+    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let mut rng = Rng::new(7);
+    let genes = space.sample_placement(8, &mut rng).unwrap();
+    let base_pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+    // Children of a base (one, two or three moved), and grandchildren of
+    // the first child, whose base's counts then live on the device only.
+    let moves = |from: &[locspace::optimize::Gene], rng: &mut Rng, k: usize| {
+        let mut g = from.to_vec();
+        for _ in 0..k {
+            let i = rng.below(g.len());
+            g[i] = space.mutate_spaced(&g, i, rng).unwrap();
+        }
+        g
+    };
+    let kids: Vec<Vec<DVec2>> = (0..6)
+        .map(|c| {
+            moves(&genes, &mut rng, 1 + c % 3)
+                .iter()
+                .map(|g| g.pos())
+                .collect()
+        })
+        .collect();
+    let grand: Vec<Vec<DVec2>> = (0..4)
+        .map(|_| {
+            let k = moves(&genes, &mut rng, 0);
+            let mut g: Vec<DVec2> = kids[0].clone();
+            let i = rng.below(8);
+            g[i] = space.mutate_spaced(&k, i, &mut rng).unwrap().pos();
+            g
+        })
+        .collect();
+    for objective in [Objective::Cost, Objective::Volume] {
+        let mut scored = Vec::new();
+        for device in [false, true] {
+            let mut ev = Evaluator::new(&engine, objective, d_lim);
+            ev.use_device(device).unwrap();
+            let base = ev.evaluate(&base_pos).unwrap();
+            let jobs: Vec<Job> = (kids.iter())
+                .map(|k| Job {
+                    positions: k.clone(),
+                    base: Some(&base),
+                })
+                .collect();
+            let children = ev.evaluate_batch(&jobs).unwrap();
+            let gjobs: Vec<Job> = (grand.iter())
+                .map(|k| Job {
+                    positions: k.clone(),
+                    base: Some(&children[0]),
+                })
+                .collect();
+            let grandchildren = ev.evaluate_batch(&gjobs).unwrap();
+            assert_eq!(ev.device_evaluations, if device { 10 } else { 0 });
+            let all: Vec<_> = children.into_iter().chain(grandchildren).collect();
+            let out: Vec<(locspace::optimize::Fitness, Vec<u8>)> = (all.iter())
+                .map(|c| (c.fitness.clone(), c.counts().unwrap().to_vec()))
+                .collect();
+            scored.push(out);
+        }
+        assert_eq!(scored[0].len(), 10);
+        for (i, (cpu, dev)) in scored[0].iter().zip(&scored[1]).enumerate() {
+            assert_eq!(cpu.0, dev.0, "{} child {i}: fitness", objective.name());
+            assert!(
+                cpu.1 == dev.1,
+                "{} child {i}: counts differ",
+                objective.name()
+            );
+        }
+        assert!(scored[0].iter().any(|c| c.0.localizable_voxels > 0));
+    }
+}
+
+#[test]
+fn the_device_path_is_refused_where_it_cannot_score() {
+    let s = scene("u_shape", 24);
+    let cpu = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+    let mut ev = Evaluator::new(&cpu, Objective::Cost, None);
+    let e = ev.use_device(true).unwrap_err().to_string();
+    assert!(
+        e.contains("device fitness") && e.contains("--backend gpu"),
+        "{e}"
+    );
+    ev.use_device(false).unwrap();
+    let Some(gpu) = gpu_engine(&s) else { return };
+    let mut ev = Evaluator::new(&gpu, Objective::Accuracy, None);
+    let e = ev.use_device(true).unwrap_err().to_string();
+    assert!(e.contains("cost or volume"), "{e}");
+    // Software adapters score on the CPU unless told.
+    let ev = Evaluator::new(&gpu, Objective::Cost, None);
+    let software = gpu.gpu().is_some_and(|g| !g.adapter().is_hardware());
+    assert_eq!(ev.device_fitness(), !software);
+}
