@@ -338,7 +338,6 @@ fn main() {
         reps,
         false,
     );
-    let per_s = |x: f64| format!("{x:.0} evals/s");
     // The optimiser's evaluator on the GPU engine: footprints on the
     // device, scored on the CPU; then scored on the device too (what it
     // does by default on a hardware GPU).
@@ -356,15 +355,7 @@ fn main() {
             Ok(e) => fitness_rate(e, &probe, reps, device),
             Err(e) => Err(e.to_string()),
         };
-        let ratio = match (&c, &g) {
-            (Ok(c), Ok(g)) => ratio_text(g / c),
-            _ => "-".into(),
-        };
-        out.push(format!(
-            "| {name} | {} | {} | {ratio} |",
-            cell(c.clone(), per_s),
-            cell(g, per_s)
-        ));
+        out.push(rate_row(name, c.clone(), g));
     }
     // The device path's own calls, without the evaluator.
     let rows = [
@@ -386,21 +377,27 @@ fn main() {
             Ok(e) => device_fitness_rate(e, &probe, reps, with_footprints),
             Err(e) => Err(e.to_string()),
         };
-        let ratio = match (&c, &g) {
-            (Ok(c), Ok(g)) => ratio_text(g / c),
-            _ => "-".into(),
-        };
-        out.push(format!(
-            "| {name} | {} | {} | {ratio} |",
-            cell(c, per_s),
-            cell(g, per_s)
-        ));
+        out.push(rate_row(name, c, g));
     }
     let text = out.join("\n") + "\n";
     print!("{text}");
     if let Some(path) = opt("--out") {
         std::fs::write(&path, &text).unwrap_or_else(|e| panic!("{path}: {e}"));
     }
+}
+
+/// A table row of two rates (evaluations per second) and their ratio.
+fn rate_row(name: &str, c: Result<f64, String>, g: Result<f64, String>) -> String {
+    let ratio = match (&c, &g) {
+        (Ok(c), Ok(g)) => ratio_text(g / c),
+        _ => "-".into(),
+    };
+    let per_s = |x: f64| format!("{x:.0} evals/s");
+    format!(
+        "| {name} | {} | {} | {ratio} |",
+        cell(c, per_s),
+        cell(g, per_s)
+    )
 }
 
 /// A ratio with two significant digits (0.0046, not 0.00).

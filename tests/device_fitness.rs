@@ -12,20 +12,10 @@ mod common;
 
 use glam::DVec2;
 use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
-use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
 fn gpu_engine(s: &Scene) -> Option<Engine> {
-    match Engine::new(s, BackendChoice::Gpu, None) {
-        Ok(e) => Some(e),
-        Err(Error::NoAdapter(m)) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI must run the GPU tests, but: {m}");
-            }
-            eprintln!("SKIPPED: no GPU adapter ({m}); this GPU test checked nothing");
-            None
-        }
-        Err(e) => panic!("GPU engine: {e}"),
-    }
+    common::gpu_or_skip(Engine::new(s, BackendChoice::Gpu, None))
 }
 
 fn scene(name: &str, resolution: u32) -> Scene {

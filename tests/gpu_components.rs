@@ -12,20 +12,10 @@ use locspace::grid::Grid;
 use locspace::measures::{counted_components, label_at_least, min_voxels};
 use locspace::optimize::Rng;
 use locspace::visibility::Env;
-use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
 fn gpu(env: &Env) -> Option<GpuEngine> {
-    match GpuEngine::new(env, None) {
-        Ok(g) => Some(g),
-        Err(Error::NoAdapter(m)) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI must run the GPU tests, but: {m}");
-            }
-            eprintln!("SKIPPED: no GPU adapter ({m}); this GPU test checked nothing");
-            None
-        }
-        Err(e) => panic!("GPU engine: {e}"),
-    }
+    common::gpu_or_skip(GpuEngine::new(env, None))
 }
 
 /// The CPU's answer, in the device's terms.

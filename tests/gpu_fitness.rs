@@ -24,17 +24,7 @@ fn gpu(env: &Env, limits: Option<ChunkLimits>) -> Option<GpuEngine> {
         Some(l) => GpuEngine::with_chunk_limits(env, None, l),
         None => GpuEngine::new(env, None),
     };
-    match made {
-        Ok(g) => Some(g),
-        Err(Error::NoAdapter(m)) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI must run the GPU tests, but: {m}");
-            }
-            eprintln!("SKIPPED: no GPU adapter ({m}); this GPU test checked nothing");
-            None
-        }
-        Err(e) => panic!("GPU engine: {e}"),
-    }
+    common::gpu_or_skip(made)
 }
 
 fn small_env() -> Env {

@@ -65,7 +65,11 @@ fn evaluator_agrees_with_engine_build() {
                 let b = engine.build(p, d_lim).unwrap();
                 let m = &b.measures;
                 let f = &sc.fitness;
-                assert_eq!(sc.counts().unwrap(), b.layers.counts.as_slice(), "{name} {mode:?} n={n}: counts");
+                assert_eq!(
+                    sc.counts().unwrap(),
+                    b.layers.counts.as_slice(),
+                    "{name} {mode:?} n={n}: counts"
+                );
                 assert_eq!(f.localizable_voxels, m.localizable_voxels);
                 assert_eq!(f.components, Some(m.components), "{name} {mode:?} n={n}");
                 assert_eq!(f.volume, m.volume);

@@ -9,6 +9,24 @@ use locspace::layers::Layers;
 use locspace::scene::Scene;
 use locspace::{SceneOverrides, pose};
 
+/// A GPU engine (or anything made on an adapter), `None` when there is no
+/// adapter: printed as a skip, as the test then returns and shows as
+/// passed; under CI a panic, as CI must run the GPU tests. Any other error
+/// is a failure.
+pub fn gpu_or_skip<T>(made: locspace::Result<T>) -> Option<T> {
+    match made {
+        Ok(g) => Some(g),
+        Err(locspace::Error::NoAdapter(m)) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("CI must run the GPU tests, but: {m}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({m}); this GPU test checked nothing");
+            None
+        }
+        Err(e) => panic!("GPU engine: {e}"),
+    }
+}
+
 /// The shipped scene files (scenes/*.toml), sorted; at least six.
 pub fn shipped_scenes() -> Vec<std::path::PathBuf> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
