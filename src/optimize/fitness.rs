@@ -26,11 +26,13 @@ use crate::gpu::DeviceCounts;
 use crate::layers;
 use crate::measures;
 use crate::measures::accuracy::{GoodLayers, Reuse};
-use crate::route::{self, Route};
+use crate::route::Route;
 use crate::scene::Roi;
 use glam::DVec2;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+
+pub use super::focus::{RouteSpec, roi_cells, roi_fraction, route_fraction, route_voxels};
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -91,7 +93,7 @@ pub struct Fitness {
 }
 
 /// A scored candidate, with its counts kept so that its children can be
-/// derived from it (on the host, on the device, or both: [`Held`]).
+/// derived from it (on the host, on the device, or both).
 #[derive(Clone, Debug)]
 pub struct Scored {
     pub positions: Vec<DVec2>,
@@ -104,7 +106,7 @@ pub struct Scored {
 }
 
 /// Where a candidate's counts are. Scored on the CPU, on the host; scored
-/// on the device ([`super::device`]), there, and copied back to the host
+/// on the device (`optimize::device`), there, and copied back to the host
 /// only when a CPU stage asks for them; a host base of a device child is
 /// copied to the device once. Each is set at most once, and both hold the
 /// same counts.
@@ -235,7 +237,7 @@ pub struct Evaluator<'e> {
     /// Counts buffers of discarded candidates, reused: a fresh buffer of a
     /// megabyte per evaluation cost more in page faults than its copy.
     spare: Mutex<Vec<Vec<u8>>>,
-    /// Children scored on the device ([`super::device`]): decided by
+    /// Children scored on the device (`optimize::device`): decided by
     /// [`Evaluator::new`], changed by [`Evaluator::use_device`].
     device: bool,
     /// Why the device path was given up, once it was.
@@ -272,7 +274,7 @@ impl<'e> Evaluator<'e> {
         }
     }
 
-    /// Scores children on the device or not ([`super::device`]): asking
+    /// Scores children on the device or not (`optimize::device`): asking
     /// for it is refused when the engine has no GPU or the objective is not
     /// one the device computes (cost, volume); the default is the device
     /// on a hardware GPU, the CPU otherwise.
@@ -333,7 +335,7 @@ impl<'e> Evaluator<'e> {
     }
 
     /// Scores `route` on this evaluator's grid (its samples as
-    /// [`route::weighted_samples`] draws them there).
+    /// [`crate::route::weighted_samples`] draws them there).
     pub fn with_route(mut self, route: &Route) -> Result<Self> {
         self.route = Some(route_voxels(&self.engine.env.grid, route)?);
         Ok(self)
@@ -598,24 +600,6 @@ impl<'e> Evaluator<'e> {
     }
 }
 
-/// Cells (index i * nx + j) whose centre lies in one of `rois` and in W.
-pub fn roi_cells(
-    grid: &crate::grid::Grid,
-    ws: &crate::geometry::Workspace,
-    rois: &[Roi],
-) -> Vec<usize> {
-    let mut out = Vec::new();
-    for i in 0..grid.ny {
-        for j in 0..grid.nx {
-            let c = grid.cell_center(i, j);
-            if ws.contains(c) && rois.iter().any(|r| r.contains(c)) {
-                out.push(i * grid.nx + j);
-            }
-        }
-    }
-    out
-}
-
 /// Voxels with counts >= l (the localizable voxels, without their
 /// components).
 fn count_at_least(counts: &[u8], l: u8) -> u64 {
@@ -623,88 +607,4 @@ fn count_at_least(counts: &[u8], l: u8) -> u64 {
         .par_chunks(1 << 16)
         .map(|c| measures::count_at_least(c, l))
         .sum()
-}
-
-/// Share of the voxels of `cells` (every layer) with counts >= l.
-pub fn roi_fraction(grid: &crate::grid::Grid, counts: &[u8], l: u8, cells: &[usize]) -> f64 {
-    let n = grid.cells();
-    let hit: usize = (0..grid.layers)
-        .map(|k| cells.iter().filter(|&&c| counts[k * n + c] >= l).count())
-        .sum();
-    hit as f64 / (cells.len() * grid.layers).max(1) as f64
-}
-
-/// The voxel (k * cells + i * nx + j) of every sample of `route` on
-/// `grid`, with the sample's weight ([`route::weighted_samples`]): the
-/// cell holding the position (on a shared side, the one with the smaller
-/// index; each holds it, as cells are closed) and the layer whose interval
-/// holds the heading (theta_k - step/2 .. theta_k + step/2). When every
-/// weight is 0 (a route of one pose) each sample weighs 1.
-pub fn route_voxels(grid: &crate::grid::Grid, route: &Route) -> Result<Vec<(usize, f64)>> {
-    let samples = route::weighted_samples(grid, route)?;
-    let all_zero = samples.iter().all(|s| s.2 <= 0.0);
-    let (nx, ny, t) = (grid.nx, grid.ny, grid.layers);
-    Ok(samples
-        .into_iter()
-        .map(|(p, theta_deg, w)| {
-            let rel = (p - grid.origin) / grid.h;
-            let j = (rel.x.floor().max(0.0) as usize).min(nx - 1);
-            let i = (rel.y.floor().max(0.0) as usize).min(ny - 1);
-            let k = ((theta_deg.to_radians() / grid.step).round() as usize) % t;
-            (
-                k * grid.cells() + i * nx + j,
-                if all_zero { 1.0 } else { w },
-            )
-        })
-        .collect())
-}
-
-/// Share of the route's weight on voxels with counts >= l.
-pub fn route_fraction(counts: &[u8], l: u8, voxels: &[(usize, f64)]) -> f64 {
-    // Folded from +0.0: an empty float sum is -0.0.
-    let total = voxels.iter().fold(0.0, |t, v| t + v.1);
-    let good = voxels
-        .iter()
-        .filter(|v| counts[v.0] >= l)
-        .fold(0.0, |t, v| t + v.1);
-    if total > 0.0 { good / total } else { 0.0 }
-}
-
-/// A route as a sweep keeps it (config.route of state.json): its file and
-/// poses, so that a resumed sweep needs no file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RouteSpec {
-    pub file: String,
-    /// [x, y, theta_deg] per pose, in file order.
-    pub poses: Vec<[f64; 3]>,
-}
-
-impl RouteSpec {
-    pub fn of(route: &Route) -> RouteSpec {
-        RouteSpec {
-            file: route.origin.clone(),
-            poses: route
-                .poses
-                .iter()
-                .map(|p| [p.pos.x, p.pos.y, p.theta_deg])
-                .collect(),
-        }
-    }
-
-    /// The route (data lines numbered from 2, after the header).
-    pub fn route(&self) -> Route {
-        Route {
-            origin: self.file.clone(),
-            poses: self
-                .poses
-                .iter()
-                .enumerate()
-                .map(|(i, p)| route::RoutePose {
-                    pos: DVec2::new(p[0], p[1]),
-                    theta_deg: p[2],
-                    line: i + 2,
-                })
-                .collect(),
-        }
-    }
 }

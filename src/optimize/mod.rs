@@ -5,6 +5,9 @@
 //! - [`fitness`]: the fast evaluator (cached per-landmark footprints,
 //!   incremental counts, components of many candidates in parallel); it only
 //!   calls the engine's stages and never computes visibility itself.
+//! - [`focus`]: the cells of regions of interest and the voxels of a
+//!   route that the roi and route objectives read (re-exported from
+//!   [`fitness`]).
 //! - `device`: the evaluator's device path (children derived from a base
 //!   scored on the GPU in one submission, for cost and volume; on a
 //!   hardware GPU by default, [`Evaluator::use_device`] overrides).
@@ -30,6 +33,7 @@
 pub mod climber;
 mod device;
 pub mod fitness;
+pub mod focus;
 pub mod ga;
 pub mod greedy;
 pub mod ils;
