@@ -105,11 +105,27 @@ pub fn label_at_least(grid: &Grid, values: &[u8], min: u8) -> Components {
     })
 }
 
+/// The high bit of each byte of `x` (the only bits set) gathered into the
+/// low byte: bit i = the high bit of byte i. Shifts and ors only: the
+/// multiplication that does it in one step was vectorised by the compiler
+/// into 64-bit lanes, where SSE2 has no such multiply, and that emulation
+/// cost the scan more than the rest of the labelling.
+#[inline(always)]
+fn gather_high_bits(x: u64) -> u64 {
+    // Bits at 8i; then byte j holds bits j, j + 1 at 0, 1; then j .. j + 3;
+    // then j .. j + 7 (higher bytes hold leftovers, masked off).
+    let g = x >> 7;
+    let g = g | (g >> 7);
+    let g = g | (g >> 14);
+    let g = g | (g >> 28);
+    g & 0xff
+}
+
 /// Appends the runs of bytes >= `min` of one row. The row is first turned
 /// into a bit mask eight bytes at a time (SWAR, branch-free): for
 /// min <= 128, byte b >= min exactly when the high bit of
 /// ((b | 0x80) - min) | b is set, and no lane borrows from the next; the
-/// eight high bits are gathered into one byte by a multiplication. Runs are
+/// eight high bits are gathered into one byte by shifts. Runs are
 /// then read off the mask with trailing-zero counts, so the cost per row is
 /// a few operations per eight bytes plus one per run boundary.
 fn scan_at_least(row: &[u8], min: u8, runs: &mut Vec<Run>) {
@@ -123,8 +139,6 @@ fn scan_at_least(row: &[u8], min: u8, runs: &mut Vec<Run>) {
         return;
     }
     const H: u64 = 0x8080_8080_8080_8080;
-    // Moves bit 8i (the low bit of byte i) to bit 56 + i, without carries.
-    const GATHER: u64 = 0x0102_0408_1020_4080;
     let lanes = min as u64 * 0x0101_0101_0101_0101;
     let mut inside = false;
     let mut start = 0u32;
@@ -142,7 +156,7 @@ fn scan_at_least(row: &[u8], min: u8, runs: &mut Vec<Run>) {
                 let m7 = (min as u64 & 0x7f) * 0x0101_0101_0101_0101;
                 (((low | H) - m7) | low) & H & x
             };
-            let bits = (ge >> 7).wrapping_mul(GATHER) >> 56;
+            let bits = gather_high_bits(ge);
             mask |= bits << (8 * w);
         }
         let done = chunk.len() - words.remainder().len();
@@ -396,6 +410,14 @@ mod tests {
 
     /// The byte scanner against the per-voxel one on rows wider than a mask
     /// word, with long runs, runs across word boundaries and ragged tails.
+    #[test]
+    fn high_bits_gather_into_the_low_byte() {
+        for bits in 0u64..256 {
+            let x: u64 = (0..8).map(|i| ((bits >> i) & 1) << (8 * i + 7)).sum();
+            assert_eq!(gather_high_bits(x), bits, "{x:#x}");
+        }
+    }
+
     #[test]
     fn byte_scanner_matches_on_wide_rows() {
         let mut s = 777u64;
