@@ -114,6 +114,24 @@ impl Engine {
         })
     }
 
+    /// An engine on the GPU path whose GPU engine the caller makes from the
+    /// scene's environment (for tests and benches: e.g. with small chunk
+    /// limits, `GpuEngine::with_chunk_limits`).
+    pub fn with_gpu(scene: &Scene, make: impl FnOnce(&Env) -> Result<GpuEngine>) -> Result<Engine> {
+        let t0 = Instant::now();
+        let env = Env::new(scene)?;
+        let gpu = make(&env)?;
+        let adapter = Some(gpu.adapter().clone());
+        Ok(Engine {
+            env,
+            backend: Backend::Gpu(Box::new(gpu)),
+            notice: None,
+            adapter,
+            setup_seconds: t0.elapsed().as_secs_f64(),
+            min_component: crate::measures::min_component(scene),
+        })
+    }
+
     /// The GPU engine, on the GPU path.
     pub fn gpu(&self) -> Option<&GpuEngine> {
         match &self.backend {

@@ -11,6 +11,7 @@
 mod common;
 
 use glam::DVec2;
+use locspace::gpu::{ChunkLimits, GpuEngine};
 use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
@@ -179,4 +180,51 @@ fn the_device_path_is_refused_where_it_cannot_score() {
     let ev = Evaluator::new(&gpu, Objective::Cost, None);
     let software = gpu.gpu().is_some_and(|g| !g.adapter().is_hardware());
     assert_eq!(ev.device_fitness(), !software);
+}
+
+/// A device that cannot score (its bindings hold less than a child's
+/// labels) gives the device path up on the first batch, with a notice, and
+/// the search ends as on the CPU: footprints still come from the device,
+/// in chunks.
+#[test]
+fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
+    let s = scene("u_shape", 40);
+    let Some(whole) = gpu_engine(&s) else { return };
+    let small = Engine::with_gpu(&s, |env| {
+        GpuEngine::with_chunk_limits(
+            env,
+            None,
+            ChunkLimits {
+                binding: 4096,
+                max_workgroups: 65535,
+            },
+        )
+    })
+    .unwrap();
+    let d_lim = Some(locspace::optimize::default_min_distance(&s));
+    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let mut ends = Vec::new();
+    for (engine, device) in [(&whole, false), (&small, true)] {
+        let mut ev = Evaluator::new(engine, Objective::Cost, d_lim);
+        ev.use_device(device).unwrap();
+        let mut ga = Ga::new(&space, 4, 8, 80, Rng::new(3))
+            .unwrap()
+            .with_params(GaParams::for_objective(Objective::Cost));
+        while !ga.done() {
+            ga.step(&mut ev).unwrap();
+        }
+        if device {
+            let n = ev.device_notice.clone().expect("a notice");
+            assert!(
+                n.contains("scoring on the CPU") && n.contains("binding"),
+                "{n}"
+            );
+            assert!(!ev.device_fitness());
+            assert_eq!(ev.device_evaluations, 0);
+        }
+        let best = ga.best().unwrap();
+        let pos: Vec<DVec2> = best.genes.iter().map(|g| g.pos()).collect();
+        ends.push((pos, best.value, ev.evaluations));
+    }
+    assert_eq!(ends[0], ends[1]);
 }

@@ -445,13 +445,22 @@ impl<'e> Evaluator<'e> {
     ) -> Result<(Vec<u8>, Option<Moved>)> {
         let g = &self.engine.env.grid;
         if let Some((b, m)) = base.and_then(|b| Some((b, moved(positions, b)?))) {
-            let mut counts = self.buffer();
-            let changes: Vec<(&[u32], i8)> = (m.removed.iter())
-                .map(|&p| (self.footprint(p), -1))
-                .chain(m.added.iter().map(|&i| (self.footprint(positions[i]), 1)))
-                .collect();
-            layers::derive_counts(g, b.counts()?, &mut counts, &changes);
-            return Ok((counts, Some(m)));
+            // A base held on a device that has failed cannot be read back:
+            // the counts are then summed from the footprints (exact
+            // integers, so the same counts).
+            match b.counts() {
+                Ok(base_counts) => {
+                    let mut counts = self.buffer();
+                    let changes: Vec<(&[u32], i8)> = (m.removed.iter())
+                        .map(|&p| (self.footprint(p), -1))
+                        .chain(m.added.iter().map(|&i| (self.footprint(positions[i]), 1)))
+                        .collect();
+                    layers::derive_counts(g, base_counts, &mut counts, &changes);
+                    return Ok((counts, Some(m)));
+                }
+                Err(Error::Gpu(_)) => {}
+                Err(e) => return Err(e),
+            }
         }
         let mut counts = self.buffer();
         let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
