@@ -99,9 +99,20 @@ impl Engine {
                 }
             },
         };
-        let setup_seconds = t0.elapsed().as_secs_f64();
+        Ok(Engine::of(scene, env, gpu, notice, t0))
+    }
+
+    /// The engine of `scene` on `gpu` (none: the CPU path), set up since
+    /// `t0`.
+    fn of(
+        scene: &Scene,
+        env: Env,
+        gpu: Option<GpuEngine>,
+        notice: Option<String>,
+        t0: Instant,
+    ) -> Engine {
         let adapter = gpu.as_ref().map(|g| g.adapter().clone());
-        Ok(Engine {
+        Engine {
             env,
             backend: match gpu {
                 Some(g) => Backend::Gpu(Box::new(g)),
@@ -109,9 +120,9 @@ impl Engine {
             },
             notice,
             adapter,
-            setup_seconds,
+            setup_seconds: t0.elapsed().as_secs_f64(),
             min_component: crate::measures::min_component(scene),
-        })
+        }
     }
 
     /// An engine on the GPU path whose GPU engine the caller makes from the
@@ -121,15 +132,7 @@ impl Engine {
         let t0 = Instant::now();
         let env = Env::new(scene)?;
         let gpu = make(&env)?;
-        let adapter = Some(gpu.adapter().clone());
-        Ok(Engine {
-            env,
-            backend: Backend::Gpu(Box::new(gpu)),
-            notice: None,
-            adapter,
-            setup_seconds: t0.elapsed().as_secs_f64(),
-            min_component: crate::measures::min_component(scene),
-        })
+        Ok(Engine::of(scene, env, Some(gpu), None, t0))
     }
 
     /// The GPU engine, on the GPU path.
