@@ -74,6 +74,8 @@ struct Args {
     kick: Option<usize>,
     #[arg(long)]
     refine: Option<f64>,
+    #[arg(long)]
+    polish: Option<f64>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -121,6 +123,7 @@ fn main() {
             patience: a.patience.unwrap_or(d.ils.patience),
             kick: a.kick.unwrap_or(d.ils.kick),
             refine: a.refine.unwrap_or(d.ils.refine),
+            polish: a.polish.unwrap_or(d.ils.polish),
         },
     };
     println!(

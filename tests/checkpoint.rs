@@ -62,8 +62,18 @@ impl Hooks for Watch {
 
 /// A fresh sweep of `s` with [`config`].
 fn fresh(s: &Scene, hooks: &mut dyn Hooks, sink: &mut dyn SweepSink) -> sweep::Outcome {
+    fresh_with(s, config(s), hooks, sink)
+}
+
+/// A fresh sweep of `s` with `cfg`.
+fn fresh_with(
+    s: &Scene,
+    cfg: SweepConfig,
+    hooks: &mut dyn Hooks,
+    sink: &mut dyn SweepSink,
+) -> sweep::Outcome {
     sweep::run(
-        sweep::new_state(s, config(s)),
+        sweep::new_state(s, cfg),
         BackendChoice::Cpu,
         None,
         hooks,
@@ -118,17 +128,39 @@ fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
 
 #[test]
 fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterrupted_sweep() {
+    // Cost runs the GA; accuracy the local search: its first step is the
+    // construction (200 of 400 evaluations), its last 30% of the budget
+    // (from 280) the pattern search: 250 stops in the moves, 330 and 730
+    // in the pattern search.
+    for (objective, stops) in [
+        (Objective::Cost, &[150, 530][..]),
+        (Objective::Accuracy, &[250, 330, 730][..]),
+    ] {
+        stop_and_resume(objective, stops);
+    }
+}
+
+fn stop_and_resume(objective: Objective, stops: &[u64]) {
     let s = scene();
-    let whole = fresh(&s, &mut watch(u64::MAX), &mut common::Keep::default());
+    let cfg = SweepConfig {
+        objective,
+        ..config(&s)
+    };
+    let whole = fresh_with(
+        &s,
+        cfg.clone(),
+        &mut watch(u64::MAX),
+        &mut common::Keep::default(),
+    );
     // Stops in the middle of the first and of the second run.
-    for stop_at in [150, 530] {
+    for &stop_at in stops {
         let mut sink = common::Keep::default();
         let mut hooks = Watch {
             generations: 0,
             last_generation: 0,
             stop_at,
         };
-        let o = fresh(&s, &mut hooks, &mut sink);
+        let o = fresh_with(&s, cfg.clone(), &mut hooks, &mut sink);
         assert!(o.interrupted, "stop at {stop_at}");
         let last = sink.states.last().unwrap().clone();
         let current = last.current.as_ref().expect("a run in progress");

@@ -243,20 +243,24 @@ fn same_seed_same_result_and_resume_in_two_halves() {
         let c = run_ga(&space, &mut ev2, 5, 8, 150);
         assert_ne!(a.best, c.best, "another seed should search differently");
 
-        // Half the budget, save (JSON), load, continue with a new evaluator.
-        let mut ga = Ga::new(&space, 5, 12, 150, Rng::new(7)).unwrap();
-        while ga.state.evaluations < 75 {
-            ga.step(&mut ev).unwrap();
+        // Part of the budget, save (JSON), load, continue with a new
+        // evaluator: at half of it (the local search's moves) and at 120
+        // (its pattern search, the last 30%).
+        for stop in [75, 120] {
+            let mut ga = Ga::new(&space, 5, 12, 150, Rng::new(7)).unwrap();
+            while ga.state.evaluations < stop {
+                ga.step(&mut ev).unwrap();
+            }
+            let saved = serde_json::to_string(&ga.state).unwrap();
+            drop(ga);
+            let state: GaState = serde_json::from_str(&saved).unwrap();
+            let mut ev3 = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
+            let mut ga = Ga::resume(&space, state, &mut ev3).unwrap();
+            while !ga.done() {
+                ga.step(&mut ev3).unwrap();
+            }
+            assert_eq!(ga.state, a, "{mode:?}, stop at {stop}: resumed run differs");
         }
-        let saved = serde_json::to_string(&ga.state).unwrap();
-        drop(ga);
-        let state: GaState = serde_json::from_str(&saved).unwrap();
-        let mut ev3 = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
-        let mut ga = Ga::resume(&space, state, &mut ev3).unwrap();
-        while !ga.done() {
-            ga.step(&mut ev3).unwrap();
-        }
-        assert_eq!(ga.state, a, "{mode:?}: resumed run differs");
     }
 }
 

@@ -94,15 +94,19 @@ impl Search {
 impl Default for GaParams {
     /// What `optimize` runs: [`Search::Ils`] from a greedy first member
     /// built with half the budget (the greedy baseline's share), each new
-    /// landmark's candidates a quarter steps around the best
-    /// ([`IlsParams::default`]). Chosen with the `ga_vs_climber` example
-    /// (u_shape and hexagon, inside and border, n = 3, 4, 8, 12, 16, 8 seeds
-    /// each, objective accuracy): at least the better of climber and greedy
-    /// in 63% of 160 runs, within 0.95 of it in 93%, worst 0.84; the GA
-    /// with a quarter-budget greedy member (the default before): 41%, 82%,
-    /// 0.69. Refining half the candidates: 63%, 92%, 0.80; three quarters:
-    /// 52%, 85%; no refinement: 55%, 91%; kicks (relocating a landmark of
-    /// the best after 4n or 12n stale proposals) lost runs. The GA knobs
+    /// landmark's candidates a quarter steps around the best, the last 30%
+    /// of the budget a pattern search ([`IlsParams::default`]). Chosen with
+    /// the `ga_vs_climber` example (u_shape and hexagon, inside and border,
+    /// n = 3, 4, 8, 12, 16, 8 seeds each, objective accuracy): at least the
+    /// better of climber and greedy in 68% of 160 runs (66% on seeds 9-16),
+    /// within 0.95 of it in 94% (93%), worst 0.83 (0.76); without the
+    /// pattern search 63% (62%), 93% (94%), 0.84 (0.78); a pattern search
+    /// over 15%, 50% or 70% of the budget: 63%, 61%, 62.5%. The GA with a
+    /// quarter-budget greedy member (the default before the local search):
+    /// 41%, 82%, 0.69. Without the pattern search, refining half the
+    /// candidates: 63%, 92%, 0.80; three quarters: 52%, 85%; no refinement:
+    /// 55%, 91%; kicks (relocating a landmark of the best after 4n or 12n
+    /// stale proposals) lost runs. The GA knobs
     /// (used by [`Search::Ga`]) are those tuned for it before.
     fn default() -> GaParams {
         GaParams {

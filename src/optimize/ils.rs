@@ -9,7 +9,11 @@
 //! taken when it is at least as good (ties too: the search drifts across
 //! the plateaus of a voxel-counted objective). Optionally (`patience` > 0;
 //! off by default, it lost runs) the best placement is kicked after too
-//! many proposals without an improvement.
+//! many proposals without an improvement. The last `polish` share of the
+//! budget is a pattern search (compass search) of the current placement:
+//! each landmark in turn moved by its own step along each axis, both ways,
+//! the best taken only when better, the step halved when none is (and
+//! started again at one cell once it falls below a sixteenth).
 //!
 //! Owns the proposals, the construction and what a step does to the
 //! state; never decides a budget, never writes.
@@ -47,6 +51,11 @@ pub struct IlsParams {
     /// that are steps around the best so far ([`construct`]; 0: the
     /// baseline's construction).
     pub refine: f64,
+    /// Share of the budget, at its end, spent on a pattern search of the
+    /// current placement ([`IlsState::polish`]; 0: none, what a state saved
+    /// before there was a polish goes on with).
+    #[serde(default)]
+    pub polish: f64,
 }
 
 impl Default for IlsParams {
@@ -59,6 +68,7 @@ impl Default for IlsParams {
             patience: 0.0,
             kick: 1,
             refine: 0.25,
+            polish: 0.3,
         }
     }
 }
@@ -85,6 +95,9 @@ pub struct IlsState {
     pub stale: u64,
     /// Kicks so far.
     pub kicks: u64,
+    /// Pattern step of each landmark in metres while the placement is
+    /// polished (empty before).
+    pub h: Vec<f64>,
 }
 
 /// A proposal: the placement and the landmark that moved.
@@ -103,6 +116,119 @@ impl IlsState {
             order: Vec::new(),
             stale: 0,
             kicks: 0,
+            h: Vec::new(),
+        }
+    }
+
+    /// The proposals of one polishing step: the next landmark moved by its
+    /// pattern step `h` along each axis, both ways (along the boundary in
+    /// border mode: one and two steps, both ways), those that keep the
+    /// spacing; `h0` is the first step. None kept: the step halves, and
+    /// the next landmark is tried (at most `n` of them).
+    pub fn polish(
+        &mut self,
+        space: &Space,
+        h0: f64,
+        k: usize,
+        rng: &mut Rng,
+    ) -> Result<Vec<Proposal>> {
+        let cur = self
+            .current
+            .as_ref()
+            .expect("a current placement")
+            .genes
+            .clone();
+        let n = cur.len();
+        if self.h.len() != n {
+            self.h = vec![h0; n];
+            self.order.clear();
+        }
+        let ws = &space.scene.workspace;
+        for _ in 0..n {
+            let i = self.next_landmark(n, rng);
+            if self.h[i] < h0 / 16.0 {
+                self.h[i] = h0;
+            }
+            let h = self.h[i];
+            let g = cur[i];
+            let mut out = Vec::with_capacity(4);
+            let moves: [DVec2; 4] = match space.mode {
+                Placement::Border => [
+                    DVec2::new(h, 0.0),
+                    DVec2::new(-h, 0.0),
+                    DVec2::new(2.0 * h, 0.0),
+                    DVec2::new(-2.0 * h, 0.0),
+                ],
+                Placement::Inside | Placement::Both => [
+                    DVec2::new(h, 0.0),
+                    DVec2::new(-h, 0.0),
+                    DVec2::new(0.0, h),
+                    DVec2::new(0.0, -h),
+                ],
+            };
+            for d in moves.iter().take(k.max(1)) {
+                let cand = match space.mode {
+                    Placement::Border => {
+                        let s = (g.s.unwrap_or(0.0) + d.x).rem_euclid(ws.perimeter());
+                        let q = space.snap(ws.point_at_arc_length(s))?;
+                        Gene {
+                            x: q.x,
+                            y: q.y,
+                            s: Some(s),
+                        }
+                    }
+                    Placement::Inside | Placement::Both => {
+                        let p = g.pos() + *d;
+                        if !ws.contains(p) {
+                            continue;
+                        }
+                        let q = space.snap(p)?;
+                        Gene {
+                            x: q.x,
+                            y: q.y,
+                            s: None,
+                        }
+                    }
+                };
+                if cand != g && clear(space, &cur, i, cand.pos()) {
+                    let mut genes = cur.clone();
+                    genes[i] = cand;
+                    out.push(Proposal { genes, moved: i });
+                }
+            }
+            if !out.is_empty() {
+                return Ok(out);
+            }
+            self.h[i] *= 0.5;
+        }
+        // Nothing to try at any step: one relocation keeps the search going.
+        let i = self.next_landmark(n, rng);
+        let mut genes = cur.clone();
+        genes[i] = relocate(space, &genes, i, rng)?;
+        Ok(vec![Proposal { genes, moved: i }])
+    }
+
+    /// Takes the outcome of a polishing step: the best proposal becomes
+    /// current when it is better (its landmark keeps its step), else the
+    /// landmark's step halves. Returns the index taken, if any.
+    pub fn polished(&mut self, props: &[Proposal], values: &[f64]) -> Option<usize> {
+        let cur = self.current.as_ref().expect("a current placement").value;
+        let bi =
+            (0..values.len()).max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))?;
+        let i = props[bi].moved;
+        if values[bi] > cur {
+            self.current = Some(Member {
+                genes: props[bi].genes.clone(),
+                value: values[bi],
+            });
+            self.stale = 0;
+            Some(bi)
+        } else {
+            if let Some(h) = self.h.get_mut(i) {
+                *h *= 0.5;
+            }
+            self.stale += values.len() as u64;
+            None
         }
     }
 
@@ -327,7 +453,14 @@ impl<'s> Ga<'s> {
             }
             Some(mut ils) => {
                 let k = (p.batch.max(1) as u64).min(left) as usize;
-                let props = ils.propose(space, &p, k, &mut self.state.rng)?;
+                let polishing =
+                    p.polish > 0.0 && (left as f64) <= p.polish * self.state.budget as f64;
+                let props = if polishing {
+                    let h0 = ev.engine.env.grid.h;
+                    ils.polish(space, h0, k, &mut self.state.rng)?
+                } else {
+                    ils.propose(space, &p, k, &mut self.state.rng)?
+                };
                 let jobs: Vec<Job> = props
                     .iter()
                     .map(|q| Job {
@@ -343,12 +476,16 @@ impl<'s> Ga<'s> {
                     .zip(&scored)
                     .map(|(q, s)| space.rank(&q.genes, s.fitness.value))
                     .collect();
-                let taken = ils.accept(&props, &values, &p);
+                let taken = if polishing {
+                    ils.polished(&props, &values)
+                } else {
+                    ils.accept(&props, &values, &p)
+                };
                 let kept = taken.map(|bi| scored.swap_remove(bi));
                 scored.into_iter().for_each(|s| ev.recycle(s));
                 let m = ils.current.clone().filter(|_| taken.is_some());
                 self.state.ils = Some(ils);
-                (m, kept, k as u64)
+                (m, kept, props.len() as u64)
             }
         };
         if let Some(old) = scored.and_then(|s| self.current.replace(s)) {
@@ -497,4 +634,86 @@ pub fn construct(
         value: best_key.0,
         spent,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::space::default_min_distance;
+    use crate::scene::{Scene, SceneOverrides};
+
+    #[test]
+    fn a_polishing_step_moves_one_landmark_by_its_step_and_halves_it_when_nothing_is_better() {
+        let s = Scene::default_scene(&SceneOverrides::default()).unwrap();
+        let d = default_min_distance(&s);
+        for mode in [Placement::Inside, Placement::Border] {
+            let space = Space::new(&s, mode).with_min_distance(Some(d));
+            let mut rng = Rng::new(3);
+            let genes = space.sample_placement(6, &mut rng).unwrap();
+            assert!(space.keeps_spacing(&genes));
+            let start = Member {
+                genes: genes.clone(),
+                value: 1.0,
+            };
+            let mut st = IlsState::new(start, &IlsParams::default());
+            let h0 = 0.4;
+            let per = s.workspace.perimeter();
+            let mut halved = 0;
+            for _ in 0..30 {
+                let props = st.polish(&space, h0, 4, &mut rng).unwrap();
+                let i = props[0].moved;
+                let h = st.h[i];
+                assert!(h >= h0 / 16.0 && h <= h0, "{mode:?}: step {h}");
+                for p in &props {
+                    assert_eq!(p.moved, i, "{mode:?}: one landmark a step");
+                    assert!(space.keeps_spacing(&p.genes), "{mode:?}: spacing");
+                    for (j, (a, b)) in p.genes.iter().zip(&genes).enumerate() {
+                        if j != i {
+                            assert_eq!(a, b, "{mode:?}: landmark {j} moved too");
+                        }
+                    }
+                    let (a, b) = (p.genes[i], genes[i]);
+                    match mode {
+                        Placement::Border => {
+                            let ds = (a.s.unwrap() - b.s.unwrap()).rem_euclid(per);
+                            let ds = ds.min(per - ds);
+                            assert!(
+                                (ds - h).abs() < 1e-9 || (ds - 2.0 * h).abs() < 1e-9,
+                                "{mode:?}: moved {ds} along the boundary, step {h}"
+                            );
+                        }
+                        _ => {
+                            // Snapping moves a point by 1e-7 at most.
+                            let m = (a.pos() - b.pos()).abs();
+                            assert!(
+                                m.min_element() < 1e-6 && (m.max_element() - h).abs() < 1e-6,
+                                "{mode:?}: moved {m:?}, step {h}"
+                            );
+                        }
+                    }
+                }
+                // Nothing better: not taken, and the step halves.
+                let same = vec![1.0; props.len()];
+                assert_eq!(st.polished(&props, &same), None);
+                assert_eq!(st.h[i], h / 2.0);
+                halved += 1;
+            }
+            assert!(halved > 0);
+            assert_eq!(st.current.as_ref().unwrap().genes, genes);
+            // Something better: taken, and its landmark keeps its step.
+            let props = st.polish(&space, h0, 4, &mut rng).unwrap();
+            let i = props[0].moved;
+            let h = st.h[i];
+            let mut values = vec![1.0; props.len()];
+            *values.last_mut().unwrap() = 2.0;
+            let last = props.len() - 1;
+            assert_eq!(st.polished(&props, &values), Some(last));
+            assert_eq!(st.h[i], h);
+            let cur = st.current.as_ref().unwrap();
+            assert_eq!(
+                (cur.genes.clone(), cur.value),
+                (props[last].genes.clone(), 2.0)
+            );
+        }
+    }
 }
