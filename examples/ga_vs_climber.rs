@@ -76,6 +76,8 @@ struct Args {
     refine: Option<f64>,
     #[arg(long)]
     polish: Option<f64>,
+    #[arg(long)]
+    reuse: Option<f64>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -124,6 +126,7 @@ fn main() {
             kick: a.kick.unwrap_or(d.ils.kick),
             refine: a.refine.unwrap_or(d.ils.refine),
             polish: a.polish.unwrap_or(d.ils.polish),
+            reuse: a.reuse.unwrap_or(d.ils.reuse),
         },
     };
     println!(

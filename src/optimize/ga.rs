@@ -94,14 +94,18 @@ impl Search {
 impl Default for GaParams {
     /// What `optimize` runs: [`Search::Ils`] from a greedy first member
     /// built with half the budget (the greedy baseline's share), each new
-    /// landmark's candidates a quarter steps around the best, the last 30%
-    /// of the budget a pattern search ([`IlsParams::default`]). Chosen with
-    /// the `ga_vs_climber` example (u_shape and hexagon, inside and border,
-    /// n = 3, 4, 8, 12, 16, 8 seeds each, objective accuracy): at least the
-    /// better of climber and greedy in 68% of 160 runs (66% on seeds 9-16),
-    /// within 0.95 of it in 94% (93%), worst 0.83 (0.76); without the
-    /// pattern search 63% (62%), 93% (94%), 0.84 (0.78); a pattern search
-    /// over 15%, 50% or 70% of the budget: 63%, 61%, 62.5%. The GA with a
+    /// landmark's candidates a quarter steps around the best and a quarter
+    /// of the sampled ones the best that the landmark before left, the last
+    /// 30% of the budget a pattern search ([`IlsParams::default`]). Chosen
+    /// with the `ga_vs_climber` example (u_shape and hexagon, inside and
+    /// border, n = 3, 4, 8, 12, 16, 8 seeds each, objective accuracy): at
+    /// least the better of climber and greedy in 72.5% of 160 runs (79% on
+    /// seeds 9-16), within 0.95 of it in 97% (97.5%), worst 0.89 (0.90).
+    /// Reusing 15% or 35% of the sample: 76% or 72.5% (71%), 96% or 98%
+    /// (97%), worst 0.77 or 0.92 (0.78). Without the reuse: 68% (66%),
+    /// 94% (93%), 0.83 (0.76); without the pattern search too: 63% (62%),
+    /// 93% (94%), 0.84 (0.78); a pattern search over 15%, 50% or 70% of the
+    /// budget: 63%, 61%, 62.5%. The GA with a
     /// quarter-budget greedy member (the default before the local search):
     /// 41%, 82%, 0.69. Without the pattern search, refining half the
     /// candidates: 63%, 92%, 0.80; three quarters: 52%, 85%; no refinement:
@@ -642,8 +646,8 @@ impl<'s> Ga<'s> {
         let built = match self.state.params.search {
             Search::Ga => greedy::construct(self.space, ev, &start, n, per, rng, keep_going)?,
             Search::Ils => {
-                let refine = self.state.params.ils.refine;
-                super::ils::construct(self.space, ev, &start, n, per, refine, rng, keep_going)?
+                let p = self.state.params.ils;
+                super::ils::construct(self.space, ev, &start, n, per, &p, rng, keep_going)?
             }
         };
         Ok(match built {

@@ -30,6 +30,10 @@ pub struct Built {
     pub spent: u64,
 }
 
+/// A construction candidate's key: its rank, then its voxels seen by at
+/// least `k` landmarks ([`key_order`]).
+pub(super) type Key = (f64, u64);
+
 /// Each candidate's rank and its voxels seen by at least `k` landmarks
 /// (k <= l), the construction's keys. The coverage decides between
 /// candidates while fewer landmarks are placed than a voxel needs (every
@@ -37,13 +41,7 @@ pub struct Built {
 /// they overlap most with each other rather than to the first candidate
 /// drawn. Counted in parallel (a pass over each candidate's counts, which
 /// on one thread left the others idle between batches; none at k = l).
-fn keys(
-    space: &Space,
-    cands: &[Vec<Gene>],
-    scored: &[Scored],
-    k: u8,
-    l: u8,
-) -> Result<Vec<(f64, u64)>> {
+fn keys(space: &Space, cands: &[Vec<Gene>], scored: &[Scored], k: u8, l: u8) -> Result<Vec<Key>> {
     use rayon::prelude::*;
     cands
         .par_iter()
@@ -52,8 +50,8 @@ fn keys(
         .collect()
 }
 
-/// A construction step's candidates scored from `base`: every one's score,
-/// and the index and key (rank, then [`covered`] voxels at `k`) of the best,
+/// A construction step's candidates scored from `base`: every one's score
+/// and key (rank, then voxels covered at `k`), and the index of the best,
 /// the first of equals (shared with [`super::ils`]'s construction).
 pub(super) fn best_of(
     space: &Space,
@@ -61,7 +59,7 @@ pub(super) fn best_of(
     cands: &[Vec<Gene>],
     base: Option<&Scored>,
     k: u8,
-) -> Result<(Vec<Scored>, usize, (f64, u64))> {
+) -> Result<(Vec<Scored>, usize, Vec<Key>)> {
     let jobs: Vec<Job> = cands
         .iter()
         .map(|g| Job {
@@ -77,11 +75,11 @@ pub(super) fn best_of(
         .ok_or_else(|| {
             crate::error::Error::Internal("a construction step without candidates".into())
         })?;
-    Ok((scored, bi, keys[bi]))
+    Ok((scored, bi, keys))
 }
 
 /// The order of construction keys: rank, then coverage.
-pub(super) fn key_order(x: (f64, u64), y: (f64, u64)) -> std::cmp::Ordering {
+pub(super) fn key_order(x: Key, y: Key) -> std::cmp::Ordering {
     x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
 }
 
@@ -121,7 +119,8 @@ pub fn construct(
             cands.push(g);
         }
         let k = (cands[0].len().min(u8::MAX as usize) as u8).min(l);
-        let (mut scored, bi, key) = best_of(space, ev, &cands, base.as_ref(), k)?;
+        let (mut scored, bi, keys) = best_of(space, ev, &cands, base.as_ref(), k)?;
+        let key = keys[bi];
         spent += cands.len() as u64;
         let best = scored.swap_remove(bi);
         scored.into_iter().for_each(|s| ev.recycle(s));

@@ -15,12 +15,15 @@
 //! the best taken only when better, the step halved when none is (and
 //! started again at one cell once it falls below a sixteenth).
 //!
+//! The construction's candidates for each new landmark include the best
+//! ones the landmark before did not take (`IlsParams::reuse`).
+//!
 //! Owns the proposals, the construction and what a step does to the
 //! state; never decides a budget, never writes.
 
 use super::fitness::{Evaluator, Job, Scored};
 use super::ga::{First, Ga, Member};
-use super::greedy;
+use super::greedy::{self, Key};
 use super::rng::Rng;
 use super::space::{Gene, Space};
 use crate::error::Result;
@@ -56,6 +59,11 @@ pub struct IlsParams {
     /// before there was a polish goes on with).
     #[serde(default)]
     pub polish: f64,
+    /// Share of each new landmark's sampled candidates in the construction
+    /// that are the best unchosen candidates of the landmark before
+    /// ([`construct`]; 0: all drawn afresh).
+    #[serde(default)]
+    pub reuse: f64,
 }
 
 impl Default for IlsParams {
@@ -69,6 +77,7 @@ impl Default for IlsParams {
             kick: 1,
             refine: 0.25,
             polish: 0.3,
+            reuse: 0.25,
         }
     }
 }
@@ -541,13 +550,43 @@ impl<'s> Ga<'s> {
 /// Steps per batch while a new landmark is refined ([`construct`]).
 const REFINE_BATCH: usize = 4;
 
+/// A construction step's candidates that were not chosen: each one's new
+/// landmark (the last gene) with its key, best first (equals in order).
+fn unchosen(cands: &[Vec<Gene>], keys: &[Key], chosen: usize) -> Vec<(Gene, Key)> {
+    let mut out: Vec<(Gene, Key)> = (0..cands.len())
+        .filter(|&j| j != chosen)
+        .map(|j| (*cands[j].last().expect("a new landmark"), keys[j]))
+        .collect();
+    out.sort_by(|a, b| greedy::key_order(b.1, a.1));
+    out
+}
+
+/// At most `r` candidates for the next landmark of `genes` from `pool`
+/// ([`unchosen`] of the landmark before), in its order, those at least
+/// d_lim from every landmark of `genes`.
+fn from_pool(space: &Space, genes: &[Gene], pool: &[(Gene, Key)], r: usize) -> Vec<Vec<Gene>> {
+    pool.iter()
+        .filter(|(g, _)| space.clear_of(genes, usize::MAX, g.pos()))
+        .take(r)
+        .map(|(g, _)| {
+            let mut c = genes.to_vec();
+            c.push(*g);
+            c
+        })
+        .collect()
+}
+
 /// The greedy construction with each new landmark refined in place: of its
-/// `per_step` candidates, a `1 - refine` share drawn anywhere
-/// ([`Space::sample_beside`], as [`greedy::construct`] does) and the rest
+/// `per_step` candidates, a `1 - p.refine` share sampled and the rest
 /// Gaussian steps around the best so far, a few at a time, so that the
 /// next landmark is added beside a placement that is locally good rather
-/// than the best of a sample. Spends `per_step` evaluations per landmark
-/// added (at least one); `None` when `keep_going` said no.
+/// than the best of a sample. Of the sampled ones a `p.reuse` share are
+/// the best candidates the landmark before did not take (lazy greedy: a
+/// good spot for one more landmark stays good for the next, so the sample
+/// that is scored is in effect larger), the rest drawn anywhere
+/// ([`Space::sample_beside`], as [`greedy::construct`] does). Spends
+/// `per_step` evaluations per landmark added (at least one); `None` when
+/// `keep_going` said no.
 #[allow(clippy::too_many_arguments)]
 pub fn construct(
     space: &Space,
@@ -555,11 +594,15 @@ pub fn construct(
     start: &[Gene],
     n: usize,
     per_step: usize,
-    refine: f64,
+    p: &IlsParams,
     rng: &mut Rng,
     keep_going: &mut dyn FnMut(u64) -> bool,
 ) -> Result<Option<greedy::Built>> {
+    let refine = p.refine;
     let per_step = per_step.max(1);
+    // The last landmark's sampled candidates that were not chosen, best
+    // first, with their keys.
+    let mut pool: Vec<(Gene, Key)> = Vec::new();
     let steps = ((per_step as f64 * refine.clamp(0.0, 1.0)) as usize).min(per_step - 1);
     let l = ev.engine.env.sensor.min_landmarks.clamp(1, 255) as u8;
     let mut genes: Vec<Gene> = start.to_vec();
@@ -587,7 +630,12 @@ pub fn construct(
                 REFINE_BATCH.min(left)
             };
             let mut cands = Vec::with_capacity(m);
-            for _ in 0..m {
+            let sampling = sample > 0 && adding;
+            if sampling {
+                let r = (m as f64 * p.reuse.clamp(0.0, 1.0)) as usize;
+                cands = from_pool(space, &genes, &std::mem::take(&mut pool), r);
+            }
+            for _ in cands.len()..m {
                 let mut g = genes.clone();
                 match (&chosen, sample > 0 || !adding) {
                     (Some((c, _, _)), false) => {
@@ -605,7 +653,11 @@ pub fn construct(
             sample = 0;
             left -= m;
             // Ranks, ties broken by coverage, as in [`greedy::construct`].
-            let (mut scored, bi, key) = greedy::best_of(space, ev, &cands, base.as_ref(), k)?;
+            let (mut scored, bi, keys) = greedy::best_of(space, ev, &cands, base.as_ref(), k)?;
+            let key = keys[bi];
+            if sampling && p.reuse > 0.0 {
+                pool = unchosen(&cands, &keys, bi);
+            }
             spent += cands.len() as u64;
             let s = scored.swap_remove(bi);
             scored.into_iter().for_each(|s| ev.recycle(s));
@@ -641,6 +693,43 @@ mod tests {
     use super::*;
     use crate::optimize::space::default_min_distance;
     use crate::scene::{Scene, SceneOverrides};
+
+    #[test]
+    fn the_construction_offers_the_best_unchosen_candidates_that_keep_the_spacing() {
+        let s = Scene::default_scene(&SceneOverrides::default()).unwrap();
+        let d = default_min_distance(&s);
+        let space = Space::new(&s, Placement::Inside).with_min_distance(Some(d));
+        let at = |x: f64, y: f64| Gene { x, y, s: None };
+        let placed = vec![at(1.0, 1.0)];
+        let news = [
+            at(2.0, 2.0),
+            at(3.0, 1.0),
+            at(1.0, 1.0 + d / 2.0),
+            at(4.0, 2.0),
+        ];
+        let cands: Vec<Vec<Gene>> = news
+            .iter()
+            .map(|g| {
+                let mut c = placed.clone();
+                c.push(*g);
+                c
+            })
+            .collect();
+        let keys = [(5.0, 0), (7.0, 1), (9.0, 0), (7.0, 3)];
+        // Candidate 1 was chosen; the others best first, ties by coverage.
+        let pool = unchosen(&cands, &keys, 1);
+        let order: Vec<Gene> = pool.iter().map(|(g, _)| *g).collect();
+        assert_eq!(order, vec![news[2], news[3], news[0]]);
+        // The next landmark goes beside [placed, news[1]]: news[2] is
+        // within d_lim of placed[0] and is skipped.
+        let now = vec![placed[0], news[1]];
+        let offered = from_pool(&space, &now, &pool, 5);
+        let last: Vec<Gene> = offered.iter().map(|c| *c.last().unwrap()).collect();
+        assert_eq!(last, vec![news[3], news[0]]);
+        assert!(offered.iter().all(|c| c[..2] == now[..]));
+        assert_eq!(from_pool(&space, &now, &pool, 1).len(), 1);
+        assert!(from_pool(&space, &now, &pool, 0).is_empty());
+    }
 
     #[test]
     fn a_polishing_step_moves_one_landmark_by_its_step_and_halves_it_when_nothing_is_better() {

@@ -127,7 +127,7 @@ impl<'a> Space<'a> {
     }
 
     /// `p` is at least d_lim from every gene of `genes` but `skip`.
-    fn clear_of(&self, genes: &[Gene], skip: usize, p: DVec2) -> bool {
+    pub(super) fn clear_of(&self, genes: &[Gene], skip: usize, p: DVec2) -> bool {
         let Some(d) = self.min_distance else {
             return true;
         };
