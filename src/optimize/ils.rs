@@ -141,18 +141,12 @@ impl IlsState {
         k: usize,
         rng: &mut Rng,
     ) -> Result<Vec<Proposal>> {
-        let cur = self
-            .current
-            .as_ref()
-            .expect("a current placement")
-            .genes
-            .clone();
+        let cur = self.current_genes();
         let n = cur.len();
         if self.h.len() != n {
             self.h = vec![h0; n];
             self.order.clear();
         }
-        let ws = &space.scene.workspace;
         for _ in 0..n {
             let i = self.next_landmark(n, rng);
             if self.h[i] < h0 / 16.0 {
@@ -175,29 +169,9 @@ impl IlsState {
                     DVec2::new(0.0, -h),
                 ],
             };
-            for d in moves.iter().take(k.max(1)) {
-                let cand = match space.mode {
-                    Placement::Border => {
-                        let s = (g.s.unwrap_or(0.0) + d.x).rem_euclid(ws.perimeter());
-                        let q = space.snap(ws.point_at_arc_length(s))?;
-                        Gene {
-                            x: q.x,
-                            y: q.y,
-                            s: Some(s),
-                        }
-                    }
-                    Placement::Inside | Placement::Both => {
-                        let p = g.pos() + *d;
-                        if !ws.contains(p) {
-                            continue;
-                        }
-                        let q = space.snap(p)?;
-                        Gene {
-                            x: q.x,
-                            y: q.y,
-                            s: None,
-                        }
-                    }
+            for &d in moves.iter().take(k.max(1)) {
+                let Some(cand) = shifted(space, g, d)? else {
+                    continue;
                 };
                 if cand != g && clear(space, &cur, i, cand.pos()) {
                     let mut genes = cur.clone();
@@ -252,6 +226,11 @@ impl IlsState {
         self.order.pop().expect("a landmark")
     }
 
+    fn current_genes(&self) -> Vec<Gene> {
+        let cur = self.current.as_ref().expect("a current placement");
+        cur.genes.clone()
+    }
+
     /// The proposals of one step (`k` of them).
     pub fn propose(
         &mut self,
@@ -260,12 +239,7 @@ impl IlsState {
         k: usize,
         rng: &mut Rng,
     ) -> Result<Vec<Proposal>> {
-        let cur = self
-            .current
-            .as_ref()
-            .expect("a current placement")
-            .genes
-            .clone();
+        let cur = self.current_genes();
         let n = cur.len();
         let mut out = Vec::with_capacity(k);
         for _ in 0..k {
@@ -381,39 +355,40 @@ fn clear(space: &Space, genes: &[Gene], skip: usize, p: DVec2) -> bool {
 /// landmark and at least d_lim from the others; drawn again a bounded
 /// number of times, then a relocation.
 fn step_spaced(space: &Space, genes: &[Gene], i: usize, sigma: f64, rng: &mut Rng) -> Result<Gene> {
-    let ws = &space.scene.workspace;
     let scale = sigma * extent(space);
-    let g = genes[i];
     for _ in 0..STEP_TRIES {
-        let cand = match space.mode {
-            Placement::Border => {
-                let per = ws.perimeter();
-                let s = (g.s.unwrap_or(0.0) + scale * rng.normal()).rem_euclid(per);
-                let q = space.snap(ws.point_at_arc_length(s))?;
-                Gene {
-                    x: q.x,
-                    y: q.y,
-                    s: Some(s),
-                }
-            }
-            Placement::Inside | Placement::Both => {
-                let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * scale;
-                if !ws.contains(p) {
-                    continue;
-                }
-                let q = space.snap(p)?;
-                Gene {
-                    x: q.x,
-                    y: q.y,
-                    s: None,
-                }
-            }
+        let d = match space.mode {
+            Placement::Border => DVec2::new(scale * rng.normal(), 0.0),
+            Placement::Inside | Placement::Both => DVec2::new(rng.normal(), rng.normal()) * scale,
         };
-        if clear(space, genes, i, cand.pos()) {
+        if let Some(cand) = shifted(space, genes[i], d)?
+            && clear(space, genes, i, cand.pos())
+        {
             return Ok(cand);
         }
     }
     relocate(space, genes, i, rng)
+}
+
+/// `g` moved by `d` (in border mode by `d.x` along the boundary), snapped
+/// as a scene's landmark; `None` when an inside move leaves W.
+fn shifted(space: &Space, g: Gene, d: DVec2) -> Result<Option<Gene>> {
+    let ws = &space.scene.workspace;
+    let (p, s) = match space.mode {
+        Placement::Border => {
+            let s = (g.s.unwrap_or(0.0) + d.x).rem_euclid(ws.perimeter());
+            (ws.point_at_arc_length(s), Some(s))
+        }
+        Placement::Inside | Placement::Both => {
+            let p = g.pos() + d;
+            if !ws.contains(p) {
+                return Ok(None);
+            }
+            (p, None)
+        }
+    };
+    let q = space.snap(p)?;
+    Ok(Some(Gene { x: q.x, y: q.y, s }))
 }
 
 impl<'s> Ga<'s> {
