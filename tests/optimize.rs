@@ -152,7 +152,7 @@ fn ga_beats_random_restart_hill_climber() {
 /// equal evaluations on six fixed cases, two seeds each, with optimize's
 /// default objective (accuracy). The bar (the default at least the
 /// best of greedy and climber in 90% of runs) is NOT met (BENCHMARKS.md:
-/// 63% of 160 runs); asserted is what holds: the greedy baseline spends its
+/// 72.5% of 160 runs); asserted is what holds: the greedy baseline spends its
 /// budget, keeps the spacing and is deterministic; the default is at least
 /// level with it on average and never far behind in a run, and ahead of the
 /// same search without its greedy start on average. (With the objective
