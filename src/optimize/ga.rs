@@ -10,13 +10,15 @@
 //! ([`GaParams::for_objective`]): the local search for accuracy, the GA for
 //! the others. The local search ([`Search::Ils`], [`super::ils`]; also
 //! [`GaParams::default`]): the greedy construction
-//! of the baseline with each new landmark refined in place, then
-//! one-landmark moves of that one placement with per-landmark adaptive
-//! step sizes, ties accepted. Why (`ga_vs_climber`, 160 runs at equal
-//! evaluations against the better of the random-restart climber and the
-//! greedy baseline, objective accuracy, optimize's default): at least as
-//! good in 63% of runs and within 0.95 in 93% (worst 0.84), where the GA
-//! below reached 41% and 82% (worst 0.69); the GA's half-random population
+//! of the baseline with each new landmark refined in place and offered the
+//! best candidates the landmark before left, then one-landmark moves of
+//! that one placement with per-landmark adaptive step sizes, ties
+//! accepted, and a pattern search at the end. Why (`ga_vs_climber`, 160
+//! runs at equal evaluations against the better of the random-restart
+//! climber and the greedy baseline, objective accuracy, optimize's
+//! default): at least as good in 72.5% of runs and within 0.95 in 97%
+//! (worst 0.89), where the GA below reached 41% and 82% (worst 0.69);
+//! the GA's half-random population
 //! spent its budget on crossover children far from any good placement.
 //! The bar (90% and never below 0.95) is not met; with the
 //! objective cost the GA's random members still find better basins on
