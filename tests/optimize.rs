@@ -769,3 +769,37 @@ fn local_search_stopped_within_a_step_continues_identically() {
     assert_eq!(ga.state, whole);
     assert!(space.keeps_spacing(&whole.best.unwrap().genes));
 }
+
+/// A budget far beyond what can run (u64::MAX, as `--budget` accepts): the
+/// construction's sample of each new landmark is then astronomically
+/// large, and is drawn and scored a chunk at a time, so that a stop between
+/// chunks ends the generation after a few hundred evaluations (it used to
+/// allocate the whole sample at once and abort on a capacity overflow).
+#[test]
+fn a_huge_budget_is_scored_a_chunk_at_a_time_and_stops() {
+    use locspace::optimize::GaParams;
+    let s = scene("u_shape.toml", 24, 15.0);
+    let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+    for objective in [Objective::Accuracy, Objective::Cost] {
+        let space = Space::new(&s, Placement::Inside);
+        let mut ev = Evaluator::new(&engine, objective, s.optimize.min_distance);
+        let mut ga = Ga::new(&space, 3, 8, u64::MAX, Rng::new(1))
+            .unwrap()
+            .with_params(GaParams::for_objective(objective));
+        let mut asked = 0;
+        let r = ga
+            .step_until(&mut ev, &mut |spent| {
+                asked += 1;
+                spent < 200
+            })
+            .unwrap();
+        assert_eq!(r, None, "{}: stopped", objective.name());
+        assert!(asked >= 2, "{}: asked {asked} times", objective.name());
+        assert!(
+            (200..1000).contains(&ev.evaluations),
+            "{}: {} evaluations before the stop",
+            objective.name(),
+            ev.evaluations
+        );
+    }
+}

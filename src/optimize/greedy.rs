@@ -18,6 +18,11 @@ use crate::error::Result;
 /// goes to improving moves.
 pub const CONSTRUCT_SHARE: f64 = 0.5;
 
+/// Candidates of a construction step scored at once (and held with their
+/// counts): a bound on memory whatever the budget. The best of a step is
+/// the first of the best whatever the chunks.
+pub(super) const SAMPLE_BATCH: usize = 64;
+
 /// One-landmark proposals per improving step (scored in parallel).
 const MOVE_BATCH: usize = 8;
 
@@ -105,29 +110,47 @@ pub fn construct(
     let mut value = f64::NEG_INFINITY;
     let mut spent = 0u64;
     while genes.len() < n || base.is_none() {
-        if spent > 0 && !keep_going(spent) {
-            base.into_iter().for_each(|s| ev.recycle(s));
-            return Ok(None);
-        }
         let adding = genes.len() < n;
-        let mut cands = Vec::with_capacity(per_step);
-        for _ in 0..if adding { per_step } else { 1 } {
-            let mut g = genes.clone();
-            if adding {
-                g.push(space.sample_beside(&genes, rng)?);
+        let k = ((genes.len() + adding as usize).min(u8::MAX as usize) as u8).min(l);
+        let mut left = if adding { per_step } else { 1 };
+        let mut chosen: Option<(Vec<Gene>, Scored, Key)> = None;
+        while left > 0 {
+            if spent > 0 && !keep_going(spent) {
+                base.into_iter().for_each(|s| ev.recycle(s));
+                chosen.into_iter().for_each(|c| ev.recycle(c.1));
+                return Ok(None);
             }
-            cands.push(g);
+            let m = left.min(SAMPLE_BATCH);
+            left -= m;
+            let mut cands = Vec::with_capacity(m);
+            for _ in 0..m {
+                let mut g = genes.clone();
+                if adding {
+                    g.push(space.sample_beside(&genes, rng)?);
+                }
+                cands.push(g);
+            }
+            let (mut scored, bi, keys) = best_of(space, ev, &cands, base.as_ref(), k)?;
+            spent += cands.len() as u64;
+            let s = scored.swap_remove(bi);
+            scored.into_iter().for_each(|s| ev.recycle(s));
+            // The first of the best: a later chunk wins only when better.
+            if chosen
+                .as_ref()
+                .is_none_or(|c| key_order(keys[bi], c.2).is_gt())
+            {
+                if let Some(old) = chosen.replace((cands.swap_remove(bi), s, keys[bi])) {
+                    ev.recycle(old.1);
+                }
+            } else {
+                ev.recycle(s);
+            }
         }
-        let k = (cands[0].len().min(u8::MAX as usize) as u8).min(l);
-        let (mut scored, bi, keys) = best_of(space, ev, &cands, base.as_ref(), k)?;
-        let key = keys[bi];
-        spent += cands.len() as u64;
-        let best = scored.swap_remove(bi);
-        scored.into_iter().for_each(|s| ev.recycle(s));
-        if let Some(old) = base.replace(best) {
+        let (g, s, key) = chosen.expect("at least one chunk");
+        if let Some(old) = base.replace(s) {
             ev.recycle(old);
         }
-        genes = cands.swap_remove(bi);
+        genes = g;
         value = key.0;
     }
     Ok(Some(Built {

@@ -525,14 +525,35 @@ impl<'s> Ga<'s> {
 /// Steps per batch while a new landmark is refined ([`construct`]).
 const REFINE_BATCH: usize = 4;
 
-/// A construction step's candidates that were not chosen: each one's new
-/// landmark (the last gene) with its key, best first (equals in order).
-fn unchosen(cands: &[Vec<Gene>], keys: &[Key], chosen: usize) -> Vec<(Gene, Key)> {
-    let mut out: Vec<(Gene, Key)> = (0..cands.len())
-        .filter(|&j| j != chosen)
-        .map(|j| (*cands[j].last().expect("a new landmark"), keys[j]))
+/// Spots a new landmark's sample leaves for the next ([`construct`]): the
+/// most kept, a bound on memory whatever the budget.
+const POOL_MAX: usize = 4096;
+
+/// Adds a chunk of a new landmark's sample (numbered from `first` in the
+/// order drawn) to `seen`: each candidate's new landmark (its last gene)
+/// with its key, kept best first, equals in the order drawn, at most
+/// [`POOL_MAX`] + 1 of them (the chosen one among them).
+fn keep_best(seen: &mut Vec<(usize, Gene, Key)>, first: usize, cands: &[Vec<Gene>], keys: &[Key]) {
+    seen.extend(
+        cands
+            .iter()
+            .zip(keys)
+            .enumerate()
+            .map(|(j, (c, &k))| (first + j, *c.last().expect("a new landmark"), k)),
+    );
+    seen.sort_by(|a, b| greedy::key_order(b.2, a.2).then(a.0.cmp(&b.0)));
+    seen.truncate(POOL_MAX + 1);
+}
+
+/// The spots of `seen` ([`keep_best`]) but the chosen one (number
+/// `chosen`), best first, at most [`POOL_MAX`].
+fn unchosen(seen: Vec<(usize, Gene, Key)>, chosen: usize) -> Vec<(Gene, Key)> {
+    let mut out: Vec<(Gene, Key)> = seen
+        .into_iter()
+        .filter(|&(j, _, _)| j != chosen)
+        .map(|(_, g, k)| (g, k))
         .collect();
-    out.sort_by(|a, b| greedy::key_order(b.1, a.1));
+    out.truncate(POOL_MAX);
     out
 }
 
@@ -589,9 +610,19 @@ pub fn construct(
         let k = (genes.len() + adding as usize).min(u8::MAX as usize) as u8;
         let k = k.min(l);
         // The new landmark's candidates: a sample, then steps around the best.
-        let mut chosen: Option<(Vec<Gene>, Scored, (f64, u64))> = None;
+        let mut chosen: Option<(Vec<Gene>, Scored, Key)> = None;
         let mut left = if adding { per_step } else { 1 };
         let mut sample = if adding { per_step - steps } else { 1 };
+        // The sample in the order drawn: first the spots the landmark before
+        // left, then draws; scored a chunk at a time.
+        let r = (sample as f64 * p.reuse.clamp(0.0, 1.0)) as usize;
+        let mut reused = if adding && r > 0 {
+            from_pool(space, &genes, &std::mem::take(&mut pool), r)
+        } else {
+            Vec::new()
+        }
+        .into_iter();
+        let (mut drawn, mut seen, mut sample_best) = (0usize, Vec::new(), 0usize);
         let sigma = 0.04;
         while left > 0 {
             if spent > 0 && !keep_going(spent) {
@@ -600,16 +631,16 @@ pub fn construct(
                 return Ok(None);
             }
             let m = if sample > 0 {
-                sample
+                sample.min(greedy::SAMPLE_BATCH)
             } else {
                 REFINE_BATCH.min(left)
             };
-            let mut cands = Vec::with_capacity(m);
             let sampling = sample > 0 && adding;
-            if sampling {
-                let r = (m as f64 * p.reuse.clamp(0.0, 1.0)) as usize;
-                cands = from_pool(space, &genes, &std::mem::take(&mut pool), r);
-            }
+            let mut cands: Vec<Vec<Gene>> = if sampling {
+                reused.by_ref().take(m).collect()
+            } else {
+                Vec::with_capacity(m)
+            };
             for _ in cands.len()..m {
                 let mut g = genes.clone();
                 match (&chosen, sample > 0 || !adding) {
@@ -625,28 +656,39 @@ pub fn construct(
                 }
                 cands.push(g);
             }
-            sample = 0;
+            sample -= m.min(sample);
             left -= m;
             // Ranks, ties broken by coverage, as in [`greedy::construct`].
             let (mut scored, bi, keys) = greedy::best_of(space, ev, &cands, base.as_ref(), k)?;
             let key = keys[bi];
             if sampling && p.reuse > 0.0 {
-                pool = unchosen(&cands, &keys, bi);
+                keep_best(&mut seen, drawn, &cands, &keys);
             }
             spent += cands.len() as u64;
             let s = scored.swap_remove(bi);
             scored.into_iter().for_each(|s| ev.recycle(s));
-            // Ties go to the newer: the refinement drifts across plateaus.
-            if chosen
-                .as_ref()
-                .is_none_or(|c| greedy::key_order(key, c.2).is_ge())
-            {
+            // Ties go to the newer in the refinement (it drifts across
+            // plateaus), to the first drawn in the sample.
+            let better = |c: &(Vec<Gene>, Scored, Key)| {
+                let o = greedy::key_order(key, c.2);
+                if sampling { o.is_gt() } else { o.is_ge() }
+            };
+            if chosen.as_ref().is_none_or(better) {
+                if sampling {
+                    sample_best = drawn + bi;
+                }
                 if let Some(old) = chosen.replace((cands.swap_remove(bi), s, key)) {
                     ev.recycle(old.1);
                 }
             } else {
                 ev.recycle(s);
             }
+            if sampling {
+                drawn += m;
+            }
+        }
+        if adding && p.reuse > 0.0 {
+            pool = unchosen(seen, sample_best);
         }
         let (g, s, key) = chosen.expect("at least one batch");
         if let Some(old) = base.replace(s) {
@@ -692,7 +734,9 @@ mod tests {
             .collect();
         let keys = [(5.0, 0), (7.0, 1), (9.0, 0), (7.0, 3)];
         // Candidate 1 was chosen; the others best first, ties by coverage.
-        let pool = unchosen(&cands, &keys, 1);
+        let mut seen = Vec::new();
+        keep_best(&mut seen, 0, &cands, &keys);
+        let pool = unchosen(seen, 1);
         let order: Vec<Gene> = pool.iter().map(|(g, _)| *g).collect();
         assert_eq!(order, vec![news[2], news[3], news[0]]);
         // The next landmark goes beside [placed, news[1]]: news[2] is
