@@ -5,7 +5,7 @@
 //! batch (the default sweep's offspring per generation). CPU path; wall
 //! time with every thread of the pool.
 //!
-//! `cargo run --release --example fitness_parts -- [--scene FILE] [--resolution R] [--n N] [--batches B]`
+//! `cargo run --release --example fitness_parts -- [--scene FILE] [--resolution R] [--n N] [--batches B] [--objective O]`
 //! (default: u_shape at 128 cells and 5 degrees, n = 11, volume and
 //! accuracy, then cost; `--scene scenes/warehouse.toml --resolution 0 --n 20`
 //! for the warehouse at its own 0.1 m grid).
@@ -28,10 +28,19 @@ struct Args {
     n: usize,
     #[arg(long, default_value_t = 40)]
     batches: usize,
+    /// One objective only (volume, accuracy, cost); all three when omitted.
+    #[arg(long)]
+    objective: Option<String>,
 }
 
 fn main() {
     let a = Args::parse();
+    if let Some(o) = &a.objective {
+        assert!(
+            ["volume", "accuracy", "cost"].contains(&o.as_str()),
+            "--objective {o}: give volume, accuracy or cost"
+        );
+    }
     let o = SceneOverrides {
         resolution: (a.resolution > 0).then_some(a.resolution),
         ..Default::default()
@@ -56,6 +65,9 @@ fn main() {
         rayon::current_num_threads()
     );
     for objective in [Objective::Volume, Objective::Accuracy, Objective::Cost] {
+        if a.objective.as_ref().is_some_and(|o| o != objective.name()) {
+            continue;
+        }
         let mut rng = Rng::new(1);
         let genes = space.sample_placement(a.n, &mut rng).expect("placement");
         let mut ev = Evaluator::new(&engine, objective, d_lim);

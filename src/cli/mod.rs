@@ -38,7 +38,7 @@ enum Command {
     Graph(graph::GraphArgs),
     /// Plan a reliable path that keeps the robot localized (paper section 5).
     Plan(plan::PlanArgs),
-    /// Optimise landmark placements with a genetic algorithm (paper section 4).
+    /// Optimise landmark placements: a greedy start, then a local search (accuracy) or a genetic algorithm (paper section 4).
     Optimize(optimize::OptimizeArgs),
     /// Measures and cost of the scene's landmarks or of many placements (JSON lines).
     Evaluate(evaluate::EvaluateArgs),

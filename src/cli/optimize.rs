@@ -1,7 +1,7 @@
-//! `locspace-gpu optimize`: landmark placement with a genetic algorithm, one
-//! run per number of landmarks and placement mode. Parses and checks flags,
-//! shows progress, turns Ctrl-C into a clean stop; the work is in
-//! `locspace::optimize`.
+//! `locspace-gpu optimize`: landmark placement (a greedy start, then a local
+//! search or a genetic algorithm), one run per number of landmarks and
+//! placement mode. Parses and checks flags, shows progress, turns Ctrl-C
+//! into a clean stop; the work is in `locspace::optimize`.
 
 use anyhow::Result;
 use clap::Args;
