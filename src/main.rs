@@ -6,7 +6,21 @@ mod cli;
 
 fn main() {
     lavapipe_threads();
+    quiet_device_select();
     std::process::exit(cli::run());
+}
+
+/// Without a Wayland session, Mesa's Vulkan device-select layer makes
+/// libwayland print an `error:` line about XDG_RUNTIME_DIR each time the
+/// adapters are listed; the layer is turned off there, unless the user
+/// steers it (`locspace::gpu::device_select_off_value` says when). Set here,
+/// first thing, while the process has one thread.
+fn quiet_device_select() {
+    if let Some(v) = locspace::gpu::device_select_off_value() {
+        // SAFETY: no other thread exists yet, so nothing reads the
+        // environment concurrently.
+        unsafe { std::env::set_var(locspace::gpu::DEVICE_SELECT_OFF_VAR, v) };
+    }
 }
 
 /// Lavapipe (Mesa's software Vulkan) runs compute on one thread unless

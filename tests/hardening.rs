@@ -653,3 +653,30 @@ fn target_no_placement_can_reach_or_every_placement_reaches_is_refused() {
         assert!(!out.join("results.json").exists(), "--target {target} ran");
     }
 }
+
+/// On a machine without a Wayland session, Mesa's Vulkan device-select
+/// layer made libwayland print `error: XDG_RUNTIME_DIR is invalid or not
+/// set in the environment.` on every adapter listing (with lavapipe
+/// installed, as in CI): an error line that was not the tool's. The binary
+/// turns the layer off there, and the adapters are still listed.
+#[test]
+fn no_foreign_error_line_about_xdg_runtime_dir_without_a_wayland_session() {
+    let mut c = bin();
+    for v in [
+        "XDG_RUNTIME_DIR",
+        "WAYLAND_DISPLAY",
+        "NODEVICE_SELECT",
+        "MESA_VK_DEVICE_SELECT",
+        "DRI_PRIME",
+    ] {
+        c.env_remove(v);
+    }
+    let o = c.arg("adapters").output().expect("the binary runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "stderr: {err}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("auto picks:"),
+        "the adapters are still listed"
+    );
+}

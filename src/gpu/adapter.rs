@@ -2,8 +2,9 @@
 //! adapter is preferred, which one a name asks for, and the environment
 //! variables that steer it ([`ADAPTER_NAME_VAR`], [`BACKEND_VAR`]), all read
 //! here and nowhere else. Never opens a device (that is `context`) and never
-//! sets an environment variable: [`lavapipe_threads_value`] only says what a
-//! program should set at its start.
+//! sets an environment variable: [`lavapipe_threads_value`] and
+//! [`device_select_off_value`] only say what a program should set at its
+//! start.
 
 use crate::error::{Error, Result};
 use serde::Serialize;
@@ -41,6 +42,43 @@ pub fn lavapipe_threads_value() -> Option<String> {
     }
     let n = std::thread::available_parallelism().map_or(1, |n| n.get());
     Some(n.to_string())
+}
+
+/// Environment variable that turns Mesa's Vulkan device-select layer off.
+pub const DEVICE_SELECT_OFF_VAR: &str = "NODEVICE_SELECT";
+
+/// The variables through which a user steers Mesa's device-select layer
+/// (and [`DEVICE_SELECT_OFF_VAR`] itself): when one is set, the layer is
+/// the user's and stays as it is.
+const DEVICE_SELECT_USER_VARS: [&str; 3] =
+    [DEVICE_SELECT_OFF_VAR, "MESA_VK_DEVICE_SELECT", "DRI_PRIME"];
+
+/// The variables of a Wayland session.
+const WAYLAND_VARS: [&str; 2] = ["XDG_RUNTIME_DIR", "WAYLAND_DISPLAY"];
+
+/// The value a program should give [`DEVICE_SELECT_OFF_VAR`] (`"1"`), or
+/// `None` to leave the environment as it is.
+///
+/// Mesa's Vulkan device-select layer orders the physical devices so that
+/// the display's GPU comes first, and to find it asks libwayland for the
+/// Wayland display. Without a session (neither `XDG_RUNTIME_DIR` nor
+/// `WAYLAND_DISPLAY` set: a headless machine, a container, CI) there is no
+/// display to find, and libwayland prints `error: XDG_RUNTIME_DIR is
+/// invalid or not set in the environment.` on every enumeration of the
+/// adapters, an error line that is not ours and not an error. There the
+/// layer is turned off, unless the user steers it (`NODEVICE_SELECT`,
+/// `MESA_VK_DEVICE_SELECT`, `DRI_PRIME`). The adapter is chosen here in
+/// any case ([`auto_adapter`]: by type, then by name with `--adapter`);
+/// only the order among adapters of one type can differ without the layer.
+/// Set by the binary at its start, like [`lavapipe_threads_value`].
+pub fn device_select_off_value() -> Option<&'static str> {
+    device_select_off_with(|v| std::env::var_os(v).is_some()).then_some("1")
+}
+
+/// [`device_select_off_value`]'s rule, on an environment given by whether
+/// each variable is set.
+fn device_select_off_with(set: impl Fn(&str) -> bool) -> bool {
+    !DEVICE_SELECT_USER_VARS.iter().any(|v| set(v)) && !WAYLAND_VARS.iter().any(|v| set(v))
 }
 
 /// An adapter as shown to users.
@@ -204,5 +242,24 @@ mod tests {
     fn the_callers_name_is_taken_as_given() {
         assert_eq!(wanted_name(Some("llvm")).as_deref(), Some("llvm"));
         assert_eq!(wanted_name(Some("")), None);
+    }
+
+    /// The device-select layer is turned off only without a Wayland session
+    /// and when the user does not steer it.
+    #[test]
+    fn the_device_select_layer_is_turned_off_only_headless_and_unsteered() {
+        let env = |set: &'static [&'static str]| move |v: &str| set.contains(&v);
+        assert!(device_select_off_with(env(&[])));
+        assert!(device_select_off_with(env(&["DISPLAY", "HOME"])));
+        for v in [
+            "XDG_RUNTIME_DIR",
+            "WAYLAND_DISPLAY",
+            "NODEVICE_SELECT",
+            "MESA_VK_DEVICE_SELECT",
+            "DRI_PRIME",
+        ] {
+            let one: &'static [&'static str] = Box::leak(vec![v].into_boxed_slice());
+            assert!(!device_select_off_with(env(one)), "{v} set");
+        }
     }
 }

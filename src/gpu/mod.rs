@@ -112,8 +112,8 @@ mod readback;
 mod uniforms;
 
 pub use adapter::{
-    ADAPTER_NAME_VAR, AdapterSummary, BACKEND_VAR, LAVAPIPE_THREADS_VAR, auto_adapter,
-    lavapipe_threads_value, list_adapters,
+    ADAPTER_NAME_VAR, AdapterSummary, BACKEND_VAR, DEVICE_SELECT_OFF_VAR, LAVAPIPE_THREADS_VAR,
+    auto_adapter, device_select_off_value, lavapipe_threads_value, list_adapters,
 };
 pub use atan2::atan2p_f32;
 pub use components::{COMPONENTS_WGSL, ComponentCounts, ComponentParams};
