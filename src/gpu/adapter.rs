@@ -251,13 +251,8 @@ mod tests {
         let env = |set: &'static [&'static str]| move |v: &str| set.contains(&v);
         assert!(device_select_off_with(env(&[])));
         assert!(device_select_off_with(env(&["DISPLAY", "HOME"])));
-        for v in [
-            "XDG_RUNTIME_DIR",
-            "WAYLAND_DISPLAY",
-            "NODEVICE_SELECT",
-            "MESA_VK_DEVICE_SELECT",
-            "DRI_PRIME",
-        ] {
+        assert_eq!(DEVICE_SELECT_USER_VARS.len() + WAYLAND_VARS.len(), 5);
+        for &v in DEVICE_SELECT_USER_VARS.iter().chain(&WAYLAND_VARS) {
             let one: &'static [&'static str] = Box::leak(vec![v].into_boxed_slice());
             assert!(!device_select_off_with(env(one)), "{v} set");
         }
