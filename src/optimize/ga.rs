@@ -649,7 +649,7 @@ impl<'s> Ga<'s> {
             Search::Ga => greedy::construct(self.space, ev, &start, n, per, rng, keep_going)?,
             Search::Ils => {
                 let p = self.state.params.ils;
-                super::ils::construct(self.space, ev, &start, n, per, &p, rng, keep_going)?
+                super::construct::construct(self.space, ev, &start, n, per, &p, rng, keep_going)?
             }
         };
         Ok(match built {

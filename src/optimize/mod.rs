@@ -31,6 +31,7 @@
 //! - [`rng`]: the seeded portable RNG; same seed and backend, same result.
 
 pub mod climber;
+pub mod construct;
 mod device;
 pub mod fitness;
 pub mod focus;
