@@ -147,6 +147,22 @@ fn accurate_volume_of_children_equals_fresh() {
             let fresh = ev.evaluate(&p).unwrap();
             assert_eq!(child.fitness, fresh.fitness, "{range} l={l} step {step}");
             assert_eq!(child.accurate, fresh.accurate, "{range} l={l} step {step}");
+            // With l = 2 a child of one or two changes keeps its counts
+            // unmade until asked: counted (k = 1) and made, they are the
+            // fresh ones.
+            assert_eq!(
+                child.voxels_at_least(1, l as u8).unwrap(),
+                fresh.voxels_at_least(1, l as u8).unwrap(),
+                "{range} l={l} step {step}"
+            );
+            // Every other child becomes the next base unmade.
+            if step % 2 == 0 {
+                assert_eq!(
+                    child.counts().unwrap(),
+                    fresh.counts().unwrap(),
+                    "{range} l={l} step {step}"
+                );
+            }
             assert!(
                 (child.fitness.accurate_volume.unwrap()
                     - brute_accurate(&engine, &p) as f64
@@ -156,6 +172,50 @@ fn accurate_volume_of_children_equals_fresh() {
                     < 1e-9 * child.fitness.accurate_volume.unwrap().max(1.0),
                 "{range} l={l} step {step}"
             );
+            base = child;
+        }
+    }
+}
+
+/// The volume objective's children (counts left unmade until asked, for
+/// one or two changes) score as from scratch, and made, their counts are
+/// the fresh ones, also when an unmade child is the next base.
+#[test]
+fn volume_of_children_equals_fresh() {
+    for (range, l) in [("5.0", 2), ("inf", 3)] {
+        let s = room(range, l);
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let mut ev = Evaluator::new(&engine, Objective::Volume, None);
+        let space = Space::new(&s, Placement::Inside);
+        let mut rng = Rng::new(5);
+        let mut base = ev.evaluate(&placements(&s, 5, 1, 13)[0]).unwrap();
+        for step in 0..20 {
+            let mut p = base.positions.clone();
+            for _ in 0..1 + rng.below(3) {
+                let i = rng.below(p.len());
+                p[i] = space.sample(&mut rng).unwrap().pos();
+            }
+            let job = Job {
+                positions: p.clone(),
+                base: Some(&base),
+            };
+            let child = ev.evaluate_batch(&[job]).unwrap().remove(0);
+            let fresh = ev.evaluate(&p).unwrap();
+            assert_eq!(child.fitness, fresh.fitness, "{range} l={l} step {step}");
+            for k in 1..=l as u8 {
+                assert_eq!(
+                    child.voxels_at_least(k, l as u8).unwrap(),
+                    fresh.voxels_at_least(k, l as u8).unwrap(),
+                    "{range} l={l} step {step} k={k}"
+                );
+            }
+            if step % 3 == 0 {
+                assert_eq!(
+                    child.counts().unwrap(),
+                    fresh.counts().unwrap(),
+                    "{range} l={l} step {step}"
+                );
+            }
             base = child;
         }
     }

@@ -204,6 +204,69 @@ pub fn derive_counts(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u32
     }
 }
 
+/// Whether [`derive_counts`] applies `changes` changes in its one fused
+/// pass (one or two, fewer than 128 layers): then [`count_derived`] can
+/// count a child's voxels without making its counts.
+pub fn derive_fuses(grid: &Grid, changes: usize) -> bool {
+    grid.layers < 128 && (1..=2).contains(&changes)
+}
+
+/// The voxels with counts >= `l` of the child that [`derive_counts`] would
+/// make from `base` with `changes`, counted in the same fused pass without
+/// writing the child's counts: what the optimiser needs of a child it will
+/// most likely throw away. `None` when the changes do not fuse
+/// ([`derive_fuses`]). Counted in byte lanes over blocks of 240 voxels,
+/// as [`crate::measures::count_at_least`] counts.
+pub fn count_derived(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8) -> Option<u64> {
+    let (cells, t) = (grid.cells(), grid.layers);
+    assert_eq!(base.len(), cells * t, "counts of the grid");
+    if !derive_fuses(grid, changes.len()) {
+        return None;
+    }
+    const BLOCK: usize = 240;
+    let t8 = t as u8;
+    let lanes: Vec<Lanes> = (changes.iter())
+        .map(|&(fp, sign)| {
+            assert_eq!(fp.len(), cells, "one footprint word per cell");
+            Lanes::new(fp, t, sign)
+        })
+        .collect();
+    let mut total = 0u64;
+    for (k, src) in (0..t8).zip(base.chunks_exact(cells)) {
+        match &lanes[..] {
+            [a] => {
+                let blocks = (src.chunks(BLOCK))
+                    .zip(a.lo.chunks(BLOCK))
+                    .zip(a.len.chunks(BLOCK));
+                for ((s, lo), len) in blocks {
+                    let n = (s.iter().zip(lo).zip(len)).fold(0u8, |acc, ((&s, &k0), &n)| {
+                        let v = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
+                        acc + (v >= l) as u8
+                    });
+                    total += n as u64;
+                }
+            }
+            [a, b] => {
+                let blocks = (src.chunks(BLOCK))
+                    .zip(a.lo.chunks(BLOCK).zip(a.len.chunks(BLOCK)))
+                    .zip(b.lo.chunks(BLOCK).zip(b.len.chunks(BLOCK)));
+                for ((s, (alo, alen)), (blo, blen)) in blocks {
+                    let pairs = (alo.iter().zip(alen)).zip(blo.iter().zip(blen));
+                    let n =
+                        (s.iter().zip(pairs)).fold(0u8, |acc, (&s, ((&ak, &an), (&bk, &bn)))| {
+                            let ha = Lanes::hit(k, t8, ak, an, a.delta);
+                            let hb = Lanes::hit(k, t8, bk, bn, b.delta);
+                            acc + (s.wrapping_add(ha).wrapping_add(hb) >= l) as u8
+                        });
+                    total += n as u64;
+                }
+            }
+            _ => unreachable!("one or two fused changes"),
+        }
+    }
+    Some(total)
+}
+
 /// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
 /// place: the optimiser's update when one landmark moves. Counts must not
 /// have saturated.
@@ -355,6 +418,24 @@ mod tests {
                     naive(&g, &fps[1..]).0,
                     "derived, one change, {t} layers"
                 );
+                for l in [1u8, 2, 3] {
+                    let want = |v: &[u8]| v.iter().filter(|&&x| x >= l).count() as u64;
+                    let one = count_derived(&g, &c, &[(first, -1)], l);
+                    let fuses = t < 128;
+                    assert_eq!(
+                        one,
+                        fuses.then(|| want(&out)),
+                        "counted, one change, {t} layers"
+                    );
+                    let two = count_derived(&g, &base, &[(first, 1), (last, 1)], l);
+                    assert_eq!(
+                        two,
+                        fuses.then(|| want(&c)),
+                        "counted, two changes, {t} layers"
+                    );
+                    let three = [(first, -1), (last, -1), (&fps[1][..], -1)];
+                    assert_eq!(count_derived(&g, &c, &three, l), None, "three changes");
+                }
                 derive_counts(&g, &base, &mut out, &[(first, 1), (last, 1)]);
                 assert_eq!(out, c, "derived, two changes, {t} layers");
                 let middle = &fps[1][..];

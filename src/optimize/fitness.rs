@@ -23,6 +23,7 @@
 use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::gpu::DeviceCounts;
+use crate::grid::Grid;
 use crate::layers;
 use crate::measures;
 use crate::measures::accuracy::{GoodLayers, Reuse};
@@ -105,18 +106,56 @@ pub struct Scored {
     pub accurate: Option<Arc<GoodLayers>>,
 }
 
-/// Where a candidate's counts are. Scored on the CPU, on the host; scored
-/// on the device (`optimize::device`), there, and copied back to the host
-/// only when a CPU stage asks for them; a host base of a device child is
-/// copied to the device once. Each is set at most once, and both hold the
-/// same counts.
+/// Where a candidate's counts are. Scored on the CPU, on the host, or not
+/// made yet: a child whose objective needs only its localizable voxels
+/// keeps the recipe (its base's counts and the changes) and makes its
+/// counts the first time they are asked for, when it becomes a base or a
+/// result; most children are thrown away unmade. Scored on the device
+/// (`optimize::device`), there, and copied back to the host only when a
+/// CPU stage asks for them; a host base of a device child is copied to the
+/// device once. Each is set at most once, and all hold the same counts.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Held {
     pub(super) host: OnceLock<Arc<Vec<u8>>>,
     pub(super) device: OnceLock<Arc<DeviceCounts>>,
+    pub(super) recipe: Option<Arc<Recipe>>,
+}
+
+/// A child's counts not made yet: its base's counts and the footprints
+/// that left (-1) and came (+1), as [`layers::derive_counts`] takes them.
+pub(super) struct Recipe {
+    grid: Grid,
+    base: Arc<Vec<u8>>,
+    changes: Vec<(Arc<Vec<u32>>, i8)>,
+}
+
+impl std::fmt::Debug for Recipe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recipe")
+            .field("changes", &self.changes.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Recipe {
+    fn make(&self) -> Vec<u8> {
+        let mut out = vec![0u8; self.base.len()];
+        let changes: Vec<(&[u32], i8)> = (self.changes.iter())
+            .map(|(fp, sign)| (fp.as_slice(), *sign))
+            .collect();
+        layers::derive_counts(&self.grid, &self.base, &mut out, &changes);
+        out
+    }
 }
 
 impl Held {
+    pub(super) fn lazy(recipe: Recipe) -> Held {
+        Held {
+            recipe: Some(Arc::new(recipe)),
+            ..Held::default()
+        }
+    }
+
     pub(super) fn on_host(counts: Vec<u8>) -> Held {
         let h = Held::default();
         let _ = h.host.set(Arc::new(counts));
@@ -134,8 +173,16 @@ impl Scored {
     /// The counts (layout (T, ny, nx)), copied back from the device the
     /// first time when they are only there.
     pub fn counts(&self) -> Result<&[u8]> {
+        Ok(self.host_counts()?.as_slice())
+    }
+
+    /// [`Self::counts`], shared.
+    fn host_counts(&self) -> Result<&Arc<Vec<u8>>> {
         if let Some(h) = self.counts.host.get() {
             return Ok(h);
+        }
+        if let Some(r) = &self.counts.recipe {
+            return Ok(self.counts.host.get_or_init(|| Arc::new(r.make())));
         }
         let d = self.counts.device.get().ok_or_else(|| {
             Error::Internal("a scored candidate without counts on the host or the device".into())
@@ -150,6 +197,14 @@ impl Scored {
     pub fn voxels_at_least(&self, k: u8, l: u8) -> Result<u64> {
         if k == l {
             return Ok(self.fitness.localizable_voxels);
+        }
+        if let (None, Some(r)) = (self.counts.host.get(), &self.counts.recipe) {
+            let changes: Vec<(&[u32], i8)> = (r.changes.iter())
+                .map(|(fp, sign)| (fp.as_slice(), *sign))
+                .collect();
+            if let Some(n) = layers::count_derived(&r.grid, &r.base, &changes, k) {
+                return Ok(n);
+            }
         }
         Ok(count_at_least(self.counts()?, k))
     }
@@ -167,6 +222,13 @@ pub(super) struct Parts {
     pub(super) accurate: Option<f64>,
     pub(super) roi: Option<f64>,
     pub(super) route: Option<f64>,
+}
+
+/// A candidate's counts, made, or left to a recipe with its localizable
+/// voxels counted ([`Evaluator::lazy_counts`]).
+enum Made {
+    Full(Vec<u8>),
+    Lazy(Recipe, u64),
 }
 
 /// One candidate to score, with an optional base to derive its counts from.
@@ -377,7 +439,7 @@ impl<'e> Evaluator<'e> {
     /// Hands back a candidate that is no longer needed, so that its counts
     /// buffer serves a later candidate (optional: dropping it is fine).
     pub fn recycle(&self, s: Scored) {
-        let Held { host, device } = s.counts;
+        let Held { host, device, .. } = s.counts;
         if let Some(Ok(v)) = host.into_inner().map(Arc::try_unwrap) {
             let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
             if spare.len() < SPARE_BUFFERS && v.len() == self.engine.env.grid.voxels() {
@@ -399,6 +461,21 @@ impl<'e> Evaluator<'e> {
 
     pub(super) fn footprint(&self, p: DVec2) -> &[u32] {
         &self.cache[&key(p)].0
+    }
+
+    /// Whether a derived child's counts are left unmade ([`Recipe`]): when
+    /// what is measured of it needs its localizable voxels alone (volume;
+    /// accuracy with l <= 2, where a good pair is enough).
+    fn lazy_counts(&self) -> bool {
+        let l = self.engine.env.sensor.min_landmarks;
+        !self.all_measures
+            && self.roi.is_none()
+            && self.route.is_none()
+            && match self.objective {
+                Objective::Volume => true,
+                Objective::Accuracy => l <= 2,
+                _ => false,
+            }
     }
 
     /// Scores a batch in parallel; results in input order.
@@ -435,28 +512,40 @@ impl<'e> Evaluator<'e> {
         Ok(v.remove(0))
     }
 
-    /// Counts of a candidate (footprints must be cached) and, when derived
-    /// from the base, how it differs: the base's positions that left and the
-    /// indices of ours that came.
-    fn counts(
-        &self,
-        positions: &[DVec2],
-        base: Option<&Scored>,
-    ) -> Result<(Vec<u8>, Option<Moved>)> {
+    /// Counts of a candidate (footprints must be cached), made or left to a
+    /// recipe ([`Self::lazy_counts`]), and, when derived from the base, how
+    /// it differs: the base's positions that left and the indices of ours
+    /// that came.
+    fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> Result<(Made, Option<Moved>)> {
         let g = &self.engine.env.grid;
         if let Some((b, m)) = base.and_then(|b| Some((b, moved(positions, b)?))) {
             // A base held on a device that has failed cannot be read back:
             // the counts are then summed from the footprints (exact
             // integers, so the same counts).
-            match b.counts() {
+            match b.host_counts() {
                 Ok(base_counts) => {
-                    let mut counts = self.buffer();
                     let changes: Vec<(&[u32], i8)> = (m.removed.iter())
                         .map(|&p| (self.footprint(p), -1))
                         .chain(m.added.iter().map(|&i| (self.footprint(positions[i]), 1)))
                         .collect();
+                    let l = self.engine.env.sensor.min_landmarks.min(255) as u8;
+                    if self.lazy_counts()
+                        && let Some(voxels) = layers::count_derived(g, base_counts, &changes, l)
+                    {
+                        let arc = |p: DVec2| self.cache[&key(p)].0.clone();
+                        let changes = (m.removed.iter().map(|&p| (arc(p), -1)))
+                            .chain(m.added.iter().map(|&i| (arc(positions[i]), 1)))
+                            .collect();
+                        let recipe = Recipe {
+                            grid: *g,
+                            base: base_counts.clone(),
+                            changes,
+                        };
+                        return Ok((Made::Lazy(recipe, voxels), Some(m)));
+                    }
+                    let mut counts = self.buffer();
                     layers::derive_counts(g, base_counts, &mut counts, &changes);
-                    return Ok((counts, Some(m)));
+                    return Ok((Made::Full(counts), Some(m)));
                 }
                 Err(Error::Gpu(_)) => {}
                 Err(e) => return Err(e),
@@ -465,46 +554,61 @@ impl<'e> Evaluator<'e> {
         let mut counts = self.buffer();
         let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
         layers::sum_counts(g, &fps, &mut counts);
-        Ok((counts, None))
+        Ok((Made::Full(counts), None))
     }
 
     fn score(&self, positions: &[DVec2], base: Option<&Scored>) -> Result<Scored> {
-        let (counts, moved) = self.counts(positions, base)?;
+        let (made, moved) = self.counts(positions, base)?;
         let reuse = match (base.and_then(|b| b.accurate.as_deref()), &moved) {
             (Some(a), Some(m)) => Some((a, m)),
             _ => None,
         };
-        let (fitness, accurate) = self.fitness_with(positions, &counts, reuse);
+        let ((fitness, accurate), counts) = match made {
+            Made::Full(counts) => (
+                self.fitness_with(positions, &counts, None, reuse),
+                Held::on_host(counts),
+            ),
+            Made::Lazy(recipe, voxels) => (
+                self.fitness_with(positions, &[], Some(voxels), reuse),
+                Held::lazy(recipe),
+            ),
+        };
         Ok(Scored {
             positions: positions.to_vec(),
             fitness,
-            counts: Held::on_host(counts),
+            counts,
             accurate: accurate.map(Arc::new),
         })
     }
 
     /// The measures of a candidate from its counts.
     pub fn fitness_of(&self, positions: &[DVec2], counts: &[u8]) -> Fitness {
-        self.fitness_with(positions, counts, None).0
+        self.fitness_with(positions, counts, None, None).0
     }
 
     /// [`Self::fitness_of`], deriving the accurate layers from a base's
     /// (`reuse`: the base's and how this candidate differs from it), and
-    /// returning this candidate's when computed.
+    /// returning this candidate's when computed. `voxels`: the localizable
+    /// voxels when already counted; `counts` is then empty when the counts
+    /// were not made, which only [`Self::lazy_counts`] allows (nothing
+    /// measured reads them).
     fn fitness_with(
         &self,
         positions: &[DVec2],
         counts: &[u8],
+        voxels: Option<u64>,
         reuse: Option<(&GoodLayers, &Moved)>,
     ) -> (Fitness, Option<GoodLayers>) {
         let env = &self.engine.env;
         let g = &env.grid;
         let l = env.sensor.min_landmarks.min(255) as u8;
+        debug_assert!(counts.len() == g.voxels() || (voxels.is_some() && self.lazy_counts()));
         let comps = (self.all_measures || self.objective == Objective::Cost)
             .then(|| measures::label_at_least(g, counts, l));
-        let voxels: u64 = match &comps {
-            Some(c) => c.voxels.iter().sum(),
-            None => count_at_least(counts, l),
+        let voxels: u64 = match (&comps, voxels) {
+            (Some(c), _) => c.voxels.iter().sum(),
+            (None, Some(v)) => v,
+            (None, None) => count_at_least(counts, l),
         };
         let area = env.area();
         let (projected, secure) = if self.all_measures
