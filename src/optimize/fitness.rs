@@ -22,8 +22,6 @@
 
 use crate::engine::Engine;
 use crate::error::{Error, Result};
-use crate::gpu::DeviceCounts;
-use crate::grid::Grid;
 use crate::layers;
 use crate::measures;
 use crate::measures::accuracy::{GoodLayers, Reuse};
@@ -33,9 +31,10 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 pub use super::focus::{RouteSpec, roi_cells, roi_fraction, route_fraction, route_voxels};
+pub(super) use super::held::{Held, Recipe};
 use serde::Serialize;
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex};
 
 crate::named_enum! {
     /// What the optimiser maximises; every objective is multiplied by the
@@ -106,69 +105,6 @@ pub struct Scored {
     pub accurate: Option<Arc<GoodLayers>>,
 }
 
-/// Where a candidate's counts are. Scored on the CPU, on the host, or not
-/// made yet: a child whose objective needs only its localizable voxels
-/// keeps the recipe (its base's counts and the changes) and makes its
-/// counts the first time they are asked for, when it becomes a base or a
-/// result; most children are thrown away unmade. Scored on the device
-/// (`optimize::device`), there, and copied back to the host only when a
-/// CPU stage asks for them; a host base of a device child is copied to the
-/// device once. Each is set at most once, and all hold the same counts.
-#[derive(Clone, Debug, Default)]
-pub(super) struct Held {
-    pub(super) host: OnceLock<Arc<Vec<u8>>>,
-    pub(super) device: OnceLock<Arc<DeviceCounts>>,
-    pub(super) recipe: Option<Arc<Recipe>>,
-}
-
-/// A child's counts not made yet: its base's counts and the footprints
-/// that left (-1) and came (+1), as [`layers::derive_counts`] takes them.
-pub(super) struct Recipe {
-    grid: Grid,
-    base: Arc<Vec<u8>>,
-    changes: Vec<(Arc<Vec<u32>>, i8)>,
-}
-
-impl std::fmt::Debug for Recipe {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Recipe")
-            .field("changes", &self.changes.len())
-            .finish_non_exhaustive()
-    }
-}
-
-impl Recipe {
-    fn make(&self) -> Vec<u8> {
-        let mut out = vec![0u8; self.base.len()];
-        let changes: Vec<(&[u32], i8)> = (self.changes.iter())
-            .map(|(fp, sign)| (fp.as_slice(), *sign))
-            .collect();
-        layers::derive_counts(&self.grid, &self.base, &mut out, &changes);
-        out
-    }
-}
-
-impl Held {
-    pub(super) fn lazy(recipe: Recipe) -> Held {
-        Held {
-            recipe: Some(Arc::new(recipe)),
-            ..Held::default()
-        }
-    }
-
-    pub(super) fn on_host(counts: Vec<u8>) -> Held {
-        let h = Held::default();
-        let _ = h.host.set(Arc::new(counts));
-        h
-    }
-
-    pub(super) fn on_device(counts: DeviceCounts) -> Held {
-        let h = Held::default();
-        let _ = h.device.set(Arc::new(counts));
-        h
-    }
-}
-
 impl Scored {
     /// The counts (layout (T, ny, nx)), copied back from the device the
     /// first time when they are only there.
@@ -178,17 +114,7 @@ impl Scored {
 
     /// [`Self::counts`], shared.
     fn host_counts(&self) -> Result<&Arc<Vec<u8>>> {
-        if let Some(h) = self.counts.host.get() {
-            return Ok(h);
-        }
-        if let Some(r) = &self.counts.recipe {
-            return Ok(self.counts.host.get_or_init(|| Arc::new(r.make())));
-        }
-        let d = self.counts.device.get().ok_or_else(|| {
-            Error::Internal("a scored candidate without counts on the host or the device".into())
-        })?;
-        let host = d.read()?;
-        Ok(self.counts.host.get_or_init(|| Arc::new(host)))
+        self.counts.host()
     }
 
     /// Voxels with counts >= k, for k at most the sensor's l: the
@@ -198,13 +124,8 @@ impl Scored {
         if k == l {
             return Ok(self.fitness.localizable_voxels);
         }
-        if let (None, Some(r)) = (self.counts.host.get(), &self.counts.recipe) {
-            let changes: Vec<(&[u32], i8)> = (r.changes.iter())
-                .map(|(fp, sign)| (fp.as_slice(), *sign))
-                .collect();
-            if let Some(n) = layers::count_derived(&r.grid, &r.base, &changes, k) {
-                return Ok(n);
-            }
+        if let Some(n) = self.counts.count_unmade(k) {
+            return Ok(n);
         }
         Ok(count_at_least(self.counts()?, k))
     }
@@ -536,11 +457,7 @@ impl<'e> Evaluator<'e> {
                         let changes = (m.removed.iter().map(|&p| (arc(p), -1)))
                             .chain(m.added.iter().map(|&i| (arc(positions[i]), 1)))
                             .collect();
-                        let recipe = Recipe {
-                            grid: *g,
-                            base: base_counts.clone(),
-                            changes,
-                        };
+                        let recipe = Recipe::new(*g, base_counts.clone(), changes);
                         return Ok((Made::Lazy(recipe, voxels), Some(m)));
                     }
                     let mut counts = self.buffer();

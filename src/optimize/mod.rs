@@ -5,6 +5,8 @@
 //! - [`fitness`]: the fast evaluator (cached per-landmark footprints,
 //!   incremental counts, components of many candidates in parallel); it only
 //!   calls the engine's stages and never computes visibility itself.
+//! - `held`: where a candidate's counts are (host, device, or not made
+//!   yet: a recipe made on first use).
 //! - [`focus`]: the cells of regions of interest and the voxels of a
 //!   route that the roi and route objectives read (re-exported from
 //!   [`fitness`]).
@@ -18,6 +20,8 @@
 //!   local search or a genetic algorithm, chosen per objective by
 //!   [`GaParams::for_objective`]).
 //! - [`ils`]: the iterated local search's moves and state.
+//! - [`construct`]: the local search's first member, the greedy
+//!   construction refined in place, with lazy candidates.
 //! - [`climber`]: the random-restart hill climber (a yardstick).
 //! - [`mod@greedy`]: the greedy baseline, and its construction step (shared
 //!   with the local search's).
@@ -37,6 +41,7 @@ pub mod fitness;
 pub mod focus;
 pub mod ga;
 pub mod greedy;
+mod held;
 pub mod ils;
 pub mod record;
 pub mod rerank;
