@@ -78,6 +78,8 @@ struct Args {
     polish: Option<f64>,
     #[arg(long)]
     reuse: Option<f64>,
+    #[arg(long)]
+    corner_jump: Option<f64>,
     /// What the three maximise: cost (the paper's C, jumpy: it divides by
     /// the components) or accuracy (optimize's default), or another.
     #[arg(long, default_value = "cost")]
@@ -127,6 +129,7 @@ fn main() {
             refine: a.refine.unwrap_or(d.ils.refine),
             polish: a.polish.unwrap_or(d.ils.polish),
             reuse: a.reuse.unwrap_or(d.ils.reuse),
+            corner_jump: a.corner_jump.unwrap_or(d.ils.corner_jump),
         },
     };
     println!(

@@ -183,14 +183,17 @@ impl Workspace {
     }
 
     /// The point at arc length `s` along the whole boundary (outer ring first,
-    /// then holes), `s` taken modulo the perimeter.
+    /// then holes), `s` taken modulo the perimeter. An edge holds the arc
+    /// lengths from its start (included) to its end (excluded), so that the
+    /// arc length of a ring's first vertex is that vertex, not the end of
+    /// the ring before.
     pub fn point_at_arc_length(&self, s: f64) -> DVec2 {
         let edges = self.edges();
         let total = self.perimeter();
         let mut s = s.rem_euclid(total);
         for e in &edges {
             let len = e.a.distance(e.b);
-            if s <= len {
+            if s < len {
                 return e.a + (e.b - e.a) * (s / len);
             }
             s -= len;

@@ -98,11 +98,16 @@ impl Default for GaParams {
     /// built with half the budget (the greedy baseline's share), each new
     /// landmark's candidates a quarter steps around the best and a quarter
     /// of the sampled ones the best that the landmark before left, the last
-    /// 30% of the budget a pattern search ([`IlsParams::default`]). Chosen
+    /// 30% of the budget a pattern search, and 30% of the local search's
+    /// relocations to a free vertex of W ([`IlsParams::default`]). Chosen
     /// with the `ga_vs_climber` example (u_shape and hexagon, inside and
     /// border, n = 3, 4, 8, 12, 16, 8 seeds each, objective accuracy): at
-    /// least the better of climber and greedy in 72.5% of 160 runs (79% on
-    /// seeds 9-16), within 0.95 of it in 97% (97.5%), worst 0.89 (0.90).
+    /// least the better of climber and greedy in 75.6% of 160 runs (79% on
+    /// seeds 9-16, 69% on seeds 17-24), within 0.95 of it in 97.5% (98%,
+    /// 96%), worst 0.88 (0.93, 0.85). Without the relocations to vertices:
+    /// 72.5% (79%, 68%), 97% (97.5%, 96%), worst 0.89 (0.90, 0.89); with
+    /// a tenth of the construction's drawn candidates vertices as well: 75%
+    /// (75%). Before the vertices:
     /// Reusing 15% or 35% of the sample: 76% or 72.5% (71%), 96% or 98%
     /// (97%), worst 0.77 or 0.92 (0.78). Without the reuse: 68% (66%),
     /// 94% (93%), 0.83 (0.76); without the pattern search too: 63% (62%),

@@ -6,7 +6,9 @@
 //! ([`super::construct`]).
 //! Each step then proposes one-landmark moves of the current placement (a
 //! Gaussian step whose scale each landmark adapts to its own success, or
-//! now and then a relocation anywhere: a drop-add); the best proposal is
+//! now and then a relocation: a drop-add, anywhere or, `corner_jump` of
+//! the time, to a vertex of W no landmark is on, a corner a uniform draw
+//! never hits); the best proposal is
 //! taken when it is at least as good (ties too: the search drifts across
 //! the plateaus of a voxel-counted objective). Optionally (`patience` > 0;
 //! off by default, it lost runs) the best placement is kicked after too
@@ -62,6 +64,10 @@ pub struct IlsParams {
     /// ([`super::construct`]; 0: all drawn afresh).
     #[serde(default)]
     pub reuse: f64,
+    /// Probability that a relocation of the local search goes to a vertex
+    /// of W no landmark is on ([`Space::free_vertex`]; 0: never).
+    #[serde(default)]
+    pub corner_jump: f64,
 }
 
 impl Default for IlsParams {
@@ -76,6 +82,7 @@ impl Default for IlsParams {
             refine: 0.25,
             polish: 0.3,
             reuse: 0.25,
+            corner_jump: 0.3,
         }
     }
 }
@@ -244,7 +251,13 @@ impl IlsState {
             let i = self.next_landmark(n, rng);
             let mut genes = cur.clone();
             genes[i] = if rng.chance(p.jump) {
-                relocate(space, &genes, i, rng)?
+                match (p.corner_jump > 0.0 && rng.chance(p.corner_jump))
+                    .then(|| space.free_vertex(&genes, i, rng))
+                    .flatten()
+                {
+                    Some(v) => v,
+                    None => relocate(space, &genes, i, rng)?,
+                }
             } else {
                 // A scale of the landmark's own, a quarter of it or four
                 // times it: the plateaus of a voxel-counted objective come

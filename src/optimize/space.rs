@@ -64,6 +64,8 @@ pub struct Space<'a> {
     extent: f64,
     /// d_lim as a hard constraint (`None`: landmarks may coincide).
     min_distance: Option<f64>,
+    /// [`Space::vertices`], made on first use.
+    vertices: std::sync::OnceLock<Vec<Gene>>,
 }
 
 /// Share of the workspace's bounding-box diagonal that is the default d_lim.
@@ -112,6 +114,7 @@ impl<'a> Space<'a> {
             perimeter: scene.workspace.perimeter(),
             extent: (hi - lo).max_element(),
             min_distance: None,
+            vertices: std::sync::OnceLock::new(),
         }
     }
 
@@ -190,6 +193,41 @@ impl<'a> Space<'a> {
     /// Snaps a position like a scene file's landmark (see [`snap`]).
     pub fn snap(&self, p: DVec2) -> Result<DVec2> {
         snap(self.scene, p)
+    }
+
+    /// The vertices of W's boundary (outer ring, then holes) as landmarks
+    /// of this mode, at their arc lengths in border mode: the corners, where
+    /// a landmark on an obstacle's corner sees around it, and which a
+    /// uniform draw along the boundary never hits exactly. (A vertex that
+    /// a scene's landmark cannot take is left out.)
+    pub fn vertices(&self) -> &[Gene] {
+        self.vertices.get_or_init(|| {
+            let mut s = 0.0;
+            let mut out = Vec::new();
+            for e in self.scene.workspace.edges() {
+                if let Ok(p) = self.snap(e.a) {
+                    out.push(Gene {
+                        x: p.x,
+                        y: p.y,
+                        s: (self.mode == Placement::Border).then_some(s),
+                    });
+                }
+                s += e.a.distance(e.b);
+            }
+            out
+        })
+    }
+
+    /// A vertex of W ([`Space::vertices`]) for landmark `i` of `genes`,
+    /// at random among those no landmark is on (`i` itself included: a
+    /// move) and at least d_lim from the others; `None` when there is none.
+    pub fn free_vertex(&self, genes: &[Gene], i: usize, rng: &mut Rng) -> Option<Gene> {
+        let free: Vec<&Gene> = (self.vertices().iter())
+            .filter(|v| {
+                genes.iter().all(|g| g.pos() != v.pos()) && self.clear_of(genes, i, v.pos())
+            })
+            .collect();
+        (!free.is_empty()).then(|| *free[rng.below(free.len())])
     }
 
     fn border_gene(&self, s: f64) -> Result<Gene> {
@@ -344,5 +382,60 @@ impl<'a> Space<'a> {
                 self.sample(rng)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{SceneOverrides, parse_scene};
+
+    /// A U-shaped hall around a pillar: 8 outer and 4 hole vertices.
+    const HALL: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [7, 10], [7, 3], [3, 3], [3, 10], [0, 10]]\nholes = [[[4, 1], [6, 1], [6, 2], [4, 2]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 2\n[grid]\nresolution = 20\ntheta_step_deg = 10\n";
+
+    #[test]
+    fn vertices_are_the_corners_of_w_at_their_arc_lengths() {
+        let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
+        let corners: Vec<DVec2> = s.workspace.edges().iter().map(|e| e.a).collect();
+        assert_eq!(corners.len(), 12);
+        for mode in [Placement::Border, Placement::Inside] {
+            let space = Space::new(&s, mode);
+            let v = space.vertices();
+            let at: Vec<DVec2> = v.iter().map(|g| g.pos()).collect();
+            assert_eq!(at, corners, "{mode:?}: every vertex, exactly");
+            for g in v {
+                match mode {
+                    Placement::Border => {
+                        let p = s.workspace.point_at_arc_length(g.s.unwrap());
+                        assert!(p.distance(g.pos()) < 1e-12, "{g:?} at its arc length");
+                    }
+                    _ => assert_eq!(g.s, None),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_free_vertex_is_neither_taken_nor_too_close() {
+        let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
+        let space = Space::new(&s, Placement::Border).with_min_distance(Some(1.5));
+        let v = space.vertices().to_vec();
+        let mut rng = Rng::new(7);
+        // Landmark 0 moves; landmark 1 sits on the hole's corner (4, 1),
+        // so (4, 1) is taken and (4, 2) is 1 m from it, within d_lim.
+        let on = |p: DVec2| *v.iter().find(|g| g.pos() == p).unwrap();
+        let genes = vec![on(DVec2::new(0.0, 0.0)), on(DVec2::new(4.0, 1.0))];
+        let mut seen = std::collections::HashSet::new();
+        for _ in 0..400 {
+            let g = space.free_vertex(&genes, 0, &mut rng).unwrap();
+            assert!(g.pos().distance(genes[1].pos()) >= 1.5, "{g:?}");
+            assert!(v.contains(&g));
+            seen.insert((g.x.to_bits(), g.y.to_bits()));
+        }
+        // Every other vertex is drawn: not (0, 0), where it is.
+        assert_eq!(seen.len(), 9, "all but (0, 0), (4, 1) and (4, 2)");
+        // Nothing left: every vertex is within d_lim of some landmark.
+        let crowd: Vec<Gene> = v.iter().step_by(1).copied().collect();
+        assert_eq!(space.free_vertex(&crowd, 0, &mut rng), None);
     }
 }
