@@ -8,6 +8,9 @@
 //! CPU reference); [`pose`] is the independent judge used by tests.
 //! docs/DESIGN.md is the contract; ARCHITECTURE.md says how the code keeps it.
 
+#[macro_use]
+mod wide;
+
 pub mod engine;
 pub mod error;
 pub mod fmt;

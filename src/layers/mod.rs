@@ -163,6 +163,11 @@ impl Lanes {
 /// further ones in place. The same counts as a copy followed by
 /// [`add_footprint`] for each change.
 pub fn derive_counts(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u32], i8)]) {
+    wide!(derive_counts_body(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u32], i8)]))
+}
+
+#[inline(always)]
+fn derive_counts_body(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u32], i8)]) {
     let (cells, t) = (grid.cells(), grid.layers);
     assert_eq!(base.len(), cells * t, "counts of the grid");
     assert_eq!(out.len(), base.len(), "counts of the grid");
@@ -218,6 +223,11 @@ pub fn derive_fuses(grid: &Grid, changes: usize) -> bool {
 /// ([`derive_fuses`]). Counted in byte lanes over blocks of 240 voxels,
 /// as [`crate::measures::count_at_least`] counts.
 pub fn count_derived(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8) -> Option<u64> {
+    wide!(count_derived_body(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8) -> Option<u64>)
+}
+
+#[inline(always)]
+fn count_derived_body(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8) -> Option<u64> {
     let (cells, t) = (grid.cells(), grid.layers);
     assert_eq!(base.len(), cells * t, "counts of the grid");
     if !derive_fuses(grid, changes.len()) {
@@ -438,6 +448,16 @@ mod tests {
                 }
                 derive_counts(&g, &base, &mut out, &[(first, 1), (last, 1)]);
                 assert_eq!(out, c, "derived, two changes, {t} layers");
+                // The AVX2 copy (on a CPU that has it) and the code as
+                // built give the same counts.
+                let mut plain = vec![3u8; g.voxels()];
+                derive_counts_body(&g, &base, &mut plain, &[(first, 1), (last, 1)]);
+                assert_eq!(plain, c, "derived as built, {t} layers");
+                assert_eq!(
+                    count_derived_body(&g, &base, &[(first, 1), (last, -1)], 2),
+                    count_derived(&g, &base, &[(first, 1), (last, -1)], 2),
+                    "counted as built, {t} layers"
+                );
                 let middle = &fps[1][..];
                 derive_counts(&g, &c, &mut out, &[(first, -1), (last, -1), (middle, -1)]);
                 assert_eq!(

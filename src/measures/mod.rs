@@ -157,6 +157,11 @@ pub fn min_voxels(grid: &Grid, min_component: f64) -> u64 {
 /// vectorises 16 or 32 bytes at a time; a plain `filter().count()` widened
 /// every byte to a 64-bit lane and was a third of the evaluator's time.
 pub fn count_at_least(counts: &[u8], l: u8) -> u64 {
+    wide!(count_at_least_body(counts: &[u8], l: u8) -> u64)
+}
+
+#[inline(always)]
+fn count_at_least_body(counts: &[u8], l: u8) -> u64 {
     const BLOCK: usize = 240;
     let blocks = counts.chunks_exact(BLOCK);
     let tail = blocks.remainder().iter().filter(|&&c| c >= l).count() as u64;
@@ -294,4 +299,37 @@ pub fn measure(
         cost: cost(volume, counted, k),
     };
     (m, comps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The byte-lane count equals the plain one at every threshold and
+    /// length (tails of the 240-byte blocks included), in the AVX2 copy
+    /// (on a CPU that has it) and as built.
+    #[test]
+    fn count_at_least_counts_every_byte_at_or_above() {
+        let mut s = 5u64;
+        let bytes: Vec<u8> = (0..5000)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 56) as u8
+            })
+            .collect();
+        for len in [0, 1, 239, 240, 241, 4999, 5000] {
+            let v = &bytes[..len];
+            for l in [0u8, 1, 2, 7, 128, 200, 255] {
+                let want = v.iter().filter(|&&c| c >= l).count() as u64;
+                assert_eq!(count_at_least(v, l), want, "len {len}, l {l}");
+                assert_eq!(
+                    count_at_least_body(v, l),
+                    want,
+                    "as built, len {len}, l {l}"
+                );
+            }
+        }
+    }
 }

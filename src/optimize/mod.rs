@@ -15,7 +15,8 @@
 //!   hardware GPU by default, [`Evaluator::use_device`] overrides).
 //! - [`space`]: the search space of a placement mode (inside W, or on its
 //!   border by arc length), sampling and mutation moves, and the spacing
-//!   d_lim they keep (a hard constraint; its default for `optimize`).
+//!   d_lim they keep (a hard constraint; its default for `optimize`), and
+//!   the vertices of W (the corners the local search relocates to).
 //! - [`ga`]: the search's driver (its first member built greedily, then a
 //!   local search or a genetic algorithm, chosen per objective by
 //!   [`GaParams::for_objective`]).
