@@ -25,6 +25,9 @@ pub(super) struct Held {
 
 /// A child's counts not made yet: its base's counts and the footprints
 /// that left (-1) and came (+1), as [`layers::derive_counts`] takes them.
+/// It shares the base's counts, so a candidate keeps at most one counts
+/// buffer alive besides its own (its base's, made or not), for as long as
+/// it lives.
 pub(super) struct Recipe {
     grid: Grid,
     base: Arc<Vec<u8>>,

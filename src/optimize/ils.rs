@@ -65,7 +65,8 @@ pub struct IlsParams {
     #[serde(default)]
     pub reuse: f64,
     /// Probability that a relocation of the local search goes to a vertex
-    /// of W no landmark is on ([`Space::free_vertex`]; 0: never).
+    /// of W no landmark is on ([`Space::free_vertex`]; 0: never, what a
+    /// state saved before there was this knob goes on with).
     #[serde(default)]
     pub corner_jump: f64,
 }
