@@ -5,7 +5,7 @@
 
 use glam::DVec2;
 use locspace::optimize::fitness::{RouteSpec, roi_cells, route_voxels};
-use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Scored, Space};
 use locspace::route::{Route, check_route, parse_route, weighted_samples};
 use locspace::scene::parse_scene;
 use locspace::visibility::LayerRange;
@@ -44,6 +44,15 @@ fn placements(s: &Scene, n: usize, count: usize, seed: u64) -> Vec<Vec<DVec2>> {
             g.iter().map(|g| g.pos()).collect()
         })
         .collect()
+}
+
+/// `p` scored as a child of `base` (its counts derived from the base's).
+fn child_of(ev: &mut Evaluator, base: &Scored, p: &[DVec2]) -> Scored {
+    let job = Job {
+        positions: p.to_vec(),
+        base: Some(base),
+    };
+    ev.evaluate_batch(&[job]).unwrap().remove(0)
 }
 
 /// Accurate voxels by brute force: every localizable voxel, its landmarks
@@ -137,13 +146,7 @@ fn accurate_volume_of_children_equals_fresh() {
                     space.sample(&mut rng).unwrap().pos()
                 };
             }
-            let child = ev
-                .evaluate_batch(&[Job {
-                    positions: p.clone(),
-                    base: Some(&base),
-                }])
-                .unwrap()
-                .remove(0);
+            let child = child_of(&mut ev, &base, &p);
             let fresh = ev.evaluate(&p).unwrap();
             assert_eq!(child.fitness, fresh.fitness, "{range} l={l} step {step}");
             assert_eq!(child.accurate, fresh.accurate, "{range} l={l} step {step}");
@@ -195,11 +198,7 @@ fn volume_of_children_equals_fresh() {
                 let i = rng.below(p.len());
                 p[i] = space.sample(&mut rng).unwrap().pos();
             }
-            let job = Job {
-                positions: p.clone(),
-                base: Some(&base),
-            };
-            let child = ev.evaluate_batch(&[job]).unwrap().remove(0);
+            let child = child_of(&mut ev, &base, &p);
             let fresh = ev.evaluate(&p).unwrap();
             assert_eq!(child.fitness, fresh.fitness, "{range} l={l} step {step}");
             for k in 1..=l as u8 {

@@ -445,19 +445,18 @@ impl<'e> Evaluator<'e> {
             // integers, so the same counts).
             match b.host_counts() {
                 Ok(base_counts) => {
-                    let changes: Vec<(&[u32], i8)> = (m.removed.iter())
-                        .map(|&p| (self.footprint(p), -1))
-                        .chain(m.added.iter().map(|&i| (self.footprint(positions[i]), 1)))
+                    let arc = |p: DVec2| self.cache[&key(p)].0.clone();
+                    let held: Vec<(Arc<Vec<u32>>, i8)> = (m.removed.iter().map(|&p| (arc(p), -1)))
+                        .chain(m.added.iter().map(|&i| (arc(positions[i]), 1)))
                         .collect();
+                    let changes: Vec<(&[u32], i8)> =
+                        held.iter().map(|(fp, s)| (fp.as_slice(), *s)).collect();
                     let l = self.engine.env.sensor.min_landmarks.min(255) as u8;
                     if self.lazy_counts()
                         && let Some(voxels) = layers::count_derived(g, base_counts, &changes, l)
                     {
-                        let arc = |p: DVec2| self.cache[&key(p)].0.clone();
-                        let changes = (m.removed.iter().map(|&p| (arc(p), -1)))
-                            .chain(m.added.iter().map(|&i| (arc(positions[i]), 1)))
-                            .collect();
-                        let recipe = Recipe::new(*g, base_counts.clone(), changes);
+                        drop(changes);
+                        let recipe = Recipe::new(*g, base_counts.clone(), held);
                         return Ok((Made::Lazy(recipe, voxels), Some(m)));
                     }
                     let mut counts = self.buffer();
