@@ -435,7 +435,7 @@ mod tests {
         // Every other vertex is drawn: not (0, 0), where it is.
         assert_eq!(seen.len(), 9, "all but (0, 0), (4, 1) and (4, 2)");
         // Nothing left: every vertex is within d_lim of some landmark.
-        let crowd: Vec<Gene> = v.iter().step_by(1).copied().collect();
+        let crowd = v.clone();
         assert_eq!(space.free_vertex(&crowd, 0, &mut rng), None);
     }
 }
