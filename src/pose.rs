@@ -101,13 +101,29 @@ pub fn segment_in_w(ws: &Workspace, x: DVec2, b: DVec2) -> bool {
             if o3 * o4 > 0.0 {
                 continue;
             }
-            // The lines cross within both segments: solve for t.
-            let e = q - p;
-            let den = d.perp_dot(e);
-            if den != 0.0 {
-                let t = (p - x).perp_dot(e) / den;
-                ts.push(t.clamp(0.0, 1.0));
-            }
+            // The lines cross within both segments. Where an endpoint lies
+            // exactly on the other line the crossing is that endpoint: a
+            // solve there, with the lines nearly parallel (a landmark on a
+            // wall seen from beside the same wall), lands a rounding error
+            // short of it and leaves a sliver whose midpoint is judged on
+            // the wall's wrong side. Otherwise solve for t.
+            let t = if o3 == 0.0 {
+                0.0
+            } else if o4 == 0.0 {
+                1.0
+            } else if o1 == 0.0 {
+                (p - x).dot(d) / len2
+            } else if o2 == 0.0 {
+                (q - x).dot(d) / len2
+            } else {
+                let e = q - p;
+                let den = d.perp_dot(e);
+                if den == 0.0 {
+                    continue;
+                }
+                (p - x).perp_dot(e) / den
+            };
+            ts.push(t.clamp(0.0, 1.0));
         }
     }
     ts.sort_by(f64::total_cmp);
@@ -205,6 +221,65 @@ mod tests {
             DVec2::new(6.0, 6.0)
         ));
         assert!(segment_in_w(&w, DVec2::new(2.0, 6.0), DVec2::new(6.0, 6.0)));
+    }
+
+    /// In a convex W every segment between two of its points lies in W:
+    /// from points a hair inside a wall (down to 1e-9) to every vertex,
+    /// the segment nearly along the wall when the vertex ends that wall.
+    /// The first case is the one a stress run of the conservative check
+    /// found (a cell corner 72 um inside the wall a landmark ends).
+    #[test]
+    fn in_a_convex_w_a_point_beside_a_wall_sees_every_vertex() {
+        let found = Workspace::new(
+            vec![
+                DVec2::new(19.502699355654556, 12.06366133459129),
+                DVec2::new(4.898061433455156, 16.64595744469959),
+                DVec2::new(2.583489137123606, 13.654261447090096),
+                DVec2::new(6.825483073092052, 4.935555900563113),
+                DVec2::new(14.726304189619334, 1.2406574712673795),
+            ],
+            vec![],
+        );
+        let x = DVec2::new(6.813291691756343, 16.044966412481962);
+        assert!(segment_in_w(&found, x, found.outer[1]));
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..300 {
+            let n = 3 + (unit() * 6.0) as usize;
+            let c = DVec2::new(unit() * 20.0, unit() * 20.0);
+            let r = 1.0 + unit() * 10.0;
+            let mut angles: Vec<f64> = (0..n).map(|_| unit() * std::f64::consts::TAU).collect();
+            angles.sort_by(f64::total_cmp);
+            let ring: Vec<DVec2> = angles
+                .iter()
+                .map(|a| c + DVec2::new(a.cos(), a.sin()) * r)
+                .collect();
+            let ws = Workspace::new(ring.clone(), vec![]);
+            for k in 0..n {
+                let (p, q) = (ring[k], ring[(k + 1) % n]);
+                let on = p + (q - p) * unit();
+                let inward = (c - on).normalize_or_zero();
+                let off = [1e-3, 1e-5, 1e-7, 1e-9][(unit() * 4.0) as usize % 4];
+                let x = on + inward * off;
+                if !ws.contains(x) {
+                    continue;
+                }
+                for &v in &ring {
+                    assert!(
+                        segment_in_w(&ws, x, v),
+                        "convex W {ring:?}: {x:?} ({off} inside edge {k}) to vertex {v:?}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 3000, "{checked} segments checked");
     }
 
     /// A marker facing +y within 60 degrees, seen from 1 to 4 away.

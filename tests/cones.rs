@@ -499,3 +499,18 @@ fn border_placements_get_the_default_cone() {
     assert_eq!(fails, 0, "{fails} of {checked}");
     assert!(checked > 0);
 }
+
+/// The campaign of [`common::stress`] on random scenes, every other one
+/// with random markers (`STRESS_SECS=600 cargo test --release -- --ignored
+/// stress`).
+#[test]
+#[ignore]
+fn stress_random_scenes_with_and_without_markers() {
+    common::stress("random scenes", 10_000, |seed, resolution| {
+        let s = random_scene(seed, resolution);
+        Some(match seed % 2 {
+            0 => (s, ()),
+            _ => (with_random_markers(s, &mut Rng::new(seed + 500)), ()),
+        })
+    });
+}

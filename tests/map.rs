@@ -443,3 +443,13 @@ fn a_bare_map_yaml_is_a_scene_with_the_default_sensor() {
         .to_string();
     assert!(m.contains("m.yaml") && m.contains("`resolution`"), "{m}");
 }
+
+/// The campaign of [`common::stress`] on random maps (`STRESS_SECS=600
+/// cargo test --release -- --ignored stress`).
+#[test]
+#[ignore]
+fn stress_map_scenes() {
+    common::stress("map scenes", 10_000, |seed, _| {
+        random_map_scene(seed).map(|(dir, s)| (s, dir))
+    });
+}

@@ -242,3 +242,49 @@ pub fn check_conservative(
     }
     (fails, checked)
 }
+
+/// A longer randomized campaign of the conservative property than the
+/// suite runs (the `#[ignore]`d `stress_*` tests): scenes made by
+/// `make(seed, resolution)` for seeds from `STRESS_SEED` (default `first`),
+/// each built on the CPU and checked at 2000 poses ([`check_conservative`]),
+/// until `STRESS_SECS` seconds (default 60) have passed. Every failing scene
+/// is printed whole (its scene file) before the test fails. `make` may
+/// return `None` to skip a seed, and a guard (a map's folder) that lives
+/// while its scene is checked.
+pub fn stress<G>(what: &str, first: u64, mut make: impl FnMut(u64, u32) -> Option<(Scene, G)>) {
+    let var = |name: &str, default: u64| {
+        std::env::var(name)
+            .ok()
+            .map(|v| v.parse().unwrap_or_else(|_| panic!("{name}={v}: a number")))
+            .unwrap_or(default)
+    };
+    let (secs, first) = (var("STRESS_SECS", 60), var("STRESS_SEED", first));
+    let t0 = std::time::Instant::now();
+    let (mut seed, mut scenes, mut checked, mut failed) = (first, 0u64, 0usize, Vec::new());
+    while t0.elapsed().as_secs() < secs {
+        let resolution = [16u32, 24, 33, 48, 64, 97, 128][Rng::new(seed * 7 + 3).below(7)];
+        if let Some((scene, _guard)) = make(seed, resolution) {
+            let engine = locspace::Engine::new(&scene, locspace::BackendChoice::Cpu, None)
+                .unwrap_or_else(|e| panic!("{what} seed {seed}: {e}"));
+            let b = engine
+                .build(&scene.landmark_positions(), None)
+                .unwrap_or_else(|e| panic!("{what} seed {seed}: {e}"));
+            let (fails, c) = check_conservative(&scene, &b.layers, 2000, seed);
+            if fails > 0 {
+                eprintln!(
+                    "{what} seed {seed}, {resolution} cells: {fails} of {c} poses fail; the scene:\n{}",
+                    scene.to_toml()
+                );
+                failed.push(seed);
+            }
+            checked += c;
+            scenes += 1;
+        }
+        seed += 1;
+    }
+    eprintln!(
+        "{what}: {scenes} scenes (seeds {first}..{seed}), {checked} poses checked, failing seeds {failed:?}"
+    );
+    assert!(failed.is_empty(), "{what}: seeds {failed:?} fail");
+    assert!(scenes > 0, "{what}: no scene was checked");
+}
