@@ -242,13 +242,8 @@ mod tests {
         );
         let x = DVec2::new(6.813291691756343, 16.044966412481962);
         assert!(segment_in_w(&found, x, found.outer[1]));
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut unit = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::optimize::Rng::new(7);
+        let mut unit = || rng.f64();
         let mut checked = 0;
         for _ in 0..300 {
             let n = 3 + (unit() * 6.0) as usize;
