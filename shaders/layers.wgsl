@@ -8,7 +8,8 @@
 // One invocation per (slice of at most LAYER_SLICE layers, row of the band,
 // 4 voxels along j: one u32 word of four u8 counts). Counts saturate at
 // 255; with at most 64 landmarks (MAX_MASK_LANDMARKS) the set is a
-// (lo, hi) pair of u32 = one little-endian u64 per voxel. Keep in sync; the
+// (lo, hi) pair of u32 = one little-endian u64 per voxel, and with at most
+// 32 (`with_masks` = 1) the lo word alone: half the stores. Keep in sync; the
 // footprint words are decoded as `LayerRange` (src/visibility/mod.rs)
 // does, by the helpers of the same names.
 //
@@ -29,6 +30,7 @@ struct LayerParams {
     kn: u32,
     layers: u32,
     accumulate: u32,
+    // u32 words of each voxel's set written: 0 (no sets), 1 (lo), 2 (lo, hi).
     with_masks: u32,
     _pad0: u32,
     _pad1: u32,
@@ -47,9 +49,10 @@ const MAX_MASK_LANDMARKS: u32 = 64u;
 @group(0) @binding(1) var<storage, read> fp: array<u32>;
 // (layer of the chunk, row of the band, words).
 @group(0) @binding(2) var<storage, read_write> counts: array<u32>;
-// (layer of the chunk, row of the band, 2 * words): the sets of two voxels
-// per vec4 (lo, hi, lo, hi), rows padded to 4 * words voxels, so that an
-// invocation stores its four voxels' sets in two aligned vec4s.
+// (layer of the chunk, row of the band, with_masks * words): the sets of two
+// voxels per vec4 (lo, hi, lo, hi), or of four (lo, lo, lo, lo) when
+// with_masks = 1, rows padded to 4 * words voxels, so that an invocation
+// stores its four voxels' sets in two aligned vec4s, or one.
 @group(0) @binding(3) var<storage, read_write> masks: array<vec4<u32>>;
 @group(0) @binding(4) var<storage, read_write> status: array<atomic<u32>>;
 
@@ -166,16 +169,18 @@ fn scatter(b0: u32, b1: u32, il: u32, jc: vec4<u32>, valid: vec4<bool>, s0: u32,
         let tg = layer_range_toggles(f, s0, n, t);
         let e = tg[0];
         let x = tg[1];
-        st.count += dot(select(vec4<u32>(0u), one, in0), vec4<u32>(1u));
-        dc[e.x] += one.x;
-        dc[e.y] += one.y;
-        dc[e.z] += one.z;
-        dc[e.w] += one.w;
-        dc[x.x] -= one.x;
-        dc[x.y] -= one.y;
-        dc[x.z] -= one.z;
-        dc[x.w] -= one.w;
-        if (masks_on) {
+        if (!masks_on) {
+            // With sets, the counts are their popcounts: no count toggles.
+            st.count += dot(select(vec4<u32>(0u), one, in0), vec4<u32>(1u));
+            dc[e.x] += one.x;
+            dc[e.y] += one.y;
+            dc[e.z] += one.z;
+            dc[e.w] += one.w;
+            dc[x.x] -= one.x;
+            dc[x.y] -= one.y;
+            dc[x.z] -= one.z;
+            dc[x.w] -= one.w;
+        } else {
             let bit = params.lm_base + b;
             if (bit < 32u) {
                 let m = 1u << bit;
@@ -203,6 +208,7 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
     let total = slices * per_slice;
     let nx = params.nx;
     let masks_on = params.with_masks != 0u;
+    let wide = params.with_masks == 2u;
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
         let sl = idx / per_slice;
         let rest = idx - sl * per_slice;
@@ -223,23 +229,33 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
             var mlo = st.lo;
             var mhi = st.hi;
             for (var d = 0u; d < n; d = d + 1u) {
-                r += dc[d];
-                dc[d] = 0u;
                 let ci = ((kl0 + d) * params.rows + il) * params.words + w;
-                var c = (vec4<u32>(r) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
+                var c: vec4<u32>;
+                if (masks_on) {
+                    // At most 64 landmarks: a count is its set's popcount
+                    // (this batch's bits only; earlier groups add below).
+                    mlo ^= dlo[d];
+                    dlo[d] = vec4<u32>(0u);
+                    c = countOneBits(mlo);
+                    if (wide) {
+                        mhi ^= dhi[d];
+                        dhi[d] = vec4<u32>(0u);
+                        c += countOneBits(mhi);
+                        write_sets(2u * ci, mlo, mhi, add);
+                    } else {
+                        write_low_sets(ci, mlo, add);
+                    }
+                } else {
+                    r += dc[d];
+                    dc[d] = 0u;
+                    c = (vec4<u32>(r) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
+                }
                 if (add) {
                     let old = (vec4<u32>(counts[ci]) >> vec4<u32>(0u, 8u, 16u, 24u))
                         & vec4<u32>(0xffu);
                     c = min(c + old, vec4<u32>(255u));
                 }
                 counts[ci] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
-                if (masks_on) {
-                    mlo ^= dlo[d];
-                    mhi ^= dhi[d];
-                    dlo[d] = vec4<u32>(0u);
-                    dhi[d] = vec4<u32>(0u);
-                    write_sets(2u * ci, mlo, mhi, add);
-                }
             }
         }
         done = done + 1u;
@@ -264,12 +280,22 @@ fn write_sets(base: u32, lo: vec4<u32>, hi: vec4<u32>, add: bool) {
     masks[base + 1u] = b;
 }
 
+// The low words of the sets of the four voxels of one layer's row word at
+// vec4 `base`, OR-ed into what is there when `add`.
+fn write_low_sets(base: u32, lo: vec4<u32>, add: bool) {
+    var a = lo;
+    if (add) {
+        a |= masks[base];
+    }
+    masks[base] = a;
+}
+
 // Fills the chunk's counts (and sets) with the poison value.
 @compute @workgroup_size(64)
 fn poison(@builtin(global_invocation_id) gid: vec3<u32>,
           @builtin(num_workgroups) nwg: vec3<u32>) {
     let words = params.kn * params.rows * params.words;
-    let vox = params.kn * params.rows * params.words * 2u;
+    let vox = params.kn * params.rows * params.words * params.with_masks;
     let total = max(words, select(0u, vox, params.with_masks != 0u));
     for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
         if (idx < words) {

@@ -202,6 +202,53 @@ fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
     }
 }
 
+/// On a CPU adapter with Vulkan the outputs are mapped where the shaders
+/// wrote them, one buffer per chunk; an engine told to stage copies them
+/// out as on a real GPU. Both give the CPU's layers, whole and chunked, for
+/// sets of one word (up to 32 landmarks), two words (33 to 64) and none
+/// (beyond 64 the host makes them).
+#[test]
+fn direct_and_staged_readbacks_give_the_cpu_layers() {
+    let scene = crowded(13, 40, 70);
+    let env = Env::new(&scene).unwrap();
+    let Some(direct) = gpu(&env) else { return };
+    let staged = GpuEngine::with_staged_readback(&env, None).unwrap();
+    assert!(!staged.maps_outputs_directly());
+    let a = direct.adapter();
+    if a.device_type == "cpu" && a.backend.eq_ignore_ascii_case("vulkan") {
+        assert!(
+            direct.maps_outputs_directly(),
+            "{a:?} offers direct mapping"
+        );
+    }
+    let nx = env.grid.nx as u64;
+    let tiny = ChunkLimits {
+        binding: (nx + 1) * 8 * 3,
+        max_workgroups: 3,
+    };
+    let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+    let lms = landmarks(&env, &scene);
+    for n in [1, 20, 32, 33, 64, 70] {
+        let some = &lms[..n];
+        let (fps, fused) = direct.footprints_and_layers(&env, some, true).unwrap();
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let cpu = accumulate(&env.grid, &refs, true).unwrap();
+        let deep = n.min(2) as u8;
+        assert!(cpu.counts.contains(&deep), "{n}: nothing to compare");
+        assert_eq!(fused, cpu, "{n} landmarks, direct, fused");
+        for (name, g) in [("staged", &staged), ("chunked", &chunked)] {
+            let (f, l) = g.footprints_and_layers(&env, some, true).unwrap();
+            assert_eq!(f, fps, "{n} landmarks, {name}: footprints");
+            assert_eq!(l, cpu, "{n} landmarks, {name}, fused");
+        }
+        for g in [&direct, &staged, &chunked] {
+            assert_eq!(g.layers(&env, &refs, true).unwrap(), cpu, "{n}");
+            let counts = g.layers(&env, &refs, false).unwrap();
+            assert_eq!(counts.counts, cpu.counts, "{n} landmarks, counts only");
+        }
+    }
+}
+
 #[test]
 fn counts_saturate_at_255_like_the_cpu() {
     let scene = random_scene(3, 32);

@@ -64,6 +64,17 @@ impl<'a> Job<'a> {
         };
         asked && self.n_lms() <= MAX_MASK_LANDMARKS
     }
+
+    /// The u32 words of a voxel's set the device writes: none, the low
+    /// word alone when at most 32 landmarks can set a bit (half the stores
+    /// and bytes; the high word is zero), else (lo, hi).
+    fn set_words(&self) -> u32 {
+        match self.with_masks() {
+            false => 0,
+            true if self.n_lms() <= 32 => 1,
+            true => 2,
+        }
+    }
 }
 
 /// What a call returns.
@@ -96,7 +107,8 @@ struct LandmarkGroupBuffers {
     landmarks: wgpu::Buffer,
     /// Per (landmark, edge): the edge's endpoints in the landmark's frame.
     edges: wgpu::Buffer,
-    /// Its footprints over one band (reused by every band).
+    /// Its footprints over one band (reused by every band; mappable where
+    /// outputs are mapped directly and there is one band).
     fp: wgpu::Buffer,
 }
 
@@ -112,10 +124,12 @@ enum FootprintSource {
     Uploaded(Vec<wgpu::Buffer>),
 }
 
-/// Counts and sets of one layer group over one band.
+/// Counts and sets of one layer group over one band: one pair reused by
+/// every (band, layer group) and copied to staging after each, or, where
+/// outputs are mapped directly, one mappable pair per (band, layer group).
 struct LayerBuffers {
-    counts: wgpu::Buffer,
-    masks: Option<wgpu::Buffer>,
+    counts: Vec<wgpu::Buffer>,
+    masks: Option<Vec<wgpu::Buffer>>,
     /// Poison, copied over each chunk's counts and sets before the shader
     /// writes them.
     poison: wgpu::Buffer,
@@ -144,8 +158,15 @@ impl CallBuffers {
                 FootprintSource::Uploaded(upload_footprints(ctx, lease, env, footprints, plan))
             }
             Job::Footprints(lms) | Job::FootprintsAndLayers { landmarks: lms, .. } => {
+                // Mapped where they are written when no later band reuses
+                // the buffers.
+                let usage = if ctx.direct_readback && plan.bands.len() == 1 {
+                    COPY | wgpu::BufferUsages::MAP_READ
+                } else {
+                    COPY
+                };
                 let groups = (plan.landmarks.iter())
-                    .map(|g| landmark_group(ctx, lease, env, &lms[g.range()], max_rows))
+                    .map(|g| landmark_group(ctx, lease, env, &lms[g.range()], max_rows, usage))
                     .collect();
                 let lg = plan.landmarks_per_group() as u64;
                 let size = lg * max_rows * (nx + 1) * 4;
@@ -157,12 +178,27 @@ impl CallBuffers {
             let kg = plan.layers_per_group() as u64;
             let words = nx.div_ceil(4);
             let counts_size = kg * max_rows * words * 4;
-            // Sets: rows padded to whole count words (4 voxels, 32 bytes).
-            let masks_size = job.with_masks().then_some(kg * max_rows * words * 32);
+            // Sets: rows padded to whole count words (4 voxels, 16 or 32
+            // bytes).
+            let set_bytes = 16 * job.set_words() as u64;
+            let masks_size = job
+                .with_masks()
+                .then_some(kg * max_rows * words * set_bytes);
             let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
+            let (chunks, usage) = if ctx.direct_readback {
+                let n = plan.bands.len() * plan.layers.len();
+                (n, COPY | wgpu::BufferUsages::MAP_READ)
+            } else {
+                (1, COPY)
+            };
+            let mut outputs = |label, size| {
+                (0..chunks)
+                    .map(|_| lease.storage(label, size, usage))
+                    .collect::<Vec<_>>()
+            };
             LayerBuffers {
-                counts: lease.storage("counts", counts_size, COPY),
-                masks: masks_size.map(|size| lease.storage("sets", size, COPY)),
+                counts: outputs("counts", counts_size),
+                masks: masks_size.map(|size| outputs("sets", size)),
                 poison: lease.storage("poison", poison_size, COPY),
                 poison_size,
             }
@@ -182,6 +218,7 @@ fn landmark_group(
     env: &Env,
     lms: &[LandmarkGeom],
     max_rows: u64,
+    fp_usage: wgpu::BufferUsages,
 ) -> LandmarkGroupBuffers {
     let g = &env.grid;
     let gl: Vec<GpuLandmark> = lms.iter().map(|lm| GpuLandmark::new(env, lm)).collect();
@@ -197,7 +234,7 @@ fn landmark_group(
     LandmarkGroupBuffers {
         landmarks: ctx.storage_init("landmarks", bytemuck::cast_slice(&gl)),
         edges: ctx.storage_init("edges", bytemuck::cast_slice(&ev)),
-        fp: lease.storage("footprints", fp_size, COPY),
+        fp: lease.storage("footprints", fp_size, fp_usage),
     }
 }
 
@@ -230,7 +267,7 @@ impl GpuEngine {
     /// Records the whole call in one command buffer, submits it once, maps
     /// the outputs, checks them and unpacks them.
     pub(super) fn run(&self, env: &Env, job: Job) -> Result<Output> {
-        let (n_lms, with_masks) = (job.n_lms(), job.with_masks());
+        let (n_lms, with_masks, set_words) = (job.n_lms(), job.with_masks(), job.set_words());
         let plan = Plan::new(
             &self.grid,
             self.ctx.limits,
@@ -246,7 +283,7 @@ impl GpuEngine {
             env,
             plan: &plan,
             bufs: &bufs,
-            with_masks,
+            set_words,
         };
         let mut rec = Recording::new(&self.ctx, &self.pipelines);
         call.record(&mut rec);
@@ -254,6 +291,7 @@ impl GpuEngine {
         let staging = rec.readback.buffers(&mut lease);
         rec.submit(&bufs.status, &status_read, &staging);
         let mut mapped: Vec<&wgpu::Buffer> = staging.iter().collect();
+        mapped.extend(rec.readback.direct());
         mapped.push(&status_read);
         self.ctx.map_all(&mapped)?;
         scopes.pop("computing on the GPU")?;
@@ -261,7 +299,7 @@ impl GpuEngine {
 
         readback::check_status(&readback::status_words(&status_read)?, rec.expected)?;
         let n_fps = job.landmarks().map_or(0, |l| l.len());
-        let mut out = Outputs::new(self.grid, n_fps, job.wants_layers(), with_masks, n_lms);
+        let mut out = Outputs::new(self.grid, n_fps, job.wants_layers(), set_words, n_lms);
         readback::unpack(&staging, &rec.readback.regions, &mut out)?;
         lease.complete();
         Ok(Output {
@@ -278,7 +316,8 @@ struct Call<'a> {
     env: &'a Env,
     plan: &'a Plan,
     bufs: &'a CallBuffers,
-    with_masks: bool,
+    /// u32 words per voxel of the sets the device writes (0: none).
+    set_words: u32,
 }
 
 impl<'a> Call<'a> {
@@ -306,7 +345,7 @@ impl<'a> Call<'a> {
                         all[bi * n..(bi + 1) * n].iter().collect()
                     }
                 };
-                self.layers(rec, *band, &fps, lb);
+                self.layers(rec, bi, *band, &fps, lb);
             }
         }
     }
@@ -364,7 +403,7 @@ impl<'a> Call<'a> {
             ..Default::default()
         });
         let bind = rec.bind_layers(LayerBindings {
-            fp: &lb.counts,
+            fp: &lb.counts[0],
             counts: &lb.poison,
             masks: &self.engine.dummy,
             status: &self.bufs.status,
@@ -372,12 +411,13 @@ impl<'a> Call<'a> {
         rec.poison_layers(bind, slot, words, 0);
     }
 
-    /// Per layer group of one band: poison, then `accumulate` once per
+    /// Per layer group of band `bi`: poison, then `accumulate` once per
     /// landmark group, reading its footprints from `fps` (the first group
-    /// writing, the others adding), then the copies of counts and sets out.
+    /// writing, the others adding), then the counts and sets read back.
     fn layers(
         &self,
         rec: &mut Recording<'a>,
+        bi: usize,
         band: Band,
         fps: &[&'a wgpu::Buffer],
         lb: &'a LayerBuffers,
@@ -385,21 +425,24 @@ impl<'a> Call<'a> {
         let e = self.engine;
         let (nx, t) = (e.grid.nx, e.grid.layers);
         let words = nx.div_ceil(4);
-        let masks = lb.masks.as_ref().unwrap_or(&e.dummy);
-        let binds: Vec<_> = (fps.iter())
-            .map(|fp| {
-                rec.bind_layers(LayerBindings {
-                    fp,
-                    counts: &lb.counts,
-                    masks,
-                    status: &self.bufs.status,
-                })
-            })
-            .collect();
-        for &kg in &self.plan.layers {
+        // Bytes of the sets of one count word's four voxels.
+        let set_bytes = 16 * self.set_words as u64;
+        for (ki, &kg) in self.plan.layers.iter().enumerate() {
+            // The chunk's own outputs where each has its own (mapped
+            // directly), else the one pair every chunk reuses.
+            let chunk = (bi * self.plan.layers.len() + ki) % lb.counts.len();
+            let counts = &lb.counts[chunk];
+            let masks = lb.masks.as_ref().map(|m| &m[chunk]);
             let vox_words = (kg.len * band.rows * words) as u64;
             let slice_words = (kg.len.div_ceil(LAYER_SLICE) * band.rows * words) as u64;
-            for (gi, (lg, &bind)) in self.plan.landmarks.iter().zip(&binds).enumerate() {
+            for (gi, (lg, fp)) in self.plan.landmarks.iter().zip(fps).enumerate() {
+                // One bind group per landmark group and output pair.
+                let bind = rec.bind_layers(LayerBindings {
+                    fp,
+                    counts,
+                    masks: masks.unwrap_or(&e.dummy),
+                    status: &self.bufs.status,
+                });
                 let slot = rec.layer_params(&LayerParams {
                     nx: nx as u32,
                     words: words as u32,
@@ -410,23 +453,25 @@ impl<'a> Call<'a> {
                     kn: kg.len as u32,
                     layers: t as u32,
                     accumulate: (gi > 0) as u32,
-                    with_masks: self.with_masks as u32,
+                    with_masks: self.set_words,
                     ..Default::default()
                 });
                 if gi == 0 {
                     let piece = lb.poison_size;
-                    rec.fill(&lb.poison, piece, &lb.counts, vox_words * 4);
-                    if let Some(mb) = &lb.masks {
-                        rec.fill(&lb.poison, piece, mb, vox_words * 32);
+                    rec.fill(&lb.poison, piece, counts, vox_words * 4);
+                    if let Some(mb) = masks {
+                        rec.fill(&lb.poison, piece, mb, vox_words * set_bytes);
                     }
                 }
                 rec.accumulate(bind, slot, slice_words);
             }
-            let counts = Target::Counts { band, layers: kg };
-            rec.read_back(&lb.counts, vox_words * 4, counts);
-            if let Some(mb) = &lb.masks {
-                let sets = Target::Masks { band, layers: kg };
-                rec.read_back(mb, vox_words * 32, sets);
+            rec.read_back(counts, vox_words * 4, Target::Counts { band, layers: kg });
+            if let Some(mb) = masks {
+                rec.read_back(
+                    mb,
+                    vox_words * set_bytes,
+                    Target::Masks { band, layers: kg },
+                );
             }
         }
     }

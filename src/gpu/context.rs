@@ -25,6 +25,13 @@ pub(super) struct GpuContext {
     pub(super) max_buffer: u64,
     /// Dynamic uniform offsets are multiples of this.
     pub(super) uniform_align: u64,
+    /// The outputs are mapped where the shaders wrote them, without a copy
+    /// to staging buffers: on CPU adapters (lavapipe, llvmpipe, WARP),
+    /// where device memory is host memory and that copy is a memcpy of
+    /// every output byte, when the backend offers
+    /// `MAPPABLE_PRIMARY_BUFFERS`. A real GPU keeps the staging copies
+    /// (wgpu warns that mappable storage can be slow there).
+    pub(super) direct_readback: bool,
     /// Messages of errors outside any scope, and of a lost device.
     errors: Arc<Mutex<Vec<String>>>,
 }
@@ -32,14 +39,27 @@ pub(super) struct GpuContext {
 impl GpuContext {
     /// Opens the adapter `name` asks for (see `adapter::select`) with its
     /// own limits; `force` shrinks the chunk limits (clamped to the real
-    /// ones).
-    pub(super) fn open(name: Option<&str>, force: Option<ChunkLimits>) -> Result<GpuContext> {
+    /// ones); `staged` keeps the staging copies even where the outputs
+    /// could be mapped directly (for tests of both ways).
+    pub(super) fn open(
+        name: Option<&str>,
+        force: Option<ChunkLimits>,
+        staged: bool,
+    ) -> Result<GpuContext> {
         let adapter = adapter::select(name)?;
         let summary = AdapterSummary::of(&adapter);
         let al = adapter.limits();
+        let mappable = wgpu::Features::MAPPABLE_PRIMARY_BUFFERS;
+        let direct_readback = !staged
+            && adapter.get_info().device_type == wgpu::DeviceType::Cpu
+            && adapter.features().contains(mappable);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("locspace"),
-            required_features: wgpu::Features::empty(),
+            required_features: if direct_readback {
+                mappable
+            } else {
+                wgpu::Features::empty()
+            },
             required_limits: al.clone(),
             ..Default::default()
         }))
@@ -67,6 +87,7 @@ impl GpuContext {
             limits: force.map_or(real, |f| f.clamped_to(real)),
             max_buffer: al.max_buffer_size,
             uniform_align: al.min_uniform_buffer_offset_alignment.max(256) as u64,
+            direct_readback,
             errors,
         })
     }

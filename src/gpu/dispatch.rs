@@ -128,8 +128,14 @@ impl<'a> Recording<'a> {
         });
     }
 
-    /// Copies the first `size` bytes of `src`, which hold `target`, out.
+    /// The first `size` bytes of `src`, which hold `target`, for reading:
+    /// mapped where they are when `src` is mappable (it then holds this one
+    /// chunk), else copied to staging.
     pub(super) fn read_back(&mut self, src: &'a wgpu::Buffer, size: u64, target: Target) {
+        if src.usage().contains(wgpu::BufferUsages::MAP_READ) {
+            self.readback.add_direct(src, size, target);
+            return;
+        }
         let (staging, offset) = self.readback.add(size, target);
         self.commands.push(Command::Copy {
             src,

@@ -17,7 +17,8 @@
 //! - `uniforms`: the `#[repr(C)]` structs shared with WGSL, status bits;
 //! - `plan`: free-cell pages, row bands, landmark and layer groups;
 //! - `dispatch`: one recording function per stage, one submission;
-//! - `readback`: staging, status word, poison checks, unpacking;
+//! - `readback`: staging or direct mapping, status word, poison checks,
+//!   unpacking;
 //! - `pool`: the big per-call buffers (chunks, outputs, staging), leased
 //!   per call and kept across calls;
 //! - `call`: one call from buffers to results;
@@ -43,9 +44,11 @@
 //!   [`crate::layers::accumulate`]: one invocation per (slice of up to 128
 //!   layers, four voxels along j) reads each footprint word once, turns it
 //!   into toggles of private difference arrays over the slice's layers
-//!   (counts as four bytes of a u32, sets by XOR), then runs one pass over
-//!   the layers writing four u8 counts in a u32 and the sets as (lo, hi)
-//!   u32 pairs per voxel, rows padded to whole count words.
+//!   (sets by XOR; without sets, counts as four bytes of a u32), then runs
+//!   one pass over the layers writing four u8 counts in a u32 (with sets,
+//!   their popcounts) and the sets as (lo, hi) u32 pairs per voxel, or the
+//!   lo word alone for at most 32 landmarks, rows padded to whole count
+//!   words.
 //!
 //! Everything of one call is recorded in one command buffer and submitted
 //! once; footprints stay on the device between the two shaders
@@ -91,9 +94,17 @@
 //!   band fit one binding;
 //! - layers into groups whose counts and sets of one band fit one binding.
 //!
+//! # Readback
 //! Outputs come back through mapped staging buffers, each below
-//! `max_buffer_size`. Every output chunk is pre-filled with the poison value
-//! and checked after readback; a status word counts the invocations that
+//! `max_buffer_size`, filled by copies after the shaders. On a CPU adapter
+//! (lavapipe) whose backend offers `MAPPABLE_PRIMARY_BUFFERS`, the counts
+//! and sets (and the footprints, when there is one band) are mapped where
+//! the shaders wrote them instead, one buffer per chunk: device memory is
+//! host memory there, and the copy would be a memcpy of every output byte.
+//! A real GPU keeps the staging copies.
+//!
+//! Every output chunk is pre-filled with the poison value and checked after
+//! readback; a status word counts the invocations that
 //! completed and flags GPU-side overflow, and a mismatch is an
 //! [`Error::Gpu`], as are validation errors, out-of-memory and a lost
 //! device. Nothing here panics on a GPU failure.
@@ -155,7 +166,7 @@ impl GpuEngine {
     /// preferred adapter) with its own limits, builds the pipelines and
     /// uploads the free cells.
     pub fn new(env: &Env, adapter: Option<&str>) -> Result<GpuEngine> {
-        Self::open(env, adapter, None)
+        Self::open(env, adapter, None, false)
     }
 
     /// [`GpuEngine::new`] with the chunk sizes forced (clamped to the
@@ -166,11 +177,31 @@ impl GpuEngine {
         adapter: Option<&str>,
         limits: ChunkLimits,
     ) -> Result<GpuEngine> {
-        Self::open(env, adapter, Some(limits))
+        Self::open(env, adapter, Some(limits), false)
     }
 
-    fn open(env: &Env, name: Option<&str>, force: Option<ChunkLimits>) -> Result<GpuEngine> {
-        let ctx = GpuContext::open(name, force)?;
+    /// [`GpuEngine::new`] that always copies the outputs to staging buffers,
+    /// as on a real GPU, even on a CPU adapter whose outputs could be mapped
+    /// where they were written; for tests of both ways.
+    #[doc(hidden)]
+    pub fn with_staged_readback(env: &Env, adapter: Option<&str>) -> Result<GpuEngine> {
+        Self::open(env, adapter, None, true)
+    }
+
+    /// Whether this engine maps its outputs where the shaders wrote them
+    /// (see the module docs, Readback).
+    #[doc(hidden)]
+    pub fn maps_outputs_directly(&self) -> bool {
+        self.ctx.direct_readback
+    }
+
+    fn open(
+        env: &Env,
+        name: Option<&str>,
+        force: Option<ChunkLimits>,
+        staged: bool,
+    ) -> Result<GpuEngine> {
+        let ctx = GpuContext::open(name, force, staged)?;
         let scopes = ErrorScopes::push(&ctx.device);
         let pipelines = Pipelines::new(&ctx.device);
         let (free_pages, free_words) = plan::free_pages(&ctx, env);

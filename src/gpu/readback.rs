@@ -24,20 +24,31 @@ pub(super) enum Target {
     /// Counts of a layer group over a band (rows of `ceil(nx / 4)` u32).
     Counts { band: Band, layers: Group },
     /// Sets of a layer group over a band (a (lo, hi) pair of u32 per voxel,
-    /// rows padded to `4 * ceil(nx / 4)` voxels).
+    /// or the lo word alone when no set has a high bit; rows padded to
+    /// `4 * ceil(nx / 4)` voxels).
     Masks { band: Band, layers: Group },
 }
 
-/// A chunk's place in the staging buffers.
+/// Which mapped buffer holds a chunk.
+pub(super) enum Place {
+    /// The `n`-th staging buffer, filled by a copy.
+    Staging(usize),
+    /// The buffer the shader wrote, mapped where it is (a CPU adapter's
+    /// outputs; see the module docs of `gpu`, Readback).
+    Direct(wgpu::Buffer),
+}
+
+/// A chunk's place in the mapped buffers.
 pub(super) struct Region {
-    pub(super) staging: usize,
+    pub(super) place: Place,
     pub(super) offset: u64,
     pub(super) size: u64,
     pub(super) target: Target,
 }
 
-/// Staging buffers filled by copies, mapped once after the submission;
-/// each below `cap` bytes.
+/// Staging buffers filled by copies, and output buffers mapped where they
+/// are, all mapped once after the submission; each staging buffer below
+/// `cap` bytes.
 pub(super) struct Readback {
     cap: u64,
     sizes: Vec<u64>,
@@ -63,12 +74,31 @@ impl Readback {
         let offset = self.sizes[staging];
         self.sizes[staging] += size;
         self.regions.push(Region {
-            staging,
+            place: Place::Staging(staging),
             offset,
             size,
             target,
         });
         (staging, offset)
+    }
+
+    /// The first `size` bytes of `buffer`, which hold `target`, read where
+    /// they are (the buffer has `MAP_READ` and holds nothing else).
+    pub(super) fn add_direct(&mut self, buffer: &wgpu::Buffer, size: u64, target: Target) {
+        self.regions.push(Region {
+            place: Place::Direct(buffer.clone()),
+            offset: 0,
+            size: size.next_multiple_of(8).min(buffer.size()),
+            target,
+        });
+    }
+
+    /// The output buffers mapped where they are.
+    pub(super) fn direct(&self) -> impl Iterator<Item = &wgpu::Buffer> {
+        self.regions.iter().filter_map(|r| match &r.place {
+            Place::Direct(b) => Some(b),
+            Place::Staging(_) => None,
+        })
     }
 
     /// The staging buffers the regions lie in, from the call's lease.
@@ -130,6 +160,8 @@ pub(super) struct Outputs {
     pub(super) layers: Option<Layers>,
     /// The device's 64-bit landmark sets, when the job asked for them.
     pub(super) masks: Option<Vec<u64>>,
+    /// u32 words per voxel of the device's sets: 1 (the low word) or 2.
+    set_words: u32,
     /// A count or a set may equal the poison value only when this many
     /// landmarks can saturate it, so it is checked below that.
     check_counts: bool,
@@ -138,12 +170,13 @@ pub(super) struct Outputs {
 
 impl Outputs {
     /// Room for `n_footprints` footprints (0 when the caller has them) and,
-    /// if `layers`, the layers of `n_lms` landmarks.
+    /// if `layers`, the layers of `n_lms` landmarks, with sets of
+    /// `set_words` u32 per voxel from the device (0: none).
     pub(super) fn new(
         grid: Grid,
         n_footprints: usize,
         layers: bool,
-        with_masks: bool,
+        set_words: u32,
         n_lms: usize,
     ) -> Outputs {
         Outputs {
@@ -154,9 +187,11 @@ impl Outputs {
                 counts: vec![0u8; grid.voxels()],
                 sets: None,
             }),
-            masks: (layers && with_masks).then(|| vec![0u64; grid.voxels()]),
+            masks: (layers && set_words > 0).then(|| vec![0u64; grid.voxels()]),
+            set_words,
             check_counts: n_lms < u8::MAX as usize,
-            check_masks: n_lms < MAX_MASK_LANDMARKS,
+            // A low word alone is all ones only for 32 landmarks.
+            check_masks: n_lms < 32 * set_words as usize,
         }
     }
 
@@ -214,7 +249,8 @@ impl Outputs {
     /// host time).
     fn take_masks(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let row = nx.next_multiple_of(4) * 8;
+        let wide = self.set_words == 2;
+        let row = nx.next_multiple_of(4) * 4 * self.set_words as usize;
         let src = &bytes[..layers.len * band.rows * row];
         let out = self
             .masks
@@ -229,9 +265,14 @@ impl Outputs {
         .all(|(layer, src)| {
             let dst = &mut layer[band_cells.clone()];
             for (d, s) in dst.chunks_exact_mut(nx).zip(src.chunks_exact(row)) {
-                unpack_set_row(d, &s[..nx * 8]);
+                if wide {
+                    unpack_set_row(d, &s[..nx * 8]);
+                } else {
+                    unpack_low_set_row(d, &s[..nx * 4]);
+                }
             }
-            !(check && dst.contains(&u64::MAX))
+            let poison = if wide { u64::MAX } else { u32::MAX as u64 };
+            !(check && dst.contains(&poison))
         });
         if !clean {
             return Err(poisoned("a voxel's landmark set"));
@@ -253,14 +294,26 @@ fn unpack_set_row(dst: &mut [u64], src: &[u8]) {
     }
 }
 
-/// Reads every region of the mapped `staging` buffers into `out`.
+/// One row of sets from their low u32 words (host order), high words zero.
+fn unpack_low_set_row(dst: &mut [u64], src: &[u8]) {
+    for (d, s) in dst.iter_mut().zip(src.chunks_exact(4)) {
+        *d = u32::from_ne_bytes([s[0], s[1], s[2], s[3]]) as u64;
+    }
+}
+
+/// Reads every region of the mapped `staging` and direct buffers into
+/// `out`.
 pub(super) fn unpack(
     staging: &[wgpu::Buffer],
     regions: &[Region],
     out: &mut Outputs,
 ) -> Result<()> {
     for r in regions {
-        let view = staging[r.staging]
+        let buffer = match &r.place {
+            Place::Staging(s) => &staging[*s],
+            Place::Direct(b) => b,
+        };
+        let view = buffer
             .slice(r.offset..r.offset + r.size)
             .get_mapped_range()
             .map_err(|e| gpu_err("reading back", e))?;
