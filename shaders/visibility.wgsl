@@ -1,6 +1,6 @@
 // Per-landmark visibility on the GPU: the twin of src/visibility/mod.rs
 // (`shadow_spans`, `shadow_polygon`, `clip_half_plane`, `footprint`,
-// `cell_footprint`) and of src/grid/mod.rs (`convex_row_span`,
+// `cell_footprint_with`) and of src/grid/mod.rs (`convex_row_span`,
 // `span_to_cells`, `rows_between`): same stages, same names, same loop
 // shapes, so that the two read side by side. Keep them in sync.
 //
@@ -13,7 +13,8 @@
 //                  (`reach_window`)
 //   footprint      one invocation per (landmark, row): running sum along the
 //                  row, then per free, unshadowed cell the range / field of
-//                  view / free-cone test (`cell_footprint`), writing the packed
+//                  view / free-cone test (`cell_footprint_with`, the corner
+//                  directions shared along the row), writing the packed
 //                  word (k_lo << 16) | n (`layer_range_new`, stage B)
 //
 // Everything is done in the landmark's frame, in cell units, in f32:
@@ -519,8 +520,11 @@ fn in_cone(lm: Landmark, phi_min: f32, phi_max: f32) -> bool {
 }
 
 // Range, marker, field of view and free cone of the cell [u0, u1] x [v0, v1]
-// (relative to the landmark, cell units): the packed footprint word.
-fn cell_footprint(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32) -> u32 {
+// (relative to the landmark, cell units): the packed footprint word. `ang`
+// holds the directions from the corners (u0, v0), (u1, v0), (u1, v1),
+// (u0, v1) to B (`atan2p`), shared with the neighbouring cells of the row
+// as the CPU's `cell_footprint_with` shares them.
+fn cell_footprint_with(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32, ang: vec4<f32>) -> u32 {
     let delta = params.delta;
     let am = params.angle;
     if (u0 - delta <= 0.0 && u1 + delta >= 0.0 && v0 - delta <= 0.0 && v1 + delta >= 0.0) {
@@ -534,18 +538,17 @@ fn cell_footprint(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32) -> u32 {
     if (!in_band(lm, rel)) {
         return 0u;
     }
-    // Directions from the corners to B, unwrapped around the centre's.
-    let centre = (rel[0] + rel[2]) * 0.5;
-    let phi_c = atan2p(-centre.y, -centre.x);
-    var dlo = BIG;
-    var dhi = -BIG;
-    for (var c = 0u; c < 4u; c = c + 1u) {
-        let d = wrap_pi(atan2p(-rel[c].y, -rel[c].x) - phi_c);
-        dlo = min(dlo, d);
-        dhi = max(dhi, d);
-    }
-    let phi_min = phi_c + dlo;
-    let phi_max = phi_c + dhi;
+    // Directions from the corners to B, unwrapped around corner 0's (B is
+    // at least delta outside the cell, so they span less than pi by a
+    // margin far above their error).
+    let phi_0 = ang.x;
+    let d1 = wrap_pi(ang.y - phi_0);
+    let d2 = wrap_pi(ang.z - phi_0);
+    let d3 = wrap_pi(ang.w - phi_0);
+    let dlo = min(min(d1, d2), min(d3, 0.0));
+    let dhi = max(max(d1, d2), max(d3, 0.0));
+    let phi_min = phi_0 + dlo;
+    let phi_max = phi_0 + dhi;
     if (!in_cone(lm, phi_min, phi_max)) {
         return 0u;
     }
@@ -593,6 +596,13 @@ fn footprint(@builtin(global_invocation_id) gid: vec3<u32>,
         let win = reach_window(lm);
         let in_rows = i32(i) >= win.x && i32(i) <= win.y;
         var run = 0;
+        // Directions to B from the left corners of cell j: the right
+        // corners of cell j - 1, computed once (the window's cells are
+        // contiguous along the row), so that each grid point's atan2p is
+        // computed once per row, as the CPU computes it once per band.
+        var fresh = true;
+        var a_bottom = 0.0;
+        var a_top = 0.0;
         for (var j = 0u; j < nx; j = j + 1u) {
             var word = 0u;
             if (!in_rows || i32(j) < win.z || i32(j) > win.w) {
@@ -601,11 +611,21 @@ fn footprint(@builtin(global_invocation_id) gid: vec3<u32>,
             }
             run = run + atomicLoad(&diff[dbase + j]);
             let free = (free_bits[fbase + j / 32u] >> (j % 32u)) & 1u;
-            if (run <= 0 && free != 0u) {
-                let u0 = rel_coord(i32(j), lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
-                let u1 = rel_coord(i32(j) + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
-                word = cell_footprint(lm, u0, u1, v0, v1);
+            let u0 = rel_coord(i32(j), lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+            let u1 = rel_coord(i32(j) + 1, lm.cell_int.x, lm.frac_hi.x, lm.frac_lo.x);
+            if (fresh) {
+                a_bottom = atan2p(-v0, -u0);
+                a_top = atan2p(-v1, -u0);
+                fresh = false;
             }
+            let b_right = atan2p(-v0, -u1);
+            let t_right = atan2p(-v1, -u1);
+            if (run <= 0 && free != 0u) {
+                let ang = vec4<f32>(a_bottom, b_right, t_right, a_top);
+                word = cell_footprint_with(lm, u0, u1, v0, v1, ang);
+            }
+            a_bottom = b_right;
+            a_top = t_right;
             fp[obase + j] = word;
         }
         atomicAdd(&status[1], 1u);

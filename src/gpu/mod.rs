@@ -35,8 +35,10 @@
 //!   [`crate::visibility::shadow_polygon`] and rasterises its rows into an
 //!   i32 difference array with `atomicAdd`; `footprint` (stage B, one
 //!   invocation per (landmark, row)) runs the sum along the row and, for
-//!   every free unshadowed cell, applies `cell_footprint` (range, field of
-//!   view, free cone) exactly as the CPU does, writing the packed word.
+//!   every free unshadowed cell, applies `cell_footprint_with` (range, field
+//!   of view, free cone) exactly as the CPU does, writing the packed word;
+//!   the directions from the grid points to B are computed once per row and
+//!   shared by the two cells on each side, as the CPU shares them.
 //! - `shaders/layers.wgsl`, per (row band, layer group): the outputs
 //!   filled with poison (copies of one buffer that `poison` filled once per
 //!   call), then `accumulate` once per landmark group, the first group
