@@ -77,7 +77,7 @@ fn helpers_carry_the_names_of_their_cpu_twins() {
                 "convex_row_span",
                 "span_to_cells",
                 "rows_between",
-                "cell_footprint",
+                "cell_footprint_with",
                 "layer_range_new",
             ][..],
         ),
