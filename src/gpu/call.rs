@@ -427,22 +427,30 @@ impl<'a> Call<'a> {
         let words = nx.div_ceil(4);
         // Bytes of the sets of one count word's four voxels.
         let set_bytes = 16 * self.set_words as u64;
+        let mut binds = Vec::new();
         for (ki, &kg) in self.plan.layers.iter().enumerate() {
             // The chunk's own outputs where each has its own (mapped
             // directly), else the one pair every chunk reuses.
             let chunk = (bi * self.plan.layers.len() + ki) % lb.counts.len();
             let counts = &lb.counts[chunk];
             let masks = lb.masks.as_ref().map(|m| &m[chunk]);
+            // One bind group per landmark group and output pair: made once
+            // per band when every chunk reuses the pair.
+            if ki == 0 || lb.counts.len() > 1 {
+                binds = (fps.iter())
+                    .map(|fp| {
+                        rec.bind_layers(LayerBindings {
+                            fp,
+                            counts,
+                            masks: masks.unwrap_or(&e.dummy),
+                            status: &self.bufs.status,
+                        })
+                    })
+                    .collect();
+            }
             let vox_words = (kg.len * band.rows * words) as u64;
             let slice_words = (kg.len.div_ceil(LAYER_SLICE) * band.rows * words) as u64;
-            for (gi, (lg, fp)) in self.plan.landmarks.iter().zip(fps).enumerate() {
-                // One bind group per landmark group and output pair.
-                let bind = rec.bind_layers(LayerBindings {
-                    fp,
-                    counts,
-                    masks: masks.unwrap_or(&e.dummy),
-                    status: &self.bufs.status,
-                });
+            for (gi, (lg, &bind)) in self.plan.landmarks.iter().zip(&binds).enumerate() {
                 let slot = rec.layer_params(&LayerParams {
                     nx: nx as u32,
                     words: words as u32,
