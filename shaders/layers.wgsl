@@ -5,11 +5,19 @@
 // running count (and a running XOR of the set) and writes each voxel:
 // O(landmarks + T) per cell instead of O(landmarks x T).
 //
+// One exception, measured on lavapipe (BENCHMARKS.md, 2026-12-21): the sets
+// of fewer than 32 landmarks without counts (`narrow_sets`) test every
+// landmark against every layer in registers, O(landmarks x T) arithmetic
+// with no private array, because a CPU adapter turns each access to a
+// private array at a per-lane index into a loop over the lanes. The host
+// takes the counts as the sets' popcounts whenever no set can be all ones
+// (`with_counts` = 0).
+//
 // One invocation per (slice of at most LAYER_SLICE layers, row of the band,
 // 4 voxels along j: one u32 word of four u8 counts). Counts saturate at
 // 255; with at most 64 landmarks (MAX_MASK_LANDMARKS) the set is a
-// (lo, hi) pair of u32 = one little-endian u64 per voxel, and with at most
-// 32 (`with_masks` = 1) the lo word alone: half the stores. Keep in sync; the
+// (lo, hi) pair of u32 = one little-endian u64 per voxel, and with fewer
+// than 32 (`with_masks` = 1) the lo word alone: half the stores. Keep in sync; the
 // footprint words are decoded as `LayerRange` (src/visibility/mod.rs)
 // does, by the helpers of the same names.
 //
@@ -32,8 +40,12 @@ struct LayerParams {
     accumulate: u32,
     // u32 words of each voxel's set written: 0 (no sets), 1 (lo), 2 (lo, hi).
     with_masks: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // 1: the counts are written; 0 (only with sets): the host takes them as
+    // the sets' popcounts.
+    with_counts: u32,
+    // 1: nx is a multiple of 4, so that the four footprint words of an
+    // invocation are one aligned vec4.
+    fp_vec4: u32,
 }
 
 // Status words (keep in sync with STATUS_* in src/gpu/uniforms.rs).
@@ -45,8 +57,9 @@ const POISON: u32 = 0xffffffffu;
 const MAX_MASK_LANDMARKS: u32 = 64u;
 
 @group(0) @binding(0) var<uniform> params: LayerParams;
-// (landmark of the group, row of the band, nx): packed (k_lo << 16) | n.
-@group(0) @binding(1) var<storage, read> fp: array<u32>;
+// (landmark of the group, row of the band, nx): packed (k_lo << 16) | n,
+// read as vec4s (four cells), the buffer a whole number of them.
+@group(0) @binding(1) var<storage, read> fp: array<vec4<u32>>;
 // (layer of the chunk, row of the band, words).
 @group(0) @binding(2) var<storage, read_write> counts: array<u32>;
 // (layer of the chunk, row of the band, with_masks * words): the sets of two
@@ -156,15 +169,11 @@ struct Start {
 fn scatter(b0: u32, b1: u32, il: u32, jc: vec4<u32>, valid: vec4<bool>, s0: u32,
            n: u32) -> Start {
     let t = params.layers;
-    let nx = params.nx;
     let masks_on = params.with_masks != 0u;
     var st = Start(0u, vec4<u32>(0u), vec4<u32>(0u));
     let one = vec4<u32>(1u, 0x100u, 0x10000u, 0x1000000u);
     for (var b = b0; b < b1; b = b + 1u) {
-        let fbase = (b * params.rows + il) * nx;
-        var f = vec4<u32>(fp[fbase + jc.x], fp[fbase + jc.y], fp[fbase + jc.z],
-            fp[fbase + jc.w]);
-        f = select(vec4<u32>(0u), f, valid);
+        let f = footprint_words(b, il, jc, valid);
         let in0 = layer_range_contains(f, s0, t);
         let tg = layer_range_toggles(f, s0, n, t);
         let e = tg[0];
@@ -221,6 +230,11 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
         let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
         let valid = j < vec4<u32>(nx);
         let jc = min(j, vec4<u32>(nx - 1u));
+        if (params.with_masks == 1u && params.with_counts == 0u) {
+            narrow_sets(il, w, jc, valid, kl0, s0, n, params.accumulate != 0u);
+            done = done + 1u;
+            continue;
+        }
         for (var b0 = 0u; b0 < params.n_lms; b0 = b0 + BATCH) {
             let st = scatter(b0, min(b0 + BATCH, params.n_lms), il, jc, valid, s0, n);
             // The first batch of the first group writes; the rest add.
@@ -250,12 +264,14 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
                     dc[d] = 0u;
                     c = (vec4<u32>(r) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(0xffu);
                 }
-                if (add) {
-                    let old = (vec4<u32>(counts[ci]) >> vec4<u32>(0u, 8u, 16u, 24u))
-                        & vec4<u32>(0xffu);
-                    c = min(c + old, vec4<u32>(255u));
+                if (params.with_counts != 0u) {
+                    if (add) {
+                        let old = (vec4<u32>(counts[ci]) >> vec4<u32>(0u, 8u, 16u, 24u))
+                            & vec4<u32>(0xffu);
+                        c = min(c + old, vec4<u32>(255u));
+                    }
+                    counts[ci] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
                 }
-                counts[ci] = c.x | (c.y << 8u) | (c.z << 16u) | (c.w << 24u);
             }
         }
         done = done + 1u;
@@ -264,6 +280,130 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
     workgroupBarrier();
     if (lid == 0u) {
         atomicAdd(&status[2], atomicLoad(&wg_done));
+    }
+}
+
+// Landmark bit `m` in each lane whose range holds layer q + d of a block
+// whose first layer q is at offset `a` (< t) from the range's start, and
+// `a2` = a - t (wrapping): (a + d) mod t < len, with a + d < 2t.
+fn in_range_bit(a: vec4<u32>, a2: vec4<u32>, len: vec4<u32>, d: u32, m: u32) -> vec4<u32> {
+    let u = min(a + vec4<u32>(d), a2 + vec4<u32>(d));
+    return select(vec4<u32>(0u), vec4<u32>(m), u < len);
+}
+
+// The four footprint words of landmark b of the group, row il, cells jc
+// (zero in the lanes past the row's end).
+fn footprint_words(b: u32, il: u32, jc: vec4<u32>, valid: vec4<bool>) -> vec4<u32> {
+    let fbase = (b * params.rows + il) * params.nx;
+    var f: vec4<u32>;
+    if (params.fp_vec4 != 0u) {
+        // One load where four would be (each a loop over the lanes on CPU
+        // adapters).
+        f = fp[(fbase + jc.x) >> 2u];
+    } else {
+        let i = vec4<u32>(fbase) + jc;
+        f = vec4<u32>(fp[i.x >> 2u][i.x & 3u], fp[i.y >> 2u][i.y & 3u],
+            fp[i.z >> 2u][i.z & 3u], fp[i.w >> 2u][i.w & 3u]);
+    }
+    return select(vec4<u32>(0u), f, valid);
+}
+
+// Offset of layer k (< t) from each range's start, mod t.
+fn layer_offset(f: vec4<u32>, k: u32, t: u32) -> vec4<u32> {
+    let a = vec4<u32>(k + t) - layer_range_k_lo(f);
+    return min(a, a - vec4<u32>(t));
+}
+
+// Sets without difference arrays, for fewer than 32 landmarks (the low word
+// only): the layers s0 .. s0 + n of the slice in blocks of 32 held in
+// registers (constant indices), each landmark's footprint word loaded once
+// per block and tested against every layer of it. O(landmarks x layers)
+// arithmetic, but on CPU adapters a private array indexed per lane is a loop
+// over the lanes, dearer than 32 such tests; the memory accesses are one
+// load per landmark and block and one store per layer.
+fn narrow_sets(il: u32, w: u32, jc: vec4<u32>, valid: vec4<bool>, kl0: u32, s0: u32, n: u32,
+               add: bool) {
+    let t = params.layers;
+    let stride = params.rows * params.words;
+    for (var q = 0u; q < n; q = q + 32u) {
+        let nq = min(32u, n - q);
+        var acc: array<vec4<u32>, 32>;
+        for (var b = 0u; b < params.n_lms; b = b + 1u) {
+            let f = footprint_words(b, il, jc, valid);
+            let len = layer_range_len(f);
+            let a = layer_offset(f, s0 + q, t);
+            let a2 = a - vec4<u32>(t);
+            let bit = params.lm_base + b;
+            if (bit >= 32u) {
+                atomicOr(&status[0], ST_MASK_BIT_OUT_OF_RANGE);
+            }
+            let m = 1u << (bit & 31u);
+            acc[0u] |= in_range_bit(a, a2, len, 0u, m);
+            acc[1u] |= in_range_bit(a, a2, len, 1u, m);
+            acc[2u] |= in_range_bit(a, a2, len, 2u, m);
+            acc[3u] |= in_range_bit(a, a2, len, 3u, m);
+            acc[4u] |= in_range_bit(a, a2, len, 4u, m);
+            acc[5u] |= in_range_bit(a, a2, len, 5u, m);
+            acc[6u] |= in_range_bit(a, a2, len, 6u, m);
+            acc[7u] |= in_range_bit(a, a2, len, 7u, m);
+            acc[8u] |= in_range_bit(a, a2, len, 8u, m);
+            acc[9u] |= in_range_bit(a, a2, len, 9u, m);
+            acc[10u] |= in_range_bit(a, a2, len, 10u, m);
+            acc[11u] |= in_range_bit(a, a2, len, 11u, m);
+            acc[12u] |= in_range_bit(a, a2, len, 12u, m);
+            acc[13u] |= in_range_bit(a, a2, len, 13u, m);
+            acc[14u] |= in_range_bit(a, a2, len, 14u, m);
+            acc[15u] |= in_range_bit(a, a2, len, 15u, m);
+            acc[16u] |= in_range_bit(a, a2, len, 16u, m);
+            acc[17u] |= in_range_bit(a, a2, len, 17u, m);
+            acc[18u] |= in_range_bit(a, a2, len, 18u, m);
+            acc[19u] |= in_range_bit(a, a2, len, 19u, m);
+            acc[20u] |= in_range_bit(a, a2, len, 20u, m);
+            acc[21u] |= in_range_bit(a, a2, len, 21u, m);
+            acc[22u] |= in_range_bit(a, a2, len, 22u, m);
+            acc[23u] |= in_range_bit(a, a2, len, 23u, m);
+            acc[24u] |= in_range_bit(a, a2, len, 24u, m);
+            acc[25u] |= in_range_bit(a, a2, len, 25u, m);
+            acc[26u] |= in_range_bit(a, a2, len, 26u, m);
+            acc[27u] |= in_range_bit(a, a2, len, 27u, m);
+            acc[28u] |= in_range_bit(a, a2, len, 28u, m);
+            acc[29u] |= in_range_bit(a, a2, len, 29u, m);
+            acc[30u] |= in_range_bit(a, a2, len, 30u, m);
+            acc[31u] |= in_range_bit(a, a2, len, 31u, m);
+        }
+        let cbase = ((kl0 + q) * params.rows + il) * params.words + w;
+        if (0u < nq) { write_low_sets(cbase + 0u * stride, acc[0u], add); }
+        if (1u < nq) { write_low_sets(cbase + 1u * stride, acc[1u], add); }
+        if (2u < nq) { write_low_sets(cbase + 2u * stride, acc[2u], add); }
+        if (3u < nq) { write_low_sets(cbase + 3u * stride, acc[3u], add); }
+        if (4u < nq) { write_low_sets(cbase + 4u * stride, acc[4u], add); }
+        if (5u < nq) { write_low_sets(cbase + 5u * stride, acc[5u], add); }
+        if (6u < nq) { write_low_sets(cbase + 6u * stride, acc[6u], add); }
+        if (7u < nq) { write_low_sets(cbase + 7u * stride, acc[7u], add); }
+        if (8u < nq) { write_low_sets(cbase + 8u * stride, acc[8u], add); }
+        if (9u < nq) { write_low_sets(cbase + 9u * stride, acc[9u], add); }
+        if (10u < nq) { write_low_sets(cbase + 10u * stride, acc[10u], add); }
+        if (11u < nq) { write_low_sets(cbase + 11u * stride, acc[11u], add); }
+        if (12u < nq) { write_low_sets(cbase + 12u * stride, acc[12u], add); }
+        if (13u < nq) { write_low_sets(cbase + 13u * stride, acc[13u], add); }
+        if (14u < nq) { write_low_sets(cbase + 14u * stride, acc[14u], add); }
+        if (15u < nq) { write_low_sets(cbase + 15u * stride, acc[15u], add); }
+        if (16u < nq) { write_low_sets(cbase + 16u * stride, acc[16u], add); }
+        if (17u < nq) { write_low_sets(cbase + 17u * stride, acc[17u], add); }
+        if (18u < nq) { write_low_sets(cbase + 18u * stride, acc[18u], add); }
+        if (19u < nq) { write_low_sets(cbase + 19u * stride, acc[19u], add); }
+        if (20u < nq) { write_low_sets(cbase + 20u * stride, acc[20u], add); }
+        if (21u < nq) { write_low_sets(cbase + 21u * stride, acc[21u], add); }
+        if (22u < nq) { write_low_sets(cbase + 22u * stride, acc[22u], add); }
+        if (23u < nq) { write_low_sets(cbase + 23u * stride, acc[23u], add); }
+        if (24u < nq) { write_low_sets(cbase + 24u * stride, acc[24u], add); }
+        if (25u < nq) { write_low_sets(cbase + 25u * stride, acc[25u], add); }
+        if (26u < nq) { write_low_sets(cbase + 26u * stride, acc[26u], add); }
+        if (27u < nq) { write_low_sets(cbase + 27u * stride, acc[27u], add); }
+        if (28u < nq) { write_low_sets(cbase + 28u * stride, acc[28u], add); }
+        if (29u < nq) { write_low_sets(cbase + 29u * stride, acc[29u], add); }
+        if (30u < nq) { write_low_sets(cbase + 30u * stride, acc[30u], add); }
+        if (31u < nq) { write_low_sets(cbase + 31u * stride, acc[31u], add); }
     }
 }
 

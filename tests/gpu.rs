@@ -209,10 +209,28 @@ fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
 /// (beyond 64 the host makes them).
 #[test]
 fn direct_and_staged_readbacks_give_the_cpu_layers() {
-    let scene = crowded(13, 40, 70);
-    let env = Env::new(&scene).unwrap();
-    let Some(direct) = gpu(&env) else { return };
-    let staged = GpuEngine::with_staged_readback(&env, None).unwrap();
+    // Rows of a multiple of 4 cells (the layer shader reads four footprint
+    // words as one vec4) and not.
+    let mut row_kinds = Vec::new();
+    for resolution in [32, 34] {
+        let scene = crowded(13, resolution, 70);
+        let env = Env::new(&scene).unwrap();
+        let Some(direct) = gpu(&env) else { return };
+        row_kinds.push(env.grid.nx.is_multiple_of(4));
+        readbacks_give_the_cpu_layers(&scene, &env, &direct);
+    }
+    assert!(
+        row_kinds.contains(&true) && row_kinds.contains(&false),
+        "rows of both kinds: {row_kinds:?}"
+    );
+}
+
+/// Direct and staged engines, whole and chunked, equal to the CPU for
+/// landmark counts on each side of the set words' bounds (31/32: one word
+/// or two; 63/64: counts from the sets' popcounts or from the device; 70:
+/// sets on the host).
+fn readbacks_give_the_cpu_layers(scene: &Scene, env: &Env, direct: &GpuEngine) {
+    let staged = GpuEngine::with_staged_readback(env, None).unwrap();
     assert!(!staged.maps_outputs_directly());
     let a = direct.adapter();
     if a.device_type == "cpu" && a.backend.eq_ignore_ascii_case("vulkan") {
@@ -226,24 +244,24 @@ fn direct_and_staged_readbacks_give_the_cpu_layers() {
         binding: (nx + 1) * 8 * 3,
         max_workgroups: 3,
     };
-    let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
-    let lms = landmarks(&env, &scene);
-    for n in [1, 20, 32, 33, 64, 70] {
+    let chunked = GpuEngine::with_chunk_limits(env, None, tiny).unwrap();
+    let lms = landmarks(env, scene);
+    for n in [1, 20, 31, 32, 33, 63, 64, 70] {
         let some = &lms[..n];
-        let (fps, fused) = direct.footprints_and_layers(&env, some, true).unwrap();
+        let (fps, fused) = direct.footprints_and_layers(env, some, true).unwrap();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let cpu = accumulate(&env.grid, &refs, true).unwrap();
         let deep = n.min(2) as u8;
         assert!(cpu.counts.contains(&deep), "{n}: nothing to compare");
         assert_eq!(fused, cpu, "{n} landmarks, direct, fused");
         for (name, g) in [("staged", &staged), ("chunked", &chunked)] {
-            let (f, l) = g.footprints_and_layers(&env, some, true).unwrap();
+            let (f, l) = g.footprints_and_layers(env, some, true).unwrap();
             assert_eq!(f, fps, "{n} landmarks, {name}: footprints");
             assert_eq!(l, cpu, "{n} landmarks, {name}, fused");
         }
-        for g in [&direct, &staged, &chunked] {
-            assert_eq!(g.layers(&env, &refs, true).unwrap(), cpu, "{n}");
-            let counts = g.layers(&env, &refs, false).unwrap();
+        for g in [direct, &staged, &chunked] {
+            assert_eq!(g.layers(env, &refs, true).unwrap(), cpu, "{n}");
+            let counts = g.layers(env, &refs, false).unwrap();
             assert_eq!(counts.counts, cpu.counts, "{n} landmarks, counts only");
         }
     }

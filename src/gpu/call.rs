@@ -66,14 +66,23 @@ impl<'a> Job<'a> {
     }
 
     /// The u32 words of a voxel's set the device writes: none, the low
-    /// word alone when at most 32 landmarks can set a bit (half the stores
-    /// and bytes; the high word is zero), else (lo, hi).
+    /// word alone when fewer than 32 landmarks can set a bit (half the
+    /// stores and bytes; the high word is zero), else (lo, hi). Below 32
+    /// (or 64) landmarks no set is all ones, the poison value.
     fn set_words(&self) -> u32 {
         match self.with_masks() {
             false => 0,
-            true if self.n_lms() <= 32 => 1,
+            true if self.n_lms() < 32 => 1,
             true => 2,
         }
+    }
+
+    /// Whether the device writes the counts: not when it writes sets that
+    /// cannot be all ones (the poison check covers every voxel through
+    /// them), whose popcounts the host takes as the counts. A count store
+    /// is a loop over the lanes on CPU adapters.
+    fn counts_on_device(&self) -> bool {
+        !self.with_masks() || self.n_lms() >= 32 * self.set_words() as usize
     }
 }
 
@@ -128,8 +137,11 @@ enum FootprintSource {
 /// every (band, layer group) and copied to staging after each, or, where
 /// outputs are mapped directly, one mappable pair per (band, layer group).
 struct LayerBuffers {
-    counts: Vec<wgpu::Buffer>,
+    /// `None` when the host derives the counts from the sets.
+    counts: Option<Vec<wgpu::Buffer>>,
     masks: Option<Vec<wgpu::Buffer>>,
+    /// Output pairs: 1, or one per (band, layer group).
+    chunks: usize,
     /// Poison, copied over each chunk's counts and sets before the shader
     /// writes them.
     poison: wgpu::Buffer,
@@ -184,6 +196,11 @@ impl CallBuffers {
             let masks_size = job
                 .with_masks()
                 .then_some(kg * max_rows * words * set_bytes);
+            let counts_size = if job.counts_on_device() {
+                counts_size
+            } else {
+                0
+            };
             let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
             let (chunks, usage) = if ctx.direct_readback {
                 let n = plan.bands.len() * plan.layers.len();
@@ -197,8 +214,11 @@ impl CallBuffers {
                     .collect::<Vec<_>>()
             };
             LayerBuffers {
-                counts: outputs("counts", counts_size),
+                counts: job
+                    .counts_on_device()
+                    .then(|| outputs("counts", counts_size)),
                 masks: masks_size.map(|size| outputs("sets", size)),
+                chunks,
                 poison: lease.storage("poison", poison_size, COPY),
                 poison_size,
             }
@@ -230,7 +250,8 @@ fn landmark_group(
             ev.push([p.x as f32, p.y as f32, q.x as f32, q.y as f32]);
         }
     }
-    let fp_size = lms.len() as u64 * max_rows * g.nx as u64 * 4;
+    // Whole vec4s: the layer shader reads four cells at a time.
+    let fp_size = (lms.len() as u64 * max_rows * g.nx as u64 * 4).next_multiple_of(16);
     LandmarkGroupBuffers {
         landmarks: ctx.storage_init("landmarks", bytemuck::cast_slice(&gl)),
         edges: ctx.storage_init("edges", bytemuck::cast_slice(&ev)),
@@ -255,7 +276,9 @@ fn upload_footprints(
             for f in &fps[g.range()] {
                 data.extend_from_slice(&f[band.cells(nx)]);
             }
-            let buf = lease.storage("uploaded footprints", data.len() as u64 * 4, COPY);
+            // Whole vec4s: the layer shader reads four cells at a time.
+            let size = (data.len() as u64 * 4).next_multiple_of(16);
+            let buf = lease.storage("uploaded footprints", size, COPY);
             ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(&data));
             bufs.push(buf);
         }
@@ -299,7 +322,14 @@ impl GpuEngine {
 
         readback::check_status(&readback::status_words(&status_read)?, rec.expected)?;
         let n_fps = job.landmarks().map_or(0, |l| l.len());
-        let mut out = Outputs::new(self.grid, n_fps, job.wants_layers(), set_words, n_lms);
+        let mut out = Outputs::new(
+            self.grid,
+            n_fps,
+            job.wants_layers(),
+            set_words,
+            n_lms,
+            !job.counts_on_device(),
+        );
         readback::unpack(&staging, &rec.readback.regions, &mut out)?;
         lease.complete();
         Ok(Output {
@@ -391,8 +421,8 @@ impl<'a> Call<'a> {
         rec.read_back(&gb.fp, (n * rows * nx * 4) as u64, target);
     }
 
-    /// `poison` over the poison source (bound as the counts; the counts
-    /// bound as the unused footprints).
+    /// `poison` over the poison source (bound as the counts; the first
+    /// output bound as the unused footprints).
     fn poison_source(&self, rec: &mut Recording<'a>, lb: &'a LayerBuffers) {
         let words = lb.poison_size / 4;
         let slot = rec.layer_params(&LayerParams {
@@ -402,8 +432,9 @@ impl<'a> Call<'a> {
             kn: 1,
             ..Default::default()
         });
+        let first = lb.counts.as_ref().or(lb.masks.as_ref());
         let bind = rec.bind_layers(LayerBindings {
-            fp: &lb.counts[0],
+            fp: first.map_or(&self.engine.dummy, |b| &b[0]),
             counts: &lb.poison,
             masks: &self.engine.dummy,
             status: &self.bufs.status,
@@ -431,17 +462,17 @@ impl<'a> Call<'a> {
         for (ki, &kg) in self.plan.layers.iter().enumerate() {
             // The chunk's own outputs where each has its own (mapped
             // directly), else the one pair every chunk reuses.
-            let chunk = (bi * self.plan.layers.len() + ki) % lb.counts.len();
-            let counts = &lb.counts[chunk];
+            let chunk = (bi * self.plan.layers.len() + ki) % lb.chunks;
+            let counts = lb.counts.as_ref().map(|c| &c[chunk]);
             let masks = lb.masks.as_ref().map(|m| &m[chunk]);
             // One bind group per landmark group and output pair: made once
             // per band when every chunk reuses the pair.
-            if ki == 0 || lb.counts.len() > 1 {
+            if ki == 0 || lb.chunks > 1 {
                 binds = (fps.iter())
                     .map(|fp| {
                         rec.bind_layers(LayerBindings {
                             fp,
-                            counts,
+                            counts: counts.unwrap_or(&e.dummy),
                             masks: masks.unwrap_or(&e.dummy),
                             status: &self.bufs.status,
                         })
@@ -462,18 +493,23 @@ impl<'a> Call<'a> {
                     layers: t as u32,
                     accumulate: (gi > 0) as u32,
                     with_masks: self.set_words,
-                    ..Default::default()
+                    with_counts: counts.is_some() as u32,
+                    fp_vec4: nx.is_multiple_of(4) as u32,
                 });
                 if gi == 0 {
                     let piece = lb.poison_size;
-                    rec.fill(&lb.poison, piece, counts, vox_words * 4);
+                    if let Some(cb) = counts {
+                        rec.fill(&lb.poison, piece, cb, vox_words * 4);
+                    }
                     if let Some(mb) = masks {
                         rec.fill(&lb.poison, piece, mb, vox_words * set_bytes);
                     }
                 }
                 rec.accumulate(bind, slot, slice_words);
             }
-            rec.read_back(counts, vox_words * 4, Target::Counts { band, layers: kg });
+            if let Some(cb) = counts {
+                rec.read_back(cb, vox_words * 4, Target::Counts { band, layers: kg });
+            }
             if let Some(mb) = masks {
                 rec.read_back(
                     mb,

@@ -47,10 +47,16 @@
 //!   layers, four voxels along j) reads each footprint word once, turns it
 //!   into toggles of private difference arrays over the slice's layers
 //!   (sets by XOR; without sets, counts as four bytes of a u32), then runs
-//!   one pass over the layers writing four u8 counts in a u32 (with sets,
-//!   their popcounts) and the sets as (lo, hi) u32 pairs per voxel, or the
-//!   lo word alone for at most 32 landmarks, rows padded to whole count
-//!   words.
+//!   one pass over the layers writing four u8 counts in a u32 and the sets
+//!   as (lo, hi) u32 pairs per voxel, or the lo word alone for fewer than
+//!   32 landmarks, rows padded to whole count words. With sets of fewer
+//!   than 64 landmarks no set can be all ones (the poison), so the counts
+//!   are not written: the host takes the sets' popcounts as it unpacks
+//!   them. With fewer than 32, `narrow_sets` replaces the difference
+//!   arrays: each landmark's footprint words (one vec4 load for four cells
+//!   when nx is a multiple of 4) tested against blocks of 32 layers held in
+//!   registers, because a CPU adapter makes every private-array access at
+//!   a per-lane index a loop over the lanes (BENCHMARKS.md).
 //!
 //! Everything of one call is recorded in one command buffer and submitted
 //! once; footprints stay on the device between the two shaders

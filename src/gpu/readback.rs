@@ -166,18 +166,23 @@ pub(super) struct Outputs {
     /// landmarks can saturate it, so it is checked below that.
     check_counts: bool,
     check_masks: bool,
+    /// The counts are the sets' popcounts, taken with them (the device
+    /// wrote no counts).
+    counts_from_masks: bool,
 }
 
 impl Outputs {
     /// Room for `n_footprints` footprints (0 when the caller has them) and,
     /// if `layers`, the layers of `n_lms` landmarks, with sets of
-    /// `set_words` u32 per voxel from the device (0: none).
+    /// `set_words` u32 per voxel from the device (0: none), and the counts
+    /// from the device or, if `counts_from_masks`, from the sets.
     pub(super) fn new(
         grid: Grid,
         n_footprints: usize,
         layers: bool,
         set_words: u32,
         n_lms: usize,
+        counts_from_masks: bool,
     ) -> Outputs {
         Outputs {
             grid,
@@ -190,8 +195,9 @@ impl Outputs {
             masks: (layers && set_words > 0).then(|| vec![0u64; grid.voxels()]),
             set_words,
             check_counts: n_lms < u8::MAX as usize,
-            // A low word alone is all ones only for 32 landmarks.
+            // A set is all ones only when every bit can be set.
             check_masks: n_lms < 32 * set_words as usize,
+            counts_from_masks,
         }
     }
 
@@ -246,7 +252,8 @@ impl Outputs {
 
     /// Sets, row by row straight into the final storage, in parallel over
     /// layers (the unpacking of the sets is the larger part of a call's
-    /// host time).
+    /// host time), and the counts as their popcounts where the device
+    /// wrote none.
     fn take_masks(&mut self, band: Band, layers: Group, bytes: &[u8]) -> Result<()> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         let wide = self.set_words == 2;
@@ -256,14 +263,18 @@ impl Outputs {
             .masks
             .as_mut()
             .ok_or_else(|| Error::Internal("sets read back for a call without sets".into()))?;
+        let counts = match (self.counts_from_masks, self.layers.as_mut()) {
+            (true, Some(l)) => Some(&mut l.counts),
+            (true, None) => {
+                return Err(Error::Internal(
+                    "sets read back for a call without layers".into(),
+                ));
+            }
+            (false, _) => None,
+        };
         let (band_cells, check) = (band.cells(nx), self.check_masks);
-        let clean = (out
-            .par_chunks_mut(ny * nx)
-            .skip(layers.start)
-            .take(layers.len))
-        .zip(src.par_chunks(band.rows * row))
-        .all(|(layer, src)| {
-            let dst = &mut layer[band_cells.clone()];
+        let layer = ny * nx;
+        let unpack = |dst: &mut [u64], src: &[u8]| {
             for (d, s) in dst.chunks_exact_mut(nx).zip(src.chunks_exact(row)) {
                 if wide {
                     unpack_set_row(d, &s[..nx * 8]);
@@ -273,7 +284,25 @@ impl Outputs {
             }
             let poison = if wide { u64::MAX } else { u32::MAX as u64 };
             !(check && dst.contains(&poison))
-        });
+        };
+        let sets = (out.par_chunks_mut(layer).skip(layers.start)).take(layers.len);
+        let src = src.par_chunks(band.rows * row);
+        let clean = match counts {
+            None => sets
+                .zip(src)
+                .all(|(l, s)| unpack(&mut l[band_cells.clone()], s)),
+            Some(counts) => {
+                let counts = (counts.par_chunks_mut(layer).skip(layers.start)).take(layers.len);
+                (sets.zip(counts).zip(src)).all(|((l, c), s)| {
+                    let dst = &mut l[band_cells.clone()];
+                    let clean = unpack(dst, s);
+                    for (c, m) in c[band_cells.clone()].iter_mut().zip(dst.iter()) {
+                        *c = m.count_ones() as u8;
+                    }
+                    clean
+                })
+            }
+        };
         if !clean {
             return Err(poisoned("a voxel's landmark set"));
         }

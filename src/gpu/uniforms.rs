@@ -103,8 +103,12 @@ pub struct LayerParams {
     pub layers: u32,
     pub accumulate: u32,
     pub with_masks: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// 1: the shader writes the counts; 0 (with sets only): the host takes
+    /// them as the sets' popcounts.
+    pub with_counts: u32,
+    /// 1: nx is a multiple of 4 (the four footprint words of an invocation
+    /// are one aligned vec4).
+    pub fp_vec4: u32,
 }
 
 impl GpuLandmark {
