@@ -298,8 +298,10 @@ fn counts_saturate_at_255_like_the_cpu() {
 /// Random footprint words of every kind (empty, empty with a k_lo, whole
 /// circle, wrapping and not) on a grid of 288 layers: the layer kernel's
 /// slices of layers (more than one, the last one short), its batches of
-/// landmarks (beyond 255) and set bits in both halves of the 64-bit mask,
-/// whole and cut into layer and landmark groups, against the CPU.
+/// landmarks (beyond 255), set bits in both halves of the 64-bit mask and
+/// in the low word alone (`narrow_sets`, fewer than 32 landmarks, blocks of
+/// 32 layers, the last one short), whole and cut into layer and landmark
+/// groups, against the CPU.
 #[test]
 fn synthetic_footprints_over_many_layers_equal_the_cpu() {
     let ov = SceneOverrides {
@@ -342,7 +344,7 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
                 .collect()
         })
         .collect();
-    for n in [40, 300] {
+    for n in [1, 20, 31, 40, 63, 300] {
         let refs: Vec<&[u32]> = fps[..n].iter().map(|f| f.as_slice()).collect();
         let cpu = accumulate(&env.grid, &refs, true).unwrap();
         if n > 255 {
