@@ -6,7 +6,8 @@
 // O(landmarks + T) per cell instead of O(landmarks x T).
 //
 // One exception, measured on lavapipe (BENCHMARKS.md, 2026-12-21): the sets
-// of fewer than 32 landmarks without counts (`narrow_sets`) test every
+// of fewer than 32 landmarks without counts (`accumulate_narrow`, running
+// `narrow_sets`) test every
 // landmark against every layer in registers, O(landmarks x T) arithmetic
 // with no private array, because a CPU adapter turns each access to a
 // private array at a per-lane index into a loop over the lanes. The host
@@ -230,11 +231,6 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
         let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
         let valid = j < vec4<u32>(nx);
         let jc = min(j, vec4<u32>(nx - 1u));
-        if (params.with_masks == 1u && params.with_counts == 0u) {
-            narrow_sets(il, w, jc, valid, kl0, s0, n, params.accumulate != 0u);
-            done = done + 1u;
-            continue;
-        }
         for (var b0 = 0u; b0 < params.n_lms; b0 = b0 + BATCH) {
             let st = scatter(b0, min(b0 + BATCH, params.n_lms), il, jc, valid, s0, n);
             // The first batch of the first group writes; the rest add.
@@ -404,6 +400,40 @@ fn narrow_sets(il: u32, w: u32, jc: vec4<u32>, valid: vec4<bool>, kl0: u32, s0: 
         if (29u < nq) { write_low_sets(cbase + 29u * stride, acc[29u], add); }
         if (30u < nq) { write_low_sets(cbase + 30u * stride, acc[30u], add); }
         if (31u < nq) { write_low_sets(cbase + 31u * stride, acc[31u], add); }
+    }
+}
+
+// `accumulate` for the sets of fewer than 32 landmarks without counts
+// (`with_masks` = 1, `with_counts` = 0): the same invocations and status
+// words, each running `narrow_sets`. A pipeline of its own, so that its
+// register blocks do not weigh on the code of `accumulate`.
+@compute @workgroup_size(64)
+fn accumulate_narrow(@builtin(global_invocation_id) gid: vec3<u32>,
+                     @builtin(local_invocation_index) lid: u32,
+                     @builtin(num_workgroups) nwg: vec3<u32>) {
+    var done = 0u;
+    let per_slice = params.rows * params.words;
+    let slices = (params.kn + LAYER_SLICE - 1u) / LAYER_SLICE;
+    let total = slices * per_slice;
+    let nx = params.nx;
+    for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
+        let sl = idx / per_slice;
+        let rest = idx - sl * per_slice;
+        let il = rest / params.words;
+        let w = rest - il * params.words;
+        let kl0 = sl * LAYER_SLICE;
+        let n = min(LAYER_SLICE, params.kn - kl0);
+        let s0 = params.k0 + kl0;
+        let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
+        let valid = j < vec4<u32>(nx);
+        let jc = min(j, vec4<u32>(nx - 1u));
+        narrow_sets(il, w, jc, valid, kl0, s0, n, params.accumulate != 0u);
+        done = done + 1u;
+    }
+    atomicAdd(&wg_done, done);
+    workgroupBarrier();
+    if (lid == 0u) {
+        atomicAdd(&status[2], atomicLoad(&wg_done));
     }
 }
 

@@ -40,7 +40,10 @@ fn entry_points_the_engine_uses_exist() {
             "visibility.wgsl",
             &["shadow_spans", "footprint", "poison", "atan2_probe"][..],
         ),
-        ("layers.wgsl", &["accumulate", "poison"][..]),
+        (
+            "layers.wgsl",
+            &["accumulate", "accumulate_narrow", "poison"][..],
+        ),
         ("fitness.wgsl", &["derive"][..]),
         (
             "components.wgsl",

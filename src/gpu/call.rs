@@ -505,7 +505,9 @@ impl<'a> Call<'a> {
                         rec.fill(&lb.poison, piece, mb, vox_words * set_bytes);
                     }
                 }
-                rec.accumulate(bind, slot, slice_words);
+                // Sets of fewer than 32 landmarks, no counts: `narrow_sets`.
+                let narrow = self.set_words == 1 && counts.is_none();
+                rec.accumulate(bind, slot, slice_words, narrow);
             }
             if let Some(cb) = counts {
                 rec.read_back(cb, vox_words * 4, Target::Counts { band, layers: kg });

@@ -169,10 +169,17 @@ impl<'a> Recording<'a> {
         self.dispatch(&self.pipes.layers.poison, bind, slot, words.max(voxels));
     }
 
-    /// `accumulate`, one invocation per slice of layers of a count word
-    /// (four voxels): `words` invocations.
-    pub(super) fn accumulate(&mut self, bind: Bind, slot: u32, words: u64) {
-        self.dispatch(&self.pipes.layers.accumulate, bind, slot, words);
+    /// `accumulate` (or, if `narrow`, `accumulate_narrow`), one invocation
+    /// per slice of layers of a count word (four voxels): `words`
+    /// invocations.
+    pub(super) fn accumulate(&mut self, bind: Bind, slot: u32, words: u64, narrow: bool) {
+        let layers = &self.pipes.layers;
+        let pipe = if narrow {
+            &layers.accumulate_narrow
+        } else {
+            &layers.accumulate
+        };
+        self.dispatch(pipe, bind, slot, words);
         self.expected.layer_words += words;
     }
 

@@ -39,6 +39,8 @@ pub(super) struct LayerPipelines {
     pub(super) layout: wgpu::BindGroupLayout,
     pub(super) poison: wgpu::ComputePipeline,
     pub(super) accumulate: wgpu::ComputePipeline,
+    /// `accumulate` for sets of fewer than 32 landmarks without counts.
+    pub(super) accumulate_narrow: wgpu::ComputePipeline,
 }
 
 /// Every pipeline of the engine.
@@ -180,6 +182,7 @@ impl Pipelines {
         let layers = LayerPipelines {
             poison: lay.pipeline("poison"),
             accumulate: lay.pipeline("accumulate"),
+            accumulate_narrow: lay.pipeline("accumulate_narrow"),
             layout: lay_layout,
         };
         Pipelines { vis, layers }

@@ -296,9 +296,7 @@ impl Outputs {
                 (sets.zip(counts).zip(src)).all(|((l, c), s)| {
                     let dst = &mut l[band_cells.clone()];
                     let clean = unpack(dst, s);
-                    for (c, m) in c[band_cells.clone()].iter_mut().zip(dst.iter()) {
-                        *c = m.count_ones() as u8;
-                    }
+                    popcounts(&mut c[band_cells.clone()], dst);
                     clean
                 })
             }
@@ -307,6 +305,20 @@ impl Outputs {
             return Err(poisoned("a voxel's landmark set"));
         }
         Ok(())
+    }
+}
+
+/// `dst[i]` = the number of landmarks in set `src[i]` (at most 64), with
+/// AVX2's vector popcount where the CPU has it (baseline x86-64 has no
+/// popcount instruction).
+fn popcounts(dst: &mut [u8], src: &[u64]) {
+    wide!(popcounts_body(dst: &mut [u8], src: &[u64]))
+}
+
+#[inline(always)]
+fn popcounts_body(dst: &mut [u8], src: &[u64]) {
+    for (c, m) in dst.iter_mut().zip(src) {
+        *c = m.count_ones() as u8;
     }
 }
 
