@@ -22,7 +22,9 @@
 //!
 //! Each figure is the median of `--reps` runs after one warm-up run, both
 //! paths in the same process. Prints a markdown table (and writes it to
-//! `--out FILE` when given), with the adapter and the CPU threads.
+//! `--out FILE` when given), with the adapter and the CPU threads; each
+//! row goes to stderr as soon as it is measured. On lavapipe (2 cores)
+//! `--quick` takes more than 10 minutes.
 //!
 //! `cargo run --release --example backend_table -- [--reps N] [--out FILE]
 //! [--quick] [--fitness-only]` (`--quick`: 256 and 512 cells, for a
@@ -45,6 +47,13 @@ fn office(res: u32) -> Scene {
         },
     )
     .expect("benches/office.toml")
+}
+
+/// Adds a line of the table, and shows it on stderr as soon as it is
+/// measured (a full run takes minutes, tens of them on lavapipe).
+fn row(out: &mut Vec<String>, line: String) {
+    eprintln!("{line}");
+    out.push(line);
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -243,16 +252,19 @@ fn main() {
     let mut out = Vec::new();
     let probe = office(128);
     let gpu_probe = Engine::new(&probe, BackendChoice::Gpu, None);
-    out.push(format!(
-        "CPU: {} threads; GPU: {}\n",
-        rayon::current_num_threads(),
-        match &gpu_probe {
-            Ok(e) => e.backend_description(),
-            Err(e) => format!("none ({e})"),
-        }
-    ));
-    out.push("| case | CPU | GPU | GPU / CPU |".into());
-    out.push("|---|---|---|---|".into());
+    row(
+        &mut out,
+        format!(
+            "CPU: {} threads; GPU: {}\n",
+            rayon::current_num_threads(),
+            match &gpu_probe {
+                Ok(e) => e.backend_description(),
+                Err(e) => format!("none ({e})"),
+            }
+        ),
+    );
+    row(&mut out, "| case | CPU | GPU | GPU / CPU |".into());
+    row(&mut out, "|---|---|---|---|".into());
     for &res in sizes {
         let s = office(res);
         let own = s.landmark_positions();
@@ -279,12 +291,15 @@ fn main() {
             };
             let (nx, ny, t) = (cpu.env.grid.nx, cpu.env.grid.ny, cpu.env.grid.layers);
             let ms = |x: f64| format!("{:.1} ms", x * 1e3);
-            out.push(format!(
-                "| engine {nx} x {ny} x {t}, {} landmarks | {} | {} | {ratio} |",
-                pos.len(),
-                cell(c, ms),
-                cell(g, ms)
-            ));
+            row(
+                &mut out,
+                format!(
+                    "| engine {nx} x {ny} x {t}, {} landmarks | {} | {} | {ratio} |",
+                    pos.len(),
+                    cell(c, ms),
+                    cell(g, ms)
+                ),
+            );
         }
         // Components alone, of the own landmarks' counts.
         let b = cpu.build(&own, None).expect("cpu build");
@@ -323,14 +338,17 @@ fn main() {
             _ => "-".into(),
         };
         let ms = |x: f64| format!("{:.1} ms", x * 1e3);
-        out.push(format!(
-            "| components alone, {} x {} x {} (counts uploaded) | {} | {} | {ratio} |",
-            grid.nx,
-            grid.ny,
-            grid.layers,
-            cell(c, ms),
-            cell(g, ms)
-        ));
+        row(
+            &mut out,
+            format!(
+                "| components alone, {} x {} x {} (counts uploaded) | {} | {} | {ratio} |",
+                grid.nx,
+                grid.ny,
+                grid.layers,
+                cell(c, ms),
+                cell(g, ms)
+            ),
+        );
     }
     let c = fitness_rate(
         &Engine::new(&probe, BackendChoice::Cpu, None).expect("cpu engine"),
@@ -355,7 +373,7 @@ fn main() {
             Ok(e) => fitness_rate(e, &probe, reps, device),
             Err(e) => Err(e.to_string()),
         };
-        out.push(rate_row(name, c.clone(), g));
+        row(&mut out, rate_row(name, c.clone(), g));
     }
     // The device path's own calls, without the evaluator.
     let rows = [
@@ -377,7 +395,7 @@ fn main() {
             Ok(e) => device_fitness_rate(e, &probe, reps, with_footprints),
             Err(e) => Err(e.to_string()),
         };
-        out.push(rate_row(name, c, g));
+        row(&mut out, rate_row(name, c, g));
     }
     let text = out.join("\n") + "\n";
     print!("{text}");

@@ -213,24 +213,17 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
               @builtin(local_invocation_index) lid: u32,
               @builtin(num_workgroups) nwg: vec3<u32>) {
     var done = 0u;
-    let per_slice = params.rows * params.words;
-    let slices = (params.kn + LAYER_SLICE - 1u) / LAYER_SLICE;
-    let total = slices * per_slice;
-    let nx = params.nx;
     let masks_on = params.with_masks != 0u;
     let wide = params.with_masks == 2u;
-    for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
-        let sl = idx / per_slice;
-        let rest = idx - sl * per_slice;
-        let il = rest / params.words;
-        let w = rest - il * params.words;
-        // Layers kl0 .. kl0 + n of the chunk, s0 .. s0 + n of the grid.
-        let kl0 = sl * LAYER_SLICE;
-        let n = min(LAYER_SLICE, params.kn - kl0);
-        let s0 = params.k0 + kl0;
-        let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
-        let valid = j < vec4<u32>(nx);
-        let jc = min(j, vec4<u32>(nx - 1u));
+    for (var idx = gid.x; idx < invocations(); idx = idx + nwg.x * 64u) {
+        let q = quad_at(idx);
+        let il = q.il;
+        let w = q.w;
+        let kl0 = q.kl0;
+        let n = q.n;
+        let s0 = q.s0;
+        let jc = q.jc;
+        let valid = q.valid;
         for (var b0 = 0u; b0 < params.n_lms; b0 = b0 + BATCH) {
             let st = scatter(b0, min(b0 + BATCH, params.n_lms), il, jc, valid, s0, n);
             // The first batch of the first group writes; the rest add.
@@ -272,6 +265,43 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
         }
         done = done + 1u;
     }
+    tally(done, lid);
+}
+
+// Invocations of a chunk: one per (slice of layers, row, count word).
+fn invocations() -> u32 {
+    let slices = (params.kn + LAYER_SLICE - 1u) / LAYER_SLICE;
+    return slices * params.rows * params.words;
+}
+
+// What invocation `idx` covers: layers kl0 .. kl0 + n of the chunk (s0 ..
+// s0 + n of the grid) of row il, count word w, whose four cells are jc
+// (clamped to the row; `valid` where they are in it).
+struct Quad {
+    il: u32,
+    w: u32,
+    kl0: u32,
+    n: u32,
+    s0: u32,
+    jc: vec4<u32>,
+    valid: vec4<bool>,
+}
+
+fn quad_at(idx: u32) -> Quad {
+    let per_slice = params.rows * params.words;
+    let sl = idx / per_slice;
+    let rest = idx - sl * per_slice;
+    let il = rest / params.words;
+    let w = rest - il * params.words;
+    let kl0 = sl * LAYER_SLICE;
+    let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
+    return Quad(il, w, kl0, min(LAYER_SLICE, params.kn - kl0), params.k0 + kl0,
+        min(j, vec4<u32>(params.nx - 1u)), j < vec4<u32>(params.nx));
+}
+
+// Adds the invocations this workgroup completed to status[2], once per
+// workgroup.
+fn tally(done: u32, lid: u32) {
     atomicAdd(&wg_done, done);
     workgroupBarrier();
     if (lid == 0u) {
@@ -412,29 +442,12 @@ fn accumulate_narrow(@builtin(global_invocation_id) gid: vec3<u32>,
                      @builtin(local_invocation_index) lid: u32,
                      @builtin(num_workgroups) nwg: vec3<u32>) {
     var done = 0u;
-    let per_slice = params.rows * params.words;
-    let slices = (params.kn + LAYER_SLICE - 1u) / LAYER_SLICE;
-    let total = slices * per_slice;
-    let nx = params.nx;
-    for (var idx = gid.x; idx < total; idx = idx + nwg.x * 64u) {
-        let sl = idx / per_slice;
-        let rest = idx - sl * per_slice;
-        let il = rest / params.words;
-        let w = rest - il * params.words;
-        let kl0 = sl * LAYER_SLICE;
-        let n = min(LAYER_SLICE, params.kn - kl0);
-        let s0 = params.k0 + kl0;
-        let j = vec4<u32>(w * 4u) + vec4<u32>(0u, 1u, 2u, 3u);
-        let valid = j < vec4<u32>(nx);
-        let jc = min(j, vec4<u32>(nx - 1u));
-        narrow_sets(il, w, jc, valid, kl0, s0, n, params.accumulate != 0u);
+    for (var idx = gid.x; idx < invocations(); idx = idx + nwg.x * 64u) {
+        let q = quad_at(idx);
+        narrow_sets(q.il, q.w, q.jc, q.valid, q.kl0, q.s0, q.n, params.accumulate != 0u);
         done = done + 1u;
     }
-    atomicAdd(&wg_done, done);
-    workgroupBarrier();
-    if (lid == 0u) {
-        atomicAdd(&status[2], atomicLoad(&wg_done));
-    }
+    tally(done, lid);
 }
 
 // The sets of the four voxels of one layer's row word starting at vec4
