@@ -18,7 +18,8 @@
 // 4 voxels along j: one u32 word of four u8 counts). Counts saturate at
 // 255; with at most 64 landmarks (MAX_MASK_LANDMARKS) the set is a
 // (lo, hi) pair of u32 = one little-endian u64 per voxel, and with fewer
-// than 32 (`with_masks` = 1) the lo word alone: half the stores. Keep in sync; the
+// than 32 (`with_masks` = 1, written by `accumulate_narrow` only) the lo
+// word alone: half the stores. Keep in sync; the
 // footprint words are decoded as `LayerRange` (src/visibility/mod.rs)
 // does, by the helpers of the same names.
 //
@@ -214,7 +215,6 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
               @builtin(num_workgroups) nwg: vec3<u32>) {
     var done = 0u;
     let masks_on = params.with_masks != 0u;
-    let wide = params.with_masks == 2u;
     for (var idx = gid.x; idx < invocations(); idx = idx + nwg.x * 64u) {
         let q = quad_at(idx);
         let il = q.il;
@@ -235,19 +235,15 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>,
                 let ci = ((kl0 + d) * params.rows + il) * params.words + w;
                 var c: vec4<u32>;
                 if (masks_on) {
-                    // At most 64 landmarks: a count is its set's popcount
+                    // 32 to 64 landmarks, (lo, hi) words (fewer are
+                    // `accumulate_narrow`'s): a count is its set's popcount
                     // (this batch's bits only; earlier groups add below).
                     mlo ^= dlo[d];
                     dlo[d] = vec4<u32>(0u);
-                    c = countOneBits(mlo);
-                    if (wide) {
-                        mhi ^= dhi[d];
-                        dhi[d] = vec4<u32>(0u);
-                        c += countOneBits(mhi);
-                        write_sets(2u * ci, mlo, mhi, add);
-                    } else {
-                        write_low_sets(ci, mlo, add);
-                    }
+                    mhi ^= dhi[d];
+                    dhi[d] = vec4<u32>(0u);
+                    c = countOneBits(mlo) + countOneBits(mhi);
+                    write_sets(2u * ci, mlo, mhi, add);
                 } else {
                     r += dc[d];
                     dc[d] = 0u;

@@ -505,8 +505,9 @@ impl<'a> Call<'a> {
                         rec.fill(&lb.poison, piece, mb, vox_words * set_bytes);
                     }
                 }
-                // Sets of fewer than 32 landmarks, no counts: `narrow_sets`.
-                let narrow = self.set_words == 1 && counts.is_none();
+                // Sets of one word (fewer than 32 landmarks, no counts):
+                // `accumulate_narrow`, the only entry point that writes them.
+                let narrow = self.set_words == 1;
                 rec.accumulate(bind, slot, slice_words, narrow);
             }
             if let Some(cb) = counts {
