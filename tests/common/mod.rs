@@ -246,11 +246,13 @@ pub fn check_conservative(
 /// A longer randomized campaign of the conservative property than the
 /// suite runs (the `#[ignore]`d `stress_*` tests): scenes made by
 /// `make(seed, resolution)` for seeds from `STRESS_SEED` (default `first`),
-/// each built on the CPU and checked at 2000 poses ([`check_conservative`]),
-/// until `STRESS_SECS` seconds (default 60) have passed. Every failing scene
-/// is printed whole (its scene file) before the test fails. `make` may
-/// return `None` to skip a seed, and a guard (a map's folder) that lives
-/// while its scene is checked.
+/// each built on the backend `STRESS_BACKEND` names (`cpu`, the default, or
+/// `gpu`: the GPU path on whatever adapter there is, lavapipe included)
+/// and checked at 2000 poses ([`check_conservative`]), until `STRESS_SECS`
+/// seconds (default 60) have passed. Every failing scene is printed whole
+/// (its scene file) before the test fails. `make` may return `None` to skip
+/// a seed, and a guard (a map's folder) that lives while its scene is
+/// checked.
 pub fn stress<G>(what: &str, first: u64, mut make: impl FnMut(u64, u32) -> Option<(Scene, G)>) {
     let var = |name: &str, default: u64| {
         std::env::var(name)
@@ -259,12 +261,18 @@ pub fn stress<G>(what: &str, first: u64, mut make: impl FnMut(u64, u32) -> Optio
             .unwrap_or(default)
     };
     let (secs, first) = (var("STRESS_SECS", 60), var("STRESS_SEED", first));
+    let backend = match std::env::var("STRESS_BACKEND").as_deref() {
+        Err(_) | Ok("cpu") => locspace::BackendChoice::Cpu,
+        Ok("gpu") => locspace::BackendChoice::Gpu,
+        Ok(other) => panic!("STRESS_BACKEND={other}: cpu or gpu"),
+    };
+    let what = format!("{what} ({})", backend.name());
     let t0 = std::time::Instant::now();
     let (mut seed, mut scenes, mut checked, mut failed) = (first, 0u64, 0usize, Vec::new());
     while t0.elapsed().as_secs() < secs {
         let resolution = [16u32, 24, 33, 48, 64, 97, 128][Rng::new(seed * 7 + 3).below(7)];
         if let Some((scene, _guard)) = make(seed, resolution) {
-            let engine = locspace::Engine::new(&scene, locspace::BackendChoice::Cpu, None)
+            let engine = locspace::Engine::new(&scene, backend, None)
                 .unwrap_or_else(|e| panic!("{what} seed {seed}: {e}"));
             let b = engine
                 .build(&scene.landmark_positions(), None)
