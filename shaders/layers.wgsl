@@ -7,12 +7,11 @@
 //
 // One exception, measured on lavapipe (BENCHMARKS.md, 2026-12-21): the sets
 // of fewer than 32 landmarks without counts (`accumulate_narrow`, running
-// `narrow_sets`) test every
-// landmark against every layer in registers, O(landmarks x T) arithmetic
-// with no private array, because a CPU adapter turns each access to a
-// private array at a per-lane index into a loop over the lanes. The host
-// takes the counts as the sets' popcounts whenever no set can be all ones
-// (`with_counts` = 0).
+// `narrow_sets`) test every landmark against every layer in registers,
+// O(landmarks x T) arithmetic with no private array, because a CPU adapter
+// turns each access to a private array at a per-lane index into a loop over
+// the lanes. The host takes the counts as the sets' popcounts whenever no
+// set can be all ones (`with_counts` = 0).
 //
 // One invocation per (slice of at most LAYER_SLICE layers, row of the band,
 // 4 voxels along j: one u32 word of four u8 counts). Counts saturate at

@@ -189,19 +189,17 @@ impl CallBuffers {
         let layers = job.wants_layers().then(|| {
             let kg = plan.layers_per_group() as u64;
             let words = nx.div_ceil(4);
-            let counts_size = kg * max_rows * words * 4;
-            // Sets: rows padded to whole count words (4 voxels, 16 or 32
-            // bytes).
+            // Counts (when the device writes them) and sets: rows padded to
+            // whole count words (4 voxels; 4 bytes of counts, 16 or 32 of
+            // sets).
+            let counts_size = job.counts_on_device().then_some(kg * max_rows * words * 4);
             let set_bytes = 16 * job.set_words() as u64;
             let masks_size = job
                 .with_masks()
                 .then_some(kg * max_rows * words * set_bytes);
-            let counts_size = if job.counts_on_device() {
-                counts_size
-            } else {
-                0
-            };
-            let poison_size = counts_size.max(masks_size.unwrap_or(0)).min(POISON_PIECE);
+            let poison_size = (counts_size.unwrap_or(0))
+                .max(masks_size.unwrap_or(0))
+                .min(POISON_PIECE);
             let (chunks, usage) = if ctx.direct_readback {
                 let n = plan.bands.len() * plan.layers.len();
                 (n, COPY | wgpu::BufferUsages::MAP_READ)
@@ -214,9 +212,7 @@ impl CallBuffers {
                     .collect::<Vec<_>>()
             };
             LayerBuffers {
-                counts: job
-                    .counts_on_device()
-                    .then(|| outputs("counts", counts_size)),
+                counts: counts_size.map(|size| outputs("counts", size)),
                 masks: masks_size.map(|size| outputs("sets", size)),
                 chunks,
                 poison: lease.storage("poison", poison_size, COPY),

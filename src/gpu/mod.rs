@@ -53,10 +53,11 @@
 //!   than 64 landmarks no set can be all ones (the poison), so the counts
 //!   are not written: the host takes the sets' popcounts as it unpacks
 //!   them. With fewer than 32, the entry point `accumulate_narrow`
-//!   (`narrow_sets`) replaces the difference arrays: each landmark's footprint words (one vec4 load for four cells
-//!   when nx is a multiple of 4) tested against blocks of 32 layers held in
-//!   registers, because a CPU adapter makes every private-array access at
-//!   a per-lane index a loop over the lanes (BENCHMARKS.md).
+//!   (`narrow_sets`) replaces the difference arrays: each landmark's
+//!   footprint words (one vec4 load for four cells when nx is a multiple
+//!   of 4) tested against blocks of 32 layers held in registers, because a
+//!   CPU adapter makes every private-array access at a per-lane index a
+//!   loop over the lanes (BENCHMARKS.md).
 //!
 //! Everything of one call is recorded in one command buffer and submitted
 //! once; footprints stay on the device between the two shaders
