@@ -121,6 +121,27 @@ fn lost_stretch_is_where_the_heading_loses_the_landmarks() {
 }
 
 #[test]
+fn a_route_lost_all_along_is_localized_zero_not_minus_zero() {
+    // Corridor, heading west: the landmarks are behind the sensor.
+    let s = scene("corridor.toml");
+    let c = check(&s, "x,y,theta_deg\n6,4,180\n2,4,180\n");
+    assert!(c.samples.iter().all(|s| !s.localized), "{:?}", c.samples);
+    // An empty float sum is -0.0; route.json and the summary would say
+    // -0.0 (they did).
+    assert_eq!(c.localized_fraction, 0.0);
+    assert!(c.localized_fraction.is_sign_positive());
+    let dir = tempfile::tempdir().unwrap();
+    let route = dir.path().join("west.csv");
+    std::fs::write(&route, "x,y,theta_deg\n6,4,180\n2,4,180\n").unwrap();
+    let o = check_route_cli(&root().join("scenes/corridor.toml"), &route, dir.path());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(4), "{stdout}");
+    assert!(stdout.contains("localized   0.0% of the route"), "{stdout}");
+    let json = std::fs::read_to_string(dir.path().join("route.json")).unwrap();
+    assert!(!json.contains("-0.0"), "{json}");
+}
+
+#[test]
 fn a_partly_lost_route_exits_4_and_route_json_agrees_with_the_pose_test() {
     let dir = tempfile::tempdir().unwrap();
     let o = check_route_cli(

@@ -233,12 +233,12 @@ pub fn check_route(scene: &Scene, grid: &Grid, route: &Route) -> Result<RouteChe
             }
         })
         .collect();
-    let total: f64 = samples.iter().map(|s| s.weight).sum();
-    let good: f64 = samples
-        .iter()
+    // Folded from +0.0: an empty float sum is -0.0, which a route with no
+    // localized sample would print as "-0.0%".
+    let total = samples.iter().fold(0.0, |t, s| t + s.weight);
+    let good = (samples.iter())
         .filter(|s| s.localized)
-        .map(|s| s.weight)
-        .sum();
+        .fold(0.0, |t, s| t + s.weight);
     let localized_fraction = if total > 0.0 {
         (good / total).clamp(0.0, 1.0)
     } else {
