@@ -43,48 +43,55 @@ fn evaluator_agrees_with_engine_build() {
         let s = scene(name, 48, 5.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let d_lim = s.optimize.min_distance;
-        let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
-        ev.all_measures = true;
-        let space = Space::new(&s, mode);
-        let mut rng = Rng::new(11);
-        for n in [2usize, 5, 9] {
-            let genes = space.sample_placement(n, &mut rng).unwrap();
-            let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
-            let base = ev.evaluate(&pos).unwrap();
-            // A child with one landmark moved, scored incrementally from the base.
-            let mut moved = pos.clone();
-            moved[n / 2] = space.mutate(&genes[n / 2], &mut rng).unwrap().pos();
-            let child = ev
-                .evaluate_batch(&[Job {
-                    positions: moved.clone(),
-                    base: Some(&base),
-                }])
-                .unwrap()
-                .remove(0);
-            for (p, sc) in [(&pos, &base), (&moved, &child)] {
-                let b = engine.build(p, d_lim).unwrap();
-                let m = &b.measures;
-                let f = &sc.fitness;
-                assert_eq!(
-                    sc.counts().unwrap(),
-                    b.layers.counts.as_slice(),
-                    "{name} {mode:?} n={n}: counts"
-                );
-                assert_eq!(f.localizable_voxels, m.localizable_voxels);
-                assert_eq!(f.components, Some(m.components), "{name} {mode:?} n={n}");
-                assert_eq!(f.volume, m.volume);
-                assert_eq!(f.volume_fraction, m.volume_fraction);
-                assert_eq!(f.projected_area_fraction, Some(m.projected_area_fraction));
-                assert_eq!(f.secure_area_fraction, Some(m.secure_area_fraction));
-                assert_eq!(f.d_min, m.d_min);
-                assert_eq!(f.k_factor, m.k_factor);
-                assert_eq!(f.cost, Some(m.cost));
-                assert_eq!(f.value, m.cost);
-                let full = ev.measures(p).unwrap();
-                assert_eq!(&full, m);
-            }
-            if name == "u_shape.toml" {
-                assert!(base.fitness.localizable_voxels > 0, "a vacuous comparison");
+        // With every measure the child's counts are made; with the cost
+        // alone it is labelled from its base's counts row by row, its own
+        // counts made only when read.
+        for all in [true, false] {
+            let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
+            ev.all_measures = all;
+            let space = Space::new(&s, mode);
+            let mut rng = Rng::new(11);
+            for n in [2usize, 5, 9] {
+                let genes = space.sample_placement(n, &mut rng).unwrap();
+                let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
+                let base = ev.evaluate(&pos).unwrap();
+                // A child with one landmark moved, scored incrementally from the base.
+                let mut moved = pos.clone();
+                moved[n / 2] = space.mutate(&genes[n / 2], &mut rng).unwrap().pos();
+                let child = ev
+                    .evaluate_batch(&[Job {
+                        positions: moved.clone(),
+                        base: Some(&base),
+                    }])
+                    .unwrap()
+                    .remove(0);
+                for (p, sc) in [(&pos, &base), (&moved, &child)] {
+                    let b = engine.build(p, d_lim).unwrap();
+                    let m = &b.measures;
+                    let f = &sc.fitness;
+                    assert_eq!(
+                        sc.counts().unwrap(),
+                        b.layers.counts.as_slice(),
+                        "{name} {mode:?} n={n}: counts"
+                    );
+                    assert_eq!(f.localizable_voxels, m.localizable_voxels);
+                    assert_eq!(f.components, Some(m.components), "{name} {mode:?} n={n}");
+                    assert_eq!(f.volume, m.volume);
+                    assert_eq!(f.volume_fraction, m.volume_fraction);
+                    if all {
+                        assert_eq!(f.projected_area_fraction, Some(m.projected_area_fraction));
+                        assert_eq!(f.secure_area_fraction, Some(m.secure_area_fraction));
+                    }
+                    assert_eq!(f.d_min, m.d_min);
+                    assert_eq!(f.k_factor, m.k_factor);
+                    assert_eq!(f.cost, Some(m.cost));
+                    assert_eq!(f.value, m.cost);
+                    let full = ev.measures(p).unwrap();
+                    assert_eq!(&full, m);
+                }
+                if name == "u_shape.toml" {
+                    assert!(base.fitness.localizable_voxels > 0, "a vacuous comparison");
+                }
             }
         }
     }

@@ -277,6 +277,81 @@ fn count_derived_body(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8)
     Some(total)
 }
 
+/// A child's counts as [`derive_counts`] makes them, one row (k, i) at a
+/// time, without writing the whole array: what the labelling of a child
+/// the optimiser will most likely throw away reads
+/// ([`crate::measures::sizes_derived`]). Only for changes that fuse
+/// ([`derive_fuses`]).
+pub struct DerivedRows<'a> {
+    base: &'a [u8],
+    lanes: Vec<Lanes>,
+    nx: usize,
+    ny: usize,
+    t8: u8,
+}
+
+impl<'a> DerivedRows<'a> {
+    /// `None` when the changes do not fuse.
+    pub fn new(grid: &Grid, base: &'a [u8], changes: &[(&[u32], i8)]) -> Option<Self> {
+        let (cells, t) = (grid.cells(), grid.layers);
+        assert_eq!(base.len(), cells * t, "counts of the grid");
+        if !derive_fuses(grid, changes.len()) {
+            return None;
+        }
+        let lanes = (changes.iter())
+            .map(|&(fp, sign)| {
+                assert_eq!(fp.len(), cells, "one footprint word per cell");
+                Lanes::new(fp, t, sign)
+            })
+            .collect();
+        Some(DerivedRows {
+            base,
+            lanes,
+            nx: grid.nx,
+            ny: grid.ny,
+            t8: t as u8,
+        })
+    }
+
+    /// Writes row `r` = k * ny + i of the child's counts into `out` (nx
+    /// bytes): the same bytes as that row of [`derive_counts`]'s output.
+    pub fn row(&self, r: usize, out: &mut [u8]) {
+        derived_row(self, r, out)
+    }
+}
+
+fn derived_row(rows: &DerivedRows, r: usize, out: &mut [u8]) {
+    wide!(derived_row_body(rows: &DerivedRows, r: usize, out: &mut [u8]))
+}
+
+#[inline(always)]
+fn derived_row_body(rows: &DerivedRows, r: usize, out: &mut [u8]) {
+    let (nx, t8) = (rows.nx, rows.t8);
+    let (k, i) = (r / rows.ny, r % rows.ny);
+    let src = &rows.base[r * nx..(r + 1) * nx];
+    let out = &mut out[..nx];
+    let cell = i * nx..(i + 1) * nx;
+    let k = k as u8;
+    match &rows.lanes[..] {
+        [a] => {
+            let lanes = a.lo[cell.clone()].iter().zip(&a.len[cell]);
+            for ((d, &s), (&k0, &n)) in out.iter_mut().zip(src).zip(lanes) {
+                *d = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
+            }
+        }
+        [a, b] => {
+            let lanes = (a.lo[cell.clone()].iter().zip(&a.len[cell.clone()]))
+                .zip(b.lo[cell.clone()].iter().zip(&b.len[cell]));
+            for ((d, &s), ((&ak, &an), (&bk, &bn))) in out.iter_mut().zip(src).zip(lanes) {
+                let ha = Lanes::hit(k, t8, ak, an, a.delta);
+                let hb = Lanes::hit(k, t8, bk, bn, b.delta);
+                *d = s.wrapping_add(ha).wrapping_add(hb);
+            }
+        }
+        _ => unreachable!("one or two fused changes"),
+    }
+}
+
 /// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
 /// place: the optimiser's update when one landmark moves. Counts must not
 /// have saturated.
@@ -448,6 +523,27 @@ mod tests {
                 }
                 derive_counts(&g, &base, &mut out, &[(first, 1), (last, 1)]);
                 assert_eq!(out, c, "derived, two changes, {t} layers");
+                // Row by row, without making the counts: the same rows, one
+                // and two changes; three do not fuse.
+                let nx = g.nx;
+                for changes in [&[(first, 1), (last, 1)][..], &[(first, -1)][..]] {
+                    let (from, want) = if changes.len() == 2 {
+                        (&base, c.clone())
+                    } else {
+                        (&c, naive(&g, &fps[1..]).0)
+                    };
+                    let rows = DerivedRows::new(&g, from, changes);
+                    assert_eq!(rows.is_some(), t < 128, "{t} layers");
+                    let mut row = vec![5u8; nx];
+                    for r in (0..g.ny * t).filter(|_| rows.is_some()) {
+                        rows.as_ref().unwrap().row(r, &mut row);
+                        assert_eq!(row, want[r * nx..(r + 1) * nx], "row {r}, {t} layers");
+                        derived_row_body(rows.as_ref().unwrap(), r, &mut row);
+                        assert_eq!(row, want[r * nx..(r + 1) * nx], "as built, row {r}");
+                    }
+                }
+                let three = [(first, -1), (last, -1), (&fps[1][..], -1)];
+                assert!(DerivedRows::new(&g, &c, &three).is_none(), "three changes");
                 // The AVX2 copy (on a CPU that has it) and the code as
                 // built give the same counts.
                 let mut plain = vec![3u8; g.voxels()];

@@ -7,6 +7,7 @@
 //! below and of the same row in the previous layer (layer T-1 with layer 0).
 
 use crate::grid::Grid;
+use crate::layers::DerivedRows;
 use rayon::prelude::*;
 
 /// A run of localizable voxels j in [start, end) of row `row = k * ny + i`.
@@ -103,6 +104,35 @@ pub fn label_at_least(grid: &Grid, values: &[u8], min: u8) -> Components {
     label_with(grid, |r, runs| {
         scan_at_least(&values[r * nx..(r + 1) * nx], min, runs)
     })
+}
+
+/// [`label_at_least`] of a child's counts that were never made: each row
+/// is derived from the base's ([`DerivedRows`]) into a buffer of one row
+/// and scanned there. What [`sizes_derived`] computes, with the runs and
+/// their labels kept, for the tests to compare with the full labelling.
+#[cfg(test)]
+fn label_derived(grid: &Grid, rows: &DerivedRows, min: u8) -> Components {
+    label_with(grid, derived_scan(grid, rows, min))
+}
+
+/// The row scanner of a child's counts derived row by row, each row into a
+/// buffer of one row per thread (no rayon call runs while it is borrowed).
+fn derived_scan<'a>(
+    grid: &Grid,
+    rows: &'a DerivedRows,
+    min: u8,
+) -> impl Fn(usize, &mut Vec<Run>) + Sync + 'a {
+    thread_local! {
+        static ROW: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    let nx = grid.nx;
+    move |r, runs| {
+        ROW.with_borrow_mut(|row| {
+            row.resize(nx, 0);
+            rows.row(r, row);
+            scan_at_least(row, min, runs)
+        })
+    }
 }
 
 /// The high bit of each byte of `x` (the only bits set) gathered into the
@@ -205,14 +235,74 @@ fn scan_at_least_body(row: &[u8], min: u8, runs: &mut Vec<Run>) {
     }
 }
 
+/// Buffers of a labelling, kept between labellings by a caller that labels
+/// many grids of one size (the optimiser): the runs, their row starts, the
+/// union-find's parents and the ids of roots. Reusing them spares the
+/// allocator: each is hundreds of kB at map size, which glibc serves from
+/// fresh pages (mmap) and takes back at every free, and those page faults
+/// were a quarter of a labelling's time.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    runs: Vec<Run>,
+    row_start: Vec<usize>,
+    parent: Vec<u32>,
+    id: Vec<u32>,
+}
+
 /// Components from a row scanner: `scan(row, runs)` appends the runs of row
 /// `row = k * ny + i` in order.
 fn label_with<S>(grid: &Grid, scan: S) -> Components
 where
     S: Fn(usize, &mut Vec<Run>) + Sync,
 {
-    let (ny, t) = (grid.ny, grid.layers);
-    let rows = t * ny;
+    let mut s = Scratch::default();
+    scan_rows(grid, &scan, &mut s);
+    join_runs(grid, &mut s);
+    let mut run_label = vec![0u32; s.runs.len()];
+    let voxels = resolve(&mut s, Some(&mut run_label));
+    Components {
+        count: voxels.len(),
+        voxels,
+        runs: s.runs,
+        row_start: s.row_start,
+        run_label,
+    }
+}
+
+/// The voxels of every component (by component id, as [`Components::voxels`])
+/// of the voxels whose value is at least `min`: [`label_at_least`] without
+/// the runs and their labels, in `scratch`'s buffers.
+pub fn sizes_at_least(grid: &Grid, values: &[u8], min: u8, scratch: &mut Scratch) -> Vec<u64> {
+    let nx = grid.nx;
+    let scan =
+        |r: usize, runs: &mut Vec<Run>| scan_at_least(&values[r * nx..(r + 1) * nx], min, runs);
+    sizes_with(grid, &scan, scratch)
+}
+
+/// [`sizes_at_least`] of a child's counts that were never made: each row
+/// is derived from the base's ([`DerivedRows`]) into a buffer of one row
+/// and scanned there, so the child's counts are neither written nor read
+/// back. The same sizes as `sizes_at_least` of `derive_counts`'s output.
+pub fn sizes_derived(grid: &Grid, rows: &DerivedRows, min: u8, scratch: &mut Scratch) -> Vec<u64> {
+    sizes_with(grid, &derived_scan(grid, rows, min), scratch)
+}
+
+fn sizes_with<S>(grid: &Grid, scan: &S, s: &mut Scratch) -> Vec<u64>
+where
+    S: Fn(usize, &mut Vec<Run>) + Sync,
+{
+    scan_rows(grid, scan, s);
+    join_runs(grid, s);
+    resolve(s, None)
+}
+
+/// The runs of every row into `s.runs` and `s.row_start` (what they held
+/// before is dropped), scanned in parallel bands of rows.
+fn scan_rows<S>(grid: &Grid, scan: &S, s: &mut Scratch)
+where
+    S: Fn(usize, &mut Vec<Run>) + Sync,
+{
+    let rows = grid.layers * grid.ny;
     // Runs of bands of rows in parallel, one allocation per band (the
     // optimiser labels many small grids; per-row vectors would dominate).
     const BAND: usize = 64;
@@ -230,20 +320,29 @@ where
             (runs, per_row)
         })
         .collect();
-    let mut row_start = Vec::with_capacity(rows + 1);
-    let mut runs = Vec::with_capacity(bands.iter().map(|b| b.0.len()).sum());
+    s.row_start.clear();
+    s.row_start.reserve(rows + 1);
+    s.runs.clear();
+    s.runs.reserve(bands.iter().map(|b| b.0.len()).sum());
     for (band_runs, per_row) in &bands {
-        let mut at = runs.len();
+        let mut at = s.runs.len();
         for &n in per_row {
-            row_start.push(at);
+            s.row_start.push(at);
             at += n as usize;
         }
-        runs.extend_from_slice(band_runs);
+        s.runs.extend_from_slice(band_runs);
     }
-    row_start.push(runs.len());
-    drop(bands);
+    s.row_start.push(s.runs.len());
+}
 
-    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+/// The union-find of the runs into `s.parent`: each run joined with the
+/// overlapping runs of the row below and of the same row in the previous
+/// layer (layer T-1 with layer 0).
+fn join_runs(grid: &Grid, s: &mut Scratch) {
+    let (ny, t) = (grid.ny, grid.layers);
+    let (runs, row_start, parent) = (&s.runs, &s.row_start, &mut s.parent);
+    parent.clear();
+    parent.extend(0..runs.len() as u32);
     let row = |r: usize| (&runs[row_start[r]..row_start[r + 1]], row_start[r]);
     for k in 0..t {
         for i in 0..ny {
@@ -254,37 +353,39 @@ where
             }
             if i > 0 {
                 let (below, b0) = row(k * ny + i - 1);
-                join_rows(&mut parent, cur, c0, below, b0);
+                join_rows(parent, cur, c0, below, b0);
             }
             if t > 1 {
                 let kp = if k == 0 { t - 1 } else { k - 1 };
                 if kp != k {
                     let (prev, p0) = row(kp * ny + i);
-                    join_rows(&mut parent, cur, c0, prev, p0);
+                    join_rows(parent, cur, c0, prev, p0);
                 }
             }
         }
     }
-    let mut id = vec![NO_COMPONENT; runs.len()];
+}
+
+/// Component ids in scan order of their first run, the voxels of each,
+/// and, when asked, the id of every run.
+fn resolve(s: &mut Scratch, mut run_label: Option<&mut Vec<u32>>) -> Vec<u64> {
+    let (runs, parent, id) = (&s.runs, &mut s.parent, &mut s.id);
+    id.clear();
+    id.resize(runs.len(), NO_COMPONENT);
     let mut voxels = Vec::new();
-    let mut run_label = vec![0u32; runs.len()];
     for x in 0..runs.len() {
-        let root = find(&mut parent, x as u32) as usize;
+        let root = find(parent, x as u32) as usize;
         if id[root] == NO_COMPONENT {
             id[root] = voxels.len() as u32;
             voxels.push(0u64);
         }
         let c = id[root];
-        run_label[x] = c;
+        if let Some(labels) = run_label.as_deref_mut() {
+            labels[x] = c;
+        }
         voxels[c as usize] += (runs[x].end - runs[x].start) as u64;
     }
-    Components {
-        count: voxels.len(),
-        voxels,
-        runs,
-        row_start,
-        run_label,
-    }
+    voxels
 }
 
 impl Components {
@@ -411,6 +512,68 @@ mod tests {
             let labels = c.labels(&g);
             for (x, &l) in labels.iter().enumerate() {
                 assert_eq!(l == NO_COMPONENT, v[x] == 0);
+            }
+        }
+    }
+
+    /// The optimiser's labellings: the components' voxels in reused
+    /// buffers (grids of several sizes through one scratch), and of a
+    /// child labelled row by row from its base's counts, equal the full
+    /// labelling of the child's counts.
+    #[test]
+    fn sizes_and_derived_labels_match_the_full_labelling() {
+        use crate::layers::derive_counts;
+        use crate::visibility::LayerRange;
+        let mut s = 4242u64;
+        let mut rnd = |n: u64| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) % n
+        };
+        let mut scratch = Scratch::default();
+        for (nx, ny, t) in [(9, 7, 5), (70, 3, 12), (3, 40, 72), (1, 1, 1), (130, 9, 2)] {
+            let g = grid(nx, ny, t);
+            for _ in 0..8 {
+                let base: Vec<u8> = (0..g.voxels()).map(|_| rnd(4) as u8).collect();
+                let fp = |rnd: &mut dyn FnMut(u64) -> u64| -> Vec<u32> {
+                    (0..g.cells())
+                        .map(|_| match rnd(3) {
+                            0 => 0,
+                            _ => {
+                                LayerRange::new(rnd(t as u64) as usize, 1 + rnd(t as u64) as usize)
+                                    .word()
+                            }
+                        })
+                        .collect()
+                };
+                let (gone, came) = (fp(&mut rnd), fp(&mut rnd));
+                // Take away only where the base counts the footprint.
+                let mut base = base;
+                let mut plus = vec![0u8; g.voxels()];
+                derive_counts(&g, &base.clone(), &mut plus, &[(&gone, 1)]);
+                std::mem::swap(&mut base, &mut plus);
+                for min in [1u8, 2, 3] {
+                    let full = label_at_least(&g, &base, min);
+                    assert_eq!(sizes_at_least(&g, &base, min, &mut scratch), full.voxels);
+                    let changes = [(&gone[..], -1), (&came[..], 1)];
+                    let mut child = vec![0u8; g.voxels()];
+                    derive_counts(&g, &base, &mut child, &changes);
+                    let want = label_at_least(&g, &child, min);
+                    let rows = DerivedRows::new(&g, &base, &changes).unwrap();
+                    assert_eq!(
+                        label_derived(&g, &rows, min),
+                        want,
+                        "{nx}x{ny}x{t} min {min}"
+                    );
+                    assert_eq!(sizes_derived(&g, &rows, min, &mut scratch), want.voxels);
+                    let one = DerivedRows::new(&g, &base, &changes[..1]).unwrap();
+                    derive_counts(&g, &base, &mut child, &changes[..1]);
+                    assert_eq!(
+                        label_derived(&g, &one, min),
+                        label_at_least(&g, &child, min)
+                    );
+                }
             }
         }
     }

@@ -7,7 +7,9 @@
 pub mod accuracy;
 pub mod components;
 
-pub use components::{Components, NO_COMPONENT, label, label_at_least};
+pub use components::{
+    Components, NO_COMPONENT, Scratch, label, label_at_least, sizes_at_least, sizes_derived,
+};
 
 use crate::grid::Grid;
 use crate::layers::Layers;

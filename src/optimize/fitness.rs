@@ -10,9 +10,11 @@
 //!   parent) by removing the footprints of the landmarks that left and
 //!   adding those that came, in one pass ([`layers::derive_counts`]); counts are exact
 //!   integers, so the result is the same as summing from zero.
-//! - Components ([`measures::label_at_least`]) of all the candidates of a batch are
+//! - Components ([`measures::sizes_at_least`]) of all the candidates of a batch are
 //!   computed in parallel with rayon; results come back in input order, so
-//!   a batch's scores do not depend on scheduling.
+//!   a batch's scores do not depend on scheduling. A derived child of the
+//!   cost objective is labelled from its base's counts row by row
+//!   ([`measures::sizes_derived`]), its own counts left unmade.
 //! - The accurate volume ([`Objective::Accuracy`]) is counted from the
 //!   cached footprints and the counts ([`measures::accuracy::accurate_cells`]),
 //!   without building landmark sets; the region and route objectives read
@@ -145,11 +147,19 @@ pub(super) struct Parts {
     pub(super) route: Option<f64>,
 }
 
-/// A candidate's counts, made, or left to a recipe with its localizable
-/// voxels counted ([`Evaluator::lazy_counts`]).
+/// A candidate's counts, made, or left to a recipe with what its objective
+/// reads of them measured ([`Evaluator::lazy_counts`]).
 enum Made {
     Full(Vec<u8>),
-    Lazy(Recipe, u64),
+    Lazy(Recipe, Unmade),
+}
+
+/// What was measured of a child whose counts were not made: its
+/// localizable voxels, and for the cost objective its components' voxels
+/// (by component id, as [`measures::Components::voxels`]).
+struct Unmade {
+    voxels: u64,
+    sizes: Option<Vec<u64>>,
 }
 
 /// One candidate to score, with an optional base to derive its counts from.
@@ -220,6 +230,8 @@ pub struct Evaluator<'e> {
     /// Counts buffers of discarded candidates, reused: a fresh buffer of a
     /// megabyte per evaluation cost more in page faults than its copy.
     spare: Mutex<Vec<Vec<u8>>>,
+    /// Buffers of the components' labelling, one per labelling at once.
+    scratch: Mutex<Vec<measures::Scratch>>,
     /// Children scored on the device (`optimize::device`): decided by
     /// [`Evaluator::new`], changed by [`Evaluator::use_device`].
     device: bool,
@@ -251,6 +263,7 @@ impl<'e> Evaluator<'e> {
             footprints_computed: 0,
             evaluations: 0,
             spare: Mutex::new(Vec::new()),
+            scratch: Mutex::new(Vec::new()),
             device: super::device::by_default(engine, objective),
             device_notice: None,
             device_evaluations: 0,
@@ -374,6 +387,16 @@ impl<'e> Evaluator<'e> {
         }
     }
 
+    /// The voxels of each component of `label` (a labelling run in one of
+    /// the evaluator's scratch buffers, handed back after).
+    fn sizes(&self, label: impl FnOnce(&mut measures::Scratch) -> Vec<u64>) -> Vec<u64> {
+        let lock = || self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let mut s = lock().pop().unwrap_or_default();
+        let sizes = label(&mut s);
+        lock().push(s);
+        sizes
+    }
+
     /// A counts buffer of the grid's size with unspecified contents.
     fn buffer(&self) -> Vec<u8> {
         let v = self.spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
@@ -386,14 +409,15 @@ impl<'e> Evaluator<'e> {
 
     /// Whether a derived child's counts are left unmade ([`Recipe`]): when
     /// what is measured of it needs its localizable voxels alone (volume;
-    /// accuracy with l <= 2, where a good pair is enough).
+    /// accuracy with l <= 2, where a good pair is enough), or those and
+    /// their components (cost), each read in one pass over its base's.
     fn lazy_counts(&self) -> bool {
         let l = self.engine.env.sensor.min_landmarks;
         !self.all_measures
             && self.roi.is_none()
             && self.route.is_none()
             && match self.objective {
-                Objective::Volume => true,
+                Objective::Volume | Objective::Cost => true,
                 Objective::Accuracy => l <= 2,
                 _ => false,
             }
@@ -452,12 +476,26 @@ impl<'e> Evaluator<'e> {
                     let changes: Vec<(&[u32], i8)> =
                         held.iter().map(|(fp, s)| (fp.as_slice(), *s)).collect();
                     let l = self.engine.env.sensor.min_landmarks.min(255) as u8;
-                    if self.lazy_counts()
-                        && let Some(voxels) = layers::count_derived(g, base_counts, &changes, l)
-                    {
+                    let unmade = if !self.lazy_counts() {
+                        None
+                    } else if self.objective == Objective::Cost {
+                        layers::DerivedRows::new(g, base_counts, &changes).map(|rows| {
+                            let sizes = self.sizes(|s| measures::sizes_derived(g, &rows, l, s));
+                            Unmade {
+                                voxels: sizes.iter().sum(),
+                                sizes: Some(sizes),
+                            }
+                        })
+                    } else {
+                        layers::count_derived(g, base_counts, &changes, l).map(|voxels| Unmade {
+                            voxels,
+                            sizes: None,
+                        })
+                    };
+                    if let Some(unmade) = unmade {
                         drop(changes);
                         let recipe = Recipe::new(*g, base_counts.clone(), held);
-                        return Ok((Made::Lazy(recipe, voxels), Some(m)));
+                        return Ok((Made::Lazy(recipe, unmade), Some(m)));
                     }
                     let mut counts = self.buffer();
                     layers::derive_counts(g, base_counts, &mut counts, &changes);
@@ -484,8 +522,8 @@ impl<'e> Evaluator<'e> {
                 self.fitness_with(positions, &counts, None, reuse),
                 Held::on_host(counts),
             ),
-            Made::Lazy(recipe, voxels) => (
-                self.fitness_with(positions, &[], Some(voxels), reuse),
+            Made::Lazy(recipe, unmade) => (
+                self.fitness_with(positions, &[], Some(unmade), reuse),
                 Held::lazy(recipe),
             ),
         };
@@ -504,25 +542,29 @@ impl<'e> Evaluator<'e> {
 
     /// [`Self::fitness_of`], deriving the accurate layers from a base's
     /// (`reuse`: the base's and how this candidate differs from it), and
-    /// returning this candidate's when computed. `voxels`: the localizable
-    /// voxels when already counted; `counts` is then empty when the counts
-    /// were not made, which only [`Self::lazy_counts`] allows (nothing
-    /// measured reads them).
+    /// returning this candidate's when computed. `unmade`: what was measured
+    /// of a candidate whose counts were not made ([`Self::lazy_counts`]);
+    /// `counts` is then empty (nothing measured reads them).
     fn fitness_with(
         &self,
         positions: &[DVec2],
         counts: &[u8],
-        voxels: Option<u64>,
+        unmade: Option<Unmade>,
         reuse: Option<(&GoodLayers, &Moved)>,
     ) -> (Fitness, Option<GoodLayers>) {
         let env = &self.engine.env;
         let g = &env.grid;
         let l = env.sensor.min_landmarks.min(255) as u8;
-        debug_assert!(counts.len() == g.voxels() || (voxels.is_some() && self.lazy_counts()));
-        let comps = (self.all_measures || self.objective == Objective::Cost)
-            .then(|| measures::label_at_least(g, counts, l));
+        debug_assert!(counts.len() == g.voxels() || (unmade.is_some() && self.lazy_counts()));
+        let (voxels, sizes) = match unmade {
+            Some(u) => (Some(u.voxels), u.sizes),
+            None => (None, None),
+        };
+        let comps = (self.all_measures || self.objective == Objective::Cost).then(|| {
+            sizes.unwrap_or_else(|| self.sizes(|s| measures::sizes_at_least(g, counts, l, s)))
+        });
         let voxels: u64 = match (&comps, voxels) {
-            (Some(c), _) => c.voxels.iter().sum(),
+            (Some(c), _) => c.iter().sum(),
             (None, Some(v)) => v,
             (None, None) => count_at_least(counts, l),
         };
@@ -554,8 +596,8 @@ impl<'e> Evaluator<'e> {
         let parts = Parts {
             voxels,
             components: comps.as_ref().map(|c| {
-                let counted = measures::counted_components(g, &c.voxels, self.engine.min_component);
-                (c.count, counted)
+                let counted = measures::counted_components(g, c, self.engine.min_component);
+                (c.len(), counted)
             }),
             projected,
             secure,
