@@ -382,9 +382,13 @@ fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     p.distance(a + d * t)
 }
 
-/// Per landmark, the edges whose shadows are rasterised are those near it:
-/// every edge well within range is, none well beyond it is; on the
-/// warehouse with a 3 m range most of its edges are skipped.
+/// Per landmark, the edges whose shadows are rasterised are those near it
+/// that face it: every edge well within range with the landmark on its
+/// left (W's side) or on its line is, none well beyond range is, and on the
+/// CPU path none with the landmark strictly on its outer side (a segment
+/// leaving W crosses a facing edge first); with the GPU's margins, which
+/// keep every shadow, all near edges are. On the warehouse with a 3 m
+/// range most of its edges are skipped.
 #[test]
 fn shadows_are_rasterised_only_for_edges_within_range() {
     let scene = warehouse(3.0, 0.1);
@@ -396,17 +400,29 @@ fn shadows_are_rasterised_only_for_edges_within_range() {
         let lm = env.landmark(p);
         let n = shadowing_edges(&env, &lm, &m);
         let through = lm.excluded.iter().filter(|&&e| e != u32::MAX).count();
-        let near = |limit: f64| {
+        let near = |limit: f64, facing: bool| {
             env.edges
                 .iter()
                 .filter(|e| segment_distance(p, e.a, e.b) <= limit)
+                .filter(|e| !facing || locspace::geometry::orient(e.a, e.b, p) >= 0.0)
                 .count()
         };
         assert!(
-            n + through >= near(r - h),
+            n + through >= near(r - h, true),
             "landmark {p:?}: {n} edges rasterised"
         );
-        assert!(n <= near(r + h), "landmark {p:?}: {n} edges rasterised");
+        assert!(
+            n <= near(r + h, true),
+            "landmark {p:?}: {n} edges rasterised"
+        );
+        assert!(
+            near(r - h, true) < near(r - h, false),
+            "landmark {p:?}: no edge near it faces away"
+        );
+        let gpu = Margins::gpu(&env.grid);
+        let all_near = shadowing_edges(&env, &lm, &gpu);
+        assert!(all_near + through >= near(r - h, false), "landmark {p:?}");
+        assert!(all_near <= near(r + 3.0 * h, false), "landmark {p:?}");
         rasterised += n;
         all += env.edges.len();
     }
@@ -414,13 +430,20 @@ fn shadows_are_rasterised_only_for_edges_within_range() {
         4 * rasterised < all,
         "{rasterised} of {all} (landmark, edge) shadows rasterised"
     );
-    // Without a range, every edge not through the landmark is.
+    // Without a range, every edge not through the landmark that faces it
+    // is (every edge with the GPU's margins).
     let mut unlimited = env.clone();
     unlimited.range_cells = None;
-    let lm = unlimited.landmark(scene.landmark_positions()[0]);
+    let p = scene.landmark_positions()[0];
+    let lm = unlimited.landmark(p);
     let through = lm.excluded.iter().filter(|&&e| e != u32::MAX).count();
+    let facing = (env.edges.iter())
+        .filter(|e| locspace::geometry::orient(e.a, e.b, p) >= 0.0)
+        .count();
+    assert_eq!(shadowing_edges(&unlimited, &lm, &m) + through, facing);
+    let gpu = Margins::gpu(&env.grid);
     assert_eq!(
-        shadowing_edges(&unlimited, &lm, &m) + through,
+        shadowing_edges(&unlimited, &lm, &gpu) + through,
         env.edges.len()
     );
 }

@@ -475,8 +475,9 @@ fn distance_from_landmark(poly: &[DVec2]) -> f64 {
 }
 
 /// The shadow polygon of edge `ei` as [`shadow_spans`] rasterises it:
-/// `None` for an edge through the landmark, an empty clip, or a shadow
-/// beyond reach ([`Reach`]).
+/// `None` for an edge through the landmark, an edge facing away from it
+/// (with `exact_contact`), an empty clip, or a shadow beyond reach
+/// ([`Reach`]).
 pub fn edge_shadow(
     env: &Env,
     lm: &LandmarkGeom,
@@ -485,6 +486,16 @@ pub fn edge_shadow(
     reach: &Reach,
 ) -> Option<Vec<DVec2>> {
     if lm.excluded.contains(&(ei as u32)) {
+        return None;
+    }
+    // An edge with the landmark strictly on its outer side (W lies to the
+    // left of a -> b) is not needed: a segment from B that leaves W leaves
+    // it through an edge with B on its left or on its line (at a vertex,
+    // one of the two edges there), and X then lies in that edge's shadow.
+    // Decided exactly, so only where the exact predicates are used
+    // (`exact_contact`, the CPU path); the GPU path keeps every shadow.
+    let e = &env.edges[ei];
+    if m.exact_contact && crate::geometry::orient(e.a, e.b, lm.pos) < 0.0 {
         return None;
     }
     let poly = shadow_polygon(&env.grid, lm, &env.edges[ei], m.delta, reach.reach)?;
