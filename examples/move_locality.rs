@@ -33,17 +33,18 @@ struct Args {
     tile_rows: usize,
 }
 
-/// Minimum, quartiles and maximum.
-fn spread(mut v: Vec<f64>) -> String {
+/// Minimum, quartiles and maximum, with `d` decimals.
+fn spread(mut v: Vec<f64>, d: usize) -> String {
     v.sort_by(f64::total_cmp);
     let n = v.len();
+    let q = |i: usize| format!("{:.d$}", v[i]);
     format!(
-        "min {:.1}, q1 {:.1}, median {:.1}, q3 {:.1}, max {:.1}",
-        v[0],
-        v[n / 4],
-        v[n / 2],
-        v[3 * n / 4],
-        v[n - 1]
+        "min {}, q1 {}, median {}, q3 {}, max {}",
+        q(0),
+        q(n / 4),
+        q(n / 2),
+        q(3 * n / 4),
+        q(n - 1)
     )
 }
 
@@ -110,25 +111,14 @@ fn main() {
     );
     println!(
         "voxels changing side of l, % of the grid: {}",
-        spread(voxels)
+        spread(voxels, 1)
     );
-    println!("rows (k, i) holding one, % of rows: {}", spread(rows));
+    println!("rows (k, i) holding one, % of rows: {}", spread(rows, 1));
     println!(
         "tiles of {} layers x {} rows holding one, % of {tiles}: {}",
         a.tile_layers,
         a.tile_rows,
-        spread(touched)
+        spread(touched, 1)
     );
-    println!("one labelling on one thread, ms: {}", spread3(label_ms));
-}
-
-fn spread3(mut v: Vec<f64>) -> String {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    format!(
-        "min {:.3}, median {:.3}, max {:.3}",
-        v[0],
-        v[n / 2],
-        v[n - 1]
-    )
+    println!("one labelling on one thread, ms: {}", spread(label_ms, 3));
 }
