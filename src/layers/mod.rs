@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::visibility::LayerRange;
 use rayon::prelude::*;
+use std::ops::Range;
 
 pub mod sets;
 pub use sets::{LandmarkSets, SetTable};
@@ -156,6 +157,41 @@ impl Lanes {
     }
 }
 
+/// The byte lanes of `changes` (each footprint one word per cell).
+fn lanes_of(grid: &Grid, changes: &[(&[u32], i8)]) -> Vec<Lanes> {
+    (changes.iter())
+        .map(|&(fp, sign)| {
+            assert_eq!(fp.len(), grid.cells(), "one footprint word per cell");
+            Lanes::new(fp, grid.layers, sign)
+        })
+        .collect()
+}
+
+/// `dst` = `src` (the cells `cells` of layer `k` of `t8`) with the one or
+/// two fused changes `lanes` applied: the loop of [`derive_counts`] and of
+/// [`DerivedRows`].
+#[inline(always)]
+fn apply_fused(k: u8, t8: u8, src: &[u8], dst: &mut [u8], lanes: &[Lanes], cells: Range<usize>) {
+    match lanes {
+        [a] => {
+            let lanes = a.lo[cells.clone()].iter().zip(&a.len[cells]);
+            for ((d, &s), (&k0, &n)) in dst.iter_mut().zip(src).zip(lanes) {
+                *d = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
+            }
+        }
+        [a, b] => {
+            let lanes = (a.lo[cells.clone()].iter().zip(&a.len[cells.clone()]))
+                .zip(b.lo[cells.clone()].iter().zip(&b.len[cells]));
+            for ((d, &s), ((&ak, &an), (&bk, &bn))) in dst.iter_mut().zip(src).zip(lanes) {
+                let ha = Lanes::hit(k, t8, ak, an, a.delta);
+                let hb = Lanes::hit(k, t8, bk, bn, b.delta);
+                *d = s.wrapping_add(ha).wrapping_add(hb);
+            }
+        }
+        _ => unreachable!("one or two fused changes"),
+    }
+}
+
 /// A child's counts from its base's: `out` = `base` with each of `changes`
 /// (a footprint and a sign, as [`add_footprint`] takes them) applied. The
 /// first two changes are applied while copying, in one pass over the counts
@@ -176,32 +212,10 @@ fn derive_counts_body(grid: &Grid, base: &[u8], out: &mut [u8], changes: &[(&[u3
         out.copy_from_slice(base);
     } else {
         let t8 = t as u8;
-        let lanes: Vec<Lanes> = changes[..fused]
-            .iter()
-            .map(|&(fp, sign)| {
-                assert_eq!(fp.len(), cells, "one footprint word per cell");
-                Lanes::new(fp, t, sign)
-            })
-            .collect();
-        let rows = base.chunks_exact(cells).zip(out.chunks_exact_mut(cells));
-        for (k, (src, dst)) in (0..t8).zip(rows) {
-            match &lanes[..] {
-                [a] => {
-                    let lanes = a.lo.iter().zip(&a.len);
-                    for ((d, &s), (&k0, &n)) in dst.iter_mut().zip(src).zip(lanes) {
-                        *d = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
-                    }
-                }
-                [a, b] => {
-                    let lanes = a.lo.iter().zip(&a.len).zip(b.lo.iter().zip(&b.len));
-                    for ((d, &s), ((&ak, &an), (&bk, &bn))) in dst.iter_mut().zip(src).zip(lanes) {
-                        let ha = Lanes::hit(k, t8, ak, an, a.delta);
-                        let hb = Lanes::hit(k, t8, bk, bn, b.delta);
-                        *d = s.wrapping_add(ha).wrapping_add(hb);
-                    }
-                }
-                _ => unreachable!("one or two fused changes"),
-            }
+        let lanes = lanes_of(grid, &changes[..fused]);
+        let layers = base.chunks_exact(cells).zip(out.chunks_exact_mut(cells));
+        for (k, (src, dst)) in (0..t8).zip(layers) {
+            apply_fused(k, t8, src, dst, &lanes, 0..cells);
         }
     }
     for &(fp, sign) in &changes[fused..] {
@@ -235,12 +249,7 @@ fn count_derived_body(grid: &Grid, base: &[u8], changes: &[(&[u32], i8)], l: u8)
     }
     const BLOCK: usize = 240;
     let t8 = t as u8;
-    let lanes: Vec<Lanes> = (changes.iter())
-        .map(|&(fp, sign)| {
-            assert_eq!(fp.len(), cells, "one footprint word per cell");
-            Lanes::new(fp, t, sign)
-        })
-        .collect();
+    let lanes = lanes_of(grid, changes);
     let mut total = 0u64;
     for (k, src) in (0..t8).zip(base.chunks_exact(cells)) {
         match &lanes[..] {
@@ -298,15 +307,9 @@ impl<'a> DerivedRows<'a> {
         if !derive_fuses(grid, changes.len()) {
             return None;
         }
-        let lanes = (changes.iter())
-            .map(|&(fp, sign)| {
-                assert_eq!(fp.len(), cells, "one footprint word per cell");
-                Lanes::new(fp, t, sign)
-            })
-            .collect();
         Some(DerivedRows {
             base,
-            lanes,
+            lanes: lanes_of(grid, changes),
             nx: grid.nx,
             ny: grid.ny,
             t8: t as u8,
@@ -330,26 +333,8 @@ fn derived_row_body(rows: &DerivedRows, r: usize, out: &mut [u8]) {
     let (k, i) = (r / rows.ny, r % rows.ny);
     let src = &rows.base[r * nx..(r + 1) * nx];
     let out = &mut out[..nx];
-    let cell = i * nx..(i + 1) * nx;
-    let k = k as u8;
-    match &rows.lanes[..] {
-        [a] => {
-            let lanes = a.lo[cell.clone()].iter().zip(&a.len[cell]);
-            for ((d, &s), (&k0, &n)) in out.iter_mut().zip(src).zip(lanes) {
-                *d = s.wrapping_add(Lanes::hit(k, t8, k0, n, a.delta));
-            }
-        }
-        [a, b] => {
-            let lanes = (a.lo[cell.clone()].iter().zip(&a.len[cell.clone()]))
-                .zip(b.lo[cell.clone()].iter().zip(&b.len[cell]));
-            for ((d, &s), ((&ak, &an), (&bk, &bn))) in out.iter_mut().zip(src).zip(lanes) {
-                let ha = Lanes::hit(k, t8, ak, an, a.delta);
-                let hb = Lanes::hit(k, t8, bk, bn, b.delta);
-                *d = s.wrapping_add(ha).wrapping_add(hb);
-            }
-        }
-        _ => unreachable!("one or two fused changes"),
-    }
+    let cells = i * nx..(i + 1) * nx;
+    apply_fused(k as u8, t8, src, out, &rows.lanes, cells);
 }
 
 /// Adds (`sign` = 1) or removes (`sign` = -1) one footprint from counts in
