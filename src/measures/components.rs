@@ -238,9 +238,9 @@ fn scan_at_least_body(row: &[u8], min: u8, runs: &mut Vec<Run>) {
 /// Buffers of a labelling, kept between labellings by a caller that labels
 /// many grids of one size (the optimiser): the runs, their row starts, the
 /// union-find's parents and the ids of roots. Reusing them spares the
-/// allocator: each is hundreds of kB at map size, which glibc serves from
-/// fresh pages (mmap) and takes back at every free, and those page faults
-/// were a quarter of a labelling's time.
+/// allocator: each is hundreds of kB at map size, which glibc may serve
+/// from fresh pages and take back at a free (page faults were about 7% of
+/// a profile of the labelling; reusing them saved a few percent).
 #[derive(Debug, Default)]
 pub struct Scratch {
     runs: Vec<Run>,
