@@ -152,6 +152,9 @@ pub enum FolderProblem {
     Busy,
     /// The folder holds the saved state of an earlier sweep.
     HoldsSweep,
+    /// The folder holds files an earlier sweep wrote (results, best
+    /// placements) but no state to continue it from.
+    HoldsSweepFiles,
 }
 
 /// Result with the library's [`Error`].

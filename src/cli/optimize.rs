@@ -9,10 +9,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::optimize::exact::SearchKind;
 use locspace::optimize::fitness::RouteSpec;
+use locspace::optimize::sweep::SweepSink;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
 use locspace::optimize::{Objective, default_min_distance};
-use locspace::output::sweep::SweepFolder;
+use locspace::output::sweep::{STATE_FILE, SweepFolder};
 use locspace::route::Route;
 use locspace::scene::Placement;
 use std::io::IsTerminal;
@@ -308,6 +309,10 @@ fn with_hint(e: Error, dir: &std::path::Path, resuming: bool) -> anyhow::Error {
             "cannot start a fresh sweep there (continue the earlier one with --resume {}, start over with --force, or choose another --out)",
             dir.display()
         ),
+        Error::Folder {
+            problem: locspace::FolderProblem::HoldsSweepFiles,
+            ..
+        } => "cannot start a fresh sweep there (start over with --force, which removes those files, or choose another --out)".to_string(),
         Error::Folder { .. } if resuming => format!(
             "cannot resume the sweep in it now (another run is using it: wait for that run to end, or stop it, then --resume {} again)",
             dir.display()
@@ -331,14 +336,24 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     }
     let stop = Arc::new(AtomicBool::new(false));
     {
-        let stop = stop.clone();
-        // A second Ctrl-C leaves at once.
+        let (stop, dir, quiet) = (stop.clone(), out.clone(), a.quiet);
         let _ = ctrlc::set_handler(move || {
             if stop.swap(true, Ordering::SeqCst) {
+                // A second Ctrl-C leaves at once, saying what it leaves.
+                errln!("{}", left_at_once(&dir));
                 std::process::exit(130);
+            }
+            if !quiet {
+                errln!("stopping: saving the sweep's state (Ctrl-C again to leave at once)");
             }
         });
     }
+    // The folder holds a state to resume from, and results files that say
+    // their columns, before any work (Ctrl-C is caught from here on): an interrupt after this
+    // leaves something `--resume` continues.
+    folder.checkpoint(&state)?;
+    folder.results(&state.completed, &state.config)?;
+    let jobs = pending_jobs(&state);
     let mut hooks = CliHooks {
         quiet: a.quiet,
         terminal: std::io::stderr().is_terminal(),
@@ -361,7 +376,26 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     for n in &outcome.notices {
         errln!("{n}");
     }
-    if !a.quiet {
+    print_summary(&outcome, &out, a.quiet);
+    if outcome.interrupted {
+        errln!("{}", interrupted_lines(&out, &outcome.results, &jobs));
+        return Ok(130);
+    }
+    match &outcome.target {
+        Some(t) if t.fewest.is_none() => {
+            if a.quiet {
+                errln!("{}", target_line(t, &state_range(&outcome.results)));
+            }
+            Ok(4)
+        }
+        _ => Ok(0),
+    }
+}
+
+/// The table of the runs, the lattice lines, where the results went and
+/// the target's line (nothing with --quiet).
+fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
+    if !quiet {
         outln!(
             "{:>3} {:<7} {:>10} {:>8} {:>9} {:>10} {:>8} {:>6} {:>7}",
             "n",
@@ -402,27 +436,108 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         );
     }
     if let Some(t) = &outcome.target
-        && !a.quiet
+        && !quiet
     {
         outln!("{}", target_line(t, &state_range(&outcome.results)));
     }
-    if outcome.interrupted {
-        errln!(
-            "interrupted: best placements so far written to {}; continue with --resume {}",
-            out.display(),
-            out.display()
-        );
-        return Ok(130);
+}
+
+/// The runs a sweep has still to make, in order: (n, placement).
+fn pending_jobs(state: &SweepState) -> Vec<(usize, Placement)> {
+    let c = &state.config;
+    c.landmarks
+        .iter()
+        .flat_map(|&n| c.modes.iter().map(move |&m| (n, m)))
+        .filter(|&(n, m)| !state.completed.iter().any(|r| r.n == n && r.placement == m))
+        .collect()
+}
+
+/// "n = 4 inside".
+fn run_name(n: usize, placement: Placement) -> String {
+    format!("n = {n} {}", placement.name())
+}
+
+/// What an interrupted sweep left in `dir`, from what is there: the runs
+/// finished, the interrupted run's placement so far (if it had one), and
+/// how to continue (only when the state to continue from exists).
+fn interrupted_lines(
+    dir: &std::path::Path,
+    results: &[locspace::optimize::sweep::RunResult],
+    jobs: &[(usize, Placement)],
+) -> String {
+    let d = dir.display();
+    let finished: Vec<String> = results
+        .iter()
+        .filter(|r| !r.interrupted)
+        .map(|r| run_name(r.n, r.placement))
+        .collect();
+    let mut lines = vec![if finished.is_empty() {
+        "interrupted before any run finished".to_string()
+    } else {
+        format!(
+            "interrupted; finished and written to {d} (a best_* scene and picture each, rows of results.csv): {}",
+            finished.join(", ")
+        )
+    }];
+    let partial = results.iter().find(|r| r.interrupted);
+    let stopped = jobs.iter().find(|&&(n, m)| {
+        !results
+            .iter()
+            .any(|r| !r.interrupted && r.n == n && r.placement == m)
+    });
+    match (partial, stopped) {
+        (Some(r), _) if dir.join(&r.scene_file).is_file() => lines.push(format!(
+            "the interrupted run ({}): its best placement so far is in {} (marked interrupted)",
+            run_name(r.n, r.placement),
+            dir.join(&r.scene_file).display()
+        )),
+        (_, Some(&(n, m))) => lines.push(format!(
+            "the interrupted run ({}) had no placement yet: none of it is written",
+            run_name(n, m)
+        )),
+        _ => {}
     }
-    match &outcome.target {
-        Some(t) if t.fewest.is_none() => {
-            if a.quiet {
-                errln!("{}", target_line(t, &state_range(&outcome.results)));
-            }
-            Ok(4)
-        }
-        _ => Ok(0),
+    if dir.join(STATE_FILE).is_file() {
+        lines.push(format!(
+            "its state is saved in {}: continue with --resume {d}",
+            dir.join(STATE_FILE).display()
+        ));
+    } else {
+        lines.push(format!(
+            "no state was saved in {d}: nothing to continue; start again (--force replaces the folder's files)"
+        ));
     }
+    lines.join("\n")
+}
+
+/// What a second Ctrl-C, leaving without waiting for the save, leaves in
+/// `dir`: the files there as last written (each whole: written under a
+/// temporary name and renamed), so the interrupted run's last steps may be
+/// missing from them.
+fn left_at_once(dir: &std::path::Path) -> String {
+    let d = dir.display();
+    let present: Vec<&str> = [STATE_FILE, "results.csv", "results.json"]
+        .into_iter()
+        .filter(|f| dir.join(f).is_file())
+        .collect();
+    let missing: Vec<&str> = [STATE_FILE, "results.csv", "results.json"]
+        .into_iter()
+        .filter(|f| !present.contains(f))
+        .collect();
+    let mut line = format!(
+        "second Ctrl-C: left at once, without waiting for the save; in {d}, each file is as last written (whole), so the interrupted run's latest steps may be missing"
+    );
+    if !missing.is_empty() {
+        line.push_str(&format!("; missing: {}", missing.join(", ")));
+    }
+    if present.contains(&STATE_FILE) {
+        line.push_str(&format!(
+            "; continue with --resume {d} (it rewrites results.csv and results.json)"
+        ));
+    } else {
+        line.push_str("; nothing to continue from");
+    }
+    line
 }
 
 /// The summary's line on one run's search over candidates.

@@ -67,7 +67,7 @@ impl Drop for FolderLock {
 
 /// True when no live process `pid` exists, as far as this system can tell
 /// (false where it cannot). A zombie (killed, not yet reaped) is gone.
-fn process_is_gone(pid: u32) -> bool {
+pub(super) fn process_is_gone(pid: u32) -> bool {
     let proc = Path::new("/proc");
     if !proc.join("self").exists() {
         return false;

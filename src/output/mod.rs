@@ -158,6 +158,25 @@ where
     Ok(())
 }
 
+/// Removes from `dir` the temporary files of [`atomic_write`] left by runs
+/// that were killed while writing (their process is gone). Called by a run
+/// holding the folder's lock.
+pub fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some((_, rest)) = name.split_once(TEMP_MARKER) else {
+            continue;
+        };
+        let pid = rest.split('-').next().and_then(|p| p.parse::<u32>().ok());
+        if pid.is_some_and(|p| p != std::process::id() && lock::process_is_gone(p)) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Pretty JSON with a final newline, atomically.
 pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     let mut bytes = serde_json::to_vec_pretty(value)

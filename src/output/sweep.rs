@@ -56,16 +56,30 @@ impl SweepFolder {
     pub fn fresh(dir: &Path, replace: bool) -> Result<SweepFolder> {
         create_dir(dir)?;
         let lock = FolderLock::take(dir)?;
-        if dir.join(STATE_FILE).exists() {
-            if !replace {
-                return Err(Error::Folder {
-                    dir: dir.to_path_buf(),
-                    problem: FolderProblem::HoldsSweep,
-                    message: "holds an earlier sweep (state.json); continue it, or replace it (its files are removed)".into(),
-                });
-            }
-            remove_sweep_files(dir)?;
+        super::remove_stale_temporaries(dir);
+        let earlier = sweep_files(dir)?;
+        if !earlier.is_empty() && !replace {
+            let (problem, message) = if earlier.iter().any(|f| f == STATE_FILE) {
+                (
+                    FolderProblem::HoldsSweep,
+                    "holds an earlier sweep (state.json); continue it, or replace it (its files are removed)".to_string(),
+                )
+            } else {
+                (
+                    FolderProblem::HoldsSweepFiles,
+                    format!(
+                        "holds files of an earlier sweep ({}) but no state.json to continue it from; replace them (they are removed)",
+                        earlier.join(", ")
+                    ),
+                )
+            };
+            return Err(Error::Folder {
+                dir: dir.to_path_buf(),
+                problem,
+                message,
+            });
         }
+        remove_sweep_files(dir, &earlier)?;
         Ok(SweepFolder {
             dir: dir.to_path_buf(),
             files: Vec::new(),
@@ -90,6 +104,7 @@ impl SweepFolder {
             load_state(dir)?;
         }
         let lock = FolderLock::take(dir)?;
+        super::remove_stale_temporaries(dir);
         let state = load_state(dir)?;
         let folder = SweepFolder {
             dir: dir.to_path_buf(),
@@ -138,16 +153,27 @@ fn is_sweep_file(name: &str) -> bool {
         ))
 }
 
-/// Removes the files an earlier sweep wrote in `dir` (nothing else).
-fn remove_sweep_files(dir: &Path) -> Result<()> {
+/// The names of the files an earlier sweep wrote in `dir`, sorted.
+fn sweep_files(dir: &Path) -> Result<Vec<String>> {
     let entries = std::fs::read_dir(dir).map_err(Error::io(dir, "cannot list output folder"))?;
+    let mut names = Vec::new();
     for e in entries {
         let e = e.map_err(Error::io(dir, "cannot list output folder"))?;
         let name = e.file_name().to_string_lossy().into_owned();
         if is_sweep_file(&name) {
-            std::fs::remove_file(e.path())
-                .map_err(Error::io(e.path(), "cannot remove an earlier sweep's file"))?;
+            names.push(name);
         }
+    }
+    names.sort();
+    Ok(names)
+}
+
+/// Removes the files `names` of an earlier sweep from `dir`.
+fn remove_sweep_files(dir: &Path, names: &[String]) -> Result<()> {
+    for name in names {
+        let path = dir.join(name);
+        std::fs::remove_file(&path)
+            .map_err(Error::io(&path, "cannot remove an earlier sweep's file"))?;
     }
     Ok(())
 }
@@ -337,8 +363,47 @@ pub fn write_results(
     Ok(files)
 }
 
+/// results.csv's header: the fields of [`CsvRow`], in order. Written on
+/// its own while no run has finished, so the file always says its columns.
+pub const CSV_HEADER: [&str; 30] = [
+    "n",
+    "placement",
+    "objective",
+    "cost",
+    "volume_fraction",
+    "components",
+    "components_counted",
+    "min_component",
+    "projected_area_fraction",
+    "secure_area_fraction",
+    "triangulation_quality",
+    "accurate_fraction",
+    "d_min",
+    "k_factor",
+    "value",
+    "route_check_fraction",
+    "search_value",
+    "search_best_value",
+    "grid",
+    "search_grid",
+    "search_cost",
+    "search_volume_fraction",
+    "search_components",
+    "search_components_counted",
+    "evaluations",
+    "generations",
+    "seconds",
+    "backend",
+    "interrupted",
+    "scene_file",
+];
+
 fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(CSV_HEADER)
+        .map_err(|e| Error::Internal(format!("results.csv: {e}")))?;
     for r in rows {
         w.serialize(CsvRow::new(r))
             .map_err(|e| Error::Internal(format!("results.csv: {e}")))?;

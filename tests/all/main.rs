@@ -20,6 +20,7 @@ mod gpu_fitness;
 mod graph;
 mod hardening;
 mod hardening_inputs;
+mod hardening_interrupt;
 mod html_report;
 mod landmarks_file;
 mod layering;
