@@ -2,7 +2,8 @@
 
 use anyhow::Result;
 use clap::Args;
-use locspace::output::{OutputOptions, write_build};
+use locspace::output::generation::Generation;
+use locspace::output::{OutputOptions, write_build_into};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -40,8 +41,9 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/build-{}", a.scene.stem())));
     let t = std::time::Instant::now();
-    let files = write_build(
-        &out,
+    let generation = Generation::begin(&out)?;
+    write_build_into(
+        &generation,
         &scene,
         &engine,
         &build,
@@ -52,7 +54,8 @@ pub fn run(a: BuildArgs) -> Result<i32> {
             markers,
             html: a.html,
         },
-    )?;
+    )
+    .map_err(|e| generation.in_user_terms(e))?;
     let write_s = t.elapsed().as_secs_f64();
     let g = &engine.env.grid;
     let m = &build.measures;
@@ -122,22 +125,27 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         tm.total,
         write_s
     );
-    let mut written = files.len();
     if scene.robot.is_some() {
-        written += robot_space(&scene, &engine, &build, &out)?;
+        robot_space(&scene, &engine, &build, generation.path()).map_err(|e| match e
+            .downcast::<locspace::Error>()
+        {
+            Ok(e) => generation.in_user_terms(e).into(),
+            Err(e) => e,
+        })?;
     }
+    let written = generation.commit()?.len();
     outln!("wrote       {} files to {}", written, out.display());
     Ok(0)
 }
 
 /// Robot-space summary lines, robot_space.json and the robot pictures
-/// (DESIGN.md section 5); returns the number of files written.
+/// (DESIGN.md section 5), into `out`.
 fn robot_space(
     scene: &locspace::Scene,
     engine: &locspace::Engine,
     build: &locspace::Build,
     out: &std::path::Path,
-) -> Result<usize> {
+) -> Result<()> {
     use locspace::output::pictures::write_robot_pictures;
     use locspace::robot::RobotSpace;
     let rs = RobotSpace::new(
@@ -167,5 +175,6 @@ fn robot_space(
     // The build's pictures read the map too (output::write_build): a map
     // image is read in milliseconds, next to building the robot space.
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    Ok(1 + write_robot_pictures(out, scene, &rs, map.as_ref())?.len())
+    write_robot_pictures(out, scene, &rs, map.as_ref())?;
+    Ok(())
 }

@@ -5,7 +5,7 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::grid::Grid;
-use locspace::output::create_dir;
+use locspace::output::generation::Generation;
 use locspace::output::route::write_route;
 use locspace::route::{Route, check_route};
 use std::path::PathBuf;
@@ -62,10 +62,10 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/route-{}", a.scene.stem())));
-    create_dir(&out)?;
+    let generation = Generation::begin(&out)?;
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    let files = write_route(
-        &out,
+    write_route(
+        generation.path(),
         &scene,
         g,
         Some(&somewhere),
@@ -73,6 +73,7 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
         &check,
         map.as_ref(),
     )?;
+    let files = generation.commit()?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "route       {}: {} poses, length {:.3}, rotation {:.1} deg; {} samples judged by the pose test (l = {}, sensor along the heading, pan 0)",

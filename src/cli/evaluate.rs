@@ -93,14 +93,17 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(format!("out/evaluate-{}", a.scene.stem())));
             let build = engine.build(&pos, scene.optimize.min_distance)?;
+            let generation = locspace::output::generation::Generation::begin(&out)?;
             let dir = out.join("nav2");
-            let files = locspace::output::nav2::write_nav2(
+            locspace::output::nav2::write_nav2(
+                &generation.path().join("nav2"),
                 &dir,
                 &engine.env.grid,
                 &engine.env.free,
                 &build.localizable,
                 o,
             )?;
+            let files = generation.commit()?;
             if !a.json {
                 outln!(
                     "wrote       {} nav2 files to {}",

@@ -4,8 +4,9 @@ use anyhow::Result;
 use clap::Args;
 use locspace::graph::RegionGraph;
 use locspace::output::files::GraphFile;
+use locspace::output::generation::Generation;
 use locspace::output::pictures::write_graph_layer;
-use locspace::output::{create_dir, write_json};
+use locspace::output::write_json;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -47,11 +48,12 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/graph-{}", a.scene.stem())));
-    create_dir(&out)?;
-    let pic = out.join(format!("graph_layer_{layer:03}.png"));
+    let generation = Generation::begin(&out)?;
+    let staged = generation.path();
+    let pic = staged.join(format!("graph_layer_{layer:03}.png"));
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
     write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer, map.as_ref())?;
-    let jp = out.join("graph.json");
+    let jp = staged.join("graph.json");
     write_json(
         &jp,
         &GraphFile {
@@ -82,6 +84,8 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         }
     );
     outln!("time        graph {secs:.3}s");
+    let (jp, pic) = (generation.final_path(&jp), generation.final_path(&pic));
+    generation.commit()?;
     outln!("wrote       {} and {}", jp.display(), pic.display());
     if sum.components != build.measures.components {
         anyhow::bail!("graph components differ from voxel components");

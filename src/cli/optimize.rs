@@ -9,7 +9,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::optimize::exact::SearchKind;
 use locspace::optimize::fitness::RouteSpec;
-use locspace::optimize::sweep::SweepSink;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
 use locspace::optimize::{Objective, default_min_distance};
@@ -348,11 +347,6 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
             }
         });
     }
-    // The folder holds a state to resume from, and results files that say
-    // their columns, before any work (Ctrl-C is caught from here on): an interrupt after this
-    // leaves something `--resume` continues.
-    folder.checkpoint(&state)?;
-    folder.results(&state.completed, &state.config)?;
     let jobs = pending_jobs(&state);
     let mut hooks = CliHooks {
         quiet: a.quiet,

@@ -3,12 +3,13 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::output::files::PlanFile;
+use locspace::output::generation::Generation;
 use locspace::output::pictures::{write_plan_3d_picture, write_plan_picture};
-use locspace::output::{create_dir, write_json};
+use locspace::output::write_json;
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
 use locspace::scene::PlanQuery;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Exit code when a valid query has no reliable path (and `--allow-blind`
 /// found none either).
@@ -167,7 +168,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/plan-{}", a.scene.stem())));
-    create_dir(&out)?;
+    let generation = Generation::begin(&out)?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",
@@ -191,7 +192,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             &scene,
             &rs,
             &opts,
-            &out,
+            &generation,
             &stem,
             n,
             q,
@@ -200,6 +201,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             code = NO_PATH_EXIT;
         }
     }
+    generation.commit()?;
     Ok(code)
 }
 
@@ -211,7 +213,7 @@ fn plan_one(
     scene: &locspace::Scene,
     rs: &RobotSpace,
     opts: &PlanOptions,
-    out: &Path,
+    out: &Generation,
     stem: &str,
     n: usize,
     q: &PlanQuery,
@@ -228,13 +230,13 @@ fn plan_one(
         q.goal[2].to_degrees(),
         q.goal_pan.to_degrees()
     );
-    let json_path = out.join(format!("{stem}.json"));
+    let json_path = out.path().join(format!("{stem}.json"));
     match planner.plan(q, opts)? {
         Outcome::Found(p) => {
             write_json(&json_path, &PlanFile::found(&p))?;
-            let pic = out.join(format!("{stem}.png"));
+            let pic = out.path().join(format!("{stem}.png"));
             write_plan_picture(&pic, scene, rs, &p, map)?;
-            let pic3 = out.join(format!("{stem}_3d.png"));
+            let pic3 = out.path().join(format!("{stem}_3d.png"));
             write_plan_3d_picture(&pic3, scene, rs, &p)?;
             outln!(
                 "            {} path: length {:.3}, rotation {:.1} deg, cost {:.3}, {} waypoints ({} raster steps), {} pan-only segment(s), verified on {} sampled poses; search {:.3}s",
@@ -258,16 +260,16 @@ fn plan_one(
             }
             outln!(
                 "wrote       {}, {}, {}",
-                json_path.display(),
-                pic.display(),
-                pic3.display()
+                out.final_path(&json_path).display(),
+                out.final_path(&pic).display(),
+                out.final_path(&pic3).display()
             );
             Ok(true)
         }
         Outcome::NoPath(np) => {
             write_json(&json_path, &PlanFile::no_path(&np))?;
             outln!("            no reliable path: {}", np.reason);
-            outln!("wrote       {}", json_path.display());
+            outln!("wrote       {}", out.final_path(&json_path).display());
             Ok(false)
         }
     }

@@ -231,6 +231,11 @@ pub fn run(
 ) -> Result<Outcome> {
     let engines = Engines::open(&state, backend, adapter)?;
     let config = state.config.clone();
+    // The folder holds a state to resume from, and results that say their
+    // columns, before any search: an interrupt from here on loses nothing
+    // that was saved.
+    sink.checkpoint(&state)?;
+    sink.results(&state.completed, &config)?;
     let backend_name = engines.search().backend_name().to_string();
     let route = config.route.as_ref().map(RouteSpec::route);
     let focus = |e| -> Result<Evaluator> {

@@ -172,10 +172,6 @@ pub fn write_exports(
     let counts = dir.join("counts.npy");
     let free = dir.join("free.npy");
     let set_files = [dir.join("sets.npy"), dir.join("set_table.npy")];
-    // A stale export of an earlier run would be read as this run's.
-    for stale in ["masks.npy", "sets.npy", "set_table.npy"] {
-        let _ = std::fs::remove_file(dir.join(stale));
-    }
     // Beyond 255 landmarks a voxel may count more than a byte holds: the
     // layers' counts saturate at 255 (which decides counts >= l exactly,
     // as l <= 255), and counts.npy is then written as uint16 from the

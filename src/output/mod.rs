@@ -13,6 +13,7 @@
 
 pub mod export;
 pub mod files;
+pub mod generation;
 pub mod html;
 pub mod lock;
 pub mod markers;
@@ -44,20 +45,10 @@ pub struct OutputOptions {
     pub html: bool,
 }
 
-/// The files of nav2/ (removed when a run does not write them, so that an
-/// earlier run's masks are not read as this run's).
-const NAV2_FILES: [&str; 5] = [
-    "keepout.pgm",
-    "keepout.yaml",
-    "speed.pgm",
-    "speed.yaml",
-    "filters.yaml",
-];
-
-/// nav2/ when asked for (else an earlier run's files there are removed),
-/// markers.csv and the marker formats asked for.
+/// nav2/ when asked for, markers.csv and the marker formats asked for.
 fn write_stack_files(
     dir: &Path,
+    read_from: &Path,
     scene: &Scene,
     engine: &Engine,
     build: &Build,
@@ -65,25 +56,20 @@ fn write_stack_files(
 ) -> Result<Vec<PathBuf>> {
     let mut files = markers::write_marker_files(dir, None, scene, &opts.markers)?;
     let nav2_dir = dir.join("nav2");
-    match &opts.nav2 {
-        Some(o) => files.extend(nav2::write_nav2(
+    if let Some(o) = &opts.nav2 {
+        files.extend(nav2::write_nav2(
             &nav2_dir,
+            &read_from.join("nav2"),
             &engine.env.grid,
             &engine.env.free,
             &build.localizable,
             o,
-        )?),
-        None => {
-            for f in NAV2_FILES {
-                let _ = std::fs::remove_file(nav2_dir.join(f));
-            }
-            let _ = std::fs::remove_dir(&nav2_dir);
-        }
+        )?);
     }
     Ok(files)
 }
 
-/// report.html when asked for (else an earlier run's is removed).
+/// report.html when asked for.
 fn write_report_page(
     dir: &Path,
     scene: &Scene,
@@ -94,7 +80,6 @@ fn write_report_page(
 ) -> Result<Vec<PathBuf>> {
     let path = dir.join("report.html");
     if !opts.html {
-        let _ = std::fs::remove_file(&path);
         return Ok(Vec::new());
     }
     let input = html::HtmlInput {
@@ -198,7 +183,9 @@ pub struct OutputTimings {
 }
 
 /// Writes the exports, the pictures and report.json of a build to `dir`
-/// (created if needed); returns the files written, report.json last.
+/// (created if needed) as one generation ([`generation`]): the files of the
+/// folder's previous run are replaced only once all are written. Returns
+/// the files written, report.json last.
 pub fn write_build(
     dir: &Path,
     scene: &Scene,
@@ -206,8 +193,23 @@ pub fn write_build(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    create_dir(dir)?;
-    let _lock = lock::FolderLock::take(dir)?;
+    let g = generation::Generation::begin(dir)?;
+    let files = write_build_into(&g, scene, engine, build, opts).map_err(|e| g.in_user_terms(e))?;
+    let files = files.iter().map(|f| g.final_path(f)).collect();
+    g.commit()?;
+    Ok(files)
+}
+
+/// [`write_build`]'s files, written into the staging folder of `g` (the
+/// caller commits it, after adding files of its own).
+pub fn write_build_into(
+    g: &generation::Generation,
+    scene: &Scene,
+    engine: &Engine,
+    build: &Build,
+    opts: &OutputOptions,
+) -> Result<Vec<PathBuf>> {
+    let (dir, read_from) = (g.path(), g.dir());
     // The exports (mostly file writing) and the pictures (mostly drawing)
     // run side by side; each part's time is its own.
     let timed = |f: &dyn Fn() -> Result<Vec<PathBuf>>| {
@@ -218,7 +220,9 @@ pub fn write_build(
         || {
             timed(&|| {
                 let mut files = export::write_exports(dir, scene, engine, build, opts.sets)?;
-                files.extend(write_stack_files(dir, scene, engine, build, opts)?);
+                files.extend(write_stack_files(
+                    dir, read_from, scene, engine, build, opts,
+                )?);
                 Ok(files)
             })
         },

@@ -234,9 +234,12 @@ local_costmap:
 }
 
 /// Writes `dir` (created if needed): keepout.pgm/.yaml, speed.pgm/.yaml and
-/// filters.yaml; returns their paths.
+/// filters.yaml, which names the mask files as they will be read from
+/// `read_from` (the output folder's nav2/ when `dir` is a staging folder,
+/// [`super::generation`]); returns their paths.
 pub fn write_nav2(
     dir: &Path,
+    read_from: &Path,
     grid: &Grid,
     free: &[u8],
     localizable: &[u8],
@@ -277,7 +280,8 @@ pub fn write_nav2(
             mask_yaml(&format!("{name}.pgm"), what, grid).as_bytes(),
         )?;
         files.extend([image, yaml.clone()]);
-        yamls.push(std::path::absolute(&yaml).unwrap_or(yaml));
+        let read = read_from.join(format!("{name}.yaml"));
+        yamls.push(std::path::absolute(&read).unwrap_or(read));
     }
     let filters = dir.join("filters.yaml");
     atomic_write(&filters, filters_yaml(&yamls[0], &yamls[1]).as_bytes())?;

@@ -26,24 +26,6 @@ pub fn write_png(path: &Path, c: Canvas) -> Result<()> {
     atomic_write(path, &bytes)
 }
 
-/// Removes layer pictures an earlier run with more layers left behind
-/// (layer_KKK.png with KKK >= `layers`), so the folder shows one build.
-fn prune_stale_layers(dir: &Path, layers: usize) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let k = name
-            .strip_prefix("layer_")
-            .and_then(|r| r.strip_suffix(".png"))
-            .and_then(|n| n.parse::<usize>().ok());
-        if k.is_some_and(|k| k >= layers) {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-}
-
 /// Writes every picture of a build (contact_sheet, projected, secure,
 /// components, view3d and, on request, layers/layer_KKK), over `map` (the
 /// map of a map-based scene, [`crate::map::backdrop::for_map`]); returns
@@ -74,7 +56,6 @@ pub fn write_pictures(
     if opts.layer_images {
         let layers_dir = dir.join("layers");
         create_dir(&layers_dir)?;
-        prune_stale_layers(&layers_dir, ctx.grid.layers);
         for k in 0..ctx.grid.layers {
             let ctx = &ctx;
             jobs.push((

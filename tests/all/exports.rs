@@ -271,10 +271,16 @@ fn more_than_64_landmarks_write_their_sets_when_asked() {
     let sets = b.layers.sets.as_ref().unwrap().to_table().unwrap();
     assert_eq!(sets.words, 2);
     let dir = tempfile::tempdir().unwrap();
-    // Stale exports of an earlier run must not survive.
+    // Stale exports of an earlier run must not survive: here a folder of a
+    // version before `.generation`, whose report.json lists its files.
     for stale in ["masks.npy", "sets.npy", "set_table.npy"] {
         std::fs::write(dir.path().join(stale), b"stale").unwrap();
     }
+    std::fs::write(
+        dir.path().join("report.json"),
+        r#"{"files": ["masks.npy", "sets.npy", "set_table.npy", "report.json"]}"#,
+    )
+    .unwrap();
     let files = write_build(dir.path(), &scene, &engine, &b, &OutputOptions::default()).unwrap();
     for stale in ["masks.npy", "sets.npy", "set_table.npy"] {
         assert!(!dir.path().join(stale).exists(), "{stale}");
@@ -317,6 +323,7 @@ fn no_landmarks_still_writes_everything() {
     // Stale layer pictures of an earlier run with more layers go away.
     std::fs::create_dir_all(dir.path().join("layers")).unwrap();
     std::fs::write(dir.path().join("layers/layer_999.png"), b"old").unwrap();
+    std::fs::write(dir.path().join(".generation"), "layers/layer_999.png\n").unwrap();
     let opts = OutputOptions {
         layer_images: true,
         ..Default::default()

@@ -184,8 +184,12 @@ fn landmark_count_message_names_the_flag() {
 
 #[test]
 fn population_that_cannot_fit_is_refused_not_aborted() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o").display().to_string();
     let o = run(&[
         "optimize",
+        "--out",
+        &out,
         "--budget",
         "100000000",
         "--population",

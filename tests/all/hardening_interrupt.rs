@@ -296,3 +296,118 @@ fn a_second_ctrl_c_leaves_at_once_and_says_what_the_folder_holds() {
     let again = resume(&out, &["--stop-after", "1"]);
     assert_eq!(again.status.code(), Some(130), "{}", stderr(&again));
 }
+
+/// The files of `dir` (recursively, relative names) with their bytes.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(root: &Path, here: &Path, into: &mut Vec<(String, Vec<u8>)>) {
+        for e in std::fs::read_dir(here).unwrap().flatten() {
+            let p = e.path();
+            let rel = p.strip_prefix(root).unwrap().display().to_string();
+            if rel.starts_with(".lock") || rel.starts_with(".staging-") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, into);
+            } else {
+                into.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(dir, dir, &mut v);
+    v.sort();
+    v
+}
+
+fn build(out: &Path, extra: &[&str]) -> Output {
+    bin()
+        .args(["build", "--backend", "cpu", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn a_build_replaces_the_previous_builds_files_and_leaves_the_users() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    let first = build(
+        &out,
+        &[
+            "--resolution",
+            "40",
+            "--sets",
+            "--html",
+            "--nav2",
+            "--layer-images",
+        ],
+    );
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    assert!(out.join("sets.npy").is_file() && out.join("nav2/keepout.pgm").is_file());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let second = build(&out, &["--resolution", "40"]);
+    assert_eq!(second.status.code(), Some(0), "{}", stderr(&second));
+    for stale in ["sets.npy", "set_table.npy", "report.html", "nav2", "layers"] {
+        assert!(
+            !out.join(stale).exists(),
+            "{stale} of the first build is still there"
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let mut listed: Vec<String> = report["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap().to_string())
+        .collect();
+    listed.push("notes.txt".into());
+    listed.push(".generation".into());
+    listed.sort();
+    let present: Vec<String> = snapshot(&out).into_iter().map(|(n, _)| n).collect();
+    assert_eq!(
+        present, listed,
+        "the folder holds files of neither this build nor the user"
+    );
+}
+
+#[test]
+#[cfg(unix)]
+fn a_build_killed_part_way_leaves_the_previous_build_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    let first = build(&out, &["--resolution", "40"]);
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    let before = snapshot(&out);
+    // The second build's counts.npy passes the file-size limit: the
+    // kernel stops the run part way (SIGXFSZ), as a full disk would.
+    let killed = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 150; exec {} build --backend cpu --resolution 160 --sets --out {}",
+            env!("CARGO_BIN_EXE_locspace-gpu"),
+            out.display()
+        ))
+        .output()
+        .unwrap();
+    assert!(
+        !killed.status.success(),
+        "the limited build succeeded: {}",
+        stderr(&killed)
+    );
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "a failed build changed the previous build's files"
+    );
+    // The next run clears what the killed one left (its staging folder).
+    let third = build(&out, &["--resolution", "40"]);
+    assert_eq!(third.status.code(), Some(0), "{}", stderr(&third));
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".staging-"))
+        .collect();
+    assert!(left.is_empty(), "a dead run's staging folder was left");
+}
