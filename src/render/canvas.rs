@@ -6,6 +6,7 @@
 
 use super::colour::{BLACK, BLUE, Color, DARK_GREY, RED, WHITE};
 use super::labels;
+pub use super::labels::Rect;
 use super::text::{self, PAD, Style};
 use crate::geometry::Workspace;
 use crate::grid::Grid;
@@ -19,33 +20,6 @@ use tiny_skia::{FillRule, LineCap, LineJoin, Paint, Path, PathBuilder, Pixmap, S
 /// and their placement cost seconds a picture; markers.csv and report.html
 /// name every marker.
 pub const MAX_LABELLED: usize = 60;
-
-/// A pixel rectangle [x0, x1) x [y0, y1).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rect {
-    pub x0: i64,
-    pub y0: i64,
-    pub x1: i64,
-    pub y1: i64,
-}
-
-impl Rect {
-    pub fn new(x: i64, y: i64, w: i64, h: i64) -> Rect {
-        Rect {
-            x0: x,
-            y0: y,
-            x1: x + w,
-            y1: y + h,
-        }
-    }
-
-    /// Area shared with `o`.
-    pub fn overlap(&self, o: &Rect) -> i64 {
-        let w = (self.x1.min(o.x1) - self.x0.max(o.x0)).max(0);
-        let h = (self.y1.min(o.y1) - self.y0.max(o.y0)).max(0);
-        w * h
-    }
-}
 
 /// Landmark dots: outer (black) and inner (red) radius, full and small.
 const LANDMARK_R: (f64, f64) = (4.5, 3.0);

@@ -4,7 +4,32 @@
 //! then rings farther out (the picture draws a leader line to those).
 //! Pure geometry on pixel boxes; never draws.
 
-use super::canvas::Rect;
+/// A pixel rectangle [x0, x1) x [y0, y1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    pub x0: i64,
+    pub y0: i64,
+    pub x1: i64,
+    pub y1: i64,
+}
+
+impl Rect {
+    pub fn new(x: i64, y: i64, w: i64, h: i64) -> Rect {
+        Rect {
+            x0: x,
+            y0: y,
+            x1: x + w,
+            y1: y + h,
+        }
+    }
+
+    /// Area shared with `o`.
+    pub fn overlap(&self, o: &Rect) -> i64 {
+        let w = (self.x1.min(o.x1) - self.x0.max(o.x0)).max(0);
+        let h = (self.y1.min(o.y1) - self.y0.max(o.y0)).max(0);
+        w * h
+    }
+}
 
 /// Gap between a marker and the label beside it, pixels.
 pub const LABEL_GAP: i64 = 5;

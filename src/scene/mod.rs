@@ -21,6 +21,7 @@
 //! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
 //! hold it to that.
 
+mod field;
 mod landmarks_csv;
 mod overrides;
 mod place;

@@ -9,7 +9,7 @@
 //! Never decides what the engine does with a point on a wall
 //! (`visibility::prepare_landmark` does).
 
-use super::validate::pt;
+use super::field::pt;
 use super::{Marker, MarkerDefaults, snap_tolerance};
 use crate::fmt::short;
 use crate::geometry::{Workspace, angle_of, closest_on_segment};

@@ -6,8 +6,8 @@
 //! Never orients or stores the rings ([`Workspace::new`] does).
 
 use super::MAX_COORDINATE;
+use super::field::{Ctx, list, pt};
 use super::raw::RawRing;
-use super::validate::{Ctx, list, pt};
 use crate::error::Result;
 use crate::fmt::short;
 use crate::geometry::{Workspace, inside_ring, orient, segments_intersect, signed_area2};

@@ -8,9 +8,9 @@
 //! grid: which cells a region selects is the optimiser's question
 //! (`optimize::fitness::roi_cells`).
 
+use super::field::Ctx;
 use super::polygon;
 use super::raw::{Given, RawRoi};
-use super::validate::Ctx;
 use crate::error::Result;
 use crate::geometry::Workspace;
 use crate::map::MapWorld;

@@ -8,8 +8,8 @@
 //! both is refused, naming the field and its line). Never decides what a
 //! voxel counts (`visibility` does, from these values).
 
+use super::field::{Ctx, range};
 use super::raw::{At, Given, RawHead, RawSensor};
-use super::validate::{Ctx, range};
 use super::{MAX_MIN_LANDMARKS, Sensor};
 use crate::error::Result;
 use crate::fmt::short;
