@@ -181,13 +181,14 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     );
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
     let mut code = 0;
+    let mut wrote = Vec::new();
     for (n, q) in queries.iter().enumerate() {
         let stem = if queries.len() == 1 {
             "plan".to_string()
         } else {
             format!("plan-{n}")
         };
-        if !plan_one(
+        let (found, line) = plan_one(
             &planner,
             &scene,
             &rs,
@@ -197,16 +198,22 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             n,
             q,
             map.as_ref(),
-        )? {
+        )?;
+        if !found {
             code = NO_PATH_EXIT;
         }
+        wrote.push(line);
     }
     generation.commit()?;
+    for line in wrote {
+        outln!("{line}");
+    }
     Ok(code)
 }
 
 /// Plans one query, writes its files and prints its lines; false when there
-/// is no path.
+/// is no path, with the line naming its files (printed once they are in
+/// place).
 #[allow(clippy::too_many_arguments)]
 fn plan_one(
     planner: &Planner,
@@ -218,7 +225,7 @@ fn plan_one(
     n: usize,
     q: &PlanQuery,
     map: Option<&locspace::map::backdrop::Backdrop>,
-) -> Result<bool> {
+) -> Result<(bool, String)> {
     outln!(
         "query {n}     start ({}, {}, {:.1} deg, pan {:.1}) -> goal ({}, {}, {:.1} deg, pan {:.1})",
         q.start[0],
@@ -258,19 +265,19 @@ fn plan_one(
                     p.longest_blind_stretch
                 );
             }
-            outln!(
+            let wrote = format!(
                 "wrote       {}, {}, {}",
                 out.final_path(&json_path).display(),
                 out.final_path(&pic).display(),
                 out.final_path(&pic3).display()
             );
-            Ok(true)
+            Ok((true, wrote))
         }
         Outcome::NoPath(np) => {
             write_json(&json_path, &PlanFile::no_path(&np))?;
             outln!("            no reliable path: {}", np.reason);
-            outln!("wrote       {}", out.final_path(&json_path).display());
-            Ok(false)
+            let wrote = format!("wrote       {}", out.final_path(&json_path).display());
+            Ok((false, wrote))
         }
     }
 }
