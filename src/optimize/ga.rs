@@ -21,11 +21,11 @@
 //! Half of the children are one-landmark moves of the best member.
 //! Children are scored from their first parent's counts (only the
 //! landmarks that differ are updated). The initial population's first
-//! member is built greedily ([`super::greedy::construct`]); the others are
+//! member is built greedily ([`super::construct`]); the others are
 //! random.
 
+use super::construct::{self, Built, Construction, Knobs, Poll};
 use super::fitness::{Evaluator, Job, Objective, Scored};
-use super::greedy;
 use super::ils::{IlsParams, IlsState};
 use super::rng::Rng;
 use super::space::{Gene, Space};
@@ -50,7 +50,7 @@ pub struct GaParams {
     /// Probability of a second mutated landmark.
     pub second_mutation: f64,
     /// Share of the budget spent building the initial population's first
-    /// member greedily ([`super::greedy::construct`], from the warm start
+    /// member greedily ([`super::construct`], from the warm start
     /// when there is one); 0: every initial member is random.
     pub greedy: f64,
     /// Share of the other initial members that are one-landmark moves of
@@ -167,6 +167,11 @@ pub struct GaState {
     /// The local search's state ([`Search::Ils`], after its first member).
     #[serde(default)]
     pub ils: Option<IlsState>,
+    /// The first member's construction while the first generation is not
+    /// whole: its progress at the last chunk boundary, what a resumed run
+    /// goes on from ([`Ga::step_polled`]).
+    #[serde(default)]
+    pub building: Option<Construction>,
 }
 
 /// Candidates scored between two questions whether to stop (at least; more
@@ -205,11 +210,13 @@ pub struct Ga<'s> {
     offspring: usize,
     /// Counts of the local search's current placement ([`Search::Ils`]).
     pub(super) current: Option<Scored>,
+    /// Counts of the construction under way (`state.building`).
+    building: construct::Kept,
 }
 
 /// What [`Ga::first_member`] made.
 pub(super) enum First {
-    Built(Box<greedy::Built>),
+    Built(Box<Built>),
     None,
     Stopped,
 }
@@ -247,10 +254,12 @@ impl<'s> Ga<'s> {
                 params: GaParams::default(),
                 seed: None,
                 ils: None,
+                building: None,
             },
             scored: Vec::new(),
             offspring: (population / 2).max(1),
             current: None,
+            building: construct::Kept::default(),
         })
     }
 
@@ -419,21 +428,58 @@ impl<'s> Ga<'s> {
         ev: &mut Evaluator,
         keep_going: &mut dyn FnMut(u64) -> bool,
     ) -> Result<Option<u64>> {
+        let before = self.state.clone();
+        let mut poll = |spent| match keep_going(spent) {
+            true => Poll::Go,
+            false => Poll::Stop,
+        };
+        let done = self.step_polled(ev, &mut poll)?;
+        if done.is_none() {
+            self.state = before;
+            self.building.clear(ev);
+        }
+        Ok(done)
+    }
+
+    /// [`Ga::step_until`], asking `poll` between chunks, except that the
+    /// first member's construction is not abandoned: stopped (or paused
+    /// for a checkpoint, [`Poll::Save`]) between two of its chunks, it
+    /// keeps its progress in `state.building`, and the next call (or a run
+    /// resumed from the state) goes on from there with the same draws. The
+    /// rest of a generation stopped within it is abandoned as by
+    /// [`Ga::step_until`]; [`Poll::Save`] lets it go on.
+    pub fn step_polled(
+        &mut self,
+        ev: &mut Evaluator,
+        poll: &mut dyn FnMut(u64) -> Poll,
+    ) -> Result<Option<u64>> {
         if self.done() {
             return Ok(Some(0));
         }
         let before = self.state.clone();
         let done = match self.state.params.search {
-            Search::Ga => self.generation(ev, keep_going)?,
-            Search::Ils => self.ils_generation(ev, keep_going)?,
+            Search::Ga => self.generation(ev, poll)?,
+            Search::Ils => self.ils_generation(ev, poll)?,
         };
         match done {
-            Some(spent) => Ok(Some(spent)),
+            Some(spent) => {
+                self.state.building = None;
+                Ok(Some(spent))
+            }
             None => {
+                let progress = self.state.building.take();
                 self.state = before;
+                self.state.building = progress;
                 Ok(None)
             }
         }
+    }
+
+    /// Evaluations this run has spent: its whole generations', and a
+    /// construction's under way.
+    pub fn spent(&self) -> u64 {
+        let building = self.state.building.as_ref();
+        self.state.evaluations + building.map_or(0, |b| b.spent)
     }
 
     /// Scores jobs a chunk at a time (see [`Ga::step_until`]); `None` when
@@ -441,12 +487,12 @@ impl<'s> Ga<'s> {
     pub(super) fn score_chunked(
         ev: &mut Evaluator,
         jobs: &[Job],
-        keep_going: &mut dyn FnMut(u64) -> bool,
+        poll: &mut dyn FnMut(u64) -> Poll,
     ) -> Result<Option<Vec<Scored>>> {
         let chunk = (8 * rayon::current_num_threads()).max(STOP_POLL_JOBS);
         let mut out = Vec::with_capacity(jobs.len());
         for part in jobs.chunks(chunk) {
-            if !out.is_empty() && !keep_going(out.len() as u64) {
+            if !out.is_empty() && poll(out.len() as u64) == Poll::Stop {
                 for s in out {
                     ev.recycle(s);
                 }
@@ -465,7 +511,7 @@ impl<'s> Ga<'s> {
         ev: &mut Evaluator,
         left: usize,
         restart: bool,
-        keep_going: &mut dyn FnMut(u64) -> bool,
+        poll: &mut dyn FnMut(u64) -> Poll,
     ) -> Result<Option<(Vec<(Member, Scored)>, u64)>> {
         let n = self.state.n;
         // Initial population, or a restart after stagnation: a fresh
@@ -475,7 +521,7 @@ impl<'s> Ga<'s> {
         let first = if restart {
             None
         } else {
-            match self.first_member(ev, size, left, keep_going)? {
+            match self.first_member(ev, size, left, poll)? {
                 First::Stopped => return Ok(None),
                 First::Built(b) => Some(*b),
                 First::None => None,
@@ -512,7 +558,7 @@ impl<'s> Ga<'s> {
                 base: first.as_ref().filter(|_| i < around).map(|b| &b.scored),
             })
             .collect();
-        let Some(mut scored) = Self::score_chunked(ev, &jobs, keep_going)? else {
+        let Some(mut scored) = Self::score_chunked(ev, &jobs, poll)? else {
             if let Some(b) = first {
                 ev.recycle(b.scored);
             }
@@ -543,14 +589,14 @@ impl<'s> Ga<'s> {
     fn generation(
         &mut self,
         ev: &mut Evaluator,
-        keep_going: &mut dyn FnMut(u64) -> bool,
+        poll: &mut dyn FnMut(u64) -> Poll,
     ) -> Result<Option<u64>> {
         let left = (self.state.budget - self.state.evaluations) as usize;
         let mut next: Vec<(Member, Scored)>;
         let spent;
         let restart = self.state.stale >= self.state.params.stagnation;
         if self.state.population.is_empty() || restart {
-            let Some((pop, used)) = self.initial(ev, left, restart, keep_going)? else {
+            let Some((pop, used)) = self.initial(ev, left, restart, poll)? else {
                 return Ok(None);
             };
             next = pop;
@@ -568,7 +614,7 @@ impl<'s> Ga<'s> {
                     base: Some(&self.scored[*base]),
                 })
                 .collect();
-            let Some(scored) = Self::score_chunked(ev, &jobs, keep_going)? else {
+            let Some(scored) = Self::score_chunked(ev, &jobs, poll)? else {
                 return Ok(None);
             };
             spent = children as u64;
@@ -619,43 +665,54 @@ impl<'s> Ga<'s> {
     /// warm start when there is one) with the `greedy` share of the budget
     /// when that leaves room for the rest of the population; else, with a
     /// warm start, the start plus one landmark drawn beside it; else none.
+    /// A construction under way (`state.building`) goes on.
     pub(super) fn first_member(
         &mut self,
         ev: &mut Evaluator,
         size: usize,
         left: usize,
-        keep_going: &mut dyn FnMut(u64) -> bool,
+        poll: &mut dyn FnMut(u64) -> Poll,
     ) -> Result<First> {
-        let n = self.state.n;
-        let start = match &self.state.seed {
-            Some(seed) if self.state.generation == 0 => seed.clone(),
-            _ => Vec::new(),
-        };
-        if size == 0 || self.state.generation != 0 {
-            return Ok(First::None);
-        }
-        let adding = n - start.len();
-        let per = greedy::per_step(self.state.budget, self.state.params.greedy, adding);
-        let greedy_on = self.state.params.greedy > 0.0 && per * adding < left;
-        let per = if greedy_on {
-            per
-        } else if start.is_empty() {
-            return Ok(First::None);
-        } else {
-            1
-        };
-        let rng = &mut self.state.rng;
-        let built = match self.state.params.search {
-            Search::Ga => greedy::construct(self.space, ev, &start, n, per, rng, keep_going)?,
-            Search::Ils => {
-                let p = self.state.params.ils;
-                super::construct::construct(self.space, ev, &start, n, per, &p, rng, keep_going)?
+        if self.state.building.is_none() {
+            let n = self.state.n;
+            let start = match &self.state.seed {
+                Some(seed) if self.state.generation == 0 => seed.clone(),
+                _ => Vec::new(),
+            };
+            if size == 0 || self.state.generation != 0 {
+                return Ok(First::None);
             }
-        };
-        Ok(match built {
-            Some(b) => First::Built(Box::new(b)),
-            None => First::Stopped,
-        })
+            let adding = n - start.len();
+            let per = construct::per_step(self.state.budget, self.state.params.greedy, adding);
+            let greedy_on = self.state.params.greedy > 0.0 && per * adding < left;
+            let per = if greedy_on {
+                per
+            } else if start.is_empty() {
+                return Ok(First::None);
+            } else {
+                1
+            };
+            let knobs = match self.state.params.search {
+                Search::Ga => Knobs::BASELINE,
+                Search::Ils => Knobs {
+                    refine: self.state.params.ils.refine,
+                    reuse: self.state.params.ils.reuse,
+                },
+            };
+            let rng = self.state.rng.clone();
+            self.state.building = Some(Construction::new(&start, n, per, knobs, rng));
+        }
+        let c = self.state.building.as_mut().expect("a construction");
+        Ok(
+            match construct::construct(self.space, ev, c, &mut self.building, poll)? {
+                Some(b) => {
+                    // The run's stream goes on after the construction's.
+                    self.state.rng = c.rng.clone();
+                    First::Built(Box::new(b))
+                }
+                None => First::Stopped,
+            },
+        )
     }
 
     /// The best member so far.

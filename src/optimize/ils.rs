@@ -21,9 +21,9 @@
 //! Owns the proposals and what a step does to the state; never decides a
 //! budget, never writes.
 
+use super::construct::{Built, Poll};
 use super::fitness::{Evaluator, Job};
 use super::ga::{First, Ga, Member};
-use super::greedy;
 use super::rng::Rng;
 use super::space::{Gene, Space};
 use crate::error::Result;
@@ -417,14 +417,14 @@ impl<'s> Ga<'s> {
     pub(super) fn ils_generation(
         &mut self,
         ev: &mut Evaluator,
-        keep_going: &mut dyn FnMut(u64) -> bool,
+        poll: &mut dyn FnMut(u64) -> Poll,
     ) -> Result<Option<u64>> {
         let left = self.state.budget - self.state.evaluations;
         let p = self.state.params.ils;
         let space = self.space;
         let (member, scored, spent) = match self.state.ils.take() {
             None => {
-                let Some(b) = self.start(ev, left, keep_going)? else {
+                let Some(b) = self.start(ev, left, poll)? else {
                     return Ok(None);
                 };
                 let m = Member {
@@ -441,7 +441,7 @@ impl<'s> Ga<'s> {
                     positions: genes.iter().map(|g| g.pos()).collect(),
                     base: self.current.as_ref(),
                 }];
-                let Some(mut s) = Ga::score_chunked(ev, &job, keep_going)? else {
+                let Some(mut s) = Ga::score_chunked(ev, &job, poll)? else {
                     return Ok(None);
                 };
                 let s = s.remove(0);
@@ -470,7 +470,7 @@ impl<'s> Ga<'s> {
                         base: self.current.as_ref(),
                     })
                     .collect();
-                let Some(mut scored) = Ga::score_chunked(ev, &jobs, keep_going)? else {
+                let Some(mut scored) = Ga::score_chunked(ev, &jobs, poll)? else {
                     return Ok(None);
                 };
                 let values: Vec<f64> = props
@@ -506,9 +506,9 @@ impl<'s> Ga<'s> {
         &mut self,
         ev: &mut Evaluator,
         left: u64,
-        keep_going: &mut dyn FnMut(u64) -> bool,
-    ) -> Result<Option<greedy::Built>> {
-        match self.first_member(ev, 1, left as usize, keep_going)? {
+        poll: &mut dyn FnMut(u64) -> Poll,
+    ) -> Result<Option<Built>> {
+        match self.first_member(ev, 1, left as usize, poll)? {
             First::Built(b) => Ok(Some(*b)),
             First::Stopped => Ok(None),
             First::None => {
@@ -516,7 +516,7 @@ impl<'s> Ga<'s> {
                     .space
                     .sample_placement(self.state.n, &mut self.state.rng)?;
                 let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
-                Ok(Some(greedy::Built {
+                Ok(Some(Built {
                     value: self.space.rank(&genes, s.fitness.value),
                     genes,
                     scored: s,

@@ -8,8 +8,9 @@ use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
 
 /// Version 2 added `digest`; 3 the re-ranked results; 4 the GA's greedy
 /// first member (`GaParams::greedy`, `around`); 5 the search over
-/// candidates (`search`, `candidate_spacing`, `lattice_seeds`).
-pub(crate) const STATE_VERSION: u32 = 5;
+/// candidates (`search`, `candidate_spacing`, `lattice_seeds`); 6 the
+/// progress of a construction under way (`building`).
+pub(crate) const STATE_VERSION: u32 = 6;
 
 /// FNV-1a (64 bits) of the scene text and the settings, in hex. It catches
 /// edits and corruption, not an adversary.
@@ -175,7 +176,10 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
             && g.budget == super::settings::run_budget(c, cur.lattice.is_some())
             && g.population_size == c.population
             && g.evaluations <= g.budget
-            && g.population.iter().all(|m| m.genes.len() == g.n);
+            && g.population.iter().all(|m| m.genes.len() == g.n)
+            && g.building.as_ref().is_none_or(|b| {
+                b.n == g.n && b.genes.len() <= g.n && b.spent <= g.budget && g.generation == 0
+            });
         if !ok {
             return Err((
                 "current".into(),

@@ -3,15 +3,16 @@
 //! run are scored again on the scene's grid ([`super::rerank`]) and the
 //! best there is returned and built with [`Engine::build`].
 //!
-//! The sweep computes; it writes nothing itself. It hands its state (after
-//! a run's first generation, then at most once a second, on a stop and after
-//! every run), each run's best placement and the results so far to a
+//! The sweep computes; it writes nothing itself. It hands its state (before
+//! its first run, after a run's first generation, then at most once a second
+//! (within a long construction too), on a stop and after every run), each run's best placement and the results so far to a
 //! [`SweepSink`] (the output layer's `output::sweep::SweepFolder` writes
 //! them), and reports progress and asks whether to stop through [`Hooks`]
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
 //! saved state makes exactly the draws and scores the uninterrupted sweep
 //! would have made, so it ends with the same placements.
 
+use super::construct::Poll;
 use super::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
 use super::fitness::{Evaluator, Objective, RouteSpec};
 use super::ga::{Ga, GaParams, GaState};
@@ -145,9 +146,12 @@ pub trait Hooks {
 
 /// Where a sweep's results go (the output layer writes them to a folder).
 pub trait SweepSink {
-    /// The state to resume from: after the first generation of every run,
-    /// then at most once every [`CHECKPOINT_INTERVAL`], when the sweep is
-    /// stopped, and after every run. It always holds whole generations.
+    /// The state to resume from: before the first run of a fresh sweep,
+    /// after the first generation of every run, then at most once every
+    /// [`CHECKPOINT_INTERVAL`] (within a long first generation too: the
+    /// construction's progress at a chunk boundary), when the sweep is
+    /// stopped, and after every run. It holds whole generations, and the
+    /// progress of a construction under way.
     fn checkpoint(&mut self, state: &SweepState) -> Result<()>;
     /// A run is over (its budget spent, or interrupted): the sweep's scene,
     /// the best placement as a scene of its own, and that placement built on
@@ -260,7 +264,13 @@ pub fn run(
         prepared: Vec::new(),
         route,
         lower: None,
+        saved: Instant::now(),
     };
+    // A folder interrupted before its first run ends still holds a state
+    // to resume from (a resumed state was saved already).
+    if state.completed.is_empty() && state.current.is_none() {
+        ctx.checkpoint(&state, sink)?;
+    }
     // With --target over candidates: the fewest n the bound allows on the
     // search grid. Reported, never used to skip an n: the target is judged
     // on the scene's grid, where a placement can score well above its
@@ -291,7 +301,7 @@ pub fn run(
         }
         state.completed.push(result);
         state.current = None;
-        sink.checkpoint(&state)?;
+        ctx.checkpoint(&state, sink)?;
         sink.results(&state.completed, &config)?;
     }
     let mut results = state.completed.clone();
@@ -330,9 +340,18 @@ struct RunCtx<'a> {
     /// With `--target` over candidates: the fewest n whose bound reaches
     /// the target (`Some(None)`: none in range).
     lower: Option<Option<usize>>,
+    /// When the state was last handed to the sink.
+    saved: Instant,
 }
 
 impl RunCtx<'_> {
+    /// Hands the state to the sink.
+    fn checkpoint(&mut self, state: &SweepState, sink: &mut dyn SweepSink) -> Result<()> {
+        sink.checkpoint(state)?;
+        self.saved = Instant::now();
+        Ok(())
+    }
+
     /// The candidates of `mode` on the search grid, made on first use.
     fn prepared(&mut self, space: &Space) -> Result<&mut Prepared> {
         let i = match self.prepared.iter().position(|p| p.mode == space.mode) {
@@ -451,10 +470,11 @@ impl RunCtx<'_> {
         Ok((ga, seconds0, fps0, lattice))
     }
 
-    /// One GA run, fresh or resumed from `state.current`, until its budget
+    /// One run, fresh or resumed from `state.current`, until its budget
     /// is spent or the hooks ask to stop; returns its result (marked
     /// interrupted when stopped), or `None` when it was stopped before its
-    /// first generation was whole.
+    /// first generation was whole (its construction's progress is then in
+    /// the state handed over).
     #[allow(clippy::too_many_arguments)]
     fn run_one(
         &mut self,
@@ -473,35 +493,58 @@ impl RunCtx<'_> {
         let t0 = Instant::now();
         let mut rate = Rate::new();
         let mut interrupted = false;
-        // When the state was last handed to the sink (None: not in this
-        // run), and whether `state.current` has changed since.
-        let mut saved: Option<Instant> = None;
+        // Whether this run's first whole generation was handed over, and
+        // whether `state.current` has changed since the last hand-over.
+        let mut handed = false;
         let mut unsaved = false;
+        let current = |ga: &Ga, ev: &Evaluator| CurrentRun {
+            n,
+            placement: mode,
+            ga: ga.state.clone(),
+            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            footprints_computed: fps0 + ev.footprints_computed - fp_start,
+            lattice: lattice.clone(),
+        };
         while !ga.done() {
-            let spent_before = self.spent_here;
-            let mut keep_going = |in_generation: u64| !hooks.stop(spent_before + in_generation);
-            let Some(spent) = ga.step_until(ev, &mut keep_going)? else {
-                // Stopped within a generation: the state after the last
-                // whole one is what a resumed run continues from.
-                if unsaved {
-                    sink.checkpoint(state)?;
+            let (spent_before, work_before) = (self.spent_here, ga.spent());
+            let last_saved = self.saved;
+            let mut stopped = false;
+            let mut poll = |in_generation: u64| {
+                if hooks.stop(spent_before + in_generation) {
+                    stopped = true;
+                    Poll::Stop
+                } else if last_saved.elapsed() >= CHECKPOINT_INTERVAL {
+                    Poll::Save
+                } else {
+                    Poll::Go
                 }
-                interrupted = true;
-                break;
             };
+            let step = ga.step_polled(ev, &mut poll)?;
+            let spent = ga.spent() - work_before;
             self.spent_here += spent;
-            state.current = Some(CurrentRun {
-                n,
-                placement: mode,
-                ga: ga.state.clone(),
-                seconds: seconds0 + t0.elapsed().as_secs_f64(),
-                footprints_computed: fps0 + ev.footprints_computed - fp_start,
-                lattice: lattice.clone(),
-            });
+            let Some(_) = step else {
+                // Stopped or paused within a generation: the state after the
+                // last whole one, with the construction's progress, is what
+                // a resumed run continues from.
+                if ga.state.building.is_some() {
+                    state.current = Some(current(&ga, ev));
+                    unsaved = true;
+                }
+                if unsaved {
+                    self.checkpoint(state, sink)?;
+                    unsaved = false;
+                }
+                if stopped {
+                    interrupted = true;
+                    break;
+                }
+                continue;
+            };
+            state.current = Some(current(&ga, ev));
             unsaved = true;
-            if saved.is_none_or(|t| t.elapsed() >= CHECKPOINT_INTERVAL) {
-                sink.checkpoint(state)?;
-                (saved, unsaved) = (Some(Instant::now()), false);
+            if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
+                self.checkpoint(state, sink)?;
+                (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress {
                 run: ri,
@@ -517,7 +560,7 @@ impl RunCtx<'_> {
             });
             if !ga.done() && hooks.stop(self.spent_here) {
                 if unsaved {
-                    sink.checkpoint(state)?;
+                    self.checkpoint(state, sink)?;
                 }
                 interrupted = true;
                 break;
@@ -525,7 +568,7 @@ impl RunCtx<'_> {
         }
         let Some(best) = ga.best().cloned() else {
             // Stopped before its first generation was whole: nothing to
-            // report yet; resuming starts the run again from its seed.
+            // report yet; resuming goes on from the state handed over.
             return Ok(None);
         };
         space.check_spacing(&best.genes, ga.state.evaluations)?;

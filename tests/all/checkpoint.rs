@@ -249,3 +249,183 @@ fn the_sweep_runs_the_search_chosen_for_its_objective() {
         assert_eq!(run.ga.params, GaParams::for_objective(objective));
     }
 }
+
+/// Stops once `stop_at` evaluations of this invocation are spent.
+struct Stopper {
+    stop_at: u64,
+}
+
+impl Hooks for Stopper {
+    fn stop(&mut self, spent: u64) -> bool {
+        spent >= self.stop_at
+    }
+}
+
+/// The first run's construction (cost: the GA's greedy first member, a
+/// quarter of the budget; accuracy: the local search's, half of it) and
+/// the second run's, each stopped between two of its chunks: the state
+/// handed over holds the construction's progress, and a sweep resumed from
+/// it ends as an uninterrupted one.
+#[test]
+fn a_stop_within_a_construction_keeps_its_progress_and_a_resume_ends_as_an_uninterrupted_sweep() {
+    // Cost: 33 candidates a landmark in run 1 (evaluations 0..99), 25 in
+    // run 2 (400..500); accuracy: 66 a landmark in run 1 (0..198), 50 in
+    // run 2 (400..600), sampled then refined.
+    for (objective, stops) in [
+        (Objective::Cost, &[40, 440, 460][..]),
+        (Objective::Accuracy, &[60, 100, 150, 470, 560][..]),
+    ] {
+        let s = scene();
+        let cfg = SweepConfig {
+            objective,
+            ..config(&s)
+        };
+        let whole = fresh_with(
+            &s,
+            cfg.clone(),
+            &mut watch(u64::MAX),
+            &mut common::Keep::default(),
+        );
+        for &stop_at in stops {
+            let what = format!("{}, stop at {stop_at}", objective.name());
+            let mut sink = common::Keep::default();
+            let o = fresh_with(&s, cfg.clone(), &mut Stopper { stop_at }, &mut sink);
+            assert!(o.interrupted, "{what}");
+            let last = sink.states.last().expect("a state").clone();
+            let cur = last.current.as_ref().expect("a run in progress");
+            assert_eq!(cur.ga.generation, 0, "{what}: not in the first generation");
+            let b = cur
+                .ga
+                .building
+                .as_ref()
+                .expect("the construction's progress");
+            let before: u64 = last.completed.iter().map(|r| r.evaluations).sum();
+            assert!(
+                b.spent > 0 && before + b.spent >= stop_at,
+                "{what}: {} evaluations of the construction saved after {before}",
+                b.spent
+            );
+            let resumed = sweep::run(
+                last.clone(),
+                BackendChoice::Cpu,
+                None,
+                &mut watch(u64::MAX),
+                &mut common::Keep::default(),
+            )
+            .unwrap();
+            assert_eq!(
+                strip(resumed.results),
+                strip(whole.results.clone()),
+                "{what}"
+            );
+        }
+    }
+}
+
+/// A sweep stopped again and again, a few chunks after each resume, still
+/// finishes (every stop keeps the work done, the first run's construction
+/// included) and ends as an uninterrupted one.
+#[test]
+fn a_sweep_stopped_every_few_chunks_still_finishes_as_an_uninterrupted_one() {
+    for objective in [Objective::Accuracy, Objective::Cost] {
+        let s = scene();
+        let cfg = SweepConfig {
+            objective,
+            budget: 1200,
+            ..config(&s)
+        };
+        let whole = fresh_with(
+            &s,
+            cfg.clone(),
+            &mut watch(u64::MAX),
+            &mut common::Keep::default(),
+        );
+        let mut sink = common::Keep::default();
+        let mut o = fresh_with(&s, cfg.clone(), &mut Stopper { stop_at: 100 }, &mut sink);
+        let mut resumes = 0;
+        while o.interrupted {
+            resumes += 1;
+            assert!(
+                resumes <= 40,
+                "{}: not finished after {resumes} resumes (the work of each stop is lost)",
+                objective.name()
+            );
+            let last = sink.states.last().expect("a state to resume from").clone();
+            sink = common::Keep::default();
+            o = sweep::run(
+                last,
+                BackendChoice::Cpu,
+                None,
+                &mut Stopper { stop_at: 100 },
+                &mut sink,
+            )
+            .unwrap();
+        }
+        assert!(resumes >= 10, "{}: {resumes} resumes", objective.name());
+        assert_eq!(
+            strip(o.results),
+            strip(whole.results.clone()),
+            "{}",
+            objective.name()
+        );
+    }
+}
+
+/// A fresh sweep hands over its state before its first run, so that a
+/// folder interrupted in the first construction has a state to resume
+/// from.
+#[test]
+fn a_fresh_sweep_hands_over_its_state_before_its_first_run() {
+    let s = scene();
+    let mut sink = common::Keep::default();
+    let o = fresh(&s, &mut Stopper { stop_at: 1 }, &mut sink);
+    assert!(o.interrupted);
+    let first = sink.states.first().expect("a state before the first run");
+    assert!(first.completed.is_empty() && first.current.is_none());
+}
+
+/// Sleeps past the checkpoint interval once, inside the first run's
+/// construction: the construction is then handed over at its next chunk
+/// boundary, without a stop.
+struct Slow {
+    slept: bool,
+}
+
+impl Hooks for Slow {
+    fn stop(&mut self, spent: u64) -> bool {
+        if !self.slept && spent > 0 {
+            self.slept = true;
+            std::thread::sleep(sweep::CHECKPOINT_INTERVAL);
+        }
+        false
+    }
+}
+
+#[test]
+fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
+    let s = scene();
+    let cfg = SweepConfig {
+        objective: Objective::Accuracy,
+        ..config(&s)
+    };
+    let mut sink = common::Keep::default();
+    let o = fresh_with(&s, cfg.clone(), &mut Slow { slept: false }, &mut sink);
+    assert!(!o.interrupted);
+    let during = sink
+        .states
+        .iter()
+        .find(|st| st.current.as_ref().is_some_and(|c| c.ga.building.is_some()))
+        .expect("the construction's progress was handed over")
+        .clone();
+    let whole = fresh_with(&s, cfg, &mut watch(u64::MAX), &mut common::Keep::default());
+    assert_eq!(strip(o.results), strip(whole.results.clone()));
+    let resumed = sweep::run(
+        during,
+        BackendChoice::Cpu,
+        None,
+        &mut watch(u64::MAX),
+        &mut common::Keep::default(),
+    )
+    .unwrap();
+    assert_eq!(strip(resumed.results), strip(whole.results));
+}
