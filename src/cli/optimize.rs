@@ -486,8 +486,13 @@ fn interrupted_lines(
             dir.join(&r.scene_file).display()
         )),
         (_, Some(&(n, m))) => lines.push(format!(
-            "the interrupted run ({}) had no placement yet: none of it is written",
-            run_name(n, m)
+            "the interrupted run ({}) had no placement yet: no file of it is written{}",
+            run_name(n, m),
+            if dir.join(STATE_FILE).is_file() {
+                " (its progress is in the saved state)"
+            } else {
+                ""
+            }
         )),
         _ => {}
     }
