@@ -150,6 +150,7 @@ pub use adapter::{
 };
 pub use atan2::atan2p_f32;
 pub use components::{COMPONENTS_WGSL, ComponentCounts, ComponentParams};
+pub use context::SharedGpu;
 pub use fitness::{ChildJob, DeriveParams, DeviceCounts, FITNESS_WGSL};
 pub use plan::ChunkLimits;
 pub use uniforms::{GpuLandmark, LAYERS_WGSL, LayerParams, VISIBILITY_WGSL, VisParams};

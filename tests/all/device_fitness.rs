@@ -11,12 +11,13 @@
 use crate::common;
 
 use glam::DVec2;
-use locspace::gpu::{ChunkLimits, GpuEngine};
+use locspace::gpu::ChunkLimits;
 use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
+/// An engine on the GPU path, on the test binary's device (`common::gpu`).
 fn gpu_engine(s: &Scene) -> Engine {
-    common::gpu_or_fail(Engine::new(s, BackendChoice::Gpu, None))
+    common::gpu::scene_engine(s)
 }
 
 fn scene(name: &str, resolution: u32) -> Scene {
@@ -207,9 +208,8 @@ fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
     let s = scene("u_shape", 40);
     let whole = gpu_engine(&s);
     let small = Engine::with_gpu(&s, |env| {
-        GpuEngine::with_chunk_limits(
+        common::gpu::shared().with_chunk_limits(
             env,
-            None,
             ChunkLimits {
                 binding: 4096,
                 max_workgroups: 65535,

@@ -9,7 +9,9 @@
 //! Where the tests were built without any Vulkan driver these tests are
 //! ignored, with that reason (build.rs, `no_gpu_adapter`); otherwise, and
 //! always under CI (env CI set: CI installs lavapipe), a missing adapter is
-//! a failure. Lavapipe runs at its default thread count here (the library
+//! a failure. The engines come from one device opened once per test binary
+//! (`common::gpu`), but for the tests of the constructors themselves
+//! (adapter choice, direct and staged readback). Lavapipe runs at its default thread count here (the library
 //! never sets LP_NUM_THREADS, and the test harness gives no single-threaded
 //! place to set it): these tests check correctness, not speed.
 
@@ -22,10 +24,11 @@ use locspace::layers::accumulate;
 use locspace::visibility::{Env, LandmarkGeom, LayerRange, Margins, footprints};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
-/// A GPU engine for the scene; no adapter is a failure (the test is
-/// ignored where the build found none: `common::gpu_or_fail`).
+/// A GPU engine for the scene, on the test binary's device; no adapter is
+/// a failure (the test is ignored where the build found none:
+/// `common::gpu_or_fail`).
 fn gpu(env: &Env) -> GpuEngine {
-    common::gpu_or_fail(GpuEngine::new(env, None))
+    common::gpu::engine(env)
 }
 
 fn shipped_scenes() -> Vec<Scene> {
@@ -217,7 +220,10 @@ fn direct_and_staged_readbacks_give_the_cpu_layers() {
     for resolution in [32, 34] {
         let scene = crowded(13, resolution, 70);
         let env = Env::new(&scene).unwrap();
-        let direct = gpu(&env);
+        // Each on a device of its own (GpuEngine's constructors, not
+        // common::gpu): the staged engine's device is opened without direct
+        // mapping.
+        let direct = common::gpu_or_fail(GpuEngine::new(&env, None));
         row_kinds.push(env.grid.nx.is_multiple_of(4));
         readbacks_give_the_cpu_layers(&scene, &env, &direct);
     }
@@ -330,7 +336,7 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
         binding: (nx + 1) * 8 * 3,
         max_workgroups: 3,
     };
-    let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+    let chunked = common::gpu::chunked(&env, tiny);
     let mut s = 7u64;
     let mut rnd = |n: usize| {
         s = s
@@ -383,7 +389,7 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
 fn gpu_builds_are_conservative() {
     let mut checked = 0;
     for scene in scenes() {
-        let engine = common::gpu_or_fail(Engine::new(&scene, BackendChoice::Gpu, None));
+        let engine = common::gpu::scene_engine(&scene);
         assert_eq!(engine.backend_name(), "gpu");
         let b = engine.build(&scene.landmark_positions(), None).unwrap();
         let (fails, c) = check_conservative(&scene, &b.layers, 3000, 11);
@@ -420,8 +426,8 @@ fn chunked_runs_equal_unchunked_ones() {
             binding: 200,
             max_workgroups: 1,
         };
-        let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
-        let paged = GpuEngine::with_chunk_limits(&env, None, tinier).unwrap();
+        let chunked = common::gpu::chunked(&env, tiny);
+        let paged = common::gpu::chunked(&env, tinier);
         let lms = landmarks(&env, &scene);
         let (fa, la) = whole.footprints_and_layers(&env, &lms, true).unwrap();
         let (fb, lb) = chunked.footprints_and_layers(&env, &lms, true).unwrap();
@@ -551,7 +557,7 @@ fn gpu_keeps_the_cpus_localizable_voxels() {
         let cpu = localizable(&footprints(&env, &lms, &Margins::cpu(&env.grid)));
         let gpu_fps = gpu(&env).footprints(&env, &lms).unwrap();
         let got = localizable(&gpu_fps);
-        let before = common::gpu_or_fail(GpuEngine::with_device_shadows(&env, None));
+        let before = common::gpu_or_fail(common::gpu::shared().with_device_shadows(&env));
         let old = localizable(&before.footprints(&env, &lms).unwrap());
         let gained = (got.iter().zip(&cpu)).filter(|(g, c)| **g > **c).count();
         assert_eq!(

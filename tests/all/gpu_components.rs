@@ -14,8 +14,9 @@ use locspace::optimize::Rng;
 use locspace::visibility::Env;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
+/// An engine on the test binary's device (`common::gpu`).
 fn gpu(env: &Env) -> GpuEngine {
-    common::gpu_or_fail(GpuEngine::new(env, None))
+    common::gpu::engine(env)
 }
 
 /// The CPU's answer, in the device's terms.

@@ -19,12 +19,12 @@ use locspace::optimize::{Placement, Rng, Space};
 use locspace::visibility::{Env, LayerRange};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
+/// An engine on the test binary's device (`common::gpu`).
 fn gpu(env: &Env, limits: Option<ChunkLimits>) -> GpuEngine {
-    let made = match limits {
-        Some(l) => GpuEngine::with_chunk_limits(env, None, l),
-        None => GpuEngine::new(env, None),
-    };
-    common::gpu_or_fail(made)
+    match limits {
+        Some(l) => common::gpu::chunked(env, l),
+        None => common::gpu::engine(env),
+    }
 }
 
 fn small_env() -> Env {

@@ -2,6 +2,7 @@
 //! against the independent pose test.
 
 pub mod big_warehouse;
+pub mod gpu;
 pub mod maps;
 
 /// The binary under test, run from the package root (where the tests' paths
