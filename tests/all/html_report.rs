@@ -8,6 +8,9 @@
 //! in that voxel. For u_shape, the shipped warehouse map, and a 30 x 50 m
 //! warehouse at 0.1 m with 100 landmarks, whose page must stay within 15 MB.
 //!
+//! One browser per page: each check is a fresh load of the page in a frame
+//! of its own (`self_checks`), all of a page's checks in one headless run.
+//!
 //! The browser is `chromium` (or `chromium-browser`, `google-chrome`, or
 //! the program in LOCSPACE_CHROMIUM); .ci/run installs it. Where the build
 //! found none (build.rs, cfg `no_browser`) the browser tests are listed as
@@ -17,7 +20,7 @@ use crate::common::{Rng, bin};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 /// One browser at a time: they are heavy on a small machine.
 static BROWSER: Mutex<()> = Mutex::new(());
@@ -55,14 +58,58 @@ fn unescape(s: &str) -> String {
         .replace("&amp;", "&")
 }
 
-/// Loads `page#fragment` headless and returns its self-check.
-fn self_check(browser: &Path, page: &Path, fragment: &str) -> Value {
+/// The wrapper page of `self_checks`: a frame per fragment, each loading
+/// the page (a sibling file) afresh; when every frame has written its
+/// self-check, their texts and the resources each frame fetched go into
+/// #selfchecks (JSON).
+const FRAMES_PAGE: &str = r#"<!doctype html><meta charset="utf-8"><title>self-checks</title>
+<pre id="selfchecks"></pre>
+<script>
+var page = PAGE, frags = FRAGMENTS, out = [], left = frags.length;
+function done(i, v) {
+  out[i] = v;
+  if (--left === 0) document.getElementById('selfchecks').textContent = JSON.stringify(out);
+}
+frags.forEach(function (f, i) {
+  var fr = document.createElement('iframe');
+  fr.width = 1000; fr.height = 1000;
+  fr.onload = function () {
+    var tries = 0;
+    (function look() {
+      var d = fr.contentDocument, el = d && d.getElementById('selfcheck');
+      if (el && el.textContent) {
+        var res = fr.contentWindow.performance.getEntriesByType('resource');
+        done(i, { check: el.textContent, resources: res.map(function (r) { return r.name; }) });
+      } else if (++tries < 600) {
+        setTimeout(look, 100);
+      } else {
+        done(i, { check: null, why: d ? 'no self-check written' : 'frame not readable' });
+      }
+    })();
+  };
+  fr.src = page + '#' + f;
+  document.body.appendChild(fr);
+});
+</script>
+"#;
+
+/// Loads `page#fragment` for every fragment in one headless browser, each
+/// in a frame of its own (a fresh load of the page, as a load of its own
+/// was), and returns their self-checks in order. The frames are read
+/// through `--allow-file-access-from-files` (each file page is otherwise an
+/// origin of its own); since that flag would also let the page read files
+/// a user's browser refuses, every frame must have fetched no resource.
+fn self_checks(browser: &Path, page: &Path, fragments: &[String]) -> Vec<Value> {
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let profile = tempfile::tempdir().unwrap();
-    let url = format!(
-        "file://{}#{fragment}",
-        page.canonicalize().unwrap().display()
-    );
+    let page = page.canonicalize().unwrap();
+    let name = page.file_name().unwrap().to_str().unwrap();
+    let frames = page.with_file_name(format!("{name}.selfchecks.html"));
+    let html = FRAMES_PAGE
+        .replace("PAGE", &serde_json::to_string(name).unwrap())
+        .replace("FRAGMENTS", &serde_json::to_string(fragments).unwrap());
+    std::fs::write(&frames, html).unwrap();
+    let url = format!("file://{}", frames.display());
     let o = std::process::Command::new(browser)
         .args([
             "--headless",
@@ -71,6 +118,7 @@ fn self_check(browser: &Path, page: &Path, fragment: &str) -> Value {
             "--disable-dev-shm-usage",
             "--no-first-run",
             "--disable-extensions",
+            "--allow-file-access-from-files",
             "--virtual-time-budget=60000",
         ])
         .arg(format!("--user-data-dir={}", profile.path().display()))
@@ -78,16 +126,39 @@ fn self_check(browser: &Path, page: &Path, fragment: &str) -> Value {
         .arg(&url)
         .output()
         .unwrap();
+    std::fs::remove_file(&frames).unwrap();
     let dom = String::from_utf8_lossy(&o.stdout);
-    let start = dom.find("<pre id=\"selfcheck\">").unwrap_or_else(|| {
+    let tag = "<pre id=\"selfchecks\">";
+    let start = dom.find(tag).unwrap_or_else(|| {
         panic!(
-            "{url}: no self-check in the DOM; stderr: {}",
+            "{url}: no self-checks in the DOM; stderr: {}",
             String::from_utf8_lossy(&o.stderr)
         )
-    }) + "<pre id=\"selfcheck\">".len();
+    }) + tag.len();
     let end = start + dom[start..].find("</pre>").unwrap();
     let text = unescape(&dom[start..end]);
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{url}: self-check {text:?}: {e}"))
+    let frames: Vec<Value> = serde_json::from_str(&text).unwrap_or_else(|e| {
+        panic!(
+            "{url}: self-checks {text:?}: {e}; stderr: {}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    assert_eq!(frames.len(), fragments.len(), "{url}: {text}");
+    (frames.iter().zip(fragments))
+        .map(|(f, fragment)| {
+            let what = format!("{}#{fragment}", page.display());
+            let check = f["check"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{what}: no self-check: {f}"));
+            assert_eq!(
+                f["resources"],
+                serde_json::json!([]),
+                "{what} fetched files"
+            );
+            serde_json::from_str(check)
+                .unwrap_or_else(|e| panic!("{what}: self-check {check:?}: {e}"))
+        })
+        .collect()
 }
 
 fn assert_clean(c: &Value, what: &str) {
@@ -118,38 +189,42 @@ fn build_html(scene: &Path, out: &Path, extra: &[&str]) {
     );
 }
 
-/// A voxel of layer `k` where at least two landmarks are counted: the
-/// centre of its cell, and the labels of its landmarks.
-fn known_voxel(scene: &Scene, k: usize) -> ([f64; 2], Vec<String>) {
+/// For each layer `k`, a voxel of it where at least two landmarks are
+/// counted: the centre of its cell, and the labels of its landmarks (one
+/// build for all).
+fn known_voxels(scene: &Scene, layers: &[usize]) -> Vec<([f64; 2], Vec<String>)> {
     let engine = Engine::new(scene, BackendChoice::Cpu, None).unwrap();
     let build = engine.build(&scene.landmark_positions(), None).unwrap();
     let g = engine.env.grid;
     let sets = build.layers.sets.as_ref().unwrap();
-    // The cell with the most landmarks in layer k (the first such).
-    let (mut best, mut most) = (None, 1);
-    for c in 0..g.cells() {
-        let n = sets.of_voxel(k * g.cells() + c).count();
-        if n > most {
-            (best, most) = (Some(c), n);
+    let voxel = |k: usize| {
+        // The cell with the most landmarks in layer k (the first such).
+        let (mut best, mut most) = (None, 1);
+        for c in 0..g.cells() {
+            let n = sets.of_voxel(k * g.cells() + c).count();
+            if n > most {
+                (best, most) = (Some(c), n);
+            }
         }
-    }
-    let c = best.expect("a voxel that counts two landmarks");
-    let p = g.cell_center(c / g.nx, c % g.nx);
-    let names = sets
-        .of_voxel(k * g.cells() + c)
-        .map(|b| scene.landmark_label(b))
-        .collect();
-    ([p.x, p.y], names)
+        let c = best.expect("a voxel that counts two landmarks");
+        let p = g.cell_center(c / g.nx, c % g.nx);
+        let names = sets
+            .of_voxel(k * g.cells() + c)
+            .map(|b| scene.landmark_label(b))
+            .collect();
+        ([p.x, p.y], names)
+    };
+    layers.iter().map(|&k| voxel(k)).collect()
 }
 
-/// The page's probe at `p` in layer `k` names `names`.
-fn check_probe(browser: &Path, page: &Path, theta: f64, p: [f64; 2], names: &[String]) -> Value {
-    let c = self_check(
-        browser,
-        page,
-        &format!("theta={theta}&probe={:?},{:?}", p[0], p[1]),
-    );
-    assert_clean(&c, "probe");
+/// The fragment that probes `p` at heading `theta`.
+fn probe_fragment(theta: f64, p: [f64; 2]) -> String {
+    format!("theta={theta}&probe={:?},{:?}", p[0], p[1])
+}
+
+/// The page's probe (self-check `c`) names `names`.
+fn check_probe(c: &Value, names: &[String]) {
+    assert_clean(c, "probe");
     let probe = &c["probe"];
     let got: Vec<String> = probe["names"]
         .as_array()
@@ -159,26 +234,31 @@ fn check_probe(browser: &Path, page: &Path, theta: f64, p: [f64; 2], names: &[St
         .collect();
     assert_eq!(got, names, "{c}");
     assert_eq!(probe["count"], names.len() as u64);
-    c
 }
 
 fn check_page(browser: &Path, page: &Path, scene: &Scene) {
     let step = scene.grid.theta_step_deg;
-    let at0 = self_check(browser, page, "theta=0");
-    assert_clean(&at0, "theta=0");
-    let at90 = self_check(browser, page, "theta=90");
-    assert_clean(&at90, "theta=90");
+    let layers = [0, (90.0 / step) as usize];
+    let probes = known_voxels(scene, &layers);
+    let mut fragments: Vec<String> = ["theta=0", "theta=90", "theta=any"]
+        .map(String::from)
+        .to_vec();
+    for (&k, (p, _)) in layers.iter().zip(&probes) {
+        fragments.push(probe_fragment(k as f64 * step, *p));
+    }
+    let checks = self_checks(browser, page, &fragments);
+    let (at0, at90, any) = (&checks[0], &checks[1], &checks[2]);
+    assert_clean(at0, "theta=0");
+    assert_clean(at90, "theta=90");
     assert_eq!(at90["layer"], (90.0 / step) as u64);
     assert_ne!(
         at0["hash"], at90["hash"],
         "the same picture at 0 and 90 degrees"
     );
-    let any = self_check(browser, page, "theta=any");
-    assert_clean(&any, "any heading");
+    assert_clean(any, "any heading");
     assert_eq!(any["view"], "any");
-    for k in [0, (90.0 / step) as usize] {
-        let (p, names) = known_voxel(scene, k);
-        check_probe(browser, page, k as f64 * step, p, &names);
+    for (c, (_, names)) in checks[3..].iter().zip(&probes) {
+        check_probe(c, names);
     }
 }
 
@@ -336,8 +416,22 @@ fn write_big(dir: &Path) -> PathBuf {
 }
 
 /// The page of the 30 x 50 m warehouse (300 x 500 x 72 voxels, 100
-/// landmarks) built in `tmp`, and its size in bytes.
-fn real_size_page(tmp: &Path) -> (PathBuf, u64) {
+/// landmarks), and its size in bytes: built once per test binary (for the
+/// size test and the browser test) in the target's tmp folder, replacing
+/// what an earlier run left there.
+fn real_size_page() -> &'static (PathBuf, u64) {
+    static PAGE: OnceLock<(PathBuf, u64)> = OnceLock::new();
+    PAGE.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("html_report-30x50m");
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        std::fs::create_dir_all(&dir).unwrap();
+        build_real_size_page(&dir)
+    })
+}
+
+fn build_real_size_page(tmp: &Path) -> (PathBuf, u64) {
     let scene_path = write_big(tmp);
     let out = tmp.join("out");
     build_html(&scene_path, &out, &[]);
@@ -366,9 +460,8 @@ fn real_size_page(tmp: &Path) -> (PathBuf, u64) {
 
 #[test]
 fn report_page_of_a_real_size_warehouse_stays_within_15_mb() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (_, bytes) = real_size_page(tmp.path());
-    assert!(bytes <= 15_000_000, "{bytes} bytes");
+    let (_, bytes) = real_size_page();
+    assert!(*bytes <= 15_000_000, "{bytes} bytes");
 }
 
 #[test]
@@ -378,10 +471,9 @@ fn report_page_of_a_real_size_warehouse_stays_within_15_mb() {
 )]
 fn report_page_of_a_real_size_warehouse_loads_in_a_browser() {
     let browser = browser("30 x 50 m report.html");
-    let tmp = tempfile::tempdir().unwrap();
-    let (page, _) = real_size_page(tmp.path());
-    let c = self_check(&browser, &page, "theta=45&probe=8.0,5.0");
-    assert_clean(&c, "30 x 50 m");
+    let (page, _) = real_size_page();
+    let c = &self_checks(&browser, page, &["theta=45&probe=8.0,5.0".into()])[0];
+    assert_clean(c, "30 x 50 m");
     eprintln!(
         "loaded in chromium: {} runs, {} sets; decode {} ms, total {} ms (page's own clock)",
         c["runs"], c["sets"], c["decode_ms"], c["total_ms"]
