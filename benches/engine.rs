@@ -4,9 +4,12 @@
 //! visibility (every cell-landmark hull against every edge) is timed for one
 //! landmark; BENCHMARKS.md scales it to 20.
 //!
-//! `cargo bench --bench engine`; set LOCSPACE_BENCH_QUICK=1 for a short run.
+//! `cargo bench --bench engine [-- NAME]`; set LOCSPACE_BENCH_QUICK=1 (or
+//! pass `--quick`) for a short run. The cases of a grid run side by side,
+//! rounds alternating; each prints its minimum and median (benches/harness).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+mod harness;
+
 use locspace::layers::accumulate;
 use locspace::measures::{label, label_at_least, measure};
 use locspace::visibility::brute::footprint_brute;
@@ -27,8 +30,8 @@ fn scene(res: u32) -> Scene {
     .unwrap()
 }
 
-fn bench(c: &mut Criterion) {
-    let quick = std::env::var("LOCSPACE_BENCH_QUICK").is_ok();
+fn main() {
+    let c = harness::Bench::from_args();
     for res in [256u32, 512] {
         let s = scene(res);
         let pos = s.landmark_positions();
@@ -48,54 +51,47 @@ fn bench(c: &mut Criterion) {
         let layers = accumulate(&env.grid, &refs, true).unwrap();
         let loc = layers.localizable(s.sensor.min_landmarks).unwrap();
 
-        let mut g = c.benchmark_group(format!("office_{res}"));
-        g.sample_size(10);
-        if quick {
-            g.measurement_time(std::time::Duration::from_secs(2));
-            g.warm_up_time(std::time::Duration::from_millis(300));
-        }
-        g.bench_function("setup_free_cells_cpu", |b| {
-            b.iter(|| black_box(Env::new(&s).unwrap()))
+        let glms = gpu.as_ref().map(|gpu| gpu.landmarks(&pos));
+
+        let mut g = c.group(format!("office_{res}"));
+        g.bench("setup_free_cells_cpu", || {
+            black_box(Env::new(&s).unwrap());
         });
-        g.bench_function("visibility_cpu_20", |b| {
-            b.iter(|| black_box(footprints(env, &lms, &m)))
+        g.bench("visibility_cpu_20", || {
+            black_box(footprints(env, &lms, &m));
         });
-        g.bench_function("visibility_cpu_1", |b| {
-            b.iter(|| black_box(footprint(env, &lms[0], &m)))
+        g.bench("visibility_cpu_1", || {
+            black_box(footprint(env, &lms[0], &m));
         });
-        g.bench_function("visibility_brute_cpu_1", |b| {
-            b.iter(|| black_box(footprint_brute(env, &lms[0], &m)))
+        g.bench("visibility_brute_cpu_1", || {
+            black_box(footprint_brute(env, &lms[0], &m));
         });
-        g.bench_function("layers_cpu", |b| {
-            b.iter(|| black_box(accumulate(&env.grid, &refs, true)))
+        g.bench("layers_cpu", || {
+            black_box(accumulate(&env.grid, &refs, true).unwrap());
         });
-        g.bench_function("components_cpu", |b| {
-            b.iter(|| black_box(label(&env.grid, |x| loc[x] != 0).count))
+        g.bench("components_cpu", || {
+            black_box(label(&env.grid, |x| loc[x] != 0).count);
         });
-        g.bench_function("components_bytes_cpu", |b| {
-            b.iter(|| black_box(label_at_least(&env.grid, &loc, 1).count))
+        g.bench("components_bytes_cpu", || {
+            black_box(label_at_least(&env.grid, &loc, 1).count);
         });
-        g.bench_function("measures_cpu", |b| {
-            b.iter(|| black_box(measure(&layers, &loc, env.area(), &pos, None, 0.0).0.cost))
+        g.bench("measures_cpu", || {
+            black_box(measure(&layers, &loc, env.area(), &pos, None, 0.0).0.cost);
         });
-        g.bench_function("end_to_end_cpu", |b| {
-            b.iter(|| black_box(cpu.build(&pos, None).unwrap().measures.cost))
+        g.bench("end_to_end_cpu", || {
+            black_box(cpu.build(&pos, None).unwrap().measures.cost);
         });
-        if let Some(gpu) = &gpu {
-            let glms = gpu.landmarks(&pos);
-            g.bench_function("visibility_gpu_20", |b| {
-                b.iter(|| black_box(gpu.footprints(&glms).unwrap()))
+        if let (Some(gpu), Some(glms)) = (&gpu, &glms) {
+            g.bench("visibility_gpu_20", || {
+                black_box(gpu.footprints(glms).unwrap());
             });
-            g.bench_function("layers_gpu", |b| {
-                b.iter(|| black_box(gpu.layers(&refs, true).unwrap()))
+            g.bench("layers_gpu", || {
+                black_box(gpu.layers(&refs, true).unwrap());
             });
-            g.bench_function("end_to_end_gpu", |b| {
-                b.iter(|| black_box(gpu.build(&pos, None).unwrap().measures.cost))
+            g.bench("end_to_end_gpu", || {
+                black_box(gpu.build(&pos, None).unwrap().measures.cost);
             });
         }
         g.finish();
     }
 }
-
-criterion_group!(benches, bench);
-criterion_main!(benches);
