@@ -193,6 +193,17 @@ pub(super) struct ErrorScopes {
     guards: Vec<wgpu::ErrorScopeGuard>,
 }
 
+/// Scopes left unpopped (a call that returns an error between the push and
+/// the pop) are dropped innermost first: wgpu panics when a scope is popped
+/// out of order, which would turn the call's error into a panic.
+impl Drop for ErrorScopes {
+    fn drop(&mut self) {
+        while let Some(g) = self.guards.pop() {
+            drop(g);
+        }
+    }
+}
+
 impl ErrorScopes {
     pub(super) fn push(device: &wgpu::Device) -> ErrorScopes {
         ErrorScopes {
@@ -224,10 +235,14 @@ impl ErrorScopes {
 /// number of scenes are made without opening a device or compiling the
 /// shaders again: on a CPU adapter (lavapipe) that is most of the time
 /// [`GpuEngine::new`] takes (about 0.15 s, the pipelines' compilation above
-/// all). For tests and benches that make many engines (the integration
-/// tests make one per test binary). Its engines share the device and
-/// queue, and one list of the errors raised outside any error scope, which
-/// whichever engine checks next reports; each keeps its own buffers.
+/// all). For tests and benches that make many engines, one after another
+/// on one thread (the integration tests: one per test). Its engines share
+/// the device and queue, and one list of the errors raised outside any
+/// error scope, which whichever engine checks next reports; each keeps its
+/// own buffers. Engines of one device called from several threads at once
+/// may see a call fail (`map_all`: wgpu runs the mapping callbacks in
+/// whichever thread polls the device, and one call's poll can return
+/// before another thread has run its callbacks).
 #[doc(hidden)]
 #[derive(Clone)]
 pub struct SharedGpu {

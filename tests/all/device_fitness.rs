@@ -11,13 +11,13 @@
 use crate::common;
 
 use glam::DVec2;
-use locspace::gpu::ChunkLimits;
+use locspace::gpu::{ChunkLimits, SharedGpu};
 use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
-/// An engine on the GPU path, on the test binary's device (`common::gpu`).
-fn gpu_engine(s: &Scene) -> Engine {
-    common::gpu::scene_engine(s)
+/// An engine on the GPU path, on the test's device (`common::gpu`).
+fn gpu_engine(dev: &SharedGpu, s: &Scene) -> Engine {
+    common::gpu::scene_engine(dev, s)
 }
 
 fn scene(name: &str, resolution: u32) -> Scene {
@@ -68,9 +68,10 @@ fn run(
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn a_search_scored_on_the_device_ends_as_on_the_cpu() {
+    let shared = common::gpu::open();
     for name in ["u_shape", "hexagon", "warehouse"] {
         let s = scene(name, 40);
-        let engine = gpu_engine(&s);
+        let engine = gpu_engine(&shared, &s);
         for objective in [Objective::Cost, Objective::Volume] {
             for (n, seed) in [(3, 1), (6, 2)] {
                 let cpu = run(&engine, &s, objective, false, n, seed);
@@ -96,8 +97,9 @@ fn a_search_scored_on_the_device_ends_as_on_the_cpu() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn each_child_scored_on_the_device_has_the_cpus_fitness_and_counts() {
+    let shared = common::gpu::open();
     let s = scene("u_shape", 48);
-    let engine = gpu_engine(&s);
+    let engine = gpu_engine(&shared, &s);
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
     let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
     let mut rng = Rng::new(7);
@@ -176,6 +178,7 @@ fn each_child_scored_on_the_device_has_the_cpus_fitness_and_counts() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn the_device_path_is_refused_where_it_cannot_score() {
+    let shared = common::gpu::open();
     let s = scene("u_shape", 24);
     let cpu = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let mut ev = Evaluator::new(&cpu, Objective::Cost, None);
@@ -185,7 +188,7 @@ fn the_device_path_is_refused_where_it_cannot_score() {
         "{e}"
     );
     ev.use_device(false).unwrap();
-    let gpu = gpu_engine(&s);
+    let gpu = gpu_engine(&shared, &s);
     let mut ev = Evaluator::new(&gpu, Objective::Accuracy, None);
     let e = ev.use_device(true).unwrap_err().to_string();
     assert!(e.contains("cost or volume"), "{e}");
@@ -205,10 +208,11 @@ fn the_device_path_is_refused_where_it_cannot_score() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
+    let shared = common::gpu::open();
     let s = scene("u_shape", 40);
-    let whole = gpu_engine(&s);
+    let whole = gpu_engine(&shared, &s);
     let small = Engine::with_gpu(&s, |env| {
-        common::gpu::shared().with_chunk_limits(
+        shared.with_chunk_limits(
             env,
             ChunkLimits {
                 binding: 4096,

@@ -9,9 +9,9 @@
 //! Where the tests were built without any Vulkan driver these tests are
 //! ignored, with that reason (build.rs, `no_gpu_adapter`); otherwise, and
 //! always under CI (env CI set: CI installs lavapipe), a missing adapter is
-//! a failure. The engines come from one device opened once per test binary
-//! (`common::gpu`), but for the tests of the constructors themselves
-//! (adapter choice, direct and staged readback). Lavapipe runs at its default thread count here (the library
+//! a failure. A test's engines share one device (`common::gpu`), but for
+//! the tests of the constructors themselves (adapter choice, direct and
+//! staged readback). Lavapipe runs at its default thread count here (the library
 //! never sets LP_NUM_THREADS, and the test harness gives no single-threaded
 //! place to set it): these tests check correctness, not speed.
 
@@ -19,16 +19,16 @@ use crate::common;
 
 use crate::common::{check_conservative, crowded, random_scene};
 use locspace::gpu::MAX_MASK_LANDMARKS;
-use locspace::gpu::{ChunkLimits, GpuEngine};
+use locspace::gpu::{ChunkLimits, GpuEngine, SharedGpu};
 use locspace::layers::accumulate;
 use locspace::visibility::{Env, LandmarkGeom, LayerRange, Margins, footprints};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
-/// A GPU engine for the scene, on the test binary's device; no adapter is
+/// A GPU engine for the scene, on the test's device; no adapter is
 /// a failure (the test is ignored where the build found none:
 /// `common::gpu_or_fail`).
-fn gpu(env: &Env) -> GpuEngine {
-    common::gpu::engine(env)
+fn gpu(dev: &SharedGpu, env: &Env) -> GpuEngine {
+    common::gpu::engine(dev, env)
 }
 
 fn shipped_scenes() -> Vec<Scene> {
@@ -75,9 +75,9 @@ fn unpacked(word: u32) -> (usize, usize) {
 
 /// Checks the bracket on one scene; returns the voxels the lower bound and
 /// the GPU count.
-fn bracket(scene: &Scene) -> (u64, u64) {
+fn bracket(dev: &SharedGpu, scene: &Scene) -> (u64, u64) {
     let env = Env::new(scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(dev, &env);
     let lms = landmarks(&env, scene);
     let t = env.grid.layers;
     let lower = footprints(&env, &lms, &Margins::gpu(&env.grid).scaled(2.0));
@@ -112,9 +112,10 @@ fn bracket(scene: &Scene) -> (u64, u64) {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn footprints_are_bracketed_by_the_cpu_ones() {
+    let shared = common::gpu::open();
     let (mut cells_lower, mut cells_gpu, mut scenes_seen) = (0u64, 0u64, 0);
     for scene in scenes() {
-        let (lo, g) = bracket(&scene);
+        let (lo, g) = bracket(&shared, &scene);
         cells_lower += lo;
         cells_gpu += g;
         scenes_seen += 1;
@@ -137,6 +138,7 @@ fn footprints_are_bracketed_by_the_cpu_ones() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn range_cut_footprints_are_bracketed_on_a_map() {
+    let shared = common::gpu::open();
     let ov = SceneOverrides {
         cell_size: Some(0.1),
         range: Some(Some(2.5)),
@@ -144,7 +146,7 @@ fn range_cut_footprints_are_bracketed_on_a_map() {
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/warehouse.toml");
     let scene = Scene::load(std::path::Path::new(path), &ov).unwrap();
-    let (lo, g) = bracket(&scene);
+    let (lo, g) = bracket(&shared, &scene);
     assert!(
         lo > 10_000 && g >= lo,
         "{lo} voxels (lower bound), {g} (GPU)"
@@ -157,9 +159,10 @@ fn range_cut_footprints_are_bracketed_on_a_map() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
+    let shared = common::gpu::open();
     for scene in scenes() {
         let env = Env::new(&scene).unwrap();
-        let g = gpu(&env);
+        let g = gpu(&shared, &env);
         let lms = landmarks(&env, &scene);
         let (fps, fused) = g.footprints_and_layers(&env, &lms, true).unwrap();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
@@ -189,9 +192,10 @@ fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
+    let shared = common::gpu::open();
     let scene = crowded(21, 48, 40);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let lms = landmarks(&env, &scene);
     for (round, n) in [40usize, 1, 25, 3, 40, 2].into_iter().enumerate() {
         let some = &lms[..n];
@@ -281,9 +285,10 @@ fn readbacks_give_the_cpu_layers(scene: &Scene, env: &Env, direct: &GpuEngine) {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn counts_saturate_at_255_like_the_cpu() {
+    let shared = common::gpu::open();
     let scene = random_scene(3, 32);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let lms = landmarks(&env, &scene);
     let fps = g.footprints(&env, &lms).unwrap();
     // 300 copies of the widest footprint and one of each other: counts pass
@@ -320,6 +325,7 @@ fn counts_saturate_at_255_like_the_cpu() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn synthetic_footprints_over_many_layers_equal_the_cpu() {
+    let shared = common::gpu::open();
     let ov = SceneOverrides {
         resolution: Some(20),
         theta_step_deg: Some(1.25),
@@ -330,13 +336,13 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
     let env = Env::new(&scene).unwrap();
     let t = env.grid.layers;
     assert_eq!(t, 288);
-    let whole = gpu(&env);
+    let whole = gpu(&shared, &env);
     let nx = env.grid.nx as u64;
     let tiny = ChunkLimits {
         binding: (nx + 1) * 8 * 3,
         max_workgroups: 3,
     };
-    let chunked = common::gpu::chunked(&env, tiny);
+    let chunked = common::gpu::chunked(&shared, &env, tiny);
     let mut s = 7u64;
     let mut rnd = |n: usize| {
         s = s
@@ -387,9 +393,10 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_builds_are_conservative() {
+    let shared = common::gpu::open();
     let mut checked = 0;
     for scene in scenes() {
-        let engine = common::gpu::scene_engine(&scene);
+        let engine = common::gpu::scene_engine(&shared, &scene);
         assert_eq!(engine.backend_name(), "gpu");
         let b = engine.build(&scene.landmark_positions(), None).unwrap();
         let (fails, c) = check_conservative(&scene, &b.layers, 3000, 11);
@@ -409,10 +416,11 @@ fn gpu_builds_are_conservative() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn chunked_runs_equal_unchunked_ones() {
+    let shared = common::gpu::open();
     for (seed, n) in [(5, 12), (8, 70)] {
         let scene = crowded(seed, 40, n);
         let env = Env::new(&scene).unwrap();
-        let whole = gpu(&env);
+        let whole = gpu(&shared, &env);
         let nx = env.grid.nx as u64;
         // Bands of 3 rows, landmark groups of 2, one layer per group, and 3
         // workgroups per dispatch: every loop of the plan runs many times.
@@ -426,8 +434,8 @@ fn chunked_runs_equal_unchunked_ones() {
             binding: 200,
             max_workgroups: 1,
         };
-        let chunked = common::gpu::chunked(&env, tiny);
-        let paged = common::gpu::chunked(&env, tinier);
+        let chunked = common::gpu::chunked(&shared, &env, tiny);
+        let paged = common::gpu::chunked(&shared, &env, tinier);
         let lms = landmarks(&env, &scene);
         let (fa, la) = whole.footprints_and_layers(&env, &lms, true).unwrap();
         let (fb, lb) = chunked.footprints_and_layers(&env, &lms, true).unwrap();
@@ -496,9 +504,10 @@ fn unknown_adapter_name_is_a_clear_error() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_atan2_is_within_1e6_rad() {
+    let shared = common::gpu::open();
     let scene = random_scene(1, 16);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let mut pts = Vec::new();
     for k in 0..50_000 {
         let a = k as f64 / 50_000.0 * std::f64::consts::TAU - std::f64::consts::PI;
@@ -538,6 +547,7 @@ fn device_atan2_is_within_1e6_rad() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_keeps_the_cpus_localizable_voxels() {
+    let shared = common::gpu::open();
     let mut scenes: Vec<Scene> = common::shipped_scenes_at(37)
         .into_iter()
         .map(|(_, s)| s)
@@ -555,9 +565,9 @@ fn gpu_keeps_the_cpus_localizable_voxels() {
             layers.localizable(l).unwrap()
         };
         let cpu = localizable(&footprints(&env, &lms, &Margins::cpu(&env.grid)));
-        let gpu_fps = gpu(&env).footprints(&env, &lms).unwrap();
+        let gpu_fps = gpu(&shared, &env).footprints(&env, &lms).unwrap();
         let got = localizable(&gpu_fps);
-        let before = common::gpu_or_fail(common::gpu::shared().with_device_shadows(&env));
+        let before = common::gpu_or_fail(shared.with_device_shadows(&env));
         let old = localizable(&before.footprints(&env, &lms).unwrap());
         let gained = (got.iter().zip(&cpu)).filter(|(g, c)| **g > **c).count();
         assert_eq!(

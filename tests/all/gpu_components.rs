@@ -7,16 +7,16 @@
 
 use crate::common;
 
-use locspace::gpu::{ComponentCounts, GpuEngine};
+use locspace::gpu::{ComponentCounts, GpuEngine, SharedGpu};
 use locspace::grid::Grid;
 use locspace::measures::{counted_components, label_at_least, min_voxels};
 use locspace::optimize::Rng;
 use locspace::visibility::Env;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
-/// An engine on the test binary's device (`common::gpu`).
-fn gpu(env: &Env) -> GpuEngine {
-    common::gpu::engine(env)
+/// An engine on the test's device (`common::gpu`).
+fn gpu(dev: &SharedGpu, env: &Env) -> GpuEngine {
+    common::gpu::engine(dev, env)
 }
 
 /// The CPU's answer, in the device's terms.
@@ -35,13 +35,14 @@ fn cpu_counts(grid: &Grid, counts: &[u8], l: u8, min: u64) -> ComponentCounts {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_components_equal_the_cpus_on_random_volumes() {
+    let shared = common::gpu::open();
     let s = Scene::default_scene(&SceneOverrides {
         resolution: Some(16),
         ..Default::default()
     })
     .unwrap();
     let env = Env::new(&s).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let mut rng = Rng::new(7);
     let mut nonempty = 0;
     for case in 0..120 {
@@ -91,10 +92,11 @@ fn device_components_equal_the_cpus_on_random_volumes() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_components_equal_the_cpus_on_the_shipped_scenes() {
+    let shared = common::gpu::open();
     // warehouse.toml is the sample map (scenes/maps/) with its landmarks.
     for (f, s) in common::shipped_scenes_at(96) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = gpu(&engine.env);
+        let g = gpu(&shared, &engine.env);
         let b = engine.build(&s.landmark_positions(), None).unwrap();
         let grid = engine.env.grid;
         let l = s.sensor.min_landmarks.min(255) as u8;

@@ -11,7 +11,7 @@
 
 use crate::common;
 
-use locspace::gpu::{ChildJob, ChunkLimits, ComponentCounts, DeviceCounts, GpuEngine};
+use locspace::gpu::{ChildJob, ChunkLimits, ComponentCounts, DeviceCounts, GpuEngine, SharedGpu};
 use locspace::grid::Grid;
 use locspace::layers::{add_footprint, derive_counts};
 use locspace::measures::{label_at_least, min_voxels};
@@ -19,11 +19,11 @@ use locspace::optimize::{Placement, Rng, Space};
 use locspace::visibility::{Env, LayerRange};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
-/// An engine on the test binary's device (`common::gpu`).
-fn gpu(env: &Env, limits: Option<ChunkLimits>) -> GpuEngine {
+/// An engine on the test's device (`common::gpu`).
+fn gpu(dev: &SharedGpu, env: &Env, limits: Option<ChunkLimits>) -> GpuEngine {
     match limits {
-        Some(l) => common::gpu::chunked(env, l),
-        None => common::gpu::engine(env),
+        Some(l) => common::gpu::chunked(dev, env, l),
+        None => common::gpu::engine(dev, env),
     }
 }
 
@@ -194,8 +194,9 @@ fn random_chains(
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_children_equal_the_cpus_on_random_footprints() {
+    let shared = common::gpu::open();
     let env = small_env();
-    let g = gpu(&env, None);
+    let g = gpu(&shared, &env, None);
     let mut rng = Rng::new(12);
     let nonempty = random_chains(&g, &mut rng, 40, |_| true, "random");
     assert!(
@@ -213,12 +214,13 @@ fn device_children_equal_the_cpus_on_random_footprints() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_children_equal_the_cpus_with_small_bindings() {
+    let shared = common::gpu::open();
     let env = small_env();
     let limits = ChunkLimits {
         binding: 4096,
         max_workgroups: 3,
     };
-    let g = gpu(&env, Some(limits));
+    let g = gpu(&shared, &env, Some(limits));
     let mut rng = Rng::new(5);
     // Labels within one binding, the six footprints a child changes at most
     // within one buffer, and not many more (a batch changes up to eight).
@@ -258,8 +260,9 @@ fn device_counts_cross_threads() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn bases_of_another_grid_and_short_footprints_are_refused() {
+    let shared = common::gpu::open();
     let env = small_env();
-    let g = gpu(&env, None);
+    let g = gpu(&shared, &env, None);
     let grid = |nx| Grid {
         origin: glam::DVec2::ZERO,
         h: 1.0,
@@ -294,9 +297,10 @@ fn bases_of_another_grid_and_short_footprints_are_refused() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_children_equal_the_cpus_on_the_shipped_scenes() {
+    let shared = common::gpu::open();
     for (f, s) in common::shipped_scenes_at(40) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = gpu(&engine.env, None);
+        let g = gpu(&shared, &engine.env, None);
         let grid = engine.env.grid;
         let own = s.landmark_positions();
         let n = own.len();
