@@ -168,25 +168,43 @@ impl GpuContext {
                 }
             });
         }
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| gpu_err("waiting for the GPU", e))?;
+        // Another thread polling the same device may be the one that runs
+        // this call's callbacks, a moment after this poll returns: poll
+        // again until they all ran (seen once in 300 concurrent calls).
+        let deadline = std::time::Instant::now() + MAP_DEADLINE;
+        loop {
+            self.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| gpu_err("waiting for the GPU", e))?;
+            let mapped = results
+                .lock()
+                .map_err(|_| gpu_err("mapping", "poisoned lock"))?
+                .len();
+            if mapped == bufs.len() {
+                break;
+            }
+            if std::time::Instant::now() > deadline {
+                return Err(Error::Gpu(format!(
+                    "only {mapped} of {} readback buffers were mapped {} s after the GPU finished",
+                    bufs.len(),
+                    MAP_DEADLINE.as_secs()
+                )));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
         let v = results
             .lock()
             .map_err(|_| gpu_err("mapping", "poisoned lock"))?;
-        if v.len() != bufs.len() {
-            return Err(Error::Gpu(format!(
-                "only {} of {} readback buffers were mapped after the GPU finished",
-                v.len(),
-                bufs.len()
-            )));
-        }
         if let Some(Err(e)) = v.iter().find(|r| r.is_err()) {
             return Err(gpu_err("mapping the results", e));
         }
         Ok(())
     }
 }
+
+/// How long [`GpuContext::map_all`] waits for the map callbacks of a call
+/// once the device is idle.
+const MAP_DEADLINE: std::time::Duration = std::time::Duration::from_secs(30);
 
 /// Validation, out-of-memory and internal error scopes around one call.
 pub(super) struct ErrorScopes {

@@ -207,6 +207,36 @@ fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
     }
 }
 
+/// Calls on one engine from many threads at once (as the evaluator scores
+/// from rayon's threads) all return, and each gives the one-thread answer:
+/// a call's readbacks may be mapped by another thread's poll of the device
+/// (this failed once in about 300 calls before `map_all` waited for them).
+#[test]
+#[cfg_attr(
+    no_gpu_adapter,
+    ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
+)]
+fn concurrent_calls_on_one_engine_all_return_the_same_layers() {
+    use rayon::prelude::*;
+    let shared = common::gpu::open();
+    let scene = crowded(23, 24, 6);
+    let env = Env::new(&scene).unwrap();
+    let g = gpu(&shared, &env);
+    let lms = landmarks(&env, &scene);
+    let (_, one) = g.footprints_and_layers(&env, &lms, false).unwrap();
+    let answers: Vec<_> = (0..400)
+        .into_par_iter()
+        .map(|_| g.footprints_and_layers(&env, &lms, false).map(|(_, l)| l))
+        .collect();
+    for (i, a) in answers.into_iter().enumerate() {
+        assert_eq!(
+            a.unwrap_or_else(|e| panic!("call {i}: {e}")),
+            one,
+            "call {i}"
+        );
+    }
+}
+
 /// On a CPU adapter with Vulkan the outputs are mapped where the shaders
 /// wrote them, one buffer per chunk; an engine told to stage copies them
 /// out as on a real GPU. Both give the CPU's layers, whole and chunked, for
