@@ -142,6 +142,7 @@ mod pipelines;
 mod plan;
 mod pool;
 mod readback;
+mod shared;
 mod uniforms;
 
 pub use adapter::{
@@ -150,9 +151,9 @@ pub use adapter::{
 };
 pub use atan2::atan2p_f32;
 pub use components::{COMPONENTS_WGSL, ComponentCounts, ComponentParams};
-pub use context::SharedGpu;
 pub use fitness::{ChildJob, DeriveParams, DeviceCounts, FITNESS_WGSL};
 pub use plan::ChunkLimits;
+pub use shared::SharedGpu;
 pub use uniforms::{GpuLandmark, LAYERS_WGSL, LayerParams, VISIBILITY_WGSL, VisParams};
 
 use crate::error::{Error, Result};
@@ -242,7 +243,9 @@ impl GpuEngine {
         let ctx = GpuContext::open(name, force, staged)?;
         let scopes = ErrorScopes::push(&ctx.device);
         let pipelines = Pipelines::new(&ctx.device);
-        let (free_pages, free_words) = plan::free_pages(&ctx, env);
+        let (free_pages, free_words) = plan::free_pages(ctx.limits, env, |bits| {
+            ctx.storage_init("free cells", bytemuck::cast_slice(bits))
+        });
         let dummy = ctx.storage_buffer("unused binding", 256, wgpu::BufferUsages::empty());
         scopes.pop("setting up the GPU pipelines")?;
         ctx.check_errors("setting up the GPU pipelines")?;

@@ -1,9 +1,8 @@
 //! How a call is cut to the adapter's limits (module docs of `gpu`,
 //! Chunking): free-cell pages, row bands, landmark groups and layer groups.
-//! Pure arithmetic on sizes, plus the upload of the free-cell pages; never
-//! records or submits work.
+//! Pure arithmetic on sizes, plus the free-cell pages (uploaded by the
+//! caller's function); never records or submits work.
 
-use super::context::GpuContext;
 use crate::grid::Grid;
 use crate::visibility::Env;
 
@@ -50,12 +49,17 @@ pub(super) struct FreePage {
 }
 
 /// The free cells as bits, rows padded to whole u32 words, in pages that
-/// each fit one binding. Returns the pages and the words per row.
-pub(super) fn free_pages(ctx: &GpuContext, env: &Env) -> (Vec<FreePage>, usize) {
+/// each fit one binding of `limits`, each made a buffer by `upload`.
+/// Returns the pages and the words per row.
+pub(super) fn free_pages(
+    limits: ChunkLimits,
+    env: &Env,
+    mut upload: impl FnMut(&[u32]) -> wgpu::Buffer,
+) -> (Vec<FreePage>, usize) {
     let g = env.grid;
     let free_words = g.nx.div_ceil(32);
     let row_bytes = free_words as u64 * 4;
-    let page_rows = ((ctx.limits.binding / row_bytes) as usize).clamp(1, g.ny);
+    let page_rows = ((limits.binding / row_bytes) as usize).clamp(1, g.ny);
     let mut pages = Vec::new();
     let mut row0 = 0;
     while row0 < g.ny {
@@ -68,7 +72,7 @@ pub(super) fn free_pages(ctx: &GpuContext, env: &Env) -> (Vec<FreePage>, usize) 
                 }
             }
         }
-        let buffer = ctx.storage_init("free cells", bytemuck::cast_slice(&bits));
+        let buffer = upload(&bits);
         pages.push(FreePage { row0, rows, buffer });
         row0 += rows;
     }

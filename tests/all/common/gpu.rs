@@ -4,10 +4,11 @@
 //! (one per scene). A test opens one `SharedGpu` (the adapter
 //! `GpuEngine::new` would take, WGPU_BACKEND and WGPU_ADAPTER_NAME
 //! included) and makes its engines on it; it is closed when the test ends.
-//! Not one device for the whole binary: tests on parallel threads would
-//! then map buffers on one device at once, which `SharedGpu` does not
-//! promise to survive (its docs); nor one per thread in a thread-local
-//! (wgpu panics when a device is dropped in a thread-local destructor). The
+//! Not one device for the whole binary (tests on parallel threads would
+//! then share one device's queue and its list of uncaptured errors, which
+//! one engine's check reports for another's), nor one per thread in a
+//! thread-local (wgpu panics when a device is dropped in a thread-local
+//! destructor). The
 //! tests of the constructors themselves (own device, adapter choice,
 //! staged readback) keep `GpuEngine`'s.
 
