@@ -2,13 +2,14 @@
 //! with the calls everything above it uses: footprints of landmarks, layers
 //! from footprints, and a whole build with measures and stage timings.
 //!
-//! The backend of a scene is chosen here ([`Engine::new`]; DESIGN: `auto`
-//! takes a hardware GPU when there is one; on a software adapter such as
-//! lavapipe the CPU path is faster, so `auto` takes the CPU there; with no
-//! adapter at all it takes the CPU with a one-line notice). Two other
-//! places choose within it: which adapter, in `gpu/adapter.rs`; and whether
-//! the optimiser scores its candidates on the device of an engine on the
-//! GPU path, in `optimize/device.rs` (on a hardware GPU, not on lavapipe).
+//! The backend policy lives here: the backend of a scene ([`Engine::new`];
+//! DESIGN: `auto` takes a hardware GPU when there is one; on a software
+//! adapter such as lavapipe the CPU path is faster, so `auto` takes the CPU
+//! there; with no adapter at all it takes the CPU with a one-line notice),
+//! and whether the optimiser scores its candidates on the device of an
+//! engine on the GPU path ([`Engine::scores_on_device_by_default`]: on a
+//! hardware GPU, not on lavapipe). Which adapter is `gpu/adapter.rs`'s
+//! choice; what the device can score is `optimize/score/device.rs`'s.
 
 use crate::error::{Error, Result};
 use crate::gpu::{AdapterSummary, GpuEngine};
@@ -144,6 +145,14 @@ impl Engine {
             Backend::Cpu => None,
             Backend::Gpu(g) => Some(g),
         }
+    }
+
+    /// Whether the optimiser scores candidates on this engine's device
+    /// unless told otherwise: on a hardware GPU, yes; on a software adapter
+    /// (lavapipe), no: the CPU scores 650 evaluations/s there, the device 3
+    /// (BENCHMARKS.md, GPU table); on the CPU path there is no device.
+    pub fn scores_on_device_by_default(&self) -> bool {
+        self.gpu().is_some_and(|g| g.adapter().is_hardware())
     }
 
     /// "cpu" or "gpu".

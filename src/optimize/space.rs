@@ -13,8 +13,8 @@
 //! least d_lim apart, and [`Space::rank`] puts any candidate that still
 //! breaks it below every one that keeps it.
 
-use super::rng::Rng;
 use crate::error::{Error, Result};
+use crate::optimize::rng::Rng;
 use crate::scene::{Placement, Scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -31,6 +31,20 @@ pub struct Gene {
 impl Gene {
     pub fn pos(&self) -> DVec2 {
         DVec2::new(self.x, self.y)
+    }
+}
+
+/// A placement and the value a search ranks it by (one member of a
+/// population).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Member {
+    pub genes: Vec<Gene>,
+    pub value: f64,
+}
+
+impl Member {
+    pub fn positions(&self) -> Vec<DVec2> {
+        self.genes.iter().map(|g| g.pos()).collect()
     }
 }
 

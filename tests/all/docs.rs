@@ -140,9 +140,9 @@ const SHARED: &str = "Flags of every command that computes";
 
 #[test]
 fn design_states_the_saved_state_version_the_code_writes() {
-    let src = read("src/optimize/state.rs");
+    let src = read("src/optimize/sweep/state.rs");
     let code = number_after(&src, "const STATE_VERSION: u32 = ")
-        .expect("src/optimize/state.rs defines STATE_VERSION");
+        .expect("src/optimize/sweep/state.rs defines STATE_VERSION");
     // The state.json bullet of DESIGN section 8.
     let design = read("docs/DESIGN.md");
     let bullet = design

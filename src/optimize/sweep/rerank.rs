@@ -6,10 +6,11 @@
 //!
 //! Never searches and never writes; it only picks among what a run found.
 
-use super::fitness::{Evaluator, Job};
-use super::ga::{GaState, Member};
-use super::space::Space;
 use crate::error::Result;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::search::driver::GaState;
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 use serde::{Deserialize, Serialize};
 
 /// Candidates of a run scored again on the reported grid.

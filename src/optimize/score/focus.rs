@@ -1,5 +1,5 @@
 //! What the region and route objectives read, chosen once per evaluator
-//! ([`super::Evaluator::with_roi`], [`super::Evaluator::with_route`]): the
+//! ([`crate::optimize::Evaluator::with_roi`], [`crate::optimize::Evaluator::with_route`]): the
 //! cells of the regions of interest and the voxels of a route's samples
 //! with their weights, and the shares of them that are localizable; and a
 //! route as a sweep keeps it. Re-exported from [`super::fitness`]. Owns

@@ -2,12 +2,12 @@
 //! population needs, and the evaluations each run spends ([`run_budget`]).
 //! Never runs a search.
 
-use super::exact::SearchKind;
-use super::fitness::Objective;
-use super::ga::check_settings;
-use super::sweep::SweepConfig;
+use super::saved::SweepConfig;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
+use crate::optimize::score::fitness::Objective;
+use crate::optimize::search::driver::check_settings;
+use crate::optimize::search::exact::SearchKind;
 use crate::scene::{Placement, Scene};
 
 /// Refuses a configuration that cannot run, before any work.
@@ -74,7 +74,9 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
     if let Some(m) = needs {
         return Err(Error::parameter("objective", c.objective.name(), m));
     }
-    if c.search == SearchKind::Lattice && !super::coverage::Coverage::supports(c.objective) {
+    if c.search == SearchKind::Lattice
+        && !crate::optimize::score::coverage::Coverage::supports(c.objective)
+    {
         return Err(Error::parameter(
             "search",
             "lattice",

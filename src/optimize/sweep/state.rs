@@ -2,7 +2,8 @@
 //! the checks a state read back must pass before a sweep continues it.
 //! Never runs a search, never reads or writes files.
 
-use super::sweep::{SweepConfig, SweepState, validate};
+use super::saved::{InputFile, SweepConfig, SweepState};
+use super::settings::validate;
 use crate::error::{Error, Result};
 use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
 
@@ -21,14 +22,6 @@ pub fn state_digest(scene_toml: &str, config: &SweepConfig) -> String {
         h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
-}
-
-/// A file the results depend on (a map's YAML and image, a region's
-/// mask), with the FNV-1a digest of its bytes when the sweep started.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct InputFile {
-    pub path: String,
-    pub digest: String,
 }
 
 /// FNV-1a (64 bits) of bytes, in hex.

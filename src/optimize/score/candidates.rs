@@ -1,5 +1,5 @@
 //! Candidate markers on a lattice (issue 29, item 1): where the exact
-//! search ([`super::lattice`]) and the bound ([`super::bound`]) may put a
+//! search ([`crate::optimize::search::lattice`]) and the bound ([`super::bound`]) may put a
 //! marker. Border placement: positions along every wall of W, one every
 //! `spacing` of arc length from each corner, plus every corner. Inside: a
 //! square lattice of that spacing (from the corner of W's bounding box,
@@ -13,9 +13,9 @@
 //! Owns the candidates' positions and their footprints on the search grid
 //! ([`CandidateSet::footprints`], made once by the engine); never scores.
 
-use super::space::{Gene, Space};
 use crate::engine::Engine;
 use crate::error::{Error, Result};
+use crate::optimize::space::{Gene, Space};
 use crate::scene::Placement;
 use crate::visibility::LayerRange;
 use glam::DVec2;

@@ -1,5 +1,6 @@
 //! Iterated local search of one placement: the default search
-//! ([`super::ga::Search::Ils`]), run by the [`Ga`] driver so that stops
+//! ([`super::params::Search::Ils`]), run by the search driver
+//! ([`super::driver::Ga`], its steps in [`super::local`]) so that stops
 //! between chunks, checkpoints after every step, resumes and warm starts
 //! work as for the GA. Its first member is the greedy baseline's
 //! construction with each new landmark refined in place
@@ -21,17 +22,15 @@
 //! Owns the proposals and what a step does to the state; never decides a
 //! budget, never writes.
 
-use super::construct::{Built, Poll};
-use super::fitness::{Evaluator, Job};
-use super::ga::{First, Ga, Member};
-use super::rng::Rng;
-use super::space::{Gene, Space};
+use super::moves::{clear, relocate, shifted, step_spaced};
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::space::{Gene, Member, Space};
 use crate::scene::Placement;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-/// The knobs of the local search (in [`super::ga::GaParams`]).
+/// The knobs of the local search (in [`super::driver::GaParams`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct IlsParams {
@@ -91,9 +90,6 @@ impl Default for IlsParams {
 /// Smallest and largest step scales (fractions of the extent).
 const SIGMA_MIN: f64 = 0.004;
 const SIGMA_MAX: f64 = 0.3;
-
-/// Draws before a spaced step gives up and relocates instead.
-const STEP_TRIES: usize = 32;
 
 /// What the local search keeps between steps (saved with the GA's state).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -331,212 +327,6 @@ impl IlsState {
         self.stale = 0;
         self.kicks += 1;
         Ok(genes)
-    }
-}
-
-/// Landmark `i` of `genes` relocated anywhere, at least d_lim from the
-/// others when the draws allow ([`Space::sample_beside`]).
-fn relocate(space: &Space, genes: &[Gene], i: usize, rng: &mut Rng) -> Result<Gene> {
-    let others: Vec<Gene> = genes
-        .iter()
-        .enumerate()
-        .filter(|(j, _)| *j != i)
-        .map(|(_, g)| *g)
-        .collect();
-    space.sample_beside(&others, rng)
-}
-
-/// Larger side of the workspace's bounding box: the scale of steps.
-fn extent(space: &Space) -> f64 {
-    let (lo, hi) = space.scene.workspace.bbox();
-    (hi - lo).max_element()
-}
-
-/// `p` at least d_lim from every gene of `genes` but `skip`.
-fn clear(space: &Space, genes: &[Gene], skip: usize, p: DVec2) -> bool {
-    space.min_distance().is_none_or(|d| {
-        genes
-            .iter()
-            .enumerate()
-            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
-    })
-}
-
-/// A Gaussian step of landmark `i` of scale `sigma` (a fraction of the
-/// extent; along the boundary in border mode), snapped as a scene's
-/// landmark and at least d_lim from the others; drawn again a bounded
-/// number of times, then a relocation.
-pub(super) fn step_spaced(
-    space: &Space,
-    genes: &[Gene],
-    i: usize,
-    sigma: f64,
-    rng: &mut Rng,
-) -> Result<Gene> {
-    let scale = sigma * extent(space);
-    for _ in 0..STEP_TRIES {
-        let d = match space.mode {
-            Placement::Border => DVec2::new(scale * rng.normal(), 0.0),
-            Placement::Inside | Placement::Both => DVec2::new(rng.normal(), rng.normal()) * scale,
-        };
-        if let Some(cand) = shifted(space, genes[i], d)?
-            && clear(space, genes, i, cand.pos())
-        {
-            return Ok(cand);
-        }
-    }
-    relocate(space, genes, i, rng)
-}
-
-/// `g` moved by `d` (in border mode by `d.x` along the boundary), snapped
-/// as a scene's landmark; `None` when an inside move leaves W.
-fn shifted(space: &Space, g: Gene, d: DVec2) -> Result<Option<Gene>> {
-    let ws = &space.scene.workspace;
-    let (p, s) = match space.mode {
-        Placement::Border => {
-            let s = (g.s.unwrap_or(0.0) + d.x).rem_euclid(ws.perimeter());
-            (ws.point_at_arc_length(s), Some(s))
-        }
-        Placement::Inside | Placement::Both => {
-            let p = g.pos() + d;
-            if !ws.contains(p) {
-                return Ok(None);
-            }
-            (p, None)
-        }
-    };
-    let q = space.snap(p)?;
-    Ok(Some(Gene { x: q.x, y: q.y, s }))
-}
-
-impl<'s> Ga<'s> {
-    /// One step of [`super::ga::Search::Ils`] (the first builds the start
-    /// greedily); like [`Ga::step_until`]'s body it may leave `self.state`
-    /// half changed when it returns `None` (the caller restores it), never
-    /// `self.current`.
-    pub(super) fn ils_generation(
-        &mut self,
-        ev: &mut Evaluator,
-        poll: &mut dyn FnMut(u64) -> Poll,
-    ) -> Result<Option<u64>> {
-        let left = self.state.budget - self.state.evaluations;
-        let p = self.state.params.ils;
-        let space = self.space;
-        let (member, scored, spent) = match self.state.ils.take() {
-            None => {
-                let Some(b) = self.start(ev, left, poll)? else {
-                    return Ok(None);
-                };
-                let m = Member {
-                    value: space.rank(&b.genes, b.scored.fitness.value),
-                    genes: b.genes,
-                };
-                self.state.ils = Some(IlsState::new(m.clone(), &p));
-                (Some(m), Some(b.scored), b.spent)
-            }
-            Some(mut ils) if ils.stuck(&p) => {
-                let best = self.state.best.as_ref().expect("a best").genes.clone();
-                let genes = ils.kick(space, &best, &p, &mut self.state.rng)?;
-                let job = [Job {
-                    positions: genes.iter().map(|g| g.pos()).collect(),
-                    base: self.current.as_ref(),
-                }];
-                let Some(mut s) = Ga::score_chunked(ev, &job, poll)? else {
-                    return Ok(None);
-                };
-                let s = s.remove(0);
-                let m = Member {
-                    value: space.rank(&genes, s.fitness.value),
-                    genes,
-                };
-                ils.current = Some(m.clone());
-                self.state.ils = Some(ils);
-                (Some(m), Some(s), 1)
-            }
-            Some(mut ils) => {
-                let k = (p.batch.max(1) as u64).min(left) as usize;
-                let polishing =
-                    p.polish > 0.0 && (left as f64) <= p.polish * self.state.budget as f64;
-                let props = if polishing {
-                    let h0 = ev.engine.env.grid.h;
-                    ils.polish(space, h0, k, &mut self.state.rng)?
-                } else {
-                    ils.propose(space, &p, k, &mut self.state.rng)?
-                };
-                let jobs: Vec<Job> = props
-                    .iter()
-                    .map(|q| Job {
-                        positions: q.genes.iter().map(|g| g.pos()).collect(),
-                        base: self.current.as_ref(),
-                    })
-                    .collect();
-                let Some(mut scored) = Ga::score_chunked(ev, &jobs, poll)? else {
-                    return Ok(None);
-                };
-                let values: Vec<f64> = props
-                    .iter()
-                    .zip(&scored)
-                    .map(|(q, s)| space.rank(&q.genes, s.fitness.value))
-                    .collect();
-                let taken = if polishing {
-                    ils.polished(&props, &values)
-                } else {
-                    ils.accept(&props, &values, &p)
-                };
-                let kept = taken.map(|bi| scored.swap_remove(bi));
-                scored.into_iter().for_each(|s| ev.recycle(s));
-                let m = ils.current.clone().filter(|_| taken.is_some());
-                self.state.ils = Some(ils);
-                (m, kept, props.len() as u64)
-            }
-        };
-        if let Some(old) = scored.and_then(|s| self.current.replace(s)) {
-            ev.recycle(old);
-        }
-        if let Some(m) = member {
-            self.archive(m);
-        }
-        self.close_generation(spent);
-        Ok(Some(spent))
-    }
-
-    /// The first member: built greedily ([`Ga::first_member`]), or, when
-    /// the budget leaves no room for that, a random placement.
-    fn start(
-        &mut self,
-        ev: &mut Evaluator,
-        left: u64,
-        poll: &mut dyn FnMut(u64) -> Poll,
-    ) -> Result<Option<Built>> {
-        match self.first_member(ev, 1, left as usize, poll)? {
-            First::Built(b) => Ok(Some(*b)),
-            First::Stopped => Ok(None),
-            First::None => {
-                let genes = self
-                    .space
-                    .sample_placement(self.state.n, &mut self.state.rng)?;
-                let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
-                Ok(Some(Built {
-                    value: self.space.rank(&genes, s.fitness.value),
-                    genes,
-                    scored: s,
-                    spent: 1,
-                }))
-            }
-        }
-    }
-
-    /// Keeps a placement the local search reached among the population
-    /// (the best distinct ones, best first: what the re-ranking on the
-    /// reported grid chooses from).
-    fn archive(&mut self, m: Member) {
-        let pop = &mut self.state.population;
-        if pop.iter().any(|o| o.genes == m.genes) {
-            return;
-        }
-        let at = pop.partition_point(|o| o.value >= m.value);
-        pop.insert(at, m);
-        pop.truncate(self.state.population_size);
     }
 }
 

@@ -3,10 +3,10 @@
 //! candidates and the measures. Plain data; the sweep fills it, the output
 //! layer writes it.
 
-use super::fitness::Objective;
 use super::rerank::Candidate;
 use crate::engine::Engine;
 use crate::measures::Measures;
+use crate::optimize::score::fitness::Objective;
 use crate::scene::Placement;
 use serde::{Deserialize, Serialize};
 
@@ -97,9 +97,9 @@ pub struct RunResult {
     /// the scene's grid).
     #[serde(default)]
     pub bound: Option<f64>,
-    /// What the search over candidates found ([`super::exact::LatticeRecord`]).
+    /// What the search over candidates found ([`crate::optimize::search::exact::LatticeRecord`]).
     #[serde(default)]
-    pub lattice: Option<super::exact::LatticeRecord>,
+    pub lattice: Option<crate::optimize::search::exact::LatticeRecord>,
     pub scene_file: String,
     pub picture: String,
 }

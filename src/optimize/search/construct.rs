@@ -15,11 +15,11 @@
 //! Owns the construction's sampling, refinement, pool and progress; never
 //! decides a budget, never writes.
 
-use super::fitness::{Evaluator, Job, Scored};
-use super::ils::step_spaced;
-use super::rng::Rng;
-use super::space::{Gene, Space};
+use super::moves::step_spaced;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job, Scored};
+use crate::optimize::space::{Gene, Space};
 use serde::{Deserialize, Serialize};
 
 /// Candidates of a construction step scored at once (and held with their

@@ -17,7 +17,7 @@
 //!   only, with the predicate of [`measures::accuracy::good_pair`] at the
 //!   cell centre (the rule of the full count, `accurate_cells`).
 //!
-//! Values are those of [`super::Evaluator`] on the same grid: the
+//! Values are those of [`crate::optimize::Evaluator`] on the same grid: the
 //! objective's count times its scale times the spacing factor K
 //! ([`Coverage::value`]); tests/all/placement.rs checks every change
 //! against a full evaluation. The cost objective (components) is not

@@ -1,20 +1,20 @@
 //! One run's search over candidates, as a sweep runs it
-//! ([`super::sweep`], `SearchKind::Lattice`): the candidates of a mode and
+//! ([`crate::optimize::sweep::runner`], `SearchKind::Lattice`): the candidates of a mode and
 //! their footprints on the search grid (made once per sweep and mode), the
 //! search to a local optimum ([`super::lattice`]), its bound
-//! ([`super::bound`]) and, where the candidates are few enough, the
+//! ([`crate::optimize::score::bound`]) and, where the candidates are few enough, the
 //! exhaustive proof of optimality. What it found is a [`LatticeRecord`];
 //! the sweep then refines the placement off the lattice and re-ranks it on
 //! the scene's grid. Never writes.
 
-use super::bound::Bound;
-use super::candidates::{CandidateSet, Footprints};
-use super::coverage::Coverage;
-use super::fitness::Objective;
 use super::lattice::{Lattice, binomial, exhaustive};
-use super::space::{Gene, Space};
 use crate::engine::Engine;
 use crate::error::Result;
+use crate::optimize::score::bound::Bound;
+use crate::optimize::score::candidates::{CandidateSet, Footprints};
+use crate::optimize::score::coverage::Coverage;
+use crate::optimize::score::fitness::Objective;
+use crate::optimize::space::{Gene, Space};
 use crate::route::Route;
 use crate::scene::Placement;
 use glam::DVec2;
@@ -28,7 +28,7 @@ crate::named_enum! {
         /// the local search off the lattice from its placement.
         Lattice = "lattice",
         /// The sampled search: a greedy start, then the local search or the
-        /// GA ([`super::ga`]).
+        /// GA ([`super::driver`]).
         Sampled = "sampled",
     }
 }

@@ -2,11 +2,12 @@
 //! search is measured against (with the greedy baseline). Deterministic for
 //! a seed; never changes with the default search's knobs.
 
-use super::fitness::{Evaluator, Job};
-use super::ga::{Member, check_settings};
-use super::rng::Rng;
-use super::space::Space;
+use super::params::check_settings;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 
 /// One-landmark proposals per step of the hill climber.
 const CLIMB_BATCH: usize = 8;

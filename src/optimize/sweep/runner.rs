@@ -5,113 +5,30 @@
 //!
 //! The sweep computes; it writes nothing itself. It hands its state (before
 //! its first run, after a run's first generation, then at most once a second
-//! (within a long construction too), on a stop and after every run), each run's best placement and the results so far to a
+//! (within a long construction too), on a stop and after every run), each
+//! run's best placement and the results so far to a
 //! [`SweepSink`] (the output layer's `output::sweep::SweepFolder` writes
 //! them), and reports progress and asks whether to stop through [`Hooks`]
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
 //! saved state makes exactly the draws and scores the uninterrupted sweep
 //! would have made, so it ends with the same placements.
 
-use super::construct::Poll;
-use super::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
-use super::fitness::{Evaluator, Objective, RouteSpec};
-use super::ga::{Ga, GaParams, GaState};
-pub use super::record::{MeasureRow, RunResult};
+use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Candidate, RERANK};
-use super::rng::Rng;
-pub use super::settings::validate;
-use super::settings::{check_population_memory, run_budget};
-use super::space::Space;
-pub use super::state::{new_state, parse_state, state_digest};
-use super::target::reached_below;
-pub use super::target::{Seed, TargetOutcome, target_outcome};
+use super::saved::{CurrentRun, Seed, SweepConfig, SweepState};
+use super::settings::{check_population_memory, run_budget, validate};
+use super::target::{TargetOutcome, reached_below, target_outcome};
 use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, RouteSpec};
+use crate::optimize::search::construct::Poll;
+use crate::optimize::search::driver::{Ga, GaParams};
+use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
+use crate::optimize::space::Space;
 use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
-use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-/// What a sweep does.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepConfig {
-    /// Numbers of landmarks, one run each.
-    pub landmarks: Vec<usize>,
-    /// Single placements (`Inside`, `Border`), one run each per n.
-    pub modes: Vec<Placement>,
-    pub objective: Objective,
-    pub seed: u64,
-    /// Evaluations per run.
-    pub budget: u64,
-    pub population: usize,
-    /// Cells along the longer side during the search (`None`: the scene's).
-    pub search_resolution: Option<u32>,
-    /// d_lim: the spacing factor K of the cost, and a hard constraint of
-    /// the search (no returned placement has two landmarks closer). `None`:
-    /// neither; the command line always gives one (the scene's
-    /// `min_distance`, else [`default_min_distance`](super::default_min_distance)).
-    pub d_lim: Option<f64>,
-    /// `--target`: the value of the objective (on the reported grid) to
-    /// reach with as few landmarks as the range allows. The runs go up in n,
-    /// each warm-started from the best placement of n - 1, and stop after
-    /// the first n whose best placement (in some mode) reaches it.
-    #[serde(default)]
-    pub target: Option<f64>,
-    /// `--route`: the route the `route` objective scores, and whose
-    /// check-route fraction every result reports.
-    #[serde(default)]
-    pub route: Option<RouteSpec>,
-    /// The search each run makes ([`SearchKind`]; a state saved before the
-    /// choice: the sampled one).
-    #[serde(default)]
-    pub search: SearchKind,
-    /// Spacing of the candidate markers of [`SearchKind::Lattice`] (`None`:
-    /// the search grid's cell size).
-    #[serde(default)]
-    pub candidate_spacing: Option<f64>,
-}
-
-/// The run in progress.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CurrentRun {
-    pub n: usize,
-    pub placement: Placement,
-    pub ga: GaState,
-    pub seconds: f64,
-    pub footprints_computed: u64,
-    /// What the search over candidates found before the local search began
-    /// ([`SearchKind::Lattice`]).
-    #[serde(default)]
-    pub lattice: Option<LatticeRecord>,
-}
-
-/// What state.json holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepState {
-    pub version: u32,
-    pub scene_origin: String,
-    pub scene_toml: String,
-    pub config: SweepConfig,
-    /// [`state_digest`] of the scene and the settings: a state whose scene
-    /// or settings were edited by hand is refused rather than continued
-    /// under results that belong to other ones.
-    pub digest: String,
-    pub completed: Vec<RunResult>,
-    pub current: Option<CurrentRun>,
-    /// The returned placement of each finished run (the warm starts of
-    /// `--target`).
-    #[serde(default)]
-    pub seeds: Vec<Seed>,
-    /// The placement over candidates of each finished run
-    /// ([`SearchKind::Lattice`]; the warm starts of `--target`).
-    #[serde(default)]
-    pub lattice_seeds: Vec<LatticeSeed>,
-    /// The files outside the scene text the results depend on (map YAML
-    /// and image, masks) and their digests when the sweep started: a
-    /// resume refuses a state whose files changed.
-    #[serde(default)]
-    pub inputs: Vec<super::state::InputFile>,
-}
 
 /// What the sweep reports while it runs.
 #[derive(Clone, Debug)]

@@ -10,11 +10,12 @@
 //! Never writes, never decides how a sweep's budget is spread.
 
 use super::construct::{Built, Construction, Kept, Knobs, Poll, construct, per_step};
-use super::fitness::{Evaluator, Job};
-use super::ga::{Member, check_settings};
-use super::rng::Rng;
-use super::space::Space;
+use super::params::check_settings;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 
 /// Share of the greedy baseline's budget spent adding landmarks; the rest
 /// goes to improving moves.

@@ -1,11 +1,12 @@
 //! `optimize --target X`: the fewest landmarks whose returned placement
-//! reaches X. The sweep (`super::sweep`) runs n upward and asks
+//! reaches X. The sweep (`super::runner`) runs n upward and asks
 //! `reached_below` before each run; this module says what was found
 //! ([`target_outcome`]) and keeps the warm starts ([`Seed`]). It never runs
 //! a search itself.
 
-use super::fitness::Objective;
-use super::sweep::{RunResult, SweepConfig};
+use super::record::RunResult;
+use super::saved::SweepConfig;
+use crate::optimize::score::fitness::Objective;
 use crate::scene::Placement;
 use serde::{Deserialize, Serialize};
 
@@ -62,14 +63,6 @@ pub fn target_outcome(results: &[RunResult], config: &SweepConfig) -> Option<Tar
             .and_then(|l| l.lower_bound_n),
         bounded: results.iter().any(|r| r.lattice.is_some()),
     })
-}
-
-/// The best placement of a finished run, kept for the warm start of n + 1.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Seed {
-    pub n: usize,
-    pub placement: Placement,
-    pub genes: Vec<super::space::Gene>,
 }
 
 /// Whether a `--target` sweep already reached its target with fewer than

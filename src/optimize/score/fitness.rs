@@ -32,120 +32,13 @@ use crate::scene::Roi;
 use glam::DVec2;
 use rayon::prelude::*;
 
+use super::device;
 pub use super::focus::{RouteSpec, roi_cells, roi_fraction, route_fraction, route_voxels};
-pub(super) use super::held::{Held, Recipe};
-use serde::Serialize;
+use super::held::{Held, Recipe};
+pub use super::scored::{Fitness, Job, Objective, Scored};
+use super::scored::{Key, Moved, Parts, count_at_least, key, moved};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-
-crate::named_enum! {
-    /// What the optimiser maximises; every objective is multiplied by the
-    /// spacing factor K of the placement cost.
-    pub enum Objective {
-        /// C = K * volume / max(1, counted components) (paper section
-        /// 4.3.1; components below `min_component` are not counted).
-        Cost = "cost",
-        /// K * volume.
-        Volume = "volume",
-        /// K * projected area fraction.
-        Projected = "projected",
-        /// K * secure area fraction.
-        Secure = "secure",
-        /// K * accurate volume: localizable voxels where two counted
-        /// landmarks subtend [30, 150] degrees at the cell centre.
-        Accuracy = "accuracy",
-        /// K * the share of the regions of interest's voxels (cells whose
-        /// centre lies in a `[[roi]]` polygon or on a white pixel of its mask, and
-        /// in W) that is localizable.
-        Roi = "roi",
-        /// K * the share of a route's length (`--route`) whose samples lie
-        /// in localizable voxels.
-        Route = "route",
-    }
-}
-
-/// The measures the search needs of one candidate.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Fitness {
-    /// The objective's value (larger is better).
-    pub value: f64,
-    pub volume: f64,
-    pub volume_fraction: f64,
-    pub localizable_voxels: u64,
-    /// Components, and those of at least the engine's `min_component`
-    /// volume: computed for the cost objective or when the evaluator is
-    /// asked for all measures (no other objective needs them, and they are
-    /// a large part of an evaluation).
-    pub components: Option<usize>,
-    pub components_counted: Option<usize>,
-    /// Projected and secure area fractions (computed for those objectives,
-    /// or when the evaluator is asked for all measures).
-    pub projected_area_fraction: Option<f64>,
-    pub secure_area_fraction: Option<f64>,
-    /// Accurate volume (for that objective, or with all measures).
-    pub accurate_volume: Option<f64>,
-    /// Share of the regions of interest localizable (with a region).
-    pub roi_fraction: Option<f64>,
-    /// Share of the route's weight on localizable voxels (with a route).
-    pub route_fraction: Option<f64>,
-    pub d_min: Option<f64>,
-    pub k_factor: f64,
-    /// C = K * volume / max(1, components_counted), with the components.
-    pub cost: Option<f64>,
-}
-
-/// A scored candidate, with its counts kept so that its children can be
-/// derived from it (on the host, on the device, or both).
-#[derive(Clone, Debug)]
-pub struct Scored {
-    pub positions: Vec<DVec2>,
-    pub fitness: Fitness,
-    pub(super) counts: Held,
-    /// Good-pair and accurate layers per cell
-    /// ([`measures::accuracy::accurate_cells`]), when the accurate volume
-    /// was computed: what a child's are derived from.
-    pub accurate: Option<Arc<GoodLayers>>,
-}
-
-impl Scored {
-    /// The counts (layout (T, ny, nx)), copied back from the device the
-    /// first time when they are only there.
-    pub fn counts(&self) -> Result<&[u8]> {
-        Ok(self.host_counts()?.as_slice())
-    }
-
-    /// [`Self::counts`], shared.
-    fn host_counts(&self) -> Result<&Arc<Vec<u8>>> {
-        self.counts.host()
-    }
-
-    /// Voxels with counts >= k, for k at most the sensor's l: the
-    /// localizable voxels when k = l (no pass over the counts), else
-    /// counted on the host counts.
-    pub fn voxels_at_least(&self, k: u8, l: u8) -> Result<u64> {
-        if k == l {
-            return Ok(self.fitness.localizable_voxels);
-        }
-        if let Some(n) = self.counts.count_unmade(k) {
-            return Ok(n);
-        }
-        Ok(count_at_least(self.counts()?, k))
-    }
-}
-
-/// What was measured of a candidate, before [`Evaluator::assemble`] makes
-/// its [`Fitness`]: localizable voxels, (components, those counted), and
-/// the measures the objective or `all_measures` asked for.
-#[derive(Default)]
-pub(super) struct Parts {
-    pub(super) voxels: u64,
-    pub(super) components: Option<(usize, usize)>,
-    pub(super) projected: Option<f64>,
-    pub(super) secure: Option<f64>,
-    pub(super) accurate: Option<f64>,
-    pub(super) roi: Option<f64>,
-    pub(super) route: Option<f64>,
-}
 
 /// A candidate's counts, made, or left to a recipe with what its objective
 /// reads of them measured ([`Evaluator::lazy_counts`]).
@@ -160,52 +53,6 @@ enum Made {
 struct Unmade {
     voxels: u64,
     sizes: Option<Vec<u64>>,
-}
-
-/// One candidate to score, with an optional base to derive its counts from.
-pub struct Job<'a> {
-    pub positions: Vec<DVec2>,
-    pub base: Option<&'a Scored>,
-}
-
-type Key = (u64, u64);
-
-/// How a candidate differs from its base: the base's positions that left,
-/// and the indices of the candidate's positions that came.
-pub(super) struct Moved {
-    pub(super) removed: Vec<DVec2>,
-    pub(super) added: Vec<usize>,
-}
-
-fn key(p: DVec2) -> Key {
-    (p.x.to_bits(), p.y.to_bits())
-}
-
-/// How `positions` differ from `base`'s (a multiset difference), when
-/// deriving from the base beats summing from zero: fewer landmarks left and
-/// came than there are.
-pub(super) fn moved(positions: &[DVec2], base: &Scored) -> Option<Moved> {
-    let mut left: HashMap<Key, usize> = HashMap::new();
-    for &p in &base.positions {
-        *left.entry(key(p)).or_default() += 1;
-    }
-    let mut added = Vec::new();
-    for (i, &p) in positions.iter().enumerate() {
-        match left.get_mut(&key(p)) {
-            Some(c) if *c > 0 => *c -= 1,
-            _ => added.push(i),
-        }
-    }
-    let removed: Vec<DVec2> = (base.positions.iter().copied())
-        .filter(|&p| match left.get_mut(&key(p)) {
-            Some(c) if *c > 0 => {
-                *c -= 1;
-                true
-            }
-            _ => false,
-        })
-        .collect();
-    (added.len() + removed.len() < positions.len()).then_some(Moved { removed, added })
 }
 
 /// Scores landmark sets of one scene on one engine.
@@ -264,7 +111,7 @@ impl<'e> Evaluator<'e> {
             evaluations: 0,
             spare: Mutex::new(Vec::new()),
             scratch: Mutex::new(Vec::new()),
-            device: super::device::by_default(engine, objective),
+            device: device::supports(engine, objective) && engine.scores_on_device_by_default(),
             device_notice: None,
             device_evaluations: 0,
         }
@@ -275,7 +122,7 @@ impl<'e> Evaluator<'e> {
     /// one the device computes (cost, volume); the default is the device
     /// on a hardware GPU, the CPU otherwise.
     pub fn use_device(&mut self, on: bool) -> Result<()> {
-        if on && !super::device::supports(self.engine, self.objective) {
+        if on && !device::supports(self.engine, self.objective) {
             return Err(Error::parameter(
                 "device fitness",
                 format!(
@@ -297,9 +144,36 @@ impl<'e> Evaluator<'e> {
         self.device && !self.all_measures && self.roi.is_none() && self.route.is_none()
     }
 
+    /// Scores the jobs of a batch that the device takes (`device`);
+    /// `None` for the others, and for every job when the device failed
+    /// (the evaluator then scores on the CPU from now on). Footprints must
+    /// be prefetched.
+    fn device_batch(&mut self, jobs: &[Job]) -> Result<Vec<Option<Scored>>> {
+        let mut out: Vec<Option<Scored>> = jobs.iter().map(|_| None).collect();
+        let done =
+            device::score_on_device(self.engine, self.objective, jobs, &|p| self.footprint(p));
+        match done {
+            Ok(done) => {
+                self.device_evaluations += done.len() as u64;
+                for (i, counts, parts) in done {
+                    let positions = &jobs[i].positions;
+                    out[i] = Some(Scored {
+                        positions: positions.clone(),
+                        fitness: self.assemble(positions, parts),
+                        counts: Held::on_device(counts),
+                        accurate: None,
+                    });
+                }
+            }
+            Err(Error::Gpu(why)) => self.device_failed(why),
+            Err(e) => return Err(e),
+        }
+        Ok(out)
+    }
+
     /// Gives the device path up after it failed (`why`), for the rest of
     /// this evaluator's life.
-    pub(super) fn device_failed(&mut self, why: String) {
+    fn device_failed(&mut self, why: String) {
         self.device = false;
         self.device_notice = Some(format!(
             "notice: scoring on the GPU failed ({why}); scoring on the CPU from now on"
@@ -403,7 +277,7 @@ impl<'e> Evaluator<'e> {
         v.unwrap_or_else(|| vec![0u8; self.engine.env.grid.voxels()])
     }
 
-    pub(super) fn footprint(&self, p: DVec2) -> &[u32] {
+    fn footprint(&self, p: DVec2) -> &[u32] {
         &self.cache[&key(p)].0
     }
 
@@ -432,7 +306,7 @@ impl<'e> Evaluator<'e> {
         self.prefetch(&all)?;
         self.evaluations += jobs.len() as u64;
         let mut out: Vec<Option<Scored>> = if self.device_fitness() {
-            super::device::score_batch(self, jobs)?
+            self.device_batch(jobs)?
         } else {
             jobs.iter().map(|_| None).collect()
         };
@@ -613,7 +487,7 @@ impl<'e> Evaluator<'e> {
     /// A candidate's [`Fitness`] from what was measured of it (on the CPU,
     /// or its totals on the device): the objective's value, the spacing
     /// factor and the cost.
-    pub(super) fn assemble(&self, positions: &[DVec2], p: Parts) -> Fitness {
+    fn assemble(&self, positions: &[DVec2], p: Parts) -> Fitness {
         let env = &self.engine.env;
         let volume = measures::voxel_volume(&env.grid, p.voxels);
         let area = env.area();
@@ -669,13 +543,4 @@ impl<'e> Evaluator<'e> {
         self.evaluations += 1;
         Ok(m)
     }
-}
-
-/// Voxels with counts >= l (the localizable voxels, without their
-/// components).
-fn count_at_least(counts: &[u8], l: u8) -> u64 {
-    counts
-        .par_chunks(1 << 16)
-        .map(|c| measures::count_at_least(c, l))
-        .sum()
 }

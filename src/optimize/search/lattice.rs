@@ -19,7 +19,7 @@
 //! marker is not eligible. Deterministic: no random draw, scans return in
 //! candidate order. Never writes, never decides a budget.
 
-use super::coverage::Coverage;
+use crate::optimize::score::coverage::Coverage;
 use glam::DVec2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,125 @@
+//! The search driver's knobs ([`GaParams`]: which search runs after the
+//! first member, the GA's knobs and the local search's), what `optimize`
+//! runs per objective ([`GaParams::for_objective`]), and the settings a run
+//! refuses ([`check_settings`]). Plain data; never searches.
+
+use super::ils::IlsParams;
+use crate::error::{Error, Result};
+use crate::optimize::score::scored::Objective;
+use serde::{Deserialize, Serialize};
+
+/// The GA's knobs. [`GaParams::default`] is what `optimize` runs; the
+/// `ga_vs_climber` example varies them (BENCHMARKS.md has what was tried).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GaParams {
+    /// Tournament size.
+    pub tournament: usize,
+    /// Probability of crossover (else the child copies its first parent).
+    pub crossover: f64,
+    /// Generations without improvement after which the population restarts
+    /// from random placements (the best so far is kept aside).
+    pub stagnation: u64,
+    /// Share of children that are one-landmark moves of the best member.
+    pub local: f64,
+    /// Probability of a second mutated landmark.
+    pub second_mutation: f64,
+    /// Share of the budget spent building the initial population's first
+    /// member greedily ([`super::construct`], from the warm start
+    /// when there is one); 0: every initial member is random.
+    pub greedy: f64,
+    /// Share of the other initial members that are one-landmark moves of
+    /// the greedy first member (the rest are random).
+    pub around: f64,
+    /// What searches after the first member. A state saved before there
+    /// was a choice ran the GA, and goes on with it.
+    #[serde(default = "Search::saved")]
+    pub search: Search,
+    /// The knobs of [`Search::Ils`].
+    pub ils: IlsParams,
+}
+
+/// The search a [`super::driver::Ga`] runs after its first member.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Search {
+    /// The genetic algorithm (a population; [`GaParams`]' other knobs).
+    Ga,
+    /// Iterated local search of the first member ([`super::ils`]).
+    Ils,
+}
+
+impl Search {
+    fn saved() -> Search {
+        Search::Ga
+    }
+}
+
+impl Default for GaParams {
+    /// What `optimize` runs: [`Search::Ils`] from a greedy first member
+    /// built with half the budget, each new landmark's candidates a quarter
+    /// steps around the best and a quarter of the sampled ones the best
+    /// that the landmark before left, the last 30% of the budget a pattern
+    /// search, and 30% of the local search's relocations to a free vertex
+    /// of W ([`IlsParams::default`]). The GA knobs (used by [`Search::Ga`])
+    /// are those tuned for it before. What was tried and measured, with
+    /// the `ga_vs_climber` example: BENCHMARKS.md, "Search quality".
+    fn default() -> GaParams {
+        GaParams {
+            tournament: 3,
+            crossover: 0.9,
+            stagnation: 1000,
+            local: 0.5,
+            second_mutation: 0.3,
+            greedy: 0.5,
+            around: 0.0,
+            search: Search::Ils,
+            ils: IlsParams::default(),
+        }
+    }
+}
+
+impl GaParams {
+    /// What `optimize` runs for `objective`: the search that measured better
+    /// for it. [`GaParams::default`] (the local search) for
+    /// [`Objective::Accuracy`], optimize's default objective; for the
+    /// others the GA with a quarter-budget greedy first member, the default
+    /// before: with cost it stays ahead of the local search on the harness
+    /// (at least the better of climber and greedy in 45% of runs and within
+    /// 0.95 in 82.5%, against 39% and 78%), and on a route or region whose
+    /// score is 0 for every placement near the start single moves never
+    /// leave that plateau, where the GA's random members do. The other
+    /// objectives were not measured and keep the GA they had.
+    pub fn for_objective(objective: Objective) -> GaParams {
+        match objective {
+            Objective::Accuracy => GaParams::default(),
+            _ => GaParams {
+                search: Search::Ga,
+                greedy: 0.25,
+                ..GaParams::default()
+            },
+        }
+    }
+}
+
+/// Refuses settings the GA cannot run with.
+pub fn check_settings(n: usize, population: usize, budget: u64) -> Result<()> {
+    if n == 0 {
+        return Err(Error::parameter("landmarks", n, "give at least 1 landmark"));
+    }
+    if population < 2 {
+        return Err(Error::parameter(
+            "population",
+            population,
+            "a population needs at least 2 members",
+        ));
+    }
+    if budget == 0 {
+        return Err(Error::parameter(
+            "budget",
+            budget,
+            "give at least 1 evaluation per run",
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,33 @@
+//! The optimiser's third layer: what a sweep runs and saves. One run per
+//! (n, placement), with the search on a grid that may be coarser than the
+//! scene's; the best distinct candidates of each run are scored again on
+//! the scene's grid ([`rerank`]) and the best there is returned and built
+//! with [`crate::engine::Engine::build`]. Imports the layers below it
+//! ([`super::search`], [`super::score`]); nothing imports it but the
+//! command line and the output layer.
+//!
+//! - [`saved`]: what state.json holds (the settings, the runs finished and
+//!   the run in progress, warm starts, input digests).
+//! - [`settings`]: the settings checked before any work, and each run's
+//!   budget.
+//! - [`state`]: a fresh state, its digest, and the checks of a state read
+//!   back.
+//! - [`target`]: what a `--target` sweep found.
+//! - [`rerank`]: the best candidates scored again on the reported grid.
+//! - [`record`]: what a sweep records of each run (results.json's rows).
+//! - `runner`: the runs themselves ([`run`]), the hooks and the sink.
+
+pub mod record;
+pub mod rerank;
+mod runner;
+pub mod saved;
+pub mod settings;
+pub mod state;
+pub mod target;
+
+pub use record::{MeasureRow, RunResult};
+pub use runner::{CHECKPOINT_INTERVAL, Hooks, Outcome, Progress, SweepSink, file_stem, run};
+pub use saved::{CurrentRun, Seed, SweepConfig, SweepState};
+pub use settings::validate;
+pub use state::{new_state, parse_state, state_digest};
+pub use target::{TargetOutcome, target_outcome};

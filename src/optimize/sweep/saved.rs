@@ -1,0 +1,108 @@
+//! What state.json holds: a sweep's settings, the runs it finished and the
+//! run in progress, the warm starts, and the digests of its input files.
+//! Plain data; checked by [`super::state`], run by the runner.
+
+use super::record::RunResult;
+use crate::optimize::score::fitness::{Objective, RouteSpec};
+use crate::optimize::search::driver::GaState;
+use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, SearchKind};
+use crate::optimize::space::Gene;
+use crate::scene::Placement;
+use serde::{Deserialize, Serialize};
+
+/// What a sweep does.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepConfig {
+    /// Numbers of landmarks, one run each.
+    pub landmarks: Vec<usize>,
+    /// Single placements (`Inside`, `Border`), one run each per n.
+    pub modes: Vec<Placement>,
+    pub objective: Objective,
+    pub seed: u64,
+    /// Evaluations per run.
+    pub budget: u64,
+    pub population: usize,
+    /// Cells along the longer side during the search (`None`: the scene's).
+    pub search_resolution: Option<u32>,
+    /// d_lim: the spacing factor K of the cost, and a hard constraint of
+    /// the search (no returned placement has two landmarks closer). `None`:
+    /// neither; the command line always gives one (the scene's
+    /// `min_distance`, else [`default_min_distance`](crate::optimize::default_min_distance)).
+    pub d_lim: Option<f64>,
+    /// `--target`: the value of the objective (on the reported grid) to
+    /// reach with as few landmarks as the range allows. The runs go up in n,
+    /// each warm-started from the best placement of n - 1, and stop after
+    /// the first n whose best placement (in some mode) reaches it.
+    #[serde(default)]
+    pub target: Option<f64>,
+    /// `--route`: the route the `route` objective scores, and whose
+    /// check-route fraction every result reports.
+    #[serde(default)]
+    pub route: Option<RouteSpec>,
+    /// The search each run makes ([`SearchKind`]; a state saved before the
+    /// choice: the sampled one).
+    #[serde(default)]
+    pub search: SearchKind,
+    /// Spacing of the candidate markers of [`SearchKind::Lattice`] (`None`:
+    /// the search grid's cell size).
+    #[serde(default)]
+    pub candidate_spacing: Option<f64>,
+}
+
+/// The run in progress.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurrentRun {
+    pub n: usize,
+    pub placement: Placement,
+    pub ga: GaState,
+    pub seconds: f64,
+    pub footprints_computed: u64,
+    /// What the search over candidates found before the local search began
+    /// ([`SearchKind::Lattice`]).
+    #[serde(default)]
+    pub lattice: Option<LatticeRecord>,
+}
+
+/// What state.json holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepState {
+    pub version: u32,
+    pub scene_origin: String,
+    pub scene_toml: String,
+    pub config: SweepConfig,
+    /// [`state_digest`] of the scene and the settings: a state whose scene
+    /// or settings were edited by hand is refused rather than continued
+    /// under results that belong to other ones.
+    pub digest: String,
+    pub completed: Vec<RunResult>,
+    pub current: Option<CurrentRun>,
+    /// The returned placement of each finished run (the warm starts of
+    /// `--target`).
+    #[serde(default)]
+    pub seeds: Vec<Seed>,
+    /// The placement over candidates of each finished run
+    /// ([`SearchKind::Lattice`]; the warm starts of `--target`).
+    #[serde(default)]
+    pub lattice_seeds: Vec<LatticeSeed>,
+    /// The files outside the scene text the results depend on (map YAML
+    /// and image, masks) and their digests when the sweep started: a
+    /// resume refuses a state whose files changed.
+    #[serde(default)]
+    pub inputs: Vec<InputFile>,
+}
+
+/// The best placement of a finished run, kept for the warm start of n + 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Seed {
+    pub n: usize,
+    pub placement: Placement,
+    pub genes: Vec<Gene>,
+}
+
+/// A file the results depend on (a map's YAML and image, a region's
+/// mask), with the FNV-1a digest of its bytes when the sweep started.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InputFile {
+    pub path: String,
+    pub digest: String,
+}
