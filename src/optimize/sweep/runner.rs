@@ -492,22 +492,7 @@ impl RunCtx<'_> {
         let cands = rerank::candidates(&ga.state, &space, RERANK);
         let (chosen, candidates) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
-            state.seeds.retain(|s| !(s.n == n && s.placement == mode));
-            state.seeds.push(Seed {
-                n,
-                placement: mode,
-                genes: cands[chosen].genes.clone(),
-            });
-            if let Some(rec) = &lattice {
-                state
-                    .lattice_seeds
-                    .retain(|s| !(s.n == n && s.placement == mode));
-                state.lattice_seeds.push(LatticeSeed {
-                    n,
-                    placement: mode,
-                    placed: rec.placed.clone(),
-                });
-            }
+            keep_seeds(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
         let info = RunInfo {
             n,
@@ -591,6 +576,31 @@ impl RunCtx<'_> {
         };
         sink.best(&result, scene, &best_scene, &build)?;
         Ok(result)
+    }
+}
+
+/// Keeps a finished run's placements as the warm starts of n + 1
+/// (`--target`): the returned one, and the one over candidates.
+fn keep_seeds(
+    state: &mut SweepState,
+    n: usize,
+    mode: Placement,
+    genes: &[crate::optimize::space::Gene],
+    lattice: Option<&LatticeRecord>,
+) {
+    state.seeds.retain(|s| !(s.n == n && s.placement == mode));
+    state.seeds.push(Seed {
+        n,
+        placement: mode,
+        genes: genes.to_vec(),
+    });
+    if let Some(rec) = lattice {
+        (state.lattice_seeds).retain(|s| !(s.n == n && s.placement == mode));
+        state.lattice_seeds.push(LatticeSeed {
+            n,
+            placement: mode,
+            placed: rec.placed.clone(),
+        });
     }
 }
 
