@@ -38,7 +38,16 @@ pub use rng::Rng;
 pub use score::fitness::Evaluator;
 pub use score::scored::{Fitness, Job, Objective, Scored};
 pub use search::climber::hill_climb;
-pub use search::driver::{Ga, GaParams, GaState, Search};
+pub use search::driver::{Driver, DriverParams, DriverState, Search};
+
+/// The search driver's former names (it was called after the GA, though it
+/// runs the local search by default), kept for callers written against
+/// them.
+pub type Ga<'s> = Driver<'s>;
+/// [`DriverParams`]' former name.
+pub type GaParams = DriverParams;
+/// [`DriverState`]' former name.
+pub type GaState = DriverState;
 pub use search::greedy::greedy;
 pub use search::ils::IlsParams;
 pub use space::{DEFAULT_MIN_DISTANCE_SHARE, Gene, Member, Space, default_min_distance};

@@ -1,5 +1,5 @@
-//! Where landmarks may go: the search space of one placement mode, with
-//! sampling and mutation moves. Inside: anywhere in the closed W (uniform by
+//! Where landmarks may go: the search space of one placement mode (its
+//! moves, draws and mutations, are the search's: `search::moves`). Inside: anywhere in the closed W (uniform by
 //! rejection in the bounding box, sometimes on a wall). Border: the boundary
 //! of W (outer ring and obstacles) parametrised by arc length.
 //!
@@ -14,7 +14,6 @@
 //! breaks it below every one that keeps it.
 
 use crate::error::{Error, Result};
-use crate::optimize::rng::Rng;
 use crate::scene::{Placement, Scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -71,23 +70,19 @@ pub fn snap(scene: &Scene, p: DVec2) -> Result<DVec2> {
 pub struct Space<'a> {
     pub scene: &'a Scene,
     pub mode: Placement,
-    lo: DVec2,
-    hi: DVec2,
-    perimeter: f64,
+    pub(super) lo: DVec2,
+    pub(super) hi: DVec2,
+    pub(super) perimeter: f64,
     /// Larger side of the bounding box: the scale of mutation steps.
-    extent: f64,
+    pub(super) extent: f64,
     /// d_lim as a hard constraint (`None`: landmarks may coincide).
-    min_distance: Option<f64>,
+    pub(super) min_distance: Option<f64>,
     /// [`Space::vertices`], made on first use.
     vertices: std::sync::OnceLock<Vec<Gene>>,
 }
 
 /// Share of the workspace's bounding-box diagonal that is the default d_lim.
 pub const DEFAULT_MIN_DISTANCE_SHARE: f64 = 0.02;
-
-/// Draws per landmark before a spaced draw gives up (then the farthest
-/// draw, or the parent's gene, is kept).
-const SPACING_TRIES: usize = 32;
 
 /// The d_lim `optimize` uses on a scene that sets no `min_distance`: 2% of
 /// the diagonal of the workspace's bounding box, rounded to three
@@ -109,13 +104,6 @@ fn round_significant(x: f64, digits: i32) -> f64 {
         .parse()
         .unwrap_or(r)
 }
-
-/// Probability that an inside mutation jumps onto a wall.
-const WALL_JUMP: f64 = 0.15;
-/// Probability that a mutation jumps anywhere rather than stepping.
-const JUMP: f64 = 0.25;
-/// Step sizes, as fractions of the extent; one is drawn per move.
-const STEPS: [f64; 3] = [0.01, 0.04, 0.15];
 
 impl<'a> Space<'a> {
     pub fn new(scene: &'a Scene, mode: Placement) -> Space<'a> {
@@ -155,7 +143,7 @@ impl<'a> Space<'a> {
     }
 
     /// Distance from `p` to the nearest gene of `genes` but `skip`.
-    fn clearance(genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+    pub(super) fn clearance(genes: &[Gene], skip: usize, p: DVec2) -> f64 {
         genes
             .iter()
             .enumerate()
@@ -231,177 +219,12 @@ impl<'a> Space<'a> {
             out
         })
     }
-
-    /// A vertex of W ([`Space::vertices`]) for landmark `i` of `genes`,
-    /// at random among those no landmark is on (`i` itself included: a
-    /// move) and at least d_lim from the others; `None` when there is none.
-    pub fn free_vertex(&self, genes: &[Gene], i: usize, rng: &mut Rng) -> Option<Gene> {
-        let free: Vec<&Gene> = (self.vertices().iter())
-            .filter(|v| {
-                genes.iter().all(|g| g.pos() != v.pos()) && self.clear_of(genes, i, v.pos())
-            })
-            .collect();
-        (!free.is_empty()).then(|| *free[rng.below(free.len())])
-    }
-
-    fn border_gene(&self, s: f64) -> Result<Gene> {
-        let s = s.rem_euclid(self.perimeter);
-        let p = self.snap(self.scene.workspace.point_at_arc_length(s))?;
-        Ok(Gene {
-            x: p.x,
-            y: p.y,
-            s: Some(s),
-        })
-    }
-
-    fn inside_gene(&self, p: DVec2) -> Result<Gene> {
-        let p = self.snap(p)?;
-        Ok(Gene {
-            x: p.x,
-            y: p.y,
-            s: None,
-        })
-    }
-
-    /// A uniform point of W (rejection in the bounding box).
-    fn uniform_in_w(&self, rng: &mut Rng) -> Result<DVec2> {
-        for _ in 0..10_000 {
-            let p = DVec2::new(
-                rng.range(self.lo.x, self.hi.x),
-                rng.range(self.lo.y, self.hi.y),
-            );
-            if self.scene.workspace.contains(p) {
-                return Ok(p);
-            }
-        }
-        Err(Error::Internal(format!(
-            "{}: no point of the workspace found in 10000 draws in its bounding box (a validated workspace has a positive area)",
-            self.scene.origin
-        )))
-    }
-
-    /// A random landmark of this mode.
-    pub fn sample(&self, rng: &mut Rng) -> Result<Gene> {
-        match self.mode {
-            Placement::Border => self.border_gene(rng.range(0.0, self.perimeter)),
-            Placement::Inside | Placement::Both => {
-                if rng.chance(WALL_JUMP) {
-                    let s = rng.range(0.0, self.perimeter);
-                    self.inside_gene(self.scene.workspace.point_at_arc_length(s))
-                } else {
-                    let p = self.uniform_in_w(rng)?;
-                    self.inside_gene(p)
-                }
-            }
-        }
-    }
-
-    /// A random placement of n landmarks, each drawn again (a bounded
-    /// number of times) while it lies within d_lim of an earlier one; when
-    /// every draw does, the draw farthest from the others is kept and the
-    /// placement breaks the spacing ([`Space::rank`] ranks it last).
-    pub fn sample_placement(&self, n: usize, rng: &mut Rng) -> Result<Vec<Gene>> {
-        let mut genes: Vec<Gene> = Vec::with_capacity(n);
-        for _ in 0..n {
-            let keep = self.sample_beside(&genes, rng)?;
-            genes.push(keep);
-        }
-        Ok(genes)
-    }
-
-    /// A random landmark to add to `genes`, drawn again (a bounded number
-    /// of times) while it lies within d_lim of one of them; when every
-    /// draw does, the draw farthest from them.
-    pub fn sample_beside(&self, genes: &[Gene], rng: &mut Rng) -> Result<Gene> {
-        let mut keep = self.sample(rng)?;
-        if self.min_distance.is_some() && !self.clear_of(genes, usize::MAX, keep.pos()) {
-            let mut far = Self::clearance(genes, usize::MAX, keep.pos());
-            for _ in 1..SPACING_TRIES {
-                let g = self.sample(rng)?;
-                if self.clear_of(genes, usize::MAX, g.pos()) {
-                    return Ok(g);
-                }
-                let c = Self::clearance(genes, usize::MAX, g.pos());
-                if c > far {
-                    (keep, far) = (g, c);
-                }
-            }
-        }
-        Ok(keep)
-    }
-
-    /// A move of landmark `i` of `genes` ([`Space::mutate`]) that keeps it at
-    /// least d_lim from the others: drawn again a bounded number of times,
-    /// then the parent's gene `genes[i]` is kept.
-    pub fn mutate_spaced(&self, genes: &[Gene], i: usize, rng: &mut Rng) -> Result<Gene> {
-        for _ in 0..SPACING_TRIES {
-            let g = self.mutate(&genes[i], rng)?;
-            if self.clear_of(genes, i, g.pos()) {
-                return Ok(g);
-            }
-        }
-        Ok(genes[i])
-    }
-
-    /// Mends a crossover child in place: each landmark within d_lim of an
-    /// earlier one is replaced by `fallback[i]` (its first parent's gene)
-    /// when that is clear of the earlier ones, else by a move of it that is
-    /// (a bounded number of draws); failing that it stays, and the child
-    /// breaks the spacing ([`Space::rank`] ranks it last).
-    pub fn mend(&self, genes: &mut [Gene], fallback: &[Gene], rng: &mut Rng) -> Result<()> {
-        if self.min_distance.is_none() {
-            return Ok(());
-        }
-        for i in 1..genes.len() {
-            if self.clear_of(&genes[..i], usize::MAX, genes[i].pos()) {
-                continue;
-            }
-            if self.clear_of(&genes[..i], usize::MAX, fallback[i].pos()) {
-                genes[i] = fallback[i];
-                continue;
-            }
-            for _ in 0..SPACING_TRIES {
-                let g = self.mutate(&genes[i], rng)?;
-                if self.clear_of(&genes[..i], usize::MAX, g.pos()) {
-                    genes[i] = g;
-                    break;
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Moves one landmark a little (a step of a random scale) or jumps it.
-    pub fn mutate(&self, g: &Gene, rng: &mut Rng) -> Result<Gene> {
-        if rng.chance(JUMP) {
-            return self.sample(rng);
-        }
-        let sigma = STEPS[rng.below(STEPS.len())] * self.extent;
-        self.step(g, sigma, rng)
-    }
-
-    fn step(&self, g: &Gene, sigma: f64, rng: &mut Rng) -> Result<Gene> {
-        match self.mode {
-            Placement::Border => {
-                let s = g.s.unwrap_or(0.0);
-                self.border_gene(s + sigma * rng.normal())
-            }
-            Placement::Inside | Placement::Both => {
-                for _ in 0..16 {
-                    let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * sigma;
-                    if self.scene.workspace.contains(p) {
-                        return self.inside_gene(p);
-                    }
-                }
-                self.sample(rng)
-            }
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optimize::rng::Rng;
     use crate::scene::{SceneOverrides, parse_scene};
 
     /// A U-shaped hall around a pillar: 8 outer and 4 hole vertices.

@@ -1,4 +1,4 @@
-//! The search driver, [`Ga`] (it runs the local search by default, the
+//! The search driver, [`Driver`] (it runs the local search by default, the
 //! GA for some objectives): a first member built greedily with
 //! a share of the budget (from the warm start of `--target` when there is
 //! one), then one of two searches ([`Search`]). Both spend a budget of
@@ -8,7 +8,7 @@
 //! and a resumed run continues identically.
 //!
 //! What `optimize` runs depends on the objective
-//! ([`GaParams::for_objective`]): the local search for accuracy, the GA for
+//! ([`DriverParams::for_objective`]): the local search for accuracy, the GA for
 //! the others ([`super::ils`] has the local search's moves). Why, with the
 //! measurements: BENCHMARKS.md, "Search quality".
 //!
@@ -19,7 +19,7 @@
 
 use super::construct::{self, Built, Construction, Knobs, Poll};
 use super::ils::IlsState;
-pub use super::params::{GaParams, Search, check_settings};
+pub use super::params::{DriverParams, Search, check_settings};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
 use crate::optimize::score::fitness::Evaluator;
@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 /// Everything a GA run needs to continue: saved after every generation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GaState {
+pub struct DriverState {
     pub n: usize,
     pub population_size: usize,
     pub budget: u64,
@@ -45,7 +45,7 @@ pub struct GaState {
     #[serde(default)]
     pub stale: u64,
     #[serde(default)]
-    pub params: GaParams,
+    pub params: DriverParams,
     /// A placement of n - 1 landmarks to start from (`--target`: the best
     /// of the run before): the initial population's first member is it
     /// plus one landmark drawn beside it.
@@ -56,7 +56,7 @@ pub struct GaState {
     pub ils: Option<IlsState>,
     /// The first member's construction while the first generation is not
     /// whole: its progress at the last chunk boundary, what a resumed run
-    /// goes on from ([`Ga::step_polled`]).
+    /// goes on from ([`Driver::step_polled`]).
     #[serde(default)]
     pub building: Option<Construction>,
 }
@@ -67,9 +67,9 @@ const STOP_POLL_JOBS: usize = 64;
 
 /// A GA run in progress: its state plus the scored population (counts kept
 /// in memory for incremental children; not saved).
-pub struct Ga<'s> {
+pub struct Driver<'s> {
     pub space: &'s Space<'s>,
-    pub state: GaState,
+    pub state: DriverState,
     pub(super) scored: Vec<Scored>,
     /// Children per generation.
     pub(super) offspring: usize,
@@ -79,15 +79,15 @@ pub struct Ga<'s> {
     building: construct::Kept,
 }
 
-/// What [`Ga::first_member`] made.
+/// What [`Driver::first_member`] made.
 pub(super) enum First {
     Built(Box<Built>),
     None,
     Stopped,
 }
 
-impl<'s> Ga<'s> {
-    /// A fresh run, not yet initialised (the first [`Ga::step`] scores the
+impl<'s> Driver<'s> {
+    /// A fresh run, not yet initialised (the first [`Driver::step`] scores the
     /// initial population).
     pub fn new(
         space: &'s Space<'s>,
@@ -95,11 +95,11 @@ impl<'s> Ga<'s> {
         population: usize,
         budget: u64,
         rng: Rng,
-    ) -> Result<Ga<'s>> {
+    ) -> Result<Driver<'s>> {
         check_settings(n, population, budget)?;
-        Ok(Ga {
+        Ok(Driver {
             space,
-            state: GaState {
+            state: DriverState {
                 n,
                 population_size: population,
                 budget,
@@ -110,7 +110,7 @@ impl<'s> Ga<'s> {
                 best: None,
                 history: Vec::new(),
                 stale: 0,
-                params: GaParams::default(),
+                params: DriverParams::default(),
                 seed: None,
                 ils: None,
                 building: None,
@@ -122,7 +122,7 @@ impl<'s> Ga<'s> {
         })
     }
 
-    /// A local search ([`Search::Ils`], [`GaParams::default`]) from the
+    /// A local search ([`Search::Ils`], [`DriverParams::default`]) from the
     /// placement `genes` (the search over candidates' answer), its first
     /// generation the start scored (one evaluation).
     pub fn from_placement(
@@ -132,9 +132,9 @@ impl<'s> Ga<'s> {
         budget: u64,
         rng: Rng,
         ev: &mut Evaluator,
-    ) -> Result<Ga<'s>> {
-        let mut ga =
-            Ga::new(space, genes.len(), population, budget, rng)?.with_params(GaParams::default());
+    ) -> Result<Driver<'s>> {
+        let mut ga = Driver::new(space, genes.len(), population, budget, rng)?
+            .with_params(DriverParams::default());
         let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
         let m = Member {
             value: space.rank(&genes, s.fitness.value),
@@ -149,7 +149,7 @@ impl<'s> Ga<'s> {
 
     /// The same run warm-started from a placement of n - 1 landmarks
     /// (before its first step; ignored unless it has n - 1).
-    pub fn with_seed(mut self, seed: Vec<Gene>) -> Ga<'s> {
+    pub fn with_seed(mut self, seed: Vec<Gene>) -> Driver<'s> {
         if seed.len() + 1 == self.state.n {
             self.state.seed = Some(seed);
         }
@@ -157,15 +157,19 @@ impl<'s> Ga<'s> {
     }
 
     /// The same run with other knobs (before its first step).
-    pub fn with_params(mut self, params: GaParams) -> Ga<'s> {
+    pub fn with_params(mut self, params: DriverParams) -> Driver<'s> {
         self.state.params = params;
         self
     }
 
     /// Continues a saved run: the population is scored again (not counted in
     /// the budget; scores are a function of positions, so they are the same).
-    pub fn resume(space: &'s Space<'s>, state: GaState, ev: &mut Evaluator) -> Result<Ga<'s>> {
-        let mut ga = Ga::new(
+    pub fn resume(
+        space: &'s Space<'s>,
+        state: DriverState,
+        ev: &mut Evaluator,
+    ) -> Result<Driver<'s>> {
+        let mut ga = Driver::new(
             space,
             state.n,
             state.population_size,
@@ -229,13 +233,13 @@ impl<'s> Ga<'s> {
         Ok(done)
     }
 
-    /// [`Ga::step_until`], asking `poll` between chunks, except that the
+    /// [`Driver::step_until`], asking `poll` between chunks, except that the
     /// first member's construction is not abandoned: stopped (or paused
     /// for a checkpoint, [`Poll::Save`]) between two of its chunks, it
     /// keeps its progress in `state.building`, and the next call (or a run
     /// resumed from the state) goes on from there with the same draws. The
     /// rest of a generation stopped within it is abandoned as by
-    /// [`Ga::step_until`]; [`Poll::Save`] lets it go on.
+    /// [`Driver::step_until`]; [`Poll::Save`] lets it go on.
     pub fn step_polled(
         &mut self,
         ev: &mut Evaluator,
@@ -270,7 +274,7 @@ impl<'s> Ga<'s> {
         self.state.evaluations + building.map_or(0, |b| b.spent)
     }
 
-    /// Scores jobs a chunk at a time (see [`Ga::step_until`]); `None` when
+    /// Scores jobs a chunk at a time (see [`Driver::step_until`]); `None` when
     /// stopped, the chunks scored so far recycled.
     pub(super) fn score_chunked(
         ev: &mut Evaluator,

@@ -1,5 +1,5 @@
 //! The genetic algorithm's generation ([`super::params::Search::Ga`]),
-//! added to the search driver ([`Ga`]): a population of placements;
+//! added to the search driver ([`Driver`]): a population of placements;
 //! tournament selection; crossover that swaps landmarks between the two
 //! parents (after pairing each landmark of one parent with the nearest of
 //! the other, so that a swap exchanges landmarks that play the same role);
@@ -15,7 +15,7 @@
 //! state; never decides a budget, never writes.
 
 use super::construct::Poll;
-use super::driver::{First, Ga};
+use super::driver::{Driver, First};
 use crate::error::Result;
 use crate::optimize::score::fitness::Evaluator;
 use crate::optimize::score::scored::{Job, Scored};
@@ -27,7 +27,7 @@ fn sort_best_first(members: &mut [(Member, Scored)]) {
     members.sort_by(|a, b| b.0.value.total_cmp(&a.0.value));
 }
 
-impl Ga<'_> {
+impl Driver<'_> {
     fn tournament(&mut self) -> usize {
         let p = self.state.population.len();
         let mut best = self.state.rng.below(p);
@@ -180,7 +180,7 @@ impl Ga<'_> {
         Ok(Some((next, spent)))
     }
 
-    /// The body of [`Ga::step_until`]; may leave `self.state` half changed
+    /// The body of [`Driver::step_until`]; may leave `self.state` half changed
     /// when it returns `None` (the caller restores it).
     pub(super) fn generation(
         &mut self,

@@ -1,6 +1,6 @@
 //! Iterated local search of one placement: the default search
 //! ([`super::params::Search::Ils`]), run by the search driver
-//! ([`super::driver::Ga`], its steps in [`super::local`]) so that stops
+//! ([`super::driver::Driver`], its steps in [`super::local`]) so that stops
 //! between chunks, checkpoints after every step, resumes and warm starts
 //! work as for the GA. Its first member is the greedy baseline's
 //! construction with each new landmark refined in place
@@ -30,7 +30,7 @@ use crate::scene::Placement;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-/// The knobs of the local search (in [`super::driver::GaParams`]).
+/// The knobs of the local search (in [`super::driver::DriverParams`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct IlsParams {

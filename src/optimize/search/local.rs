@@ -1,5 +1,5 @@
 //! The local search's generation ([`super::params::Search::Ils`], what
-//! `optimize` runs by default), added to the search driver ([`Ga`]): the
+//! `optimize` runs by default), added to the search driver ([`Driver`]): the
 //! first step builds the start greedily ([`super::construct`]), each later
 //! one proposes one-landmark moves of the current placement
 //! ([`super::ils::IlsState`]) and takes the best, or polishes it.
@@ -8,16 +8,16 @@
 //! never writes.
 
 use super::construct::{Built, Poll};
-use super::driver::{First, Ga};
+use super::driver::{Driver, First};
 use super::ils::IlsState;
 use crate::error::Result;
 use crate::optimize::score::fitness::Evaluator;
 use crate::optimize::score::scored::Job;
 use crate::optimize::space::Member;
 
-impl<'s> Ga<'s> {
+impl<'s> Driver<'s> {
     /// One step of [`super::driver::Search::Ils`] (the first builds the start
-    /// greedily); like [`Ga::step_until`]'s body it may leave `self.state`
+    /// greedily); like [`Driver::step_until`]'s body it may leave `self.state`
     /// half changed when it returns `None` (the caller restores it), never
     /// `self.current`.
     pub(super) fn ils_generation(
@@ -47,7 +47,7 @@ impl<'s> Ga<'s> {
                     positions: genes.iter().map(|g| g.pos()).collect(),
                     base: self.current.as_ref(),
                 }];
-                let Some(mut s) = Ga::score_chunked(ev, &job, poll)? else {
+                let Some(mut s) = Driver::score_chunked(ev, &job, poll)? else {
                     return Ok(None);
                 };
                 let s = s.remove(0);
@@ -76,7 +76,7 @@ impl<'s> Ga<'s> {
                         base: self.current.as_ref(),
                     })
                     .collect();
-                let Some(mut scored) = Ga::score_chunked(ev, &jobs, poll)? else {
+                let Some(mut scored) = Driver::score_chunked(ev, &jobs, poll)? else {
                     return Ok(None);
                 };
                 let values: Vec<f64> = props
@@ -106,7 +106,7 @@ impl<'s> Ga<'s> {
         Ok(Some(spent))
     }
 
-    /// The first member: built greedily ([`Ga::first_member`]), or, when
+    /// The first member: built greedily ([`Driver::first_member`]), or, when
     /// the budget leaves no room for that, a random placement.
     fn start(
         &mut self,

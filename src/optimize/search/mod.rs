@@ -11,9 +11,9 @@
 //! - [`ils`]: the iterated local search's knobs and state.
 //! - [`genetic`]: the genetic algorithm's operators (tournament,
 //!   crossover, children).
-//! - [`driver`]: the search driver ([`driver::Ga`]): its first member
+//! - [`driver`]: the search driver ([`driver::Driver`]): its first member
 //!   built greedily, then a local search or a genetic algorithm, chosen per
-//!   objective by [`driver::GaParams::for_objective`]; its saved state.
+//!   objective by [`driver::DriverParams::for_objective`]; its saved state.
 //! - [`climber`]: the random-restart hill climber (a yardstick).
 //! - [`lattice`]: the search over candidates with exact gains (greedy
 //!   with groups of up to l, swaps, pair swaps) and the exhaustive search

@@ -1,6 +1,6 @@
-//! The search driver's knobs ([`GaParams`]: which search runs after the
+//! The search driver's knobs ([`DriverParams`]: which search runs after the
 //! first member, the GA's knobs and the local search's), what `optimize`
-//! runs per objective ([`GaParams::for_objective`]), and the settings a run
+//! runs per objective ([`DriverParams::for_objective`]), and the settings a run
 //! refuses ([`check_settings`]). Plain data; never searches.
 
 use super::ils::IlsParams;
@@ -8,11 +8,11 @@ use crate::error::{Error, Result};
 use crate::optimize::score::scored::Objective;
 use serde::{Deserialize, Serialize};
 
-/// The GA's knobs. [`GaParams::default`] is what `optimize` runs; the
+/// The GA's knobs. [`DriverParams::default`] is what `optimize` runs; the
 /// `ga_vs_climber` example varies them (BENCHMARKS.md has what was tried).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
-pub struct GaParams {
+pub struct DriverParams {
     /// Tournament size.
     pub tournament: usize,
     /// Probability of crossover (else the child copies its first parent).
@@ -39,11 +39,11 @@ pub struct GaParams {
     pub ils: IlsParams,
 }
 
-/// The search a [`super::driver::Ga`] runs after its first member.
+/// The search a [`super::driver::Driver`] runs after its first member.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Search {
-    /// The genetic algorithm (a population; [`GaParams`]' other knobs).
+    /// The genetic algorithm (a population; [`DriverParams`]' other knobs).
     Ga,
     /// Iterated local search of the first member ([`super::ils`]).
     Ils,
@@ -55,7 +55,7 @@ impl Search {
     }
 }
 
-impl Default for GaParams {
+impl Default for DriverParams {
     /// What `optimize` runs: [`Search::Ils`] from a greedy first member
     /// built with half the budget, each new landmark's candidates a quarter
     /// steps around the best and a quarter of the sampled ones the best
@@ -64,8 +64,8 @@ impl Default for GaParams {
     /// of W ([`IlsParams::default`]). The GA knobs (used by [`Search::Ga`])
     /// are those tuned for it before. What was tried and measured, with
     /// the `ga_vs_climber` example: BENCHMARKS.md, "Search quality".
-    fn default() -> GaParams {
-        GaParams {
+    fn default() -> DriverParams {
+        DriverParams {
             tournament: 3,
             crossover: 0.9,
             stagnation: 1000,
@@ -79,9 +79,9 @@ impl Default for GaParams {
     }
 }
 
-impl GaParams {
+impl DriverParams {
     /// What `optimize` runs for `objective`: the search that measured better
-    /// for it. [`GaParams::default`] (the local search) for
+    /// for it. [`DriverParams::default`] (the local search) for
     /// [`Objective::Accuracy`], optimize's default objective; for the
     /// others the GA with a quarter-budget greedy first member, the default
     /// before: with cost it stays ahead of the local search on the harness
@@ -90,13 +90,13 @@ impl GaParams {
     /// score is 0 for every placement near the start single moves never
     /// leave that plateau, where the GA's random members do. The other
     /// objectives were not measured and keep the GA they had.
-    pub fn for_objective(objective: Objective) -> GaParams {
+    pub fn for_objective(objective: Objective) -> DriverParams {
         match objective {
-            Objective::Accuracy => GaParams::default(),
-            _ => GaParams {
+            Objective::Accuracy => DriverParams::default(),
+            _ => DriverParams {
                 search: Search::Ga,
                 greedy: 0.25,
-                ..GaParams::default()
+                ..DriverParams::default()
             },
         }
     }

@@ -8,7 +8,7 @@
 
 use crate::error::Result;
 use crate::optimize::score::fitness::{Evaluator, Job};
-use crate::optimize::search::driver::GaState;
+use crate::optimize::search::driver::DriverState;
 use crate::optimize::space::Member;
 use crate::optimize::space::Space;
 use serde::{Deserialize, Serialize};
@@ -29,7 +29,7 @@ pub struct Candidate {
 /// Up to `k` distinct placements that keep the spacing: the run's best,
 /// then the population, best first (a placement and its permutation are
 /// one).
-pub fn candidates(state: &GaState, space: &Space, k: usize) -> Vec<Member> {
+pub fn candidates(state: &DriverState, space: &Space, k: usize) -> Vec<Member> {
     let key = |m: &Member| {
         let mut v: Vec<(u64, u64)> = m
             .genes

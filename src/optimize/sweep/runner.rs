@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::optimize::rng::Rng;
 use crate::optimize::score::fitness::{Evaluator, RouteSpec};
 use crate::optimize::search::construct::Poll;
-use crate::optimize::search::driver::{Ga, GaParams};
+use crate::optimize::search::driver::{Driver, DriverParams};
 use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
 use crate::optimize::space::Space;
 use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
@@ -344,7 +344,7 @@ impl RunCtx<'_> {
         ev: &mut Evaluator,
         space: &'s Space<'s>,
         n: usize,
-    ) -> Result<(Ga<'s>, f64, u64, Option<LatticeRecord>)> {
+    ) -> Result<(Driver<'s>, f64, u64, Option<LatticeRecord>)> {
         let mut lattice = None;
         let resumed = match state.current.take() {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
@@ -361,7 +361,7 @@ impl RunCtx<'_> {
         let (ga, seconds0, fps0) = if let Some(c) = resumed {
             lattice = c.lattice;
             (
-                Ga::resume(space, c.ga, ev)?,
+                Driver::resume(space, c.ga, ev)?,
                 c.seconds,
                 c.footprints_computed,
             )
@@ -369,12 +369,12 @@ impl RunCtx<'_> {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
             let genes = self.prepared(space)?.genes(&rec.placed);
             let (budget, pop) = (run_budget(self.config, true), self.config.population);
-            let ga = Ga::from_placement(space, genes, pop, budget, rng, ev)?;
+            let ga = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
             (ga, rec.seconds, 0)
         } else {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let mut ga = Ga::new(space, n, self.config.population, self.config.budget, rng)?
-                .with_params(GaParams::for_objective(self.config.objective));
+            let mut ga = Driver::new(space, n, self.config.population, self.config.budget, rng)?
+                .with_params(DriverParams::for_objective(self.config.objective));
             let seed = state
                 .seeds
                 .iter()
@@ -414,7 +414,7 @@ impl RunCtx<'_> {
         // whether `state.current` has changed since the last hand-over.
         let mut handed = false;
         let mut unsaved = false;
-        let current = |ga: &Ga, ev: &Evaluator| CurrentRun {
+        let current = |ga: &Driver, ev: &Evaluator| CurrentRun {
             n,
             placement: mode,
             ga: ga.state.clone(),

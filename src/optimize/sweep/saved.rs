@@ -4,7 +4,7 @@
 
 use super::record::RunResult;
 use crate::optimize::score::fitness::{Objective, RouteSpec};
-use crate::optimize::search::driver::GaState;
+use crate::optimize::search::driver::DriverState;
 use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, SearchKind};
 use crate::optimize::space::Gene;
 use crate::scene::Placement;
@@ -54,7 +54,7 @@ pub struct SweepConfig {
 pub struct CurrentRun {
     pub n: usize,
     pub placement: Placement,
-    pub ga: GaState,
+    pub ga: DriverState,
     pub seconds: f64,
     pub footprints_computed: u64,
     /// What the search over candidates found before the local search began

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
 
 /// Version 2 added `digest`; 3 the re-ranked results; 4 the GA's greedy
-/// first member (`GaParams::greedy`, `around`); 5 the search over
+/// first member (`DriverParams::greedy`, `around`); 5 the search over
 /// candidates (`search`, `candidate_spacing`, `lattice_seeds`); 6 the
 /// progress of a construction under way (`building`).
 pub(crate) const STATE_VERSION: u32 = 6;
