@@ -1,7 +1,7 @@
 //! What the evaluator ([`super::fitness::Evaluator`]) hands out: the
 //! objectives, the measures of a candidate ([`Fitness`]), a scored
 //! candidate with its counts ([`Scored`]), a job to score ([`Job`]), and
-//! how a candidate differs from its base ([`moved`]). Plain data and the
+//! how a candidate differs from its base (`moved`). Plain data and the
 //! few functions on it; never scores anything itself.
 
 use super::held::Held;

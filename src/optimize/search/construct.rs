@@ -53,7 +53,7 @@ pub fn per_step(budget: u64, share: f64, adding: usize) -> usize {
 }
 
 /// A construction candidate's key: its rank, then its voxels seen by at
-/// least `k` landmarks ([`key_order`]).
+/// least `k` landmarks (ordered by `key_order`).
 pub type Key = (f64, u64);
 
 /// What a construction answers at a chunk boundary ([`construct`]).
@@ -122,7 +122,7 @@ pub struct Step {
     /// Spots of the pool still to offer (the new landmark of each).
     pub reused: Vec<Gene>,
     /// Sampled candidates scored, the best of them (by number), and the
-    /// best spots seen ([`keep_best`]).
+    /// best spots seen (`keep_best`).
     pub drawn: usize,
     pub sample_best: usize,
     pub seen: Vec<(usize, Gene, Key)>,

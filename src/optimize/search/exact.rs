@@ -1,5 +1,5 @@
 //! One run's search over candidates, as a sweep runs it
-//! ([`crate::optimize::sweep::runner`], `SearchKind::Lattice`): the candidates of a mode and
+//! ([`crate::optimize::sweep::run`], `SearchKind::Lattice`): the candidates of a mode and
 //! their footprints on the search grid (made once per sweep and mode), the
 //! search to a local optimum ([`super::lattice`]), its bound
 //! ([`crate::optimize::score::bound`]) and, where the candidates are few enough, the

@@ -70,7 +70,7 @@ pub struct SweepState {
     pub scene_origin: String,
     pub scene_toml: String,
     pub config: SweepConfig,
-    /// [`state_digest`] of the scene and the settings: a state whose scene
+    /// [`super::state::state_digest`] of the scene and the settings: a state whose scene
     /// or settings were edited by hand is refused rather than continued
     /// under results that belong to other ones.
     pub digest: String,

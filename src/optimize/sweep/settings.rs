@@ -1,5 +1,5 @@
 //! A sweep's settings checked before any work ([`validate`]), the memory a
-//! population needs, and the evaluations each run spends ([`run_budget`]).
+//! population needs, and the evaluations each run spends (`run_budget`).
 //! Never runs a search.
 
 use super::saved::SweepConfig;

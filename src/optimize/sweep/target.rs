@@ -1,7 +1,7 @@
 //! `optimize --target X`: the fewest landmarks whose returned placement
 //! reaches X. The sweep (`super::runner`) runs n upward and asks
 //! `reached_below` before each run; this module says what was found
-//! ([`target_outcome`]) and keeps the warm starts ([`Seed`]). It never runs
+//! ([`target_outcome`]) and keeps the warm starts ([`super::saved::Seed`]). It never runs
 //! a search itself.
 
 use super::record::RunResult;
