@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use super::device;
 pub use super::focus::{RouteSpec, roi_cells, roi_fraction, route_fraction, route_voxels};
-use super::held::{Held, Recipe};
+use super::held::{Held, Recipe, Spare};
 pub use super::scored::{Fitness, Job, Objective, Scored};
 use super::scored::{Key, Moved, Parts, count_at_least, key, moved};
 use std::collections::HashMap;
@@ -74,9 +74,9 @@ pub struct Evaluator<'e> {
     pub footprints_computed: u64,
     /// Candidates scored so far.
     pub evaluations: u64,
-    /// Counts buffers of discarded candidates, reused: a fresh buffer of a
-    /// megabyte per evaluation cost more in page faults than its copy.
-    spare: Mutex<Vec<Vec<u8>>>,
+    /// Counts buffers of discarded candidates, reused (each candidate's
+    /// counts go back here when it is dropped).
+    spare: Arc<Spare>,
     /// Buffers of the components' labelling, one per labelling at once.
     scratch: Mutex<Vec<measures::Scratch>>,
     /// Children scored on the device (`optimize::device`): decided by
@@ -87,9 +87,6 @@ pub struct Evaluator<'e> {
     /// Candidates scored on the device so far.
     pub device_evaluations: u64,
 }
-
-/// Most spare counts buffers kept.
-const SPARE_BUFFERS: usize = 64;
 
 /// Memory the footprint cache may hold, in bytes.
 const CACHE_BYTES: usize = 256 << 20;
@@ -109,7 +106,7 @@ impl<'e> Evaluator<'e> {
             capacity: (CACHE_BYTES / fp_bytes.max(1)).max(256),
             footprints_computed: 0,
             evaluations: 0,
-            spare: Mutex::new(Vec::new()),
+            spare: Arc::new(Spare::new(engine.env.grid.voxels())),
             scratch: Mutex::new(Vec::new()),
             device: device::supports(engine, objective) && engine.scores_on_device_by_default(),
             device_notice: None,
@@ -160,7 +157,7 @@ impl<'e> Evaluator<'e> {
                     out[i] = Some(Scored {
                         positions: positions.clone(),
                         fitness: self.assemble(positions, parts),
-                        counts: Held::on_device(counts),
+                        counts: Held::on_device(counts, &self.spare),
                         accurate: None,
                     });
                 }
@@ -244,21 +241,11 @@ impl<'e> Evaluator<'e> {
         Ok(())
     }
 
-    /// Hands back a candidate that is no longer needed, so that its counts
-    /// buffer serves a later candidate (optional: dropping it is fine).
+    /// Hands back a candidate that is no longer needed. The same as
+    /// dropping it: its counts buffers go back to the evaluator's spare
+    /// pool when it is dropped (kept for callers written before).
     pub fn recycle(&self, s: Scored) {
-        let Held { host, device, .. } = s.counts;
-        if let Some(Ok(v)) = host.into_inner().map(Arc::try_unwrap) {
-            let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
-            if spare.len() < SPARE_BUFFERS && v.len() == self.engine.env.grid.voxels() {
-                spare.push(v);
-            }
-        }
-        if let (Some(Ok(d)), Some(gpu)) =
-            (device.into_inner().map(Arc::try_unwrap), self.engine.gpu())
-        {
-            gpu.recycle_counts(d);
-        }
+        drop(s);
     }
 
     /// The voxels of each component of `label` (a labelling run in one of
@@ -273,8 +260,7 @@ impl<'e> Evaluator<'e> {
 
     /// A counts buffer of the grid's size with unspecified contents.
     fn buffer(&self) -> Vec<u8> {
-        let v = self.spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
-        v.unwrap_or_else(|| vec![0u8; self.engine.env.grid.voxels()])
+        self.spare.host_buffer()
     }
 
     fn footprint(&self, p: DVec2) -> &[u32] {
@@ -304,6 +290,12 @@ impl<'e> Evaluator<'e> {
             .flat_map(|j| j.positions.iter().copied())
             .collect();
         self.prefetch(&all)?;
+        // Device buffers of candidates dropped since: back to the GPU
+        // engine's pool, for this batch's children.
+        let returned = self.spare.device_buffers();
+        if let Some(gpu) = self.engine.gpu() {
+            returned.into_iter().for_each(|d| gpu.recycle_counts(d));
+        }
         self.evaluations += jobs.len() as u64;
         let mut out: Vec<Option<Scored>> = if self.device_fitness() {
             self.device_batch(jobs)?
@@ -394,11 +386,11 @@ impl<'e> Evaluator<'e> {
         let ((fitness, accurate), counts) = match made {
             Made::Full(counts) => (
                 self.fitness_with(positions, &counts, None, reuse),
-                Held::on_host(counts),
+                Held::on_host(counts, &self.spare),
             ),
             Made::Lazy(recipe, unmade) => (
                 self.fitness_with(positions, &[], Some(unmade), reuse),
-                Held::lazy(recipe),
+                Held::lazy(recipe, &self.spare),
             ),
         };
         Ok(Scored {

@@ -1,12 +1,13 @@
 //! Where a scored candidate's counts are: on the host, on the device, or
-//! not made yet (a recipe), each made at most once. Owns the making;
+//! not made yet (a recipe), each made at most once, and where their
+//! buffers go when the candidate is dropped ([`Spare`]). Owns the making;
 //! never decides which (`fitness::Evaluator` does).
 
 use crate::error::{Error, Result};
 use crate::gpu::DeviceCounts;
 use crate::grid::Grid;
 use crate::layers;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Where a candidate's counts are. Scored on the CPU, on the host, or not
 /// made yet: a child whose objective needs only its localizable voxels
@@ -16,11 +17,80 @@ use std::sync::{Arc, OnceLock};
 /// (`optimize::device`), there, and copied back to the host only when a
 /// CPU stage asks for them; a host base of a device child is copied to the
 /// device once. Each is set at most once, and all hold the same counts.
+///
+/// Dropped, it hands the buffers only it holds back to the evaluator's
+/// [`Spare`] pool, so that they serve a later candidate: the guard that
+/// returns a buffer when its candidate is no longer needed.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Held {
     pub(super) host: OnceLock<Arc<Vec<u8>>>,
     pub(super) device: OnceLock<Arc<DeviceCounts>>,
     pub(super) recipe: Option<Arc<Recipe>>,
+    /// Where its buffers go when it is dropped (none: freed).
+    spare: Option<Arc<Spare>>,
+}
+
+/// Counts buffers of discarded candidates, kept for later ones: a fresh
+/// buffer of a megabyte per evaluation cost more in page faults than its
+/// copy. Host buffers are taken again by the evaluator; device buffers are
+/// handed back to the GPU engine's own pool by the evaluator at its next
+/// batch ([`Spare::device_buffers`]).
+#[derive(Debug)]
+pub(super) struct Spare {
+    /// Bytes of a counts buffer (the grid's voxels).
+    voxels: usize,
+    host: Mutex<Vec<Vec<u8>>>,
+    device: Mutex<Vec<DeviceCounts>>,
+}
+
+/// Most spare counts buffers kept (each kind).
+const SPARE_BUFFERS: usize = 64;
+
+impl Spare {
+    pub(super) fn new(voxels: usize) -> Spare {
+        Spare {
+            voxels,
+            host: Mutex::new(Vec::new()),
+            device: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// A host counts buffer of the grid's size, with unspecified contents.
+    pub(super) fn host_buffer(&self) -> Vec<u8> {
+        let v = self.host.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        v.unwrap_or_else(|| vec![0u8; self.voxels])
+    }
+
+    /// The device buffers handed back since the last call.
+    pub(super) fn device_buffers(&self) -> Vec<DeviceCounts> {
+        std::mem::take(&mut *self.device.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    fn give_host(&self, v: Vec<u8>) {
+        let mut spare = self.host.lock().unwrap_or_else(|e| e.into_inner());
+        if spare.len() < SPARE_BUFFERS && v.len() == self.voxels {
+            spare.push(v);
+        }
+    }
+
+    fn give_device(&self, d: DeviceCounts) {
+        let mut spare = self.device.lock().unwrap_or_else(|e| e.into_inner());
+        if spare.len() < SPARE_BUFFERS {
+            spare.push(d);
+        }
+    }
+}
+
+impl Drop for Held {
+    fn drop(&mut self) {
+        let Some(spare) = &self.spare else { return };
+        if let Some(Ok(v)) = self.host.take().map(Arc::try_unwrap) {
+            spare.give_host(v);
+        }
+        if let Some(Ok(d)) = self.device.take().map(Arc::try_unwrap) {
+            spare.give_device(d);
+        }
+    }
 }
 
 /// A child's counts not made yet: its base's counts and the footprints
@@ -65,21 +135,34 @@ impl Recipe {
 }
 
 impl Held {
-    pub(super) fn lazy(recipe: Recipe) -> Held {
+    /// Counts not made yet; their buffers go to `spare` when dropped.
+    pub(super) fn lazy(recipe: Recipe, spare: &Arc<Spare>) -> Held {
         Held {
+            host: OnceLock::new(),
+            device: OnceLock::new(),
             recipe: Some(Arc::new(recipe)),
-            ..Held::default()
+            spare: Some(spare.clone()),
         }
     }
 
-    pub(super) fn on_host(counts: Vec<u8>) -> Held {
-        let h = Held::default();
+    pub(super) fn on_host(counts: Vec<u8>, spare: &Arc<Spare>) -> Held {
+        let h = Held {
+            host: OnceLock::new(),
+            device: OnceLock::new(),
+            recipe: None,
+            spare: Some(spare.clone()),
+        };
         let _ = h.host.set(Arc::new(counts));
         h
     }
 
-    pub(super) fn on_device(counts: DeviceCounts) -> Held {
-        let h = Held::default();
+    pub(super) fn on_device(counts: DeviceCounts, spare: &Arc<Spare>) -> Held {
+        let h = Held {
+            host: OnceLock::new(),
+            device: OnceLock::new(),
+            recipe: None,
+            spare: Some(spare.clone()),
+        };
         let _ = h.device.set(Arc::new(counts));
         h
     }

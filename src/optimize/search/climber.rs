@@ -73,9 +73,7 @@ pub fn hill_climb(
                 .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
                 .expect("a batch");
             let bs = scored.swap_remove(bi);
-            for s in scored {
-                ev.recycle(s);
-            }
+            drop(scored);
             if values[bi] > cur.value {
                 stale = 0;
             } else {
@@ -86,9 +84,7 @@ pub fn hill_climb(
                     genes: props[bi].clone(),
                     value: values[bi],
                 };
-                ev.recycle(std::mem::replace(&mut cur_scored, bs));
-            } else {
-                ev.recycle(bs);
+                cur_scored = bs;
             }
         }
         if best.as_ref().is_none_or(|b| cur.value > b.value) {

@@ -139,11 +139,9 @@ pub struct Kept {
 }
 
 impl Kept {
-    /// Hands the counts back to `ev`.
-    pub fn clear(&mut self, ev: &Evaluator) {
-        self.base.take().into_iter().for_each(|s| ev.recycle(s));
-        self.chosen.take().into_iter().for_each(|s| ev.recycle(s));
-        self.at = None;
+    /// Drops the counts (their buffers go back to the evaluator).
+    pub fn clear(&mut self) {
+        (self.base, self.chosen, self.at) = (None, None, None);
     }
 }
 
@@ -298,7 +296,7 @@ fn rescore(ev: &mut Evaluator, c: &Construction, held: &mut Kept) -> Result<()> 
     if held.at == Some(c.spent) {
         return Ok(());
     }
-    held.clear(ev);
+    held.clear();
     let positions = |g: &[Gene]| g.iter().map(|x| x.pos()).collect::<Vec<_>>();
     if c.scored {
         held.base = Some(ev.evaluate(&positions(&c.genes))?);
@@ -357,9 +355,7 @@ pub fn construct(
             c.pool = unchosen(st.seen, st.sample_best);
         }
         let (g, key) = st.chosen.expect("at least one chunk");
-        if let Some(old) = std::mem::replace(&mut held.base, held.chosen.take()) {
-            ev.recycle(old);
-        }
+        held.base = held.chosen.take();
         c.genes = g;
         c.key = Some(key);
         c.scored = true;
@@ -425,7 +421,7 @@ fn chunk(
     }
     c.spent += cands.len() as u64;
     let s = scored.swap_remove(bi);
-    scored.into_iter().for_each(|s| ev.recycle(s));
+    drop(scored);
     // Ties go to the newer in the refinement (it drifts across plateaus),
     // to the first drawn in the sample.
     let better = |b: &(Vec<Gene>, Key)| {
@@ -437,11 +433,7 @@ fn chunk(
             st.sample_best = st.drawn + bi;
         }
         st.chosen = Some((cands.swap_remove(bi), key));
-        if let Some(old) = held.chosen.replace(s) {
-            ev.recycle(old);
-        }
-    } else {
-        ev.recycle(s);
+        held.chosen = Some(s);
     }
     if sampling {
         st.drawn += m;

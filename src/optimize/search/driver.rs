@@ -228,7 +228,7 @@ impl<'s> Driver<'s> {
         let done = self.step_polled(ev, &mut poll)?;
         if done.is_none() {
             self.state = before;
-            self.building.clear(ev);
+            self.building.clear();
         }
         Ok(done)
     }
@@ -285,9 +285,6 @@ impl<'s> Driver<'s> {
         let mut out = Vec::with_capacity(jobs.len());
         for part in jobs.chunks(chunk) {
             if !out.is_empty() && poll(out.len() as u64) == Poll::Stop {
-                for s in out {
-                    ev.recycle(s);
-                }
                 return Ok(None);
             }
             out.extend(ev.evaluate_batch(part)?);

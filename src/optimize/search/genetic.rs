@@ -155,9 +155,6 @@ impl Driver<'_> {
             })
             .collect();
         let Some(mut scored) = Self::score_chunked(ev, &jobs, poll)? else {
-            if let Some(b) = first {
-                ev.recycle(b.scored);
-            }
             return Ok(None);
         };
         let spent = others as u64 + first.as_ref().map_or(0, |b| b.spent);
@@ -166,9 +163,7 @@ impl Driver<'_> {
             scored.insert(0, b.scored);
         }
         self.state.population.clear();
-        for s in std::mem::take(&mut self.scored) {
-            ev.recycle(s);
-        }
+        self.scored.clear();
         let next = placements
             .into_iter()
             .zip(scored)
@@ -231,9 +226,7 @@ impl Driver<'_> {
         sort_best_first(&mut next);
         // Plus selection: parents and children compete, the best stay (elitism:
         // the best member is never lost); the population keeps its size.
-        for (_, s) in next.drain(self.state.population_size.min(next.len())..) {
-            ev.recycle(s);
-        }
+        next.truncate(self.state.population_size.min(next.len()));
         let (members, scored): (Vec<Member>, Vec<Scored>) = next.into_iter().unzip();
         self.state.population = members;
         self.scored = scored;

@@ -63,13 +63,11 @@ pub fn improve(
             .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
             .expect("a batch");
         let bs = scored.swap_remove(bi);
-        scored.into_iter().for_each(|s| ev.recycle(s));
+        drop(scored);
         if values[bi] >= cur.value {
-            ev.recycle(std::mem::replace(&mut cur.scored, bs));
+            cur.scored = bs;
             cur.genes = props.swap_remove(bi);
             cur.value = values[bi];
-        } else {
-            ev.recycle(bs);
         }
     }
     Ok(cur)
@@ -96,7 +94,6 @@ pub fn greedy(
     let mut rng = c.rng;
     let done = improve(space, ev, built, budget, &mut rng)?;
     let spent = done.spent;
-    ev.recycle(done.scored);
     space.check_spacing(&done.genes, spent)?;
     Ok(Member {
         genes: done.genes,

@@ -90,14 +90,13 @@ impl<'s> Driver<'s> {
                     ils.accept(&props, &values, &p)
                 };
                 let kept = taken.map(|bi| scored.swap_remove(bi));
-                scored.into_iter().for_each(|s| ev.recycle(s));
                 let m = ils.current.clone().filter(|_| taken.is_some());
                 self.state.ils = Some(ils);
                 (m, kept, props.len() as u64)
             }
         };
-        if let Some(old) = scored.and_then(|s| self.current.replace(s)) {
-            ev.recycle(old);
+        if let Some(s) = scored {
+            self.current = Some(s);
         }
         if let Some(m) = member {
             self.archive(m);

@@ -73,11 +73,7 @@ pub fn rerank(
                 })
                 .collect();
             let scored = ev.evaluate_batch(&jobs)?;
-            let v = scored.iter().map(|s| s.fitness.value).collect();
-            for s in scored {
-                ev.recycle(s);
-            }
-            v
+            scored.iter().map(|s| s.fitness.value).collect()
         }
     };
     let mut best = 0;
