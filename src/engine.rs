@@ -12,7 +12,7 @@
 //! choice; what the device can score is `optimize/score/device.rs`'s.
 
 use crate::error::{Error, Result};
-use crate::gpu::{AdapterSummary, GpuEngine};
+use crate::gpu::{AdapterSummary, ChildJob, ComponentCounts, DeviceCounts, GpuEngine};
 use crate::layers::{Layers, accumulate};
 use crate::measures::{Components, Measures, measure};
 use crate::scene::Scene;
@@ -235,6 +235,51 @@ impl Engine {
                 measures: (t3 - t2).as_secs_f64(),
                 total: (t3 - t0).as_secs_f64() + self.setup_seconds,
             },
+        })
+    }
+}
+
+/// The optimiser's device scoring, behind the engine: the optimiser never
+/// reaches the GPU engine itself. Whether it scores there by default is
+/// [`Engine::scores_on_device_by_default`]; what it scores there is
+/// `optimize/score/device.rs`'s.
+impl Engine {
+    /// Whether this engine has a device to score candidates' counts on
+    /// (the GPU path).
+    pub fn has_device(&self) -> bool {
+        self.gpu().is_some()
+    }
+
+    /// Copies a candidate's counts (layout (T, ny, nx)) to the device.
+    pub fn upload_counts(&self, counts: &[u8]) -> Result<DeviceCounts> {
+        self.device()?.upload_counts(&self.env.grid, counts)
+    }
+
+    /// Derives children's counts from their bases' on the device and counts
+    /// their localizable voxels and components (those of at least
+    /// `min_voxels` counted), in one submission
+    /// ([`GpuEngine::score_children`]).
+    pub fn score_children(
+        &self,
+        children: &[ChildJob],
+        l: u8,
+        min_voxels: u64,
+    ) -> Result<Vec<(DeviceCounts, ComponentCounts)>> {
+        self.device()?
+            .score_children(&self.env.grid, children, l, min_voxels)
+    }
+
+    /// Hands a device counts buffer back for reuse (dropped on the CPU
+    /// path).
+    pub fn recycle_counts(&self, counts: DeviceCounts) {
+        if let Some(g) = self.gpu() {
+            g.recycle_counts(counts);
+        }
+    }
+
+    fn device(&self) -> Result<&GpuEngine> {
+        self.gpu().ok_or_else(|| {
+            Error::Internal("device scoring asked of an engine on the CPU path".into())
         })
     }
 }

@@ -1,6 +1,6 @@
 //! The evaluator's device path: the children of a batch that are derived
 //! from a base (one or a few landmarks moved) scored on the GPU in one
-//! submission ([`crate::gpu::GpuEngine::score_children`]): their counts
+//! submission ([`Engine::score_children`]): their counts
 //! derived from the base's on the device and left there, their components
 //! counted there, three words each read back. It computes what the cost
 //! and volume objectives need (localizable voxels, components, those
@@ -31,7 +31,7 @@ use std::sync::Arc;
 /// does by default is the engine's policy
 /// ([`Engine::scores_on_device_by_default`]).
 pub(super) fn supports(engine: &Engine, objective: Objective) -> bool {
-    engine.gpu().is_some() && matches!(objective, Objective::Cost | Objective::Volume)
+    engine.has_device() && matches!(objective, Objective::Cost | Objective::Volume)
 }
 
 /// The device's share of a batch (the jobs derived from a base, with at
@@ -45,9 +45,9 @@ pub(super) fn score_on_device<'f>(
     jobs: &[Job],
     footprint: &dyn Fn(DVec2) -> &'f [u32],
 ) -> Result<Vec<(usize, DeviceCounts, Parts)>> {
-    let Some(gpu) = engine.gpu() else {
+    if !engine.has_device() {
         return Ok(Vec::new());
-    };
+    }
     let g = &engine.env.grid;
     let l = engine.env.sensor.min_landmarks.min(255) as u8;
     let picked: Vec<(usize, &Scored, Moved)> = (jobs.iter().enumerate())
@@ -62,7 +62,7 @@ pub(super) fn score_on_device<'f>(
     }
     for (_, b, _) in &picked {
         if b.counts.device.get().is_none() {
-            let d = gpu.upload_counts(g, b.counts()?)?;
+            let d = engine.upload_counts(b.counts()?)?;
             let _ = b.counts.device.set(Arc::new(d));
         }
     }
@@ -81,7 +81,7 @@ pub(super) fn score_on_device<'f>(
         })
         .collect::<Result<Vec<_>>>()?;
     let min_voxels = measures::min_voxels(g, engine.min_component);
-    let scored = gpu.score_children(g, &children, l, min_voxels)?;
+    let scored = engine.score_children(&children, l, min_voxels)?;
     let with_components = objective == Objective::Cost;
     Ok(picked
         .iter()

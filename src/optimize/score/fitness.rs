@@ -292,9 +292,8 @@ impl<'e> Evaluator<'e> {
         self.prefetch(&all)?;
         // Device buffers of candidates dropped since: back to the GPU
         // engine's pool, for this batch's children.
-        let returned = self.spare.device_buffers();
-        if let Some(gpu) = self.engine.gpu() {
-            returned.into_iter().for_each(|d| gpu.recycle_counts(d));
+        for d in self.spare.device_buffers() {
+            self.engine.recycle_counts(d);
         }
         self.evaluations += jobs.len() as u64;
         let mut out: Vec<Option<Scored>> = if self.device_fitness() {
