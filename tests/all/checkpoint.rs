@@ -1,8 +1,9 @@
 //! When a sweep hands its state to the sink: not after every generation
-//! (that stalled the search), but after a run's first generation, at most
-//! once a second, on a stop and after every run; a stop loses nothing, and
-//! a sweep resumed from the last state handed over ends as an uninterrupted
-//! one does.
+//! (that stalled the search), but before a fresh sweep's first run, after a
+//! run's first generation, at most once a second (within a long
+//! construction too), on a stop and after every run; a stop loses nothing
+//! (a stop within a construction keeps its progress), and a sweep resumed
+//! from the last state handed over ends as an uninterrupted one does.
 
 use crate::common;
 

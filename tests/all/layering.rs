@@ -1,5 +1,8 @@
 //! The rooms' import rule (issue 8): domain modules compute, `render`
 //! draws, `output` writes. Nothing below render imports render or output.
+//! No import cycles: neither between the top-level modules nor between the
+//! sub-modules of any module (issue 29: the optimiser's three layers),
+//! but for the rooms listed in `KNOWN_CYCLES`.
 
 use std::path::{Path, PathBuf};
 
