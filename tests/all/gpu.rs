@@ -9,7 +9,9 @@
 //! Where the tests were built without any Vulkan driver these tests are
 //! ignored, with that reason (build.rs, `no_gpu_adapter`); otherwise, and
 //! always under CI (env CI set: CI installs lavapipe), a missing adapter is
-//! a failure. Lavapipe runs at its default thread count here (the library
+//! a failure. A test's engines share one device (`common::gpu`), but for
+//! the tests of the constructors themselves (adapter choice, direct and
+//! staged readback). Lavapipe runs at its default thread count here (the library
 //! never sets LP_NUM_THREADS, and the test harness gives no single-threaded
 //! place to set it): these tests check correctness, not speed.
 
@@ -17,15 +19,16 @@ use crate::common;
 
 use crate::common::{check_conservative, crowded, random_scene};
 use locspace::gpu::MAX_MASK_LANDMARKS;
-use locspace::gpu::{ChunkLimits, GpuEngine};
+use locspace::gpu::{ChunkLimits, GpuEngine, SharedGpu};
 use locspace::layers::accumulate;
 use locspace::visibility::{Env, LandmarkGeom, LayerRange, Margins, footprints};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
-/// A GPU engine for the scene; no adapter is a failure (the test is
-/// ignored where the build found none: `common::gpu_or_fail`).
-fn gpu(env: &Env) -> GpuEngine {
-    common::gpu_or_fail(GpuEngine::new(env, None))
+/// A GPU engine for the scene, on the test's device; no adapter is
+/// a failure (the test is ignored where the build found none:
+/// `common::gpu_or_fail`).
+fn gpu(dev: &SharedGpu, env: &Env) -> GpuEngine {
+    common::gpu::engine(dev, env)
 }
 
 fn shipped_scenes() -> Vec<Scene> {
@@ -72,9 +75,9 @@ fn unpacked(word: u32) -> (usize, usize) {
 
 /// Checks the bracket on one scene; returns the voxels the lower bound and
 /// the GPU count.
-fn bracket(scene: &Scene) -> (u64, u64) {
+fn bracket(dev: &SharedGpu, scene: &Scene) -> (u64, u64) {
     let env = Env::new(scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(dev, &env);
     let lms = landmarks(&env, scene);
     let t = env.grid.layers;
     let lower = footprints(&env, &lms, &Margins::gpu(&env.grid).scaled(2.0));
@@ -109,9 +112,10 @@ fn bracket(scene: &Scene) -> (u64, u64) {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn footprints_are_bracketed_by_the_cpu_ones() {
+    let shared = common::gpu::open();
     let (mut cells_lower, mut cells_gpu, mut scenes_seen) = (0u64, 0u64, 0);
     for scene in scenes() {
-        let (lo, g) = bracket(&scene);
+        let (lo, g) = bracket(&shared, &scene);
         cells_lower += lo;
         cells_gpu += g;
         scenes_seen += 1;
@@ -134,6 +138,7 @@ fn footprints_are_bracketed_by_the_cpu_ones() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn range_cut_footprints_are_bracketed_on_a_map() {
+    let shared = common::gpu::open();
     let ov = SceneOverrides {
         cell_size: Some(0.1),
         range: Some(Some(2.5)),
@@ -141,7 +146,7 @@ fn range_cut_footprints_are_bracketed_on_a_map() {
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/warehouse.toml");
     let scene = Scene::load(std::path::Path::new(path), &ov).unwrap();
-    let (lo, g) = bracket(&scene);
+    let (lo, g) = bracket(&shared, &scene);
     assert!(
         lo > 10_000 && g >= lo,
         "{lo} voxels (lower bound), {g} (GPU)"
@@ -154,9 +159,10 @@ fn range_cut_footprints_are_bracketed_on_a_map() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
+    let shared = common::gpu::open();
     for scene in scenes() {
         let env = Env::new(&scene).unwrap();
-        let g = gpu(&env);
+        let g = gpu(&shared, &env);
         let lms = landmarks(&env, &scene);
         let (fps, fused) = g.footprints_and_layers(&env, &lms, true).unwrap();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
@@ -186,9 +192,10 @@ fn gpu_layers_equal_cpu_accumulate_of_the_same_footprints() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
+    let shared = common::gpu::open();
     let scene = crowded(21, 48, 40);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let lms = landmarks(&env, &scene);
     for (round, n) in [40usize, 1, 25, 3, 40, 2].into_iter().enumerate() {
         let some = &lms[..n];
@@ -197,6 +204,36 @@ fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
         let cpu = accumulate(&env.grid, &refs, round % 2 == 0).unwrap();
         assert_eq!(fused, cpu, "round {round}: {n} landmarks");
         assert_eq!(fps, g.footprints(&env, some).unwrap(), "round {round}");
+    }
+}
+
+/// Calls on one engine from many threads at once (as the evaluator scores
+/// from rayon's threads) all return, and each gives the one-thread answer:
+/// a call's readbacks may be mapped by another thread's poll of the device
+/// (this failed once in about 300 calls before `map_all` waited for them).
+#[test]
+#[cfg_attr(
+    no_gpu_adapter,
+    ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
+)]
+fn concurrent_calls_on_one_engine_all_return_the_same_layers() {
+    use rayon::prelude::*;
+    let shared = common::gpu::open();
+    let scene = crowded(23, 24, 6);
+    let env = Env::new(&scene).unwrap();
+    let g = gpu(&shared, &env);
+    let lms = landmarks(&env, &scene);
+    let (_, one) = g.footprints_and_layers(&env, &lms, false).unwrap();
+    let answers: Vec<_> = (0..400)
+        .into_par_iter()
+        .map(|_| g.footprints_and_layers(&env, &lms, false).map(|(_, l)| l))
+        .collect();
+    for (i, a) in answers.into_iter().enumerate() {
+        assert_eq!(
+            a.unwrap_or_else(|e| panic!("call {i}: {e}")),
+            one,
+            "call {i}"
+        );
     }
 }
 
@@ -217,7 +254,10 @@ fn direct_and_staged_readbacks_give_the_cpu_layers() {
     for resolution in [32, 34] {
         let scene = crowded(13, resolution, 70);
         let env = Env::new(&scene).unwrap();
-        let direct = gpu(&env);
+        // Each on a device of its own (GpuEngine's constructors, not
+        // common::gpu): the staged engine's device is opened without direct
+        // mapping.
+        let direct = common::gpu_or_fail(GpuEngine::new(&env, None));
         row_kinds.push(env.grid.nx.is_multiple_of(4));
         readbacks_give_the_cpu_layers(&scene, &env, &direct);
     }
@@ -275,9 +315,10 @@ fn readbacks_give_the_cpu_layers(scene: &Scene, env: &Env, direct: &GpuEngine) {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn counts_saturate_at_255_like_the_cpu() {
+    let shared = common::gpu::open();
     let scene = random_scene(3, 32);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let lms = landmarks(&env, &scene);
     let fps = g.footprints(&env, &lms).unwrap();
     // 300 copies of the widest footprint and one of each other: counts pass
@@ -314,6 +355,7 @@ fn counts_saturate_at_255_like_the_cpu() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn synthetic_footprints_over_many_layers_equal_the_cpu() {
+    let shared = common::gpu::open();
     let ov = SceneOverrides {
         resolution: Some(20),
         theta_step_deg: Some(1.25),
@@ -324,13 +366,13 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
     let env = Env::new(&scene).unwrap();
     let t = env.grid.layers;
     assert_eq!(t, 288);
-    let whole = gpu(&env);
+    let whole = gpu(&shared, &env);
     let nx = env.grid.nx as u64;
     let tiny = ChunkLimits {
         binding: (nx + 1) * 8 * 3,
         max_workgroups: 3,
     };
-    let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
+    let chunked = common::gpu::chunked(&shared, &env, tiny);
     let mut s = 7u64;
     let mut rnd = |n: usize| {
         s = s
@@ -381,9 +423,10 @@ fn synthetic_footprints_over_many_layers_equal_the_cpu() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_builds_are_conservative() {
+    let shared = common::gpu::open();
     let mut checked = 0;
     for scene in scenes() {
-        let engine = common::gpu_or_fail(Engine::new(&scene, BackendChoice::Gpu, None));
+        let engine = common::gpu::scene_engine(&shared, &scene);
         assert_eq!(engine.backend_name(), "gpu");
         let b = engine.build(&scene.landmark_positions(), None).unwrap();
         let (fails, c) = check_conservative(&scene, &b.layers, 3000, 11);
@@ -403,10 +446,11 @@ fn gpu_builds_are_conservative() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn chunked_runs_equal_unchunked_ones() {
+    let shared = common::gpu::open();
     for (seed, n) in [(5, 12), (8, 70)] {
         let scene = crowded(seed, 40, n);
         let env = Env::new(&scene).unwrap();
-        let whole = gpu(&env);
+        let whole = gpu(&shared, &env);
         let nx = env.grid.nx as u64;
         // Bands of 3 rows, landmark groups of 2, one layer per group, and 3
         // workgroups per dispatch: every loop of the plan runs many times.
@@ -420,8 +464,8 @@ fn chunked_runs_equal_unchunked_ones() {
             binding: 200,
             max_workgroups: 1,
         };
-        let chunked = GpuEngine::with_chunk_limits(&env, None, tiny).unwrap();
-        let paged = GpuEngine::with_chunk_limits(&env, None, tinier).unwrap();
+        let chunked = common::gpu::chunked(&shared, &env, tiny);
+        let paged = common::gpu::chunked(&shared, &env, tinier);
         let lms = landmarks(&env, &scene);
         let (fa, la) = whole.footprints_and_layers(&env, &lms, true).unwrap();
         let (fb, lb) = chunked.footprints_and_layers(&env, &lms, true).unwrap();
@@ -490,9 +534,10 @@ fn unknown_adapter_name_is_a_clear_error() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn device_atan2_is_within_1e6_rad() {
+    let shared = common::gpu::open();
     let scene = random_scene(1, 16);
     let env = Env::new(&scene).unwrap();
-    let g = gpu(&env);
+    let g = gpu(&shared, &env);
     let mut pts = Vec::new();
     for k in 0..50_000 {
         let a = k as f64 / 50_000.0 * std::f64::consts::TAU - std::f64::consts::PI;
@@ -532,6 +577,7 @@ fn device_atan2_is_within_1e6_rad() {
     ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
 )]
 fn gpu_keeps_the_cpus_localizable_voxels() {
+    let shared = common::gpu::open();
     let mut scenes: Vec<Scene> = common::shipped_scenes_at(37)
         .into_iter()
         .map(|(_, s)| s)
@@ -549,9 +595,9 @@ fn gpu_keeps_the_cpus_localizable_voxels() {
             layers.localizable(l).unwrap()
         };
         let cpu = localizable(&footprints(&env, &lms, &Margins::cpu(&env.grid)));
-        let gpu_fps = gpu(&env).footprints(&env, &lms).unwrap();
+        let gpu_fps = gpu(&shared, &env).footprints(&env, &lms).unwrap();
         let got = localizable(&gpu_fps);
-        let before = common::gpu_or_fail(GpuEngine::with_device_shadows(&env, None));
+        let before = common::gpu_or_fail(shared.with_device_shadows(&env));
         let old = localizable(&before.footprints(&env, &lms).unwrap());
         let gained = (got.iter().zip(&cpu)).filter(|(g, c)| **g > **c).count();
         assert_eq!(

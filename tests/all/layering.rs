@@ -181,11 +181,6 @@ fn top_level_modules_import_no_cycle() {
 const KNOWN_CYCLES: &[(&str, &str)] = &[
     // The device and its limits' chunking (`context` <-> `plan`).
     ("gpu", "context <-> plan"),
-    // A canvas's text and the label boxes drawn on it.
-    ("render", "canvas <-> labels"),
-    // The scene's validation and the steps it calls back into (place,
-    // polygon, roi, sensors, validate).
-    ("scene", "place / polygon / roi / sensors / validate"),
 ];
 
 /// The module path of a source file under src/ (`src/optimize/ga.rs` ->

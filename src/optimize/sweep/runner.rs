@@ -4,9 +4,9 @@
 //! best there is returned and built with [`Engine::build`].
 //!
 //! The sweep computes; it writes nothing itself. It hands its state (before
-//! its first run, after a run's first generation, then at most once a second
-//! (within a long construction too), on a stop and after every run), each
-//! run's best placement and the results so far to a
+//! its first run, after a run's first generation, then at most once a
+//! second (within a long construction too), on a stop and after every
+//! run), each run's best placement and the results so far to a
 //! [`SweepSink`] (the output layer's `output::sweep::SweepFolder` writes
 //! them), and reports progress and asks whether to stop through [`Hooks`]
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
@@ -152,6 +152,11 @@ pub fn run(
 ) -> Result<Outcome> {
     let engines = Engines::open(&state, backend, adapter)?;
     let config = state.config.clone();
+    // The folder holds a state to resume from, and results that say their
+    // columns, before any search: an interrupt from here on loses nothing
+    // that was saved.
+    sink.checkpoint(&state)?;
+    sink.results(&state.completed, &config)?;
     let backend_name = engines.search().backend_name().to_string();
     let route = config.route.as_ref().map(RouteSpec::route);
     let focus = |e| -> Result<Evaluator> {
@@ -183,11 +188,6 @@ pub fn run(
         lower: None,
         saved: Instant::now(),
     };
-    // A folder interrupted before its first run ends still holds a state
-    // to resume from (a resumed state was saved already).
-    if state.completed.is_empty() && state.current.is_none() {
-        ctx.checkpoint(&state, sink)?;
-    }
     // With --target over candidates: the fewest n the bound allows on the
     // search grid. Reported, never used to skip an n: the target is judged
     // on the scene's grid, where a placement can score well above its
