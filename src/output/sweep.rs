@@ -363,7 +363,7 @@ pub fn write_results(
     Ok(files)
 }
 
-/// results.csv's header: the fields of [`CsvRow`], in order. Written on
+/// results.csv's header: the fields of its rows (`CsvRow`), in order. Written on
 /// its own while no run has finished, so the file always says its columns.
 pub const CSV_HEADER: [&str; 30] = [
     "n",

@@ -1,4 +1,4 @@
-//! The optimiser's fitness on the device (src/optimize/device.rs) against
+//! The optimiser's fitness on the device (src/optimize/score/device.rs) against
 //! the same evaluator scoring on the CPU: on one GPU engine (so both read
 //! the same footprints), a whole search with the device path on and off
 //! spends the same evaluations and returns the same placement and value,

@@ -10,11 +10,12 @@
 //! Never writes, never decides how a sweep's budget is spread.
 
 use super::construct::{Built, Construction, Kept, Knobs, Poll, construct, per_step};
-use super::fitness::{Evaluator, Job};
-use super::ga::{Member, check_settings};
-use super::rng::Rng;
-use super::space::Space;
+use super::params::check_settings;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 
 /// Share of the greedy baseline's budget spent adding landmarks; the rest
 /// goes to improving moves.
@@ -62,13 +63,11 @@ pub fn improve(
             .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
             .expect("a batch");
         let bs = scored.swap_remove(bi);
-        scored.into_iter().for_each(|s| ev.recycle(s));
+        drop(scored);
         if values[bi] >= cur.value {
-            ev.recycle(std::mem::replace(&mut cur.scored, bs));
+            cur.scored = bs;
             cur.genes = props.swap_remove(bi);
             cur.value = values[bi];
-        } else {
-            ev.recycle(bs);
         }
     }
     Ok(cur)
@@ -95,7 +94,6 @@ pub fn greedy(
     let mut rng = c.rng;
     let done = improve(space, ev, built, budget, &mut rng)?;
     let spent = done.spent;
-    ev.recycle(done.scored);
     space.check_spacing(&done.genes, spent)?;
     Ok(Member {
         genes: done.genes,

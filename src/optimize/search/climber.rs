@@ -2,11 +2,12 @@
 //! search is measured against (with the greedy baseline). Deterministic for
 //! a seed; never changes with the default search's knobs.
 
-use super::fitness::{Evaluator, Job};
-use super::ga::{Member, check_settings};
-use super::rng::Rng;
-use super::space::Space;
+use super::params::check_settings;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 
 /// One-landmark proposals per step of the hill climber.
 const CLIMB_BATCH: usize = 8;
@@ -72,9 +73,7 @@ pub fn hill_climb(
                 .max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
                 .expect("a batch");
             let bs = scored.swap_remove(bi);
-            for s in scored {
-                ev.recycle(s);
-            }
+            drop(scored);
             if values[bi] > cur.value {
                 stale = 0;
             } else {
@@ -85,9 +84,7 @@ pub fn hill_climb(
                     genes: props[bi].clone(),
                     value: values[bi],
                 };
-                ev.recycle(std::mem::replace(&mut cur_scored, bs));
-            } else {
-                ev.recycle(bs);
+                cur_scored = bs;
             }
         }
         if best.as_ref().is_none_or(|b| cur.value > b.value) {

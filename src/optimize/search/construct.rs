@@ -15,11 +15,11 @@
 //! Owns the construction's sampling, refinement, pool and progress; never
 //! decides a budget, never writes.
 
-use super::fitness::{Evaluator, Job, Scored};
-use super::ils::step_spaced;
-use super::rng::Rng;
-use super::space::{Gene, Space};
+use super::moves::step_spaced;
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, Job, Scored};
+use crate::optimize::space::{Gene, Space};
 use serde::{Deserialize, Serialize};
 
 /// Candidates of a construction step scored at once (and held with their
@@ -53,7 +53,7 @@ pub fn per_step(budget: u64, share: f64, adding: usize) -> usize {
 }
 
 /// A construction candidate's key: its rank, then its voxels seen by at
-/// least `k` landmarks ([`key_order`]).
+/// least `k` landmarks (ordered by `key_order`).
 pub type Key = (f64, u64);
 
 /// What a construction answers at a chunk boundary ([`construct`]).
@@ -122,7 +122,7 @@ pub struct Step {
     /// Spots of the pool still to offer (the new landmark of each).
     pub reused: Vec<Gene>,
     /// Sampled candidates scored, the best of them (by number), and the
-    /// best spots seen ([`keep_best`]).
+    /// best spots seen (`keep_best`).
     pub drawn: usize,
     pub sample_best: usize,
     pub seen: Vec<(usize, Gene, Key)>,
@@ -139,11 +139,9 @@ pub struct Kept {
 }
 
 impl Kept {
-    /// Hands the counts back to `ev`.
-    pub fn clear(&mut self, ev: &Evaluator) {
-        self.base.take().into_iter().for_each(|s| ev.recycle(s));
-        self.chosen.take().into_iter().for_each(|s| ev.recycle(s));
-        self.at = None;
+    /// Drops the counts (their buffers go back to the evaluator).
+    pub fn clear(&mut self) {
+        (self.base, self.chosen, self.at) = (None, None, None);
     }
 }
 
@@ -298,7 +296,7 @@ fn rescore(ev: &mut Evaluator, c: &Construction, held: &mut Kept) -> Result<()> 
     if held.at == Some(c.spent) {
         return Ok(());
     }
-    held.clear(ev);
+    held.clear();
     let positions = |g: &[Gene]| g.iter().map(|x| x.pos()).collect::<Vec<_>>();
     if c.scored {
         held.base = Some(ev.evaluate(&positions(&c.genes))?);
@@ -357,9 +355,7 @@ pub fn construct(
             c.pool = unchosen(st.seen, st.sample_best);
         }
         let (g, key) = st.chosen.expect("at least one chunk");
-        if let Some(old) = std::mem::replace(&mut held.base, held.chosen.take()) {
-            ev.recycle(old);
-        }
+        held.base = held.chosen.take();
         c.genes = g;
         c.key = Some(key);
         c.scored = true;
@@ -425,7 +421,7 @@ fn chunk(
     }
     c.spent += cands.len() as u64;
     let s = scored.swap_remove(bi);
-    scored.into_iter().for_each(|s| ev.recycle(s));
+    drop(scored);
     // Ties go to the newer in the refinement (it drifts across plateaus),
     // to the first drawn in the sample.
     let better = |b: &(Vec<Gene>, Key)| {
@@ -437,11 +433,7 @@ fn chunk(
             st.sample_best = st.drawn + bi;
         }
         st.chosen = Some((cands.swap_remove(bi), key));
-        if let Some(old) = held.chosen.replace(s) {
-            ev.recycle(old);
-        }
-    } else {
-        ev.recycle(s);
+        held.chosen = Some(s);
     }
     if sampling {
         st.drawn += m;

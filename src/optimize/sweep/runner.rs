@@ -13,106 +13,22 @@
 //! saved state makes exactly the draws and scores the uninterrupted sweep
 //! would have made, so it ends with the same placements.
 
-use super::construct::Poll;
-use super::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
-use super::fitness::{Evaluator, Objective, RouteSpec};
-use super::ga::{Ga, GaParams, GaState};
-pub use super::record::{MeasureRow, RunResult};
+use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Candidate, RERANK};
-use super::rng::Rng;
-pub use super::settings::validate;
-use super::settings::{check_population_memory, run_budget};
-use super::space::Space;
-pub use super::state::{new_state, parse_state, state_digest};
-use super::target::reached_below;
-pub use super::target::{Seed, TargetOutcome, target_outcome};
+use super::saved::{CurrentRun, Seed, SweepConfig, SweepState};
+use super::settings::{check_population_memory, run_budget, validate};
+use super::target::{TargetOutcome, reached_below, target_outcome};
 use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::Result;
+use crate::optimize::rng::Rng;
+use crate::optimize::score::fitness::{Evaluator, RouteSpec};
+use crate::optimize::search::construct::Poll;
+use crate::optimize::search::driver::{Driver, DriverParams};
+use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
+use crate::optimize::space::Space;
 use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
-use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-/// What a sweep does.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepConfig {
-    /// Numbers of landmarks, one run each.
-    pub landmarks: Vec<usize>,
-    /// Single placements (`Inside`, `Border`), one run each per n.
-    pub modes: Vec<Placement>,
-    pub objective: Objective,
-    pub seed: u64,
-    /// Evaluations per run.
-    pub budget: u64,
-    pub population: usize,
-    /// Cells along the longer side during the search (`None`: the scene's).
-    pub search_resolution: Option<u32>,
-    /// d_lim: the spacing factor K of the cost, and a hard constraint of
-    /// the search (no returned placement has two landmarks closer). `None`:
-    /// neither; the command line always gives one (the scene's
-    /// `min_distance`, else [`default_min_distance`](super::default_min_distance)).
-    pub d_lim: Option<f64>,
-    /// `--target`: the value of the objective (on the reported grid) to
-    /// reach with as few landmarks as the range allows. The runs go up in n,
-    /// each warm-started from the best placement of n - 1, and stop after
-    /// the first n whose best placement (in some mode) reaches it.
-    #[serde(default)]
-    pub target: Option<f64>,
-    /// `--route`: the route the `route` objective scores, and whose
-    /// check-route fraction every result reports.
-    #[serde(default)]
-    pub route: Option<RouteSpec>,
-    /// The search each run makes ([`SearchKind`]; a state saved before the
-    /// choice: the sampled one).
-    #[serde(default)]
-    pub search: SearchKind,
-    /// Spacing of the candidate markers of [`SearchKind::Lattice`] (`None`:
-    /// the search grid's cell size).
-    #[serde(default)]
-    pub candidate_spacing: Option<f64>,
-}
-
-/// The run in progress.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CurrentRun {
-    pub n: usize,
-    pub placement: Placement,
-    pub ga: GaState,
-    pub seconds: f64,
-    pub footprints_computed: u64,
-    /// What the search over candidates found before the local search began
-    /// ([`SearchKind::Lattice`]).
-    #[serde(default)]
-    pub lattice: Option<LatticeRecord>,
-}
-
-/// What state.json holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepState {
-    pub version: u32,
-    pub scene_origin: String,
-    pub scene_toml: String,
-    pub config: SweepConfig,
-    /// [`state_digest`] of the scene and the settings: a state whose scene
-    /// or settings were edited by hand is refused rather than continued
-    /// under results that belong to other ones.
-    pub digest: String,
-    pub completed: Vec<RunResult>,
-    pub current: Option<CurrentRun>,
-    /// The returned placement of each finished run (the warm starts of
-    /// `--target`).
-    #[serde(default)]
-    pub seeds: Vec<Seed>,
-    /// The placement over candidates of each finished run
-    /// ([`SearchKind::Lattice`]; the warm starts of `--target`).
-    #[serde(default)]
-    pub lattice_seeds: Vec<LatticeSeed>,
-    /// The files outside the scene text the results depend on (map YAML
-    /// and image, masks) and their digests when the sweep started: a
-    /// resume refuses a state whose files changed.
-    #[serde(default)]
-    pub inputs: Vec<super::state::InputFile>,
-}
 
 /// What the sweep reports while it runs.
 #[derive(Clone, Debug)]
@@ -428,7 +344,7 @@ impl RunCtx<'_> {
         ev: &mut Evaluator,
         space: &'s Space<'s>,
         n: usize,
-    ) -> Result<(Ga<'s>, f64, u64, Option<LatticeRecord>)> {
+    ) -> Result<(Driver<'s>, f64, u64, Option<LatticeRecord>)> {
         let mut lattice = None;
         let resumed = match state.current.take() {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
@@ -445,7 +361,7 @@ impl RunCtx<'_> {
         let (ga, seconds0, fps0) = if let Some(c) = resumed {
             lattice = c.lattice;
             (
-                Ga::resume(space, c.ga, ev)?,
+                Driver::resume(space, c.ga, ev)?,
                 c.seconds,
                 c.footprints_computed,
             )
@@ -453,12 +369,12 @@ impl RunCtx<'_> {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
             let genes = self.prepared(space)?.genes(&rec.placed);
             let (budget, pop) = (run_budget(self.config, true), self.config.population);
-            let ga = Ga::from_placement(space, genes, pop, budget, rng, ev)?;
+            let ga = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
             (ga, rec.seconds, 0)
         } else {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let mut ga = Ga::new(space, n, self.config.population, self.config.budget, rng)?
-                .with_params(GaParams::for_objective(self.config.objective));
+            let mut ga = Driver::new(space, n, self.config.population, self.config.budget, rng)?
+                .with_params(DriverParams::for_objective(self.config.objective));
             let seed = state
                 .seeds
                 .iter()
@@ -498,7 +414,7 @@ impl RunCtx<'_> {
         // whether `state.current` has changed since the last hand-over.
         let mut handed = false;
         let mut unsaved = false;
-        let current = |ga: &Ga, ev: &Evaluator| CurrentRun {
+        let current = |ga: &Driver, ev: &Evaluator| CurrentRun {
             n,
             placement: mode,
             ga: ga.state.clone(),
@@ -576,22 +492,7 @@ impl RunCtx<'_> {
         let cands = rerank::candidates(&ga.state, &space, RERANK);
         let (chosen, candidates) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
-            state.seeds.retain(|s| !(s.n == n && s.placement == mode));
-            state.seeds.push(Seed {
-                n,
-                placement: mode,
-                genes: cands[chosen].genes.clone(),
-            });
-            if let Some(rec) = &lattice {
-                state
-                    .lattice_seeds
-                    .retain(|s| !(s.n == n && s.placement == mode));
-                state.lattice_seeds.push(LatticeSeed {
-                    n,
-                    placement: mode,
-                    placed: rec.placed.clone(),
-                });
-            }
+            keep_seeds(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
         let info = RunInfo {
             n,
@@ -675,6 +576,31 @@ impl RunCtx<'_> {
         };
         sink.best(&result, scene, &best_scene, &build)?;
         Ok(result)
+    }
+}
+
+/// Keeps a finished run's placements as the warm starts of n + 1
+/// (`--target`): the returned one, and the one over candidates.
+fn keep_seeds(
+    state: &mut SweepState,
+    n: usize,
+    mode: Placement,
+    genes: &[crate::optimize::space::Gene],
+    lattice: Option<&LatticeRecord>,
+) {
+    state.seeds.retain(|s| !(s.n == n && s.placement == mode));
+    state.seeds.push(Seed {
+        n,
+        placement: mode,
+        genes: genes.to_vec(),
+    });
+    if let Some(rec) = lattice {
+        (state.lattice_seeds).retain(|s| !(s.n == n && s.placement == mode));
+        state.lattice_seeds.push(LatticeSeed {
+            n,
+            placement: mode,
+            placed: rec.placed.clone(),
+        });
     }
 }
 

@@ -6,10 +6,11 @@
 //!
 //! Never searches and never writes; it only picks among what a run found.
 
-use super::fitness::{Evaluator, Job};
-use super::ga::{GaState, Member};
-use super::space::Space;
 use crate::error::Result;
+use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::search::driver::DriverState;
+use crate::optimize::space::Member;
+use crate::optimize::space::Space;
 use serde::{Deserialize, Serialize};
 
 /// Candidates of a run scored again on the reported grid.
@@ -28,7 +29,7 @@ pub struct Candidate {
 /// Up to `k` distinct placements that keep the spacing: the run's best,
 /// then the population, best first (a placement and its permutation are
 /// one).
-pub fn candidates(state: &GaState, space: &Space, k: usize) -> Vec<Member> {
+pub fn candidates(state: &DriverState, space: &Space, k: usize) -> Vec<Member> {
     let key = |m: &Member| {
         let mut v: Vec<(u64, u64)> = m
             .genes
@@ -72,11 +73,7 @@ pub fn rerank(
                 })
                 .collect();
             let scored = ev.evaluate_batch(&jobs)?;
-            let v = scored.iter().map(|s| s.fitness.value).collect();
-            for s in scored {
-                ev.recycle(s);
-            }
-            v
+            scored.iter().map(|s| s.fitness.value).collect()
         }
     };
     let mut best = 0;
