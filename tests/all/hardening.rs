@@ -203,24 +203,8 @@ fn population_that_cannot_fit_is_refused_not_aborted() {
 
 fn optimize_into(out: &Path, extra: &[&str]) -> Output {
     let o = out.display().to_string();
-    let mut args = vec![
-        "optimize",
-        "--landmarks",
-        "3..4",
-        "--budget",
-        "60",
-        "--population",
-        "6",
-        "--resolution",
-        "32",
-        "--search-resolution",
-        "24",
-        "--backend",
-        "cpu",
-        "--quiet",
-        "--out",
-        &o,
-    ];
+    let mut args = crate::common::SMALL_SWEEP.to_vec();
+    args.extend(["--out", &o]);
     args.extend_from_slice(extra);
     run(&args)
 }

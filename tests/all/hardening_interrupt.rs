@@ -16,29 +16,12 @@ fn stderr(o: &Output) -> String {
 /// The small sweep every test runs: two runs (n = 3, 4 inside) of 60
 /// evaluations each.
 fn sweep_args(out: &Path) -> Vec<String> {
-    [
-        "optimize",
-        "--landmarks",
-        "3..4",
-        "--placement",
-        "inside",
-        "--budget",
-        "60",
-        "--population",
-        "6",
-        "--resolution",
-        "32",
-        "--search-resolution",
-        "24",
-        "--backend",
-        "cpu",
-        "--quiet",
-        "--out",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .chain([out.display().to_string()])
-    .collect()
+    crate::common::SMALL_SWEEP
+        .iter()
+        .chain(&["--placement", "inside", "--out"])
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
 }
 
 fn optimize(out: &Path, extra: &[&str]) -> Output {

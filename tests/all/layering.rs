@@ -130,45 +130,8 @@ fn top_level_modules_import_no_cycle() {
         entry.extend(refs.into_iter().filter(|r| *r != m));
     }
     assert!(deps.len() >= 15, "found only {:?}", deps.keys());
-    // Depth-first search for a back edge.
-    fn visit(
-        m: &str,
-        deps: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
-        state: &mut std::collections::HashMap<String, u8>,
-        stack: &mut Vec<String>,
-    ) -> Option<Vec<String>> {
-        state.insert(m.to_string(), 1);
-        stack.push(m.to_string());
-        for d in deps.get(m).into_iter().flatten() {
-            if !deps.contains_key(d) {
-                continue;
-            }
-            match state.get(d.as_str()) {
-                Some(1) => {
-                    let i = stack.iter().position(|s| s == d).unwrap();
-                    let mut c = stack[i..].to_vec();
-                    c.push(d.clone());
-                    return Some(c);
-                }
-                Some(_) => {}
-                None => {
-                    if let Some(c) = visit(d, deps, state, stack) {
-                        return Some(c);
-                    }
-                }
-            }
-        }
-        stack.pop();
-        state.insert(m.to_string(), 2);
-        None
-    }
-    let mut state = std::collections::HashMap::new();
-    for m in deps.keys() {
-        if !state.contains_key(m.as_str())
-            && let Some(cycle) = visit(m, &deps, &mut state, &mut Vec::new())
-        {
-            panic!("import cycle between modules: {}", cycle.join(" -> "));
-        }
+    if let Some(cycle) = find_cycle(&deps) {
+        panic!("import cycle between modules: {}", cycle.join(" -> "));
     }
 }
 

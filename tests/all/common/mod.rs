@@ -18,6 +18,26 @@ use locspace::layers::Layers;
 use locspace::scene::Scene;
 use locspace::{SceneOverrides, pose};
 
+/// The arguments of a small, quick sweep (n = 3 and 4, 60 evaluations
+/// each, coarse grids, CPU, quiet) that the CLI tests of interrupts and
+/// output folders run; `--out` and the rest follow.
+pub const SMALL_SWEEP: &[&str] = &[
+    "optimize",
+    "--landmarks",
+    "3..4",
+    "--budget",
+    "60",
+    "--population",
+    "6",
+    "--resolution",
+    "32",
+    "--search-resolution",
+    "24",
+    "--backend",
+    "cpu",
+    "--quiet",
+];
+
 /// A GPU engine (or anything made on an adapter). The GPU tests run only
 /// where the build found a GPU driver (`build.rs` sets `no_gpu_adapter`
 /// otherwise, and the tests are then listed as ignored with that reason),
