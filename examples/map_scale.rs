@@ -216,10 +216,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.setup, t.visibility, t.layers, t.measures, t.total
     );
     println!(
-        "volume {:.2}% of W x 2pi, projected {:.2}%, components {}, triangulation {:?}; peak memory {:.0} MiB",
+        "volume {:.2}% of W x 2pi, projected {}%, components {}, triangulation {:?}; peak memory {:.0} MiB",
         100.0 * m.volume_fraction,
-        100.0 * m.projected_area_fraction,
-        m.components,
+        locspace::fmt::percent(m.projected_area_fraction, 2),
+        locspace::fmt::or_dash(m.components, |c| c.to_string()),
         m.triangulation_quality.map(|q| (q * 1000.0).round() / 10.0),
         peak_mib().unwrap_or(f64::NAN)
     );

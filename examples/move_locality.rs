@@ -87,7 +87,7 @@ fn main() {
         let t0 = std::time::Instant::now();
         let comps = pool.install(|| locspace::measures::label_at_least(&g, after, l));
         label_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        assert_eq!(Some(comps.count), child.fitness.components);
+        assert_eq!(Some(comps.count), child.fitness.measures.components);
         let (mut v, mut r_n) = (0usize, 0usize);
         let mut tiles_hit = BTreeSet::new();
         for r in 0..ny * t {

@@ -59,3 +59,28 @@ pub fn short(x: f64) -> String {
 pub fn deg(d: f64) -> String {
     short((d * 1e6).round() / 1e6)
 }
+
+/// A measure that may not have been counted, as text: `text` of it, or
+/// "-" (the evaluator counts only what its objective reads; a build
+/// counts every measure, so its texts never show the dash).
+///
+/// ```
+/// use locspace::fmt::or_dash;
+/// assert_eq!(or_dash(Some(3), |c| c.to_string()), "3");
+/// assert_eq!(or_dash(None::<f64>, |f| format!("{f:.1}")), "-");
+/// ```
+pub fn or_dash<T>(v: Option<T>, text: impl FnOnce(T) -> String) -> String {
+    v.map_or_else(|| "-".to_string(), text)
+}
+
+/// A fraction that may not have been counted, in percent with `decimals`
+/// decimals (without the sign), or "-" ([`or_dash`]).
+///
+/// ```
+/// use locspace::fmt::percent;
+/// assert_eq!(percent(Some(0.1234), 2), "12.34");
+/// assert_eq!(percent(None, 1), "-");
+/// ```
+pub fn percent(v: Option<f64>, decimals: usize) -> String {
+    or_dash(v, |f| format!("{:.decimals$}", 100.0 * f))
+}

@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
+use locspace::fmt::{or_dash, percent};
 use locspace::output::generation::Generation;
 use locspace::output::{OutputOptions, write_build_into};
 use std::path::PathBuf;
@@ -85,7 +86,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     );
     outln!(
         "components  {}{}; {} of at least {} units^2 rad counted in C",
-        m.components,
+        or_dash(m.components, |c| c.to_string()),
         m.component_list
             .first()
             .map(|c| format!(
@@ -93,16 +94,16 @@ pub fn run(a: BuildArgs) -> Result<i32> {
                 100.0 * c.volume / m.volume.max(f64::MIN_POSITIVE)
             ))
             .unwrap_or_default(),
-        m.components_counted,
+        or_dash(m.components_counted, |c| c.to_string()),
         locspace::fmt::short(m.min_component)
     );
     outln!(
-        "projected   {:.2}% of W (some orientation)",
-        100.0 * m.projected_area_fraction
+        "projected   {}% of W (some orientation)",
+        percent(m.projected_area_fraction, 2)
     );
     outln!(
-        "secure      {:.2}% of W (every orientation)",
-        100.0 * m.secure_area_fraction
+        "secure      {}% of W (every orientation)",
+        percent(m.secure_area_fraction, 2)
     );
     match m.triangulation_quality {
         Some(q) => outln!(
@@ -112,8 +113,8 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         None => outln!("triangulation n/a (no landmark sets)"),
     }
     outln!(
-        "cost        C = K * volume / counted components = {:.4} (K = {:.3})",
-        m.cost,
+        "cost        C = K * volume / counted components = {} (K = {:.3})",
+        or_dash(m.cost, |c| format!("{c:.4}")),
         m.k_factor
     );
     outln!(

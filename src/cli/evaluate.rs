@@ -6,6 +6,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use glam::DVec2;
+use locspace::fmt::{or_dash, percent};
 use locspace::measures::Measures;
 use locspace::optimize::{Evaluator, Objective};
 use locspace::output::files::EvaluationLine;
@@ -73,15 +74,18 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
             );
             outln!("backend     {}", engine.backend_description());
             outln!("volume      {:.2}% of W x 2pi", 100.0 * m.volume_fraction);
-            outln!("components  {}", m.components);
-            outln!("projected   {:.2}% of W", 100.0 * m.projected_area_fraction);
-            outln!("secure      {:.2}% of W", 100.0 * m.secure_area_fraction);
+            outln!("components  {}", or_dash(m.components, |c| c.to_string()));
+            outln!(
+                "projected   {}% of W",
+                percent(m.projected_area_fraction, 2)
+            );
+            outln!("secure      {}% of W", percent(m.secure_area_fraction, 2));
             if let Some(q) = m.triangulation_quality {
                 outln!("triangulation {:.1}% of the volume", 100.0 * q);
             }
             outln!(
-                "cost        C = {:.4} (K = {:.3}, d_min {}, d_lim {})",
-                m.cost,
+                "cost        C = {} (K = {:.3}, d_min {}, d_lim {})",
+                or_dash(m.cost, |c| format!("{c:.4}")),
                 m.k_factor,
                 m.d_min.map_or("-".into(), |d| format!("{d:.3}")),
                 m.d_lim.map_or("none".into(), |d| format!("{d}"))

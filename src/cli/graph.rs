@@ -59,7 +59,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         &GraphFile {
             scene: &scene.name,
             summary: &sum,
-            voxel_components: build.measures.components,
+            voxel_components: build.components.count,
             layer_drawn: layer,
             seconds: secs,
         },
@@ -76,8 +76,8 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     outln!(
         "components  {} in the graph, {} voxel components of L{}",
         sum.components,
-        build.measures.components,
-        if sum.components == build.measures.components {
+        build.components.count,
+        if sum.components == build.components.count {
             " (equal, as they must be)"
         } else {
             " (MISMATCH)"
@@ -87,7 +87,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let (jp, pic) = (generation.final_path(&jp), generation.final_path(&pic));
     generation.commit()?;
     outln!("wrote       {} and {}", jp.display(), pic.display());
-    if sum.components != build.measures.components {
+    if sum.components != build.components.count {
         anyhow::bail!("graph components differ from voxel components");
     }
     Ok(0)

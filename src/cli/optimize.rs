@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
+use locspace::fmt::{or_dash, percent};
 use locspace::optimize::exact::SearchKind;
 use locspace::optimize::fitness::RouteSpec;
 use locspace::optimize::sweep::SweepState;
@@ -403,16 +404,17 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
             "seconds"
         );
         for r in &outcome.results {
-            let m = &r.measures;
+            let m = &r.measures.measures;
+            let count = |c: Option<usize>| or_dash(c, |c| c.to_string());
             outln!(
-                "{:>3} {:<7} {:>10.4} {:>8.2} {:>9} {:>10.2} {:>8.2} {:>6} {:>7.1}{}",
+                "{:>3} {:<7} {:>10} {:>8.2} {:>9} {:>10} {:>8} {:>6} {:>7.1}{}",
                 r.n,
                 r.placement.name(),
-                m.cost,
+                or_dash(m.cost, |c| format!("{c:.4}")),
                 100.0 * m.volume_fraction,
-                format!("{}/{}", m.components_counted, m.components),
-                100.0 * m.projected_area_fraction,
-                100.0 * m.secure_area_fraction,
+                format!("{}/{}", count(m.components_counted), count(m.components)),
+                percent(m.projected_area_fraction, 2),
+                percent(m.secure_area_fraction, 2),
                 r.evaluations,
                 r.seconds,
                 if r.interrupted { "  (interrupted)" } else { "" }

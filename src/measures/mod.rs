@@ -16,10 +16,10 @@ use crate::layers::Layers;
 use crate::scene::Scene;
 use glam::DVec2;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One connected component.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ComponentMeasure {
     pub id: usize,
     pub voxels: u64,
@@ -27,8 +27,11 @@ pub struct ComponentMeasure {
     pub volume: f64,
 }
 
-/// The measures of section 4.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The measures of section 4, all made from a [`Tally`] by
+/// [`Measures::of`]: a build's (every count taken, so no field is `None`
+/// but those documented), the evaluator's (only what its objective reads:
+/// a measure not counted is `None`) and the results rows'.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Measures {
     /// Sum over layers of area(L_k) * step.
     pub volume: f64,
@@ -36,20 +39,21 @@ pub struct Measures {
     pub volume_fraction: f64,
     pub localizable_voxels: u64,
     /// Number of connected components (6-connectivity, theta wraps).
-    pub components: usize,
+    pub components: Option<usize>,
     /// Components whose volume is at least `min_component`: those the cost
     /// divides by (slivers of a few voxels would otherwise divide C).
-    pub components_counted: usize,
+    pub components_counted: Option<usize>,
     /// The smallest volume of a counted component (units^2 rad).
     pub min_component: f64,
     /// Components, largest first (left out of files when empty: L is empty,
-    /// or the writer dropped the list, as `evaluate` lines do).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    /// or the writer dropped the list, as `evaluate` lines and results rows
+    /// do).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub component_list: Vec<ComponentMeasure>,
     /// Cells localizable in at least one layer, as a fraction of area(W).
-    pub projected_area_fraction: f64,
+    pub projected_area_fraction: Option<f64>,
     /// Cells localizable in every layer, as a fraction of area(W).
-    pub secure_area_fraction: f64,
+    pub secure_area_fraction: Option<f64>,
     /// Share of the localizable volume whose best angle between two counted
     /// landmarks lies in [30, 150] degrees; `None` without landmark sets.
     pub triangulation_quality: Option<f64>,
@@ -65,8 +69,77 @@ pub struct Measures {
     pub d_lim: Option<f64>,
     /// K = (d_min / d_lim)^2 when d_min <= d_lim, else 1.
     pub k_factor: f64,
-    /// C = K * volume / max(1, components_counted) (0 when L is empty).
-    pub cost: f64,
+    /// C = K * volume / max(1, components_counted) (0 when L is empty);
+    /// with the components.
+    pub cost: Option<f64>,
+}
+
+/// What is counted of a localizable voxel set: the integers every measure
+/// is made from ([`Measures::of`]). `None`: not counted (a build counts
+/// everything; the evaluator what its objective reads).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    /// Voxels with counts >= l.
+    pub voxels: u64,
+    /// Components: all of them, and those of at least `min_component`.
+    pub components: Option<(usize, usize)>,
+    /// Cells localizable in some layer, and in every layer.
+    pub cells: Option<(u64, u64)>,
+    /// Localizable voxels with a good pair of counted landmarks
+    /// ([`accuracy`]).
+    pub accurate_voxels: Option<u64>,
+}
+
+/// What the measures of one grid are taken against.
+#[derive(Clone, Copy, Debug)]
+pub struct Basis<'a> {
+    pub grid: &'a Grid,
+    /// area(W).
+    pub area_w: f64,
+    /// d_lim of the cost ([`k_factor`]).
+    pub d_lim: Option<f64>,
+    /// The smallest volume of a component the cost counts
+    /// ([`min_component`]).
+    pub min_component: f64,
+}
+
+impl Measures {
+    /// The measures of a tally of the placement `landmarks`: the one place
+    /// where counts become volumes, fractions, K and C (without the list of
+    /// components, which only [`measure`] labels).
+    pub fn of(basis: &Basis, tally: &Tally, landmarks: &[DVec2]) -> Measures {
+        let g = basis.grid;
+        let full = basis.area_w * std::f64::consts::TAU;
+        let volume = voxel_volume(g, tally.voxels);
+        let area_fraction = |cells: u64| cells as f64 * g.cell_area() / basis.area_w;
+        let dm = d_min(landmarks);
+        let k = k_factor(dm, basis.d_lim);
+        let accurate_volume = tally.accurate_voxels.map(|v| voxel_volume(g, v));
+        Measures {
+            volume,
+            volume_fraction: volume / full,
+            localizable_voxels: tally.voxels,
+            components: tally.components.map(|c| c.0),
+            components_counted: tally.components.map(|c| c.1),
+            min_component: basis.min_component,
+            component_list: Vec::new(),
+            projected_area_fraction: tally.cells.map(|c| area_fraction(c.0)),
+            secure_area_fraction: tally.cells.map(|c| area_fraction(c.1)),
+            triangulation_quality: tally.accurate_voxels.map(|good| {
+                if tally.voxels == 0 {
+                    0.0
+                } else {
+                    good as f64 / tally.voxels as f64
+                }
+            }),
+            accurate_volume,
+            accurate_fraction: accurate_volume.map(|v| v / full),
+            d_min: dm,
+            d_lim: basis.d_lim,
+            k_factor: k,
+            cost: tally.components.map(|c| cost(volume, c.1, k)),
+        }
+    }
 }
 
 /// Share of W x 2 pi that is the default `min_component` of a scene
@@ -244,10 +317,10 @@ pub fn accuracy_of(layers: &Layers, loc: &[u8], landmarks: &[DVec2]) -> Option<(
     )
 }
 
-/// All measures of a localizable voxel set `loc` (0/1, layout (T, ny, nx)).
-/// `area_w` is area(W); `landmarks` are the positions in mask order;
-/// `min_component` the smallest volume of a component the cost counts
-/// ([`min_component`]).
+/// All measures of a localizable voxel set `loc` (0/1, layout (T, ny, nx)),
+/// every count taken, and its components. `area_w` is area(W);
+/// `landmarks` are the positions in mask order; `min_component` the
+/// smallest volume of a component the cost counts ([`min_component`]).
 pub fn measure(
     layers: &Layers,
     loc: &[u8],
@@ -258,13 +331,23 @@ pub fn measure(
 ) -> (Measures, Components) {
     let g = &layers.grid;
     let comps = label_at_least(g, loc, 1);
-    let n_loc: u64 = comps.voxels.iter().sum();
-    let volume = voxel_volume(g, n_loc);
-    let (proj, secure) = projected_secure(g, loc);
-    let dm = d_min(landmarks);
-    let k = k_factor(dm, d_lim);
-    let counted = counted_components(g, &comps.voxels, min_component);
-    let component_list = comps
+    let tally = Tally {
+        voxels: comps.voxels.iter().sum(),
+        components: Some((
+            comps.count,
+            counted_components(g, &comps.voxels, min_component),
+        )),
+        cells: Some(projected_secure(g, loc)),
+        accurate_voxels: accuracy_of(layers, loc, landmarks).map(|(good, _)| good),
+    };
+    let basis = Basis {
+        grid: g,
+        area_w,
+        d_lim,
+        min_component,
+    };
+    let mut m = Measures::of(&basis, &tally, landmarks);
+    m.component_list = comps
         .by_size()
         .into_iter()
         .map(|id| ComponentMeasure {
@@ -273,33 +356,6 @@ pub fn measure(
             volume: voxel_volume(g, comps.voxels[id]),
         })
         .collect();
-    let acc = accuracy_of(layers, loc, landmarks);
-    let full = area_w * std::f64::consts::TAU;
-    let accurate_volume = acc.map(|(good, _)| voxel_volume(g, good));
-    let m = Measures {
-        volume,
-        volume_fraction: volume / full,
-        localizable_voxels: n_loc,
-        components: comps.count,
-        components_counted: counted,
-        min_component,
-        component_list,
-        projected_area_fraction: proj as f64 * g.cell_area() / area_w,
-        secure_area_fraction: secure as f64 * g.cell_area() / area_w,
-        triangulation_quality: acc.map(|(good, total)| {
-            if total == 0 {
-                0.0
-            } else {
-                good as f64 / total as f64
-            }
-        }),
-        accurate_volume,
-        accurate_fraction: accurate_volume.map(|v| v / full),
-        d_min: dm,
-        d_lim,
-        k_factor: k,
-        cost: cost(volume, counted, k),
-    };
     (m, comps)
 }
 

@@ -83,7 +83,7 @@ pub enum EvaluationLine<'a> {
         /// The measures of docs/DESIGN.md section 4, without the list of
         /// components (one line per placement stays short).
         #[serde(flatten)]
-        measures: Measures,
+        measures: Box<Measures>,
     },
     Refused {
         line: usize,
@@ -103,10 +103,10 @@ impl<'a> EvaluationLine<'a> {
             line,
             id,
             landmarks: positions.iter().map(|p| [p.x, p.y]).collect(),
-            measures: Measures {
+            measures: Box::new(Measures {
                 component_list: Vec::new(),
                 ..measures.clone()
-            },
+            }),
         }
     }
 }

@@ -9,6 +9,7 @@ use super::pictures::{LinePlot, Series, write_line_plots, write_placement_pictur
 use super::{atomic_write, create_dir, write_json};
 use crate::engine::Build;
 use crate::error::{Error, FolderProblem, Result};
+use crate::fmt;
 use crate::optimize::sweep::{
     RunResult, SweepConfig, SweepSink, SweepState, TargetOutcome, target_outcome,
 };
@@ -205,15 +206,15 @@ impl SweepSink for SweepFolder {
         )?;
         let m = &build.measures;
         let title = format!(
-            "{} {}: n = {}, volume {:.1}%, {} component{} ({} counted), cost {:.3}",
+            "{} {}: n = {}, volume {:.1}%, {} component{} ({} counted), cost {}",
             scene.name,
             r.placement.name(),
             r.n,
             100.0 * m.volume_fraction,
-            m.components,
-            if m.components == 1 { "" } else { "s" },
-            m.components_counted,
-            m.cost
+            fmt::or_dash(m.components, |c| c.to_string()),
+            if m.components == Some(1) { "" } else { "s" },
+            fmt::or_dash(m.components_counted, |c| c.to_string()),
+            fmt::or_dash(m.cost, |c| format!("{c:.3}"))
         );
         if self.map.is_none() {
             self.map = Some(crate::map::backdrop::for_map(scene.map.as_ref())?);
@@ -249,81 +250,77 @@ impl SweepSink for SweepFolder {
     }
 }
 
-/// One row of results.csv.
-#[derive(Serialize)]
-struct CsvRow<'a> {
-    n: usize,
-    placement: Placement,
-    objective: &'a str,
-    cost: f64,
-    volume_fraction: f64,
-    components: usize,
-    components_counted: usize,
-    min_component: f64,
-    projected_area_fraction: f64,
-    secure_area_fraction: f64,
-    triangulation_quality: Option<f64>,
-    accurate_fraction: Option<f64>,
-    d_min: Option<f64>,
-    k_factor: f64,
-    value: f64,
-    route_check_fraction: Option<f64>,
-    search_value: f64,
-    search_best_value: f64,
-    grid: String,
-    search_grid: String,
-    search_cost: Option<f64>,
-    search_volume_fraction: Option<f64>,
-    search_components: Option<usize>,
-    search_components_counted: Option<usize>,
-    evaluations: u64,
-    generations: u64,
-    seconds: String,
-    backend: &'a str,
-    interrupted: bool,
-    scene_file: &'a str,
+/// One column of results.csv: its name, where its value stands in the
+/// run's results.json row (a JSON pointer), and how that value is written.
+struct Column {
+    name: &'static str,
+    at: &'static str,
+    text: fn(&serde_json::Value) -> String,
 }
 
-fn grid_text(g: [usize; 3]) -> String {
-    format!("{}x{}x{}", g[0], g[1], g[2])
+const fn col(name: &'static str, at: &'static str) -> Column {
+    Column {
+        name,
+        at,
+        text: field_text,
+    }
 }
 
-impl<'a> CsvRow<'a> {
-    fn new(r: &'a RunResult) -> CsvRow<'a> {
-        let m = &r.measures;
-        let s = r.search_measures.as_ref();
-        CsvRow {
-            n: r.n,
-            placement: r.placement,
-            objective: r.objective.name(),
-            cost: m.cost,
-            volume_fraction: m.volume_fraction,
-            components: m.components,
-            components_counted: m.components_counted,
-            min_component: m.min_component,
-            projected_area_fraction: m.projected_area_fraction,
-            secure_area_fraction: m.secure_area_fraction,
-            triangulation_quality: m.triangulation_quality,
-            accurate_fraction: m.accurate_fraction,
-            d_min: m.d_min,
-            k_factor: m.k_factor,
-            value: r.value,
-            route_check_fraction: r.route_check_fraction,
-            search_value: r.search_value,
-            search_best_value: r.search_best_value,
-            grid: grid_text(r.reported_grid),
-            search_grid: grid_text(r.search_grid),
-            search_cost: s.map(|s| s.cost),
-            search_volume_fraction: s.map(|s| s.volume_fraction),
-            search_components: s.map(|s| s.components),
-            search_components_counted: s.map(|s| s.components_counted),
-            evaluations: r.evaluations,
-            generations: r.generations,
-            seconds: format!("{:.3}", r.seconds),
-            backend: &r.backend,
-            interrupted: r.interrupted,
-            scene_file: &r.scene_file,
-        }
+/// results.csv's columns (DESIGN section 8): every row and the header are
+/// read from this one list, each value from the run's results.json row as
+/// serialised, so the two files cannot say different things.
+const CSV_COLUMNS: [Column; 30] = [
+    col("n", "/n"),
+    col("placement", "/placement"),
+    col("objective", "/objective"),
+    col("cost", "/measures/cost"),
+    col("volume_fraction", "/measures/volume_fraction"),
+    col("components", "/measures/components"),
+    col("components_counted", "/measures/components_counted"),
+    col("min_component", "/measures/min_component"),
+    col(
+        "projected_area_fraction",
+        "/measures/projected_area_fraction",
+    ),
+    col("secure_area_fraction", "/measures/secure_area_fraction"),
+    col("triangulation_quality", "/measures/triangulation_quality"),
+    col("accurate_fraction", "/measures/accurate_fraction"),
+    col("d_min", "/measures/d_min"),
+    col("k_factor", "/measures/k_factor"),
+    col("value", "/value"),
+    col("route_check_fraction", "/route_check_fraction"),
+    col("search_value", "/search_value"),
+    col("search_best_value", "/search_best_value"),
+    col("grid", "/reported_grid"),
+    col("search_grid", "/search_grid"),
+    col("search_cost", "/search_measures/cost"),
+    col("search_volume_fraction", "/search_measures/volume_fraction"),
+    col("search_components", "/search_measures/components"),
+    col(
+        "search_components_counted",
+        "/search_measures/components_counted",
+    ),
+    col("evaluations", "/evaluations"),
+    col("generations", "/generations"),
+    Column {
+        name: "seconds",
+        at: "/seconds",
+        text: |v| v.as_f64().map_or_else(String::new, |s| format!("{s:.3}")),
+    },
+    col("backend", "/backend"),
+    col("interrupted", "/interrupted"),
+    col("scene_file", "/scene_file"),
+];
+
+/// A results.json value as a CSV field: absent or null is an empty field,
+/// a grid [nx, ny, T] is `NXxNYxT`, a string is itself.
+fn field_text(v: &serde_json::Value) -> String {
+    use serde_json::Value;
+    match v {
+        Value::Null => String::new(),
+        Value::String(s) => s.clone(),
+        Value::Array(a) => a.iter().map(field_text).collect::<Vec<_>>().join("x"),
+        other => other.to_string(),
     }
 }
 
@@ -363,53 +360,34 @@ pub fn write_results(
     Ok(files)
 }
 
-/// results.csv's header: the fields of its rows (`CsvRow`), in order. Written on
-/// its own while no run has finished, so the file always says its columns.
-pub const CSV_HEADER: [&str; 30] = [
-    "n",
-    "placement",
-    "objective",
-    "cost",
-    "volume_fraction",
-    "components",
-    "components_counted",
-    "min_component",
-    "projected_area_fraction",
-    "secure_area_fraction",
-    "triangulation_quality",
-    "accurate_fraction",
-    "d_min",
-    "k_factor",
-    "value",
-    "route_check_fraction",
-    "search_value",
-    "search_best_value",
-    "grid",
-    "search_grid",
-    "search_cost",
-    "search_volume_fraction",
-    "search_components",
-    "search_components_counted",
-    "evaluations",
-    "generations",
-    "seconds",
-    "backend",
-    "interrupted",
-    "scene_file",
-];
+/// results.csv's header: the names of [`CSV_COLUMNS`], in order. Written
+/// on its own while no run has finished, so the file always says its
+/// columns.
+pub const CSV_HEADER: [&str; 30] = {
+    let mut names = [""; 30];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = CSV_COLUMNS[i].name;
+        i += 1;
+    }
+    names
+};
 
 fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
+    let failed = |e: &dyn std::fmt::Display| Error::Internal(format!("results.csv: {e}"));
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
-    w.write_record(CSV_HEADER)
-        .map_err(|e| Error::Internal(format!("results.csv: {e}")))?;
+    w.write_record(CSV_HEADER).map_err(|e| failed(&e))?;
     for r in rows {
-        w.serialize(CsvRow::new(r))
-            .map_err(|e| Error::Internal(format!("results.csv: {e}")))?;
+        let row = serde_json::to_value(r).map_err(|e| failed(&e))?;
+        let fields = CSV_COLUMNS.iter().map(|c| {
+            let v = row.pointer(c.at).unwrap_or(&serde_json::Value::Null);
+            (c.text)(v)
+        });
+        w.write_record(fields).map_err(|e| failed(&e))?;
     }
-    w.into_inner()
-        .map_err(|e| Error::Internal(format!("results.csv: {e}")))
+    w.into_inner().map_err(|e| failed(&e))
 }
 
 fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
@@ -433,13 +411,13 @@ fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
             "occupancy",
             "Localizable volume vs number of landmarks",
             "volume fraction of W x 2pi (%)",
-            curves(&|r| 100.0 * r.measures.volume_fraction),
+            curves(&|r| 100.0 * r.measures.measures.volume_fraction),
         ),
         (
             "cost",
             "Placement cost C = K * volume / counted components",
             "cost C (units^2 rad)",
-            curves(&|r| r.measures.cost),
+            curves(&|r| r.measures.measures.cost.unwrap_or(0.0)),
         ),
     ];
     let mut files = Vec::new();

@@ -328,8 +328,8 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
     let m = &ctx.build.measures;
     let mut v = vec![Legend::Heading(format!(
         "{} component{} (6-connected,",
-        m.components,
-        if m.components == 1 { "" } else { "s" }
+        crate::fmt::or_dash(m.components, |c| c.to_string()),
+        if m.components == Some(1) { "" } else { "s" }
     ))];
     v.push(Legend::Heading("theta wraps), largest first".into()));
     let total = m.volume.max(f64::MIN_POSITIVE);
@@ -344,11 +344,11 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
             ),
         ));
     }
-    if m.components > shown {
+    if m.component_list.len() > shown {
         let rest: f64 = m.component_list[shown..].iter().map(|c| c.volume).sum();
         v.push(Legend::Text(format!(
             "+ {} smaller: {} of L together",
-            m.components - shown,
+            m.component_list.len() - shown,
             pct(rest / total)
         )));
     }

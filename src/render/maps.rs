@@ -8,6 +8,7 @@ use super::colour::{BLACK, BLUE, Color, GREY, ramp};
 use super::layers::{Ctx, NOT_FREE, NOT_LOCALIZABLE, component_colour, component_legend};
 use super::layout::{Legend, figure, fmt_deg, key_origin, pct, scale_legend};
 use super::text::Style;
+use crate::fmt::or_dash;
 use crate::measures::NO_COMPONENT;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -177,8 +178,11 @@ pub fn projected(ctx: &Ctx) -> Canvas {
     legend.extend(ctx.landmark_legend(false));
     figure(
         &format!(
-            "Projected area: {:.1}% of W",
-            100.0 * ctx.build.measures.projected_area_fraction
+            "Projected area: {}% of W",
+            or_dash(ctx.build.measures.projected_area_fraction, |f| format!(
+                "{:.1}",
+                100.0 * f
+            ))
         ),
         &ctx.subtitle(
             "cells localizable in at least one orientation, shaded by in how many".into(),
@@ -218,15 +222,18 @@ pub fn secure(ctx: &Ctx) -> Canvas {
         Legend::Swatch(
             SECURE,
             format!(
-                "secure: every orientation ({:.1}%)",
-                100.0 * m.secure_area_fraction
+                "secure: every orientation ({}%)",
+                or_dash(m.secure_area_fraction, |f| format!("{:.1}", 100.0 * f))
             ),
         ),
         Legend::Swatch(
             SOME,
             format!(
-                "some orientations only ({:.1}%)",
-                100.0 * (m.projected_area_fraction - m.secure_area_fraction)
+                "some orientations only ({}%)",
+                or_dash(
+                    m.projected_area_fraction.zip(m.secure_area_fraction),
+                    |(p, s)| format!("{:.1}", 100.0 * (p - s))
+                )
             ),
         ),
     ];
@@ -235,7 +242,10 @@ pub fn secure(ctx: &Ctx) -> Canvas {
     legend.extend(scale_legend(&c));
     legend.extend(ctx.landmark_legend(false));
     figure(
-        &format!("Secure area: {:.1}% of W", 100.0 * m.secure_area_fraction),
+        &format!(
+            "Secure area: {}% of W",
+            or_dash(m.secure_area_fraction, |f| format!("{:.1}", 100.0 * f))
+        ),
         &ctx.subtitle("cells localizable in every orientation".into()),
         &c,
         &legend,
@@ -341,7 +351,7 @@ pub fn components(ctx: &Ctx) -> Canvas {
     figure(
         &format!(
             "Connected components: {} (volume {} of W x 2pi)",
-            m.components,
+            or_dash(m.components, |c| c.to_string()),
             pct(m.volume_fraction)
         ),
         &ctx.subtitle(

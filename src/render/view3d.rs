@@ -500,8 +500,9 @@ pub fn view3d(ctx: &Ctx) -> Canvas {
     let n = ctx.build.measures.components;
     figure(
         &format!(
-            "Localization space in (x, y, theta): {n} component{}",
-            plural(n)
+            "Localization space in (x, y, theta): {} component{}",
+            crate::fmt::or_dash(n, |c| c.to_string()),
+            plural(n.unwrap_or(0))
         ),
         &ctx.subtitle(
             "oblique view of the voxel space: theta vertical, voxels coloured by component".into(),

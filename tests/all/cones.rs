@@ -488,7 +488,7 @@ fn border_placements_get_the_default_cone() {
     let written = parse_scene(&placed.to_toml(), "best", &SceneOverrides::default()).unwrap();
     assert_eq!(written.landmarks, placed.landmarks);
     let b = engine.build(&pos, None).unwrap();
-    assert!((b.measures.cost - best.value).abs() <= 1e-9 * best.value.max(1.0));
+    assert!((b.measures.cost.unwrap() - best.value).abs() <= 1e-9 * best.value.max(1.0));
     let (fails, checked) = check_conservative(&written, &b.layers, 5000, 2);
     assert_eq!(fails, 0, "{fails} of {checked}");
     assert!(checked > 0);

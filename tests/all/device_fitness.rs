@@ -168,7 +168,11 @@ fn each_child_scored_on_the_device_has_the_cpus_fitness_and_counts() {
                 objective.name()
             );
         }
-        assert!(scored[0].iter().any(|c| c.0.localizable_voxels > 0));
+        assert!(
+            scored[0]
+                .iter()
+                .any(|c| c.0.measures.localizable_voxels > 0)
+        );
     }
 }
 

@@ -170,16 +170,16 @@ fn meta_json_has_every_field_with_its_type() {
     let m = &b.measures;
     assert!((num("volume") - m.volume).abs() < 1e-9);
     assert!((num("volume_fraction") - m.volume_fraction).abs() < 1e-12);
-    assert_eq!(meta["components"].as_u64(), Some(m.components as u64));
+    assert_eq!(meta["components"].as_u64(), m.components.map(|c| c as u64));
     assert_eq!(
-        meta["component_list"].as_array().unwrap().len(),
+        Some(meta["component_list"].as_array().unwrap().len()),
         m.components
     );
     assert!(meta["component_list"][0]["volume"].is_f64());
-    assert!((num("projected_area_fraction") - m.projected_area_fraction).abs() < 1e-12);
-    assert!((num("secure_area_fraction") - m.secure_area_fraction).abs() < 1e-12);
+    assert!((num("projected_area_fraction") - m.projected_area_fraction.unwrap()).abs() < 1e-12);
+    assert!((num("secure_area_fraction") - m.secure_area_fraction.unwrap()).abs() < 1e-12);
     assert!(meta["triangulation_quality"].is_f64());
-    assert!((num("cost") - m.cost).abs() < 1e-9);
+    assert!((num("cost") - m.cost.unwrap()).abs() < 1e-9);
     assert!(meta["k_factor"].is_f64());
     // Sets only when asked for (npy_files_hold_the_voxel_arrays_in_c_order
     // asks).
@@ -228,7 +228,7 @@ fn report_json_lists_what_was_written() {
     assert!(report["backend"]["adapter"].is_null());
     assert_eq!(
         report["measures"]["components"].as_u64(),
-        Some(b.measures.components as u64)
+        b.measures.components.map(|c| c as u64)
     );
     for k in ["setup", "visibility", "layers", "measures", "total"] {
         assert!(report["timings"][k].is_f64(), "timings.{k}");

@@ -605,19 +605,23 @@ fn extreme_outcome(text: &str) -> Result<Outcome, String> {
         return Err("counts do not cover the grid".into());
     }
     let fractions = [
-        ("volume_fraction", m.volume_fraction),
+        ("volume_fraction", Some(m.volume_fraction)),
         ("projected_area_fraction", m.projected_area_fraction),
         ("secure_area_fraction", m.secure_area_fraction),
     ];
     for (name, f) in fractions {
+        let Some(f) = f else {
+            return Err(format!("a build left {name} uncounted"));
+        };
         if !(0.0..=1.0).contains(&f) {
             return Err(format!("{name} = {f}, outside [0, 1]"));
         }
     }
-    if !(m.volume.is_finite() && m.volume >= 0.0 && m.cost.is_finite() && m.cost >= 0.0) {
+    let cost = m.cost.ok_or("a build left the cost uncounted")?;
+    if !(m.volume.is_finite() && m.volume >= 0.0 && cost.is_finite() && cost >= 0.0) {
         return Err(format!(
-            "volume {} or cost {} not finite and >= 0",
-            m.volume, m.cost
+            "volume {} or cost {cost} not finite and >= 0",
+            m.volume
         ));
     }
     if m.secure_area_fraction > m.projected_area_fraction {

@@ -102,7 +102,12 @@ fn device_components_equal_the_cpus_on_the_shipped_scenes() {
         let l = s.sensor.min_landmarks.min(255) as u8;
         let min = min_voxels(&grid, engine.min_component);
         let got = g.component_counts(&grid, &b.layers.counts, l, min).unwrap();
-        assert_eq!(got.components, b.measures.components, "{}", f.display());
+        assert_eq!(
+            Some(got.components),
+            b.measures.components,
+            "{}",
+            f.display()
+        );
         assert_eq!(
             got.counted,
             counted_components(&grid, &b.components.voxels, engine.min_component),
@@ -110,7 +115,7 @@ fn device_components_equal_the_cpus_on_the_shipped_scenes() {
             f.display()
         );
         assert_eq!(
-            got.counted,
+            Some(got.counted),
             b.measures.components_counted,
             "{}",
             f.display()

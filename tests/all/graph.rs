@@ -111,7 +111,12 @@ fn check(scene: &Scene) -> usize {
         }
     }
     // Components equal the voxel components.
-    assert_eq!(rg.components(), b.measures.components, "{}", scene.origin);
+    assert_eq!(
+        Some(rg.components()),
+        b.measures.components,
+        "{}",
+        scene.origin
+    );
     assert_eq!(rg.summary().components, b.components.count);
     rg.graph.node_count()
 }

@@ -313,6 +313,13 @@ fn hand_edited_state_is_refused_naming_state_json() {
     let mut v = good.clone();
     v["config"]["budget"] = 0.into();
     edits.push(("digest", v));
+    // An older version's state, whose rows lack a field of this one's: the
+    // version is what is refused, not the field.
+    let mut v = good.clone();
+    v["version"] = 6.into();
+    let row = v["completed"][0]["measures"].as_object_mut().unwrap();
+    assert!(row.remove("volume").is_some(), "the rows hold the volume");
+    edits.push(("version", v));
     for (field, v) in edits {
         std::fs::write(&path, serde_json::to_vec(&v).unwrap()).unwrap();
         let r = run(&["optimize", "--resume", &o]);
@@ -487,10 +494,14 @@ fn fractions_far_from_the_origin_equal_those_at_the_origin() {
             ("volume fraction", m.volume_fraction, m0.volume_fraction),
             (
                 "projected",
-                m.projected_area_fraction,
-                m0.projected_area_fraction,
+                m.projected_area_fraction.unwrap(),
+                m0.projected_area_fraction.unwrap(),
             ),
-            ("secure", m.secure_area_fraction, m0.secure_area_fraction),
+            (
+                "secure",
+                m.secure_area_fraction.unwrap(),
+                m0.secure_area_fraction.unwrap(),
+            ),
         ] {
             assert!(
                 (a - b).abs() <= 1e-9 * b.max(1e-3),

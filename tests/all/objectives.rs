@@ -99,7 +99,7 @@ fn accurate_volume_equals_brute_force_and_the_measures() {
             let brute = brute_accurate(&engine, &pos);
             let want = brute as f64 * g.cell_area() * g.step;
             let scored = ev.evaluate(&pos).unwrap();
-            let got = scored.fitness.accurate_volume.unwrap();
+            let got = scored.fitness.measures.accurate_volume.unwrap();
             assert!(
                 (got - want).abs() <= 1e-9 * want.max(1.0),
                 "{range} l={l} #{t}: {got} vs {want}"
@@ -109,10 +109,13 @@ fn accurate_volume_equals_brute_force_and_the_measures() {
             assert!((m.accurate_volume.unwrap() - want).abs() <= 1e-9 * want.max(1.0));
             // Components are not needed for this objective, so not made;
             // the localizable voxels are counted all the same.
-            assert_eq!(scored.fitness.components, None);
-            assert_eq!(scored.fitness.cost, None);
-            assert_eq!(scored.fitness.localizable_voxels, m.localizable_voxels);
-            assert_eq!(scored.fitness.volume, m.volume);
+            assert_eq!(scored.fitness.measures.components, None);
+            assert_eq!(scored.fitness.measures.cost, None);
+            assert_eq!(
+                scored.fitness.measures.localizable_voxels,
+                m.localizable_voxels
+            );
+            assert_eq!(scored.fitness.measures.volume, m.volume);
             let frac = want / (s.workspace.area() * std::f64::consts::TAU);
             assert!((m.accurate_fraction.unwrap() - frac).abs() < 1e-12);
             if brute > 0 {
@@ -167,12 +170,12 @@ fn accurate_volume_of_children_equals_fresh() {
                 );
             }
             assert!(
-                (child.fitness.accurate_volume.unwrap()
+                (child.fitness.measures.accurate_volume.unwrap()
                     - brute_accurate(&engine, &p) as f64
                         * engine.env.grid.cell_area()
                         * engine.env.grid.step)
                     .abs()
-                    < 1e-9 * child.fitness.accurate_volume.unwrap().max(1.0),
+                    < 1e-9 * child.fitness.measures.accurate_volume.unwrap().max(1.0),
                 "{range} l={l} step {step}"
             );
             base = child;

@@ -4,6 +4,7 @@
 use crate::common;
 
 use glam::DVec2;
+use locspace::measures::Measures;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
     Evaluator, Ga, GaParams, GaState, Job, Objective, Placement, Rng, Space, greedy, hill_climb,
@@ -71,23 +72,36 @@ fn evaluator_agrees_with_engine_build() {
                         b.layers.counts.as_slice(),
                         "{name} {mode:?} n={n}: counts"
                     );
-                    assert_eq!(f.localizable_voxels, m.localizable_voxels);
-                    assert_eq!(f.components, Some(m.components), "{name} {mode:?} n={n}");
-                    assert_eq!(f.volume, m.volume);
-                    assert_eq!(f.volume_fraction, m.volume_fraction);
+                    let fm = &f.measures;
+                    assert_eq!(fm.localizable_voxels, m.localizable_voxels);
+                    assert_eq!(fm.components, m.components, "{name} {mode:?} n={n}");
+                    assert!(m.components.is_some(), "a build counts the components");
+                    assert_eq!(fm.volume, m.volume);
+                    assert_eq!(fm.volume_fraction, m.volume_fraction);
                     if all {
-                        assert_eq!(f.projected_area_fraction, Some(m.projected_area_fraction));
-                        assert_eq!(f.secure_area_fraction, Some(m.secure_area_fraction));
+                        assert_eq!(fm.projected_area_fraction, m.projected_area_fraction);
+                        assert_eq!(fm.secure_area_fraction, m.secure_area_fraction);
+                        assert!(m.secure_area_fraction.is_some());
+                        // With every measure counted, the evaluator's are
+                        // the build's, but for the list of components.
+                        let listed = Measures {
+                            component_list: Vec::new(),
+                            ..m.clone()
+                        };
+                        assert_eq!(fm, &listed, "{name} {mode:?} n={n}");
                     }
-                    assert_eq!(f.d_min, m.d_min);
-                    assert_eq!(f.k_factor, m.k_factor);
-                    assert_eq!(f.cost, Some(m.cost));
-                    assert_eq!(f.value, m.cost);
+                    assert_eq!(fm.d_min, m.d_min);
+                    assert_eq!(fm.k_factor, m.k_factor);
+                    assert_eq!(fm.cost, m.cost);
+                    assert_eq!(Some(f.value), m.cost);
                     let full = ev.measures(p).unwrap();
                     assert_eq!(&full, m);
                 }
                 if name == "u_shape.toml" {
-                    assert!(base.fitness.localizable_voxels > 0, "a vacuous comparison");
+                    assert!(
+                        base.fitness.measures.localizable_voxels > 0,
+                        "a vacuous comparison"
+                    );
                 }
             }
         }
@@ -541,10 +555,10 @@ fn cli_sweep_writes_everything_and_resumes_to_the_same_result() {
         let b = e
             .build(&s.landmark_positions(), s.optimize.min_distance)
             .unwrap();
-        assert_eq!(b.measures.cost, r["measures"]["cost"].as_f64().unwrap());
+        assert_eq!(b.measures.cost, r["measures"]["cost"].as_f64());
         assert_eq!(
-            b.measures.components as u64,
-            r["measures"]["components"].as_u64().unwrap()
+            b.measures.components.map(|c| c as u64),
+            r["measures"]["components"].as_u64()
         );
         if r["placement"] == "border" {
             for l in &s.landmarks {
@@ -639,24 +653,30 @@ fn slivers_below_min_component_do_not_divide_the_cost() {
         .iter()
         .filter(|c| c.volume >= engine.min_component)
         .count();
-    assert_eq!(m.components_counted, big);
+    let (all, counted, cost) = (
+        m.components.unwrap(),
+        m.components_counted.unwrap(),
+        m.cost.unwrap(),
+    );
+    assert_eq!(counted, big);
     assert_eq!(m.min_component, engine.min_component);
-    assert!(m.components > m.components_counted, "{m:?}");
-    assert!(m.components_counted >= 1);
-    assert!((m.cost - m.volume / m.components_counted as f64).abs() < 1e-9 * m.cost);
+    assert!(all > counted, "{m:?}");
+    assert!(counted >= 1);
+    assert!((cost - m.volume / counted as f64).abs() < 1e-9 * cost);
     // The evaluator divides by the same count.
     let mut ev = Evaluator::new(&engine, Objective::Cost, None);
-    let f = ev.evaluate(&pos).unwrap().fitness;
-    assert_eq!(f.components, Some(m.components));
-    assert_eq!(f.components_counted, Some(m.components_counted));
-    assert!((f.cost.unwrap() - m.cost).abs() < 1e-9 * m.cost);
+    let f = ev.evaluate(&pos).unwrap().fitness.measures;
+    assert_eq!(f.components, m.components);
+    assert_eq!(f.components_counted, m.components_counted);
+    assert!((f.cost.unwrap() - cost).abs() < 1e-9 * cost);
     // min_component 0 counts every component, as the paper's C does.
     let mut s0 = s.clone();
     s0.optimize.min_component = Some(0.0);
     let e0 = Engine::new(&s0, BackendChoice::Cpu, None).unwrap();
     let m0 = e0.build(&pos, None).unwrap().measures;
     assert_eq!(m0.components_counted, m0.components);
-    assert!((m0.cost - m0.volume / m0.components as f64).abs() < 1e-9 * m0.cost);
+    let cost0 = m0.cost.unwrap();
+    assert!((cost0 - m0.volume / m0.components.unwrap() as f64).abs() < 1e-9 * cost0);
 }
 
 #[test]
@@ -708,7 +728,7 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
             assert_eq!(r.search_value, r.candidates[chosen].search_value);
             assert_eq!(r.search_best_value, r.candidates[0].search_value);
             // The reported value is the measure of the reported build.
-            assert!((r.value - r.measures.cost).abs() <= 1e-9 * r.value.max(1.0));
+            assert!((r.value - r.measures.measures.cost.unwrap()).abs() <= 1e-9 * r.value.max(1.0));
             // Every listed value is the objective there, recomputed.
             let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
             let mut ev = Evaluator::new(&engine, Objective::Cost, cfg_d_lim(&s));

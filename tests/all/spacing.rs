@@ -200,7 +200,7 @@ fn sweep_placements_keep_the_spacing_on_random_scenes() {
                 r.n,
                 r.placement
             );
-            assert_eq!(r.measures.k_factor, 1.0);
+            assert_eq!(r.measures.measures.k_factor, 1.0);
         }
     }
 }

@@ -107,8 +107,9 @@ fn target_returns_the_fewest_n_and_n_minus_one_cannot_reach_it() {
         .build(&best.landmark_positions(), None)
         .unwrap()
         .measures;
-    assert!((m.projected_area_fraction - last.value).abs() < 1e-12);
-    assert!(m.projected_area_fraction >= target);
+    let projected = m.projected_area_fraction.unwrap();
+    assert!((projected - last.value).abs() < 1e-12);
+    assert!(projected >= target);
     // n - 1 cannot reach it: exhaustive over a 5 x 5 candidate set.
     let cands: Vec<DVec2> = (0..5)
         .flat_map(|i| (0..5).map(move |j| DVec2::new(0.4 + 0.8 * i as f64, 0.4 + 0.8 * j as f64)))

@@ -88,8 +88,11 @@ pub(super) fn score_on_device<'f>(
         .zip(scored)
         .map(|((i, _, _), (counts, totals))| {
             let parts = Parts {
-                voxels: totals.voxels,
-                components: with_components.then_some((totals.components, totals.counted)),
+                tally: measures::Tally {
+                    voxels: totals.voxels,
+                    components: with_components.then_some((totals.components, totals.counted)),
+                    ..measures::Tally::default()
+                },
                 ..Parts::default()
             };
             (*i, counts, parts)

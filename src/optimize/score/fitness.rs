@@ -433,20 +433,13 @@ impl<'e> Evaluator<'e> {
             (None, Some(v)) => v,
             (None, None) => count_at_least(counts, l),
         };
-        let area = env.area();
-        let (projected, secure) = if self.all_measures
-            || matches!(self.objective, Objective::Projected | Objective::Secure)
-        {
+        let cells = (self.all_measures
+            || matches!(self.objective, Objective::Projected | Objective::Secure))
+        .then(|| {
             let loc: Vec<u8> = counts.par_iter().map(|&c| (c >= l) as u8).collect();
-            let (p, s) = measures::projected_secure(g, &loc);
-            (
-                Some(p as f64 * g.cell_area() / area),
-                Some(s as f64 * g.cell_area() / area),
-            )
-        } else {
-            (None, None)
-        };
-        let cells = (self.all_measures || self.objective == Objective::Accuracy).then(|| {
+            measures::projected_secure(g, &loc)
+        });
+        let good = (self.all_measures || self.objective == Objective::Accuracy).then(|| {
             let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
             let removed: Vec<&[u32]> = reuse.map_or(Vec::new(), |(_, m)| {
                 m.removed.iter().map(|&p| self.footprint(p)).collect()
@@ -459,56 +452,47 @@ impl<'e> Evaluator<'e> {
             measures::accuracy::accurate_cells(g, counts, l, &fps, positions, reuse.as_ref())
         });
         let parts = Parts {
-            voxels,
-            components: comps.as_ref().map(|c| {
-                let counted = measures::counted_components(g, c, self.engine.min_component);
-                (c.len(), counted)
-            }),
-            projected,
-            secure,
-            accurate: cells
-                .as_ref()
-                .map(|c| measures::voxel_volume(g, c.voxels())),
+            tally: measures::Tally {
+                voxels,
+                components: comps.as_ref().map(|c| {
+                    let counted = measures::counted_components(g, c, self.engine.min_component);
+                    (c.len(), counted)
+                }),
+                cells,
+                accurate_voxels: good.as_ref().map(|c| c.voxels()),
+            },
             roi: (self.roi.as_ref()).map(|cells| roi_fraction(g, counts, l, cells)),
             route: self.route.as_ref().map(|v| route_fraction(counts, l, v)),
         };
-        (self.assemble(positions, parts), cells)
+        (self.assemble(positions, parts), good)
     }
 
     /// A candidate's [`Fitness`] from what was measured of it (on the CPU,
-    /// or its totals on the device): the objective's value, the spacing
-    /// factor and the cost.
+    /// or its totals on the device): its measures, and the objective's
+    /// value from them.
     fn assemble(&self, positions: &[DVec2], p: Parts) -> Fitness {
-        let env = &self.engine.env;
-        let volume = measures::voxel_volume(&env.grid, p.voxels);
-        let area = env.area();
-        let d_min = measures::d_min(positions);
-        let k = measures::k_factor(d_min, self.d_lim);
-        let cost = p.components.map(|(_, n)| measures::cost(volume, n, k));
+        let basis = measures::Basis {
+            grid: &self.engine.env.grid,
+            area_w: self.engine.env.area(),
+            d_lim: self.d_lim,
+            min_component: self.engine.min_component,
+        };
+        let m = measures::Measures::of(&basis, &p.tally, positions);
+        let k = m.k_factor;
         let value = match self.objective {
-            Objective::Cost => cost.unwrap_or(0.0),
-            Objective::Volume => k * volume,
-            Objective::Projected => k * p.projected.unwrap_or(0.0),
-            Objective::Secure => k * p.secure.unwrap_or(0.0),
-            Objective::Accuracy => k * p.accurate.unwrap_or(0.0),
+            Objective::Cost => m.cost.unwrap_or(0.0),
+            Objective::Volume => k * m.volume,
+            Objective::Projected => k * m.projected_area_fraction.unwrap_or(0.0),
+            Objective::Secure => k * m.secure_area_fraction.unwrap_or(0.0),
+            Objective::Accuracy => k * m.accurate_volume.unwrap_or(0.0),
             Objective::Roi => k * p.roi.unwrap_or(0.0),
             Objective::Route => k * p.route.unwrap_or(0.0),
         };
         Fitness {
             value,
-            volume,
-            volume_fraction: volume / (area * std::f64::consts::TAU),
-            localizable_voxels: p.voxels,
-            components: p.components.map(|c| c.0),
-            components_counted: p.components.map(|c| c.1),
-            projected_area_fraction: p.projected,
-            secure_area_fraction: p.secure,
-            accurate_volume: p.accurate,
+            measures: m,
             roi_fraction: p.roi,
             route_fraction: p.route,
-            d_min,
-            k_factor: k,
-            cost,
         }
     }
 

@@ -40,34 +40,21 @@ crate::named_enum! {
     }
 }
 
-/// The measures the search needs of one candidate.
+/// What the search knows of one candidate: its objective's value and its
+/// measures, made by [`measures::Measures::of`] from what was counted
+/// (components only for the cost objective or with all measures; projected
+/// and secure areas for those objectives; the accurate volume for that
+/// one: a measure not counted is `None`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Fitness {
     /// The objective's value (larger is better).
     pub value: f64,
-    pub volume: f64,
-    pub volume_fraction: f64,
-    pub localizable_voxels: u64,
-    /// Components, and those of at least the engine's `min_component`
-    /// volume: computed for the cost objective or when the evaluator is
-    /// asked for all measures (no other objective needs them, and they are
-    /// a large part of an evaluation).
-    pub components: Option<usize>,
-    pub components_counted: Option<usize>,
-    /// Projected and secure area fractions (computed for those objectives,
-    /// or when the evaluator is asked for all measures).
-    pub projected_area_fraction: Option<f64>,
-    pub secure_area_fraction: Option<f64>,
-    /// Accurate volume (for that objective, or with all measures).
-    pub accurate_volume: Option<f64>,
+    #[serde(flatten)]
+    pub measures: measures::Measures,
     /// Share of the regions of interest localizable (with a region).
     pub roi_fraction: Option<f64>,
     /// Share of the route's weight on localizable voxels (with a route).
     pub route_fraction: Option<f64>,
-    pub d_min: Option<f64>,
-    pub k_factor: f64,
-    /// C = K * volume / max(1, components_counted), with the components.
-    pub cost: Option<f64>,
 }
 
 /// A scored candidate, with its counts kept so that its children can be
@@ -100,7 +87,7 @@ impl Scored {
     /// counted on the host counts.
     pub fn voxels_at_least(&self, k: u8, l: u8) -> Result<u64> {
         if k == l {
-            return Ok(self.fitness.localizable_voxels);
+            return Ok(self.fitness.measures.localizable_voxels);
         }
         if let Some(n) = self.counts.count_unmade(k) {
             return Ok(n);
@@ -110,15 +97,11 @@ impl Scored {
 }
 
 /// What was measured of a candidate, before `Evaluator::assemble` makes
-/// its [`Fitness`]: localizable voxels, (components, those counted), and
-/// the measures the objective or `all_measures` asked for.
+/// its [`Fitness`]: the counts of its measures, and the shares of the
+/// regions and the route when the evaluator has them.
 #[derive(Default)]
 pub(super) struct Parts {
-    pub(super) voxels: u64,
-    pub(super) components: Option<(usize, usize)>,
-    pub(super) projected: Option<f64>,
-    pub(super) secure: Option<f64>,
-    pub(super) accurate: Option<f64>,
+    pub(super) tally: measures::Tally,
     pub(super) roi: Option<f64>,
     pub(super) route: Option<f64>,
 }

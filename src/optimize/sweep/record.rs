@@ -10,46 +10,23 @@ use crate::optimize::score::fitness::Objective;
 use crate::scene::Placement;
 use serde::{Deserialize, Serialize};
 
-/// Measures of a placement on one grid.
+/// Measures of a placement on one grid: the grid, and the build's
+/// [`Measures`] as they are (without the list of components).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeasureRow {
     /// [nx, ny, layers].
     pub grid: [usize; 3],
-    pub cost: f64,
-    pub volume_fraction: f64,
-    /// All components of L.
-    pub components: usize,
-    /// Components of at least `min_component` volume (those C divides by).
-    pub components_counted: usize,
-    pub min_component: f64,
-    pub projected_area_fraction: f64,
-    pub secure_area_fraction: f64,
-    pub triangulation_quality: Option<f64>,
-    #[serde(default)]
-    pub accurate_volume: Option<f64>,
-    #[serde(default)]
-    pub accurate_fraction: Option<f64>,
-    pub d_min: Option<f64>,
-    pub k_factor: f64,
+    #[serde(flatten)]
+    pub measures: Measures,
 }
 
 impl MeasureRow {
-    pub(super) fn new(engine: &Engine, m: &Measures) -> MeasureRow {
+    pub(super) fn new(engine: &Engine, mut measures: Measures) -> MeasureRow {
         let g = &engine.env.grid;
+        measures.component_list = Vec::new();
         MeasureRow {
             grid: [g.nx, g.ny, g.layers],
-            cost: m.cost,
-            volume_fraction: m.volume_fraction,
-            components: m.components,
-            components_counted: m.components_counted,
-            min_component: m.min_component,
-            projected_area_fraction: m.projected_area_fraction,
-            secure_area_fraction: m.secure_area_fraction,
-            triangulation_quality: m.triangulation_quality,
-            accurate_volume: m.accurate_volume,
-            accurate_fraction: m.accurate_fraction,
-            d_min: m.d_min,
-            k_factor: m.k_factor,
+            measures,
         }
     }
 }

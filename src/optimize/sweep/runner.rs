@@ -523,7 +523,7 @@ impl RunCtx<'_> {
         let (scene, d_lim) = (&self.engines.scene, self.config.d_lim);
         let build = self.engines.final_engine.build(positions, d_lim)?;
         let search_measures = match &self.engines.search_engine {
-            Some(e) => Some(MeasureRow::new(e, &e.build(positions, d_lim)?.measures)),
+            Some(e) => Some(MeasureRow::new(e, e.build(positions, d_lim)?.measures)),
             None => None,
         };
         let mut best_scene = scene.with_landmarks(positions)?;
@@ -560,7 +560,7 @@ impl RunCtx<'_> {
             search_value: info.search_value,
             search_best_value: info.search_best_value,
             candidates: info.candidates,
-            measures: MeasureRow::new(&self.engines.final_engine, &build.measures),
+            measures: MeasureRow::new(&self.engines.final_engine, build.measures.clone()),
             search_measures,
             evaluations: info.evaluations,
             generations: info.generations,

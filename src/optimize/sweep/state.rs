@@ -4,14 +4,17 @@
 
 use super::saved::{InputFile, SweepConfig, SweepState};
 use super::settings::validate;
+use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
 
 /// Version 2 added `digest`; 3 the re-ranked results; 4 the GA's greedy
 /// first member (`DriverParams::greedy`, `around`); 5 the search over
 /// candidates (`search`, `candidate_spacing`, `lattice_seeds`); 6 the
-/// progress of a construction under way (`building`).
-pub(crate) const STATE_VERSION: u32 = 6;
+/// progress of a construction under way (`building`); 7 the results rows'
+/// measures as the build's `Measures` (`volume`, `localizable_voxels` and
+/// `d_lim` added).
+pub(crate) const STATE_VERSION: u32 = 7;
 
 /// FNV-1a (64 bits) of the scene text and the settings, in hex. It catches
 /// edits and corruption, not an adversary.
@@ -61,26 +64,35 @@ pub fn input_files(scene: &Scene) -> Vec<InputFile> {
 /// and checks it: its version, its digest, its scene and settings, and that
 /// its counts fit its budget. Every refusal names `origin` and the field.
 pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
-    let st: SweepState = serde_json::from_str(text).map_err(|e| Error::Parse {
+    let not_a_state = |e: serde_json::Error| Error::Parse {
         origin: origin.to_string(),
         line: Some(e.line()),
         message: format!("not a saved optimiser state: {e}"),
-    })?;
+    };
     let invalid = |field: &str, message: String| Error::Invalid {
         origin: origin.to_string(),
         field: field.to_string(),
         line: None,
         message,
     };
-    if st.version != STATE_VERSION {
+    // The version first: a state of another version may not read as this
+    // one's fields, and the version is what its user needs to hear of.
+    #[derive(Deserialize)]
+    struct Versioned {
+        version: u32,
+    }
+    let version = serde_json::from_str::<Versioned>(text)
+        .map_err(not_a_state)?
+        .version;
+    if version != STATE_VERSION {
         return Err(invalid(
             "version",
             format!(
-                "state version {} is not the version {STATE_VERSION} this program writes; start the sweep again",
-                st.version
+                "state version {version} is not the version {STATE_VERSION} this program writes; start the sweep again"
             ),
         ));
     }
+    let st: SweepState = serde_json::from_str(text).map_err(not_a_state)?;
     if st.digest != state_digest(&st.scene_toml, &st.config) {
         return Err(invalid(
             "digest",
