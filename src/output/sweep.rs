@@ -312,6 +312,20 @@ const CSV_COLUMNS: [Column; 30] = [
     col("scene_file", "/scene_file"),
 ];
 
+/// The value at a JSON pointer of `row`, null when a part of the path is
+/// null (`/search_measures/cost` of a run searched on the scene's grid);
+/// `None` when the path names a field the row does not have.
+fn lookup<'a>(row: &'a serde_json::Value, at: &str) -> Option<&'a serde_json::Value> {
+    let mut v = row;
+    for key in at.split('/').skip(1) {
+        if v.is_null() {
+            return Some(v);
+        }
+        v = v.get(key)?;
+    }
+    Some(v)
+}
+
 /// A results.json value as a CSV field: absent or null is an empty field,
 /// a grid [nx, ny, T] is `NXxNYxT`, a string is itself.
 fn field_text(v: &serde_json::Value) -> String {
@@ -381,10 +395,18 @@ fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
     w.write_record(CSV_HEADER).map_err(|e| failed(&e))?;
     for r in rows {
         let row = serde_json::to_value(r).map_err(|e| failed(&e))?;
-        let fields = CSV_COLUMNS.iter().map(|c| {
-            let v = row.pointer(c.at).unwrap_or(&serde_json::Value::Null);
-            (c.text)(v)
-        });
+        let fields = CSV_COLUMNS
+            .iter()
+            .map(|c| {
+                let v = lookup(&row, c.at).ok_or_else(|| {
+                    failed(&format!(
+                        "column {} reads {}, which the row lacks",
+                        c.name, c.at
+                    ))
+                })?;
+                Ok((c.text)(v))
+            })
+            .collect::<Result<Vec<String>>>()?;
         w.write_record(fields).map_err(|e| failed(&e))?;
     }
     w.into_inner().map_err(|e| failed(&e))

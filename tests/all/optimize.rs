@@ -464,6 +464,46 @@ fn read_rows(dir: &Path) -> Vec<serde_json::Value> {
     v["results"].as_array().unwrap().clone()
 }
 
+/// Every field of results.csv is its results.json row's, by DESIGN's
+/// naming: a measure's column is the row's `measures` field of that name,
+/// `search_X` the `search_measures` one's, `grid` the reported grid as
+/// `NXxNYxT`, any other column the row's field of its name (`seconds` is
+/// rounded, so left out).
+fn assert_csv_says_the_rows(csv: &str, rows: &[serde_json::Value]) {
+    use serde_json::Value;
+    fn text(v: &Value) -> String {
+        match v {
+            Value::Null => String::new(),
+            Value::String(s) => s.clone(),
+            Value::Array(a) => a.iter().map(text).collect::<Vec<_>>().join("x"),
+            other => other.to_string(),
+        }
+    }
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let header = reader.headers().unwrap().clone();
+    let records: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    assert_eq!(records.len(), rows.len());
+    let mut filled = 0;
+    for (rec, r) in records.iter().zip(rows) {
+        for (h, field) in header.iter().zip(rec.iter()) {
+            let search = h
+                .strip_prefix("search_")
+                .and_then(|m| r["search_measures"].get(m));
+            let v = match (h, search, r["measures"].get(h)) {
+                ("seconds", ..) => continue,
+                ("grid", ..) => &r["reported_grid"],
+                (_, Some(v), _) | (_, None, Some(v)) => v,
+                _ => r
+                    .get(h)
+                    .unwrap_or_else(|| panic!("column {h} is no field of the row")),
+            };
+            assert_eq!(field, text(v), "column {h}");
+            filled += !field.is_empty() as usize;
+        }
+    }
+    assert!(filled > rows.len() * 20, "the rows are mostly empty");
+}
+
 fn small_sweep(out: &Path, extra: &[&str]) -> std::process::Output {
     let hex = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hexagon.toml");
     bin()
@@ -538,6 +578,7 @@ fn cli_sweep_writes_everything_and_resumes_to_the_same_result() {
             .unwrap()
             .starts_with("n,placement,objective,cost,volume_fraction,components")
     );
+    assert_csv_says_the_rows(&csv, &rows);
     for r in &rows {
         assert_eq!(r["evaluations"], 40);
         assert_eq!(r["interrupted"], false);
@@ -556,10 +597,15 @@ fn cli_sweep_writes_everything_and_resumes_to_the_same_result() {
             .build(&s.landmark_positions(), s.optimize.min_distance)
             .unwrap();
         assert_eq!(b.measures.cost, r["measures"]["cost"].as_f64());
-        assert_eq!(
-            b.measures.components.map(|c| c as u64),
-            r["measures"]["components"].as_u64()
-        );
+        // The row's measures are the build's, every field (one function
+        // made both), with the grid and without the list of components.
+        let mut want = serde_json::to_value(Measures {
+            component_list: Vec::new(),
+            ..b.measures.clone()
+        })
+        .unwrap();
+        want["grid"] = r["reported_grid"].clone();
+        assert_eq!(r["measures"], want);
         if r["placement"] == "border" {
             for l in &s.landmarks {
                 let d = s.workspace.boundary_distance(l.pos).0;

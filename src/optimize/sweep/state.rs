@@ -4,9 +4,9 @@
 
 use super::saved::{InputFile, SweepConfig, SweepState};
 use super::settings::validate;
-use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
+use serde::Deserialize;
 
 /// Version 2 added `digest`; 3 the re-ranked results; 4 the GA's greedy
 /// first member (`DriverParams::greedy`, `around`); 5 the search over
