@@ -88,7 +88,7 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
         return Err(invalid(
             "version",
             format!(
-                "state version {version} is not the version {STATE_VERSION} this program writes; start the sweep again"
+                "state version {version} is not the version {STATE_VERSION} this program writes; start the sweep again with --force"
             ),
         ));
     }
@@ -96,7 +96,7 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
     if st.digest != state_digest(&st.scene_toml, &st.config) {
         return Err(invalid(
             "digest",
-            "does not match the scene_toml and config saved beside it: the file was edited or damaged; start the sweep again".into(),
+            "does not match the scene_toml and config saved beside it: the file was edited or damaged; start the sweep again with --force".into(),
         ));
     }
     let scene = parse_scene(&st.scene_toml, &st.scene_origin, &SceneOverrides::default())
