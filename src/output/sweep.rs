@@ -374,7 +374,7 @@ pub fn write_results(
     Ok(files)
 }
 
-/// results.csv's header: the names of [`CSV_COLUMNS`], in order. Written
+/// results.csv's header: the names of `CSV_COLUMNS`, in order. Written
 /// on its own while no run has finished, so the file always says its
 /// columns.
 pub const CSV_HEADER: [&str; 30] = {
