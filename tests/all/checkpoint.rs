@@ -430,3 +430,89 @@ fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
     .unwrap();
     assert_eq!(strip(resumed.results), strip(whole.results));
 }
+
+/// Asks to stop at its `stop_at`-th question after the first run finished,
+/// and notes what the sweep had spent at each of those questions.
+struct InSecondRun {
+    finished: usize,
+    asked: Vec<u64>,
+    stop_at: usize,
+}
+
+fn in_second_run(stop_at: usize) -> InSecondRun {
+    InSecondRun {
+        finished: 0,
+        asked: Vec::new(),
+        stop_at,
+    }
+}
+
+impl Hooks for InSecondRun {
+    fn progress(&mut self, p: &Progress) {
+        self.finished += p.finished as usize;
+    }
+    fn stop(&mut self, spent: u64) -> bool {
+        if self.finished == 0 {
+            return false;
+        }
+        self.asked.push(spent);
+        self.asked.len() == self.stop_at
+    }
+}
+
+/// A stop within the search over candidates takes effect between its
+/// steps, not when it ends: nothing of that run is kept (no run in progress
+/// is handed over), and a sweep resumed from the state handed over ends as
+/// an uninterrupted one (the search is deterministic from its warm start).
+#[test]
+fn a_stop_within_the_search_over_candidates_drops_it_and_a_resume_ends_as_an_uninterrupted_sweep() {
+    use locspace::optimize::exact::SearchKind;
+    for (objective, target) in [(Objective::Projected, Some(1.0)), (Objective::Volume, None)] {
+        let s = scene();
+        let cfg = SweepConfig {
+            objective,
+            target,
+            search: SearchKind::Lattice,
+            ..config(&s)
+        };
+        let mut all = in_second_run(usize::MAX);
+        let whole = fresh_with(&s, cfg.clone(), &mut all, &mut common::Keep::default());
+        // The second run's search over candidates asks with nothing spent
+        // since the first run (it evaluates nothing); the refinement after
+        // it asks with evaluations spent.
+        let before = all.asked[0];
+        let asked_in_search = all.asked.iter().take_while(|&&a| a == before).count();
+        assert!(
+            asked_in_search >= 3 && asked_in_search < all.asked.len(),
+            "{objective:?}: {:?}",
+            all.asked
+        );
+        // The first question is its growth's first step; the last among
+        // its swaps.
+        for stop_at in [1, asked_in_search] {
+            let what = format!("{objective:?}, question {stop_at}");
+            let mut hooks = in_second_run(stop_at);
+            let mut sink = common::Keep::default();
+            let o = fresh_with(&s, cfg.clone(), &mut hooks, &mut sink);
+            assert!(o.interrupted, "{what}");
+            assert_eq!(o.results.len(), 1, "{what}: only the first run");
+            assert_eq!(hooks.asked.last(), Some(&before), "{what}");
+            let last = sink.states.last().unwrap().clone();
+            assert!(last.current.is_none(), "{what}: no run in progress");
+            assert_eq!(last.completed.len(), 1, "{what}");
+            let resumed = sweep::run(
+                last,
+                BackendChoice::Cpu,
+                None,
+                &mut watch(u64::MAX),
+                &mut common::Keep::default(),
+            )
+            .unwrap();
+            assert_eq!(
+                strip(resumed.results),
+                strip(whole.results.clone()),
+                "{what}"
+            );
+        }
+    }
+}

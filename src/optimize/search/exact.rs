@@ -154,22 +154,29 @@ impl Prepared {
     }
 
     /// The search for `n` markers from `start` (a warm start's candidates),
-    /// its bound and, when few enough, the exhaustive proof.
+    /// its bound and, when few enough, the exhaustive proof. `stop` is
+    /// asked between the search's steps; `None` when it stopped: its work
+    /// is dropped, and the same call (the search is deterministic from its
+    /// start) gives what an unstopped one would have.
     pub fn search(
         &mut self,
         engine: &Engine,
         roi: &[crate::scene::Roi],
-        n: usize,
-        start: &[usize],
-    ) -> Result<LatticeRecord> {
+        (n, start): (usize, &[usize]),
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<LatticeRecord>> {
         let t0 = Instant::now();
         let what = (self.objective, self.d_lim, self.route.as_ref());
         let (fp, pos) = (&self.footprints, &self.positions[..]);
         let fresh = || coverage_of(fp, pos, what, engine, roi, n);
         let mut lat = Lattice::new(fresh()?, pos, self.d_lim);
         lat.start_from(start);
-        lat.grow(n);
-        let swaps = lat.improve();
+        if !lat.grow_until(n, stop) {
+            return Ok(None);
+        }
+        let Some(swaps) = lat.improve_until(stop) else {
+            return Ok(None);
+        };
         let mut gains = lat.gains;
         let mut optimal = false;
         if lat.len() == n && binomial(pos.len() as u64, n as u64) <= EXHAUSTIVE_LIMIT {
@@ -195,7 +202,7 @@ impl Prepared {
             bound < lat.cov.unscaled_value(raw + 1.0) && value == lat.cov.unscaled_value(raw)
         };
         let optimal = optimal || meets;
-        Ok(LatticeRecord {
+        Ok(Some(LatticeRecord {
             candidates: self.set.len(),
             corners: self.set.corners,
             spacing: self.set.spacing,
@@ -209,7 +216,7 @@ impl Prepared {
             swaps,
             seconds: t0.elapsed().as_secs_f64(),
             lower_bound_n: None,
-        })
+        }))
     }
 
     /// The fewest n of `range` (ascending) whose bound reaches `target`

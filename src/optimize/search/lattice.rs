@@ -180,10 +180,19 @@ impl<'c> Lattice<'c> {
     /// what is left to add) when it gains, else the single that sees most
     /// voxels one more marker short of l.
     pub fn grow(&mut self, n: usize) {
+        self.grow_until(n, &mut || false);
+    }
+
+    /// [`Self::grow`], asking `stop` before each marker is added: false
+    /// when it stopped (the placement is then part grown).
+    pub fn grow_until(&mut self, n: usize, stop: &mut dyn FnMut() -> bool) -> bool {
         let l = self.cov.l() as usize;
         while self.len() < n.min(self.cov.capacity()) {
+            if stop() {
+                return false;
+            }
             let Some((g, c)) = self.best_single() else {
-                return;
+                return true;
             };
             if g > EPS {
                 self.add(c);
@@ -206,6 +215,7 @@ impl<'c> Lattice<'c> {
                 .unwrap_or(c);
             self.add(pick);
         }
+        true
     }
 
     /// Swap moves to a local optimum: each marker in turn removed and the
@@ -213,10 +223,19 @@ impl<'c> Lattice<'c> {
     /// pass gains nothing, pair swaps ([`LatticeParams::pair_swaps`]).
     /// Returns the swaps taken.
     pub fn improve(&mut self) -> u64 {
+        self.improve_until(&mut || false).unwrap_or(0)
+    }
+
+    /// [`Self::improve`], asking `stop` before each swap is tried: `None`
+    /// when it stopped (the placement is then part improved).
+    pub fn improve_until(&mut self, stop: &mut dyn FnMut() -> bool) -> Option<u64> {
         let mut taken = 0;
         loop {
             let mut gained = false;
             for c in self.cov.placed() {
+                if stop() {
+                    return None;
+                }
                 if !self.placed[c] {
                     continue;
                 }
@@ -232,11 +251,14 @@ impl<'c> Lattice<'c> {
                 }
             }
             if !gained {
+                if stop() {
+                    return None;
+                }
                 if self.pair_swap() {
                     taken += 1;
                     continue;
                 }
-                return taken;
+                return Some(taken);
             }
         }
     }

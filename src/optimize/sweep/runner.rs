@@ -310,13 +310,15 @@ impl RunCtx<'_> {
     }
 
     /// The search over candidates for `n` (warm-started, with `--target`,
-    /// from the placement of n - 1).
+    /// from the placement of n - 1); `None` when the hooks stopped it
+    /// (asked between its steps, with the sweep's evaluations so far).
     fn lattice_run(
         &mut self,
         state: &SweepState,
         space: &Space,
         n: usize,
-    ) -> Result<LatticeRecord> {
+        hooks: &mut dyn Hooks,
+    ) -> Result<Option<LatticeRecord>> {
         let start: Vec<usize> = match self.config.target {
             Some(_) => state
                 .lattice_seeds
@@ -328,30 +330,39 @@ impl RunCtx<'_> {
         };
         let engines = self.engines;
         let (engine, roi) = (engines.search(), &engines.scene.roi);
-        let lower = self.lower.flatten();
-        let mut rec = self.prepared(space)?.search(engine, roi, n, &start)?;
-        rec.lower_bound_n = lower;
-        Ok(rec)
+        let (lower, spent) = (self.lower.flatten(), self.spent_here);
+        let mut stop = || hooks.stop(spent);
+        let found = self
+            .prepared(space)?
+            .search(engine, roi, (n, &start), &mut stop)?;
+        Ok(found.map(|rec| LatticeRecord {
+            lower_bound_n: lower,
+            ..rec
+        }))
     }
 
     /// A run's search, fresh or resumed from `state.current`: its driver,
     /// the seconds and footprints of the run so far, and what its search
-    /// over candidates found.
+    /// over candidates found; `None` when the hooks stopped the search over
+    /// candidates (nothing of the run is kept: a resumed sweep starts it
+    /// again).
     #[allow(clippy::type_complexity)]
     fn start<'s>(
         &mut self,
         state: &mut SweepState,
         ev: &mut Evaluator,
-        space: &'s Space<'s>,
-        n: usize,
-    ) -> Result<(Driver<'s>, f64, u64, Option<LatticeRecord>)> {
+        (space, n): (&'s Space<'s>, usize),
+        hooks: &mut dyn Hooks,
+    ) -> Result<Option<(Driver<'s>, f64, u64, Option<LatticeRecord>)>> {
         let mut lattice = None;
         let resumed = match state.current.take() {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
             _ => None,
         };
         if resumed.is_none() && self.config.search == SearchKind::Lattice {
-            let rec = self.lattice_run(state, space, n)?;
+            let Some(rec) = self.lattice_run(state, space, n, hooks)? else {
+                return Ok(None);
+            };
             // Fewer markers than n fit the candidates at d_lim: the sampled
             // search runs instead.
             if rec.placed.len() == n {
@@ -384,14 +395,15 @@ impl RunCtx<'_> {
             }
             (ga, 0.0, 0)
         };
-        Ok((ga, seconds0, fps0, lattice))
+        Ok(Some((ga, seconds0, fps0, lattice)))
     }
 
     /// One run, fresh or resumed from `state.current`, until its budget
     /// is spent or the hooks ask to stop; returns its result (marked
     /// interrupted when stopped), or `None` when it was stopped before its
     /// first generation was whole (its construction's progress is then in
-    /// the state handed over).
+    /// the state handed over) or in its search over candidates (of which
+    /// nothing is kept).
     #[allow(clippy::too_many_arguments)]
     fn run_one(
         &mut self,
@@ -405,7 +417,11 @@ impl RunCtx<'_> {
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        let (mut ga, seconds0, fps0, lattice) = self.start(state, ev, &space, n)?;
+        let Some((mut ga, seconds0, fps0, lattice)) = self.start(state, ev, (&space, n), hooks)?
+        else {
+            // Stopped in its search over candidates, before any placement.
+            return Ok(None);
+        };
         let fp_start = ev.footprints_computed;
         let t0 = Instant::now();
         let mut rate = Rate::new();
