@@ -487,15 +487,23 @@ fn interrupted_lines(
             run_name(r.n, r.placement),
             dir.join(&r.scene_file).display()
         )),
-        (_, Some(&(n, m))) => lines.push(format!(
-            "the interrupted run ({}) had no placement yet: no file of it is written{}",
-            run_name(n, m),
-            if dir.join(STATE_FILE).is_file() {
-                " (its progress is in the saved state)"
-            } else {
-                ""
-            }
-        )),
+        (_, Some(&(n, m))) => {
+            // Its progress is saved when the state holds it as the run in
+            // progress; a run stopped in its search over candidates keeps
+            // nothing, and --resume starts it again.
+            let saved = locspace::output::sweep::load_state(dir)
+                .ok()
+                .map(|st| st.current.is_some_and(|c| c.n == n && c.placement == m));
+            lines.push(format!(
+                "the interrupted run ({}) had no placement yet: no file of it is written{}",
+                run_name(n, m),
+                match saved {
+                    Some(true) => " (its progress is in the saved state)",
+                    Some(false) => " (--resume starts it again)",
+                    None => "",
+                }
+            ))
+        }
         _ => {}
     }
     if dir.join(STATE_FILE).is_file() {

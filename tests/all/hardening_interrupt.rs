@@ -102,6 +102,7 @@ fn an_interrupt_in_the_first_runs_construction_leaves_a_folder_to_resume() {
     );
     assert!(e.contains("before any run finished"), "{e}");
     assert!(e.contains("had no placement yet"), "{e}");
+    assert!(e.contains("its progress is in the saved state"), "{e}");
     assert!(e.contains("--resume"), "{e}");
     named_paths_exist(&e, &out);
     assert!(out.join("state.json").is_file(), "no state to resume from");
