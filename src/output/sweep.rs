@@ -312,18 +312,15 @@ const CSV_COLUMNS: [Column; 30] = [
     col("scene_file", "/scene_file"),
 ];
 
-/// The value at a JSON pointer of `row`, null when a part of the path is
-/// null (`/search_measures/cost` of a run searched on the scene's grid);
-/// `None` when the path names a field the row does not have.
+/// The value at a JSON pointer of `row`, null when its parent is null
+/// (`/search_measures/cost` of a run searched on the scene's grid); `None`
+/// when the path names a field the row does not have.
 fn lookup<'a>(row: &'a serde_json::Value, at: &str) -> Option<&'a serde_json::Value> {
-    let mut v = row;
-    for key in at.split('/').skip(1) {
-        if v.is_null() {
-            return Some(v);
-        }
-        v = v.get(key)?;
-    }
-    Some(v)
+    static NULL: serde_json::Value = serde_json::Value::Null;
+    row.pointer(at).or_else(|| {
+        let (parent, _) = at.rsplit_once('/')?;
+        (!parent.is_empty() && row.pointer(parent)?.is_null()).then_some(&NULL)
+    })
 }
 
 /// A results.json value as a CSV field: absent or null is an empty field,
@@ -377,8 +374,8 @@ pub fn write_results(
 /// results.csv's header: the names of `CSV_COLUMNS`, in order. Written
 /// on its own while no run has finished, so the file always says its
 /// columns.
-pub const CSV_HEADER: [&str; 30] = {
-    let mut names = [""; 30];
+pub const CSV_HEADER: [&str; CSV_COLUMNS.len()] = {
+    let mut names = [""; CSV_COLUMNS.len()];
     let mut i = 0;
     while i < names.len() {
         names[i] = CSV_COLUMNS[i].name;

@@ -8,7 +8,7 @@ use super::colour::{BLACK, BLUE, Color, GREY, ramp};
 use super::layers::{Ctx, NOT_FREE, NOT_LOCALIZABLE, component_colour, component_legend};
 use super::layout::{Legend, figure, fmt_deg, key_origin, pct, scale_legend};
 use super::text::Style;
-use crate::fmt::or_dash;
+use crate::fmt::{or_dash, percent};
 use crate::measures::NO_COMPONENT;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -179,10 +179,7 @@ pub fn projected(ctx: &Ctx) -> Canvas {
     figure(
         &format!(
             "Projected area: {}% of W",
-            or_dash(ctx.build.measures.projected_area_fraction, |f| format!(
-                "{:.1}",
-                100.0 * f
-            ))
+            percent(ctx.build.measures.projected_area_fraction, 1)
         ),
         &ctx.subtitle(
             "cells localizable in at least one orientation, shaded by in how many".into(),
@@ -223,7 +220,7 @@ pub fn secure(ctx: &Ctx) -> Canvas {
             SECURE,
             format!(
                 "secure: every orientation ({}%)",
-                or_dash(m.secure_area_fraction, |f| format!("{:.1}", 100.0 * f))
+                percent(m.secure_area_fraction, 1)
             ),
         ),
         Legend::Swatch(
@@ -242,10 +239,7 @@ pub fn secure(ctx: &Ctx) -> Canvas {
     legend.extend(scale_legend(&c));
     legend.extend(ctx.landmark_legend(false));
     figure(
-        &format!(
-            "Secure area: {}% of W",
-            or_dash(m.secure_area_fraction, |f| format!("{:.1}", 100.0 * f))
-        ),
+        &format!("Secure area: {}% of W", percent(m.secure_area_fraction, 1)),
         &ctx.subtitle("cells localizable in every orientation".into()),
         &c,
         &legend,

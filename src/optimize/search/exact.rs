@@ -162,7 +162,8 @@ impl Prepared {
         &mut self,
         engine: &Engine,
         roi: &[crate::scene::Roi],
-        (n, start): (usize, &[usize]),
+        n: usize,
+        start: &[usize],
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<Option<LatticeRecord>> {
         let t0 = Instant::now();

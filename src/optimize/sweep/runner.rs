@@ -55,7 +55,9 @@ pub const CHECKPOINT_INTERVAL: std::time::Duration = std::time::Duration::from_s
 /// The caller's side of a sweep: progress display and stop requests.
 pub trait Hooks {
     fn progress(&mut self, _p: &Progress) {}
-    /// Asked after every generation; true stops the sweep (state is saved).
+    /// Asked after every generation, between the chunks of a construction
+    /// and between the steps of a search over candidates; true stops the
+    /// sweep (state is saved).
     fn stop(&mut self, _evaluations_this_sweep: u64) -> bool {
         false
     }
@@ -334,7 +336,7 @@ impl RunCtx<'_> {
         let mut stop = || hooks.stop(spent);
         let found = self
             .prepared(space)?
-            .search(engine, roi, (n, &start), &mut stop)?;
+            .search(engine, roi, n, &start, &mut stop)?;
         Ok(found.map(|rec| LatticeRecord {
             lower_bound_n: lower,
             ..rec
@@ -351,7 +353,8 @@ impl RunCtx<'_> {
         &mut self,
         state: &mut SweepState,
         ev: &mut Evaluator,
-        (space, n): (&'s Space<'s>, usize),
+        space: &'s Space<'s>,
+        n: usize,
         hooks: &mut dyn Hooks,
     ) -> Result<Option<(Driver<'s>, f64, u64, Option<LatticeRecord>)>> {
         let mut lattice = None;
@@ -417,7 +420,7 @@ impl RunCtx<'_> {
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        let Some((mut ga, seconds0, fps0, lattice)) = self.start(state, ev, (&space, n), hooks)?
+        let Some((mut ga, seconds0, fps0, lattice)) = self.start(state, ev, &space, n, hooks)?
         else {
             // Stopped in its search over candidates, before any placement.
             return Ok(None);
