@@ -96,6 +96,24 @@ fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
     r
 }
 
+/// A sweep resumed from `state`, never stopped, ends with `whole`'s results
+/// (timings aside).
+fn assert_resumes_to(state: sweep::SweepState, whole: &sweep::Outcome, what: &str) {
+    let resumed = sweep::run(
+        state,
+        BackendChoice::Cpu,
+        None,
+        &mut watch(u64::MAX),
+        &mut common::Keep::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        strip(resumed.results),
+        strip(whole.results.clone()),
+        "{what}"
+    );
+}
+
 #[test]
 fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
     let s = scene();
@@ -152,20 +170,25 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
 /// included).
 #[test]
 fn a_sweep_over_candidates_stopped_and_resumed_ends_as_an_uninterrupted_one() {
-    use locspace::optimize::exact::SearchKind;
     for (objective, target, stops) in [
         (Objective::Accuracy, None, &[100, 500][..]),
         (Objective::Projected, Some(1.0), &[30, 60][..]),
     ] {
-        let s = scene();
-        let cfg = SweepConfig {
-            objective,
-            target,
-            search: SearchKind::Lattice,
-            ..config(&s)
-        };
+        let (_, cfg) = over_candidates(objective, target);
         stop_and_resume_with(cfg, stops);
     }
+}
+
+/// [`scene`] and [`config`] for the search over candidates.
+fn over_candidates(objective: Objective, target: Option<f64>) -> (Scene, SweepConfig) {
+    let s = scene();
+    let cfg = SweepConfig {
+        objective,
+        target,
+        search: locspace::optimize::exact::SearchKind::Lattice,
+        ..config(&s)
+    };
+    (s, cfg)
 }
 
 fn stop_and_resume(objective: Objective, stops: &[u64]) {
@@ -201,19 +224,7 @@ fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
             current.ga.generation, hooks.last_generation,
             "stop at {stop_at}: the state handed over is not the last whole generation"
         );
-        let resumed = sweep::run(
-            last,
-            BackendChoice::Cpu,
-            None,
-            &mut watch(u64::MAX),
-            &mut common::Keep::default(),
-        )
-        .unwrap();
-        assert_eq!(
-            strip(resumed.results),
-            strip(whole.results.clone()),
-            "stop at {stop_at}"
-        );
+        assert_resumes_to(last, &whole, &format!("stop at {stop_at}"));
     }
 }
 
@@ -306,19 +317,7 @@ fn a_stop_within_a_construction_keeps_its_progress_and_a_resume_ends_as_an_unint
                 "{what}: {} evaluations of the construction saved after {before}",
                 b.spent
             );
-            let resumed = sweep::run(
-                last.clone(),
-                BackendChoice::Cpu,
-                None,
-                &mut watch(u64::MAX),
-                &mut common::Keep::default(),
-            )
-            .unwrap();
-            assert_eq!(
-                strip(resumed.results),
-                strip(whole.results.clone()),
-                "{what}"
-            );
+            assert_resumes_to(last.clone(), &whole, &what);
         }
     }
 }
@@ -420,15 +419,7 @@ fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
         .clone();
     let whole = fresh_with(&s, cfg, &mut watch(u64::MAX), &mut common::Keep::default());
     assert_eq!(strip(o.results), strip(whole.results.clone()));
-    let resumed = sweep::run(
-        during,
-        BackendChoice::Cpu,
-        None,
-        &mut watch(u64::MAX),
-        &mut common::Keep::default(),
-    )
-    .unwrap();
-    assert_eq!(strip(resumed.results), strip(whole.results));
+    assert_resumes_to(during, &whole, "resumed during the construction");
 }
 
 /// Asks to stop at its `stop_at`-th question after the first run finished,
@@ -466,15 +457,8 @@ impl Hooks for InSecondRun {
 /// an uninterrupted one (the search is deterministic from its warm start).
 #[test]
 fn a_stop_within_the_search_over_candidates_drops_it_and_a_resume_ends_as_an_uninterrupted_sweep() {
-    use locspace::optimize::exact::SearchKind;
     for (objective, target) in [(Objective::Projected, Some(1.0)), (Objective::Volume, None)] {
-        let s = scene();
-        let cfg = SweepConfig {
-            objective,
-            target,
-            search: SearchKind::Lattice,
-            ..config(&s)
-        };
+        let (s, cfg) = over_candidates(objective, target);
         let mut all = in_second_run(usize::MAX);
         let whole = fresh_with(&s, cfg.clone(), &mut all, &mut common::Keep::default());
         // The second run's search over candidates asks with nothing spent
@@ -500,19 +484,7 @@ fn a_stop_within_the_search_over_candidates_drops_it_and_a_resume_ends_as_an_uni
             let last = sink.states.last().unwrap().clone();
             assert!(last.current.is_none(), "{what}: no run in progress");
             assert_eq!(last.completed.len(), 1, "{what}");
-            let resumed = sweep::run(
-                last,
-                BackendChoice::Cpu,
-                None,
-                &mut watch(u64::MAX),
-                &mut common::Keep::default(),
-            )
-            .unwrap();
-            assert_eq!(
-                strip(resumed.results),
-                strip(whole.results.clone()),
-                "{what}"
-            );
+            assert_resumes_to(last, &whole, &what);
         }
     }
 }

@@ -45,6 +45,30 @@ pub struct Progress {
     pub finished: bool,
 }
 
+impl Progress {
+    /// Where run `run` of `runs` (n markers, `placement`) stands after a
+    /// generation of `ga`.
+    fn of(
+        ga: &Driver,
+        (run, runs): (usize, usize),
+        (n, placement): (usize, Placement),
+        evals_per_second: f64,
+    ) -> Progress {
+        Progress {
+            run,
+            runs,
+            n,
+            placement,
+            generation: ga.state.generation,
+            evaluations: ga.state.evaluations,
+            budget: ga.state.budget,
+            best: ga.best().map_or(0.0, |b| b.value),
+            evals_per_second,
+            finished: ga.done(),
+        }
+    }
+}
+
 /// Least time between two states handed to [`SweepSink::checkpoint`]
 /// within a run. Writing the state (a few hundred kilobytes, synced to disk)
 /// after every generation stalled the search for a third of a default
@@ -482,18 +506,12 @@ impl RunCtx<'_> {
                 self.checkpoint(state, sink)?;
                 (handed, unsaved) = (true, false);
             }
-            hooks.progress(&Progress {
-                run: ri,
-                runs: self.runs,
-                n,
-                placement: mode,
-                generation: ga.state.generation,
-                evaluations: ga.state.evaluations,
-                budget: ga.state.budget,
-                best: ga.best().map_or(0.0, |b| b.value),
-                evals_per_second: rate.update(spent),
-                finished: ga.done(),
-            });
+            hooks.progress(&Progress::of(
+                &ga,
+                (ri, self.runs),
+                (n, mode),
+                rate.update(spent),
+            ));
             if !ga.done() && hooks.stop(self.spent_here) {
                 if unsaved {
                     self.checkpoint(state, sink)?;
