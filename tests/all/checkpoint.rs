@@ -96,6 +96,11 @@ fn strip(mut r: Vec<sweep::RunResult>) -> Vec<sweep::RunResult> {
     r
 }
 
+/// A fresh sweep of `s` with `cfg`, never stopped.
+fn uninterrupted(s: &Scene, cfg: SweepConfig) -> sweep::Outcome {
+    fresh_with(s, cfg, &mut watch(u64::MAX), &mut common::Keep::default())
+}
+
 /// A sweep resumed from `state`, never stopped, ends with `whole`'s results
 /// (timings aside).
 fn assert_resumes_to(state: sweep::SweepState, whole: &sweep::Outcome, what: &str) {
@@ -202,12 +207,7 @@ fn stop_and_resume(objective: Objective, stops: &[u64]) {
 
 fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
     let s = scene();
-    let whole = fresh_with(
-        &s,
-        cfg.clone(),
-        &mut watch(u64::MAX),
-        &mut common::Keep::default(),
-    );
+    let whole = uninterrupted(&s, cfg.clone());
     // Stops in the middle of the first and of the second run.
     for &stop_at in stops {
         let mut sink = common::Keep::default();
@@ -292,12 +292,7 @@ fn a_stop_within_a_construction_keeps_its_progress_and_a_resume_ends_as_an_unint
             objective,
             ..config(&s)
         };
-        let whole = fresh_with(
-            &s,
-            cfg.clone(),
-            &mut watch(u64::MAX),
-            &mut common::Keep::default(),
-        );
+        let whole = uninterrupted(&s, cfg.clone());
         for &stop_at in stops {
             let what = format!("{}, stop at {stop_at}", objective.name());
             let mut sink = common::Keep::default();
@@ -334,12 +329,7 @@ fn a_sweep_stopped_every_few_chunks_still_finishes_as_an_uninterrupted_one() {
             budget: 1200,
             ..config(&s)
         };
-        let whole = fresh_with(
-            &s,
-            cfg.clone(),
-            &mut watch(u64::MAX),
-            &mut common::Keep::default(),
-        );
+        let whole = uninterrupted(&s, cfg.clone());
         let mut sink = common::Keep::default();
         let mut o = fresh_with(&s, cfg.clone(), &mut Stopper { stop_at: 100 }, &mut sink);
         let mut resumes = 0;
@@ -417,7 +407,7 @@ fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
         .find(|st| st.current.as_ref().is_some_and(|c| c.ga.building.is_some()))
         .expect("the construction's progress was handed over")
         .clone();
-    let whole = fresh_with(&s, cfg, &mut watch(u64::MAX), &mut common::Keep::default());
+    let whole = uninterrupted(&s, cfg);
     assert_eq!(strip(o.results), strip(whole.results.clone()));
     assert_resumes_to(during, &whole, "resumed during the construction");
 }

@@ -315,10 +315,7 @@ impl<'e> Evaluator<'e> {
 
     /// Scores one candidate.
     pub fn evaluate(&mut self, positions: &[DVec2]) -> Result<Scored> {
-        let mut v = self.evaluate_batch(&[Job {
-            positions: positions.to_vec(),
-            base: None,
-        }])?;
+        let mut v = self.evaluate_batch(&[Job::fresh(positions.to_vec())])?;
         Ok(v.remove(0))
     }
 

@@ -112,6 +112,16 @@ pub struct Job<'a> {
     pub base: Option<&'a Scored>,
 }
 
+impl Job<'_> {
+    /// A candidate scored from nothing (no base to derive its counts from).
+    pub fn fresh(positions: Vec<DVec2>) -> Job<'static> {
+        Job {
+            positions,
+            base: None,
+        }
+    }
+}
+
 pub(super) type Key = (u64, u64);
 
 /// How a candidate differs from its base: the base's positions that left,

@@ -181,13 +181,7 @@ impl<'s> Driver<'s> {
             Some(ils) => ils.current.iter().collect(),
             None => state.population.iter().collect(),
         };
-        let jobs: Vec<Job> = rescored
-            .iter()
-            .map(|m| Job {
-                positions: m.positions(),
-                base: None,
-            })
-            .collect();
+        let jobs: Vec<Job> = rescored.iter().map(|m| Job::fresh(m.positions())).collect();
         let scored = ev.evaluate_batch(&jobs)?;
         ev.evaluations -= jobs.len() as u64;
         match state.ils {

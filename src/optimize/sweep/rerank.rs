@@ -65,13 +65,7 @@ pub fn rerank(
     let values: Vec<f64> = match reported {
         None => cands.iter().map(|m| m.value).collect(),
         Some(ev) => {
-            let jobs: Vec<Job> = cands
-                .iter()
-                .map(|m| Job {
-                    positions: m.positions(),
-                    base: None,
-                })
-                .collect();
+            let jobs: Vec<Job> = cands.iter().map(|m| Job::fresh(m.positions())).collect();
             let scored = ev.evaluate_batch(&jobs)?;
             scored.iter().map(|s| s.fitness.value).collect()
         }
