@@ -181,6 +181,9 @@ fn score_line(
     let placed = scene
         .with_landmarks(&pts)
         .map_err(|e| format!("{origin}:{line_no}: {e}"))?;
+    if let Some(m) = placed.listed_twice() {
+        return Err(format!("{origin}:{line_no}: {m}"));
+    }
     // Snapped to a fixed point, so that a line fed back with this output's
     // positions scores the very same positions.
     let pos = placed

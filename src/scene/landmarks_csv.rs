@@ -101,6 +101,7 @@ impl Scene {
             ));
         }
         let mut landmarks = Vec::new();
+        let mut lines = Vec::new();
         for record in reader.records() {
             let record = record.map_err(|e| {
                 let line = e.position().map(|p| p.line() as usize);
@@ -141,6 +142,7 @@ impl Scene {
                         invalid(line, field, format!("{who}{m}"))
                     })?;
             landmarks.push(Landmark { pos, name, marker });
+            lines.push(line);
             if landmarks.len() > MAX_LANDMARKS {
                 return Err(invalid(
                     line,
@@ -148,6 +150,25 @@ impl Scene {
                     format!("more than {MAX_LANDMARKS} landmarks, the most a scene holds"),
                 ));
             }
+        }
+        let pos: Vec<DVec2> = landmarks.iter().map(|l| l.pos).collect();
+        let tol = place::same_marker_tolerance(&self.workspace);
+        if let Some((a, b)) = place::twin(&pos, tol) {
+            let named = |k: usize| {
+                let name = landmarks[k].name.as_ref();
+                let line = lines[k].map_or("a line".to_string(), |n| format!("line {n}"));
+                (name.map(|n| format!("landmark \"{n}\"")), line)
+            };
+            let (name_b, _) = named(b);
+            let (name_a, line_a) = named(a);
+            let earlier = match name_a {
+                Some(n) => format!("{n} ({line_a})"),
+                None => format!("the landmark on {line_a}"),
+            };
+            let later = name_b.unwrap_or_else(|| "this landmark".into());
+            let l = self.sensor.min_landmarks;
+            let m = place::twin_message(&later, &earlier, pos[a], tol, l);
+            return Err(invalid(lines[b], "x,y", m));
         }
         let mut s = self.clone();
         s.landmarks = landmarks;

@@ -255,7 +255,7 @@ impl MarkerDefaults {
     }
 }
 
-pub use place::wall_normal;
+pub use place::{same_marker_tolerance, wall_normal};
 
 /// A planning query: poses (x, y, theta in radians) of the robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -424,6 +424,21 @@ impl Scene {
             });
         }
         Ok(s)
+    }
+
+    /// A marker listed twice: when landmark b lies within
+    /// [`same_marker_tolerance`] of an earlier landmark a (the smallest such
+    /// b), what is wrong, naming both as `landmarks[b]` and `landmarks[a]`.
+    /// Every reader of a user's landmarks refuses them (a scene file, a
+    /// landmarks file, `evaluate`'s placements); [`Scene::with_landmarks`]
+    /// does not, for the optimiser's own candidates.
+    pub fn listed_twice(&self) -> Option<String> {
+        let pos = self.landmark_positions();
+        let tol = same_marker_tolerance(&self.workspace);
+        let (a, b) = place::twin(&pos, tol)?;
+        let l = self.sensor.min_landmarks;
+        let (later, earlier) = (format!("landmarks[{b}]"), format!("landmarks[{a}]"));
+        Some(place::twin_message(&later, &earlier, pos[a], tol, l))
     }
 
     /// Landmark positions in file order.

@@ -117,6 +117,57 @@ pub(crate) fn place_landmark(w: &Workspace, p: DVec2) -> std::result::Result<DVe
     ))
 }
 
+/// Two landmarks closer than this are one marker listed twice (DESIGN.md 6):
+/// 1e-6 of the workspace's larger side, ten times the snap tolerance (so two
+/// copies of a point that snapping moved apart are still one). No marker is
+/// that small in any workspace a grid can cover (1 mm at 1 km), and it is
+/// far above the rounding of coordinates.
+pub fn same_marker_tolerance(w: &Workspace) -> f64 {
+    10.0 * snap_tolerance(w)
+}
+
+/// The first landmark within `tol` of an earlier one, as (earlier, later)
+/// indices: the smallest such later index, with the first earlier one;
+/// `None` when every two are farther apart. Points are hashed by cells of
+/// side `tol`, so this is linear in their number, whatever their layout.
+pub(crate) fn twin(points: &[DVec2], tol: f64) -> Option<(usize, usize)> {
+    let tol = tol.max(f64::MIN_POSITIVE);
+    // `as` saturates: far points may share a key, which costs time only.
+    let key = |p: DVec2| ((p.x / tol).floor() as i64, (p.y / tol).floor() as i64);
+    let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> =
+        std::collections::HashMap::with_capacity(points.len());
+    for (b, &p) in points.iter().enumerate() {
+        let (kx, ky) = key(p);
+        let near = (-1..=1i64)
+            .flat_map(|dx| {
+                (-1..=1i64).map(move |dy| (kx.saturating_add(dx), ky.saturating_add(dy)))
+            })
+            .filter_map(|k| cells.get(&k))
+            .flatten()
+            .copied()
+            .filter(|&a| points[a].distance(p) <= tol)
+            .min();
+        if let Some(a) = near {
+            return Some((a, b));
+        }
+        cells.entry((kx, ky)).or_default().push(b);
+    }
+    None
+}
+
+/// What is wrong with landmark `later` at `p`, the position of `earlier`
+/// (each named in the user's terms: a name, a field and its line, a line
+/// of a file), for a sensor that needs `l` landmarks: every refusal of a
+/// marker listed twice says this.
+pub(crate) fn twin_message(later: &str, earlier: &str, p: DVec2, tol: f64, l: u32) -> String {
+    format!(
+        "{later} is at the position ({}, {}) of {earlier}: a marker listed twice would count twice towards the {l} distinct landmarks a pose needs, though the sensor sees one; remove one of them (landmarks within {} of each other, 1e-6 of the workspace's larger side, are one marker)",
+        short(p.x),
+        short(p.y),
+        short(tol)
+    )
+}
+
 /// A distance to four decimals, or in short form when that would be long.
 fn distance(d: f64) -> String {
     if d < 1e6 { format!("{d:.4}") } else { short(d) }
@@ -263,4 +314,51 @@ pub(crate) fn marker(
         min_range: min,
         range,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small generator of its own (the optimiser's is a room above).
+    fn lcg(s: &mut u64) -> f64 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*s >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The first pair by the obvious O(n^2) search: the smallest later
+    /// index with an earlier point within `tol`, and the first such.
+    fn brute(points: &[DVec2], tol: f64) -> Option<(usize, usize)> {
+        (0..points.len()).find_map(|b| {
+            (0..b)
+                .find(|&a| points[a].distance(points[b]) <= tol)
+                .map(|a| (a, b))
+        })
+    }
+
+    #[test]
+    fn twin_finds_the_pair_the_obvious_search_finds() {
+        let mut s = 7u64;
+        for case in 0..400 {
+            let tol = [1e-5, 1e-3, 0.5][case % 3];
+            let n = 1 + (lcg(&mut s) * 60.0) as usize;
+            // Clusters a few tolerances wide, on lines (one x: a wall) and
+            // far apart, so that pairs fall near the cells' edges.
+            let points: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    let c = (lcg(&mut s) * 4.0).floor();
+                    let d = DVec2::new(lcg(&mut s) - 0.5, lcg(&mut s) - 0.5) * 6.0 * tol;
+                    let p = DVec2::new(c * 1e3, -c * 7.0) + d;
+                    if case % 5 == 0 {
+                        DVec2::new(3.0, p.y)
+                    } else {
+                        p
+                    }
+                })
+                .collect();
+            assert_eq!(twin(&points, tol), brute(&points, tol), "case {case}");
+        }
+    }
 }

@@ -8,7 +8,10 @@
 
 use super::Shape;
 use super::field::{Ctx, list};
-use super::place::{MarkerFields, marker, marker_defaults, place_landmark};
+use super::place::{
+    MarkerFields, marker, marker_defaults, place_landmark, same_marker_tolerance, twin,
+    twin_message,
+};
 use super::polygon;
 use super::raw::{
     At, Given, Lines, RawGrid, RawLandmark, RawMarkers, RawOptimize, RawPlan, RawRobot, RawScene,
@@ -53,6 +56,13 @@ pub(super) fn scene(
     let optimize = optimize(&cx, raw.optimize.as_ref())?;
     let markers = markers(&cx, raw.markers.as_ref(), sensor.range())?;
     let landmarks = landmarks(&cx, &raw.landmarks, &workspace, map.as_ref())?;
+    distinct(
+        &cx,
+        &raw.landmarks,
+        &landmarks,
+        &workspace,
+        sensor.min_landmarks,
+    )?;
     let landmarks = landmark_markers(
         &cx,
         &raw.landmarks,
@@ -437,6 +447,38 @@ fn landmarks(
             })
         })
         .collect()
+}
+
+/// No two landmarks at one position (a marker listed twice): the later one
+/// is refused, naming the earlier one and its line.
+fn distinct(
+    cx: &Ctx,
+    raw: &[Given<RawLandmark>],
+    landmarks: &[Landmark],
+    ws: &Workspace,
+    l: u32,
+) -> Result<()> {
+    let pos: Vec<DVec2> = landmarks.iter().map(|l| l.pos).collect();
+    let tol = same_marker_tolerance(ws);
+    let Some((a, b)) = twin(&pos, tol) else {
+        return Ok(());
+    };
+    let line = |k: usize| cx.lines.of(&raw[k].value.x.at);
+    let earlier = format!(
+        "landmarks[{a}]{}{}",
+        landmarks[a]
+            .name
+            .as_ref()
+            .map(|n| format!(" \"{n}\""))
+            .unwrap_or_default(),
+        line(a).map(|n| format!(" (line {n})")).unwrap_or_default()
+    );
+    let later = match &landmarks[b].name {
+        Some(n) => format!("landmark \"{n}\""),
+        None => "this landmark".into(),
+    };
+    let m = twin_message(&later, &earlier, pos[a], tol, l);
+    Err(cx.invalid(format!("landmarks[{b}]"), line(b), m))
 }
 
 /// The values of optional fields.

@@ -19,6 +19,7 @@ mod gpu_components;
 mod gpu_fitness;
 mod graph;
 mod hardening;
+mod hardening_answers;
 mod hardening_inputs;
 mod hardening_interrupt;
 mod html_report;
