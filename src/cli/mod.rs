@@ -196,10 +196,18 @@ impl SceneArgs {
             Some(p) if is_map_yaml(p) => Scene::from_map_yaml(p, &ov)?,
             p => Scene::load_or_default(p, &ov)?,
         };
-        Ok(match &self.landmarks_file {
+        let scene = match &self.landmarks_file {
             Some(f) => scene.with_landmarks_file(f)?,
             None => scene,
-        })
+        };
+        let from = self
+            .landmarks_file
+            .as_ref()
+            .map_or(scene.origin.clone(), |f| f.display().to_string());
+        for w in scene.marker_warnings() {
+            errln!("warning: {from}: {w}");
+        }
+        Ok(scene)
     }
 
     /// A short name for output folders: the file stem, or "u_shape".

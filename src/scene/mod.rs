@@ -255,7 +255,7 @@ impl MarkerDefaults {
     }
 }
 
-pub use place::{same_marker_tolerance, wall_normal};
+pub use place::{Facing, facing, same_marker_tolerance, wall_normal};
 
 /// A planning query: poses (x, y, theta in radians) of the robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -439,6 +439,43 @@ impl Scene {
         let l = self.sensor.min_landmarks;
         let (later, earlier) = (format!("landmarks[{b}]"), format!("landmarks[{a}]"));
         Some(place::twin_message(&later, &earlier, pos[a], tol, l))
+    }
+
+    /// Landmarks that face along or into their wall (DESIGN.md 6): on a
+    /// wall, with a cone, whose normal does not point into the room, though
+    /// part of their cone does (a cone with no direction into the room is
+    /// refused when read). One line each, naming the landmark, the share of
+    /// its cone that sees the room and the wall's inward normal; what the
+    /// binary prints as warnings.
+    pub fn marker_warnings(&self) -> Vec<String> {
+        let deg = |a: f64| crate::fmt::deg(a.to_degrees());
+        let mut out = Vec::new();
+        for (b, l) in self.landmarks.iter().enumerate() {
+            let Some((n, i)) = l.marker.cone() else {
+                continue;
+            };
+            let Some(f) = place::facing(&self.workspace, l.pos, n, i) else {
+                continue;
+            };
+            if f.into_room {
+                continue;
+            }
+            let name = l
+                .name
+                .as_ref()
+                .map(|n| format!(" \"{n}\""))
+                .unwrap_or_default();
+            out.push(format!(
+                "landmarks[{b}]{name} at ({}, {}) faces {} degrees, along or into its wall: only {} of its cone's {} degrees look into the room; the wall's inward normal there is {} degrees (normal_deg is the direction the marker faces, counter-clockwise from +x, not a compass bearing)",
+                crate::fmt::short(l.pos.x),
+                crate::fmt::short(l.pos.y),
+                deg(n),
+                deg(f.seen),
+                deg(f.cone),
+                deg(f.inward),
+            ));
+        }
+        out
     }
 
     /// Landmark positions in file order.

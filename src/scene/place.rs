@@ -24,14 +24,29 @@ use std::f64::consts::{PI, TAU};
 /// inside it); `None` farther from every wall, or where walls that do not
 /// meet at one vertex are that close.
 pub fn wall_normal(w: &Workspace, pos: DVec2) -> Option<f64> {
+    let (start, width) = free_cone(w, pos)?;
+    Some(principal(start + width / 2.0))
+}
+
+/// An angle in (-pi, pi].
+fn principal(a: f64) -> f64 {
+    let r = (a + PI).rem_euclid(TAU) - PI;
+    if r <= -PI { r + TAU } else { r }
+}
+
+/// W's free directions at `pos` on its boundary, as (start, width): the
+/// directions from `start` counter-clockwise through `width` radians (pi on
+/// an edge, the inner angle at a vertex). "On" as for [`wall_normal`];
+/// `None` off the walls.
+pub(crate) fn free_cone(w: &Workspace, pos: DVec2) -> Option<(f64, f64)> {
     let tol = snap_tolerance(w);
     let edges = w.edges();
     let near: Vec<_> = edges
         .iter()
         .filter(|e| closest_on_segment(e.a, e.b, pos).0 <= tol)
         .collect();
-    let dir = match near.as_slice() {
-        [e] => angle_of(e.b - e.a) + PI / 2.0,
+    match near.as_slice() {
+        [e] => Some((angle_of(e.b - e.a), PI)),
         [e0, e1] => {
             // The incoming edge ends at the vertex, the outgoing starts there;
             // the free directions run from the outgoing edge counter-clockwise
@@ -44,13 +59,18 @@ pub fn wall_normal(w: &Workspace, pos: DVec2) -> Option<f64> {
                 return None;
             };
             let start = angle_of(out.b - out.a);
-            let width = (angle_of(inc.a - out.a) - start).rem_euclid(TAU);
-            start + width / 2.0
+            Some((start, (angle_of(inc.a - out.a) - start).rem_euclid(TAU)))
         }
-        _ => return None,
-    };
-    let r = (dir + PI).rem_euclid(TAU) - PI;
-    Some(if r <= -PI { r + TAU } else { r })
+        _ => None,
+    }
+}
+
+/// How many radians two arcs of the circle share, each (start, width) with
+/// a width in [0, 2 pi].
+pub(crate) fn arc_overlap((a, la): (f64, f64), (b, lb): (f64, f64)) -> f64 {
+    let d = (b - a).rem_euclid(TAU);
+    let part = |lo: f64| (la.min(lo + lb) - lo.max(0.0)).max(0.0);
+    part(d) + part(d - TAU)
 }
 
 /// Checks that `p` lies in W and returns the position to use.
@@ -305,6 +325,9 @@ pub(crate) fn marker(
         );
         return Err(("max_incidence_deg", m));
     }
+    if let Some(n) = normal.filter(|_| f.normal_deg.is_some()) {
+        blind_check(w, pos, n, max_incidence)?;
+    }
     let min = f.min_range.map_or(Ok(defaults.min_range), min_range)?;
     let range = f.range.or(defaults.range);
     band(min, range, sensor, f.range.is_some())?;
@@ -314,6 +337,62 @@ pub(crate) fn marker(
         min_range: min,
         range,
     })
+}
+
+/// Angles below this (radians) are rounding: a cone that shares no more
+/// than this with the room's directions shares nothing.
+const ANGLE_EPS: f64 = 1e-9;
+
+/// How the cone of a marker facing `normal` with max incidence `i` at `pos`
+/// on a wall of `w` meets the room; `None` off the walls, or without a cone
+/// (`i` = pi).
+pub fn facing(w: &Workspace, pos: DVec2, normal: f64, i: f64) -> Option<Facing> {
+    let (start, width) = free_cone(w, pos)?;
+    if i >= PI {
+        return None;
+    }
+    let rel = (normal - start).rem_euclid(TAU);
+    Some(Facing {
+        seen: arc_overlap((normal - i, 2.0 * i), (start, width)),
+        cone: 2.0 * i,
+        into_room: rel > ANGLE_EPS && rel < width - ANGLE_EPS,
+        inward: principal(start + width / 2.0),
+    })
+}
+
+/// How a marker's cone meets the room at its wall ([`facing`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Facing {
+    /// Radians of the cone that look into W.
+    pub seen: f64,
+    /// The cone's width, 2 max_incidence.
+    pub cone: f64,
+    /// The normal points strictly into W's free directions.
+    pub into_room: bool,
+    /// The wall's inward normal (the bisector at a vertex).
+    pub inward: f64,
+}
+
+/// A given normal whose cone holds no direction into the room: the marker
+/// can never be seen (a compass bearing or an outward normal mistaken for
+/// the direction it faces).
+fn blind_check(w: &Workspace, pos: DVec2, n: f64, i: f64) -> std::result::Result<(), FieldProblem> {
+    let Some(f) = facing(w, pos, n, i) else {
+        return Ok(());
+    };
+    if f.seen > ANGLE_EPS {
+        return Ok(());
+    }
+    let m = format!(
+        "{} faces into its wall: its cone of +-{} degrees about it holds no direction into the room, so the marker at ({}, {}) can never be seen; the wall's inward normal there is {} degrees (normal_deg is the direction the marker faces, counter-clockwise from +x, not a compass bearing): give a normal that points into the room, such as {}, or leave normal_deg out",
+        crate::fmt::deg(n.to_degrees()),
+        crate::fmt::deg(i.to_degrees()),
+        short(pos.x),
+        short(pos.y),
+        crate::fmt::deg(f.inward.to_degrees()),
+        crate::fmt::deg(f.inward.to_degrees()),
+    );
+    Err(("normal_deg", m))
 }
 
 #[cfg(test)]
@@ -359,6 +438,27 @@ mod tests {
                 })
                 .collect();
             assert_eq!(twin(&points, tol), brute(&points, tol), "case {case}");
+        }
+    }
+
+    #[test]
+    fn arc_overlap_is_the_measure_of_the_common_directions() {
+        let mut s = 11u64;
+        for _ in 0..2000 {
+            let a = (lcg(&mut s) * 20.0 - 10.0, lcg(&mut s) * TAU);
+            let b = (lcg(&mut s) * 20.0 - 10.0, lcg(&mut s) * TAU);
+            let steps = 20_000;
+            let inside = |(start, width): (f64, f64), t: f64| (t - start).rem_euclid(TAU) < width;
+            let hits = (0..steps)
+                .map(|k| (k as f64 + 0.5) * TAU / steps as f64)
+                .filter(|&t| inside(a, t) && inside(b, t))
+                .count();
+            let sampled = hits as f64 * TAU / steps as f64;
+            let got = arc_overlap(a, b);
+            assert!(
+                (got - sampled).abs() < 3.0 * TAU / steps as f64,
+                "{a:?} {b:?}: {got} {sampled}"
+            );
         }
     }
 }

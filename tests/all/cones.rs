@@ -13,7 +13,7 @@ use glam::DVec2;
 use locspace::error::Error;
 use locspace::gpu::GpuEngine;
 use locspace::grid::cell_box;
-use locspace::scene::{Marker, parse_scene, wall_normal};
+use locspace::scene::{Marker, facing, parse_scene, wall_normal};
 use locspace::visibility::{Env, LayerRange, Margins, footprint, footprints};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides, pose};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
@@ -56,6 +56,12 @@ pub(crate) fn with_random_markers(base: Scene, r: &mut Rng) -> Scene {
             0 => None,
             _ => Some(min_range + r.range(0.5, 10.0)),
         };
+        // A cone that holds no direction into the room is refused (the
+        // marker could never be seen): such a wall marker faces the room.
+        let blind = normal.is_some_and(|n| {
+            facing(&s.workspace, l.pos, n, max_incidence).is_some_and(|f| f.seen <= 1e-9)
+        });
+        let normal = if blind { l.marker.normal } else { normal };
         l.marker = Marker {
             normal,
             max_incidence,

@@ -2,11 +2,11 @@
 //! Each test names its item, is of the class of inputs the item names, and
 //! failed on the code before its fix.
 
-use crate::common::bin;
+use crate::common::{Rng, bin};
 use glam::DVec2;
-use locspace::SceneOverrides;
 use locspace::error::Error;
-use locspace::scene::{parse_scene, same_marker_tolerance};
+use locspace::scene::{facing, parse_scene, same_marker_tolerance};
+use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
 use std::process::Output;
 
@@ -197,4 +197,167 @@ fn landmarks_within_the_tolerance_are_one_marker_and_beyond_it_two() {
             }
         }
     }
+}
+
+/// A square room 10 x 10 with a square hole, whose walls give straight
+/// walls (free cone pi), convex corners (pi/2) and the hole's corners,
+/// reflex from the room (3 pi / 2).
+const ROOM: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [0, 10]]\nholes = [[[4, 4], [6, 4], [6, 6], [4, 6]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 360\nmin_landmarks = 1\n[grid]\nresolution = 20\ntheta_step_deg = 10\n";
+
+/// `p` lies in W's interior: W holds it and points 1e-6 from it each way.
+fn strictly_in(s: &Scene, p: DVec2) -> bool {
+    let o = 1e-6;
+    [(0.0, 0.0), (o, 0.0), (-o, 0.0), (0.0, o), (0.0, -o)]
+        .iter()
+        .all(|&(x, y)| s.workspace.contains(p + DVec2::new(x, y)))
+}
+
+/// Whether a step of 1e-3 along direction `a` from `b` enters W's interior.
+fn leads_in(s: &Scene, b: DVec2, a: f64) -> bool {
+    strictly_in(s, b + DVec2::new(a.cos(), a.sin()) * 1e-3)
+}
+
+/// Item 8: a marker whose cone holds no direction into the room (a
+/// compass bearing or an outward normal) is refused naming the landmark,
+/// the field and the wall's inward normal; one whose normal does not point
+/// into the room, though part of its cone does, gets a warning (for the
+/// binary to print); one facing the room gets neither. Judged by sampled
+/// directions (every 1/3600 of the cone; normals and cones are whole
+/// degrees and the walls axis-aligned, so a cone that meets the room meets
+/// it over a degree at least), at random normals and cones on straight
+/// walls, convex corners and the hole's reflex corners.
+#[test]
+fn a_marker_facing_into_its_wall_is_refused_and_one_facing_along_it_warned() {
+    let spots = [
+        DVec2::new(5.0, 0.0),
+        DVec2::new(10.0, 3.0),
+        DVec2::new(0.0, 0.0),
+        DVec2::new(10.0, 10.0),
+        DVec2::new(4.0, 4.0),
+        DVec2::new(6.0, 5.0),
+    ];
+    let room = parse_scene(ROOM, "room", &SceneOverrides::default()).unwrap();
+    let mut r = Rng::new(37);
+    let (mut refusals, mut warnings, mut clean) = (0, 0, 0);
+    for _ in 0..400 {
+        let b = spots[r.below(spots.len())];
+        let n_deg = r.range(-360.0, 360.0).round();
+        let i_deg = r.range(5.0, 170.0).round();
+        let text = format!(
+            "{ROOM}[[landmarks]]\nx = {:?}\ny = {:?}\nname = \"m\"\nnormal_deg = {n_deg:?}\nmax_incidence_deg = {i_deg:?}\n",
+            b.x, b.y
+        );
+        let (n, i) = (n_deg.to_radians(), i_deg.to_radians());
+        let into = (0..=3600)
+            .filter(|&k| leads_in(&room, b, n - i + 2.0 * i * k as f64 / 3600.0))
+            .count();
+        let case = format!("at {b} facing {n_deg} +-{i_deg}");
+        match parse_scene(&text, "cone.toml", &SceneOverrides::default()) {
+            Err(Error::Invalid { field, message, .. }) => {
+                assert_eq!(field, "landmarks[0].normal_deg", "{message}");
+                assert!(message.contains("can never be seen"), "{message}");
+                assert!(message.contains("inward normal there is"), "{message}");
+                assert_eq!(
+                    into, 0,
+                    "{case}: refused, yet {into} directions see the room"
+                );
+                refusals += 1;
+            }
+            Ok(s) => {
+                assert!(into > 0, "{case}: accepted, but no direction sees the room");
+                let f = facing(&s.workspace, b, n, i).expect("on a wall, with a cone");
+                assert_eq!(f.into_room, leads_in(&room, b, n), "{case}");
+                let warned = s.marker_warnings();
+                if f.into_room {
+                    assert!(warned.is_empty(), "{case}: {warned:?}");
+                    clean += 1;
+                } else {
+                    assert_eq!(warned.len(), 1, "{case}: {warned:?}");
+                    assert!(warned[0].contains("landmarks[0] \"m\""), "{}", warned[0]);
+                    assert!(
+                        warned[0].contains("along or into its wall"),
+                        "{}",
+                        warned[0]
+                    );
+                    warnings += 1;
+                }
+            }
+            Err(e) => panic!("{case}: {e}"),
+        }
+    }
+    assert!(
+        refusals > 30 && warnings > 30 && clean > 30,
+        "{refusals} {warnings} {clean}"
+    );
+}
+
+/// Item 8: what the refusal says is so: such a marker, forced past the
+/// check, counts in no voxel (with l = 1 and an opening of 360 degrees,
+/// nothing is localizable from it alone).
+#[test]
+fn a_refused_marker_would_count_in_no_voxel() {
+    let text = format!("{ROOM}[[landmarks]]\nx = 5.0\ny = 0.0\n");
+    let mut s = parse_scene(&text, "room", &SceneOverrides::default()).unwrap();
+    let engine = |s: &Scene| {
+        let e = Engine::new(s, BackendChoice::Cpu, None).unwrap();
+        e.build(&s.landmark_positions(), None)
+            .unwrap()
+            .measures
+            .localizable_voxels
+    };
+    assert!(engine(&s) > 0, "facing the room, it counts");
+    for n_deg in [-90.0f64, -60.0, -120.0, 270.0] {
+        s.landmarks[0].marker.normal = Some(n_deg.to_radians());
+        s.landmarks[0].marker.max_incidence = 29f64.to_radians();
+        let f = facing(
+            &s.workspace,
+            s.landmarks[0].pos,
+            n_deg.to_radians(),
+            29f64.to_radians(),
+        );
+        assert!(f.unwrap().seen <= 1e-9, "{n_deg}");
+        assert_eq!(engine(&s), 0, "normal {n_deg}");
+    }
+}
+
+/// Item 8 from the command line: the refusal names the file's line and
+/// the inward normal; the warning is printed and the build goes on.
+#[test]
+fn the_binary_refuses_a_blind_marker_and_warns_of_one_along_its_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |normal: &str| {
+        let csv = dir.path().join("cone.csv");
+        std::fs::write(
+            &csv,
+            format!("x,y,normal_deg,max_incidence_deg\n2,2,,\n5,0,{normal},60\n"),
+        )
+        .unwrap();
+        bin()
+            .args(["build", "--backend", "cpu", "--resolution", "32", "--out"])
+            .arg(dir.path().join("out"))
+            .arg("--landmarks-file")
+            .arg(&csv)
+            .output()
+            .unwrap()
+    };
+    refused(
+        &run("-90"),
+        &[
+            "cone.csv:3: `normal_deg`",
+            "can never be seen",
+            "inward normal there is 90 degrees",
+        ],
+    );
+    let o = run("0");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("warning: "), "{e}");
+    assert!(
+        e.contains("cone.csv: landmarks[1] at (5, 0) faces 0 degrees"),
+        "{e}"
+    );
+    assert!(e.contains("only 60 of its cone's 120 degrees"), "{e}");
+    let o = run("90");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
