@@ -150,7 +150,7 @@ pub(super) fn sensors(
     let mut out: Vec<Head> = Vec::with_capacity(heads.len());
     let (mut narrowest, mut narrowest_field) = (&heads[0].value.fov_deg, String::new());
     for (s, g) in heads.iter().enumerate() {
-        let h = head(cx, s, &g.value, &out)?;
+        let h = head(cx, s, &g.value, &g.at, &out)?;
         if s == 0 || g.value.fov_deg.value < narrowest.value {
             narrowest = &g.value.fov_deg;
             narrowest_field = format!("sensors[{s}].fov_deg");
@@ -178,8 +178,10 @@ fn opening(cx: &Ctx, f: &Given<f64>, field: &str) -> Result<f64> {
     Ok(f.value.to_radians())
 }
 
-/// Sensor `s` of `[[sensors]]`; `before` are the ones already read.
-fn head(cx: &Ctx, s: usize, raw: &RawHead, before: &[Head]) -> Result<Head> {
+/// Sensor `s` of `[[sensors]]`, its table at `at`; `before` are the ones
+/// already read. Names are distinct, the defaulted ones ("sensor N")
+/// included.
+fn head(cx: &Ctx, s: usize, raw: &RawHead, at: &At, before: &[Head]) -> Result<Head> {
     let field = |f: &str| format!("sensors[{s}].{f}");
     let name = match &raw.name {
         Some(n) => {
@@ -196,7 +198,16 @@ fn head(cx: &Ctx, s: usize, raw: &RawHead, before: &[Head]) -> Result<Head> {
             }
             t.to_string()
         }
-        None => format!("sensor {s}"),
+        None => {
+            let name = format!("sensor {s}");
+            if let Some(k) = before.iter().position(|h| h.name == name) {
+                let m = format!(
+                    "this sensor has no name, and its default name \"{name}\" is already the name of sensors[{k}]; give each sensor its own name (name = \"...\")"
+                );
+                return Err(cx.invalid(field("name"), cx.lines.of(at), m));
+            }
+            name
+        }
     };
     let yaw = match &raw.yaw_deg {
         Some(y) if y.value.is_finite() && y.value.abs() <= 360.0 => y.value.to_radians(),

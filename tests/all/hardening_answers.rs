@@ -361,3 +361,86 @@ fn the_binary_refuses_a_blind_marker_and_warns_of_one_along_its_wall() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }
+
+const SENSORS: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [0, 10]]\n[sensor]\nmin_landmarks = 2\n[grid]\nresolution = 32\ntheta_step_deg = 10\n";
+
+/// Item 14: `[[sensors]]` #0 named "sensor 1" and #1 unnamed (whose
+/// default name is "sensor 1"): every command refuses it alike, at the
+/// `[[sensors]]` line of the unnamed one; a repeated explicit name at its
+/// `name` line.
+#[test]
+fn two_sensors_of_one_name_are_refused_alike_by_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let head = "[[sensors]]\nfov_deg = 180\nrange = 5\n";
+    let cases = [
+        (
+            format!("{SENSORS}[[sensors]]\nname = \"sensor 1\"\nfov_deg = 180\nrange = 5\n{head}"),
+            "[[sensors]]",
+            1,
+            "its default name \"sensor 1\" is already the name of sensors[0]",
+        ),
+        (
+            format!("{SENSORS}{head}[[sensors]]\nname = \"sensor 0\"\nfov_deg = 180\nrange = 5\n"),
+            "name = ",
+            0,
+            "\"sensor 0\" is already the name of sensors[0]",
+        ),
+    ];
+    for (text, needle, nth, words) in cases {
+        let scene = dir.path().join("sensors.toml");
+        std::fs::write(&scene, &text).unwrap();
+        let line = line_of(&text, needle, nth);
+        let at = format!("sensors.toml:{line}: `sensors[1].name`");
+        for o in every_command(&scene, dir.path()) {
+            refused(&o, &[&at, words]);
+        }
+    }
+}
+
+/// Item 14, the class: any mix of named and unnamed sensors is read iff
+/// the names it ends with are distinct, and an accepted scene reads back
+/// from its own file with the same names.
+#[test]
+fn sensor_names_are_distinct_whether_given_or_defaulted() {
+    let mut r = Rng::new(14);
+    let (mut ok, mut bad) = (0, 0);
+    for _ in 0..300 {
+        let count = 1 + r.below(4);
+        let mut text = SENSORS.to_string();
+        let mut names = Vec::new();
+        for s in 0..count {
+            text.push_str("[[sensors]]\nfov_deg = 180\nrange = 5\n");
+            let name = match r.below(3) {
+                0 => format!("sensor {s}"),
+                1 => {
+                    let n = format!("sensor {}", r.below(4));
+                    text.push_str(&format!("name = \"{n}\"\n"));
+                    n
+                }
+                _ => {
+                    let n = ["front", "rear"][r.below(2)].to_string();
+                    text.push_str(&format!("name = \"{n}\"\n"));
+                    n
+                }
+            };
+            names.push(name);
+        }
+        let distinct = (0..names.len()).all(|a| !names[a + 1..].contains(&names[a]));
+        match parse_scene(&text, "s.toml", &SceneOverrides::default()) {
+            Ok(s) => {
+                assert!(distinct, "{names:?} accepted:\n{text}");
+                let got: Vec<&str> = s.sensor.heads.iter().map(|h| h.name.as_str()).collect();
+                assert_eq!(got, names);
+                let back = parse_scene(&s.to_toml(), "back", &SceneOverrides::default()).unwrap();
+                assert_eq!(back.sensor, s.sensor);
+                ok += 1;
+            }
+            Err(e) => {
+                assert!(!distinct, "{names:?} refused: {e}\n{text}");
+                assert!(e.to_string().contains("is already the name of"), "{e}");
+                bad += 1;
+            }
+        }
+    }
+    assert!(ok > 50 && bad > 50, "{ok} {bad}");
+}
