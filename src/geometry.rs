@@ -268,6 +268,26 @@ pub fn angle_of(v: DVec2) -> f64 {
     v.y.atan2(v.x).rem_euclid(std::f64::consts::TAU)
 }
 
+/// A heading in degrees reduced into [0, 360), in degrees first: the f64
+/// remainder is exact, then rounded once when a negative one is lifted by
+/// 360, so any finite heading keeps its place on the circle (-1e20 is 80,
+/// 1e20 is 280). Turned into radians before this, a heading of more than a
+/// few thousand turns would lose its fraction of a turn (and past about
+/// 1e16 degrees, everything).
+///
+/// ```
+/// use locspace::geometry::heading_deg;
+/// assert_eq!(heading_deg(-1e20), 80.0);
+/// assert_eq!(heading_deg(-90.0), 270.0);
+/// assert_eq!(heading_deg(720.5), 0.5);
+/// assert_eq!(heading_deg(-1e-30), 0.0);
+/// ```
+pub fn heading_deg(d: f64) -> f64 {
+    let r = d.rem_euclid(360.0);
+    // A tiny negative remainder lifted by 360 rounds to 360 itself.
+    if r >= 360.0 { 0.0 } else { r }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -90,7 +90,11 @@ fn pose(name: &'static str, s: &str) -> Result<[f64; 3]> {
         )
         .into());
     }
-    Ok([v[0], v[1], v[2].to_radians()])
+    Ok([
+        v[0],
+        v[1],
+        locspace::geometry::heading_deg(v[2]).to_radians(),
+    ])
 }
 
 /// The queries to plan: --start/--goal, else the scene's [[plan]] ones;

@@ -55,7 +55,8 @@ pub const MAX_SAMPLES: usize = 4_000_000;
 pub struct RoutePose {
     /// Position in scene units, in the closed W.
     pub pos: DVec2,
-    /// Robot heading in degrees, as written (any finite value).
+    /// Robot heading in degrees, in [0, 360): the file's, any finite value,
+    /// reduced exactly ([`crate::geometry::heading_deg`]).
     pub theta_deg: f64,
     /// Line of the file (1 is the header).
     pub line: usize,
@@ -145,12 +146,6 @@ fn turn(a: &RoutePose, b: &RoutePose) -> f64 {
     angdiff(b.theta_deg.to_radians(), a.theta_deg.to_radians())
 }
 
-/// Degrees in [0, 360).
-fn wrap_deg(d: f64) -> f64 {
-    let r = d.rem_euclid(360.0);
-    if r >= 360.0 { 0.0 } else { r }
-}
-
 /// Sampled poses (position, heading in degrees, from_line) with weights.
 fn sample_poses(g: &Grid, route: &Route) -> Result<Vec<(DVec2, f64, usize, f64)>> {
     let p = &route.poses;
@@ -168,7 +163,12 @@ fn sample_poses(g: &Grid, route: &Route) -> Result<Vec<(DVec2, f64, usize, f64)>
             ),
         });
     }
-    let mut out = vec![(p[0].pos, wrap_deg(p[0].theta_deg), p[0].line, 0.0)];
+    let mut out = vec![(
+        p[0].pos,
+        crate::geometry::heading_deg(p[0].theta_deg),
+        p[0].line,
+        0.0,
+    )];
     for w in p.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         let ns = intervals(g, a, b) as usize;
@@ -188,7 +188,7 @@ fn sample_poses(g: &Grid, route: &Route) -> Result<Vec<(DVec2, f64, usize, f64)>
             } else {
                 a.pos + (b.pos - a.pos) * t
             };
-            let th = wrap_deg(a.theta_deg + rot.to_degrees() * t);
+            let th = crate::geometry::heading_deg(a.theta_deg + rot.to_degrees() * t);
             let wt = if s == ns { half } else { 2.0 * half };
             out.push((pos, th, a.line, wt));
         }
@@ -294,16 +294,4 @@ fn lost_stretches(samples: &[RouteSample]) -> Vec<LostStretch> {
         });
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wraps_degrees_into_range() {
-        assert_eq!(wrap_deg(-1e-20), 0.0);
-        assert_eq!(wrap_deg(370.0), 10.0);
-        assert_eq!(wrap_deg(-90.0), 270.0);
-    }
 }

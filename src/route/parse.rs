@@ -165,7 +165,7 @@ fn pose_of(rec: &csv::StringRecord, origin: &str, line: u64, ws: &Workspace) -> 
     }
     Ok(RoutePose {
         pos,
-        theta_deg: v[2],
+        theta_deg: crate::geometry::heading_deg(v[2]),
         line: line as usize,
     })
 }

@@ -257,7 +257,10 @@ impl MarkerDefaults {
 
 pub use place::{Facing, facing, same_marker_tolerance, wall_normal};
 
-/// A planning query: poses (x, y, theta in radians) of the robot.
+/// A planning query: poses (x, y, theta in radians) of the robot; a scene
+/// file's theta_deg is reduced into [0, 360) first
+/// ([`crate::geometry::heading_deg`]), so a query read has theta in
+/// [0, 2 pi).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanQuery {
     pub start: [f64; 3],

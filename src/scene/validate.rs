@@ -568,7 +568,7 @@ fn plan(cx: &Ctx, q: usize, raw: &RawPlan) -> Result<PlanQuery> {
                 ),
             ));
         }
-        Ok([c[0], c[1], c[2].to_radians()])
+        Ok([c[0], c[1], crate::geometry::heading_deg(c[2]).to_radians()])
     };
     let pan = |v: &Option<Given<f64>>, what: &str| -> Result<f64> {
         match v {

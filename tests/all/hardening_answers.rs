@@ -5,6 +5,7 @@
 use crate::common::{Rng, bin};
 use glam::DVec2;
 use locspace::error::Error;
+use locspace::geometry::heading_deg;
 use locspace::scene::{facing, parse_scene, same_marker_tolerance};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
@@ -443,4 +444,114 @@ fn sensor_names_are_distinct_whether_given_or_defaulted() {
         }
     }
     assert!(ok > 50 && bad > 50, "{ok} {bad}");
+}
+
+/// The exact remainder of `x` modulo 360, in [0, 360), as a correctly
+/// rounded f64: from the integer and fraction parts of |x| (both exact in
+/// f64), in integers for the integer part.
+fn exact_heading(x: f64) -> f64 {
+    let a = x.abs();
+    let whole = a.trunc();
+    let frac = a - whole;
+    // whole = m 2^e with an integer m < 2^53.
+    let bits = whole.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let m_mod = if whole == 0.0 {
+        0u128
+    } else {
+        let mant = ((bits & ((1u64 << 52) - 1)) | (1u64 << 52)) as u128;
+        let e = exp - 1075;
+        let (mant, e) = if e < 0 {
+            (mant >> (-e) as u32, 0)
+        } else {
+            (mant, e)
+        };
+        let mut p = 1u128;
+        for _ in 0..e {
+            p = (p * 2) % 360;
+        }
+        (mant % 360) * p % 360
+    };
+    // |x| mod 360 exactly: m_mod + frac, an integer below 360 and a
+    // fraction whose bits lie within f64's reach of it.
+    let r = m_mod as f64 + frac;
+    let v = if x < 0.0 && r != 0.0 { 360.0 - r } else { r };
+    if v >= 360.0 { 0.0 } else { v }
+}
+
+/// Item 18: a heading is reduced modulo 360 in degrees, exactly, whatever
+/// its size or sign (-1e20 is 80, not 280): against the exact remainder
+/// on headings of every magnitude up to 1e300, both signs.
+#[test]
+fn huge_and_negative_headings_reduce_exactly() {
+    assert_eq!(heading_deg(-1e20), 80.0);
+    assert_eq!(heading_deg(1e20), 280.0);
+    let mut r = Rng::new(18);
+    for _ in 0..20_000 {
+        let mag = 10f64.powf(r.range(-3.0, 300.0));
+        let x = if r.chance(0.5) { -mag } else { mag };
+        let x = if r.chance(0.3) { x.round() } else { x };
+        let got = heading_deg(x);
+        assert!((0.0..360.0).contains(&got), "{x}: {got}");
+        assert_eq!(got, exact_heading(x), "{x:e}");
+    }
+}
+
+/// Item 18 end to end: a route, a `plan --start` and a scene's `[[plan]]`
+/// given -1e20 degrees are the ones given 80.
+#[test]
+fn a_heading_of_minus_1e20_is_80_degrees_in_routes_and_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let check = |theta: &str| {
+        let route = dir.path().join(format!("r{theta}.csv"));
+        std::fs::write(&route, format!("x,y,theta_deg\n1,1,0\n2,1,{theta}\n")).unwrap();
+        let out = dir.path().join(format!("out{theta}"));
+        let o = bin()
+            .args(["check-route", "scenes/u_shape.toml"])
+            .arg(&route)
+            .args(["--backend", "cpu", "--resolution", "32", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(matches!(o.status.code(), Some(0 | 4)), "{}", stderr(&o));
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("route.json")).unwrap())
+                .unwrap();
+        j["samples"].clone()
+    };
+    // From 0 to -1e20 = 80 degrees: a turn of +80, as from 0 to 80.
+    let samples = check("-1e20");
+    assert_eq!(samples, check("80"));
+    let last = &samples.as_array().unwrap().last().unwrap()["theta_deg"];
+    assert_eq!(last, 80.0);
+    // The planner's query, from the scene and from --start.
+    let text = format!("{U_SHAPE}\n[[plan]]\nstart = [1.0, 1.0, -1e20]\ngoal = [2.0, 1.0, 80.0]\n");
+    let s = parse_scene(&text, "p.toml", &SceneOverrides::default()).unwrap();
+    assert_eq!(s.plans[0].start[2], 80f64.to_radians());
+    assert_eq!(s.plans[0].start[2], s.plans[0].goal[2]);
+    let plan = |start: &str| {
+        let out = dir.path().join(format!("plan{start}"));
+        let o = bin()
+            .args([
+                "plan",
+                "scenes/corridor.toml",
+                "--backend",
+                "cpu",
+                "--resolution",
+                "48",
+            ])
+            .args(["--start", start, "--goal", "16,1.2,50", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let j: serde_json::Value = match std::fs::read_to_string(out.join("plan.json")) {
+            Ok(t) => serde_json::from_str(&t).unwrap(),
+            Err(_) => panic!("{}", stderr(&o)),
+        };
+        assert_eq!(j["found"], true, "{}", stderr(&o));
+        j["waypoints"].clone()
+    };
+    // 340 + 360 x 2^40: an integer f64 holds exactly, 1.1e12 turns.
+    let huge = 340.0 + 360.0 * 2f64.powi(40);
+    assert_eq!(plan(&format!("3,6.5,{huge:?}")), plan("3,6.5,340"));
 }

@@ -67,18 +67,12 @@ fn random_scenes_with_every_table_round_trip() {
             l.name = (b % 2 == 0).then(|| format!("L{b} 'q' \"w\""));
         }
         let deg = |r: &mut Rng| (r.range(-720.0, 720.0) * 1000.0).round() / 1000.0;
+        // A query's heading as a file's reads: reduced into [0, 360).
+        let heading = |r: &mut Rng| locspace::geometry::heading_deg(deg(r)).to_radians();
         for _ in 0..r.below(3) {
             s.plans.push(PlanQuery {
-                start: [
-                    r.range(0.0, 20.0),
-                    r.range(0.0, 20.0),
-                    deg(&mut r).to_radians(),
-                ],
-                goal: [
-                    r.range(0.0, 20.0),
-                    r.range(0.0, 20.0),
-                    deg(&mut r).to_radians(),
-                ],
+                start: [r.range(0.0, 20.0), r.range(0.0, 20.0), heading(&mut r)],
+                goal: [r.range(0.0, 20.0), r.range(0.0, 20.0), heading(&mut r)],
                 start_pan: (deg(&mut r) / 4.0).clamp(-180.0, 180.0).to_radians(),
                 goal_pan: (deg(&mut r) / 4.0).clamp(-180.0, 180.0).to_radians(),
             });
