@@ -134,16 +134,15 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     if a.radius.is_some() || a.pan_limit.is_some() {
         scene = scene.with_robot(a.radius, a.pan_limit)?;
     }
-    if a.rotation_weight < 0.0 {
-        return Err(locspace::Error::parameter(
-            "rotation_weight",
-            a.rotation_weight,
-            "give a number >= 0",
-        )
-        .into());
-    }
     let queries = queries(&a, &scene)?;
     let engine = a.backend.engine(&scene)?;
+    let opts = PlanOptions {
+        rotation_weight: a.rotation_weight,
+        allow_blind: a.allow_blind,
+        smooth: !a.no_smooth,
+    };
+    // Before L is built: the range depends on the grid alone.
+    opts.check(&engine.env.grid)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
     let rs = RobotSpace::new(
         &scene,
@@ -163,11 +162,6 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             e => e,
         })?;
     }
-    let opts = PlanOptions {
-        rotation_weight: a.rotation_weight,
-        allow_blind: a.allow_blind,
-        smooth: !a.no_smooth,
-    };
     let out = a
         .out
         .clone()

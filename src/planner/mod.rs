@@ -92,6 +92,36 @@ impl Default for PlanOptions {
     }
 }
 
+impl PlanOptions {
+    /// The largest rotation weight on `grid`: a path visits each voxel at
+    /// most once and turns (robot and pan) at most 2 pi between two, so its
+    /// w x rotation stays below a quarter of the largest f64 (room for the
+    /// length and the sums of the search) for every w up to this.
+    pub fn max_rotation_weight(grid: &Grid) -> f64 {
+        f64::MAX / 4.0 / (grid.voxels().max(1) as f64 * TAU)
+    }
+
+    /// Refuses a rotation weight below 0, not finite, or above
+    /// [`PlanOptions::max_rotation_weight`] (an [`Error::Parameter`]
+    /// named `"rotation_weight"`, with the range allowed).
+    pub fn check(&self, grid: &Grid) -> Result<()> {
+        let w = self.rotation_weight;
+        let max = PlanOptions::max_rotation_weight(grid);
+        if w.is_finite() && (0.0..=max).contains(&w) {
+            return Ok(());
+        }
+        Err(crate::Error::parameter(
+            "rotation_weight",
+            crate::fmt::short(w),
+            format!(
+                "give a weight from 0 to {} (scene units per radian of rotation); above it the cost length + w x rotation of a path through the grid's {} voxels could overflow",
+                crate::fmt::short(max),
+                grid.voxels()
+            ),
+        ))
+    }
+}
+
 /// A pose of the robot, as written to plan.json.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Waypoint {
@@ -286,8 +316,9 @@ impl<'a> Planner<'a> {
 
     pub fn plan(&self, q: &PlanQuery, opts: &PlanOptions) -> Result<Outcome> {
         let t0 = Instant::now();
+        opts.check(self.grid())?;
         let qy = self.query(q)?;
-        let w = opts.rotation_weight.max(0.0);
+        let w = opts.rotation_weight;
         let ends = self.ends(&qy, w);
         let mut no_path = self.unreachable_end(&qy, &ends);
         let mut found = None;

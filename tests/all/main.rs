@@ -20,6 +20,7 @@ mod gpu_fitness;
 mod graph;
 mod hardening;
 mod hardening_answers;
+mod hardening_flags;
 mod hardening_inputs;
 mod hardening_interrupt;
 mod html_report;
