@@ -3,7 +3,7 @@
 //! out) so that other tools can drive the evaluator without paying start-up
 //! per placement. One engine and one footprint cache serve every line.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use glam::DVec2;
 use locspace::fmt::{or_dash, percent};
@@ -129,7 +129,17 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
     let origin = path.display().to_string();
     let mut failures = 0usize;
     for (k, line) in input.lines().enumerate() {
-        let line = line.with_context(|| format!("{origin}: cannot read line {}", k + 1))?;
+        // A directory opens and fails at its first read: bad input, as a
+        // missing file is, named by its path; a line that is not UTF-8 is
+        // named by its number.
+        let line = line.map_err(|e| match e.kind() {
+            std::io::ErrorKind::InvalidData => locspace::Error::Parse {
+                origin: origin.clone(),
+                line: Some(k + 1),
+                message: format!("not UTF-8 text ({e}); placements are JSON lines"),
+            },
+            _ => locspace::Error::io(path, "cannot read placements")(e),
+        })?;
         // A byte-order mark (Windows editors) and CR line ends are fine.
         let text = line.trim_start_matches('\u{feff}').trim_end_matches('\r');
         if text.trim().is_empty() {

@@ -8,6 +8,7 @@ use locspace::SceneOverrides;
 use locspace::grid::Grid;
 use locspace::planner::PlanOptions;
 use locspace::scene::parse_scene;
+use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn stderr(o: &Output) -> String {
@@ -21,6 +22,50 @@ fn refused(o: &Output, words: &[&str]) {
         assert!(e.contains(w), "{w:?} not in: {e}");
     }
     assert!(!e.contains("internal error"), "{e}");
+}
+
+/// The subcommands that take arguments (`adapters` takes none).
+const COMMANDS: [&str; 6] = [
+    "build",
+    "graph",
+    "plan",
+    "optimize",
+    "evaluate",
+    "check-route",
+];
+
+/// An argument of a command's `--help`: a long flag with its value name
+/// (`--out <OUT>`: ("--out", Some("OUT"))), or a positional (`<SCENE>`,
+/// `[SCENE]`: ("", Some("SCENE"))).
+fn arguments(command: &str) -> Vec<(String, Option<String>)> {
+    let o = bin().args([command, "--help"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    let mut out = Vec::new();
+    for line in String::from_utf8(o.stdout).unwrap().lines() {
+        let t = line.trim_start();
+        if line.len() - t.len() > 6 {
+            continue;
+        }
+        let first = t.split_whitespace().next().unwrap_or("");
+        let value = |s: &str| {
+            let s = s.trim_matches(|c| c == '<' || c == '>' || c == '[' || c == ']');
+            (!s.is_empty()).then(|| s.to_string())
+        };
+        if first.starts_with('<') || first.starts_with('[') {
+            out.push((String::new(), value(first)));
+        } else if let Some(f) = t.split_whitespace().find(|w| w.starts_with("--")) {
+            let f = f.trim_end_matches(',').to_string();
+            let v = t
+                .split_whitespace()
+                .skip_while(|w| !w.starts_with("--"))
+                .nth(1)
+                .filter(|w| w.starts_with('<'))
+                .and_then(value);
+            out.push((f, v));
+        }
+    }
+    assert!(out.len() > 5, "{command}: {out:?}");
+    out
 }
 
 /// Item 19: `plan --rotation-weight 1e308` answered "cost inf". A weight
@@ -71,4 +116,93 @@ fn a_rotation_weight_that_overflows_the_cost_is_refused_with_the_range() {
     assert_eq!(j["found"], true);
     let cost = j["cost"].as_f64().expect("a finite cost (JSON has no inf)");
     assert!(cost.is_finite() && cost > 0.0, "{cost}");
+}
+
+/// A file that cannot be read though it exists: mode 000, or, as root
+/// (whom modes do not stop), a kernel file that refuses reads to everyone.
+fn unreadable(dir: &Path) -> Option<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let p = dir.join("unreadable");
+    std::fs::write(&p, "x,y\n").unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o000)).unwrap();
+    if std::fs::read(&p).is_err() {
+        return Some(p);
+    }
+    let k = PathBuf::from("/proc/sys/vm/drop_caches");
+    (k.exists() && std::fs::read(&k).is_err()).then_some(k)
+}
+
+/// Item 20: `evaluate --placements DIR` was exit 1. Every argument of
+/// every command that reads a file (listed from `--help`: the scene and
+/// route positionals, and flags whose value is a FILE, a .csv or a DIR to
+/// read, `--out` left out) given a directory, a missing path or an
+/// unreadable file, is exit 2 naming the path.
+#[test]
+fn every_path_a_command_reads_refuses_a_directory_or_a_missing_or_unreadable_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("a folder");
+    std::fs::create_dir(&folder).unwrap();
+    let plain = dir.path().join("plain.txt");
+    std::fs::write(&plain, "x").unwrap();
+    let missing = dir.path().join("missing.csv");
+    let locked = unreadable(dir.path());
+    let route = dir.path().join("route.csv");
+    std::fs::write(&route, "x,y,theta_deg\n1,1,0\n").unwrap();
+    let scene = PathBuf::from("scenes/u_shape.toml");
+    let mut tried = 0;
+    for command in COMMANDS {
+        for (flag, value) in arguments(command) {
+            let Some(value) = value else { continue };
+            let reads_file = value.contains("FILE") || value.ends_with(".csv") || value == "SCENE";
+            let reads_dir = value == "DIR" && flag != "--out";
+            if !(reads_file || reads_dir) {
+                continue;
+            }
+            let mut bad = vec![missing.clone()];
+            bad.push(if reads_dir {
+                plain.clone()
+            } else {
+                folder.clone()
+            });
+            bad.extend(locked.clone().filter(|_| reads_file));
+            for path in bad {
+                // The other arguments valid: check-route's two positionals.
+                let mut args: Vec<std::ffi::OsString> = vec![command.into()];
+                match (command, flag.as_str(), value.as_str()) {
+                    ("check-route", "", "SCENE") => {
+                        args.extend([path.clone().into(), route.clone().into()])
+                    }
+                    ("check-route", "", _) => {
+                        args.extend([scene.clone().into(), path.clone().into()])
+                    }
+                    ("check-route", f, _) => args.extend([
+                        scene.clone().into(),
+                        route.clone().into(),
+                        f.into(),
+                        path.clone().into(),
+                    ]),
+                    (_, "", _) => args.push(path.clone().into()),
+                    (_, f, _) => args.extend([f.into(), path.clone().into()]),
+                }
+                let mut run = bin();
+                run.args(&args);
+                // --resume takes its settings from the folder; evaluate's
+                // --out is --nav2's.
+                if flag != "--resume" {
+                    run.args(["--backend", "cpu", "--resolution", "16"]);
+                }
+                if command != "evaluate" && flag != "--resume" {
+                    run.arg("--out").arg(dir.path().join("out"));
+                }
+                let o = run.output().unwrap();
+                let shown = path.display().to_string();
+                let what = format!("{command} {flag} <{value}> = {shown}");
+                assert_eq!(o.status.code(), Some(2), "{what}: {}", stderr(&o));
+                assert!(stderr(&o).contains(&shown), "{what}: {}", stderr(&o));
+                tried += 1;
+            }
+        }
+    }
+    // Six scenes, six landmarks files, placements, route, route.csv, resume.
+    assert!(tried >= 16 * 2, "{tried} cases");
 }
