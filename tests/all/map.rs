@@ -278,7 +278,7 @@ fn random_map_scene(seed: u64) -> Option<(tempfile::TempDir, Scene)> {
         [0.2, 0.25, 0.5][r.below(3)],
         [5.0, 10.0][r.below(2)],
     );
-    let mut placed = 0;
+    let (mut placed, mut chosen) = (0, Vec::new());
     for _ in 0..40 {
         if placed == 6 {
             break;
@@ -293,6 +293,11 @@ fn random_map_scene(seed: u64) -> Option<(tempfile::TempDir, Scene)> {
             }
             pixel_centre(k, w, h)
         };
+        // A pixel drawn twice would be one marker listed twice (refused).
+        if chosen.contains(&p) {
+            continue;
+        }
+        chosen.push(p);
         text.push_str(&format!("[[landmarks]]\nx = {:?}\ny = {:?}\n", p.x, p.y));
         placed += 1;
     }
