@@ -100,8 +100,10 @@ pub fn read(meta: &MapYaml, yaml: &Path) -> Result<Raster> {
 const BYTES_PER_PIXEL: u64 = 8 + 1 + 1 + 4;
 
 /// Decodes the image at `path` (a map or a mask in its frame), after
-/// checking from its header alone that its pixels fit in the memory the
-/// process may use, and, for a netpbm file, that no sample exceeds its
+/// checking from its header and size alone that the file can hold the
+/// pixels its header claims (a file cut short, or a damaged header, is
+/// named so before anything is allocated) and that they fit in the memory
+/// the process may use, and, for a netpbm file, that no sample exceeds its
 /// maxval (netpbm calls such a file invalid; the decoder would read it as
 /// some other value). The message says what is wrong in the user's terms.
 pub(crate) fn decode(path: &Path) -> std::result::Result<image::DynamicImage, String> {
@@ -117,12 +119,38 @@ pub(crate) fn decode(path: &Path) -> std::result::Result<image::DynamicImage, St
     let format = reader.format();
     let mut reader_limited = reader;
     reader_limited.no_limits();
-    let decoder = reader_limited.into_decoder().map_err(|e| {
-        format!("cannot read the image {shown}: {e}; give an 8-bit PGM (P5 or P2) or a PNG")
+    let kind = match format {
+        Some(image::ImageFormat::Png) => Some("PNG"),
+        Some(image::ImageFormat::Pnm) => Some("netpbm file"),
+        _ => None,
+    };
+    let decoder = reader_limited.into_decoder().map_err(|e| match kind {
+        // Its first bytes say what it is: its header is damaged.
+        Some(k) => format!(
+            "cannot read the header of the image {shown}, a {k}: {e}; the file is damaged: export the map again, or copy the whole file"
+        ),
+        None => {
+            format!("cannot read the image {shown}: {e}; give an 8-bit PGM (P5 or P2) or a PNG")
+        }
     })?;
     let (w, h) = decoder.dimensions();
     if w == 0 || h == 0 {
         return Err(format!("the image {shown} has no pixels"));
+    }
+    let file_len = std::fs::metadata(path).map_or(u64::MAX, |m| m.len());
+    let claimed = format!("{w} x {h} pixels");
+    if let Some(least) = least_file_bytes(format, decoder.total_bytes(), path)
+        && file_len < least
+    {
+        return Err(format!(
+            "the image {shown} is cut short or its header is damaged: its header claims {claimed} ({} bytes of samples), but the file holds {file_len} bytes, fewer than the {least} {} needs for them; export the map again, or copy the whole file",
+            decoder.total_bytes(),
+            if format == Some(image::ImageFormat::Png) {
+                "a PNG at deflate's best compression"
+            } else {
+                "a netpbm file"
+            }
+        ));
     }
     let need = w as u64 * h as u64 * BYTES_PER_PIXEL;
     let limit = crate::memory::memory_limit_mib() << 20;
@@ -139,9 +167,43 @@ pub(crate) fn decode(path: &Path) -> std::result::Result<image::DynamicImage, St
         super::pnm::check_samples(&bytes)
             .map_err(|e| format!("the image {shown} is not a valid netpbm file: {e}"))?;
     }
-    image::DynamicImage::from_decoder(decoder).map_err(|e| {
-        format!("cannot decode the image {shown}: {e}; give an 8-bit PGM (P5 or P2) or a PNG")
+    image::DynamicImage::from_decoder(decoder).map_err(|e| match kind {
+        // The header was read: the file is such an image, and damaged.
+        Some(k) => format!(
+            "cannot decode the image {shown}, a {k} whose header claims {claimed}, in {file_len} bytes: {e}; the file is damaged or cut short: export the map again, or copy the whole file"
+        ),
+        None => format!(
+            "cannot decode the image {shown}: {e}; give an 8-bit PGM (P5 or P2) or a PNG"
+        ),
     })
+}
+
+/// deflate's best ratio: a 258-byte match in about 2 bits, so a PNG's
+/// compressed data is never smaller than 1/1032 of its samples.
+const DEFLATE_MAX_RATIO: u64 = 1032;
+
+/// The fewest bytes a file of `format` can hold `samples` bytes of samples
+/// in (a netpbm file's magic number read from `path`: binary samples are
+/// stored as they are, text ones take at least two characters each but
+/// the last); `None` for other formats.
+fn least_file_bytes(format: Option<image::ImageFormat>, samples: u64, path: &Path) -> Option<u64> {
+    match format? {
+        image::ImageFormat::Png => Some(samples / DEFLATE_MAX_RATIO),
+        image::ImageFormat::Pnm => {
+            let mut magic = [0u8; 2];
+            use std::io::Read;
+            std::fs::File::open(path)
+                .ok()?
+                .read_exact(&mut magic)
+                .ok()?;
+            match &magic {
+                b"P4" => None,
+                b"P1" | b"P2" | b"P3" => Some((2 * samples).saturating_sub(1)),
+                _ => Some(samples),
+            }
+        }
+        _ => None,
+    }
 }
 
 /// Each pixel's grey value (the mean of its colour channels, or its grey

@@ -206,3 +206,104 @@ fn every_path_a_command_reads_refuses_a_directory_or_a_missing_or_unreadable_fil
     // Six scenes, six landmarks files, placements, route, route.csv, resume.
     assert!(tried >= 16 * 2, "{tried} cases");
 }
+
+/// A PNG of `w` x `h` 8-bit grey pixels whose data is `rows` zlib-packed
+/// rows (each a filter byte and `w` samples), with correct CRCs: what a
+/// decoder reads up to the end of the data.
+fn png(w: u32, h: u32, rows: u32) -> Vec<u8> {
+    use std::io::Write;
+    let chunk = |kind: &[u8], data: &[u8]| {
+        let mut crc = flate2::Crc::new();
+        crc.update(kind);
+        crc.update(data);
+        let mut c = (data.len() as u32).to_be_bytes().to_vec();
+        c.extend(kind);
+        c.extend(data);
+        c.extend(crc.sum().to_be_bytes());
+        c
+    };
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    for r in 0..rows {
+        let row: Vec<u8> = (0..=w)
+            .map(|j| {
+                if j == 0 {
+                    0
+                } else {
+                    ((r * 7 + j * 13) % 251) as u8
+                }
+            })
+            .collect();
+        z.write_all(&row).unwrap();
+    }
+    let data = z.finish().unwrap();
+    let mut f = b"\x89PNG\r\n\x1a\n".to_vec();
+    f.extend(chunk(b"IHDR", &ihdr));
+    f.extend(chunk(b"IDAT", &data));
+    f.extend(chunk(b"IEND", b""));
+    f
+}
+
+/// Item 23: a PNG whose header claims 30000 x 30000 pixels with little
+/// data was told to "give a PNG". Every map image that is a PNG or a
+/// netpbm file but lacks its data (a header claiming more pixels than the
+/// file can hold, or a file cut short) is refused saying what is wrong
+/// with that file, its size and the pixels claimed, never asking for the
+/// format it already is.
+#[test]
+fn a_map_image_that_lacks_its_data_is_named_cut_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = png(200, 200, 200);
+    let mut pgm5 = b"P5\n3000 3000\n255\n".to_vec();
+    pgm5.extend([255u8; 100]);
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "claims.png",
+            png(30000, 30000, 1),
+            "its header claims 30000 x 30000 pixels",
+        ),
+        (
+            "small.png",
+            png(3000, 3000, 1),
+            "its header claims 3000 x 3000 pixels",
+        ),
+        (
+            "cut.png",
+            whole[..whole.len() / 2].to_vec(),
+            "a PNG whose header claims 200 x 200 pixels",
+        ),
+        ("cut.pgm", pgm5, "its header claims 3000 x 3000 pixels"),
+        (
+            "cut2.pgm",
+            b"P2\n300 300\n255\n1 2 3\n".to_vec(),
+            "its header claims 300 x 300 pixels",
+        ),
+    ];
+    for (name, bytes, words) in cases {
+        std::fs::write(dir.path().join(name), &bytes).unwrap();
+        let yaml = dir.path().join(format!("{name}.yaml"));
+        std::fs::write(
+            &yaml,
+            format!("image: {name}\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
+        )
+        .unwrap();
+        let o = bin()
+            .args(["build", "--backend", "cpu", "--out"])
+            .arg(dir.path().join("out"))
+            .arg(&yaml)
+            .output()
+            .unwrap();
+        let held = format!("{} bytes", bytes.len());
+        refused(
+            &o,
+            &[name, words, &held, "cut short", "export the map again"],
+        );
+        assert!(
+            !stderr(&o).contains("give an 8-bit PGM"),
+            "{name}: {}",
+            stderr(&o)
+        );
+    }
+}
