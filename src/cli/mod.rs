@@ -303,6 +303,10 @@ const FLAGS: &[(&str, &str)] = &[
     ("nav2_speed_floor", "--nav2-speed-floor"),
     ("tag_z", "--tag-z"),
     ("tag_size", "--tag-size"),
+    ("imk_type", "--imk-type"),
+    ("imk_subtype", "--imk-subtype"),
+    ("imk_size", "--imk-size"),
+    ("imk_layer", "--imk-layer"),
 ];
 
 /// The flag of a library parameter, or the parameter's own name.

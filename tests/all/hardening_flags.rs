@@ -68,6 +68,99 @@ fn arguments(command: &str) -> Vec<(String, Option<String>)> {
     out
 }
 
+/// A valid value for a flag whose value is named `name` in `--help`.
+fn sample_value(name: &str) -> &'static str {
+    match name {
+        "PERCENT" => "20",
+        "M" => "0.1",
+        "N" => "1",
+        "MM" => "50",
+        other => panic!("no sample value for <{other}>: add one"),
+    }
+}
+
+/// Item 10: `--nav2-speed-floor 20` without `--nav2`, `--tag-size` or
+/// `--imk-*` without `--markers-format` were exit 0, nothing said. Every
+/// flag of every command named `--nav2-*`, `--tag-*` or `--imk-*` (listed
+/// from `--help`) is refused without its parent, naming it, before any
+/// work; with the parent of another format (`--markers-format imk` for a
+/// tag flag), naming the format it applies to; with its own, accepted.
+#[test]
+fn a_child_flag_without_its_parent_is_refused_for_every_such_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut seen = 0;
+    for command in COMMANDS {
+        for (flag, value) in arguments(command) {
+            let parent = if flag.starts_with("--nav2-") {
+                "--nav2"
+            } else if flag.starts_with("--tag-") || flag.starts_with("--imk-") {
+                "--markers-format"
+            } else {
+                continue;
+            };
+            seen += 1;
+            let v = sample_value(value.as_deref().expect("a child flag takes a value"));
+            let out = dir.path().join(format!("{command}{flag}"));
+            let run = |extra: &[&str]| {
+                bin()
+                    .args([
+                        command,
+                        &flag,
+                        v,
+                        "--backend",
+                        "cpu",
+                        "--resolution",
+                        "16",
+                        "--out",
+                    ])
+                    .arg(&out)
+                    .args(extra)
+                    .output()
+                    .unwrap()
+            };
+            refused(&run(&[]), &["required", parent]);
+            assert!(!out.exists(), "{command} {flag}: files written");
+            if parent == "--markers-format" {
+                let own_tag: &[&str] = if flag == "--tag-size" {
+                    &["--markers-format", "apriltag"]
+                } else {
+                    &["--markers-format", "apriltag", "--tag-size", "0.2"]
+                };
+                let (own, other): (&[&str], &[&str]) = if flag.starts_with("--tag-") {
+                    (own_tag, &["--markers-format", "imk"])
+                } else {
+                    (
+                        &["--markers-format", "imk"],
+                        &["--markers-format", "apriltag", "--tag-size", "0.2"],
+                    )
+                };
+                let wanted = if flag.starts_with("--tag-") {
+                    "apriltag"
+                } else {
+                    "imk"
+                };
+                refused(
+                    &run(other),
+                    &[
+                        &flag,
+                        &format!("applies to --markers-format {wanted}, which is not asked for"),
+                    ],
+                );
+                if command == "build" {
+                    let o = run(own);
+                    assert_eq!(o.status.code(), Some(0), "{command} {flag}: {}", stderr(&o));
+                }
+            } else if command != "optimize" {
+                let o = run(&["--nav2"]);
+                assert_eq!(o.status.code(), Some(0), "{command} {flag}: {}", stderr(&o));
+            }
+        }
+    }
+    // build: the speed floor, two tag and four imk flags; evaluate: the
+    // floor; optimize: the six marker flags.
+    assert!(seen >= 14, "{seen} child flags found");
+}
+
 /// Item 19: `plan --rotation-weight 1e308` answered "cost inf". A weight
 /// below 0 or above the largest whose cost cannot overflow on the grid is
 /// refused with the range, before L is built; the largest itself plans a
