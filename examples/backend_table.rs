@@ -109,7 +109,7 @@ fn fitness_rate(engine: &Engine, s: &Scene, reps: usize, device: bool) -> Result
             rates.push(256.0 / dt);
         }
     }
-    if let Some(n) = &ev.device_notice {
+    if let Some(n) = ev.notices().first() {
         return Err(n.clone());
     }
     Ok(median(rates))

@@ -5,7 +5,7 @@
 //! [`super::GpuEngine::atan2_probe`].
 
 use super::GpuEngine;
-use super::context::{ErrorScopes, gpu_err};
+use super::context::{ErrorScopes, gpu_err, map_read};
 use super::pipelines::VisBindings;
 use super::uniforms::{STATUS_WORDS, Uniforms, VisParams};
 use crate::error::Result;
@@ -111,7 +111,7 @@ impl GpuEngine {
         }
         enc.copy_buffer_to_buffer(&out, 0, &read, 0, size);
         ctx.queue.submit([enc.finish()]);
-        ctx.map_all(&[&read])?;
+        map_read(&ctx.device, &[&read])?;
         scopes.pop("atan2 probe")?;
         ctx.check_errors("atan2 probe")?;
         let view = read

@@ -5,7 +5,7 @@
 
 use super::GpuEngine;
 use super::MAX_MASK_LANDMARKS;
-use super::context::{ErrorScopes, GpuContext};
+use super::context::{ErrorScopes, GpuContext, map_read};
 use super::dispatch::Recording;
 use super::pipelines::{LayerBindings, VisBindings};
 use super::plan::{Band, Group, Plan};
@@ -383,7 +383,7 @@ impl GpuEngine {
         let mut mapped: Vec<&wgpu::Buffer> = staging.iter().collect();
         mapped.extend(rec.readback.direct());
         mapped.push(&status_read);
-        self.ctx.map_all(&mapped)?;
+        map_read(&self.ctx.device, &mapped)?;
         scopes.pop("computing on the GPU")?;
         self.ctx.check_errors("computing on the GPU")?;
 

@@ -6,7 +6,7 @@
 //! GPU is used.
 
 use super::GpuEngine;
-use super::context::{ErrorScopes, GpuContext, gpu_err};
+use super::context::{ErrorScopes, GpuContext, gpu_err, map_read};
 use super::pipelines::{Module, bind_layout, storage, whole_uniform};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -205,7 +205,7 @@ fn run(
     }
     enc.copy_buffer_to_buffer(&totals, 0, &staging, 0, 16);
     ctx.queue.submit([enc.finish()]);
-    ctx.map_all(&[&staging])?;
+    map_read(&ctx.device, &[&staging])?;
     let words: Vec<u32> = {
         let view = staging
             .slice(..)

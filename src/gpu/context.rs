@@ -152,53 +152,58 @@ impl GpuContext {
             mapped_at_creation: false,
         })
     }
-
-    /// Maps every buffer for reading and waits for the device.
-    pub(super) fn map_all(&self, bufs: &[&wgpu::Buffer]) -> Result<()> {
-        let results: Arc<Mutex<Vec<Result<(), String>>>> = Arc::new(Mutex::new(Vec::new()));
-        for b in bufs {
-            let r = results.clone();
-            b.slice(..).map_async(wgpu::MapMode::Read, move |res| {
-                if let Ok(mut v) = r.lock() {
-                    v.push(res.map_err(|e| e.to_string()));
-                }
-            });
-        }
-        // Another thread polling the same device may be the one that runs
-        // this call's callbacks, a moment after this poll returns: poll
-        // again until they all ran (seen once in 300 concurrent calls).
-        let deadline = std::time::Instant::now() + MAP_DEADLINE;
-        loop {
-            self.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| gpu_err("waiting for the GPU", e))?;
-            let mapped = results
-                .lock()
-                .map_err(|_| gpu_err("mapping", "poisoned lock"))?
-                .len();
-            if mapped == bufs.len() {
-                break;
-            }
-            if std::time::Instant::now() > deadline {
-                return Err(Error::Gpu(format!(
-                    "only {mapped} of {} readback buffers were mapped {} s after the GPU finished",
-                    bufs.len(),
-                    MAP_DEADLINE.as_secs()
-                )));
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-        let v = results
-            .lock()
-            .map_err(|_| gpu_err("mapping", "poisoned lock"))?;
-        if let Some(Err(e)) = v.iter().find(|r| r.is_err()) {
-            return Err(gpu_err("mapping the results", e));
-        }
-        Ok(())
-    }
 }
 
-/// How long [`GpuContext::map_all`] waits for the map callbacks of a call
+/// Maps every buffer for reading and waits until each one's callback ran:
+/// the one readback of the device (every copy back to the host goes
+/// through it). A map failed, or not done [`MAP_DEADLINE`] after the device
+/// went idle, is an error.
+pub(super) fn map_read(device: &wgpu::Device, bufs: &[&wgpu::Buffer]) -> Result<()> {
+    let results: Arc<Mutex<Vec<Result<(), String>>>> = Arc::new(Mutex::new(Vec::new()));
+    for b in bufs {
+        let r = results.clone();
+        b.slice(..).map_async(wgpu::MapMode::Read, move |res| {
+            if let Ok(mut v) = r.lock() {
+                v.push(res.map_err(|e| e.to_string()));
+            }
+        });
+    }
+    // Another thread polling the same device may be the one that runs
+    // this call's callbacks, a moment after this poll returns (wgpu takes
+    // the callbacks under its lock and runs them after): poll again until
+    // they all ran (tests/all/gpu.rs and gpu_fitness.rs call from many
+    // threads at once).
+    let deadline = std::time::Instant::now() + MAP_DEADLINE;
+    loop {
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| gpu_err("waiting for the GPU", e))?;
+        let mapped = results
+            .lock()
+            .map_err(|_| gpu_err("mapping", "poisoned lock"))?
+            .len();
+        if mapped == bufs.len() {
+            break;
+        }
+        if std::time::Instant::now() > deadline {
+            return Err(Error::Gpu(format!(
+                "only {mapped} of {} readback buffers were mapped {} s after the GPU finished",
+                bufs.len(),
+                MAP_DEADLINE.as_secs()
+            )));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let v = results
+        .lock()
+        .map_err(|_| gpu_err("mapping", "poisoned lock"))?;
+    if let Some(Err(e)) = v.iter().find(|r| r.is_err()) {
+        return Err(gpu_err("mapping the results", e));
+    }
+    Ok(())
+}
+
+/// How long [`map_read`] waits for the map callbacks of a call
 /// once the device is idle.
 const MAP_DEADLINE: std::time::Duration = std::time::Duration::from_secs(30);
 

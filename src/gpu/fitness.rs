@@ -10,7 +10,7 @@
 
 use super::GpuEngine;
 use super::components::{ComponentCounts, ComponentParams, ComponentPipelines};
-use super::context::{ErrorScopes, GpuContext, gpu_err};
+use super::context::{ErrorScopes, GpuContext, gpu_err, map_read};
 use super::pipelines::{Module, bind_layout, storage, whole_uniform};
 use super::pool::Lease;
 use crate::error::{Error, Result};
@@ -68,16 +68,7 @@ impl DeviceCounts {
         let mut enc = (self.device).create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(&self.buffer, 0, &staging, 0, size);
         self.queue.submit([enc.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        (self.device)
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| gpu_err(what, e))?;
-        rx.try_recv()
-            .map_err(|_| gpu_err(what, "the buffer was not mapped after the GPU finished"))?
-            .map_err(|e| gpu_err(what, e))?;
+        map_read(&self.device, &[&staging])?;
         let out = {
             let view = (staging.slice(..).get_mapped_range()).map_err(|e| gpu_err(what, e))?;
             view[..self.voxels()].to_vec()
@@ -261,7 +252,7 @@ impl GpuEngine {
             outs: &outs,
         };
         let staging = rec.record(&mut lease, l, min_voxels)?;
-        self.ctx.map_all(&[&staging])?;
+        map_read(&self.ctx.device, &[&staging])?;
         scopes.pop("scoring children on the GPU")?;
         self.ctx.check_errors("scoring children on the GPU")?;
         let words: Vec<u32> = {

@@ -21,7 +21,7 @@ use std::sync::Arc;
 /// error scope, which whichever engine checks next reports; each keeps its
 /// own buffers. Engines of one device may be called from several threads
 /// at once (wgpu runs the mapping callbacks in whichever thread polls the
-/// device; `GpuContext::map_all` waits until its own have run).
+/// device; `context::map_read`, the one readback, waits until its own have run).
 #[doc(hidden)]
 #[derive(Clone)]
 pub struct SharedGpu {
@@ -46,6 +46,13 @@ impl SharedGpu {
             pipelines: Arc::new(pipelines),
             components: Arc::new(components),
         })
+    }
+
+    /// Destroys the device, as a driver reset would lose it: every later
+    /// call of its engines, and every readback of its counts, fails. For
+    /// the tests of what a lost device leaves.
+    pub fn destroy(&self) {
+        self.ctx.device.destroy();
     }
 
     /// The adapter opened.

@@ -252,3 +252,75 @@ fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
     }
     assert_eq!(ends[0], ends[1]);
 }
+
+/// A device lost while children's bases are held on it only: their
+/// children are scored on the CPU, summed from their footprints, with the
+/// same fitness as on a device that never failed, and the evaluator's
+/// notices say how many fell back (a readback that failed used to fall
+/// back without a word).
+#[test]
+#[cfg_attr(
+    no_gpu_adapter,
+    ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
+)]
+fn children_of_bases_on_a_lost_device_are_summed_and_counted() {
+    let shared = common::gpu::open();
+    let s = scene("u_shape", 32);
+    let engine = gpu_engine(&shared, &s);
+    let d_lim = Some(locspace::optimize::default_min_distance(&s));
+    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let mut rng = Rng::new(11);
+    let genes = space.sample_placement(6, &mut rng).unwrap();
+    let pos = |g: &[locspace::optimize::Gene]| g.iter().map(|g| g.pos()).collect::<Vec<_>>();
+    let mut moved = |from: &[locspace::optimize::Gene]| {
+        let mut g = from.to_vec();
+        let i = rng.below(g.len());
+        g[i] = space.mutate_spaced(&g, i, &mut rng).unwrap();
+        g
+    };
+    let kid = moved(&genes);
+    let grand: Vec<Vec<DVec2>> = (0..5).map(|_| pos(&moved(&kid))).collect();
+    let fitness = |ev: &mut Evaluator, lose: bool| {
+        let base = ev.evaluate(&pos(&genes)).unwrap();
+        let child = ev.evaluate_batch(&[Job {
+            positions: pos(&kid),
+            base: Some(&base),
+        }]);
+        let child = child.unwrap().remove(0);
+        let all: Vec<DVec2> = grand.iter().flatten().copied().collect();
+        ev.prefetch(&all).unwrap();
+        if lose {
+            // The device is lost after the child was scored there, and the
+            // evaluator told to score on the CPU (a lost device's next
+            // call is refused by wgpu with a panic).
+            ev.use_device(false).unwrap();
+            shared.destroy();
+        }
+        let jobs: Vec<Job> = (grand.iter())
+            .map(|g| Job {
+                positions: g.clone(),
+                base: Some(&child),
+            })
+            .collect();
+        let out = ev.evaluate_batch(&jobs).unwrap();
+        out.into_iter().map(|c| c.fitness).collect::<Vec<_>>()
+    };
+    let mut cpu = Evaluator::new(&engine, Objective::Cost, d_lim);
+    cpu.use_device(false).unwrap();
+    let want = fitness(&mut cpu, false);
+    assert!(cpu.notices().is_empty(), "{:?}", cpu.notices());
+    let mut dev = Evaluator::new(&engine, Objective::Cost, d_lim);
+    dev.use_device(true).unwrap();
+    let got = fitness(&mut dev, true);
+    assert_eq!(got, want);
+    assert_eq!(
+        dev.device_evaluations, 1,
+        "the child was scored on the device"
+    );
+    assert_eq!(dev.readback_fallbacks(), 5);
+    let notices = dev.notices().join("\n");
+    assert!(
+        notices.contains("the counts of 5 children's bases could not be read back"),
+        "{notices}"
+    );
+}

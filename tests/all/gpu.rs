@@ -210,7 +210,7 @@ fn calls_of_other_sizes_on_one_engine_reuse_nothing_stale() {
 /// Calls on one engine from many threads at once (as the evaluator scores
 /// from rayon's threads) all return, and each gives the one-thread answer:
 /// a call's readbacks may be mapped by another thread's poll of the device
-/// (this failed once in about 300 calls before `map_all` waited for them).
+/// (this failed once in about 300 calls before every readback went through `map_read`, which waits for them).
 #[test]
 #[cfg_attr(
     no_gpu_adapter,

@@ -347,3 +347,60 @@ fn device_children_equal_the_cpus_on_the_shipped_scenes() {
         check_generation(&g, &grid, &ones, &fps, &plans, (l, min), &what);
     }
 }
+
+/// Counts read back from many threads at once (as the evaluator's rayon
+/// loop reads a device base it needs on the host) all come back, each the
+/// counts uploaded: a read's buffer may be mapped by another thread's poll
+/// of the device, after this thread's poll returned (a readback that polled
+/// once and then looked for its callback failed here, one read in a few
+/// hundred, before every readback went through `map_read`).
+#[test]
+#[cfg_attr(
+    no_gpu_adapter,
+    ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
+)]
+fn concurrent_reads_of_device_counts_all_return_their_counts() {
+    let shared = common::gpu::open();
+    let env = small_env();
+    let g = gpu(&shared, &env, None);
+    let grid = env.grid;
+    let hosts: Vec<Vec<u8>> = (0..8u8)
+        .map(|k| {
+            (0..grid.voxels())
+                .map(|v| (v as u8).wrapping_mul(k + 1))
+                .collect()
+        })
+        .collect();
+    let devs: Vec<DeviceCounts> = (hosts.iter())
+        .map(|h| g.upload_counts(&grid, h).unwrap())
+        .collect();
+    // More threads than cores, so that polls overlap.
+    let reads = 40000usize;
+    let failed: Vec<String> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..16)
+            .map(|t| {
+                let (devs, hosts) = (&devs, &hosts);
+                s.spawn(move || {
+                    (t..reads)
+                        .step_by(16)
+                        .filter_map(|i| match devs[i % devs.len()].read() {
+                            Ok(c) if c == hosts[i % hosts.len()] => None,
+                            Ok(_) => Some(format!("read {i}: other counts")),
+                            Err(e) => Some(format!("read {i}: {e}")),
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
+    assert!(
+        failed.is_empty(),
+        "{} of {reads} reads failed: {:?}",
+        failed.len(),
+        &failed[..failed.len().min(5)]
+    );
+}

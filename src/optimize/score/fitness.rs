@@ -84,6 +84,10 @@ pub struct Evaluator<'e> {
     device: bool,
     /// Why the device path was given up, once it was.
     pub device_notice: Option<String>,
+    /// Children whose base's counts could not be read back from the
+    /// device, and why the first could not: each was summed from its
+    /// footprints instead (the same counts), and [`Self::notices`] says so.
+    readback_fallbacks: Mutex<(u64, Option<String>)>,
     /// Candidates scored on the device so far.
     pub device_evaluations: u64,
 }
@@ -110,6 +114,7 @@ impl<'e> Evaluator<'e> {
             scratch: Mutex::new(Vec::new()),
             device: device::supports(engine, objective) && engine.scores_on_device_by_default(),
             device_notice: None,
+            readback_fallbacks: Mutex::new((0, None)),
             device_evaluations: 0,
         }
     }
@@ -175,6 +180,37 @@ impl<'e> Evaluator<'e> {
         self.device_notice = Some(format!(
             "notice: scoring on the GPU failed ({why}); scoring on the CPU from now on"
         ));
+    }
+
+    /// Notes a child whose base's counts could not be read back from the
+    /// device (`why`): its counts are summed from its footprints.
+    fn readback_failed(&self, why: String) {
+        let mut f = (self.readback_fallbacks.lock()).unwrap_or_else(|e| e.into_inner());
+        f.0 += 1;
+        f.1.get_or_insert(why);
+    }
+
+    /// Children scored from their footprints because their base's counts
+    /// could not be read back from the device.
+    pub fn readback_fallbacks(&self) -> u64 {
+        (self.readback_fallbacks.lock())
+            .unwrap_or_else(|e| e.into_inner())
+            .0
+    }
+
+    /// What a user is told of this evaluator's use of the device: why its
+    /// device path was given up, and how many children fell back to the
+    /// CPU because a readback failed.
+    pub fn notices(&self) -> Vec<String> {
+        let f = (self.readback_fallbacks.lock()).unwrap_or_else(|e| e.into_inner());
+        let fallback = (f.0 > 0).then(|| {
+            format!(
+                "notice: the counts of {} children's bases could not be read back from the GPU ({}); those children were summed from their footprints on the CPU (the same counts)",
+                f.0,
+                f.1.as_deref().unwrap_or("no reason given")
+            )
+        });
+        self.device_notice.iter().cloned().chain(fallback).collect()
     }
 
     /// Scores the regions of interest `rois` on this evaluator's grid
@@ -328,7 +364,7 @@ impl<'e> Evaluator<'e> {
         if let Some((b, m)) = base.and_then(|b| Some((b, moved(positions, b)?))) {
             // A base held on a device that has failed cannot be read back:
             // the counts are then summed from the footprints (exact
-            // integers, so the same counts).
+            // integers, so the same counts), and the fallback counted.
             match b.host_counts() {
                 Ok(base_counts) => {
                     let arc = |p: DVec2| self.cache[&key(p)].0.clone();
@@ -363,7 +399,7 @@ impl<'e> Evaluator<'e> {
                     layers::derive_counts(g, base_counts, &mut counts, &changes);
                     return Ok((Made::Full(counts), Some(m)));
                 }
-                Err(Error::Gpu(_)) => {}
+                Err(Error::Gpu(why)) => self.readback_failed(why),
                 Err(e) => return Err(e),
             }
         }

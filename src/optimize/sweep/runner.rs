@@ -257,7 +257,8 @@ pub fn run(
             ev.device_evaluations, ev.evaluations
         ));
     }
-    notices.extend(ev.device_notice.take());
+    notices.extend(ev.notices());
+    notices.extend(ctx.reported.iter().flat_map(Evaluator::notices));
     Ok(Outcome {
         target: target_outcome(&results, &config),
         results,
