@@ -49,7 +49,7 @@ fn main() {
         let fps = footprints(env, &lms, &m);
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = accumulate(&env.grid, &refs, true).unwrap();
-        let loc = layers.localizable(s.sensor.min_landmarks).unwrap();
+        let loc = layers.localizable(s.sensors.min_landmarks).unwrap();
 
         let glms = gpu.as_ref().map(|gpu| gpu.landmarks(&pos));
 

@@ -15,7 +15,7 @@
 mod harness;
 
 use glam::DVec2;
-use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Scored, Space};
+use locspace::optimize::{Evaluator, Job, Objective, PlacementMode, Rng, Scored, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::cell::RefCell;
 
@@ -44,7 +44,7 @@ struct Setup<'a> {
 
 impl<'a> Setup<'a> {
     fn new(s: &'a Scene, engine: &'a Engine, pool: bool) -> Setup<'a> {
-        let space = Space::new(s, Placement::Inside);
+        let space = Space::new(s, PlacementMode::Inside);
         let mut rng = Rng::new(1);
         let genes = space.sample_placement(20, &mut rng).unwrap();
         let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();

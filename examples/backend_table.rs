@@ -32,7 +32,7 @@
 
 use glam::DVec2;
 use locspace::gpu::ChildJob;
-use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Job, Objective, PlacementMode, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -76,7 +76,7 @@ fn build_seconds(engine: &Engine, pos: &[DVec2], reps: usize) -> Result<f64, Str
 /// Evaluations per second of 256 children of one base, scored on the
 /// device (`device`: `Evaluator::use_device`) or on the CPU.
 fn fitness_rate(engine: &Engine, s: &Scene, reps: usize, device: bool) -> Result<f64, String> {
-    let space = Space::new(s, Placement::Inside);
+    let space = Space::new(s, PlacementMode::Inside);
     let mut rng = Rng::new(1);
     let genes = space
         .sample_placement(20, &mut rng)
@@ -124,7 +124,7 @@ struct Population {
 }
 
 fn population(s: &Scene, reps: usize) -> Result<Population, String> {
-    let space = Space::new(s, Placement::Inside);
+    let space = Space::new(s, PlacementMode::Inside);
     let mut rng = Rng::new(1);
     let genes = space
         .sample_placement(20, &mut rng)
@@ -162,7 +162,7 @@ fn device_fitness_rate(
         locspace::layers::add_footprint(&grid, &mut counts, f, 1);
     }
     let base = dev.upload_counts(&grid, &counts).map_err(e)?;
-    let l = s.sensor.min_landmarks.min(255) as u8;
+    let l = s.sensors.min_landmarks.min(255) as u8;
     let min = locspace::measures::min_voxels(&grid, engine.min_component);
     let mut rates = Vec::new();
     for (rep, moves) in p.moves.iter().enumerate() {
@@ -206,7 +206,7 @@ fn cpu_counts_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, Strin
     for f in &fps0 {
         locspace::layers::add_footprint(&grid, &mut base, f, 1);
     }
-    let l = s.sensor.min_landmarks.min(255) as u8;
+    let l = s.sensors.min_landmarks.min(255) as u8;
     let mut rates = Vec::new();
     for (rep, moves) in p.moves.iter().enumerate() {
         let to: Vec<DVec2> = moves.iter().map(|m| m.1).collect();
@@ -269,7 +269,7 @@ fn main() {
         let s = office(res);
         let own = s.landmark_positions();
         let mut rng = Rng::new(1);
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut more = own.clone();
         while more.len() < 64 {
             match space.sample(&mut rng) {
@@ -303,7 +303,7 @@ fn main() {
         }
         // Components alone, of the own landmarks' counts.
         let b = cpu.build(&own, None).expect("cpu build");
-        let (grid, l) = (cpu.env.grid, s.sensor.min_landmarks.min(255) as u8);
+        let (grid, l) = (cpu.env.grid, s.sensors.min_landmarks.min(255) as u8);
         let timed = |f: &dyn Fn() -> Result<(), String>| -> Result<f64, String> {
             f()?;
             let mut t = Vec::new();

@@ -12,7 +12,7 @@
 
 use clap::Parser;
 use glam::DVec2;
-use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Job, Objective, PlacementMode, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::time::Instant;
 
@@ -54,7 +54,7 @@ fn main() {
     let g = &engine.env.grid;
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
     let d_lim = s.optimize.min_distance.or(d_lim);
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     println!(
         "{} {}x{}x{}, n = {}, batches of 12, {} threads",
         s.name,

@@ -1,5 +1,5 @@
 //! The default optimiser (a greedy construction refined in place, then an
-//! iterated local search: `Search::Ils`) against the random-restart hill
+//! iterated local search: `DriverMethod::Ils`) against the random-restart hill
 //! climber and the greedy baseline at equal evaluations, over many seeds
 //! and cases: the quality figure of BENCHMARKS.md, and the harness the
 //! default's knobs were tuned with (`--search ga --greedy 0.25` runs the GA
@@ -13,7 +13,7 @@
 
 use clap::Parser;
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, IlsParams, Objective, Placement, Rng, Search, Space, greedy,
+    DriverMethod, Evaluator, Ga, GaParams, IlsParams, Objective, PlacementMode, Rng, Space, greedy,
     hill_climb,
 };
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
@@ -113,10 +113,10 @@ fn main() {
         second_mutation: a.second_mutation.unwrap_or(d.second_mutation),
         greedy: a.greedy.unwrap_or(d.greedy),
         around: a.around.unwrap_or(d.around),
-        search: match a.search.as_deref() {
-            None => d.search,
-            Some("ils") => Search::Ils,
-            Some("ga") => Search::Ga,
+        method: match a.search.as_deref() {
+            None => d.method,
+            Some("ils") => DriverMethod::Ils,
+            Some("ga") => DriverMethod::Ga,
             Some(other) => panic!("--search {other}: ils or ga"),
         },
         ils: IlsParams {
@@ -168,7 +168,7 @@ fn main() {
             .or(Some(locspace::optimize::default_min_distance(&s)));
         let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
         let mut ev = Evaluator::new(&engine, objective, d_lim);
-        for mode in [Placement::Inside, Placement::Border] {
+        for mode in [PlacementMode::Inside, PlacementMode::Border] {
             let space = Space::new(&s, mode).with_min_distance(d_lim);
             for &n in &a.n {
                 let (mut sums, mut w1, mut w95) = ([0.0; 3], 0u64, 0u64);

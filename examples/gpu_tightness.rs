@@ -43,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let scene = Scene::load(f, &ov)?;
             let env = Env::new(&scene)?;
             let lms = env.landmarks(&scene.landmark_positions());
-            let l = scene.sensor.min_landmarks;
+            let l = scene.sensors.min_landmarks;
             let loc = |fps: &[Vec<u32>]| -> Result<Vec<u8>, locspace::Error> {
                 let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
                 accumulate(&env.grid, &refs, false)?.localizable(l)

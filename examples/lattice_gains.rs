@@ -9,9 +9,9 @@
 //! ```
 //! (defaults: scenes/warehouse.toml, projected, 20).
 
-use locspace::optimize::candidates::CandidateSet;
-use locspace::optimize::coverage::Coverage;
-use locspace::optimize::{Evaluator, Objective, Placement, Rng, Space};
+use locspace::optimize::score::candidates::CandidateSet;
+use locspace::optimize::score::coverage::Coverage;
+use locspace::optimize::{Evaluator, Objective, PlacementMode, Rng, Space};
 use locspace::scene::CellSpec;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use rayon::prelude::*;
@@ -29,13 +29,13 @@ fn main() -> anyhow::Result<()> {
     scene.grid.cells = CellSpec::Resolution(128);
     let engine = Engine::new(&scene, BackendChoice::Cpu, None)?;
     let g = &engine.env.grid;
-    let space = Space::new(&scene, Placement::Border);
+    let space = Space::new(&scene, PlacementMode::Border);
     let t0 = Instant::now();
     let set = CandidateSet::new(&space, g.h)?;
     let fp = set.footprints(&engine)?;
     let made = t0.elapsed().as_secs_f64();
     let pos = set.positions();
-    let l = engine.env.sensor.min_landmarks;
+    let l = engine.env.sensors.min_landmarks;
     let focus = (&engine.env.workspace, &scene.roi[..], None);
     let mut cov = Coverage::new(&fp, &pos, g, objective, l, None, markers, focus)?;
     let mut rng = Rng::new(1);

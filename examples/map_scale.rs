@@ -230,7 +230,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t1 = Instant::now();
     let sets = locspace::layers::LandmarkSets::from_footprints(&g, &refs)?;
     let t2 = Instant::now();
-    let loc = counts.localizable(scene.sensor.min_landmarks)?;
+    let loc = counts.localizable(scene.sensors.min_landmarks)?;
     let comps = locspace::measures::label_at_least(&g, &loc, 1);
     let t3 = Instant::now();
     let with_sets = locspace::layers::Layers {

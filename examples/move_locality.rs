@@ -12,7 +12,7 @@
 
 use clap::Parser;
 use glam::DVec2;
-use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Job, Objective, PlacementMode, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::collections::BTreeSet;
 
@@ -58,12 +58,12 @@ fn main() {
     let s = Scene::load(&a.scene, &o).expect("scene");
     let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
     let g = engine.env.grid;
-    let l = engine.env.sensor.min_landmarks.min(255) as u8;
+    let l = engine.env.sensors.min_landmarks.min(255) as u8;
     let d_lim = s
         .optimize
         .min_distance
         .or(Some(locspace::optimize::default_min_distance(&s)));
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut rng = Rng::new(1);
     let genes = space.sample_placement(a.n, &mut rng).expect("placement");
     let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);

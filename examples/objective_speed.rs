@@ -6,7 +6,7 @@
 //! `cargo run --release --example objective_speed [SECONDS_PER_OBJECTIVE]`
 
 use glam::DVec2;
-use locspace::optimize::{Evaluator, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Job, Objective, PlacementMode, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::time::Instant;
 
@@ -30,7 +30,7 @@ fn main() {
         g.layers,
         rayon::current_num_threads()
     );
-    let space = Space::new(&s, Placement::Inside);
+    let space = Space::new(&s, PlacementMode::Inside);
     for objective in [Objective::Cost, Objective::Accuracy] {
         let mut rng = Rng::new(1);
         let genes = space.sample_placement(20, &mut rng).expect("placement");

@@ -8,10 +8,10 @@
 //! (defaults: scenes/u_shape.toml, accuracy, 2..20, no target; both
 //! placements; optimize's defaults otherwise).
 
-use locspace::optimize::exact::SearchKind;
+use locspace::optimize::Search;
 use locspace::optimize::sweep::{self, Hooks, RunResult, SweepConfig, SweepSink, SweepState};
 use locspace::optimize::{Objective, default_min_distance};
-use locspace::scene::Placement;
+use locspace::scene::PlacementMode;
 use locspace::{BackendChoice, Build, Scene, SceneOverrides};
 use std::time::Instant;
 
@@ -45,12 +45,12 @@ fn main() -> anyhow::Result<()> {
     let target: Option<f64> = args.get(3).map(|t| t.parse()).transpose()?;
     let scene = Scene::load(std::path::Path::new(path), &SceneOverrides::default())?;
     let mut rows = Vec::new();
-    for search in [SearchKind::Sampled, SearchKind::Lattice] {
+    for search in [Search::Sampled, Search::Lattice] {
         let config = SweepConfig {
             landmarks: (lo..=hi).collect(),
             modes: match target {
-                Some(_) => vec![Placement::Border],
-                None => Placement::Both.modes().to_vec(),
+                Some(_) => vec![PlacementMode::Border],
+                None => PlacementMode::Both.modes().to_vec(),
             },
             objective,
             seed: 1,

@@ -212,7 +212,7 @@ impl Engine {
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = self.layers(&refs, true)?;
         let t2 = Instant::now();
-        let localizable = layers.localizable(self.env.sensor.min_landmarks)?;
+        let localizable = layers.localizable(self.env.sensors.min_landmarks)?;
         let (measures, components) = measure(
             &layers,
             &localizable,

@@ -13,7 +13,7 @@
 //! by the exact containment of the pieces' midpoints.
 
 use crate::geometry::{Workspace, orient};
-use crate::scene::{Head, Landmark, Marker, Sensor};
+use crate::scene::{Landmark, Marker, Sensor, Sensors};
 use glam::DVec2;
 
 /// A landmark as the pose test sees it.
@@ -134,7 +134,7 @@ pub fn segment_in_w(ws: &Workspace, x: DVec2, b: DVec2) -> bool {
 
 /// The robot at (x, theta) sees landmark `target`: one of its sensors
 /// does ([`head_sees`]).
-pub fn sees(ws: &Workspace, sensor: &Sensor, x: DVec2, theta: f64, target: impl Target) -> bool {
+pub fn sees(ws: &Workspace, sensor: &Sensors, x: DVec2, theta: f64, target: impl Target) -> bool {
     let b = target.at();
     let dist = (b - x).length();
     if dist == 0.0 || sensor.range().is_some_and(|r| dist > r) {
@@ -143,20 +143,20 @@ pub fn sees(ws: &Workspace, sensor: &Sensor, x: DVec2, theta: f64, target: impl 
     if !detected_from(&target.marker(), b, x) {
         return false;
     }
-    let in_view = (sensor.heads.iter()).any(|h| head_in_view(h, x, theta, b));
+    let in_view = (sensor.list.iter()).any(|h| head_in_view(h, x, theta, b));
     in_view && segment_in_w(ws, x, b)
 }
 
-/// Sensor `h` of a robot at (x, theta) sees landmark `target`: within its
+/// Sensors `h` of a robot at (x, theta) sees landmark `target`: within its
 /// range and nearest distance, within half its opening of its own heading
 /// theta + yaw, the marker detected from x, the segment [x, b] in W.
-pub fn head_sees(ws: &Workspace, h: &Head, x: DVec2, theta: f64, target: impl Target) -> bool {
+pub fn head_sees(ws: &Workspace, h: &Sensor, x: DVec2, theta: f64, target: impl Target) -> bool {
     let b = target.at();
     head_in_view(h, x, theta, b) && detected_from(&target.marker(), b, x) && segment_in_w(ws, x, b)
 }
 
 /// Range, nearest distance and opening of sensor `h` (no walls, no marker).
-fn head_in_view(h: &Head, x: DVec2, theta: f64, b: DVec2) -> bool {
+fn head_in_view(h: &Sensor, x: DVec2, theta: f64, b: DVec2) -> bool {
     let d = b - x;
     let dist = d.length();
     if dist == 0.0 || dist < h.min_range || h.range.is_some_and(|r| dist > r) {
@@ -171,7 +171,7 @@ fn head_in_view(h: &Head, x: DVec2, theta: f64, b: DVec2) -> bool {
 /// Landmarks seen from (x, theta), by index.
 pub fn seen<T: Target>(
     ws: &Workspace,
-    sensor: &Sensor,
+    sensor: &Sensors,
     landmarks: &[T],
     x: DVec2,
     theta: f64,
@@ -184,7 +184,7 @@ pub fn seen<T: Target>(
 /// The pose is localizable: at least l landmarks seen.
 pub fn localizable<T: Target>(
     ws: &Workspace,
-    sensor: &Sensor,
+    sensor: &Sensors,
     landmarks: &[T],
     x: DVec2,
     theta: f64,
@@ -316,7 +316,7 @@ mod tests {
     #[test]
     fn angle_and_range() {
         let w = room();
-        let s = Sensor::single(Some(3.0), 90f64.to_radians(), 1);
+        let s = Sensors::single(Some(3.0), 90f64.to_radians(), 1);
         let x = DVec2::new(1.0, 1.0);
         assert!(sees(&w, &s, x, 0.0, DVec2::new(3.0, 1.0)));
         assert!(!sees(&w, &s, x, std::f64::consts::PI, DVec2::new(3.0, 1.0)));
@@ -328,16 +328,16 @@ mod tests {
     #[test]
     fn each_sensor_its_own_yaw_opening_and_band() {
         let w = room();
-        let head = |name: &str, yaw: f64, fov: f64, range: Option<f64>, min_range: f64| Head {
+        let head = |name: &str, yaw: f64, fov: f64, range: Option<f64>, min_range: f64| Sensor {
             name: name.into(),
             yaw: f64::to_radians(yaw),
             fov: f64::to_radians(fov),
             range,
             min_range,
         };
-        let s = Sensor {
+        let s = Sensors {
             min_landmarks: 1,
-            heads: vec![
+            list: vec![
                 head("front", 0.0, 90.0, Some(3.0), 0.0),
                 head("rear", 180.0, 60.0, Some(8.0), 1.5),
             ],
@@ -348,8 +348,8 @@ mod tests {
         let behind_near = DVec2::new(4.0, 2.0);
         let behind_far = DVec2::new(1.0, 2.0);
         assert!(sees(&w, &s, x, 0.0, ahead));
-        assert!(head_sees(&w, &s.heads[0], x, 0.0, ahead));
-        assert!(!head_sees(&w, &s.heads[1], x, 0.0, ahead));
+        assert!(head_sees(&w, &s.list[0], x, 0.0, ahead));
+        assert!(!head_sees(&w, &s.list[1], x, 0.0, ahead));
         // Behind: the rear sensor, but not nearer than 1.5.
         assert!(sees(&w, &s, x, 0.0, behind_far));
         assert!(!sees(&w, &s, x, 0.0, behind_near));
@@ -357,14 +357,14 @@ mod tests {
         assert!(sees(&w, &s, x, std::f64::consts::PI, behind_near));
         assert!(!head_sees(
             &w,
-            &s.heads[0],
+            &s.list[0],
             x,
             std::f64::consts::PI,
             behind_far
         ));
         assert!(!sees(&w, &s, x, std::f64::consts::PI, behind_far));
         // ... and the rear one what was ahead, 2 away (beyond its 1.5).
-        assert!(head_sees(&w, &s.heads[1], x, std::f64::consts::PI, ahead));
+        assert!(head_sees(&w, &s.list[1], x, std::f64::consts::PI, ahead));
         // Beyond every range.
         assert!(!sees(
             &w,

@@ -99,7 +99,7 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     use locspace::fmt::deg;
     let step = scene.grid.theta_step_deg;
     let range = |r: Option<f64>| r.map_or("inf".to_string(), |r| format!("{r}"));
-    let s = &scene.sensor;
+    let s = &scene.sensors;
     if let Some(h) = s.only() {
         return vec![format!(
             "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
@@ -112,11 +112,11 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     }
     let mut lines = vec![format!(
         "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
-        s.heads.len(),
+        s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
     )];
-    for h in &s.heads {
+    for h in &s.list {
         let near = if h.min_range > 0.0 {
             format!(" from {}", h.min_range)
         } else {
@@ -148,10 +148,10 @@ pub struct SceneArgs {
     /// Layer width in degrees (must divide 360).
     #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
     pub theta_step: Option<f64>,
-    /// Sensor opening in degrees.
+    /// Sensors opening in degrees.
     #[arg(long, value_parser = finite, allow_hyphen_values = true)]
     pub fov: Option<f64>,
-    /// Sensor range in scene units, or "inf".
+    /// Sensors range in scene units, or "inf".
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
     /// Landmarks needed to localize (l).

@@ -8,14 +8,14 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::fmt::{or_dash, percent};
-use locspace::optimize::exact::SearchKind;
-use locspace::optimize::fitness::RouteSpec;
+use locspace::optimize::Search;
+use locspace::optimize::score::evaluator::RouteSpec;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
 use locspace::optimize::{Objective, default_min_distance};
 use locspace::output::sweep::{STATE_FILE, SweepFolder};
 use locspace::route::Route;
-use locspace::scene::Placement;
+use locspace::scene::PlacementMode;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -38,8 +38,8 @@ pub struct OptimizeArgs {
     #[arg(long, default_value = "2..20")]
     pub landmarks: String,
     /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
-    #[arg(long, value_parser = super::named::<Placement>(Placement::names()))]
-    pub placement: Option<Placement>,
+    #[arg(long, value_parser = super::named::<PlacementMode>(PlacementMode::names()))]
+    pub placement: Option<PlacementMode>,
     /// What to maximise (each times the spacing factor K): accuracy (the volume where two landmarks in view subtend 30..150 degrees: spread markers that give a fix), the paper's cost C = K * volume / components, a measure, roi (the scene's [[roi]] regions) or route (--route).
     #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Accuracy)]
     pub objective: Objective,
@@ -62,8 +62,8 @@ pub struct OptimizeArgs {
     #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
     pub target: Option<f64>,
     /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
-    #[arg(long, value_parser = ["auto", "lattice", "sampled"], default_value = "auto")]
-    pub search: String,
+    #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = Search::Auto)]
+    pub search: Search,
     /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
     #[arg(long, value_parser = super::finite)]
     pub candidate_spacing: Option<f64>,
@@ -235,7 +235,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
             Some(p) => Some(RouteSpec::of(&Route::load(p, &scene)?)),
             None => None,
         },
-        search: search_kind(&a.search, a.objective),
+        search: a.search.resolve(a.objective),
         candidate_spacing: a.candidate_spacing,
     };
     sweep::validate(&scene, &config)?;
@@ -250,22 +250,6 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
         component_line(&scene)
     );
     Ok((sweep::new_state(&scene, config), folder, lines))
-}
-
-/// The search a run makes: `auto` is the search over candidates for the
-/// additive objectives but accuracy, the sampled one for cost (whose
-/// components are not additive) and accuracy (measured, BENCHMARKS.md: on
-/// the default sweep, u_shape 2..20 both placements, the search over
-/// candidates took over 15 minutes against the sampled search's 6 on the
-/// same loaded machine: its exact accuracy gains judge pairs of markers per
-/// cell, over thousands of inside candidates).
-fn search_kind(flag: &str, objective: Objective) -> SearchKind {
-    match flag {
-        "lattice" => SearchKind::Lattice,
-        "sampled" => SearchKind::Sampled,
-        _ if matches!(objective, Objective::Cost | Objective::Accuracy) => SearchKind::Sampled,
-        _ => SearchKind::Lattice,
-    }
 }
 
 /// Where the default d_lim comes from, in the summary.
@@ -439,7 +423,7 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
 }
 
 /// The runs a sweep has still to make, in order: (n, placement).
-fn pending_jobs(state: &SweepState) -> Vec<(usize, Placement)> {
+fn pending_jobs(state: &SweepState) -> Vec<(usize, PlacementMode)> {
     let c = &state.config;
     c.landmarks
         .iter()
@@ -449,7 +433,7 @@ fn pending_jobs(state: &SweepState) -> Vec<(usize, Placement)> {
 }
 
 /// "n = 4 inside".
-fn run_name(n: usize, placement: Placement) -> String {
+fn run_name(n: usize, placement: PlacementMode) -> String {
     format!("n = {n} {}", placement.name())
 }
 
@@ -459,7 +443,7 @@ fn run_name(n: usize, placement: Placement) -> String {
 fn interrupted_lines(
     dir: &std::path::Path,
     results: &[locspace::optimize::sweep::RunResult],
-    jobs: &[(usize, Placement)],
+    jobs: &[(usize, PlacementMode)],
 ) -> String {
     let d = dir.display();
     let finished: Vec<String> = results
@@ -552,8 +536,8 @@ fn left_at_once(dir: &std::path::Path) -> String {
 /// The summary's line on one run's search over candidates.
 fn lattice_line(
     n: usize,
-    placement: Placement,
-    l: &locspace::optimize::exact::LatticeRecord,
+    placement: PlacementMode,
+    l: &locspace::optimize::search::candidate_search::LatticeRecord,
 ) -> String {
     let short = locspace::fmt::short;
     let gap = if l.bound > 0.0 {
@@ -597,7 +581,7 @@ fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> Str
             "target      {} >= {} reached with n = {n} landmarks ({} placement, {}: {})",
             t.objective.name(),
             short(t.value),
-            t.best_placement.name(),
+            t.best_mode.name(),
             short(t.best_value),
             t.scene_file
         ),
@@ -607,7 +591,7 @@ fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> Str
             short(t.value),
             short(t.best_value),
             t.best_n,
-            t.best_placement.name(),
+            t.best_mode.name(),
             t.scene_file
         ),
     };

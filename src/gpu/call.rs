@@ -18,7 +18,7 @@ use crate::visibility::{Env, LandmarkGeom};
 
 /// What a call computes.
 #[derive(Clone, Copy)]
-pub(super) enum Job<'a> {
+pub(super) enum Work<'a> {
     /// Footprints of landmarks.
     Footprints(&'a [LandmarkGeom]),
     /// Footprints of landmarks and the layers they make, in one submission.
@@ -33,12 +33,12 @@ pub(super) enum Job<'a> {
     },
 }
 
-impl<'a> Job<'a> {
+impl<'a> Work<'a> {
     /// The landmarks whose footprints are computed, if any.
     fn landmarks(&self) -> Option<&'a [LandmarkGeom]> {
         match *self {
-            Job::Footprints(l) | Job::FootprintsAndLayers { landmarks: l, .. } => Some(l),
-            Job::Layers { .. } => None,
+            Work::Footprints(l) | Work::FootprintsAndLayers { landmarks: l, .. } => Some(l),
+            Work::Layers { .. } => None,
         }
     }
 
@@ -50,21 +50,21 @@ impl<'a> Job<'a> {
 
     fn n_lms(&self) -> usize {
         match *self {
-            Job::Footprints(l) | Job::FootprintsAndLayers { landmarks: l, .. } => l.len(),
-            Job::Layers { footprints, .. } => footprints.len(),
+            Work::Footprints(l) | Work::FootprintsAndLayers { landmarks: l, .. } => l.len(),
+            Work::Layers { footprints, .. } => footprints.len(),
         }
     }
 
     fn wants_layers(&self) -> bool {
-        !matches!(self, Job::Footprints(_))
+        !matches!(self, Work::Footprints(_))
     }
 
     /// The device computes sets when asked for and there are few enough
     /// landmarks for one 64-bit mask per voxel (beyond, the host does).
     fn with_masks(&self) -> bool {
         let asked = match *self {
-            Job::Footprints(_) => false,
-            Job::FootprintsAndLayers { with_masks, .. } | Job::Layers { with_masks, .. } => {
+            Work::Footprints(_) => false,
+            Work::FootprintsAndLayers { with_masks, .. } | Work::Layers { with_masks, .. } => {
                 with_masks
             }
         };
@@ -96,7 +96,7 @@ impl<'a> Job<'a> {
 pub(super) struct Output {
     /// Empty when the footprints came from the caller.
     pub(super) footprints: Vec<Vec<u32>>,
-    /// `None` for [`Job::Footprints`].
+    /// `None` for [`Work::Footprints`].
     pub(super) layers: Option<Layers>,
     /// The device's 64-bit landmark sets, when asked for and at most
     /// [`MAX_MASK_LANDMARKS`] landmarks.
@@ -176,17 +176,17 @@ impl CallBuffers {
         ctx: &GpuContext,
         lease: &mut Lease,
         env: &Env,
-        job: &Job,
+        job: &Work,
         plan: &Plan,
         host_sight: bool,
     ) -> CallBuffers {
         let nx = env.grid.nx as u64;
         let max_rows = plan.max_rows as u64;
         let footprints = match *job {
-            Job::Layers { footprints, .. } => {
+            Work::Layers { footprints, .. } => {
                 FootprintSource::Uploaded(upload_footprints(ctx, lease, env, footprints, plan))
             }
-            Job::Footprints(lms) | Job::FootprintsAndLayers { landmarks: lms, .. } => {
+            Work::Footprints(lms) | Work::FootprintsAndLayers { landmarks: lms, .. } => {
                 // Mapped where they are written when no later band reuses
                 // the buffers.
                 let usage = if ctx.direct_readback && plan.bands.len() == 1 {
@@ -354,7 +354,7 @@ fn upload_footprints(
 impl GpuEngine {
     /// Records the whole call in one command buffer, submits it once, maps
     /// the outputs, checks them and unpacks them.
-    pub(super) fn run(&self, env: &Env, job: Job) -> Result<Output> {
+    pub(super) fn run(&self, env: &Env, job: Work) -> Result<Output> {
         let (n_lms, with_masks, set_words) = (job.n_lms(), job.with_masks(), job.set_words());
         let planes = env.planes();
         let plan = Plan::new(

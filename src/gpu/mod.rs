@@ -161,7 +161,7 @@ use crate::fmt::short;
 use crate::grid::Grid;
 use crate::layers::Layers;
 use crate::visibility::{Env, LandmarkGeom, Margins};
-use call::Job;
+use call::Work;
 use context::{ErrorScopes, GpuContext};
 use pipelines::Pipelines;
 use plan::FreePage;
@@ -273,7 +273,7 @@ impl GpuEngine {
         if lms.is_empty() {
             return Ok(Vec::new());
         }
-        Ok(self.run(env, Job::Footprints(lms))?.footprints)
+        Ok(self.run(env, Work::Footprints(lms))?.footprints)
     }
 
     /// Layers from footprints, computed by `shaders/layers.wgsl`.
@@ -292,7 +292,7 @@ impl GpuEngine {
         if fps.is_empty() {
             return crate::layers::accumulate(&self.grid, fps, with_sets);
         }
-        let job = Job::Layers {
+        let job = Work::Layers {
             footprints: fps,
             with_masks: with_sets,
         };
@@ -315,7 +315,7 @@ impl GpuEngine {
                 crate::layers::accumulate(&self.grid, &[], with_sets)?,
             ));
         }
-        let job = Job::FootprintsAndLayers {
+        let job = Work::FootprintsAndLayers {
             landmarks: lms,
             with_masks: with_sets,
         };
@@ -359,10 +359,10 @@ fn scene_params(env: &Env, free_words: usize) -> VisParams {
             .range_cells
             .map_or(0.0, |r| (r * r * (1.0 - m.range_rel)) as f32),
         step: g.step as f32,
-        half_fov: env.heads[0].half as f32,
+        half_fov: env.sensor_geoms[0].half as f32,
         reach: env.range_cells.map_or(0.0, |r| (r + 3.0 * m.delta) as f32),
         n_heads: env.planes() as u32,
-        heads: std::array::from_fn(|h| match env.heads.get(h) {
+        heads: std::array::from_fn(|h| match env.sensor_geoms.get(h) {
             Some(hd) => [hd.yaw as f32, hd.half as f32, hd.full as u32 as f32, 0.0],
             None => [0.0; 4],
         }),

@@ -163,7 +163,7 @@ impl GpuLandmark {
         let min = lm.marker.min_cells.max(env.min_cells);
         let (mut head_range2, mut head_min2) = ([0.0f32; MAX_SENSORS], [0.0f32; MAX_SENSORS]);
         let mut head_has_range = 0;
-        for (h, head) in env.heads.iter().enumerate() {
+        for (h, head) in env.sensor_geoms.iter().enumerate() {
             let r = match (head.range_cells, lm.marker.range_cells) {
                 (Some(p), Some(q)) => Some(p.min(q)),
                 (p, q) => p.or(q),

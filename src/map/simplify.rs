@@ -53,25 +53,25 @@ pub fn simplify(ws: &Workspace, tol: f64, keep: &[DVec2]) -> Workspace {
 /// accepts it; its wall is then not cut.
 pub const KEEP_SLACK: f64 = 1e-6;
 
-/// A removal candidate: vertex `v` with the error of removing it, valid
+/// A removal: vertex `v` with the error of removing it, valid
 /// while `stamp` matches the vertex's.
 #[derive(PartialEq)]
-struct Candidate {
+struct Removal {
     err: f64,
     v: u32,
     stamp: u32,
 }
 
-impl Eq for Candidate {}
+impl Eq for Removal {}
 
-impl Ord for Candidate {
+impl Ord for Removal {
     fn cmp(&self, o: &Self) -> Ordering {
         // A min-heap on the error, ties by vertex for a stable result.
         o.err.total_cmp(&self.err).then(o.v.cmp(&self.v))
     }
 }
 
-impl PartialOrd for Candidate {
+impl PartialOrd for Removal {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp(o))
     }
@@ -257,13 +257,13 @@ impl State {
 
     /// Queues `v` with its error if it is a convex (or straight) vertex
     /// whose removal stays within `tol` of the original outline.
-    fn push(&self, heap: &mut BinaryHeap<Candidate>, v: u32, tol: f64) {
+    fn push(&self, heap: &mut BinaryHeap<Removal>, v: u32, tol: f64) {
         let g = v as usize;
         if !self.alive[g] || self.live[self.ring[g] as usize] <= 3 || !self.convex(g) {
             return;
         }
         if let Some(err) = self.error(g, tol) {
-            heap.push(Candidate {
+            heap.push(Removal {
                 err,
                 v,
                 stamp: self.stamp[g],

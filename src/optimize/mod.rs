@@ -5,7 +5,7 @@
 //! Three layers, each importing only the ones below it (tests/all/layering.rs
 //! checks that no sub-modules import each other in a cycle):
 //!
-//! 1. [`score`]: what a placement scores: the evaluator ([`score::fitness`],
+//! 1. [`score`]: what a placement scores: the evaluator ([`score::evaluator`],
 //!    its counts held on the host or the device), the exact gains over
 //!    candidate markers ([`score::coverage`]), and the bound
 //!    ([`score::bound`]).
@@ -13,7 +13,8 @@
 //!    construction ([`search::construct`]), the greedy baseline, the local
 //!    search, the GA, the search driver ([`search::driver`]), the hill
 //!    climber, and the search over candidates ([`search::lattice`],
-//!    [`search::exact`]).
+//!    [`search::candidate_search`]); which search a sweep runs
+//!    ([`search::choice`]).
 //! 3. [`sweep`]: what a sweep runs and saves: its settings, saved state,
 //!    runs, `--target`, the re-ranking on the reported grid and the records
 //!    of each run.
@@ -28,17 +29,13 @@ pub mod search;
 pub mod space;
 pub mod sweep;
 
-// The modules' former paths (`optimize::fitness`, ...), kept for callers.
-pub use score::{bound, candidates, coverage, fitness, focus};
-pub use search::{climber, construct, exact, greedy, ils, lattice};
-pub use sweep::{record, rerank, state, target};
-
-pub use crate::scene::Placement;
+pub use crate::scene::PlacementMode;
 pub use rng::Rng;
-pub use score::fitness::Evaluator;
+pub use score::evaluator::Evaluator;
 pub use score::scored::{Fitness, Job, Objective, Scored};
+pub use search::choice::Search;
 pub use search::climber::hill_climb;
-pub use search::driver::{Driver, DriverParams, DriverState, Search};
+pub use search::driver::{Driver, DriverMethod, DriverParams, DriverState};
 
 /// The search driver's former names (it was called after the GA, though it
 /// runs the local search by default), kept for callers written against

@@ -14,7 +14,7 @@
 //! breaks it below every one that keeps it.
 
 use crate::error::{Error, Result};
-use crate::scene::{Placement, Scene};
+use crate::scene::{PlacementMode, Scene};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -64,12 +64,12 @@ pub fn snap(scene: &Scene, p: DVec2) -> Result<DVec2> {
     Ok(q)
 }
 
-/// The search space of one placement on one scene. `Placement::Both`
-/// stands for two runs ([`Placement::modes`]); a space of its own it searches
+/// The search space of one placement on one scene. `PlacementMode::Both`
+/// stands for two runs ([`PlacementMode::modes`]); a space of its own it searches
 /// as `Inside`, which contains the border.
 pub struct Space<'a> {
     pub scene: &'a Scene,
-    pub mode: Placement,
+    pub mode: PlacementMode,
     pub(super) lo: DVec2,
     pub(super) hi: DVec2,
     pub(super) perimeter: f64,
@@ -106,7 +106,7 @@ fn round_significant(x: f64, digits: i32) -> f64 {
 }
 
 impl<'a> Space<'a> {
-    pub fn new(scene: &'a Scene, mode: Placement) -> Space<'a> {
+    pub fn new(scene: &'a Scene, mode: PlacementMode) -> Space<'a> {
         let (lo, hi) = scene.workspace.bbox();
         Space {
             scene,
@@ -211,7 +211,7 @@ impl<'a> Space<'a> {
                     out.push(Gene {
                         x: p.x,
                         y: p.y,
-                        s: (self.mode == Placement::Border).then_some(s),
+                        s: (self.mode == PlacementMode::Border).then_some(s),
                     });
                 }
                 s += e.a.distance(e.b);
@@ -235,14 +235,14 @@ mod tests {
         let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
         let corners: Vec<DVec2> = s.workspace.edges().iter().map(|e| e.a).collect();
         assert_eq!(corners.len(), 12);
-        for mode in [Placement::Border, Placement::Inside] {
+        for mode in [PlacementMode::Border, PlacementMode::Inside] {
             let space = Space::new(&s, mode);
             let v = space.vertices();
             let at: Vec<DVec2> = v.iter().map(|g| g.pos()).collect();
             assert_eq!(at, corners, "{mode:?}: every vertex, exactly");
             for g in v {
                 match mode {
-                    Placement::Border => {
+                    PlacementMode::Border => {
                         let p = s.workspace.point_at_arc_length(g.s.unwrap());
                         assert!(p.distance(g.pos()) < 1e-12, "{g:?} at its arc length");
                     }
@@ -255,7 +255,7 @@ mod tests {
     #[test]
     fn a_free_vertex_is_neither_taken_nor_too_close() {
         let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
-        let space = Space::new(&s, Placement::Border).with_min_distance(Some(1.5));
+        let space = Space::new(&s, PlacementMode::Border).with_min_distance(Some(1.5));
         let v = space.vertices().to_vec();
         let mut rng = Rng::new(7);
         // Landmark 0 moves; landmark 1 sits on the hole's corner (4, 1),

@@ -136,10 +136,10 @@ impl<'a> Meta<'a> {
             shape: [g.layers, g.ny, g.nx],
             theta_step_deg: step,
             layer_theta_deg: (0..g.layers).map(|k| k as f64 * step).collect(),
-            fov_deg: scene.sensor.only().map(|h| h.fov.to_degrees()),
-            effective_fov_deg: scene.sensor.only().map(|h| h.fov.to_degrees() - step),
-            range: scene.sensor.range(),
-            min_landmarks: scene.sensor.min_landmarks,
+            fov_deg: scene.sensors.only().map(|h| h.fov.to_degrees()),
+            effective_fov_deg: scene.sensors.only().map(|h| h.fov.to_degrees() - step),
+            range: scene.sensors.range(),
+            min_landmarks: scene.sensors.min_landmarks,
             sensors: HeadReport::listed(scene),
             landmarks: scene.landmarks.iter().map(|l| [l.pos.x, l.pos.y]).collect(),
             landmark_names: (0..scene.landmarks.len())
@@ -280,8 +280,8 @@ impl HeadReport {
     /// The scene's `[[sensors]]`, or `None` for `[sensor]` alone.
     pub fn listed(scene: &Scene) -> Option<Vec<HeadReport>> {
         let step = scene.grid.theta_step_deg;
-        scene.sensor.listed.then(|| {
-            (scene.sensor.heads.iter())
+        scene.sensors.listed.then(|| {
+            (scene.sensors.list.iter())
                 .map(|h| HeadReport {
                     name: h.name.clone(),
                     yaw_deg: h.yaw.to_degrees(),
@@ -361,10 +361,10 @@ pub fn write_report(
             free_cells: engine.env.free.iter().filter(|&&f| f != 0).count(),
         },
         sensor: ReportSensor {
-            range: scene.sensor.range(),
-            fov_deg: scene.sensor.only().map(|h| h.fov.to_degrees()),
-            effective_fov_deg: scene.sensor.only().map(|h| h.fov.to_degrees() - step),
-            min_landmarks: scene.sensor.min_landmarks,
+            range: scene.sensors.range(),
+            fov_deg: scene.sensors.only().map(|h| h.fov.to_degrees()),
+            effective_fov_deg: scene.sensors.only().map(|h| h.fov.to_degrees() - step),
+            min_landmarks: scene.sensors.min_landmarks,
             sensors: HeadReport::listed(scene),
         },
         landmarks: scene

@@ -64,18 +64,18 @@ struct GridPart {
 }
 
 #[derive(Serialize)]
-struct SensorPart {
+struct SensorsPart {
     /// The first sensor's range and opening (the only one of `[sensor]`).
     range: Option<f64>,
     fov_deg: f64,
     effective_fov_deg: f64,
     min_landmarks: u32,
     /// Every sensor: the page draws each one's cone at the pointer.
-    heads: Vec<HeadPart>,
+    heads: Vec<SensorPart>,
 }
 
 #[derive(Serialize)]
-struct HeadPart {
+struct SensorPart {
     name: String,
     yaw_deg: f64,
     fov_deg: f64,
@@ -111,7 +111,7 @@ struct Payload<'a> {
     scene: &'a str,
     origin: &'a str,
     grid: GridPart,
-    sensor: SensorPart,
+    sensor: SensorsPart,
     landmarks: Vec<LandmarkPart>,
     /// report.json's measures (without the component list).
     measures: Measures,
@@ -268,16 +268,16 @@ pub fn report_html(input: &HtmlInput) -> Result<String> {
             cell_size: g.h,
             theta_step_deg: step,
         },
-        sensor: SensorPart {
-            range: scene.sensor.heads[0].range,
-            fov_deg: scene.sensor.heads[0].fov.to_degrees(),
-            effective_fov_deg: scene.sensor.heads[0].fov.to_degrees() - step,
-            min_landmarks: scene.sensor.min_landmarks,
+        sensor: SensorsPart {
+            range: scene.sensors.list[0].range,
+            fov_deg: scene.sensors.list[0].fov.to_degrees(),
+            effective_fov_deg: scene.sensors.list[0].fov.to_degrees() - step,
+            min_landmarks: scene.sensors.min_landmarks,
             heads: scene
-                .sensor
-                .heads
+                .sensors
+                .list
                 .iter()
-                .map(|h| HeadPart {
+                .map(|h| SensorPart {
                     name: h.name.clone(),
                     yaw_deg: h.yaw.to_degrees(),
                     fov_deg: h.fov.to_degrees(),

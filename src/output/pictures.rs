@@ -39,8 +39,8 @@ pub fn write_pictures(
     map: Option<&Backdrop>,
 ) -> Result<Vec<PathBuf>> {
     let ctx = Ctx::new(scene, engine, build).with_backdrop(map);
-    type Job<'b> = (String, Box<dyn Fn() -> Canvas + Send + Sync + 'b>);
-    let mut jobs: Vec<Job> = vec![
+    type Drawing<'b> = (String, Box<dyn Fn() -> Canvas + Send + Sync + 'b>);
+    let mut jobs: Vec<Drawing> = vec![
         (
             "contact_sheet.png".into(),
             Box::new(|| maps::contact_sheet(&ctx)),

@@ -13,7 +13,7 @@ use crate::fmt;
 use crate::optimize::sweep::{
     RunResult, SweepConfig, SweepSink, SweepState, TargetOutcome, target_outcome,
 };
-use crate::scene::{Placement, Scene};
+use crate::scene::{PlacementMode, Scene};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -411,7 +411,7 @@ fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
 
 fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
     let curves = |f: &dyn Fn(&RunResult) -> f64| -> Vec<Series> {
-        [Placement::Inside, Placement::Border]
+        [PlacementMode::Inside, PlacementMode::Border]
             .into_iter()
             .filter(|m| rows.iter().any(|r| r.placement == *m))
             .map(|m| Series {

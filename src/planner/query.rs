@@ -105,7 +105,7 @@ impl Planner<'_> {
         })
     }
 
-    /// Sensor layers m at cell c that are in L and within the pan limit of
+    /// Sensors layers m at cell c that are in L and within the pan limit of
     /// robot orientation `theta` (exact angle), other than `except`.
     fn pan_layers_from(&self, c: (usize, usize), theta: f64, except: usize) -> Vec<usize> {
         let g = self.grid();
@@ -173,7 +173,7 @@ impl Planner<'_> {
     fn not_localizable(&self, which: &str, p: &P) -> String {
         let seen = pose::seen(
             &self.scene.workspace,
-            &self.scene.sensor,
+            &self.scene.sensors,
             &self.landmarks,
             p.pos,
             p.sensor(),
@@ -185,7 +185,7 @@ impl Planner<'_> {
             p.theta.to_degrees(),
             p.beta.to_degrees(),
             seen.len(),
-            self.scene.sensor.min_landmarks,
+            self.scene.sensors.min_landmarks,
             if seen.is_empty() {
                 String::new()
             } else {

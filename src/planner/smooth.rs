@@ -92,7 +92,7 @@ impl Planner<'_> {
             let p = lerp(a, b, s as f64 / n as f64);
             pose::localizable(
                 &self.scene.workspace,
-                &self.scene.sensor,
+                &self.scene.sensors,
                 &self.landmarks,
                 p.pos,
                 p.sensor(),

@@ -92,7 +92,7 @@ impl Planner<'_> {
     /// Samples segment `n` (a -> b) densely and checks every sampled pose.
     fn check_segment(&self, n: usize, a: &P, b: &P, sg: &Seg) -> Result<Checked> {
         let ws = &self.scene.workspace;
-        let sensor = &self.scene.sensor;
+        let sensor = &self.scene.sensors;
         let r = self.rs.radius;
         let lim = self.rs.pan_limit;
         let intern = sg.kind == Kind::Pan;

@@ -35,8 +35,8 @@ pub struct Cone {
 
 impl Cone {
     /// The cones of a scene's sensors.
-    pub fn of(sensor: &crate::scene::Sensor) -> Vec<Cone> {
-        (sensor.heads.iter())
+    pub fn of(sensor: &crate::scene::Sensors) -> Vec<Cone> {
+        (sensor.list.iter())
             .map(|h| Cone {
                 yaw: h.yaw,
                 fov: h.fov,

@@ -117,7 +117,7 @@ impl<'a> Ctx<'a> {
             grid,
             free: &engine.env.free,
             counts: &build.layers.counts,
-            l: scene.sensor.min_landmarks,
+            l: scene.sensors.min_landmarks,
             max_count: build.layers.counts.par_iter().copied().max().unwrap_or(0),
             points: scene.landmark_positions(),
             labels: (0..scene.landmarks.len())
@@ -269,7 +269,7 @@ impl<'a> Ctx<'a> {
 
     /// The subtitle lines: scene, sensor, grid.
     pub fn sensor_text(&self) -> Vec<String> {
-        let s = &self.scene.sensor;
+        let s = &self.scene.sensors;
         let range = |r: Option<f64>| r.map_or("infinite".into(), |r| format!("{r}"));
         let first = match s.only() {
             Some(h) => format!(
@@ -282,7 +282,7 @@ impl<'a> Ctx<'a> {
                 self.points.len(),
             ),
             None => {
-                let heads: Vec<String> = (s.heads.iter())
+                let names: Vec<String> = (s.list.iter())
                     .map(|h| {
                         format!(
                             "{} {} deg at {} deg, range {}",
@@ -296,7 +296,7 @@ impl<'a> Ctx<'a> {
                 format!(
                     "{}: sensors {}; l = {} landmarks needed, {} landmarks",
                     self.scene.name,
-                    heads.join("; "),
+                    names.join("; "),
                     s.min_landmarks,
                     self.points.len(),
                 )

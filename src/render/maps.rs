@@ -70,7 +70,7 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     let cols = sheet_columns(t, g.nx as f64 / g.ny as f64);
     let rows = t.div_ceil(cols);
     let tile_px = (SHEET_PIXELS / cols as u32).clamp(60, 220);
-    let cones = Cone::of(&ctx.scene.sensor);
+    let cones = Cone::of(&ctx.scene.sensors);
     // The map under every tile is the same: drawn once.
     let base = ctx.tile(tile_px, TILE_MARGIN);
     let scale = scale_legend(&base);
@@ -378,7 +378,7 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
             fmt_deg(ctx.step_deg / 2.0)
         )),
     ];
-    legend.extend(fov_legend(&ctx.scene.sensor));
+    legend.extend(fov_legend(&ctx.scene.sensors));
     legend.push(Legend::Gap);
     legend.extend(ctx.count_legend());
     legend.extend(scale_legend(&c));
@@ -403,7 +403,7 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
         centre,
         INSET_R,
         theta.to_radians(),
-        &Cone::of(&ctx.scene.sensor),
+        &Cone::of(&ctx.scene.sensors),
     );
     f.disk_px(centre.0, centre.1, 2.0, BLUE);
     f
@@ -411,14 +411,14 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
 
 /// The key's lines of the sensors' fields of view: one for `[sensor]`
 /// alone (as it always read), else one per sensor with its mounting angle.
-fn fov_legend(s: &crate::scene::Sensor) -> Vec<Legend> {
+fn fov_legend(s: &crate::scene::Sensors) -> Vec<Legend> {
     if let Some(h) = s.only() {
         return vec![Legend::Text(format!(
             "field of view {} deg",
             fmt_deg(h.fov.to_degrees())
         ))];
     }
-    (s.heads.iter())
+    (s.list.iter())
         .map(|h| {
             Legend::Text(format!(
                 "{}: {} deg at {} deg",

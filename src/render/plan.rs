@@ -96,12 +96,12 @@ fn subtitle(scene: &Scene, plan: &Plan) -> Vec<String> {
     )]
 }
 
-/// Sensor beams (under everything else) and the pan sweeps.
+/// Sensors beams (under everything else) and the pan sweeps.
 fn draw_beams(c: &mut Canvas, scene: &Scene, plan: &Plan, wp: &[(DVec2, f64, f64)], len: f64) {
     // Every sensor's beam, turned with the pan; each as long as its range
     // allows within `len`.
     for &(p, th, b) in wp {
-        for h in &scene.sensor.heads {
+        for h in &scene.sensors.list {
             let half = h.fov / 2.0;
             let dir = th + b + h.yaw;
             let len = h.range.map_or(len, |r| r.min(len));
@@ -192,14 +192,14 @@ pub fn plan_2d(scene: &Scene, rs: &RobotSpace, plan: &Plan, map: Option<&Backdro
     });
     c.workspace(&scene.workspace, if map.is_some() { 1.0 } else { 2.0 });
     let ext = (g.to_scene(DVec2::new(g.nx as f64, g.ny as f64)) - g.origin).max_element();
-    let widest = (scene.sensor.heads.iter()).fold(0.0f64, |w, h| w.max(h.fov));
+    let widest = (scene.sensors.list.iter()).fold(0.0f64, |w, h| w.max(h.fov));
     let share = if widest < NARROW_FOV_DEG.to_radians() {
         NARROW_BEAM_SHARE
     } else {
         BEAM_SHARE
     };
     let beam_len = scene
-        .sensor
+        .sensors
         .range()
         .unwrap_or(f64::INFINITY)
         .min(share * ext);

@@ -215,7 +215,7 @@ pub fn check_route(scene: &Scene, grid: &Grid, route: &Route) -> Result<RouteChe
         return Err(Error::Internal("a route with no pose was checked".into()));
     }
     let ws = &scene.workspace;
-    let sensor = &scene.sensor;
+    let sensor = &scene.sensors;
     let landmarks = &scene.landmarks;
     let l = sensor.min_landmarks as usize;
     let samples: Vec<RouteSample> = sample_poses(grid, route)?

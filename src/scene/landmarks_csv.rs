@@ -131,15 +131,20 @@ impl Scene {
                 range: row.range,
             };
             let name = row.name.filter(|n| !n.is_empty());
-            let marker =
-                place::marker(&self.workspace, &self.markers, self.sensor.range(), pos, &f)
-                    .map_err(|(field, m)| {
-                        let who = name
-                            .as_ref()
-                            .map(|n| format!("landmark \"{n}\": "))
-                            .unwrap_or_default();
-                        invalid(line, field, format!("{who}{m}"))
-                    })?;
+            let marker = place::marker(
+                &self.workspace,
+                &self.markers,
+                self.sensors.range(),
+                pos,
+                &f,
+            )
+            .map_err(|(field, m)| {
+                let who = name
+                    .as_ref()
+                    .map(|n| format!("landmark \"{n}\": "))
+                    .unwrap_or_default();
+                invalid(line, field, format!("{who}{m}"))
+            })?;
             landmarks.push(Landmark { pos, name, marker });
             if landmarks.len() > MAX_LANDMARKS {
                 return Err(invalid(

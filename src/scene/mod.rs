@@ -35,7 +35,7 @@ mod write;
 
 pub use overrides::SceneOverrides;
 pub use roi::{MASK_WHITE, Roi, RoiMask, RoiShape};
-pub use sensors::{Head, MAX_SENSORS};
+pub use sensors::{MAX_SENSORS, Sensor};
 pub use shape::{BYTES_PER_VOXEL, MAX_SIDE_CELLS, Shape, check_grid};
 pub use write::exact_degrees;
 
@@ -71,12 +71,12 @@ pub const DEFAULT_SCENE_ORIGIN: &str = "<embedded u_shape.toml>";
 /// The robot's sensors and how many landmarks it needs (DESIGN.md 1): a
 /// landmark counts when one of the sensors sees it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Sensor {
+pub struct Sensors {
     /// l: distinct landmarks needed to localize, >= 1.
     pub min_landmarks: u32,
     /// The sensors, at least one and at most [`MAX_SENSORS`], in file
     /// order; all at the robot's centre.
-    pub heads: Vec<Head>,
+    pub list: Vec<Sensor>,
     /// Listed as `[[sensors]]` (written back so; the reports list them);
     /// false for `[sensor]` alone, one sensor at yaw 0.
     pub listed: bool,
@@ -138,7 +138,7 @@ impl Robot {
 crate::named_enum! {
     /// Where the optimiser may put landmarks: anywhere in the closed W, only
     /// on its boundary, or both compared (one run each).
-    pub enum Placement {
+    pub enum PlacementMode {
         /// Anywhere in the closed workspace.
         Inside = "inside",
         /// On the boundary of W (outer ring and obstacles).
@@ -148,14 +148,14 @@ crate::named_enum! {
     }
 }
 
-impl Placement {
+impl PlacementMode {
     /// The single placements a choice stands for: `Both` is `Inside` then
     /// `Border`; the others are themselves.
-    pub fn modes(self) -> &'static [Placement] {
+    pub fn modes(self) -> &'static [PlacementMode] {
         match self {
-            Placement::Inside => &[Placement::Inside],
-            Placement::Border => &[Placement::Border],
-            Placement::Both => &[Placement::Inside, Placement::Border],
+            PlacementMode::Inside => &[PlacementMode::Inside],
+            PlacementMode::Border => &[PlacementMode::Border],
+            PlacementMode::Both => &[PlacementMode::Inside, PlacementMode::Border],
         }
     }
 }
@@ -163,7 +163,7 @@ impl Placement {
 /// Defaults for `optimize`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptimizeParams {
-    pub placement: Placement,
+    pub placement: PlacementMode,
     /// d_lim of the placement cost.
     pub min_distance: Option<f64>,
     /// Smallest volume of a component the cost counts (units^2 rad;
@@ -274,7 +274,7 @@ pub struct Scene {
     /// Where it came from (a path, or the embedded default), for messages.
     pub origin: String,
     pub workspace: Workspace,
-    pub sensor: Sensor,
+    pub sensors: Sensors,
     pub grid: GridParams,
     pub robot: Option<Robot>,
     pub optimize: OptimizeParams,

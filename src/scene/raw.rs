@@ -56,7 +56,7 @@ pub(crate) struct RawScene {
     pub sensor: Given<RawSensor>,
     /// The robot's sensors (`[[sensors]]`); empty: `[sensor]` is the one.
     #[serde(default)]
-    pub sensors: Vec<Given<RawHead>>,
+    pub sensors: Vec<Given<RawListedSensor>>,
     pub grid: RawGrid,
     pub robot: Option<RawRobot>,
     pub optimize: Option<RawOptimize>,
@@ -115,7 +115,7 @@ pub(crate) struct RawSensor {
 /// One of `[[sensors]]` (scene/sensors.rs validates it).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct RawHead {
+pub(crate) struct RawListedSensor {
     pub name: Option<Given<String>>,
     pub yaw_deg: Option<Given<f64>>,
     pub fov_deg: Given<f64>,

@@ -6,7 +6,7 @@
 //! as the map's image) and every refusal of a `[[roi]]` entry, each naming
 //! `roi[N].polygon` or `roi[N].mask` and what is valid. Never touches the
 //! grid: which cells a region selects is the optimiser's question
-//! (`optimize::fitness::roi_cells`).
+//! (`optimize::score::evaluator::roi_cells`).
 
 use super::field::Ctx;
 use super::polygon;

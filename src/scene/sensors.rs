@@ -9,8 +9,8 @@
 //! voxel counts (`visibility` does, from these values).
 
 use super::field::{Ctx, range};
-use super::raw::{At, Given, RawHead, RawSensor};
-use super::{MAX_MIN_LANDMARKS, Sensor};
+use super::raw::{At, Given, RawListedSensor, RawSensor};
+use super::{MAX_MIN_LANDMARKS, Sensors};
 use crate::error::Result;
 use crate::fmt::short;
 
@@ -20,7 +20,7 @@ pub const MAX_SENSORS: usize = 8;
 
 /// One sensor of the robot, at its centre.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Head {
+pub struct Sensor {
     /// Its name in messages and pictures (`[sensor]` alone: "sensor").
     pub name: String,
     /// Mounting angle, radians counter-clockwise from the robot's heading.
@@ -33,13 +33,13 @@ pub struct Head {
     pub min_range: f64,
 }
 
-impl Sensor {
+impl Sensors {
     /// One sensor along the heading: what `[sensor]` with `range` and
     /// `fov_deg` gives.
-    pub fn single(range: Option<f64>, fov: f64, min_landmarks: u32) -> Sensor {
-        Sensor {
+    pub fn single(range: Option<f64>, fov: f64, min_landmarks: u32) -> Sensors {
+        Sensors {
             min_landmarks,
-            heads: vec![Head {
+            list: vec![Sensor {
                 name: "sensor".into(),
                 yaw: 0.0,
                 fov,
@@ -53,14 +53,14 @@ impl Sensor {
     /// The farthest range of any sensor (`None`: one is infinite): how far
     /// anything can be seen at all.
     pub fn range(&self) -> Option<f64> {
-        self.heads
+        self.list
             .iter()
             .try_fold(0.0f64, |far, h| h.range.map(|r| far.max(r)))
     }
 
     /// The one sensor of a scene with `[sensor]` alone.
-    pub fn only(&self) -> Option<&Head> {
-        match self.heads.as_slice() {
+    pub fn only(&self) -> Option<&Sensor> {
+        match self.list.as_slice() {
             [h] if !self.listed => Some(h),
             _ => None,
         }
@@ -70,7 +70,7 @@ impl Sensor {
 /// The sensors of a scene and the narrowest opening in degrees, with the
 /// field that gave it (what the theta step is checked against).
 pub(super) struct Validated {
-    pub sensor: Sensor,
+    pub sensors: Sensors,
     pub narrowest: Given<f64>,
     pub narrowest_field: String,
 }
@@ -79,7 +79,7 @@ pub(super) struct Validated {
 pub(super) fn sensors(
     cx: &Ctx,
     table: &Given<RawSensor>,
-    heads: &[Given<RawHead>],
+    listed: &[Given<RawListedSensor>],
 ) -> Result<Validated> {
     let raw = &table.value;
     // Checked after the range and the opening, in the order of before.
@@ -92,7 +92,7 @@ pub(super) fn sensors(
         }
         Ok(l.value as u32)
     };
-    if heads.is_empty() {
+    if listed.is_empty() {
         let (Some(r), Some(f)) = (&raw.range, &raw.fov_deg) else {
             let missing = if raw.range.is_none() {
                 "range"
@@ -110,7 +110,7 @@ pub(super) fn sensors(
         let range = range(cx, r, "sensor.range")?;
         let fov = opening(cx, f, "sensor.fov_deg")?;
         return Ok(Validated {
-            sensor: Sensor::single(range, fov, min_landmarks()?),
+            sensors: Sensors::single(range, fov, min_landmarks()?),
             narrowest: f.clone(),
             narrowest_field: "sensor.fov_deg".into(),
         });
@@ -137,19 +137,19 @@ pub(super) fn sensors(
             ),
         });
     }
-    if heads.len() > MAX_SENSORS {
+    if listed.len() > MAX_SENSORS {
         return Err(cx.invalid(
             format!("sensors[{MAX_SENSORS}]"),
-            cx.lines.of(&heads[MAX_SENSORS].at),
+            cx.lines.of(&listed[MAX_SENSORS].at),
             format!(
                 "{} sensors listed; at most {MAX_SENSORS} are supported",
-                heads.len()
+                listed.len()
             ),
         ));
     }
-    let mut out: Vec<Head> = Vec::with_capacity(heads.len());
-    let (mut narrowest, mut narrowest_field) = (&heads[0].value.fov_deg, String::new());
-    for (s, g) in heads.iter().enumerate() {
+    let mut out: Vec<Sensor> = Vec::with_capacity(listed.len());
+    let (mut narrowest, mut narrowest_field) = (&listed[0].value.fov_deg, String::new());
+    for (s, g) in listed.iter().enumerate() {
         let h = head(cx, s, &g.value, &out)?;
         if s == 0 || g.value.fov_deg.value < narrowest.value {
             narrowest = &g.value.fov_deg;
@@ -158,9 +158,9 @@ pub(super) fn sensors(
         out.push(h);
     }
     Ok(Validated {
-        sensor: Sensor {
+        sensors: Sensors {
             min_landmarks: min_landmarks()?,
-            heads: out,
+            list: out,
             listed: true,
         },
         narrowest: narrowest.clone(),
@@ -178,8 +178,8 @@ fn opening(cx: &Ctx, f: &Given<f64>, field: &str) -> Result<f64> {
     Ok(f.value.to_radians())
 }
 
-/// Sensor `s` of `[[sensors]]`; `before` are the ones already read.
-fn head(cx: &Ctx, s: usize, raw: &RawHead, before: &[Head]) -> Result<Head> {
+/// Sensors `s` of `[[sensors]]`; `before` are the ones already read.
+fn head(cx: &Ctx, s: usize, raw: &RawListedSensor, before: &[Sensor]) -> Result<Sensor> {
     let field = |f: &str| format!("sensors[{s}].{f}");
     let name = match &raw.name {
         Some(n) => {
@@ -232,7 +232,7 @@ fn head(cx: &Ctx, s: usize, raw: &RawHead, before: &[Head]) -> Result<Head> {
             m.value
         }
     };
-    Ok(Head {
+    Ok(Sensor {
         name,
         yaw,
         fov,

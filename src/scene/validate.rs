@@ -16,7 +16,7 @@ use super::raw::{
 };
 use super::{
     CellSpec, GridParams, Landmark, MAX_LANDMARKS, MAX_LAYERS, MAX_RESOLUTION, MarkerDefaults,
-    OptimizeParams, Placement, PlanQuery, Robot, Scene, Sensor,
+    OptimizeParams, PlacementMode, PlanQuery, Robot, Scene, Sensors,
 };
 use crate::error::{Error, Result};
 use crate::fmt::short;
@@ -45,13 +45,13 @@ pub(super) fn scene(
         .map(|l| DVec2::new(l.value.x.value, l.value.y.value))
         .collect();
     let (workspace, map) = workspace(&cx, &raw.workspace, map, &keep)?;
-    let sensors = super::sensors::sensors(&cx, &raw.sensor, &raw.sensors)?;
-    let narrowest = (&sensors.narrowest, sensors.narrowest_field.as_str());
+    let checked = super::sensors::sensors(&cx, &raw.sensor, &raw.sensors)?;
+    let narrowest = (&checked.narrowest, checked.narrowest_field.as_str());
     let grid = grid(&cx, &raw.grid, narrowest, &workspace)?;
-    let sensor = sensors.sensor;
+    let sensors = checked.sensors;
     let robot = raw.robot.as_ref().map(|r| robot(&cx, r)).transpose()?;
     let optimize = optimize(&cx, raw.optimize.as_ref())?;
-    let markers = markers(&cx, raw.markers.as_ref(), sensor.range())?;
+    let markers = markers(&cx, raw.markers.as_ref(), sensors.range())?;
     let landmarks = landmarks(&cx, &raw.landmarks, &workspace, map.as_ref())?;
     let landmarks = landmark_markers(
         &cx,
@@ -59,7 +59,7 @@ pub(super) fn scene(
         landmarks,
         &workspace,
         &markers,
-        &sensor,
+        &sensors,
     )?;
     let plans = raw
         .plan
@@ -78,7 +78,7 @@ pub(super) fn scene(
         name,
         origin: origin.to_string(),
         workspace,
-        sensor,
+        sensors,
         grid,
         robot,
         optimize,
@@ -358,7 +358,7 @@ fn robot(cx: &Ctx, raw: &RawRobot) -> Result<Robot> {
 
 fn optimize(cx: &Ctx, raw: Option<&RawOptimize>) -> Result<OptimizeParams> {
     let mut optimize = OptimizeParams {
-        placement: Placement::Both,
+        placement: PlacementMode::Both,
         min_distance: None,
         min_component: None,
     };
@@ -368,7 +368,7 @@ fn optimize(cx: &Ctx, raw: Option<&RawOptimize>) -> Result<OptimizeParams> {
     if let Some(p) = &raw.placement {
         optimize.placement = p.value.parse().map_err(|_| {
             let v = format!("\"{}\"", p.value);
-            let m = format!("{v} is not valid; give {}", one_of(&Placement::names()));
+            let m = format!("{v} is not valid; give {}", one_of(&PlacementMode::names()));
             cx.refuse("optimize.placement", p, v, m)
         })?;
     }
@@ -476,7 +476,7 @@ fn landmark_markers(
     mut landmarks: Vec<Landmark>,
     ws: &Workspace,
     defaults: &MarkerDefaults,
-    sensor: &Sensor,
+    sensor: &Sensors,
 ) -> Result<Vec<Landmark>> {
     for (b, (l, lm)) in raw.iter().zip(landmarks.iter_mut()).enumerate() {
         let l = &l.value;

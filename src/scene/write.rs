@@ -5,7 +5,7 @@
 //! written in degrees, as the decimal that converts back to the same
 //! radians. Never validates (a written scene is read like any other).
 
-use super::{CellSpec, Landmark, MarkerDefaults, Placement, Scene, wall_normal};
+use super::{CellSpec, Landmark, MarkerDefaults, PlacementMode, Scene, wall_normal};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -107,7 +107,7 @@ struct RobotFile {
 
 #[derive(Serialize)]
 struct OptimizeFile {
-    placement: Placement,
+    placement: PlacementMode,
     #[serde(skip_serializing_if = "Option::is_none")]
     min_distance: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -239,13 +239,13 @@ pub(super) fn write_scene(s: &Scene) -> String {
             },
         },
         sensor: SensorFile {
-            range: s.sensor.only().map(|h| range_value(h.range)),
-            fov_deg: s.sensor.only().map(|h| exact_degrees(h.fov)),
-            min_landmarks: s.sensor.min_landmarks,
+            range: s.sensors.only().map(|h| range_value(h.range)),
+            fov_deg: s.sensors.only().map(|h| exact_degrees(h.fov)),
+            min_landmarks: s.sensors.min_landmarks,
         },
-        sensors: match s.sensor.only() {
+        sensors: match s.sensors.only() {
             Some(_) => Vec::new(),
-            None => (s.sensor.heads.iter())
+            None => (s.sensors.list.iter())
                 .map(|h| HeadFile {
                     name: &h.name,
                     yaw_deg: exact_degrees(h.yaw),

@@ -37,7 +37,7 @@ pub fn cell_footprint_with(
     angle: impl Fn(usize) -> f64,
 ) -> u32 {
     match cell_sight(env, lm, (i, j), &rel, m, angle) {
-        Some((phi_min, phi_max)) => env.heads[0]
+        Some((phi_min, phi_max)) => env.sensor_geoms[0]
             .layer_range(phi_min, phi_max, m, &env.grid)
             .word(),
         None => 0,
@@ -60,7 +60,7 @@ pub fn cell_words_with(
     let Some((phi_min, phi_max)) = cell_sight(env, lm, (i, j), &rel, m, angle) else {
         return;
     };
-    for (h, w) in env.heads.iter().zip(out.iter_mut()) {
+    for (h, w) in env.sensor_geoms.iter().zip(out.iter_mut()) {
         if marker::in_head_band(lm, h, &rel, m) {
             *w = h.layer_range(phi_min, phi_max, m, &env.grid).word();
         }

@@ -8,7 +8,7 @@
 //! Never decides a landmark's marker (the scene resolves the defaults and
 //! the wall's normal: `scene::Marker`) and never rasterises.
 
-use super::{Env, HeadGeom, LandmarkGeom, Margins, prepare_landmark};
+use super::{Env, LandmarkGeom, Margins, SensorGeom, prepare_landmark};
 use crate::scene::Marker;
 use glam::DVec2;
 use std::f64::consts::{PI, TAU};
@@ -108,7 +108,7 @@ pub fn in_band(env: &Env, lm: &LandmarkGeom, rel: &[DVec2; 4], m: &Margins) -> b
 
 /// Every point of the cell lies in the band of sensor `h` and the marker:
 /// the nearer of their ranges, the farther of their nearest distances.
-pub fn in_head_band(lm: &LandmarkGeom, h: &HeadGeom, rel: &[DVec2; 4], m: &Margins) -> bool {
+pub fn in_head_band(lm: &LandmarkGeom, h: &SensorGeom, rel: &[DVec2; 4], m: &Margins) -> bool {
     let min = lm.marker.min_cells.max(h.min_cells);
     in_band_of(nearer(h.range_cells, lm.marker.range_cells), min, rel, m)
 }

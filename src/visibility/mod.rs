@@ -42,11 +42,11 @@ pub mod sight;
 pub use cell::{cell_footprint, cell_footprint_with, cell_words_with};
 
 pub use marker::{MarkerCone, MarkerGeom};
-pub use sensors::{HeadGeom, union_arcs};
+pub use sensors::{SensorGeom, union_arcs};
 
 use crate::geometry::{Edge, Workspace, angle_of, on_segment};
 use crate::grid::{Grid, cell_box, convex_row_span, rows_between, span_to_cells};
-use crate::scene::{Marker, MarkerDefaults, Scene, Sensor};
+use crate::scene::{Marker, MarkerDefaults, Scene, Sensors};
 use glam::DVec2;
 use rayon::prelude::*;
 use row::{FOOTPRINT_BAND, footprint_row};
@@ -222,7 +222,7 @@ pub struct Env {
     /// (ny, nx), 1 where the whole closed cell lies in W (exact; cells
     /// with a side on a wall included).
     pub free: Vec<u8>,
-    pub sensor: Sensor,
+    pub sensors: Sensors,
     /// Range in cell units of the sensor that sees farthest (`None`:
     /// infinite): what bounds a landmark's reach.
     pub range_cells: Option<f64>,
@@ -230,7 +230,7 @@ pub struct Env {
     pub min_cells: f64,
     /// The sensors (at least one); a footprint has one plane per sensor
     /// ([`sensors`]).
-    pub heads: Vec<HeadGeom>,
+    pub sensor_geoms: Vec<SensorGeom>,
     /// `[markers]`, and the markers of the scene's own landmarks by position.
     pub markers: MarkerDefaults,
     pub scene_markers: Vec<(DVec2, Marker)>,
@@ -246,13 +246,13 @@ impl Env {
             workspace: scene.workspace.clone(),
             edges: scene.workspace.edges(),
             free,
-            sensor: scene.sensor.clone(),
-            range_cells: scene.sensor.range().map(|r| r / grid.h),
-            min_cells: (scene.sensor.heads.iter())
+            sensors: scene.sensors.clone(),
+            range_cells: scene.sensors.range().map(|r| r / grid.h),
+            min_cells: (scene.sensors.list.iter())
                 .map(|h| h.min_range / grid.h)
                 .fold(f64::INFINITY, f64::min),
-            heads: (scene.sensor.heads.iter())
-                .map(|h| HeadGeom::new(h, &grid))
+            sensor_geoms: (scene.sensors.list.iter())
+                .map(|h| SensorGeom::new(h, &grid))
                 .collect(),
             markers: scene.markers,
             scene_markers: scene.landmarks.iter().map(|l| (l.pos, l.marker)).collect(),
@@ -266,7 +266,7 @@ impl Env {
 
     /// Words per cell of a footprint: one plane per sensor.
     pub fn planes(&self) -> usize {
-        self.heads.len()
+        self.sensor_geoms.len()
     }
 
     /// Prepares a landmark at `pos` (which must lie in W): the marker of

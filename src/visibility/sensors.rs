@@ -17,12 +17,12 @@
 use super::row::{ceil_i64, floor_i64};
 use super::{LayerRange, Margins};
 use crate::grid::Grid;
-use crate::scene::{Head, MAX_SENSORS};
+use crate::scene::{MAX_SENSORS, Sensor};
 use std::f64::consts::{PI, TAU};
 
 /// One sensor as the visibility stage uses it (cell units, radians).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HeadGeom {
+pub struct SensorGeom {
     /// Mounting angle from the robot's heading.
     pub yaw: f64,
     /// (alpha - theta_step) / 2: half the opening a whole layer keeps.
@@ -37,13 +37,13 @@ pub struct HeadGeom {
     pub full: bool,
 }
 
-impl HeadGeom {
+impl SensorGeom {
     /// `h` on `grid`.
-    pub fn new(h: &Head, grid: &Grid) -> HeadGeom {
+    pub fn new(h: &Sensor, grid: &Grid) -> SensorGeom {
         // In [-pi, pi) (0 stays exactly 0), so that the layer positions
         // stay within a few turns.
         let yaw = (h.yaw + PI).rem_euclid(TAU) - PI;
-        HeadGeom {
+        SensorGeom {
             yaw,
             half: (h.fov - grid.step) * 0.5,
             range_cells: h.range.map(|r| r / grid.h),

@@ -8,7 +8,7 @@
 use crate::common;
 
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig, SweepSink};
-use locspace::optimize::{Objective, Placement};
+use locspace::optimize::{Objective, PlacementMode};
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::time::Instant;
 
@@ -24,7 +24,7 @@ fn scene() -> Scene {
 fn config(s: &Scene) -> SweepConfig {
     SweepConfig {
         landmarks: vec![3, 4],
-        modes: vec![Placement::Inside],
+        modes: vec![PlacementMode::Inside],
         objective: Objective::Cost,
         seed: 7,
         budget: 400,
@@ -190,7 +190,7 @@ fn over_candidates(objective: Objective, target: Option<f64>) -> (Scene, SweepCo
     let cfg = SweepConfig {
         objective,
         target,
-        search: locspace::optimize::exact::SearchKind::Lattice,
+        search: locspace::optimize::Search::Lattice,
         ..config(&s)
     };
     (s, cfg)
@@ -230,12 +230,12 @@ fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
 
 #[test]
 fn the_sweep_runs_the_search_chosen_for_its_objective() {
-    use locspace::optimize::{GaParams, Search};
+    use locspace::optimize::{DriverMethod, GaParams};
     let s = scene();
     for (objective, search) in [
-        (Objective::Accuracy, Search::Ils),
-        (Objective::Cost, Search::Ga),
-        (Objective::Volume, Search::Ga),
+        (Objective::Accuracy, DriverMethod::Ils),
+        (Objective::Cost, DriverMethod::Ga),
+        (Objective::Volume, DriverMethod::Ga),
     ] {
         let cfg = SweepConfig {
             objective,
@@ -257,7 +257,7 @@ fn the_sweep_runs_the_search_chosen_for_its_objective() {
             .iter()
             .find_map(|st| st.current.as_ref())
             .expect("a run in progress was handed over");
-        assert_eq!(run.ga.params.search, search, "{}", objective.name());
+        assert_eq!(run.ga.params.method, search, "{}", objective.name());
         assert_eq!(run.ga.params, GaParams::for_objective(objective));
     }
 }

@@ -33,7 +33,7 @@ fn parse(extra: &str) -> Result<Scene, Error> {
 /// normal or none; random incidence and band; then through the file.
 pub(crate) fn with_random_markers(base: Scene, r: &mut Rng) -> Scene {
     let mut s = base;
-    let p = s.sensor.range();
+    let p = s.sensors.range();
     for l in &mut s.landmarks {
         let normal = match (l.marker.normal, r.below(3)) {
             (Some(n), 0 | 1) => Some(n),
@@ -182,7 +182,7 @@ fn a_marker_counts_cells_inside_its_sector_and_fills_it() {
                 let th = (b - x).to_angle();
                 assert!(pose::sees(
                     &scene.workspace,
-                    &scene.sensor,
+                    &scene.sensors,
                     x,
                     th,
                     &scene.landmarks[0]
@@ -462,7 +462,7 @@ fn the_gpu_twin_brackets_cones_and_bands() {
 /// on the scene it would write.
 #[test]
 fn border_placements_get_the_default_cone() {
-    use locspace::optimize::{Evaluator, Ga, Objective, Placement, Space};
+    use locspace::optimize::{Evaluator, Ga, Objective, PlacementMode, Space};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/u_shape.toml");
     let text = std::fs::read_to_string(path).unwrap()
         + "\n[markers]\nmax_incidence_deg = 70\nmin_range = 0.3\n";
@@ -474,7 +474,7 @@ fn border_placements_get_the_default_cone() {
     let s = parse_scene(&text, path, &ov).unwrap();
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let mut ev = Evaluator::new(&engine, Objective::Cost, None);
-    let space = Space::new(&s, Placement::Border);
+    let space = Space::new(&s, PlacementMode::Border);
     let mut ga = Ga::new(&space, 5, 12, 200, Rng::new(4)).unwrap();
     while !ga.done() {
         ga.step(&mut ev).unwrap();

@@ -12,7 +12,7 @@ use crate::common;
 
 use glam::DVec2;
 use locspace::gpu::{ChunkLimits, SharedGpu};
-use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Space};
+use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, PlacementMode, Rng, Space};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
 /// An engine on the GPU path, on the test's device (`common::gpu`).
@@ -43,7 +43,7 @@ fn run(
     seed: u64,
 ) -> (Vec<DVec2>, f64, u64, u64) {
     let d_lim = Some(locspace::optimize::default_min_distance(s));
-    let space = Space::new(s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut ev = Evaluator::new(engine, objective, d_lim);
     ev.use_device(device).unwrap();
     let mut ga = Ga::new(&space, n, 8, 120, Rng::new(seed))
@@ -101,7 +101,7 @@ fn each_child_scored_on_the_device_has_the_cpus_fitness_and_counts() {
     let s = scene("u_shape", 48);
     let engine = gpu_engine(&shared, &s);
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut rng = Rng::new(7);
     let genes = space.sample_placement(8, &mut rng).unwrap();
     let base_pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
@@ -226,7 +226,7 @@ fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
     })
     .unwrap();
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut ends = Vec::new();
     for (engine, device) in [(&whole, false), (&small, true)] {
         let mut ev = Evaluator::new(engine, Objective::Cost, d_lim);
@@ -268,7 +268,7 @@ fn children_of_bases_on_a_lost_device_are_summed_and_counted() {
     let s = scene("u_shape", 32);
     let engine = gpu_engine(&shared, &s);
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut rng = Rng::new(11);
     let genes = space.sample_placement(6, &mut rng).unwrap();
     let pos = |g: &[locspace::optimize::Gene]| g.iter().map(|g| g.pos()).collect::<Vec<_>>();

@@ -112,19 +112,17 @@ fn check_invariants(s: &Scene) -> Result<(), String> {
     if s.landmarks.len() > 255 {
         return Err("more than 255 landmarks".into());
     }
-    let sn = &s.sensor;
-    let head_ok = |h: &locspace::scene::Head| {
+    let sn = &s.sensors;
+    let head_ok = |h: &locspace::scene::Sensor| {
         h.fov > 0.0
             && h.fov <= std::f64::consts::TAU + 1e-12
             && h.range.is_none_or(|r| r.is_finite() && r > 0.0)
     };
-    if !sn.heads.iter().all(head_ok)
-        || sn.heads.is_empty()
-        || !(1..=255).contains(&sn.min_landmarks)
+    if !sn.list.iter().all(head_ok) || sn.list.is_empty() || !(1..=255).contains(&sn.min_landmarks)
     {
         return Err(format!("sensor {sn:?} out of range"));
     }
-    let narrowest = sn.heads.iter().map(|h| h.fov).fold(f64::INFINITY, f64::min);
+    let narrowest = sn.list.iter().map(|h| h.fov).fold(f64::INFINITY, f64::min);
     let t = s.grid.layers();
     if t == 0 || ((t as f64) * s.grid.theta_step_deg - 360.0).abs() > 1e-9 {
         return Err(format!("{t} layers of {} degrees", s.grid.theta_step_deg));

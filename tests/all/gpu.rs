@@ -588,7 +588,7 @@ fn gpu_keeps_the_cpus_localizable_voxels() {
     for scene in &scenes {
         let env = Env::new(scene).unwrap();
         let lms = landmarks(&env, scene);
-        let l = scene.sensor.min_landmarks;
+        let l = scene.sensors.min_landmarks;
         let localizable = |fps: &[Vec<u32>]| {
             let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
             let layers = accumulate(&env.grid, &refs, false).unwrap();

@@ -99,7 +99,7 @@ fn device_components_equal_the_cpus_on_the_shipped_scenes() {
         let g = gpu(&shared, &engine.env);
         let b = engine.build(&s.landmark_positions(), None).unwrap();
         let grid = engine.env.grid;
-        let l = s.sensor.min_landmarks.min(255) as u8;
+        let l = s.sensors.min_landmarks.min(255) as u8;
         let min = min_voxels(&grid, engine.min_component);
         let got = g.component_counts(&grid, &b.layers.counts, l, min).unwrap();
         assert_eq!(

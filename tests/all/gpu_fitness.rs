@@ -15,7 +15,7 @@ use locspace::gpu::{ChildJob, ChunkLimits, ComponentCounts, DeviceCounts, GpuEng
 use locspace::grid::Grid;
 use locspace::layers::{add_footprint, derive_counts};
 use locspace::measures::{label_at_least, min_voxels};
-use locspace::optimize::{Placement, Rng, Space};
+use locspace::optimize::{PlacementMode, Rng, Space};
 use locspace::visibility::{Env, LayerRange};
 use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides};
 
@@ -305,7 +305,7 @@ fn device_children_equal_the_cpus_on_the_shipped_scenes() {
         let own = s.landmark_positions();
         let n = own.len();
         // The scene's landmarks, then positions they move to.
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut rng = Rng::new(3);
         let mut all = own.clone();
         for _ in 0..6 {
@@ -318,7 +318,7 @@ fn device_children_equal_the_cpus_on_the_shipped_scenes() {
         }
         let b = engine.build(&own, None).unwrap();
         assert_eq!(base, b.layers.counts, "{}", f.display());
-        let l = s.sensor.min_landmarks.min(255) as u8;
+        let l = s.sensors.min_landmarks.min(255) as u8;
         let min = min_voxels(&grid, engine.min_component);
         let what = f.display().to_string();
         let gen0 = vec![(g.upload_counts(&grid, &base).unwrap(), base)];

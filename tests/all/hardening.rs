@@ -3,7 +3,7 @@
 //! user would.
 
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
-use locspace::optimize::{Objective, Placement};
+use locspace::optimize::{Objective, PlacementMode};
 use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::Path;
@@ -355,7 +355,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
     .unwrap();
     let cfg = SweepConfig {
         landmarks: vec![3],
-        modes: vec![Placement::Inside],
+        modes: vec![PlacementMode::Inside],
         objective: Objective::Cost,
         seed: 5,
         // One generation of children is 200 candidates: a stop asked after

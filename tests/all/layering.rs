@@ -359,7 +359,7 @@ fn the_cycle_check_reads_super_crate_and_brace_paths() {
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let text = "use super::moves::step;\nuse super::super::score::{fitness::Job, held};\nuse crate::optimize::sweep::run; // super::nope\nlet x = self::inner::f();\n#[cfg(test)]\nuse super::tests_only;\n";
+    let text = "use super::moves::step;\nuse super::super::score::{evaluator::Job, held};\nuse crate::optimize::sweep::run; // super::nope\nlet x = self::inner::f();\n#[cfg(test)]\nuse super::tests_only;\n";
     let got: Vec<String> = named_paths(text, &me)
         .iter()
         .map(|p| p.join("::"))
@@ -368,7 +368,7 @@ fn the_cycle_check_reads_super_crate_and_brace_paths() {
         got,
         [
             "optimize::search::moves::step",
-            "optimize::score::fitness",
+            "optimize::score::evaluator",
             "optimize::score::held",
             "optimize::sweep::run",
             "optimize::search::ga::inner::f",

@@ -417,8 +417,8 @@ fn a_bare_map_yaml_is_a_scene_with_the_default_sensor() {
     let (_d, y) = folder(&[("m.yaml", YAML.as_bytes()), ("m.pgm", &img)]);
     let s = Scene::from_map_yaml(&y, &SceneOverrides::default()).unwrap();
     let d = locspace::scene::MAP_DEFAULTS;
-    assert_eq!(s.sensor.range(), Some(d.range));
-    assert_eq!(s.sensor.min_landmarks, d.min_landmarks);
+    assert_eq!(s.sensors.range(), Some(d.range));
+    assert_eq!(s.sensors.min_landmarks, d.min_landmarks);
     assert_eq!(s.grid.theta_step_deg, d.theta_step_deg);
     // The map's 0.5 m pixels are coarser than the default cell size.
     assert_eq!(s.grid.cells, locspace::scene::CellSpec::CellSize(0.5));
@@ -430,7 +430,7 @@ fn a_bare_map_yaml_is_a_scene_with_the_default_sensor() {
         ..Default::default()
     };
     let s = Scene::from_map_yaml(&y, &ov).unwrap();
-    assert_eq!(s.sensor.range(), Some(3.0));
+    assert_eq!(s.sensors.range(), Some(3.0));
     let e = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     assert!(e.build(&[], None).is_ok());
     // A bad map is refused by its own file and field.

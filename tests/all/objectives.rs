@@ -4,8 +4,10 @@
 //! for volume.
 
 use glam::DVec2;
-use locspace::optimize::fitness::{RouteSpec, roi_cells, route_voxels};
-use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, Placement, Rng, Scored, Space};
+use locspace::optimize::score::evaluator::{RouteSpec, roi_cells, route_voxels};
+use locspace::optimize::{
+    Evaluator, Ga, GaParams, Job, Objective, PlacementMode, Rng, Scored, Space,
+};
 use locspace::route::{Route, check_route, parse_route, weighted_samples};
 use locspace::scene::parse_scene;
 use locspace::visibility::LayerRange;
@@ -36,7 +38,7 @@ fn room(range: &str, l: u32) -> Scene {
 }
 
 fn placements(s: &Scene, n: usize, count: usize, seed: u64) -> Vec<Vec<DVec2>> {
-    let space = Space::new(s, Placement::Inside);
+    let space = Space::new(s, PlacementMode::Inside);
     let mut rng = Rng::new(seed);
     (0..count)
         .map(|_| {
@@ -136,7 +138,7 @@ fn accurate_volume_of_children_equals_fresh() {
         let s = room(range, l);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let mut ev = Evaluator::new(&engine, Objective::Accuracy, None);
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut rng = Rng::new(3);
         let mut base = ev.evaluate(&placements(&s, 6, 1, 11)[0]).unwrap();
         for step in 0..30 {
@@ -192,7 +194,7 @@ fn volume_of_children_equals_fresh() {
         let s = room(range, l);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let mut ev = Evaluator::new(&engine, Objective::Volume, None);
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut rng = Rng::new(5);
         let mut base = ev.evaluate(&placements(&s, 5, 1, 13)[0]).unwrap();
         for step in 0..20 {
@@ -349,7 +351,7 @@ theta_step_deg = 10
     let s = parse_scene(text, "<hall>", &SceneOverrides::default()).unwrap();
     let r = parse_route(b"x,y,theta_deg\n1,1,0\n11,1,0\n", "<route>", &s.workspace).unwrap();
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let space = Space::new(&s, Placement::Inside).with_min_distance(Some(0.5));
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(Some(0.5));
     let mut fractions = Vec::new();
     for objective in [Objective::Volume, Objective::Route] {
         let mut ev = Evaluator::new(&engine, objective, Some(0.5))

@@ -7,7 +7,7 @@ use glam::DVec2;
 use locspace::measures::Measures;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, GaState, Job, Objective, Placement, Rng, Space, greedy, hill_climb,
+    Evaluator, Ga, GaParams, GaState, Job, Objective, PlacementMode, Rng, Space, greedy, hill_climb,
 };
 use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
@@ -33,10 +33,10 @@ use crate::common::bin;
 #[test]
 fn evaluator_agrees_with_engine_build() {
     for (name, mode) in [
-        ("u_shape.toml", Placement::Inside),
-        ("u_shape.toml", Placement::Border),
-        ("hexagon.toml", Placement::Inside),
-        ("hexagon.toml", Placement::Border),
+        ("u_shape.toml", PlacementMode::Inside),
+        ("u_shape.toml", PlacementMode::Border),
+        ("hexagon.toml", PlacementMode::Inside),
+        ("hexagon.toml", PlacementMode::Border),
     ] {
         let s = scene(name, 48, 5.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
@@ -130,7 +130,7 @@ fn ga_beats_random_restart_hill_climber() {
         let d_lim = s.optimize.min_distance;
         assert!(d_lim.is_some(), "{name}: a comparison under a spacing");
         let mut ev = Evaluator::new(&engine, Objective::Cost, d_lim);
-        for mode in [Placement::Inside, Placement::Border] {
+        for mode in [PlacementMode::Inside, PlacementMode::Border] {
             let space = Space::new(&s, mode).with_min_distance(d_lim);
             for n in [3usize, 8, 12] {
                 let (mut g_sum, mut h_sum) = (0.0, 0.0);
@@ -180,12 +180,12 @@ fn default_search_level_with_greedy_baseline() {
     let budget = 800;
     let (mut sum_d, mut sum_g, mut sum_plain, mut worst) = (0.0, 0.0, 0.0, f64::INFINITY);
     for (name, mode, n) in [
-        ("u_shape.toml", Placement::Inside, 3usize),
-        ("u_shape.toml", Placement::Inside, 8),
-        ("u_shape.toml", Placement::Border, 8),
-        ("hexagon.toml", Placement::Inside, 8),
-        ("hexagon.toml", Placement::Border, 3),
-        ("hexagon.toml", Placement::Border, 8),
+        ("u_shape.toml", PlacementMode::Inside, 3usize),
+        ("u_shape.toml", PlacementMode::Inside, 8),
+        ("u_shape.toml", PlacementMode::Border, 8),
+        ("hexagon.toml", PlacementMode::Inside, 8),
+        ("hexagon.toml", PlacementMode::Border, 3),
+        ("hexagon.toml", PlacementMode::Border, 8),
     ] {
         let s = scene(name, 32, 10.0);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
@@ -250,7 +250,7 @@ fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -
 fn same_seed_same_result_and_resume_in_two_halves() {
     let s = scene("u_shape.toml", 32, 10.0);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    for mode in [Placement::Inside, Placement::Border] {
+    for mode in [PlacementMode::Inside, PlacementMode::Border] {
         let space = Space::new(&s, mode);
         let mut ev = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
         let a = run_ga(&space, &mut ev, 5, 7, 150);
@@ -304,7 +304,7 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
     let s = scene("u_shape.toml", 48, 10.0);
     let cfg = SweepConfig {
         landmarks: vec![3, 4],
-        modes: vec![Placement::Inside, Placement::Border],
+        modes: vec![PlacementMode::Inside, PlacementMode::Border],
         objective: Objective::Cost,
         seed: 3,
         budget: 60,
@@ -734,7 +734,7 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
     for seed in [1u64, 2, 3] {
         let cfg = SweepConfig {
             landmarks: vec![4, 7],
-            modes: vec![Placement::Inside],
+            modes: vec![PlacementMode::Inside],
             objective: Objective::Cost,
             seed,
             budget: 80,
@@ -757,28 +757,28 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
         for r in &o.results {
             assert_eq!(r.search_grid, [20, 18, 36], "{r:?}");
             assert_eq!(r.reported_grid[0], 72);
-            assert!(r.candidates.len() > 1 && r.candidates.len() <= 8);
+            assert!(r.finalists.len() > 1 && r.finalists.len() <= 8);
             // The returned placement is the re-ranked set's best there.
             let best = r
-                .candidates
+                .finalists
                 .iter()
                 .map(|c| c.reported_value)
                 .fold(f64::NEG_INFINITY, f64::max);
             let chosen = r
-                .candidates
+                .finalists
                 .iter()
                 .position(|c| c.landmarks == r.landmarks)
                 .expect("the returned placement is a candidate");
-            assert_eq!(r.candidates[chosen].reported_value, best);
+            assert_eq!(r.finalists[chosen].reported_value, best);
             assert_eq!(r.value, best);
-            assert_eq!(r.search_value, r.candidates[chosen].search_value);
-            assert_eq!(r.search_best_value, r.candidates[0].search_value);
+            assert_eq!(r.search_value, r.finalists[chosen].search_value);
+            assert_eq!(r.search_best_value, r.finalists[0].search_value);
             // The reported value is the measure of the reported build.
             assert!((r.value - r.measures.measures.cost.unwrap()).abs() <= 1e-9 * r.value.max(1.0));
             // Every listed value is the objective there, recomputed.
             let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
             let mut ev = Evaluator::new(&engine, Objective::Cost, cfg_d_lim(&s));
-            for c in &r.candidates {
+            for c in &r.finalists {
                 let pos: Vec<DVec2> = c.landmarks.iter().map(|p| DVec2::new(p[0], p[1])).collect();
                 let v = ev.evaluate(&pos).unwrap().fitness.value;
                 assert!((v - c.reported_value).abs() <= 1e-9 * v.max(1.0));
@@ -809,9 +809,9 @@ fn saved_params_without_search_resume_the_ga() {
     o.remove("search");
     o.remove("ils");
     let old: GaParams = serde_json::from_value(v).unwrap();
-    assert_eq!(old.search, locspace::optimize::Search::Ga);
+    assert_eq!(old.method, locspace::optimize::DriverMethod::Ga);
     let now = GaParams::default();
-    assert_eq!(now.search, locspace::optimize::Search::Ils);
+    assert_eq!(now.method, locspace::optimize::DriverMethod::Ils);
     let back: GaParams = serde_json::from_str(&serde_json::to_string(&now).unwrap()).unwrap();
     assert_eq!(back, now);
 }
@@ -825,7 +825,7 @@ fn local_search_stopped_within_a_step_continues_identically() {
     let s = scene("hexagon.toml", 24, 15.0);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let d_lim = s.optimize.min_distance;
-    let space = Space::new(&s, Placement::Inside).with_min_distance(d_lim);
+    let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut ev = Evaluator::new(&engine, Objective::Accuracy, d_lim);
     let whole = run_ga(&space, &mut ev, 4, 3, 120);
     let mut ga = Ga::new(&space, 4, 12, 120, Rng::new(3)).unwrap();
@@ -864,7 +864,7 @@ fn a_huge_budget_is_scored_a_chunk_at_a_time_and_stops() {
     let s = scene("u_shape.toml", 24, 15.0);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     for objective in [Objective::Accuracy, Objective::Cost] {
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut ev = Evaluator::new(&engine, objective, s.optimize.min_distance);
         let mut ga = Ga::new(&space, 3, 8, u64::MAX, Rng::new(1))
             .unwrap()

@@ -5,11 +5,11 @@
 
 use crate::common;
 use glam::DVec2;
-use locspace::optimize::bound::Bound;
-use locspace::optimize::candidates::{CandidateSet, Footprints};
-use locspace::optimize::coverage::Coverage;
-use locspace::optimize::lattice::{Lattice, exhaustive};
-use locspace::optimize::{Evaluator, Objective, Placement, Rng, Space};
+use locspace::optimize::score::bound::Bound;
+use locspace::optimize::score::candidates::{CandidateSet, Footprints};
+use locspace::optimize::score::coverage::Coverage;
+use locspace::optimize::search::lattice::{Lattice, exhaustive};
+use locspace::optimize::{Evaluator, Objective, PlacementMode, Rng, Space};
 use locspace::route::{Route, parse_route};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::PathBuf;
@@ -56,7 +56,7 @@ fn with_focus(s: &Scene) -> (Scene, Route) {
 fn candidates(
     engine: &Engine,
     s: &Scene,
-    mode: Placement,
+    mode: PlacementMode,
     spacing: f64,
 ) -> (CandidateSet, Footprints) {
     let space = Space::new(s, mode);
@@ -84,7 +84,7 @@ fn check_gains(s: &Scene, seed: u64, steps: usize) {
     let (s, route) = with_focus(s);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let spacing = 2.0 * engine.env.grid.h;
-    for mode in [Placement::Border, Placement::Inside] {
+    for mode in [PlacementMode::Border, PlacementMode::Inside] {
         let (set, fp) = candidates(&engine, &s, mode, spacing);
         let pos = set.positions();
         for o in ADDITIVE {
@@ -92,7 +92,7 @@ fn check_gains(s: &Scene, seed: u64, steps: usize) {
                 continue;
             }
             let mut ev = evaluator(&engine, &s, o, &route);
-            let l = engine.env.sensor.min_landmarks;
+            let l = engine.env.sensors.min_landmarks;
             let focus = (&engine.env.workspace, &s.roi[..], Some(&route));
             let mut cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, 8, focus).unwrap();
             let mut rng = Rng::new(seed * 31 + o as u64);
@@ -161,11 +161,11 @@ fn search_and_bound(
     let (set, fp) = candidates(
         &engine,
         s,
-        Placement::Border,
+        PlacementMode::Border,
         spacing_cells * engine.env.grid.h,
     );
     let pos = set.positions();
-    let l = engine.env.sensor.min_landmarks;
+    let l = engine.env.sensors.min_landmarks;
     let focus = (&engine.env.workspace, &s.roi[..], Some(route));
     let cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).ok()?;
     let mut lat = Lattice::new(cov, &pos, None);
@@ -206,7 +206,7 @@ fn on_tiny_cases_exhaustive_search_confirms_the_bound_and_the_search() {
     for seed in 0..12 {
         let (s, route) = with_focus(&common::random_scene(200 + seed, 16));
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let space = Space::new(&s, Placement::Inside);
+        let space = Space::new(&s, PlacementMode::Inside);
         let mut rng = Rng::new(seed);
         let genes: Vec<_> = (0..12).map(|_| space.sample(&mut rng).unwrap()).collect();
         let set = CandidateSet {
@@ -216,7 +216,7 @@ fn on_tiny_cases_exhaustive_search_confirms_the_bound_and_the_search() {
         };
         let fp = set.footprints(&engine).unwrap();
         let pos = set.positions();
-        let l = engine.env.sensor.min_landmarks;
+        let l = engine.env.sensors.min_landmarks;
         let focus = (&engine.env.workspace, &s.roi[..], Some(&route));
         for o in ADDITIVE {
             if o == Objective::Route && route.poses.len() < 2 {
@@ -262,7 +262,7 @@ fn candidates_are_every_corner_and_a_point_every_spacing_along_the_walls() {
         &SceneOverrides::default(),
     )
     .unwrap();
-    let space = Space::new(&s, Placement::Border);
+    let space = Space::new(&s, PlacementMode::Border);
     let set = CandidateSet::new(&space, 0.5).unwrap();
     let per = s.workspace.perimeter();
     let corners = s.workspace.edges().len();
@@ -279,7 +279,7 @@ fn candidates_are_every_corner_and_a_point_every_spacing_along_the_walls() {
         let d = s.workspace.boundary_distance(g.pos()).0;
         assert!(d < 1e-6, "{g:?} is {d} from the walls");
     }
-    let inside = CandidateSet::new(&Space::new(&s, Placement::Inside), 0.5).unwrap();
+    let inside = CandidateSet::new(&Space::new(&s, PlacementMode::Inside), 0.5).unwrap();
     assert!(inside.len() > set.len());
     assert!(inside.genes.iter().all(|g| s.workspace.contains(g.pos())));
 }

@@ -73,13 +73,13 @@ fn verify(s: &Scene, rs: &RobotSpace, q: &PlanQuery, p: &Plan) -> usize {
             );
             if !seg.intern_only && !seg.blind {
                 assert!(
-                    pose::localizable(ws, &s.sensor, &lms, x, th + be),
+                    pose::localizable(ws, &s.sensors, &lms, x, th + be),
                     "{}: segment {n} leaves L at {x:?}, sensor {} deg",
                     s.origin,
                     (th + be).to_degrees()
                 );
                 for &l in &seg.landmarks_in_view {
-                    assert!(pose::sees(ws, &s.sensor, x, th + be, lms[l]));
+                    assert!(pose::sees(ws, &s.sensors, x, th + be, lms[l]));
                 }
             }
         }
@@ -263,7 +263,7 @@ fn blind_rotation_is_reported_and_counted() {
             .map(|st| {
                 let t = st as f64 / steps as f64;
                 let sensor = ta + dth * t + ba + (bb - ba) * t;
-                pose::localizable(&s.workspace, &s.sensor, &lms, pa + (pb - pa) * t, sensor)
+                pose::localizable(&s.workspace, &s.sensors, &lms, pa + (pb - pa) * t, sensor)
             })
             .collect();
         if ok.contains(&false) {

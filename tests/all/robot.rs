@@ -157,7 +157,7 @@ fn pan_dilation_matches_brute_force_and_is_conservative() {
                     && (off.unsigned_abs() as f64 * step) <= pan + 1e-12
                     && pose::localizable(
                         &scene.workspace,
-                        &scene.sensor,
+                        &scene.sensors,
                         &lms,
                         p,
                         theta + off as f64 * step,

@@ -6,7 +6,7 @@
 
 use crate::common::maps::p5_flat;
 use glam::DVec2;
-use locspace::optimize::fitness::roi_cells;
+use locspace::optimize::score::evaluator::roi_cells;
 use locspace::optimize::{Evaluator, Objective};
 use locspace::render::canvas::Canvas;
 use locspace::scene::{RoiShape, parse_scene};

@@ -47,7 +47,7 @@ fn assert_pose_test(scene: &Scene, samples: &[(f64, f64, f64, bool)]) {
     for &(x, y, th, localized) in samples {
         let truth = pose::localizable(
             &scene.workspace,
-            &scene.sensor,
+            &scene.sensors,
             &lms,
             DVec2::new(x, y),
             th.to_radians(),

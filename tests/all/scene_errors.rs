@@ -445,7 +445,7 @@ fn range_not_positive_or_bad_string() {
         assert_eq!(
             parse(&with("range", &format!("range = {v}")))
                 .unwrap()
-                .sensor
+                .sensors
                 .range(),
             None
         );
@@ -757,7 +757,7 @@ fn overrides_are_checked_and_named() {
         },
     )
     .unwrap();
-    assert_eq!(s.sensor.range(), None);
+    assert_eq!(s.sensors.range(), None);
     assert_eq!(s.grid.cells, locspace::scene::CellSpec::CellSize(0.5));
 }
 

@@ -2,7 +2,7 @@
 //! every shipped scene (whatever is in scenes/ now) and for random ones.
 
 use crate::common::{Rng, random_scene};
-use locspace::scene::{CellSpec, Placement, PlanQuery, Robot, parse_scene};
+use locspace::scene::{CellSpec, PlacementMode, PlanQuery, Robot, parse_scene};
 use locspace::{Scene, SceneOverrides};
 
 /// Writes `s`, reads it back under the same origin, and checks that the
@@ -58,7 +58,11 @@ fn random_scenes_with_every_table_round_trip() {
                 .min(180.0)
                 .to_radians(),
         });
-        s.optimize.placement = [Placement::Inside, Placement::Border, Placement::Both][r.below(3)];
+        s.optimize.placement = [
+            PlacementMode::Inside,
+            PlacementMode::Border,
+            PlacementMode::Both,
+        ][r.below(3)];
         s.optimize.min_distance = Some(r.range(0.1, 3.0));
         if seed % 2 == 0 {
             s.grid.cells = CellSpec::CellSize(r.range(0.2, 1.0));

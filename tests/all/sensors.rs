@@ -44,7 +44,7 @@ fn random_multi_sensor_scenes_are_conservative() {
             let mut r = Rng::new(seed + 77);
             scene = crate::cones::with_random_markers(scene, &mut r);
         }
-        multi += (scene.sensor.heads.len() > 1) as usize;
+        multi += (scene.sensors.list.len() > 1) as usize;
         let b = build(&scene, BackendChoice::Cpu);
         let (fails, c) = check_conservative(&scene, &b.layers, 1500, seed);
         assert_eq!(
@@ -208,12 +208,12 @@ fn footprint_planes_are_disjoint_unions_of_the_sensors() {
         let m = Margins::cpu(&env.grid);
         let fps = footprints(&env, &lms, &m);
         let (cells, t, planes) = (env.grid.cells(), env.grid.layers, env.planes());
-        assert_eq!(planes, scene.sensor.heads.len());
+        assert_eq!(planes, scene.sensors.list.len());
         // Each sensor alone, as a scene of its own.
-        let alone: Vec<Vec<Vec<u32>>> = (scene.sensor.heads.iter())
+        let alone: Vec<Vec<Vec<u32>>> = (scene.sensors.list.iter())
             .map(|h| {
                 let mut s = scene.clone();
-                s.sensor.heads = vec![h.clone()];
+                s.sensors.list = vec![h.clone()];
                 let e = Env::new(&s).unwrap();
                 footprints(&e, &e.landmarks(&s.landmark_positions()), &m)
             })
@@ -245,12 +245,12 @@ fn footprint_planes_are_disjoint_unions_of_the_sensors() {
 fn the_file_refuses_what_is_not_a_sensor() {
     let good = "[sensor]\nmin_landmarks = 2\n[[sensors]]\nname = \"front\"\nyaw_deg = 0\nfov_deg = 275\nrange = 30\nmin_range = 0.5\n[[sensors]]\nname = \"rear\"\nyaw_deg = 180\nfov_deg = 275\nrange = \"inf\"\n";
     let s = scene(good);
-    assert!(s.sensor.listed);
-    assert_eq!(s.sensor.heads.len(), 2);
-    assert_eq!(s.sensor.range(), None);
-    assert_eq!(s.sensor.heads[0].min_range, 0.5);
+    assert!(s.sensors.listed);
+    assert_eq!(s.sensors.list.len(), 2);
+    assert_eq!(s.sensors.range(), None);
+    assert_eq!(s.sensors.list[0].min_range, 0.5);
     let back = parse_scene(&s.to_toml(), "back", &SceneOverrides::default()).unwrap();
-    assert_eq!(back.sensor, s.sensor);
+    assert_eq!(back.sensors, s.sensors);
     let refused = |sensors: &str, says: &[&str]| {
         let text = format!("{ROOM}{sensors}[grid]\nresolution = 40\ntheta_step_deg = 10\n");
         let m = match parse_scene(&text, "bad.toml", &SceneOverrides::default()) {

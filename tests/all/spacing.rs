@@ -9,7 +9,7 @@ use glam::DVec2;
 use locspace::measures;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
-    Evaluator, Ga, Objective, Placement, Rng, Space, default_min_distance, hill_climb,
+    Evaluator, Ga, Objective, PlacementMode, Rng, Space, default_min_distance, hill_climb,
 };
 use locspace::output::sweep::SweepFolder;
 use locspace::scene::{Scene, parse_scene};
@@ -127,7 +127,7 @@ fn no_returned_placement_violates_the_spacing() {
         let d_lim = default_min_distance(&scene) * r.range(1.0, 5.0);
         let engine = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
         let mut ev = Evaluator::new(&engine, Objective::Cost, Some(d_lim));
-        for mode in [Placement::Inside, Placement::Border] {
+        for mode in [PlacementMode::Inside, PlacementMode::Border] {
             let space = Space::new(&scene, mode).with_min_distance(Some(d_lim));
             let n = 2 + r.below(8);
             let budget = 150 + r.below(150) as u64;
@@ -145,7 +145,7 @@ fn no_returned_placement_violates_the_spacing() {
                 );
                 assert!(space.keeps_spacing(&m.genes));
                 assert!(m.value >= 0.0, "a spaced placement ranks by its objective");
-                if mode == Placement::Border {
+                if mode == PlacementMode::Border {
                     for g in &m.genes {
                         let off = scene.workspace.boundary_distance(g.pos()).0;
                         assert!(off <= scene.snap_tolerance(), "seed {seed}: off the wall");
@@ -171,7 +171,7 @@ fn sweep_placements_keep_the_spacing_on_random_scenes() {
         let d_lim = 3.0 * default_min_distance(&scene);
         let cfg = SweepConfig {
             landmarks: vec![4, 7],
-            modes: vec![Placement::Inside, Placement::Border],
+            modes: vec![PlacementMode::Inside, PlacementMode::Border],
             objective: Objective::Cost,
             seed,
             budget: 120,
@@ -212,7 +212,7 @@ fn sweep_placements_keep_the_spacing_on_random_scenes() {
 fn spaced_moves_and_ranking() {
     let scene = Scene::load(&shipped("u_shape.toml"), &SceneOverrides::default()).unwrap();
     let d = 1.5;
-    let space = Space::new(&scene, Placement::Inside).with_min_distance(Some(d));
+    let space = Space::new(&scene, PlacementMode::Inside).with_min_distance(Some(d));
     let mut rng = Rng::new(4);
     for _ in 0..50 {
         let mut a = space.sample_placement(12, &mut rng).unwrap();
@@ -242,7 +242,7 @@ fn spaced_moves_and_ranking() {
     let spaced = space.sample_placement(4, &mut rng).unwrap();
     assert_eq!(space.rank(&spaced, 0.0), 0.0);
     // Without a spacing, ranking is the objective and anything goes.
-    let free = Space::new(&scene, Placement::Inside);
+    let free = Space::new(&scene, PlacementMode::Inside);
     assert_eq!(free.rank(&stacked, 3.0), 3.0);
     assert!(free.keeps_spacing(&stacked));
     // A search that cannot keep it is refused, never answered: 12 landmarks
@@ -262,7 +262,7 @@ fn spaced_moves_and_ranking() {
     )
     .unwrap();
     let mut ev = Evaluator::new(&engine, Objective::Cost, Some(5.0));
-    let tight = Space::new(&scene, Placement::Inside).with_min_distance(Some(5.0));
+    let tight = Space::new(&scene, PlacementMode::Inside).with_min_distance(Some(5.0));
     let e = hill_climb(&tight, &mut ev, 12, 30, 1).unwrap_err();
     assert!(
         e.to_string().contains("no placement of 12 landmarks"),

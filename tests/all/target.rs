@@ -5,7 +5,7 @@
 
 use glam::DVec2;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
-use locspace::optimize::{Evaluator, Objective, Placement};
+use locspace::optimize::{Evaluator, Objective, PlacementMode};
 use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
@@ -68,7 +68,7 @@ fn target_returns_the_fewest_n_and_n_minus_one_cannot_reach_it() {
     let target = 0.7;
     let cfg = SweepConfig {
         landmarks: (1..=7).collect(),
-        modes: vec![Placement::Inside],
+        modes: vec![PlacementMode::Inside],
         objective: Objective::Projected,
         seed: 2,
         budget: 240,
@@ -227,16 +227,16 @@ fn cli_target_exit_codes_and_resume() {
     }
 }
 
-/// Over candidates (`SearchKind::Lattice`) on the scene's own grid (no
+/// Over candidates (`Search::Lattice`) on the scene's own grid (no
 /// coarser search grid): the bound's fewest n is at most the n found, and
 /// every row's bound is at or above its placement over candidates.
 #[test]
 fn a_target_sweep_over_candidates_runs_from_the_bounds_fewest_n() {
-    use locspace::optimize::exact::SearchKind;
+    use locspace::optimize::Search;
     let s = room();
     let cfg = SweepConfig {
         landmarks: (1..=9).collect(),
-        modes: vec![Placement::Border],
+        modes: vec![PlacementMode::Border],
         objective: Objective::Projected,
         seed: 2,
         budget: 120,
@@ -245,7 +245,7 @@ fn a_target_sweep_over_candidates_runs_from_the_bounds_fewest_n() {
         d_lim: Some(locspace::optimize::default_min_distance(&s)),
         target: Some(0.6),
         route: None,
-        search: SearchKind::Lattice,
+        search: Search::Lattice,
         candidate_spacing: Some(0.25),
     };
     let tmp = tempfile::tempdir().unwrap();

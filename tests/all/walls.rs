@@ -58,7 +58,7 @@ fn pose_test_sees_cell(scene: &Scene, env: &Env, i: usize, j: usize) -> bool {
         (0..=4).all(|c| {
             let x = lo + (hi - lo) * DVec2::new(a as f64 / 4.0, c as f64 / 4.0);
             let d = b - x;
-            pose::sees(&scene.workspace, &scene.sensor, x, d.y.atan2(d.x), b)
+            pose::sees(&scene.workspace, &scene.sensors, x, d.y.atan2(d.x), b)
         })
     })
 }
@@ -355,7 +355,7 @@ fn the_range_cut_changes_no_footprint_word() {
     let (mut scenes, mut counted) = (0, 0);
     for seed in 0..40 {
         let scene = random_scene(seed, 64);
-        if scene.sensor.range().is_none() {
+        if scene.sensors.range().is_none() {
             continue;
         }
         counted += assert_range_cut_changes_nothing(&scene, |e| Margins::cpu(&e.grid));
@@ -392,7 +392,7 @@ fn shadows_are_rasterised_only_for_edges_within_range() {
     let scene = warehouse(3.0, 0.1);
     let env = Env::new(&scene).unwrap();
     let m = Margins::cpu(&env.grid);
-    let (h, r) = (env.grid.h, scene.sensor.range().unwrap());
+    let (h, r) = (env.grid.h, scene.sensors.range().unwrap());
     let (mut rasterised, mut all) = (0, 0);
     for p in scene.landmark_positions() {
         let lm = env.landmark(p);

@@ -30,7 +30,7 @@
 //! off the lattice nor the scene's finer grid.
 
 use super::candidates::Footprints;
-use super::fitness::{Objective, roi_cells, route_voxels};
+use super::evaluator::{Objective, roi_cells, route_voxels};
 use crate::error::Result;
 use crate::grid::Grid;
 use crate::measures;

@@ -16,7 +16,7 @@
 use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::optimize::space::{Gene, Space};
-use crate::scene::Placement;
+use crate::scene::PlacementMode;
 use crate::visibility::LayerRange;
 use glam::DVec2;
 use std::collections::HashSet;
@@ -47,7 +47,7 @@ impl CandidateSet {
             corners: 0,
         };
         let mut seen = HashSet::new();
-        let border = space.mode == Placement::Border;
+        let border = space.mode == PlacementMode::Border;
         let mut push = |g: Gene, out: &mut CandidateSet| {
             if seen.insert((g.x.to_bits(), g.y.to_bits())) {
                 out.genes.push(g);

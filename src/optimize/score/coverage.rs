@@ -24,7 +24,7 @@
 //! additive and has no coverage ([`Coverage::supports`]).
 
 use super::candidates::Footprints;
-use super::fitness::{Objective, roi_cells, route_voxels};
+use super::evaluator::{Objective, roi_cells, route_voxels};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::measures::{self, accuracy::good_pair};

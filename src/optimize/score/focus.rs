@@ -2,7 +2,7 @@
 //! ([`crate::optimize::Evaluator::with_roi`], [`crate::optimize::Evaluator::with_route`]): the
 //! cells of the regions of interest and the voxels of a route's samples
 //! with their weights, and the shares of them that are localizable; and a
-//! route as a sweep keeps it. Re-exported from [`super::fitness`]. Owns
+//! route as a sweep keeps it. Re-exported from [`super::evaluator`]. Owns
 //! no search and no file.
 
 use crate::error::Result;

@@ -1,7 +1,7 @@
 //! Where a scored candidate's counts are: on the host, on the device, or
 //! not made yet (a recipe), each made at most once, and where their
 //! buffers go when the candidate is dropped ([`Spare`]). Owns the making;
-//! never decides which (`fitness::Evaluator` does).
+//! never decides which (`evaluator::Evaluator` does).
 
 use crate::error::{Error, Result};
 use crate::gpu::DeviceCounts;

@@ -2,7 +2,7 @@
 //! of the layers above it (`search`, `sweep`); below it only the
 //! placement itself ([`super::space`]) and the engine's stages.
 //!
-//! - [`fitness`]: the fast evaluator (cached per-landmark footprints,
+//! - [`evaluator`]: the fast evaluator (cached per-landmark footprints,
 //!   incremental counts, components of many candidates in parallel); it
 //!   only calls the engine's stages and never computes visibility itself.
 //! - [`scored`]: what the evaluator hands out: the objectives, a
@@ -29,7 +29,7 @@ pub mod bound;
 pub mod candidates;
 pub mod coverage;
 mod device;
-pub mod fitness;
+pub mod evaluator;
 pub mod focus;
 mod held;
 pub mod scored;

@@ -1,4 +1,4 @@
-//! What the evaluator ([`super::fitness::Evaluator`]) hands out: the
+//! What the evaluator ([`super::evaluator::Evaluator`]) hands out: the
 //! objectives, the measures of a candidate ([`Fitness`]), a scored
 //! candidate with its counts ([`Scored`]), a job to score ([`Job`]), and
 //! how a candidate differs from its base (`moved`). Plain data and the
@@ -122,7 +122,8 @@ impl Job<'_> {
     }
 }
 
-pub(super) type Key = (u64, u64);
+/// A position's exact bits: the footprint cache's key.
+pub(super) type PosKey = (u64, u64);
 
 /// How a candidate differs from its base: the base's positions that left,
 /// and the indices of the candidate's positions that came.
@@ -131,7 +132,7 @@ pub(super) struct Moved {
     pub(super) added: Vec<usize>,
 }
 
-pub(super) fn key(p: DVec2) -> Key {
+pub(super) fn key(p: DVec2) -> PosKey {
     (p.x.to_bits(), p.y.to_bits())
 }
 
@@ -139,7 +140,7 @@ pub(super) fn key(p: DVec2) -> Key {
 /// deriving from the base beats summing from zero: fewer landmarks left and
 /// came than there are.
 pub(super) fn moved(positions: &[DVec2], base: &Scored) -> Option<Moved> {
-    let mut left: HashMap<Key, usize> = HashMap::new();
+    let mut left: HashMap<PosKey, usize> = HashMap::new();
     for &p in &base.positions {
         *left.entry(key(p)).or_default() += 1;
     }

@@ -5,7 +5,7 @@
 use super::params::check_settings;
 use crate::error::Result;
 use crate::optimize::rng::Rng;
-use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::score::evaluator::{Evaluator, Job};
 use crate::optimize::space::Member;
 use crate::optimize::space::Space;
 

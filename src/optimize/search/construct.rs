@@ -18,7 +18,7 @@
 use super::moves::step_spaced;
 use crate::error::Result;
 use crate::optimize::rng::Rng;
-use crate::optimize::score::fitness::{Evaluator, Job, Scored};
+use crate::optimize::score::evaluator::{Evaluator, Job, Scored};
 use crate::optimize::space::{Gene, Space};
 use serde::{Deserialize, Serialize};
 
@@ -54,7 +54,7 @@ pub fn per_step(budget: u64, share: f64, adding: usize) -> usize {
 
 /// A construction candidate's key: its rank, then its voxels seen by at
 /// least `k` landmarks (ordered by `key_order`).
-pub type Key = (f64, u64);
+pub type Rank = (f64, u64);
 
 /// What a construction answers at a chunk boundary ([`construct`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,10 +103,10 @@ pub struct Construction {
     /// Evaluations spent so far.
     pub spent: u64,
     /// The key of `genes` once scored.
-    pub key: Option<Key>,
+    pub key: Option<Rank>,
     /// The last landmark's sampled candidates that were not chosen, best
     /// first, with their keys.
-    pub pool: Vec<(Gene, Key)>,
+    pub pool: Vec<(Gene, Rank)>,
     /// The landmark being added, when a step is under way.
     pub step: Option<Step>,
 }
@@ -115,7 +115,7 @@ pub struct Construction {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Step {
     /// The best candidate so far and its key.
-    pub chosen: Option<(Vec<Gene>, Key)>,
+    pub chosen: Option<(Vec<Gene>, Rank)>,
     /// Candidates still to score, and of them still to sample.
     pub left: usize,
     pub sample: usize,
@@ -125,7 +125,7 @@ pub struct Step {
     /// best spots seen (`keep_best`).
     pub drawn: usize,
     pub sample_best: usize,
-    pub seen: Vec<(usize, Gene, Key)>,
+    pub seen: Vec<(usize, Gene, Rank)>,
 }
 
 /// The scored counts a construction holds in memory (not saved: scored
@@ -203,7 +203,7 @@ impl Construction {
 /// candidate's objective is then 0), so that the first landmarks go where
 /// they overlap most with each other rather than to the first candidate
 /// drawn. Counted in parallel.
-fn keys(space: &Space, cands: &[Vec<Gene>], scored: &[Scored], k: u8, l: u8) -> Result<Vec<Key>> {
+fn keys(space: &Space, cands: &[Vec<Gene>], scored: &[Scored], k: u8, l: u8) -> Result<Vec<Rank>> {
     use rayon::prelude::*;
     cands
         .par_iter()
@@ -221,7 +221,7 @@ fn best_of(
     cands: &[Vec<Gene>],
     base: Option<&Scored>,
     k: u8,
-) -> Result<(Vec<Scored>, usize, Vec<Key>)> {
+) -> Result<(Vec<Scored>, usize, Vec<Rank>)> {
     let jobs: Vec<Job> = cands
         .iter()
         .map(|g| Job {
@@ -230,7 +230,7 @@ fn best_of(
         })
         .collect();
     let scored = ev.evaluate_batch(&jobs)?;
-    let l = ev.engine.env.sensor.min_landmarks.min(255) as u8;
+    let l = ev.engine.env.sensors.min_landmarks.min(255) as u8;
     let keys = keys(space, cands, &scored, k, l)?;
     let bi = (0..keys.len())
         .max_by(|&a, &b| key_order(keys[a], keys[b]).then(b.cmp(&a)))
@@ -241,7 +241,7 @@ fn best_of(
 }
 
 /// The order of construction keys: rank, then coverage.
-pub(super) fn key_order(x: Key, y: Key) -> std::cmp::Ordering {
+pub(super) fn key_order(x: Rank, y: Rank) -> std::cmp::Ordering {
     x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
 }
 
@@ -249,7 +249,12 @@ pub(super) fn key_order(x: Key, y: Key) -> std::cmp::Ordering {
 /// order drawn) to `seen`: each candidate's new landmark (its last gene)
 /// with its key, kept best first, equals in the order drawn, at most
 /// [`POOL_MAX`] + 1 of them (the chosen one among them).
-fn keep_best(seen: &mut Vec<(usize, Gene, Key)>, first: usize, cands: &[Vec<Gene>], keys: &[Key]) {
+fn keep_best(
+    seen: &mut Vec<(usize, Gene, Rank)>,
+    first: usize,
+    cands: &[Vec<Gene>],
+    keys: &[Rank],
+) {
     seen.extend(
         cands
             .iter()
@@ -263,8 +268,8 @@ fn keep_best(seen: &mut Vec<(usize, Gene, Key)>, first: usize, cands: &[Vec<Gene
 
 /// The spots of `seen` ([`keep_best`]) but the chosen one (number
 /// `chosen`), best first, at most [`POOL_MAX`].
-fn unchosen(seen: Vec<(usize, Gene, Key)>, chosen: usize) -> Vec<(Gene, Key)> {
-    let mut out: Vec<(Gene, Key)> = seen
+fn unchosen(seen: Vec<(usize, Gene, Rank)>, chosen: usize) -> Vec<(Gene, Rank)> {
+    let mut out: Vec<(Gene, Rank)> = seen
         .into_iter()
         .filter(|&(j, _, _)| j != chosen)
         .map(|(_, g, k)| (g, k))
@@ -276,7 +281,7 @@ fn unchosen(seen: Vec<(usize, Gene, Key)>, chosen: usize) -> Vec<(Gene, Key)> {
 /// At most `r` candidates for the next landmark of `genes` from `pool`
 /// ([`unchosen`] of the landmark before), in its order, those at least
 /// d_lim from every landmark of `genes`.
-fn from_pool(space: &Space, genes: &[Gene], pool: &[(Gene, Key)], r: usize) -> Vec<Vec<Gene>> {
+fn from_pool(space: &Space, genes: &[Gene], pool: &[(Gene, Rank)], r: usize) -> Vec<Vec<Gene>> {
     pool.iter()
         .filter(|(g, _)| space.clear_of(genes, usize::MAX, g.pos()))
         .take(r)
@@ -334,7 +339,7 @@ pub fn construct(
     held: &mut Kept,
     poll: &mut dyn FnMut(u64) -> Poll,
 ) -> Result<Option<Built>> {
-    let l = ev.engine.env.sensor.min_landmarks.clamp(1, 255) as u8;
+    let l = ev.engine.env.sensors.min_landmarks.clamp(1, 255) as u8;
     rescore(ev, c, held)?;
     let at_call = c.spent;
     while c.genes.len() < c.n || !c.scored {
@@ -424,7 +429,7 @@ fn chunk(
     drop(scored);
     // Ties go to the newer in the refinement (it drifts across plateaus),
     // to the first drawn in the sample.
-    let better = |b: &(Vec<Gene>, Key)| {
+    let better = |b: &(Vec<Gene>, Rank)| {
         let o = key_order(key, b.1);
         if sampling { o.is_gt() } else { o.is_ge() }
     };
@@ -446,13 +451,13 @@ fn chunk(
 mod tests {
     use super::*;
     use crate::optimize::space::default_min_distance;
-    use crate::scene::{Placement, Scene, SceneOverrides};
+    use crate::scene::{PlacementMode, Scene, SceneOverrides};
 
     #[test]
     fn the_construction_offers_the_best_unchosen_candidates_that_keep_the_spacing() {
         let s = Scene::default_scene(&SceneOverrides::default()).unwrap();
         let d = default_min_distance(&s);
-        let space = Space::new(&s, Placement::Inside).with_min_distance(Some(d));
+        let space = Space::new(&s, PlacementMode::Inside).with_min_distance(Some(d));
         let at = |x: f64, y: f64| Gene { x, y, s: None };
         let placed = vec![at(1.0, 1.0)];
         let news = [

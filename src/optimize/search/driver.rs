@@ -19,10 +19,10 @@
 
 use super::construct::{self, Built, Construction, Knobs, Poll};
 use super::ils::IlsState;
-pub use super::params::{DriverParams, Search, check_settings};
+pub use super::params::{DriverMethod, DriverParams, check_settings};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
-use crate::optimize::score::fitness::Evaluator;
+use crate::optimize::score::evaluator::Evaluator;
 use crate::optimize::score::scored::{Job, Scored};
 use crate::optimize::space::{Gene, Member, Space};
 use serde::{Deserialize, Serialize};
@@ -51,7 +51,7 @@ pub struct DriverState {
     /// plus one landmark drawn beside it.
     #[serde(default)]
     pub seed: Option<Vec<Gene>>,
-    /// The local search's state ([`Search::Ils`], after its first member).
+    /// The local search's state ([`DriverMethod::Ils`], after its first member).
     #[serde(default)]
     pub ils: Option<IlsState>,
     /// The first member's construction while the first generation is not
@@ -73,7 +73,7 @@ pub struct Driver<'s> {
     pub(super) scored: Vec<Scored>,
     /// Children per generation.
     pub(super) offspring: usize,
-    /// Counts of the local search's current placement ([`Search::Ils`]).
+    /// Counts of the local search's current placement ([`DriverMethod::Ils`]).
     pub(super) current: Option<Scored>,
     /// Counts of the construction under way (`state.building`).
     building: construct::Kept,
@@ -122,7 +122,7 @@ impl<'s> Driver<'s> {
         })
     }
 
-    /// A local search ([`Search::Ils`], [`DriverParams::default`]) from the
+    /// A local search ([`DriverMethod::Ils`], [`DriverParams::default`]) from the
     /// placement `genes` (the search over candidates' answer), its first
     /// generation the start scored (one evaluation).
     pub fn from_placement(
@@ -243,9 +243,9 @@ impl<'s> Driver<'s> {
             return Ok(Some(0));
         }
         let before = self.state.clone();
-        let done = match self.state.params.search {
-            Search::Ga => self.generation(ev, poll)?,
-            Search::Ils => self.ils_generation(ev, poll)?,
+        let done = match self.state.params.method {
+            DriverMethod::Ga => self.generation(ev, poll)?,
+            DriverMethod::Ils => self.ils_generation(ev, poll)?,
         };
         match done {
             Some(spent) => {
@@ -333,9 +333,9 @@ impl<'s> Driver<'s> {
             } else {
                 1
             };
-            let knobs = match self.state.params.search {
-                Search::Ga => Knobs::BASELINE,
-                Search::Ils => Knobs {
+            let knobs = match self.state.params.method {
+                DriverMethod::Ga => Knobs::BASELINE,
+                DriverMethod::Ils => Knobs {
                     refine: self.state.params.ils.refine,
                     reuse: self.state.params.ils.reuse,
                 },

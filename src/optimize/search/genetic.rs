@@ -1,4 +1,4 @@
-//! The genetic algorithm's generation ([`super::params::Search::Ga`]),
+//! The genetic algorithm's generation ([`super::params::DriverMethod::Ga`]),
 //! added to the search driver ([`Driver`]): a population of placements;
 //! tournament selection; crossover that swaps landmarks between the two
 //! parents (after pairing each landmark of one parent with the nearest of
@@ -17,7 +17,7 @@
 use super::construct::Poll;
 use super::driver::{Driver, First};
 use crate::error::Result;
-use crate::optimize::score::fitness::Evaluator;
+use crate::optimize::score::evaluator::Evaluator;
 use crate::optimize::score::scored::{Job, Scored};
 use crate::optimize::space::{Gene, Member};
 

@@ -1,5 +1,5 @@
 //! Iterated local search of one placement: the default search
-//! ([`super::params::Search::Ils`]), run by the search driver
+//! ([`super::params::DriverMethod::Ils`]), run by the search driver
 //! ([`super::driver::Driver`], its steps in [`super::local`]) so that stops
 //! between chunks, checkpoints after every step, resumes and warm starts
 //! work as for the GA. Its first member is the greedy baseline's
@@ -26,7 +26,7 @@ use super::moves::{clear, relocate, shifted, step_spaced};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
 use crate::optimize::space::{Gene, Member, Space};
-use crate::scene::Placement;
+use crate::scene::PlacementMode;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -158,13 +158,13 @@ impl IlsState {
             let g = cur[i];
             let mut out = Vec::with_capacity(4);
             let moves: [DVec2; 4] = match space.mode {
-                Placement::Border => [
+                PlacementMode::Border => [
                     DVec2::new(h, 0.0),
                     DVec2::new(-h, 0.0),
                     DVec2::new(2.0 * h, 0.0),
                     DVec2::new(-2.0 * h, 0.0),
                 ],
-                Placement::Inside | Placement::Both => [
+                PlacementMode::Inside | PlacementMode::Both => [
                     DVec2::new(h, 0.0),
                     DVec2::new(-h, 0.0),
                     DVec2::new(0.0, h),
@@ -340,7 +340,7 @@ mod tests {
     fn a_polishing_step_moves_one_landmark_by_its_step_and_halves_it_when_nothing_is_better() {
         let s = Scene::default_scene(&SceneOverrides::default()).unwrap();
         let d = default_min_distance(&s);
-        for mode in [Placement::Inside, Placement::Border] {
+        for mode in [PlacementMode::Inside, PlacementMode::Border] {
             let space = Space::new(&s, mode).with_min_distance(Some(d));
             let mut rng = Rng::new(3);
             let genes = space.sample_placement(6, &mut rng).unwrap();
@@ -368,7 +368,7 @@ mod tests {
                     }
                     let (a, b) = (p.genes[i], genes[i]);
                     match mode {
-                        Placement::Border => {
+                        PlacementMode::Border => {
                             let ds = (a.s.unwrap() - b.s.unwrap()).rem_euclid(per);
                             let ds = ds.min(per - ds);
                             assert!(

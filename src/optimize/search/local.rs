@@ -1,4 +1,4 @@
-//! The local search's generation ([`super::params::Search::Ils`], what
+//! The local search's generation ([`super::params::DriverMethod::Ils`], what
 //! `optimize` runs by default), added to the search driver ([`Driver`]): the
 //! first step builds the start greedily ([`super::construct`]), each later
 //! one proposes one-landmark moves of the current placement
@@ -11,12 +11,12 @@ use super::construct::{Built, Poll};
 use super::driver::{Driver, First};
 use super::ils::IlsState;
 use crate::error::Result;
-use crate::optimize::score::fitness::Evaluator;
+use crate::optimize::score::evaluator::Evaluator;
 use crate::optimize::score::scored::Job;
 use crate::optimize::space::Member;
 
 impl<'s> Driver<'s> {
-    /// One step of [`super::driver::Search::Ils`] (the first builds the start
+    /// One step of [`super::driver::DriverMethod::Ils`] (the first builds the start
     /// greedily); like [`Driver::step_until`]'s body it may leave `self.state`
     /// half changed when it returns `None` (the caller restores it), never
     /// `self.current`.

@@ -18,13 +18,17 @@
 //! - [`lattice`]: the search over candidates with exact gains (greedy
 //!   with groups of up to l, swaps, pair swaps) and the exhaustive search
 //!   of tiny cases.
-//! - [`exact`]: one run's search over candidates as a sweep runs it
-//!   (`SearchKind`, its record, bound and proof).
+//! - [`candidate_search`]: one run's search over candidates as a sweep
+//!   runs it ([`candidate_search::CandidateSearch`], its record, bound and
+//!   proof).
+//! - [`choice`]: which search a sweep runs ([`choice::Search`], `auto`
+//!   resolved per objective).
 
+pub mod candidate_search;
+pub mod choice;
 pub mod climber;
 pub mod construct;
 pub mod driver;
-pub mod exact;
 pub mod genetic;
 pub mod greedy;
 pub mod ils;

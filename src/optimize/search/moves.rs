@@ -10,7 +10,7 @@
 use crate::error::{Error, Result};
 use crate::optimize::rng::Rng;
 use crate::optimize::space::{Gene, Space};
-use crate::scene::Placement;
+use crate::scene::PlacementMode;
 use glam::DVec2;
 
 /// Draws before a spaced step gives up and relocates instead.
@@ -79,8 +79,8 @@ impl Space<'_> {
     /// A random landmark of this mode.
     pub fn sample(&self, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
-            Placement::Border => self.border_gene(rng.range(0.0, self.perimeter)),
-            Placement::Inside | Placement::Both => {
+            PlacementMode::Border => self.border_gene(rng.range(0.0, self.perimeter)),
+            PlacementMode::Inside | PlacementMode::Both => {
                 if rng.chance(WALL_JUMP) {
                     let s = rng.range(0.0, self.perimeter);
                     self.inside_gene(self.scene.workspace.point_at_arc_length(s))
@@ -178,11 +178,11 @@ impl Space<'_> {
 
     fn step(&self, g: &Gene, sigma: f64, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
-            Placement::Border => {
+            PlacementMode::Border => {
                 let s = g.s.unwrap_or(0.0);
                 self.border_gene(s + sigma * rng.normal())
             }
-            Placement::Inside | Placement::Both => {
+            PlacementMode::Inside | PlacementMode::Both => {
                 for _ in 0..16 {
                     let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * sigma;
                     if self.scene.workspace.contains(p) {
@@ -237,8 +237,10 @@ pub(super) fn step_spaced(
     let scale = sigma * extent(space);
     for _ in 0..STEP_TRIES {
         let d = match space.mode {
-            Placement::Border => DVec2::new(scale * rng.normal(), 0.0),
-            Placement::Inside | Placement::Both => DVec2::new(rng.normal(), rng.normal()) * scale,
+            PlacementMode::Border => DVec2::new(scale * rng.normal(), 0.0),
+            PlacementMode::Inside | PlacementMode::Both => {
+                DVec2::new(rng.normal(), rng.normal()) * scale
+            }
         };
         if let Some(cand) = shifted(space, genes[i], d)?
             && clear(space, genes, i, cand.pos())
@@ -254,11 +256,11 @@ pub(super) fn step_spaced(
 pub(super) fn shifted(space: &Space, g: Gene, d: DVec2) -> Result<Option<Gene>> {
     let ws = &space.scene.workspace;
     let (p, s) = match space.mode {
-        Placement::Border => {
+        PlacementMode::Border => {
             let s = (g.s.unwrap_or(0.0) + d.x).rem_euclid(ws.perimeter());
             (ws.point_at_arc_length(s), Some(s))
         }
-        Placement::Inside | Placement::Both => {
+        PlacementMode::Inside | PlacementMode::Both => {
             let p = g.pos() + d;
             if !ws.contains(p) {
                 return Ok(None);

@@ -33,35 +33,37 @@ pub struct DriverParams {
     pub around: f64,
     /// What searches after the first member. A state saved before there
     /// was a choice ran the GA, and goes on with it.
-    #[serde(default = "Search::saved")]
-    pub search: Search,
-    /// The knobs of [`Search::Ils`].
+    #[serde(default = "DriverMethod::saved", rename = "search")]
+    pub method: DriverMethod,
+    /// The knobs of [`DriverMethod::Ils`].
     pub ils: IlsParams,
 }
 
-/// The search a [`super::driver::Driver`] runs after its first member.
+/// What a [`super::driver::Driver`] runs after its first member (state.json's
+/// `search`, "ga" or "ils"; not the sweep's choice of search,
+/// [`super::choice::Search`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Search {
+pub enum DriverMethod {
     /// The genetic algorithm (a population; [`DriverParams`]' other knobs).
     Ga,
     /// Iterated local search of the first member ([`super::ils`]).
     Ils,
 }
 
-impl Search {
-    fn saved() -> Search {
-        Search::Ga
+impl DriverMethod {
+    fn saved() -> DriverMethod {
+        DriverMethod::Ga
     }
 }
 
 impl Default for DriverParams {
-    /// What `optimize` runs: [`Search::Ils`] from a greedy first member
+    /// What `optimize` runs: [`DriverMethod::Ils`] from a greedy first member
     /// built with half the budget, each new landmark's candidates a quarter
     /// steps around the best and a quarter of the sampled ones the best
     /// that the landmark before left, the last 30% of the budget a pattern
     /// search, and 30% of the local search's relocations to a free vertex
-    /// of W ([`IlsParams::default`]). The GA knobs (used by [`Search::Ga`])
+    /// of W ([`IlsParams::default`]). The GA knobs (used by [`DriverMethod::Ga`])
     /// are those tuned for it before. What was tried and measured, with
     /// the `ga_vs_climber` example: BENCHMARKS.md, "Search quality".
     fn default() -> DriverParams {
@@ -73,7 +75,7 @@ impl Default for DriverParams {
             second_mutation: 0.3,
             greedy: 0.5,
             around: 0.0,
-            search: Search::Ils,
+            method: DriverMethod::Ils,
             ils: IlsParams::default(),
         }
     }
@@ -94,7 +96,7 @@ impl DriverParams {
         match objective {
             Objective::Accuracy => DriverParams::default(),
             _ => DriverParams {
-                search: Search::Ga,
+                method: DriverMethod::Ga,
                 greedy: 0.25,
                 ..DriverParams::default()
             },

@@ -3,11 +3,11 @@
 //! candidates and the measures. Plain data; the sweep fills it, the output
 //! layer writes it.
 
-use super::rerank::Candidate;
+use super::rerank::Finalist;
 use crate::engine::Engine;
 use crate::measures::Measures;
-use crate::optimize::score::fitness::Objective;
-use crate::scene::Placement;
+use crate::optimize::score::evaluator::Objective;
+use crate::scene::PlacementMode;
 use serde::{Deserialize, Serialize};
 
 /// Measures of a placement on one grid: the grid, and the build's
@@ -35,7 +35,7 @@ impl MeasureRow {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub objective: Objective,
     /// The placement returned: the best on the reported grid of the
     /// run's re-ranked candidates.
@@ -49,10 +49,12 @@ pub struct RunResult {
     /// The objective of the returned placement on the search grid.
     pub search_value: f64,
     /// The best objective the search reached on its grid (that of
-    /// `candidates[0]`).
+    /// `finalists[0]`).
     pub search_best_value: f64,
-    /// The candidates re-ranked, best searched first.
-    pub candidates: Vec<Candidate>,
+    /// The finalists re-ranked, best searched first (results.json's
+    /// `candidates`).
+    #[serde(rename = "candidates")]
+    pub finalists: Vec<Finalist>,
     /// Measures on the scene's grid.
     pub measures: MeasureRow,
     /// Measures on the search grid when it differs from the scene's.
@@ -74,9 +76,9 @@ pub struct RunResult {
     /// the scene's grid).
     #[serde(default)]
     pub bound: Option<f64>,
-    /// What the search over candidates found ([`crate::optimize::search::exact::LatticeRecord`]).
+    /// What the search over candidates found ([`crate::optimize::search::candidate_search::LatticeRecord`]).
     #[serde(default)]
-    pub lattice: Option<crate::optimize::search::exact::LatticeRecord>,
+    pub lattice: Option<crate::optimize::search::candidate_search::LatticeRecord>,
     pub scene_file: String,
     pub picture: String,
 }

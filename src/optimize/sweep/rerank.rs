@@ -1,24 +1,26 @@
 //! Re-ranking on the reported grid: the search may run on a grid coarser
 //! than the scene's, where the objective can differ a lot (one component at
-//! 128 cells, ten at 256), so the best few distinct candidates of a run are
-//! scored again on the grid the result is reported on and the best THERE is
-//! returned: the objective maximised is the one reported.
+//! 128 cells, ten at 256), so the best few distinct placements of a run
+//! (its finalists) are scored again on the grid the result is reported on
+//! and the best THERE is returned: the objective maximised is the one
+//! reported.
 //!
 //! Never searches and never writes; it only picks among what a run found.
 
 use crate::error::Result;
-use crate::optimize::score::fitness::{Evaluator, Job};
+use crate::optimize::score::evaluator::{Evaluator, Job};
 use crate::optimize::search::driver::DriverState;
 use crate::optimize::space::Member;
 use crate::optimize::space::Space;
 use serde::{Deserialize, Serialize};
 
-/// Candidates of a run scored again on the reported grid.
+/// Finalists of a run: placements scored again on the reported grid.
 pub const RERANK: usize = 8;
 
-/// One re-ranked candidate, as results.json lists it.
+/// A finalist: one placement re-ranked, as results.json lists it (under
+/// `candidates`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Candidate {
+pub struct Finalist {
     pub landmarks: Vec<[f64; 2]>,
     /// The objective on the search grid.
     pub search_value: f64,
@@ -29,7 +31,7 @@ pub struct Candidate {
 /// Up to `k` distinct placements that keep the spacing: the run's best,
 /// then the population, best first (a placement and its permutation are
 /// one).
-pub fn candidates(state: &DriverState, space: &Space, k: usize) -> Vec<Member> {
+pub fn finalists(state: &DriverState, space: &Space, k: usize) -> Vec<Member> {
     let key = |m: &Member| {
         let mut v: Vec<(u64, u64)> = m
             .genes
@@ -61,7 +63,7 @@ pub fn candidates(state: &DriverState, space: &Space, k: usize) -> Vec<Member> {
 pub fn rerank(
     cands: &[Member],
     reported: Option<&mut Evaluator>,
-) -> Result<(usize, Vec<Candidate>)> {
+) -> Result<(usize, Vec<Finalist>)> {
     let values: Vec<f64> = match reported {
         None => cands.iter().map(|m| m.value).collect(),
         Some(ev) => {
@@ -79,7 +81,7 @@ pub fn rerank(
     let listed = cands
         .iter()
         .zip(&values)
-        .map(|(m, &v)| Candidate {
+        .map(|(m, &v)| Finalist {
             landmarks: m.positions().iter().map(|p| [p.x, p.y]).collect(),
             search_value: m.value,
             reported_value: v,

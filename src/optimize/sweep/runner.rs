@@ -14,19 +14,20 @@
 //! would have made, so it ends with the same placements.
 
 use super::record::{MeasureRow, RunResult};
-use super::rerank::{self, Candidate, RERANK};
-use super::saved::{CurrentRun, Seed, SweepConfig, SweepState};
+use super::rerank::{self, Finalist, RERANK};
+use super::saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 use super::settings::{check_population_memory, run_budget, validate};
 use super::target::{TargetOutcome, reached_below, target_outcome};
 use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
-use crate::optimize::score::fitness::{Evaluator, RouteSpec};
+use crate::optimize::score::evaluator::{Evaluator, RouteSpec};
+use crate::optimize::search::candidate_search::{CandidateSearch, LatticeRecord, LatticeWarmStart};
+use crate::optimize::search::choice::Search;
 use crate::optimize::search::construct::Poll;
 use crate::optimize::search::driver::{Driver, DriverParams};
-use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
 use crate::optimize::space::Space;
-use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
+use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use std::time::Instant;
 
@@ -36,7 +37,7 @@ pub struct Progress {
     pub run: usize,
     pub runs: usize,
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub generation: u64,
     pub evaluations: u64,
     pub budget: u64,
@@ -51,7 +52,7 @@ impl Progress {
     fn of(
         ga: &Driver,
         (run, runs): (usize, usize),
-        (n, placement): (usize, Placement),
+        (n, placement): (usize, PlacementMode),
         evals_per_second: f64,
     ) -> Progress {
         Progress {
@@ -122,7 +123,7 @@ pub struct Outcome {
 }
 
 /// The name shared by a run's files: `best_nNN_PLACEMENT`.
-pub fn file_stem(n: usize, mode: Placement) -> String {
+pub fn file_stem(n: usize, mode: PlacementMode) -> String {
     format!("best_n{n:02}_{}", mode.name())
 }
 
@@ -197,7 +198,7 @@ pub fn run(
         Some(_) => Some(focus(&engines.final_engine)?),
         None => None,
     };
-    let jobs: Vec<(usize, Placement)> = config
+    let jobs: Vec<(usize, PlacementMode)> = config
         .landmarks
         .iter()
         .flat_map(|&n| config.modes.iter().map(move |&m| (n, m)))
@@ -209,7 +210,7 @@ pub fn run(
         runs: jobs.len(),
         spent_here: 0,
         reported,
-        prepared: Vec::new(),
+        candidate_searches: Vec::new(),
         route,
         lower: None,
         saved: Instant::now(),
@@ -278,8 +279,8 @@ struct RunCtx<'a> {
     spent_here: u64,
     /// The evaluator on the reported grid, when the search runs on another.
     reported: Option<Evaluator<'a>>,
-    /// The candidates of each mode searched so far ([`SearchKind::Lattice`]).
-    prepared: Vec<Prepared>,
+    /// The candidates of each mode searched so far ([`Search::Lattice`]).
+    candidate_searches: Vec<CandidateSearch>,
     route: Option<crate::route::Route>,
     /// With `--target` over candidates: the fewest n whose bound reaches
     /// the target (`Some(None)`: none in range).
@@ -297,29 +298,33 @@ impl RunCtx<'_> {
     }
 
     /// The candidates of `mode` on the search grid, made on first use.
-    fn prepared(&mut self, space: &Space) -> Result<&mut Prepared> {
-        let i = match self.prepared.iter().position(|p| p.mode == space.mode) {
+    fn candidate_search(&mut self, space: &Space) -> Result<&mut CandidateSearch> {
+        let i = match self
+            .candidate_searches
+            .iter()
+            .position(|p| p.mode == space.mode)
+        {
             Some(i) => i,
             None => {
-                let p = Prepared::new(
+                let p = CandidateSearch::new(
                     space,
                     self.engines.search(),
                     self.config.candidate_spacing,
                     self.config.objective,
                     self.route.clone(),
                 )?;
-                self.prepared.push(p);
-                self.prepared.len() - 1
+                self.candidate_searches.push(p);
+                self.candidate_searches.len() - 1
             }
         };
-        Ok(&mut self.prepared[i])
+        Ok(&mut self.candidate_searches[i])
     }
 
-    /// With `--target` and [`SearchKind::Lattice`]: the fewest n of the
+    /// With `--target` and [`Search::Lattice`]: the fewest n of the
     /// range whose bound reaches the target in some mode (`Some(None)`: no
     /// n in range); `None` otherwise.
     fn lower_bound_n(&mut self) -> Result<Option<Option<usize>>> {
-        let (Some(target), SearchKind::Lattice) = (self.config.target, self.config.search) else {
+        let (Some(target), Search::Lattice) = (self.config.target, self.config.search) else {
             return Ok(None);
         };
         let mut fewest: Option<usize> = None;
@@ -327,7 +332,9 @@ impl RunCtx<'_> {
         for &mode in &self.config.modes {
             let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
             let landmarks = self.config.landmarks.clone();
-            let lb = self.prepared(&space)?.lower_bound_n(&landmarks, target);
+            let lb = self
+                .candidate_search(&space)?
+                .lower_bound_n(&landmarks, target);
             fewest = match (fewest, lb) {
                 (Some(a), Some(b)) => Some(a.min(b)),
                 (a, b) => a.or(b),
@@ -360,7 +367,7 @@ impl RunCtx<'_> {
         let (lower, spent) = (self.lower.flatten(), self.spent_here);
         let mut stop = || hooks.stop(spent);
         let found = self
-            .prepared(space)?
+            .candidate_search(space)?
             .search(engine, roi, n, &start, &mut stop)?;
         Ok(found.map(|rec| LatticeRecord {
             lower_bound_n: lower,
@@ -387,7 +394,7 @@ impl RunCtx<'_> {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
             _ => None,
         };
-        if resumed.is_none() && self.config.search == SearchKind::Lattice {
+        if resumed.is_none() && self.config.search == Search::Lattice {
             let Some(rec) = self.lattice_run(state, space, n, hooks)? else {
                 return Ok(None);
             };
@@ -406,7 +413,7 @@ impl RunCtx<'_> {
             )
         } else if let Some(rec) = &lattice {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let genes = self.prepared(space)?.genes(&rec.placed);
+            let genes = self.candidate_search(space)?.genes(&rec.placed);
             let (budget, pop) = (run_budget(self.config, true), self.config.population);
             let ga = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
             (ga, rec.seconds, 0)
@@ -439,7 +446,7 @@ impl RunCtx<'_> {
         ev: &mut Evaluator,
         ri: usize,
         n: usize,
-        mode: Placement,
+        mode: PlacementMode,
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
@@ -527,18 +534,18 @@ impl RunCtx<'_> {
             return Ok(None);
         };
         space.check_spacing(&best.genes, ga.state.evaluations)?;
-        let cands = rerank::candidates(&ga.state, &space, RERANK);
-        let (chosen, candidates) = rerank::rerank(&cands, self.reported.as_mut())?;
+        let cands = rerank::finalists(&ga.state, &space, RERANK);
+        let (chosen, finalists) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
-            keep_seeds(state, n, mode, &cands[chosen].genes, lattice.as_ref());
+            keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
         let info = RunInfo {
             n,
             mode,
-            value: candidates[chosen].reported_value,
+            value: finalists[chosen].reported_value,
             search_value: cands[chosen].value,
             search_best_value: best.value,
-            candidates,
+            finalists,
             evaluations: ga.state.evaluations,
             generations: ga.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
@@ -597,7 +604,7 @@ impl RunCtx<'_> {
             value: info.value,
             search_value: info.search_value,
             search_best_value: info.search_best_value,
-            candidates: info.candidates,
+            finalists: info.finalists,
             measures: MeasureRow::new(&self.engines.final_engine, build.measures.clone()),
             search_measures,
             evaluations: info.evaluations,
@@ -619,22 +626,22 @@ impl RunCtx<'_> {
 
 /// Keeps a finished run's placements as the warm starts of n + 1
 /// (`--target`): the returned one, and the one over candidates.
-fn keep_seeds(
+fn keep_warm_starts(
     state: &mut SweepState,
     n: usize,
-    mode: Placement,
+    mode: PlacementMode,
     genes: &[crate::optimize::space::Gene],
     lattice: Option<&LatticeRecord>,
 ) {
     state.seeds.retain(|s| !(s.n == n && s.placement == mode));
-    state.seeds.push(Seed {
+    state.seeds.push(WarmStart {
         n,
         placement: mode,
         genes: genes.to_vec(),
     });
     if let Some(rec) = lattice {
         (state.lattice_seeds).retain(|s| !(s.n == n && s.placement == mode));
-        state.lattice_seeds.push(LatticeSeed {
+        state.lattice_seeds.push(LatticeWarmStart {
             n,
             placement: mode,
             placed: rec.placed.clone(),
@@ -645,12 +652,12 @@ fn keep_seeds(
 /// What a finished GA run tells [`RunCtx::finish_run`].
 struct RunInfo {
     n: usize,
-    mode: Placement,
+    mode: PlacementMode,
     /// The objective of the returned placement on the reported grid.
     value: f64,
     search_value: f64,
     search_best_value: f64,
-    candidates: Vec<Candidate>,
+    finalists: Vec<Finalist>,
     evaluations: u64,
     generations: u64,
     footprints: u64,

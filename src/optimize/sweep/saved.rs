@@ -3,11 +3,12 @@
 //! Plain data; checked by [`super::state`], run by the runner.
 
 use super::record::RunResult;
-use crate::optimize::score::fitness::{Objective, RouteSpec};
+use crate::optimize::score::evaluator::{Objective, RouteSpec};
+use crate::optimize::search::candidate_search::{LatticeRecord, LatticeWarmStart};
+use crate::optimize::search::choice::Search;
 use crate::optimize::search::driver::DriverState;
-use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, SearchKind};
 use crate::optimize::space::Gene;
-use crate::scene::Placement;
+use crate::scene::PlacementMode;
 use serde::{Deserialize, Serialize};
 
 /// What a sweep does.
@@ -16,7 +17,7 @@ pub struct SweepConfig {
     /// Numbers of landmarks, one run each.
     pub landmarks: Vec<usize>,
     /// Single placements (`Inside`, `Border`), one run each per n.
-    pub modes: Vec<Placement>,
+    pub modes: Vec<PlacementMode>,
     pub objective: Objective,
     pub seed: u64,
     /// Evaluations per run.
@@ -39,11 +40,11 @@ pub struct SweepConfig {
     /// check-route fraction every result reports.
     #[serde(default)]
     pub route: Option<RouteSpec>,
-    /// The search each run makes ([`SearchKind`]; a state saved before the
+    /// The search each run makes ([`Search`]; a state saved before the
     /// choice: the sampled one).
     #[serde(default)]
-    pub search: SearchKind,
-    /// Spacing of the candidate markers of [`SearchKind::Lattice`] (`None`:
+    pub search: Search,
+    /// Spacing of the candidate markers of [`Search::Lattice`] (`None`:
     /// the search grid's cell size).
     #[serde(default)]
     pub candidate_spacing: Option<f64>,
@@ -53,12 +54,12 @@ pub struct SweepConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurrentRun {
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub ga: DriverState,
     pub seconds: f64,
     pub footprints_computed: u64,
     /// What the search over candidates found before the local search began
-    /// ([`SearchKind::Lattice`]).
+    /// ([`Search::Lattice`]).
     #[serde(default)]
     pub lattice: Option<LatticeRecord>,
 }
@@ -79,11 +80,11 @@ pub struct SweepState {
     /// The returned placement of each finished run (the warm starts of
     /// `--target`).
     #[serde(default)]
-    pub seeds: Vec<Seed>,
+    pub seeds: Vec<WarmStart>,
     /// The placement over candidates of each finished run
-    /// ([`SearchKind::Lattice`]; the warm starts of `--target`).
+    /// ([`Search::Lattice`]; the warm starts of `--target`).
     #[serde(default)]
-    pub lattice_seeds: Vec<LatticeSeed>,
+    pub lattice_seeds: Vec<LatticeWarmStart>,
     /// The files outside the scene text the results depend on (map YAML
     /// and image, masks) and their digests when the sweep started: a
     /// resume refuses a state whose files changed.
@@ -93,9 +94,9 @@ pub struct SweepState {
 
 /// The best placement of a finished run, kept for the warm start of n + 1.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Seed {
+pub struct WarmStart {
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub genes: Vec<Gene>,
 }
 

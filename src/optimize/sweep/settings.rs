@@ -5,17 +5,17 @@
 use super::saved::SweepConfig;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
-use crate::optimize::score::fitness::Objective;
+use crate::optimize::score::evaluator::Objective;
+use crate::optimize::search::choice::Search;
 use crate::optimize::search::driver::check_settings;
-use crate::optimize::search::exact::SearchKind;
-use crate::scene::{Placement, Scene};
+use crate::scene::{PlacementMode, Scene};
 
 /// Refuses a configuration that cannot run, before any work.
 pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
     if c.landmarks.is_empty() {
         return Err(Error::parameter("landmarks", "[]", "the range is empty"));
     }
-    if c.modes.is_empty() || c.modes.contains(&Placement::Both) {
+    if c.modes.is_empty() || c.modes.contains(&PlacementMode::Both) {
         return Err(Error::parameter(
             "placement",
             format!("{:?}", c.modes),
@@ -26,7 +26,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
         check_settings(n, c.population, c.budget)?;
         crate::engine::check_landmark_count(n)?;
     }
-    let l = scene.sensor.min_landmarks as usize;
+    let l = scene.sensors.min_landmarks as usize;
     let largest = *c.landmarks.iter().max().expect("non-empty");
     if largest < l {
         return Err(Error::parameter(
@@ -74,7 +74,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
     if let Some(m) = needs {
         return Err(Error::parameter("objective", c.objective.name(), m));
     }
-    if c.search == SearchKind::Lattice
+    if c.search == Search::Lattice
         && !crate::optimize::score::coverage::Coverage::supports(c.objective)
     {
         return Err(Error::parameter(
@@ -119,7 +119,7 @@ fn spacing_fits(scene: &Scene, c: &SweepConfig, d: f64) -> Result<()> {
     let diag = (hi - lo).length();
     for &mode in &c.modes {
         let cap = match mode {
-            Placement::Border => (per / d).floor(),
+            PlacementMode::Border => (per / d).floor(),
             // No two points of W are farther apart than its box's diagonal.
             _ if d > diag => 1.0,
             _ => ((area + per * d / 2.0 + disc) / disc).floor(),
@@ -129,13 +129,13 @@ fn spacing_fits(scene: &Scene, c: &SweepConfig, d: f64) -> Result<()> {
             continue;
         }
         let room = match mode {
-            Placement::Border => format!("the border of {} is {per:.3} long", scene.origin),
+            PlacementMode::Border => format!("the border of {} is {per:.3} long", scene.origin),
             _ => format!("{} has an area of {area:.3}", scene.origin),
         };
         let advice = if cap < 2 {
             format!(
                 "no two landmarks fit {d} apart there: give a min_distance below {} (--min-distance, or [optimize] min_distance)",
-                crate::fmt::short(if mode == Placement::Border {
+                crate::fmt::short(if mode == PlacementMode::Border {
                     per / 2.0
                 } else {
                     diag
@@ -149,7 +149,7 @@ fn spacing_fits(scene: &Scene, c: &SweepConfig, d: f64) -> Result<()> {
             n,
             format!(
                 "{room} and holds at most {cap} landmarks {d} apart {} (d_lim: the min_distance of [optimize], or its default of 2% of the workspace diagonal); {advice}",
-                if mode == Placement::Border {
+                if mode == PlacementMode::Border {
                     "along it"
                 } else {
                     "inside it"

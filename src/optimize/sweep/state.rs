@@ -5,7 +5,7 @@
 use super::saved::{InputFile, SweepConfig, SweepState};
 use super::settings::validate;
 use crate::error::{Error, Result};
-use crate::scene::{Placement, Scene, SceneOverrides, parse_scene};
+use crate::scene::{PlacementMode, Scene, SceneOverrides, parse_scene};
 use serde::Deserialize;
 
 /// Version 2 added `digest`; 3 the re-ranked results; 4 the GA's greedy
@@ -143,7 +143,7 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
 /// run in progress too.
 fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
     let c = &st.config;
-    let known = |n: usize, p: Placement| c.landmarks.contains(&n) && c.modes.contains(&p);
+    let known = |n: usize, p: PlacementMode| c.landmarks.contains(&n) && c.modes.contains(&p);
     for (i, r) in st.completed.iter().enumerate() {
         let field = format!("completed[{i}]");
         if !known(r.n, r.placement) {

@@ -1,13 +1,13 @@
 //! `optimize --target X`: the fewest landmarks whose returned placement
 //! reaches X. The sweep (`super::runner`) runs n upward and asks
 //! `reached_below` before each run; this module says what was found
-//! ([`target_outcome`]) and keeps the warm starts ([`super::saved::Seed`]). It never runs
+//! ([`target_outcome`]) and keeps the warm starts ([`super::saved::WarmStart`]). It never runs
 //! a search itself.
 
 use super::record::RunResult;
 use super::saved::SweepConfig;
-use crate::optimize::score::fitness::Objective;
-use crate::scene::Placement;
+use crate::optimize::score::evaluator::Objective;
+use crate::scene::PlacementMode;
 use serde::{Deserialize, Serialize};
 
 /// What a `--target` sweep found (results.json's `target`).
@@ -19,11 +19,12 @@ pub struct TargetOutcome {
     /// The fewest landmarks whose best placement reaches it (`None`: no n
     /// of the range tried does).
     pub fewest: Option<usize>,
-    /// The best value reached, by the run `best_n` / `best_placement`
+    /// The best value reached, by the run `best_n` / `best_mode`
     /// (with `fewest`, its run; else the best of all runs).
     pub best_value: f64,
     pub best_n: usize,
-    pub best_placement: Placement,
+    #[serde(rename = "best_placement")]
+    pub best_mode: PlacementMode,
     /// The scene file of that placement.
     pub scene_file: String,
     /// With the search over candidates: the fewest markers whose bound
@@ -55,7 +56,7 @@ pub fn target_outcome(results: &[RunResult], config: &SweepConfig) -> Option<Tar
         fewest: reached.map(|r| r.n),
         best_value: pick.value,
         best_n: pick.n,
-        best_placement: pick.placement,
+        best_mode: pick.placement,
         scene_file: pick.scene_file.clone(),
         lower_bound_n: results
             .iter()

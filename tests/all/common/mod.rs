@@ -230,7 +230,7 @@ pub fn check_conservative(
     let g = &layers.grid;
     let sets = layers.sets.as_ref().expect("landmark sets");
     let lms = &scene.landmarks;
-    let l = scene.sensor.min_landmarks;
+    let l = scene.sensors.min_landmarks;
     let vox = localizable_voxels(layers, l);
     if vox.is_empty() {
         return (0, 0);
@@ -255,7 +255,7 @@ pub fn check_conservative(
         checked += 1;
         for b in sets.of_voxel(x) {
             let lm = &lms[b];
-            if !pose::sees(&scene.workspace, &scene.sensor, p, theta, lm) {
+            if !pose::sees(&scene.workspace, &scene.sensors, p, theta, lm) {
                 fails += 1;
                 eprintln!(
                     "voxel (k {k}, i {i}, j {j}) counts landmark {b} at {:?} but pose ({}, {}, {:.4} rad) does not see it",
@@ -390,7 +390,7 @@ pub fn check_one_sensor_sees(
 ) -> (usize, usize) {
     let g = &layers.grid;
     let sets = layers.sets.as_ref().expect("landmark sets");
-    let l = scene.sensor.min_landmarks;
+    let l = scene.sensors.min_landmarks;
     let vox = localizable_voxels(layers, l);
     if vox.is_empty() {
         return (0, 0);
@@ -417,7 +417,7 @@ pub fn check_one_sensor_sees(
         checked += 1;
         for b in sets.of_voxel(x) {
             let lm = &scene.landmarks[b];
-            let one = scene.sensor.heads.iter().any(|h| {
+            let one = scene.sensors.list.iter().any(|h| {
                 poses
                     .iter()
                     .all(|&(p, th)| pose::head_sees(&scene.workspace, h, p, th, lm))

@@ -1,5 +1,6 @@
 //! One run's search over candidates, as a sweep runs it
-//! ([`crate::optimize::sweep::run`], `SearchKind::Lattice`): the candidates of a mode and
+//! ([`crate::optimize::sweep::run`], [`super::choice::Search::Lattice`]):
+//! [`CandidateSearch`], the candidates of a mode and
 //! their footprints on the search grid (made once per sweep and mode), the
 //! search to a local optimum ([`super::lattice`]), its bound
 //! ([`crate::optimize::score::bound`]) and, where the candidates are few enough, the
@@ -13,32 +14,13 @@ use crate::error::Result;
 use crate::optimize::score::bound::Bound;
 use crate::optimize::score::candidates::{CandidateSet, Footprints};
 use crate::optimize::score::coverage::Coverage;
-use crate::optimize::score::fitness::Objective;
+use crate::optimize::score::evaluator::Objective;
 use crate::optimize::space::{Gene, Space};
 use crate::route::Route;
-use crate::scene::Placement;
+use crate::scene::PlacementMode;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-crate::named_enum! {
-    /// Which search a sweep runs per n.
-    pub enum SearchKind {
-        /// Exact gains over candidate markers ([`super::lattice`]), then
-        /// the local search off the lattice from its placement.
-        Lattice = "lattice",
-        /// The sampled search: a greedy start, then the local search or the
-        /// GA ([`super::driver`]).
-        Sampled = "sampled",
-    }
-}
-
-impl Default for SearchKind {
-    /// What a state saved before the choice existed ran.
-    fn default() -> SearchKind {
-        SearchKind::Sampled
-    }
-}
 
 /// Placements tried by the exhaustive proof at most (the number of n-sets
 /// of candidates): a few milliseconds of exact changes.
@@ -80,16 +62,16 @@ pub struct LatticeRecord {
 /// The placement of a finished run's search over candidates, the warm start
 /// of n + 1 in a `--target` sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LatticeSeed {
+pub struct LatticeWarmStart {
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub placed: Vec<usize>,
 }
 
-/// The candidates of one mode on the search grid, with their footprints
-/// and the bound's relaxation.
-pub struct Prepared {
-    pub mode: Placement,
+/// The search over candidates of one mode: the candidates on the search
+/// grid, with their footprints and the bound's relaxation.
+pub struct CandidateSearch {
+    pub mode: PlacementMode,
     pub set: CandidateSet,
     pub positions: Vec<DVec2>,
     pub footprints: Footprints,
@@ -99,7 +81,7 @@ pub struct Prepared {
     route: Option<Route>,
 }
 
-impl Prepared {
+impl CandidateSearch {
     /// The candidates of `space`'s mode every `spacing` (`None`: the search
     /// grid's cell size), their footprints made by `engine`.
     pub fn new(
@@ -108,7 +90,7 @@ impl Prepared {
         spacing: Option<f64>,
         objective: Objective,
         route: Option<Route>,
-    ) -> Result<Prepared> {
+    ) -> Result<CandidateSearch> {
         let set = CandidateSet::new(space, spacing.unwrap_or(engine.env.grid.h))?;
         let footprints = set.footprints(engine)?;
         let env = &engine.env;
@@ -116,10 +98,10 @@ impl Prepared {
             &footprints,
             &env.grid,
             objective,
-            env.sensor.min_landmarks,
+            env.sensors.min_landmarks,
             (&env.workspace, &space.scene.roi, route.as_ref()),
         )?;
-        Ok(Prepared {
+        Ok(CandidateSearch {
             mode: space.mode,
             positions: set.positions(),
             set,
@@ -256,7 +238,7 @@ fn coverage_of<'a>(
         positions,
         &env.grid,
         what.0,
-        env.sensor.min_landmarks,
+        env.sensors.min_landmarks,
         what.1,
         slots,
         (&env.workspace, roi, what.2),

@@ -36,7 +36,7 @@ use super::device;
 pub use super::focus::{RouteSpec, roi_cells, roi_fraction, route_fraction, route_voxels};
 use super::held::{Held, Recipe, Spare};
 pub use super::scored::{Fitness, Job, Objective, Scored};
-use super::scored::{Key, Moved, Parts, count_at_least, key, moved};
+use super::scored::{Moved, Parts, PosKey, count_at_least, key, moved};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
@@ -67,7 +67,7 @@ pub struct Evaluator<'e> {
     roi: Option<Vec<usize>>,
     /// Voxels of the route's samples and their weights ([`route_voxels`]).
     route: Option<Vec<(usize, f64)>>,
-    cache: HashMap<Key, (Arc<Vec<u32>>, u64)>,
+    cache: HashMap<PosKey, (Arc<Vec<u32>>, u64)>,
     clock: u64,
     capacity: usize,
     /// Footprints computed so far (cache misses).
@@ -308,7 +308,7 @@ impl<'e> Evaluator<'e> {
     /// accuracy with l <= 2, where a good pair is enough), or those and
     /// their components (cost), each read in one pass over its base's.
     fn lazy_counts(&self) -> bool {
-        let l = self.engine.env.sensor.min_landmarks;
+        let l = self.engine.env.sensors.min_landmarks;
         !self.all_measures
             && self.roi.is_none()
             && self.route.is_none()
@@ -373,7 +373,7 @@ impl<'e> Evaluator<'e> {
                         .collect();
                     let changes: Vec<(&[u32], i8)> =
                         held.iter().map(|(fp, s)| (fp.as_slice(), *s)).collect();
-                    let l = self.engine.env.sensor.min_landmarks.min(255) as u8;
+                    let l = self.engine.env.sensors.min_landmarks.min(255) as u8;
                     let unmade = if !self.lazy_counts() {
                         None
                     } else if self.objective == Objective::Cost {
@@ -452,7 +452,7 @@ impl<'e> Evaluator<'e> {
     ) -> (Fitness, Option<GoodLayers>) {
         let env = &self.engine.env;
         let g = &env.grid;
-        let l = env.sensor.min_landmarks.min(255) as u8;
+        let l = env.sensors.min_landmarks.min(255) as u8;
         debug_assert!(counts.len() == g.voxels() || (unmade.is_some() && self.lazy_counts()));
         let (voxels, sizes) = match unmade {
             Some(u) => (Some(u.voxels), u.sizes),
@@ -539,7 +539,7 @@ impl<'e> Evaluator<'e> {
             .collect();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = self.engine.layers(&refs, true)?;
-        let loc = layers.localizable(self.engine.env.sensor.min_landmarks)?;
+        let loc = layers.localizable(self.engine.env.sensors.min_landmarks)?;
         let (m, _) = measures::measure(
             &layers,
             &loc,
