@@ -59,6 +59,9 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
     let Some(m) = &scene.map else {
         return Vec::new();
     };
+    if let Some(d) = &m.drawing {
+        return drawing_lines(m, d);
+    }
     let mut lines = vec![format!(
         "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
         m.yaml.display(),
@@ -91,6 +94,35 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         ));
     }
     lines
+}
+
+/// The summary lines of a scene read from a CAD drawing: the drawing,
+/// then its raster as the map path outlined it.
+fn drawing_lines(m: &locspace::map::MapInfo, d: &locspace::map::dxf::DrawingInfo) -> Vec<String> {
+    vec![
+        format!("drawing     {}", d.summary()),
+        format!(
+            "raster      {} x {} px of {} m ({} free, {} occupied); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+            m.width,
+            m.height,
+            locspace::fmt::short(m.meta.resolution),
+            m.free_pixels,
+            m.occupied_pixels,
+            m.region_pixels,
+            m.edges_exact,
+            if m.simplify > 0.0 {
+                format!(
+                    ", {} simplified within {} m",
+                    m.edges,
+                    locspace::fmt::short(m.simplify)
+                )
+            } else {
+                String::new()
+            },
+            m.holes,
+            m.pinches
+        ),
+    ]
 }
 
 /// The summary lines of the sensors: one for `[sensor]` alone (as it

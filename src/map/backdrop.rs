@@ -42,6 +42,10 @@ impl Backdrop {
     /// moments before, so a failure here is an error, not a picture without
     /// its map.
     pub fn read(info: &MapInfo) -> Result<Backdrop> {
+        if let Some(d) = &info.drawing {
+            let world = super::dxf::reload(d)?;
+            return Ok(Backdrop::from_raster(&world.info.meta, &world.raster));
+        }
         let raster = raster::read(&info.meta, &info.yaml)?;
         Ok(Backdrop::from_raster(&info.meta, &raster))
     }

@@ -6,10 +6,12 @@
 //! their classes), the choice of the free region and its outline
 //! (outline.rs), its optional simplification (simplify.rs: the free region
 //! only shrinks), and every refusal of a map, each naming the YAML file and
-//! its field and saying what is valid. Never reads scene files: the scene
-//! room asks for a map by path and options.
+//! its field and saying what is valid. A CAD drawing (DXF) is made into
+//! such a raster first (dxf/) and takes the same path. Never reads scene
+//! files: the scene room asks for a map by path and options.
 
 pub mod backdrop;
+pub mod dxf;
 pub mod outline;
 mod pnm;
 pub mod raster;
@@ -101,6 +103,11 @@ pub struct MapInfo {
     pub holes: usize,
     /// Pixel corners cut by chamfers (see [`CHAMFER`]).
     pub pinches: usize,
+    /// The CAD drawing the raster was made from ([`dxf`]); `None` for a map
+    /// YAML. For a drawing, `yaml` and `image` name the DXF file and the
+    /// thresholds are unused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drawing: Option<dxf::DrawingInfo>,
 }
 
 /// A map read and outlined.
@@ -227,6 +234,7 @@ pub fn from_raster(
         simplify: 0.0,
         holes: ws.holes.len(),
         pinches: outline.pinches,
+        drawing: None,
     };
     Ok(MapWorld {
         workspace: ws,

@@ -10,9 +10,10 @@
 //! the voxel grid: it only asks the grid for its size, to refuse a grid
 //! that cannot exist before anything is allocated.
 //!
-//! A workspace is given as rings or as a ROS map YAML file (`[workspace]
-//! map = ...`, read by [`crate::map`]); a map-built workspace is valid by
-//! construction and skips the rings' pairwise checks.
+//! A workspace is given as rings, as a ROS map YAML file (`[workspace]
+//! map = ...`, read by [`crate::map`]) or as a CAD drawing (`[workspace]
+//! dxf = ...`, drawing.rs, read by [`crate::map::dxf`]); a map-built
+//! workspace is valid by construction and skips the rings' pairwise checks.
 //!
 //! The steps, one file each: raw.rs reads the text into the schema,
 //! overrides.rs puts the overrides in place of the file's values,
@@ -21,6 +22,7 @@
 //! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
 //! hold it to that.
 
+mod drawing;
 mod field;
 mod landmarks_csv;
 mod overrides;
@@ -378,7 +380,11 @@ impl Scene {
             unknown: info.unknown,
             region: info.region.map(DVec2::from),
         };
-        match crate::map::load(&info.yaml, &options) {
+        let world = match &info.drawing {
+            Some(d) => crate::map::dxf::reload(d),
+            None => crate::map::load(&info.yaml, &options),
+        };
+        match world {
             Ok(world) => world.landmark_problem(p),
             Err(_) => generic,
         }

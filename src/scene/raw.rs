@@ -88,8 +88,9 @@ pub(crate) type RawRing = Given<Vec<Given<Vec<f64>>>>;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawWorkspace {
-    /// Either the rings (`outer`, `holes`) or a map (`map`, `unknown`,
-    /// `region`); validate.rs refuses a mix.
+    /// Either the rings (`outer`, `holes`), a map (`map`, `unknown`,
+    /// `region`) or a drawing (`dxf`, `dxf_*`, `region`); validate.rs
+    /// refuses a mix.
     pub outer: Option<RawRing>,
     #[serde(default)]
     pub holes: Option<Given<Vec<RawRing>>>,
@@ -99,6 +100,12 @@ pub(crate) struct RawWorkspace {
     pub region: Option<Given<Vec<f64>>>,
     /// Metres within which a map's outline is simplified (0: exact).
     pub simplify: Option<Given<f64>>,
+    /// A CAD drawing (DXF), relative to the scene file, with its obstacle
+    /// layers, unit and raster pixel (scene/drawing.rs).
+    pub dxf: Option<Given<String>>,
+    pub dxf_layers: Option<Given<Vec<String>>>,
+    pub dxf_units: Option<Given<String>>,
+    pub dxf_resolution: Option<Given<f64>>,
 }
 
 #[derive(Deserialize)]

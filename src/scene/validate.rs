@@ -99,6 +99,10 @@ fn workspace(
 ) -> Result<(Workspace, Option<MapWorld>)> {
     let line = |at: &At| cx.lines.of(at);
     let tol = simplify(cx, raw)?;
+    super::drawing::refuse_stray(cx, raw)?;
+    if let (Some(d), None) = (&raw.dxf, &preloaded) {
+        return super::drawing::workspace(cx, raw, d, tol, keep);
+    }
     let holes = raw.holes.as_ref().map(|h| h.value.as_slice());
     match (&raw.outer, &raw.map) {
         (Some(outer), None) => {

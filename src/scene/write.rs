@@ -58,6 +58,30 @@ struct WorkspaceFile {
     region: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     simplify: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dxf: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dxf_layers: Option<Vec<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dxf_units: Option<crate::map::dxf::DxfUnits>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dxf_resolution: Option<f64>,
+}
+
+impl WorkspaceFile {
+    /// Every field absent.
+    const NONE: WorkspaceFile = WorkspaceFile {
+        outer: None,
+        holes: None,
+        map: None,
+        unknown: None,
+        region: None,
+        simplify: None,
+        dxf: None,
+        dxf_layers: None,
+        dxf_units: None,
+        dxf_resolution: None,
+    };
 }
 
 /// `[sensor]`: range and opening only for a scene without `[[sensors]]`.
@@ -228,14 +252,25 @@ pub(super) fn write_scene(s: &Scene) -> String {
                 unknown: None,
                 region: None,
                 simplify: None,
+                ..WorkspaceFile::NONE
             },
-            Some(m) => WorkspaceFile {
-                outer: None,
-                holes: None,
-                map: Some(m.yaml.display().to_string()),
-                unknown: Some(m.unknown),
-                region: m.region,
-                simplify: (m.simplify > 0.0).then_some(m.simplify),
+            Some(m) => match &m.drawing {
+                None => WorkspaceFile {
+                    map: Some(m.yaml.display().to_string()),
+                    unknown: Some(m.unknown),
+                    region: m.region,
+                    simplify: (m.simplify > 0.0).then_some(m.simplify),
+                    ..WorkspaceFile::NONE
+                },
+                Some(d) => WorkspaceFile {
+                    region: m.region,
+                    simplify: (m.simplify > 0.0).then_some(m.simplify),
+                    dxf: Some(d.file.display().to_string()),
+                    dxf_layers: d.layers_given.then(|| d.layers.clone()),
+                    dxf_units: (d.units_from == "dxf_units").then_some(d.units),
+                    dxf_resolution: Some(d.resolution),
+                    ..WorkspaceFile::NONE
+                },
             },
         },
         sensor: SensorFile {
