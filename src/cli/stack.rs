@@ -40,7 +40,7 @@ fn positive(s: &str) -> Result<f64, String> {
 /// hold.
 #[derive(Args, Clone, Debug)]
 pub struct MarkerArgs {
-    /// Also write the marker list in these formats (repeat the flag or give a comma list): imk, the SICK NAV350 landmark layout as sick_scan_xd reads it; apriltag, an apriltag_ros tag bundle holding the map (needs --tag-size).
+    /// Also write the marker list in these formats (repeat the flag or give a comma list): imk, the SICK NAV350 landmark layout as sick_scan_xd reads it; apriltag, an apriltag_ros tag bundle holding the map (needs --tag-size); dxf, markers.dxf: the markers and the localizable area's outline in the drawing's units, to overlay on the building's CAD drawing.
     #[arg(long = "markers-format", value_name = "FORMAT", value_delimiter = ',', value_parser = super::named::<MarkerFormat>(MarkerFormat::names()))]
     pub markers_format: Vec<MarkerFormat>,
     /// AprilTags: height of the tags' centres above the map plane, metres.
@@ -88,6 +88,7 @@ impl MarkerArgs {
                     };
                     f.apriltag = Some(TagOptions::new(self.tag_z, size)?);
                 }
+                MarkerFormat::Dxf => f.dxf = true,
             }
         }
         Ok(f)

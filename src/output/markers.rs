@@ -11,7 +11,8 @@
 //!   `config/tags.yaml`): one tag bundle whose frame is the map, each tag's
 //!   `id, size, x, y, z, qw, qx, qy, qz` in it, the tag frame as
 //!   `TagDetector::addObjectPoints` (common_functions.cpp) has it: x right,
-//!   y up, z out of the printed face.
+//!   y up, z out of the printed face;
+//! - markers.dxf, the markers back into the CAD drawing ([`super::dxf`]).
 //!
 //! Owns the files' fields and names; reads the scene's landmarks, computes
 //! nothing of the localization space.
@@ -31,6 +32,9 @@ crate::named_enum! {
         Imk = "imk",
         /// apriltag_ros tag bundle (the map as one bundle).
         Apriltag = "apriltag",
+        /// markers.dxf: the markers and the localizable area back into the
+        /// CAD drawing ([`super::dxf`]).
+        Dxf = "dxf",
     }
 }
 
@@ -94,6 +98,8 @@ impl TagOptions {
 pub struct MarkerFormats {
     pub imk: Option<ImkOptions>,
     pub apriltag: Option<TagOptions>,
+    /// markers.dxf.
+    pub dxf: bool,
 }
 
 /// One row of markers.csv; the marker columns are those `--landmarks-file`
@@ -281,9 +287,9 @@ pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> String {
 }
 
 /// The file names of a command's marker lists: `markers.csv`,
-/// `markers.imk`, `markers_apriltag.yaml`, or each after `stem_` (the
-/// optimiser's `best_nNN_PLACEMENT_markers.csv`, ...).
-pub fn marker_file_names(stem: Option<&str>) -> [String; 3] {
+/// `markers.imk`, `markers_apriltag.yaml`, `markers.dxf`, or each after
+/// `stem_` (the optimiser's `best_nNN_PLACEMENT_markers.csv`, ...).
+pub fn marker_file_names(stem: Option<&str>) -> [String; 4] {
     let base = match stem {
         Some(s) => format!("{s}_markers"),
         None => "markers".to_string(),
@@ -292,6 +298,7 @@ pub fn marker_file_names(stem: Option<&str>) -> [String; 3] {
         format!("{base}.csv"),
         format!("{base}.imk"),
         format!("{base}_apriltag.yaml"),
+        format!("{base}.dxf"),
     ]
 }
 
@@ -302,9 +309,10 @@ pub fn write_marker_files(
     dir: &Path,
     stem: Option<&str>,
     scene: &Scene,
+    build: &crate::engine::Build,
     formats: &MarkerFormats,
 ) -> Result<Vec<PathBuf>> {
-    let [csv, imk_name, tags_name] = marker_file_names(stem);
+    let [csv, imk_name, tags_name, dxf_name] = marker_file_names(stem);
     let p = dir.join(csv);
     atomic_write(&p, &markers_csv(scene)?)?;
     let mut files = vec![p];
@@ -327,6 +335,13 @@ pub fn write_marker_files(
         None => {
             let _ = std::fs::remove_file(&p);
         }
+    }
+    let p = dir.join(dxf_name);
+    if formats.dxf {
+        atomic_write(&p, &super::dxf::markers_dxf(scene, build)?)?;
+        files.push(p);
+    } else {
+        let _ = std::fs::remove_file(&p);
     }
     Ok(files)
 }

@@ -11,6 +11,7 @@
 //! module reads finished results; it never computes the localization space
 //! itself.
 
+pub mod dxf;
 pub mod export;
 pub mod files;
 pub mod generation;
@@ -54,7 +55,7 @@ fn write_stack_files(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = markers::write_marker_files(dir, None, scene, &opts.markers)?;
+    let mut files = markers::write_marker_files(dir, None, scene, build, &opts.markers)?;
     let nav2_dir = dir.join("nav2");
     if let Some(o) = &opts.nav2 {
         files.extend(nav2::write_nav2(

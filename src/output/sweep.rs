@@ -223,7 +223,7 @@ impl SweepSink for SweepFolder {
         let path = self.dir.join(&r.picture);
         write_placement_picture(&path, best, build, &title, map, self.route.as_deref())?;
         let stem = r.scene_file.trim_end_matches(".toml");
-        write_marker_files(&self.dir, Some(stem), best, &self.extras.markers)?;
+        write_marker_files(&self.dir, Some(stem), best, build, &self.extras.markers)?;
         if self.extras.html {
             let g = build.layers.grid;
             if self.free.as_ref().is_none_or(|(fg, _)| *fg != g) {

@@ -11,6 +11,7 @@ mod cones;
 mod conservative;
 mod device_fitness;
 mod docs;
+mod dxf;
 mod evaluate;
 mod exports;
 mod fuzz_scene;

@@ -170,7 +170,7 @@ impl Grid {
             .min_by(|x, y| x.0.total_cmp(&y.0));
         let by = nearest.map_or(String::new(), |(d, k)| {
             format!(
-                " ({}, {} m from the point)",
+                " (the nearest: {}, {} m away)",
                 geometry.sources[k],
                 short(d.max(0.0))
             )
