@@ -155,6 +155,15 @@ pub enum FolderProblem {
     /// The folder holds files an earlier sweep wrote (results, best
     /// placements) but no state to continue it from.
     HoldsSweepFiles,
+    /// The folder holds a file that a run would replace and that no run
+    /// into the folder wrote (or that changed since): a user's own.
+    Foreign,
+    /// The folder holds another command's files (a `build`'s, where a
+    /// sweep was to start).
+    HoldsGeneration,
+    /// A swap of the folder's files was stopped and can be neither
+    /// finished nor undone as the folder stands.
+    Unfinished,
 }
 
 /// Result with the library's [`Error`].

@@ -3,7 +3,6 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::fmt::{or_dash, percent};
-use locspace::output::generation::Generation;
 use locspace::output::{OutputOptions, write_build_into};
 use std::path::PathBuf;
 
@@ -42,9 +41,9 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/build-{}", a.scene.stem())));
     let t = std::time::Instant::now();
-    let generation = Generation::begin(&out)?;
+    let generation = super::out::begin(&out, "build")?;
     write_build_into(
-        &generation,
+        generation.staging(),
         &scene,
         &engine,
         &build,
@@ -56,7 +55,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
             html: a.html,
         },
     )
-    .map_err(|e| generation.in_user_terms(e))?;
+    .map_err(|e| generation.staging().in_user_terms(e))?;
     let write_s = t.elapsed().as_secs_f64();
     let g = &engine.env.grid;
     let m = &build.measures;
@@ -130,7 +129,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         robot_space(&scene, &engine, &build, generation.path()).map_err(|e| match e
             .downcast::<locspace::Error>()
         {
-            Ok(e) => generation.in_user_terms(e).into(),
+            Ok(e) => generation.staging().in_user_terms(e).into(),
             Err(e) => e,
         })?;
     }

@@ -5,7 +5,6 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::grid::Grid;
-use locspace::output::generation::Generation;
 use locspace::output::route::write_route;
 use locspace::route::{Route, check_route};
 use std::path::PathBuf;
@@ -62,7 +61,7 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/route-{}", a.scene.stem())));
-    let generation = Generation::begin(&out)?;
+    let generation = super::out::begin(&out, "check-route")?;
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
     write_route(
         generation.path(),

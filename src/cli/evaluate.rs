@@ -97,7 +97,7 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(format!("out/evaluate-{}", a.scene.stem())));
             let build = engine.build(&pos, scene.optimize.min_distance)?;
-            let generation = locspace::output::generation::Generation::begin(&out)?;
+            let generation = super::out::begin(&out, "evaluate")?;
             let dir = out.join("nav2");
             locspace::output::nav2::write_nav2(
                 &generation.path().join("nav2"),

@@ -4,7 +4,6 @@ use anyhow::Result;
 use clap::Args;
 use locspace::graph::RegionGraph;
 use locspace::output::files::GraphFile;
-use locspace::output::generation::Generation;
 use locspace::output::pictures::write_graph_layer;
 use locspace::output::write_json;
 use std::path::PathBuf;
@@ -48,7 +47,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from(format!("out/graph-{}", a.scene.stem())));
-    let generation = Generation::begin(&out)?;
+    let generation = super::out::begin(&out, "graph")?;
     let staged = generation.path();
     let pic = staged.join(format!("graph_layer_{layer:03}.png"));
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
@@ -84,7 +83,10 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         }
     );
     outln!("time        graph {secs:.3}s");
-    let (jp, pic) = (generation.final_path(&jp), generation.final_path(&pic));
+    let (jp, pic) = (
+        generation.staging().final_path(&jp),
+        generation.staging().final_path(&pic),
+    );
     generation.commit()?;
     outln!("wrote       {} and {}", jp.display(), pic.display());
     if sum.components != build.components.count {

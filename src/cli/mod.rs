@@ -9,6 +9,7 @@ mod check_route;
 mod evaluate;
 mod graph;
 mod optimize;
+mod out;
 mod plan;
 mod stack;
 

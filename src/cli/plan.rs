@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::output::files::PlanFile;
-use locspace::output::generation::Generation;
+use locspace::output::generation::Staging;
 use locspace::output::pictures::{write_plan_3d_picture, write_plan_picture};
 use locspace::output::write_json;
 use locspace::planner::{Outcome, PlanOptions, Planner};
@@ -168,7 +168,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/plan-{}", a.scene.stem())));
-    let generation = Generation::begin(&out)?;
+    let generation = super::out::begin(&out, "plan")?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",
@@ -193,7 +193,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             &scene,
             &rs,
             &opts,
-            &generation,
+            generation.staging(),
             &stem,
             n,
             q,
@@ -220,7 +220,7 @@ fn plan_one(
     scene: &locspace::Scene,
     rs: &RobotSpace,
     opts: &PlanOptions,
-    out: &Generation,
+    out: &Staging,
     stem: &str,
     n: usize,
     q: &PlanQuery,

@@ -185,7 +185,7 @@ pub struct OutputTimings {
 /// Writes the exports, the pictures and report.json of a build to `dir`
 /// (created if needed) as one generation ([`generation`]): the files of the
 /// folder's previous run are replaced only once all are written. Returns
-/// the files written, report.json last.
+/// the files now in the folder, sorted.
 pub fn write_build(
     dir: &Path,
     scene: &Scene,
@@ -193,17 +193,15 @@ pub fn write_build(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let g = generation::Generation::begin(dir)?;
-    let files = write_build_into(&g, scene, engine, build, opts).map_err(|e| g.in_user_terms(e))?;
-    let files = files.iter().map(|f| g.final_path(f)).collect();
-    g.commit()?;
+    let g = generation::Generation::begin(dir, "build")?;
+    let (_, files) = g.write(|s| write_build_into(s, scene, engine, build, opts))?;
     Ok(files)
 }
 
-/// [`write_build`]'s files, written into the staging folder of `g` (the
+/// [`write_build`]'s files, written into the staging folder `g` (the
 /// caller commits it, after adding files of its own).
 pub fn write_build_into(
-    g: &generation::Generation,
+    g: &generation::Staging,
     scene: &Scene,
     engine: &Engine,
     build: &Build,

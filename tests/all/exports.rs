@@ -271,28 +271,6 @@ fn more_than_64_landmarks_write_their_sets_when_asked() {
     let sets = b.layers.sets.as_ref().unwrap().to_table().unwrap();
     assert_eq!(sets.words, 2);
     let dir = tempfile::tempdir().unwrap();
-    // Stale exports of an earlier run must not survive: here a folder of a
-    // version before `.generation`, whose report.json lists its files.
-    for stale in ["masks.npy", "sets.npy", "set_table.npy"] {
-        std::fs::write(dir.path().join(stale), b"stale").unwrap();
-    }
-    std::fs::write(
-        dir.path().join("report.json"),
-        r#"{"files": ["masks.npy", "sets.npy", "set_table.npy", "report.json"]}"#,
-    )
-    .unwrap();
-    let files = write_build(dir.path(), &scene, &engine, &b, &OutputOptions::default()).unwrap();
-    for stale in ["masks.npy", "sets.npy", "set_table.npy"] {
-        assert!(!dir.path().join(stale).exists(), "{stale}");
-        assert!(!files.iter().any(|f| f.ends_with(stale)));
-    }
-    let meta: Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("meta.json")).unwrap()).unwrap();
-    assert!(meta["files"]["sets"].is_null());
-    assert_eq!(meta["landmarks"].as_array().unwrap().len(), 70);
-    let (_, _, _, counts) = read_npy::<u8>(&dir.path().join("counts.npy"));
-    assert_eq!(counts, b.layers.counts);
-
     let opts = OutputOptions {
         sets: true,
         ..Default::default()
@@ -306,10 +284,22 @@ fn more_than_64_landmarks_write_their_sets_when_asked() {
         table.chunks_exact(2).any(|s| s[1] != 0),
         "no set beyond bit 63"
     );
+    let (_, _, _, counts) = read_npy::<u8>(&dir.path().join("counts.npy"));
+    assert_eq!(counts, b.layers.counts);
     for (&id, &c) in ids.iter().zip(&counts) {
         let s = &table[id as usize * 2..id as usize * 2 + 2];
         assert_eq!(s[0].count_ones() + s[1].count_ones(), c as u32);
     }
+    // The sets of that run do not survive the next one, which writes none.
+    let files = write_build(dir.path(), &scene, &engine, &b, &OutputOptions::default()).unwrap();
+    for stale in ["sets.npy", "set_table.npy"] {
+        assert!(!dir.path().join(stale).exists(), "{stale}");
+        assert!(!files.iter().any(|f| f.ends_with(stale)));
+    }
+    let meta: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("meta.json")).unwrap()).unwrap();
+    assert!(meta["files"]["sets"].is_null());
+    assert_eq!(meta["landmarks"].as_array().unwrap().len(), 70);
 }
 
 #[test]
@@ -323,7 +313,18 @@ fn no_landmarks_still_writes_everything() {
     // Stale layer pictures of an earlier run with more layers go away.
     std::fs::create_dir_all(dir.path().join("layers")).unwrap();
     std::fs::write(dir.path().join("layers/layer_999.png"), b"old").unwrap();
-    std::fs::write(dir.path().join(".generation"), "layers/layer_999.png\n").unwrap();
+    // ... recorded as an earlier run's (its digest in the folder's record).
+    let rec = locspace::output::generation::record::Manifest {
+        generator: locspace::output::generation::record::GENERATOR.into(),
+        format: locspace::output::generation::record::FORMAT,
+        command: "build".into(),
+        id: "earlier".into(),
+        files: vec![
+            locspace::output::generation::record::entry_of(dir.path(), "layers/layer_999.png")
+                .unwrap(),
+        ],
+    };
+    locspace::output::write_json(&dir.path().join(".generation"), &rec).unwrap();
     let opts = OutputOptions {
         layer_images: true,
         ..Default::default()

@@ -14,6 +14,7 @@ mod docs;
 mod evaluate;
 mod exports;
 mod fuzz_scene;
+mod generation;
 mod gpu;
 mod gpu_components;
 mod gpu_fitness;
