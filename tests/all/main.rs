@@ -15,6 +15,7 @@ mod dxf;
 mod evaluate;
 mod exports;
 mod fuzz_scene;
+mod generation;
 mod gpu;
 mod gpu_components;
 mod gpu_fitness;
