@@ -1,6 +1,10 @@
 //! `locspace-gpu`: the command line. Parses flags, calls the library,
-//! reports; all logic lives in the library. Exit codes: 0 success, 1 a
-//! failure while computing, 2 bad input (scene file, flags, queries).
+//! reports; all logic lives in the library. Exit codes: 0 success; 1 a
+//! failure while computing; 2 bad input (scene file, flags, queries, an
+//! output folder that cannot be used); 3 (`plan`) no reliable path; 4
+//! (`check-route`) a route partly lost, (`optimize --target`) a target no n
+//! reaches; 130 stopped by Ctrl-C, SIGTERM or SIGHUP (a sweep's state saved,
+//! an output folder left with the previous run's files: `cli::signal`).
 
 mod cli;
 

@@ -3,18 +3,17 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::fmt::{or_dash, percent};
-use locspace::output::{OutputOptions, write_build_into};
-use std::path::PathBuf;
+use locspace::output::{OutputOptions, write_build_into, write_report_into};
 
 #[derive(Args)]
+#[command(mut_arg("out", |a| a.visible_alias("export")))]
 pub struct BuildArgs {
     #[command(flatten)]
     pub scene: super::SceneArgs,
     #[command(flatten)]
     pub backend: super::BackendArgs,
-    /// Output folder (default out/build-<scene>).
-    #[arg(long, visible_alias = "export")]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
     /// Also write one picture per layer (layers/layer_KKK.png).
     #[arg(long)]
     pub layer_images: bool,
@@ -34,35 +33,45 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     let nav2 = a.nav2.options()?;
     let markers = a.markers.formats()?;
     let scene = a.scene.load()?;
+    let generation = a.out.begin("build", "build", &a.scene, nav2.is_some())?;
+    let out = generation.dir().to_path_buf();
     let engine = a.backend.engine(&scene)?;
     let d_lim = scene.optimize.min_distance;
     let build = engine.build(&scene.landmark_positions(), d_lim)?;
-    let out = a
-        .out
-        .unwrap_or_else(|| PathBuf::from(format!("out/build-{}", a.scene.stem())));
-    let t = std::time::Instant::now();
-    let generation = super::out::begin(&out, "build")?;
-    write_build_into(
-        generation.staging(),
-        &scene,
-        &engine,
-        &build,
-        &OutputOptions {
-            layer_images: a.layer_images,
-            sets: a.sets,
-            nav2,
-            markers,
-            html: a.html,
-        },
-    )
-    .map_err(|e| generation.staging().in_user_terms(e))?;
-    let write_s = t.elapsed().as_secs_f64();
+    let opts = OutputOptions {
+        layer_images: a.layer_images,
+        sets: a.sets,
+        nav2,
+        markers,
+        html: a.html,
+    };
+    let bare = a.scene.scene.as_deref().is_some_and(super::is_map_yaml);
+    let (_, files) = generation.write(|s| {
+        let t = std::time::Instant::now();
+        let timings = write_build_into(s, &scene, &engine, &build, &opts)?;
+        summary(&scene, &engine, &build, bare, t.elapsed().as_secs_f64());
+        if scene.robot.is_some() {
+            robot_space(&scene, &engine, &build, s.path())?;
+        }
+        write_report_into(s, &scene, &engine, &build, &timings)
+    })?;
+    outln!("wrote       {} files to {}", files.len(), out.display());
+    Ok(0)
+}
+
+/// The summary lines of a build.
+fn summary(
+    scene: &locspace::Scene,
+    engine: &locspace::Engine,
+    build: &locspace::Build,
+    bare: bool,
+    write_s: f64,
+) {
     let g = &engine.env.grid;
     let m = &build.measures;
     let tm = &build.timings;
     outln!("scene       {} ({})", scene.name, scene.origin);
-    let bare = a.scene.scene.as_deref().is_some_and(super::is_map_yaml);
-    for l in super::map_lines(&scene, bare) {
+    for l in super::map_lines(scene, bare) {
         outln!("{l}");
     }
     outln!(
@@ -74,7 +83,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         scene.grid.theta_step_deg,
         g.voxels()
     );
-    for l in super::sensor_lines(&scene) {
+    for l in super::sensor_lines(scene) {
         outln!("{l}");
     }
     outln!("backend     {}", engine.backend_description());
@@ -125,17 +134,6 @@ pub fn run(a: BuildArgs) -> Result<i32> {
         tm.total,
         write_s
     );
-    if scene.robot.is_some() {
-        robot_space(&scene, &engine, &build, generation.path()).map_err(|e| match e
-            .downcast::<locspace::Error>()
-        {
-            Ok(e) => generation.staging().in_user_terms(e).into(),
-            Err(e) => e,
-        })?;
-    }
-    let written = generation.commit()?.len();
-    outln!("wrote       {} files to {}", written, out.display());
-    Ok(0)
 }
 
 /// Robot-space summary lines, robot_space.json and the robot pictures
@@ -145,7 +143,7 @@ fn robot_space(
     engine: &locspace::Engine,
     build: &locspace::Build,
     out: &std::path::Path,
-) -> Result<()> {
+) -> locspace::Result<()> {
     use locspace::output::pictures::write_robot_pictures;
     use locspace::robot::RobotSpace;
     let rs = RobotSpace::new(

@@ -39,15 +39,15 @@ pub struct CheckRouteArgs {
     pub route: PathBuf,
     #[command(flatten)]
     pub backend: super::BackendArgs,
-    /// Output folder (default out/route-<scene>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
 }
 
 pub fn run(a: CheckRouteArgs) -> Result<i32> {
     let scene = a.scene.load()?;
     let route = Route::load(&a.route, &scene)?;
     let grid = Grid::new(&scene)?;
+    let generation = a.out.begin("check-route", "route", &a.scene, false)?;
     let check = check_route(&scene, &grid, &route)?;
     // The tint of route.png: cells of L in some orientation, for context.
     let engine = a.backend.engine(&scene)?;
@@ -57,22 +57,18 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
     let somewhere: Vec<bool> = (0..cells)
         .map(|x| (0..g.layers).any(|k| build.localizable[k * cells + x] != 0))
         .collect();
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/route-{}", a.scene.stem())));
-    let generation = super::out::begin(&out, "check-route")?;
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    write_route(
-        generation.path(),
-        &scene,
-        g,
-        Some(&somewhere),
-        &route,
-        &check,
-        map.as_ref(),
-    )?;
-    let files = generation.commit()?;
+    let (_, files) = generation.write(|s| {
+        write_route(
+            s.path(),
+            &scene,
+            g,
+            Some(&somewhere),
+            &route,
+            &check,
+            map.as_ref(),
+        )
+    })?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "route       {}: {} poses, length {:.3}, rotation {:.1} deg; {} samples judged by the pose test (l = {}, sensor along the heading, pan 0)",

@@ -16,6 +16,7 @@ use std::io::BufRead;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(mut_arg("out", |a| a.requires("nav2").help("Output folder of --nav2 (default out/evaluate-<scene>); the masks go to its nav2/")))]
 pub struct EvaluateArgs {
     #[command(flatten)]
     pub scene: super::SceneArgs,
@@ -29,9 +30,8 @@ pub struct EvaluateArgs {
     pub json: bool,
     #[command(flatten)]
     pub nav2: super::stack::Nav2Args,
-    /// Output folder of --nav2 (default out/evaluate-<scene>); the masks go to its nav2/.
-    #[arg(long, value_name = "DIR", requires = "nav2")]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +55,10 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
         .into());
     }
     let scene = a.scene.load()?;
+    let generation = match nav2 {
+        Some(_) => Some(a.out.begin("evaluate", "evaluate", &a.scene, true)?),
+        None => None,
+    };
     let engine = a.backend.engine(&scene)?;
     let mut ev = Evaluator::new(&engine, Objective::Cost, scene.optimize.min_distance);
     let Some(path) = &a.placements else {
@@ -91,23 +95,19 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 m.d_lim.map_or("none".into(), |d| format!("{d}"))
             );
         }
-        if let Some(o) = &nav2 {
-            let out = a
-                .out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("out/evaluate-{}", a.scene.stem())));
+        if let (Some(o), Some(generation)) = (&nav2, generation) {
             let build = engine.build(&pos, scene.optimize.min_distance)?;
-            let generation = super::out::begin(&out, "evaluate")?;
-            let dir = out.join("nav2");
-            locspace::output::nav2::write_nav2(
-                &generation.path().join("nav2"),
-                &dir,
-                &engine.env.grid,
-                &engine.env.free,
-                &build.localizable,
-                o,
-            )?;
-            let files = generation.commit()?;
+            let dir = generation.dir().join("nav2");
+            let (_, files) = generation.write(|s| {
+                locspace::output::nav2::write_nav2(
+                    &s.path().join("nav2"),
+                    &dir,
+                    &engine.env.grid,
+                    &engine.env.free,
+                    &build.localizable,
+                    o,
+                )
+            })?;
             if !a.json {
                 outln!(
                     "wrote       {} nav2 files to {}",

@@ -6,7 +6,6 @@ use locspace::graph::RegionGraph;
 use locspace::output::files::GraphFile;
 use locspace::output::pictures::write_graph_layer;
 use locspace::output::write_json;
-use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct GraphArgs {
@@ -14,9 +13,8 @@ pub struct GraphArgs {
     pub scene: super::SceneArgs,
     #[command(flatten)]
     pub backend: super::BackendArgs,
-    /// Output folder (default out/graph-<scene>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
     /// Orientation (degrees) of the layer whose partition is drawn; default:
     /// the layer with the most regions.
     #[arg(long = "layer-deg", value_parser = super::finite, allow_hyphen_values = true)]
@@ -25,6 +23,7 @@ pub struct GraphArgs {
 
 pub fn run(a: GraphArgs) -> Result<i32> {
     let scene = a.scene.load()?;
+    let generation = a.out.begin("graph", "graph", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), scene.optimize.min_distance)?;
     let t = std::time::Instant::now();
@@ -44,25 +43,23 @@ pub fn run(a: GraphArgs) -> Result<i32> {
                 .unwrap_or(0)
         }
     };
-    let out = a
-        .out
-        .unwrap_or_else(|| PathBuf::from(format!("out/graph-{}", a.scene.stem())));
-    let generation = super::out::begin(&out, "graph")?;
-    let staged = generation.path();
-    let pic = staged.join(format!("graph_layer_{layer:03}.png"));
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer, map.as_ref())?;
-    let jp = staged.join("graph.json");
-    write_json(
-        &jp,
-        &GraphFile {
-            scene: &scene.name,
-            summary: &sum,
-            voxel_components: build.components.count,
-            layer_drawn: layer,
-            seconds: secs,
-        },
-    )?;
+    let ((jp, pic), _) = generation.write(|s| {
+        let pic = s.path().join(format!("graph_layer_{layer:03}.png"));
+        write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer, map.as_ref())?;
+        let jp = s.path().join("graph.json");
+        write_json(
+            &jp,
+            &GraphFile {
+                scene: &scene.name,
+                summary: &sum,
+                voxel_components: build.components.count,
+                layer_drawn: layer,
+                seconds: secs,
+            },
+        )?;
+        Ok((s.final_path(&jp), s.final_path(&pic)))
+    })?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "graph       {} nodes (regions), {} edges ({} in a layer, {} between layers), {} landmark sets",
@@ -83,11 +80,6 @@ pub fn run(a: GraphArgs) -> Result<i32> {
         }
     );
     outln!("time        graph {secs:.3}s");
-    let (jp, pic) = (
-        generation.staging().final_path(&jp),
-        generation.staging().final_path(&pic),
-    );
-    generation.commit()?;
     outln!("wrote       {} and {}", jp.display(), pic.display());
     if sum.components != build.components.count {
         anyhow::bail!("graph components differ from voxel components");

@@ -11,12 +11,15 @@ mod graph;
 mod optimize;
 mod out;
 mod plan;
+mod signal;
 mod stack;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::PathBuf;
+
+pub use out::OutArgs;
 
 #[derive(Parser)]
 #[command(
@@ -296,6 +299,7 @@ const FLAGS: &[(&str, &str)] = &[
     ("nav2_speed_floor", "--nav2-speed-floor"),
     ("tag_z", "--tag-z"),
     ("tag_size", "--tag-size"),
+    ("out", "--out"),
 ];
 
 /// The flag of a library parameter, or the parameter's own name.
@@ -323,6 +327,7 @@ pub fn message(e: &anyhow::Error) -> String {
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
     let cli = Cli::parse();
+    signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),
         Command::Adapters => adapters::run(),

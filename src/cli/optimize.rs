@@ -67,9 +67,8 @@ pub struct OptimizeArgs {
     /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
     #[arg(long, value_parser = super::finite)]
     pub candidate_spacing: Option<f64>,
-    /// Output folder (default out/optimize-<scene>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -239,10 +238,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
         candidate_spacing: a.candidate_spacing,
     };
     sweep::validate(&scene, &config)?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/optimize-{}", a.scene.stem())));
+    let out = a.out.dir("optimize", &a.scene);
     let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out, false))?;
     let lines = format!(
         "{}\n{}",
@@ -337,11 +333,11 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let (stop, dir, quiet) = (stop.clone(), out.clone(), a.quiet);
-        let _ = ctrlc::set_handler(move || {
+        super::signal::on_interrupt(move || {
             if stop.swap(true, Ordering::SeqCst) {
                 // A second Ctrl-C leaves at once, saying what it leaves.
                 errln!("{}", left_at_once(&dir));
-                std::process::exit(130);
+                std::process::exit(super::signal::INTERRUPTED);
             }
             if !quiet {
                 errln!("stopping: saving the sweep's state (Ctrl-C again to leave at once)");
@@ -374,7 +370,7 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     print_summary(&outcome, &out, a.quiet);
     if outcome.interrupted {
         errln!("{}", interrupted_lines(&out, &outcome.results, &jobs));
-        return Ok(130);
+        return Ok(super::signal::INTERRUPTED);
     }
     match &outcome.target {
         Some(t) if t.fewest.is_none() => {

@@ -9,7 +9,6 @@ use locspace::output::write_json;
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
 use locspace::scene::PlanQuery;
-use std::path::PathBuf;
 
 /// Exit code when a valid query has no reliable path (and `--allow-blind`
 /// found none either).
@@ -70,9 +69,8 @@ pub struct PlanArgs {
     /// Keep the raster path (no straight shortcuts).
     #[arg(long = "no-smooth")]
     pub no_smooth: bool,
-    /// Output folder (default out/plan-<scene>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
 }
 
 /// "X,Y,THETA" (degrees) -> [x, y, theta in radians].
@@ -139,6 +137,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         .into());
     }
     let queries = queries(&a, &scene)?;
+    let generation = a.out.begin("plan", "plan", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
     let rs = RobotSpace::new(
@@ -164,11 +163,6 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         allow_blind: a.allow_blind,
         smooth: !a.no_smooth,
     };
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/plan-{}", a.scene.stem())));
-    let generation = super::out::begin(&out, "plan")?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",
@@ -180,31 +174,24 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         engine.backend_description()
     );
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    let mut code = 0;
-    let mut wrote = Vec::new();
-    for (n, q) in queries.iter().enumerate() {
-        let stem = if queries.len() == 1 {
-            "plan".to_string()
-        } else {
-            format!("plan-{n}")
-        };
-        let (found, line) = plan_one(
-            &planner,
-            &scene,
-            &rs,
-            &opts,
-            generation.staging(),
-            &stem,
-            n,
-            q,
-            map.as_ref(),
-        )?;
-        if !found {
-            code = NO_PATH_EXIT;
+    let ((code, wrote), _) = generation.write(|s| {
+        let mut code = 0;
+        let mut wrote = Vec::new();
+        for (n, q) in queries.iter().enumerate() {
+            let stem = if queries.len() == 1 {
+                "plan".to_string()
+            } else {
+                format!("plan-{n}")
+            };
+            let (found, line) =
+                plan_one(&planner, &scene, &rs, &opts, s, &stem, n, q, map.as_ref())?;
+            if !found {
+                code = NO_PATH_EXIT;
+            }
+            wrote.push(line);
         }
-        wrote.push(line);
-    }
-    generation.commit()?;
+        Ok((code, wrote))
+    })?;
     for line in wrote {
         outln!("{line}");
     }
@@ -225,7 +212,7 @@ fn plan_one(
     n: usize,
     q: &PlanQuery,
     map: Option<&locspace::map::backdrop::Backdrop>,
-) -> Result<(bool, String)> {
+) -> locspace::Result<(bool, String)> {
     outln!(
         "query {n}     start ({}, {}, {:.1} deg, pan {:.1}) -> goal ({}, {}, {:.1} deg, pan {:.1})",
         q.start[0],

@@ -107,6 +107,21 @@ enum State {
 struct Shared {
     state: State,
     lock: Option<FolderLock>,
+    /// The output folder, when this run created it: removed again (when
+    /// empty) by a run that ends without its files.
+    created: Option<PathBuf>,
+}
+
+impl Shared {
+    /// Releases the lock; a folder this run created and leaves empty goes.
+    fn release(&mut self) {
+        self.lock = None;
+        if self.state != State::Committed
+            && let Some(d) = self.created.take()
+        {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
 }
 
 fn hold(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
@@ -127,17 +142,19 @@ impl Generation {
     /// removes what dead runs left, and opens a fresh staging folder. A
     /// folder that holds a sweep is refused.
     pub fn begin(dir: &Path, command: &'static str) -> Result<Generation> {
+        let created = (!dir.exists()).then(|| dir.to_path_buf());
         create_dir(dir)?;
         let lock = FolderLock::take(dir)?;
-        swap::recover(dir, &mut None)?;
-        super::remove_stale_temporaries(dir);
-        remove_dead_runs(dir);
-        let staging = dir.join(format!("{STAGING}{}", std::process::id()));
-        if staging.exists() {
-            std::fs::remove_dir_all(&staging)
-                .map_err(Error::io(&staging, "cannot clear the staging folder"))?;
+        let mut shared = Shared {
+            state: State::Writing,
+            lock: Some(lock),
+            created,
+        };
+        if let Err(e) = Self::prepare(dir, command) {
+            shared.release();
+            return Err(e);
         }
-        create_dir(&staging)?;
+        let staging = dir.join(format!("{STAGING}{}", std::process::id()));
         Ok(Generation {
             staging: Staging {
                 dir: dir.to_path_buf(),
@@ -145,11 +162,33 @@ impl Generation {
             },
             command,
             hook: None,
-            shared: Arc::new(Mutex::new(Shared {
-                state: State::Writing,
-                lock: Some(lock),
-            })),
+            shared: Arc::new(Mutex::new(shared)),
         })
+    }
+
+    /// What [`Generation::begin`] does under the lock: recovery, the
+    /// refusal of a sweep's folder, the clean-up, a fresh staging folder.
+    fn prepare(dir: &Path, command: &str) -> Result<()> {
+        swap::recover(dir, &mut None)?;
+        let marks = super::lock::sweep_marks(dir);
+        if !marks.is_empty() {
+            return Err(Error::Folder {
+                dir: dir.to_path_buf(),
+                problem: FolderProblem::HoldsSweep,
+                message: format!(
+                    "holds an `optimize` sweep ({}): a `{command}` run's files would be mixed with the sweep's; choose another output folder",
+                    marks.join(", ")
+                ),
+            });
+        }
+        super::remove_stale_temporaries(dir);
+        remove_dead_runs(dir);
+        let staging = dir.join(format!("{STAGING}{}", std::process::id()));
+        if staging.exists() {
+            std::fs::remove_dir_all(&staging)
+                .map_err(Error::io(&staging, "cannot clear the staging folder"))?;
+        }
+        create_dir(&staging)
     }
 
     /// The same run, with `hook` called before each step of its swap (a
@@ -263,7 +302,7 @@ impl Drop for Generation {
         if held.state != State::Committed {
             let _ = std::fs::remove_dir_all(&self.staging.staging);
         }
-        held.lock = None;
+        held.release();
     }
 }
 
@@ -403,7 +442,7 @@ impl Interrupt {
                 FolderHolds::Previous
             }
         };
-        held.lock = None;
+        held.release();
         GivenUp { _held: held, holds }
     }
 }

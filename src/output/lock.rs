@@ -1,7 +1,10 @@
 //! One run per output folder: a lock file (`.lock`, naming the process)
 //! created exclusively when a command starts writing into a folder and
 //! removed when it is done, so that two runs into one folder cannot mix
-//! their files. A lock whose process is gone is taken over.
+//! their files. A lock whose process is gone is taken over. And one kind of
+//! run per folder: [`sweep_marks`] tells a sweep's folder, which a
+//! generation's run refuses (the generation's record tells the other way
+//! round, `super::generation::holds_generation`).
 
 use crate::error::{Error, FolderProblem, Result};
 use std::path::{Path, PathBuf};
@@ -63,6 +66,15 @@ impl Drop for FolderLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
+}
+
+/// The files that mark a sweep's folder (written from a sweep's start: its
+/// state and results.json) that `dir` holds.
+pub(super) fn sweep_marks(dir: &Path) -> Vec<&'static str> {
+    ["state.json", "results.json"]
+        .into_iter()
+        .filter(|n| dir.join(n).is_file())
+        .collect()
 }
 
 /// True when no live process `pid` exists, as far as this system can tell

@@ -194,71 +194,73 @@ pub fn write_build(
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
     let g = generation::Generation::begin(dir, "build")?;
-    let (_, files) = g.write(|s| write_build_into(s, scene, engine, build, opts))?;
+    let (_, files) = g.write(|s| {
+        let timings = write_build_into(s, scene, engine, build, opts)?;
+        write_report_into(s, scene, engine, build, &timings)
+    })?;
     Ok(files)
 }
 
-/// [`write_build`]'s files, written into the staging folder `g` (the
-/// caller commits it, after adding files of its own).
+/// [`write_build`]'s files but report.json, written into the staging folder
+/// `g` (the caller adds files of its own, then report.json last with
+/// [`write_report_into`], and commits). Returns the time each part took.
 pub fn write_build_into(
     g: &generation::Staging,
     scene: &Scene,
     engine: &Engine,
     build: &Build,
     opts: &OutputOptions,
-) -> Result<Vec<PathBuf>> {
+) -> Result<OutputTimings> {
     let (dir, read_from) = (g.path(), g.dir());
     // The exports (mostly file writing) and the pictures (mostly drawing)
     // run side by side; each part's time is its own.
-    let timed = |f: &dyn Fn() -> Result<Vec<PathBuf>>| {
+    let timed = |f: &dyn Fn() -> Result<()>| {
         let t = Instant::now();
-        f().map(|files| (files, t.elapsed().as_secs_f64()))
+        f().map(|()| t.elapsed().as_secs_f64())
     };
     let (exports, pictures) = rayon::join(
         || {
             timed(&|| {
-                let mut files = export::write_exports(dir, scene, engine, build, opts.sets)?;
-                files.extend(write_stack_files(
-                    dir, read_from, scene, engine, build, opts,
-                )?);
-                Ok(files)
+                export::write_exports(dir, scene, engine, build, opts.sets)?;
+                write_stack_files(dir, read_from, scene, engine, build, opts)?;
+                Ok(())
             })
         },
         || {
             timed(&|| {
                 let map = crate::map::backdrop::for_map(scene.map.as_ref())?;
-                let mut files =
-                    pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())?;
-                files.extend(write_report_page(
-                    dir,
-                    scene,
-                    engine,
-                    build,
-                    opts,
-                    map.as_ref(),
-                )?);
-                Ok(files)
+                pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())?;
+                write_report_page(dir, scene, engine, build, opts, map.as_ref())?;
+                Ok(())
             })
         },
     );
-    let ((mut files, exports), (pictures, pictures_s)) = (exports?, pictures?);
-    files.extend(pictures);
-    let timings = OutputTimings {
-        exports,
-        pictures: pictures_s,
-    };
-    let report = dir.join("report.json");
-    let mut names: Vec<String> = files
-        .iter()
-        .map(|f| {
-            f.strip_prefix(dir)
-                .unwrap_or(f)
-                .to_string_lossy()
-                .replace('\\', "/")
-        })
-        .collect();
+    Ok(OutputTimings {
+        exports: exports?,
+        pictures: pictures?,
+    })
+}
+
+/// report.json, the last file of a build's generation: its `files` are the
+/// generation's, every file staged in `g` and report.json itself (the list
+/// the folder's record holds).
+pub fn write_report_into(
+    g: &generation::Staging,
+    scene: &Scene,
+    engine: &Engine,
+    build: &Build,
+    timings: &OutputTimings,
+) -> Result<()> {
+    let mut names = g.files()?;
     names.push("report.json".into());
-    export::write_report(&report, scene, engine, build, &timings, &names)?;
-    files.push(report);
-    Ok(files)
+    names.sort();
+    names.dedup();
+    export::write_report(
+        &g.path().join("report.json"),
+        scene,
+        engine,
+        build,
+        timings,
+        &names,
+    )
 }

@@ -149,6 +149,22 @@ fn mask_yaml(image: &str, what: &str, grid: &Grid) -> String {
     )
 }
 
+/// Refuses an output folder whose path filters.yaml could not hold as it
+/// is: YAML is UTF-8 text, and the masks are named by their path (absolute,
+/// where map_server will read them). A refusal is an [`Error::Parameter`]
+/// named `"out"`.
+pub fn check_folder(dir: &Path) -> Result<()> {
+    let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    if abs.to_str().is_none() {
+        return Err(Error::parameter(
+            "out",
+            abs.display(),
+            "filters.yaml names the nav2 masks by their path, and YAML, UTF-8 text, cannot hold this one, whose name is not valid UTF-8: give an output folder whose path is UTF-8",
+        ));
+    }
+    Ok(())
+}
+
 /// A path as a double-quoted YAML string.
 fn yaml_string(s: &str) -> String {
     serde_json::to_string(s).unwrap_or_else(|_| format!("{s:?}"))
@@ -158,9 +174,9 @@ fn yaml_string(s: &str) -> String {
 /// (topics matched), their lifecycle manager, and the costmap entries of
 /// the keepout and speed filters, the keepout filter before an inflation
 /// layer in the `filters` list.
-pub fn filters_yaml(keepout_yaml: &Path, speed_yaml: &Path) -> String {
-    let k = yaml_string(&keepout_yaml.to_string_lossy());
-    let s = yaml_string(&speed_yaml.to_string_lossy());
+pub fn filters_yaml(keepout_yaml: &str, speed_yaml: &str) -> String {
+    let k = yaml_string(keepout_yaml);
+    let s = yaml_string(speed_yaml);
     format!(
         r#"# nav2 parameters that load the masks beside this file (written by locspace-gpu).
 # Parameter names follow nav2 {NAV2_RELEASE}: nav2_bringup/params/keepout_params.yaml,
@@ -255,6 +271,7 @@ pub fn write_nav2(
             grid.layers
         )));
     }
+    check_folder(read_from)?;
     create_dir(dir)?;
     let m = MaskValues::new(grid, free, localizable, opts);
     let mut files = Vec::new();
@@ -281,7 +298,9 @@ pub fn write_nav2(
         )?;
         files.extend([image, yaml.clone()]);
         let read = read_from.join(format!("{name}.yaml"));
-        yamls.push(std::path::absolute(&read).unwrap_or(read));
+        let read = std::path::absolute(&read).unwrap_or(read);
+        // UTF-8: check_folder.
+        yamls.push(read.to_string_lossy().into_owned());
     }
     let filters = dir.join("filters.yaml");
     atomic_write(&filters, filters_yaml(&yamls[0], &yamls[1]).as_bytes())?;

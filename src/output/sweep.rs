@@ -58,6 +58,22 @@ impl SweepFolder {
         create_dir(dir)?;
         let lock = FolderLock::take(dir)?;
         super::remove_stale_temporaries(dir);
+        if let Some((what, files)) = super::generation::holds_generation(dir)? {
+            let shown: Vec<&str> = files.iter().take(6).map(String::as_str).collect();
+            let more = files.len() - shown.len();
+            let listed = match (shown.is_empty(), more) {
+                (true, _) => String::new(),
+                (false, 0) => format!(" ({})", shown.join(", ")),
+                (false, m) => format!(" ({} and {m} more)", shown.join(", ")),
+            };
+            return Err(Error::Folder {
+                dir: dir.to_path_buf(),
+                problem: FolderProblem::HoldsGeneration,
+                message: format!(
+                    "holds the files of {what}{listed}: a sweep's files would be mixed with them; choose another output folder"
+                ),
+            });
+        }
         let earlier = sweep_files(dir)?;
         if !earlier.is_empty() && !replace {
             let (problem, message) = if earlier.iter().any(|f| f == STATE_FILE) {

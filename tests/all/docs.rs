@@ -270,7 +270,8 @@ fn exit_codes_in_source() -> BTreeMap<u64, BTreeSet<String>> {
     let mut codes: BTreeMap<u64, BTreeSet<String>> = BTreeMap::new();
     for f in files {
         let stem = f.file_stem().unwrap().to_string_lossy().replace('_', "-");
-        let cmd = if matches!(stem.as_str(), "mod" | "term") {
+        // signal.rs: the interrupt code of every command.
+        let cmd = if matches!(stem.as_str(), "mod" | "term" | "signal") {
             "main".to_string()
         } else {
             stem
@@ -344,7 +345,8 @@ fn exit_code_lists_name_every_code_and_its_commands() {
             if [0, 1, 2].contains(code) {
                 continue;
             }
-            for cmd in cmds {
+            // A code of every command (`main`) names none in particular.
+            for cmd in cmds.iter().filter(|c| *c != "main") {
                 assert!(
                     list[code].contains(&format!("`{cmd}")),
                     "{doc}: exit {code} does not name `{cmd}` (returned by src/cli/{cmd}): {:?}",

@@ -32,6 +32,7 @@ mod markers;
 mod nav2;
 mod objectives;
 mod optimize;
+mod output_folder;
 mod pictures;
 mod placement;
 mod planner;
