@@ -11,6 +11,7 @@
 //! module reads finished results; it never computes the localization space
 //! itself.
 
+pub mod dxf;
 pub mod export;
 pub mod files;
 pub mod generation;
@@ -54,7 +55,7 @@ fn write_stack_files(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = markers::write_marker_files(dir, None, scene, &opts.markers)?;
+    let mut files = markers::write_marker_files(dir, None, scene, build, &opts.markers)?;
     let nav2_dir = dir.join("nav2");
     if let Some(o) = &opts.nav2 {
         files.extend(nav2::write_nav2(
@@ -185,7 +186,7 @@ pub struct OutputTimings {
 /// Writes the exports, the pictures and report.json of a build to `dir`
 /// (created if needed) as one generation ([`generation`]): the files of the
 /// folder's previous run are replaced only once all are written. Returns
-/// the files written, report.json last.
+/// the files now in the folder, sorted.
 pub fn write_build(
     dir: &Path,
     scene: &Scene,
@@ -193,74 +194,74 @@ pub fn write_build(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let g = generation::Generation::begin(dir)?;
-    let files = write_build_into(&g, scene, engine, build, opts).map_err(|e| g.in_user_terms(e))?;
-    let files = files.iter().map(|f| g.final_path(f)).collect();
-    g.commit()?;
+    let g = generation::Generation::begin(dir, "build")?;
+    let (_, files) = g.write(|s| {
+        let timings = write_build_into(s, scene, engine, build, opts)?;
+        write_report_into(s, scene, engine, build, &timings)
+    })?;
     Ok(files)
 }
 
-/// [`write_build`]'s files, written into the staging folder of `g` (the
-/// caller commits it, after adding files of its own).
+/// [`write_build`]'s files but report.json, written into the staging folder
+/// `g` (the caller adds files of its own, then report.json last with
+/// [`write_report_into`], and commits). Returns the time each part took.
 pub fn write_build_into(
-    g: &generation::Generation,
+    g: &generation::Staging,
     scene: &Scene,
     engine: &Engine,
     build: &Build,
     opts: &OutputOptions,
-) -> Result<Vec<PathBuf>> {
+) -> Result<OutputTimings> {
     let (dir, read_from) = (g.path(), g.dir());
     // The exports (mostly file writing) and the pictures (mostly drawing)
     // run side by side; each part's time is its own.
-    let timed = |f: &dyn Fn() -> Result<Vec<PathBuf>>| {
+    let timed = |f: &dyn Fn() -> Result<()>| {
         let t = Instant::now();
-        f().map(|files| (files, t.elapsed().as_secs_f64()))
+        f().map(|()| t.elapsed().as_secs_f64())
     };
     let (exports, pictures) = rayon::join(
         || {
             timed(&|| {
-                let mut files = export::write_exports(dir, scene, engine, build, opts.sets)?;
-                files.extend(write_stack_files(
-                    dir, read_from, scene, engine, build, opts,
-                )?);
-                Ok(files)
+                export::write_exports(dir, scene, engine, build, opts.sets)?;
+                write_stack_files(dir, read_from, scene, engine, build, opts)?;
+                Ok(())
             })
         },
         || {
             timed(&|| {
                 let map = crate::map::backdrop::for_map(scene.map.as_ref())?;
-                let mut files =
-                    pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())?;
-                files.extend(write_report_page(
-                    dir,
-                    scene,
-                    engine,
-                    build,
-                    opts,
-                    map.as_ref(),
-                )?);
-                Ok(files)
+                pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())?;
+                write_report_page(dir, scene, engine, build, opts, map.as_ref())?;
+                Ok(())
             })
         },
     );
-    let ((mut files, exports), (pictures, pictures_s)) = (exports?, pictures?);
-    files.extend(pictures);
-    let timings = OutputTimings {
-        exports,
-        pictures: pictures_s,
-    };
-    let report = dir.join("report.json");
-    let mut names: Vec<String> = files
-        .iter()
-        .map(|f| {
-            f.strip_prefix(dir)
-                .unwrap_or(f)
-                .to_string_lossy()
-                .replace('\\', "/")
-        })
-        .collect();
+    Ok(OutputTimings {
+        exports: exports?,
+        pictures: pictures?,
+    })
+}
+
+/// report.json, the last file of a build's generation: its `files` are the
+/// generation's, every file staged in `g` and report.json itself (the list
+/// the folder's record holds).
+pub fn write_report_into(
+    g: &generation::Staging,
+    scene: &Scene,
+    engine: &Engine,
+    build: &Build,
+    timings: &OutputTimings,
+) -> Result<()> {
+    let mut names = g.files()?;
     names.push("report.json".into());
-    export::write_report(&report, scene, engine, build, &timings, &names)?;
-    files.push(report);
-    Ok(files)
+    names.sort();
+    names.dedup();
+    export::write_report(
+        &g.path().join("report.json"),
+        scene,
+        engine,
+        build,
+        timings,
+        &names,
+    )
 }

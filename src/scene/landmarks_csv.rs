@@ -132,15 +132,20 @@ impl Scene {
                 range: row.range,
             };
             let name = row.name.filter(|n| !n.is_empty());
-            let marker =
-                place::marker(&self.workspace, &self.markers, self.sensor.range(), pos, &f)
-                    .map_err(|(field, m)| {
-                        let who = name
-                            .as_ref()
-                            .map(|n| format!("landmark \"{n}\": "))
-                            .unwrap_or_default();
-                        invalid(line, field, format!("{who}{m}"))
-                    })?;
+            let marker = place::marker(
+                &self.workspace,
+                &self.markers,
+                self.sensors.range(),
+                pos,
+                &f,
+            )
+            .map_err(|(field, m)| {
+                let who = name
+                    .as_ref()
+                    .map(|n| format!("landmark \"{n}\": "))
+                    .unwrap_or_default();
+                invalid(line, field, format!("{who}{m}"))
+            })?;
             landmarks.push(Landmark { pos, name, marker });
             lines.push(line);
             if landmarks.len() > MAX_LANDMARKS {
@@ -166,7 +171,7 @@ impl Scene {
                 None => format!("the landmark on {line_a}"),
             };
             let later = name_b.unwrap_or_else(|| "this landmark".into());
-            let l = self.sensor.min_landmarks;
+            let l = self.sensors.min_landmarks;
             let m = place::twin_message(&later, &earlier, pos[a], tol, l);
             return Err(invalid(lines[b], "x,y", m));
         }

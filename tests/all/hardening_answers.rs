@@ -430,10 +430,10 @@ fn sensor_names_are_distinct_whether_given_or_defaulted() {
         match parse_scene(&text, "s.toml", &SceneOverrides::default()) {
             Ok(s) => {
                 assert!(distinct, "{names:?} accepted:\n{text}");
-                let got: Vec<&str> = s.sensor.heads.iter().map(|h| h.name.as_str()).collect();
+                let got: Vec<&str> = s.sensors.list.iter().map(|h| h.name.as_str()).collect();
                 assert_eq!(got, names);
                 let back = parse_scene(&s.to_toml(), "back", &SceneOverrides::default()).unwrap();
-                assert_eq!(back.sensor, s.sensor);
+                assert_eq!(back.sensors, s.sensors);
                 ok += 1;
             }
             Err(e) => {
