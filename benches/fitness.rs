@@ -87,9 +87,7 @@ impl<'a> Setup<'a> {
             })
             .collect();
         let mut ev = self.ev.borrow_mut();
-        for s in ev.evaluate_batch(&jobs).unwrap() {
-            ev.recycle(s);
-        }
+        drop(ev.evaluate_batch(&jobs).unwrap());
     }
 }
 

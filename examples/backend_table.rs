@@ -102,9 +102,7 @@ fn fitness_rate(engine: &Engine, s: &Scene, reps: usize, device: bool) -> Result
         let t0 = Instant::now();
         let scored = ev.evaluate_batch(&jobs).map_err(|e| e.to_string())?;
         let dt = t0.elapsed().as_secs_f64();
-        for sc in scored {
-            ev.recycle(sc);
-        }
+        drop(scored);
         if rep > 0 {
             rates.push(256.0 / dt);
         }

@@ -95,9 +95,7 @@ fn main() {
                 })
                 .collect();
             let t0 = Instant::now();
-            for sc in ev.evaluate_batch(&jobs).expect("batch") {
-                ev.recycle(sc);
-            }
+            drop(ev.evaluate_batch(&jobs).expect("batch"));
             score += t0.elapsed().as_secs_f64();
             done += jobs.len();
         }

@@ -13,8 +13,8 @@
 
 use clap::Parser;
 use locspace::optimize::{
-    DriverMethod, Evaluator, Ga, GaParams, IlsParams, Objective, PlacementMode, Rng, Space, greedy,
-    hill_climb,
+    Driver, DriverMethod, DriverParams, Evaluator, IlsParams, Objective, PlacementMode, Rng, Space,
+    greedy, hill_climb,
 };
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
@@ -104,8 +104,8 @@ fn main() {
         .find(|o| o.name() == a.objective)
         .unwrap_or_else(|| panic!("--objective {}: not an objective", a.objective));
     // The default is what optimize runs for the objective.
-    let d = GaParams::for_objective(objective);
-    let params = GaParams {
+    let d = DriverParams::for_objective(objective);
+    let params = DriverParams {
         tournament: a.tournament.unwrap_or(d.tournament),
         crossover: a.crossover.unwrap_or(d.crossover),
         stagnation: a.stagnation.unwrap_or(d.stagnation),
@@ -174,7 +174,7 @@ fn main() {
                 let (mut sums, mut w1, mut w95) = ([0.0; 3], 0u64, 0u64);
                 let (mut rsum, mut rmin) = (0.0, f64::INFINITY);
                 for seed in a.first_seed..a.first_seed + a.seeds {
-                    let mut ga = Ga::new(&space, n, a.population, a.budget, Rng::new(seed))
+                    let mut ga = Driver::new(&space, n, a.population, a.budget, Rng::new(seed))
                         .expect("settings")
                         .with_params(params);
                     while !ga.done() {

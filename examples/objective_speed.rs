@@ -53,9 +53,7 @@ fn main() {
                     }
                 })
                 .collect();
-            for sc in ev.evaluate_batch(&jobs).expect("batch") {
-                ev.recycle(sc);
-            }
+            drop(ev.evaluate_batch(&jobs).expect("batch"));
             done += 32;
         }
         let rate = done as f64 / t0.elapsed().as_secs_f64();

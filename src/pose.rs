@@ -147,7 +147,7 @@ pub fn sees(ws: &Workspace, sensor: &Sensors, x: DVec2, theta: f64, target: impl
     in_view && segment_in_w(ws, x, b)
 }
 
-/// Sensors `h` of a robot at (x, theta) sees landmark `target`: within its
+/// Sensor `h` of a robot at (x, theta) sees landmark `target`: within its
 /// range and nearest distance, within half its opening of its own heading
 /// theta + yaw, the marker detected from x, the segment [x, b] in W.
 pub fn head_sees(ws: &Workspace, h: &Sensor, x: DVec2, theta: f64, target: impl Target) -> bool {

@@ -181,10 +181,10 @@ pub struct SceneArgs {
     /// Layer width in degrees (must divide 360).
     #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
     pub theta_step: Option<f64>,
-    /// Sensors opening in degrees.
+    /// Sensor opening in degrees.
     #[arg(long, value_parser = finite, allow_hyphen_values = true)]
     pub fov: Option<f64>,
-    /// Sensors range in scene units, or "inf".
+    /// Sensor range in scene units, or "inf".
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
     /// Landmarks needed to localize (l).

@@ -37,14 +37,6 @@ pub use search::choice::Search;
 pub use search::climber::hill_climb;
 pub use search::driver::{Driver, DriverMethod, DriverParams, DriverState};
 
-/// The search driver's former names (it was called after the GA, though it
-/// runs the local search by default), kept for callers written against
-/// them.
-pub type Ga<'s> = Driver<'s>;
-/// [`DriverParams`]' former name.
-pub type GaParams = DriverParams;
-/// [`DriverState`]' former name.
-pub type GaState = DriverState;
 pub use search::greedy::greedy;
 pub use search::ils::IlsParams;
 pub use space::{DEFAULT_MIN_DISTANCE_SHARE, Gene, Member, Space, default_min_distance};

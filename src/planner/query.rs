@@ -105,7 +105,7 @@ impl Planner<'_> {
         })
     }
 
-    /// Sensors layers m at cell c that are in L and within the pan limit of
+    /// Sensor layers m at cell c that are in L and within the pan limit of
     /// robot orientation `theta` (exact angle), other than `except`.
     fn pan_layers_from(&self, c: (usize, usize), theta: f64, except: usize) -> Vec<usize> {
         let g = self.grid();

@@ -96,7 +96,7 @@ fn subtitle(scene: &Scene, plan: &Plan) -> Vec<String> {
     )]
 }
 
-/// Sensors beams (under everything else) and the pan sweeps.
+/// Sensor beams (under everything else) and the pan sweeps.
 fn draw_beams(c: &mut Canvas, scene: &Scene, plan: &Plan, wp: &[(DVec2, f64, f64)], len: f64) {
     // Every sensor's beam, turned with the pan; each as long as its range
     // allows within `len`.

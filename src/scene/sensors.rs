@@ -178,7 +178,7 @@ fn opening(cx: &Ctx, f: &Given<f64>, field: &str) -> Result<f64> {
     Ok(f.value.to_radians())
 }
 
-/// Sensors `s` of `[[sensors]]`; `before` are the ones already read.
+/// Sensor `s` of `[[sensors]]`; `before` are the ones already read.
 fn head(cx: &Ctx, s: usize, raw: &RawListedSensor, before: &[Sensor]) -> Result<Sensor> {
     let field = |f: &str| format!("sensors[{s}].{f}");
     let name = match &raw.name {

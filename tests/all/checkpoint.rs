@@ -33,7 +33,7 @@ fn config(s: &Scene) -> SweepConfig {
         d_lim: Some(locspace::optimize::default_min_distance(s)),
         target: None,
         route: None,
-        search: Default::default(),
+        search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
     }
 }
@@ -146,7 +146,7 @@ fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
             sink.states.iter().any(|st| st
                 .current
                 .as_ref()
-                .is_some_and(|c| c.n == n && c.ga.generation == 1)),
+                .is_some_and(|c| c.n == n && c.driver.generation == 1)),
             "run n = {n}: its first generation was not handed over"
         );
     }
@@ -221,7 +221,7 @@ fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
         let last = sink.states.last().unwrap().clone();
         let current = last.current.as_ref().expect("a run in progress");
         assert_eq!(
-            current.ga.generation, hooks.last_generation,
+            current.driver.generation, hooks.last_generation,
             "stop at {stop_at}: the state handed over is not the last whole generation"
         );
         assert_resumes_to(last, &whole, &format!("stop at {stop_at}"));
@@ -230,7 +230,7 @@ fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
 
 #[test]
 fn the_sweep_runs_the_search_chosen_for_its_objective() {
-    use locspace::optimize::{DriverMethod, GaParams};
+    use locspace::optimize::{DriverMethod, DriverParams};
     let s = scene();
     for (objective, search) in [
         (Objective::Accuracy, DriverMethod::Ils),
@@ -257,8 +257,8 @@ fn the_sweep_runs_the_search_chosen_for_its_objective() {
             .iter()
             .find_map(|st| st.current.as_ref())
             .expect("a run in progress was handed over");
-        assert_eq!(run.ga.params.method, search, "{}", objective.name());
-        assert_eq!(run.ga.params, GaParams::for_objective(objective));
+        assert_eq!(run.driver.params.method, search, "{}", objective.name());
+        assert_eq!(run.driver.params, DriverParams::for_objective(objective));
     }
 }
 
@@ -300,9 +300,12 @@ fn a_stop_within_a_construction_keeps_its_progress_and_a_resume_ends_as_an_unint
             assert!(o.interrupted, "{what}");
             let last = sink.states.last().expect("a state").clone();
             let cur = last.current.as_ref().expect("a run in progress");
-            assert_eq!(cur.ga.generation, 0, "{what}: not in the first generation");
+            assert_eq!(
+                cur.driver.generation, 0,
+                "{what}: not in the first generation"
+            );
             let b = cur
-                .ga
+                .driver
                 .building
                 .as_ref()
                 .expect("the construction's progress");
@@ -404,7 +407,11 @@ fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
     let during = sink
         .states
         .iter()
-        .find(|st| st.current.as_ref().is_some_and(|c| c.ga.building.is_some()))
+        .find(|st| {
+            st.current
+                .as_ref()
+                .is_some_and(|c| c.driver.building.is_some())
+        })
         .expect("the construction's progress was handed over")
         .clone();
     let whole = uninterrupted(&s, cfg);

@@ -462,7 +462,7 @@ fn the_gpu_twin_brackets_cones_and_bands() {
 /// on the scene it would write.
 #[test]
 fn border_placements_get_the_default_cone() {
-    use locspace::optimize::{Evaluator, Ga, Objective, PlacementMode, Space};
+    use locspace::optimize::{Driver, Evaluator, Objective, PlacementMode, Space};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/u_shape.toml");
     let text = std::fs::read_to_string(path).unwrap()
         + "\n[markers]\nmax_incidence_deg = 70\nmin_range = 0.3\n";
@@ -475,7 +475,7 @@ fn border_placements_get_the_default_cone() {
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let mut ev = Evaluator::new(&engine, Objective::Cost, None);
     let space = Space::new(&s, PlacementMode::Border);
-    let mut ga = Ga::new(&space, 5, 12, 200, Rng::new(4)).unwrap();
+    let mut ga = Driver::new(&space, 5, 12, 200, Rng::new(4)).unwrap();
     while !ga.done() {
         ga.step(&mut ev).unwrap();
     }

@@ -12,7 +12,9 @@ use crate::common;
 
 use glam::DVec2;
 use locspace::gpu::{ChunkLimits, SharedGpu};
-use locspace::optimize::{Evaluator, Ga, GaParams, Job, Objective, PlacementMode, Rng, Space};
+use locspace::optimize::{
+    Driver, DriverParams, Evaluator, Job, Objective, PlacementMode, Rng, Space,
+};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 
 /// An engine on the GPU path, on the test's device (`common::gpu`).
@@ -46,9 +48,9 @@ fn run(
     let space = Space::new(s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut ev = Evaluator::new(engine, objective, d_lim);
     ev.use_device(device).unwrap();
-    let mut ga = Ga::new(&space, n, 8, 120, Rng::new(seed))
+    let mut ga = Driver::new(&space, n, 8, 120, Rng::new(seed))
         .unwrap()
-        .with_params(GaParams::for_objective(objective));
+        .with_params(DriverParams::for_objective(objective));
     while !ga.done() {
         ga.step(&mut ev).unwrap();
     }
@@ -231,9 +233,9 @@ fn a_device_that_cannot_score_hands_the_search_to_the_cpu() {
     for (engine, device) in [(&whole, false), (&small, true)] {
         let mut ev = Evaluator::new(engine, Objective::Cost, d_lim);
         ev.use_device(device).unwrap();
-        let mut ga = Ga::new(&space, 4, 8, 80, Rng::new(3))
+        let mut ga = Driver::new(&space, 4, 8, 80, Rng::new(3))
             .unwrap()
-            .with_params(GaParams::for_objective(Objective::Cost));
+            .with_params(DriverParams::for_objective(Objective::Cost));
         while !ga.done() {
             ga.step(&mut ev).unwrap();
         }

@@ -366,7 +366,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
         d_lim: None,
         target: None,
         route: None,
-        search: Default::default(),
+        search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
@@ -400,7 +400,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
     .unwrap();
     assert!(cut.interrupted);
     let saved = locspace::output::sweep::load_state(&b).unwrap();
-    let ga = &saved.current.as_ref().expect("a run in progress").ga;
+    let ga = &saved.current.as_ref().expect("a run in progress").driver;
     // The state holds whole steps only (a step of the default local search
     // is a few evaluations, a GA generation 200 here): a boundary near the
     // stop, never the evaluations of a step abandoned.

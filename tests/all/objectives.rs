@@ -6,7 +6,7 @@
 use glam::DVec2;
 use locspace::optimize::score::evaluator::{RouteSpec, roi_cells, route_voxels};
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, Job, Objective, PlacementMode, Rng, Scored, Space,
+    Driver, DriverParams, Evaluator, Job, Objective, PlacementMode, Rng, Scored, Space,
 };
 use locspace::route::{Route, check_route, parse_route, weighted_samples};
 use locspace::scene::parse_scene;
@@ -358,9 +358,9 @@ theta_step_deg = 10
             .with_route(&r)
             .unwrap();
         // What optimize runs for the objective.
-        let mut ga = Ga::new(&space, 4, 16, 800, Rng::new(2))
+        let mut ga = Driver::new(&space, 4, 16, 800, Rng::new(2))
             .unwrap()
-            .with_params(GaParams::for_objective(objective));
+            .with_params(DriverParams::for_objective(objective));
         while !ga.done() {
             ga.step(&mut ev).unwrap();
         }

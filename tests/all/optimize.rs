@@ -7,7 +7,8 @@ use glam::DVec2;
 use locspace::measures::Measures;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
-    Evaluator, Ga, GaParams, GaState, Job, Objective, PlacementMode, Rng, Space, greedy, hill_climb,
+    Driver, DriverParams, DriverState, Evaluator, Job, Objective, PlacementMode, Rng, Space,
+    greedy, hill_climb,
 };
 use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
@@ -135,7 +136,7 @@ fn ga_beats_random_restart_hill_climber() {
             for n in [3usize, 8, 12] {
                 let (mut g_sum, mut h_sum) = (0.0, 0.0);
                 for seed in seeds {
-                    let mut ga = Ga::new(&space, n, 16, budget, Rng::new(seed)).unwrap();
+                    let mut ga = Driver::new(&space, n, 16, budget, Rng::new(seed)).unwrap();
                     while !ga.done() {
                         ga.step(&mut ev).unwrap();
                     }
@@ -198,8 +199,8 @@ fn default_search_level_with_greedy_baseline() {
             assert_eq!(ev.evaluations - before, budget, "greedy spends its budget");
             assert!(space.keeps_spacing(&g.genes));
             assert_eq!(greedy(&space, &mut ev, n, budget, seed).unwrap(), g);
-            let run = |params: GaParams, ev: &mut Evaluator| {
-                let mut ga = Ga::new(&space, n, 16, budget, Rng::new(seed))
+            let run = |params: DriverParams, ev: &mut Evaluator| {
+                let mut ga = Driver::new(&space, n, 16, budget, Rng::new(seed))
                     .unwrap()
                     .with_params(params);
                 while !ga.done() {
@@ -208,11 +209,11 @@ fn default_search_level_with_greedy_baseline() {
                 assert_eq!(ga.state.evaluations, budget);
                 ga.best().unwrap().clone()
             };
-            let d = run(GaParams::default(), &mut ev);
+            let d = run(DriverParams::default(), &mut ev);
             let plain = run(
-                GaParams {
+                DriverParams {
                     greedy: 0.0,
-                    ..GaParams::default()
+                    ..DriverParams::default()
                 },
                 &mut ev,
             );
@@ -238,8 +239,8 @@ fn default_search_level_with_greedy_baseline() {
     assert!(sum_d >= sum_plain, "the greedy start does not pay");
 }
 
-fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -> GaState {
-    let mut ga = Ga::new(space, n, 12, budget, Rng::new(seed)).unwrap();
+fn run_ga(space: &Space, ev: &mut Evaluator, n: usize, seed: u64, budget: u64) -> DriverState {
+    let mut ga = Driver::new(space, n, 12, budget, Rng::new(seed)).unwrap();
     while !ga.done() {
         ga.step(ev).unwrap();
     }
@@ -265,15 +266,15 @@ fn same_seed_same_result_and_resume_in_two_halves() {
         // evaluator: at half of it (the local search's moves) and at 120
         // (its pattern search, the last 30%).
         for stop in [75, 120] {
-            let mut ga = Ga::new(&space, 5, 12, 150, Rng::new(7)).unwrap();
+            let mut ga = Driver::new(&space, 5, 12, 150, Rng::new(7)).unwrap();
             while ga.state.evaluations < stop {
                 ga.step(&mut ev).unwrap();
             }
             let saved = serde_json::to_string(&ga.state).unwrap();
             drop(ga);
-            let state: GaState = serde_json::from_str(&saved).unwrap();
+            let state: DriverState = serde_json::from_str(&saved).unwrap();
             let mut ev3 = Evaluator::new(&engine, Objective::Cost, s.optimize.min_distance);
-            let mut ga = Ga::resume(&space, state, &mut ev3).unwrap();
+            let mut ga = Driver::resume(&space, state, &mut ev3).unwrap();
             while !ga.done() {
                 ga.step(&mut ev3).unwrap();
             }
@@ -313,7 +314,7 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
         d_lim: s.optimize.min_distance,
         target: None,
         route: None,
-        search: Default::default(),
+        search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
@@ -743,7 +744,7 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
             d_lim: Some(locspace::optimize::default_min_distance(&s)),
             target: None,
             route: None,
-            search: Default::default(),
+            search: locspace::optimize::Search::Sampled,
             candidate_spacing: None,
         };
         let o = sweep::run(
@@ -798,22 +799,22 @@ fn cfg_d_lim(s: &Scene) -> Option<f64> {
     Some(locspace::optimize::default_min_distance(s))
 }
 
-/// A state saved before the default became the local search has no
-/// `search` (nor `ils`) field: it reads back as the GA it was running, so
-/// that its resumed run continues as it began; a state saved now reads back
-/// as it was written.
+/// The driver's params read back as they were written, and params missing
+/// a field are refused, not filled in: a state of another version is
+/// refused by its version, so no field has a default for states saved
+/// before it.
 #[test]
-fn saved_params_without_search_resume_the_ga() {
-    let mut v = serde_json::to_value(GaParams::default()).unwrap();
-    let o = v.as_object_mut().unwrap();
-    o.remove("search");
-    o.remove("ils");
-    let old: GaParams = serde_json::from_value(v).unwrap();
-    assert_eq!(old.method, locspace::optimize::DriverMethod::Ga);
-    let now = GaParams::default();
+fn saved_params_read_back_as_written_and_none_is_defaulted() {
+    let now = DriverParams::default();
     assert_eq!(now.method, locspace::optimize::DriverMethod::Ils);
-    let back: GaParams = serde_json::from_str(&serde_json::to_string(&now).unwrap()).unwrap();
+    let back: DriverParams = serde_json::from_str(&serde_json::to_string(&now).unwrap()).unwrap();
     assert_eq!(back, now);
+    for field in ["method", "ils", "greedy"] {
+        let mut v = serde_json::to_value(now).unwrap();
+        v.as_object_mut().unwrap().remove(field);
+        let e = serde_json::from_value::<DriverParams>(v).unwrap_err();
+        assert!(e.to_string().contains(field), "{field}: {e}");
+    }
 }
 
 /// The local search stopped within a step (between chunks) leaves its state
@@ -828,7 +829,7 @@ fn local_search_stopped_within_a_step_continues_identically() {
     let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);
     let mut ev = Evaluator::new(&engine, Objective::Accuracy, d_lim);
     let whole = run_ga(&space, &mut ev, 4, 3, 120);
-    let mut ga = Ga::new(&space, 4, 12, 120, Rng::new(3)).unwrap();
+    let mut ga = Driver::new(&space, 4, 12, 120, Rng::new(3)).unwrap();
     let mut stops = 0;
     while !ga.done() {
         let before = ga.state.clone();
@@ -860,15 +861,15 @@ fn local_search_stopped_within_a_step_continues_identically() {
 /// allocate the whole sample at once and abort on a capacity overflow).
 #[test]
 fn a_huge_budget_is_scored_a_chunk_at_a_time_and_stops() {
-    use locspace::optimize::GaParams;
+    use locspace::optimize::DriverParams;
     let s = scene("u_shape.toml", 24, 15.0);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     for objective in [Objective::Accuracy, Objective::Cost] {
         let space = Space::new(&s, PlacementMode::Inside);
         let mut ev = Evaluator::new(&engine, objective, s.optimize.min_distance);
-        let mut ga = Ga::new(&space, 3, 8, u64::MAX, Rng::new(1))
+        let mut ga = Driver::new(&space, 3, 8, u64::MAX, Rng::new(1))
             .unwrap()
-            .with_params(GaParams::for_objective(objective));
+            .with_params(DriverParams::for_objective(objective));
         let mut asked = 0;
         let r = ga
             .step_until(&mut ev, &mut |spent| {

@@ -9,7 +9,7 @@ use glam::DVec2;
 use locspace::measures;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{
-    Evaluator, Ga, Objective, PlacementMode, Rng, Space, default_min_distance, hill_climb,
+    Driver, Evaluator, Objective, PlacementMode, Rng, Space, default_min_distance, hill_climb,
 };
 use locspace::output::sweep::SweepFolder;
 use locspace::scene::{Scene, parse_scene};
@@ -131,7 +131,7 @@ fn no_returned_placement_violates_the_spacing() {
             let space = Space::new(&scene, mode).with_min_distance(Some(d_lim));
             let n = 2 + r.below(8);
             let budget = 150 + r.below(150) as u64;
-            let mut ga = Ga::new(&space, n, 8, budget, Rng::new(seed)).unwrap();
+            let mut ga = Driver::new(&space, n, 8, budget, Rng::new(seed)).unwrap();
             while !ga.done() {
                 ga.step(&mut ev).unwrap();
             }
@@ -180,7 +180,7 @@ fn sweep_placements_keep_the_spacing_on_random_scenes() {
             d_lim: Some(d_lim),
             target: None,
             route: None,
-            search: Default::default(),
+            search: locspace::optimize::Search::Sampled,
             candidate_spacing: None,
         };
         let out = sweep::run(

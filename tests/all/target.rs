@@ -77,7 +77,7 @@ fn target_returns_the_fewest_n_and_n_minus_one_cannot_reach_it() {
         d_lim: Some(locspace::optimize::default_min_distance(&s)),
         target: Some(target),
         route: None,
-        search: Default::default(),
+        search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
     };
     let tmp = tempfile::tempdir().unwrap();

@@ -277,13 +277,6 @@ impl<'e> Evaluator<'e> {
         Ok(())
     }
 
-    /// Hands back a candidate that is no longer needed. The same as
-    /// dropping it: its counts buffers go back to the evaluator's spare
-    /// pool when it is dropped (kept for callers written before).
-    pub fn recycle(&self, s: Scored) {
-        drop(s);
-    }
-
     /// The voxels of each component of `label` (a labelling run in one of
     /// the evaluator's scratch buffers, handed back after).
     fn sizes(&self, label: impl FnOnce(&mut measures::Scratch) -> Vec<u64>) -> Vec<u64> {

@@ -55,7 +55,6 @@ pub struct LatticeRecord {
     pub seconds: f64,
     /// With `--target`: the fewest markers whose bound reaches the target
     /// (on the search grid, over these candidates); `None`: none in range.
-    #[serde(default)]
     pub lower_bound_n: Option<usize>,
 }
 

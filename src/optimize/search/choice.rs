@@ -19,13 +19,6 @@ crate::named_enum! {
     }
 }
 
-impl Default for Search {
-    /// What a state saved before the choice existed ran.
-    fn default() -> Search {
-        Search::Sampled
-    }
-}
-
 impl Search {
     /// The search a run makes: `auto` is the search over candidates for
     /// the additive objectives but accuracy, the sampled one for cost

@@ -27,7 +27,8 @@ use crate::optimize::score::scored::{Job, Scored};
 use crate::optimize::space::{Gene, Member, Space};
 use serde::{Deserialize, Serialize};
 
-/// Everything a GA run needs to continue: saved after every generation.
+/// Everything a run of the search driver needs to continue: saved after
+/// every generation (state.json's `current.driver`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DriverState {
     pub n: usize,
@@ -42,22 +43,17 @@ pub struct DriverState {
     /// (evaluations, best value) after each generation.
     pub history: Vec<(u64, f64)>,
     /// Generations since the best last improved.
-    #[serde(default)]
     pub stale: u64,
-    #[serde(default)]
     pub params: DriverParams,
     /// A placement of n - 1 landmarks to start from (`--target`: the best
     /// of the run before): the initial population's first member is it
     /// plus one landmark drawn beside it.
-    #[serde(default)]
-    pub seed: Option<Vec<Gene>>,
+    pub warm_start: Option<Vec<Gene>>,
     /// The local search's state ([`DriverMethod::Ils`], after its first member).
-    #[serde(default)]
     pub ils: Option<IlsState>,
     /// The first member's construction while the first generation is not
     /// whole: its progress at the last chunk boundary, what a resumed run
     /// goes on from ([`Driver::step_polled`]).
-    #[serde(default)]
     pub building: Option<Construction>,
 }
 
@@ -65,7 +61,7 @@ pub struct DriverState {
 /// on many cores): a fraction of a second at the evaluator's speed.
 const STOP_POLL_JOBS: usize = 64;
 
-/// A GA run in progress: its state plus the scored population (counts kept
+/// A run of the search driver in progress: its state plus the scored population (counts kept
 /// in memory for incremental children; not saved).
 pub struct Driver<'s> {
     pub space: &'s Space<'s>,
@@ -111,7 +107,7 @@ impl<'s> Driver<'s> {
                 history: Vec::new(),
                 stale: 0,
                 params: DriverParams::default(),
-                seed: None,
+                warm_start: None,
                 ils: None,
                 building: None,
             },
@@ -133,25 +129,25 @@ impl<'s> Driver<'s> {
         rng: Rng,
         ev: &mut Evaluator,
     ) -> Result<Driver<'s>> {
-        let mut ga = Driver::new(space, genes.len(), population, budget, rng)?
+        let mut driver = Driver::new(space, genes.len(), population, budget, rng)?
             .with_params(DriverParams::default());
         let s = ev.evaluate(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
         let m = Member {
             value: space.rank(&genes, s.fitness.value),
             genes,
         };
-        ga.state.ils = Some(IlsState::new(m.clone(), &ga.state.params.ils));
-        ga.state.population = vec![m];
-        ga.current = Some(s);
-        ga.close_generation(1);
-        Ok(ga)
+        driver.state.ils = Some(IlsState::new(m.clone(), &driver.state.params.ils));
+        driver.state.population = vec![m];
+        driver.current = Some(s);
+        driver.close_generation(1);
+        Ok(driver)
     }
 
     /// The same run warm-started from a placement of n - 1 landmarks
     /// (before its first step; ignored unless it has n - 1).
-    pub fn with_seed(mut self, seed: Vec<Gene>) -> Driver<'s> {
-        if seed.len() + 1 == self.state.n {
-            self.state.seed = Some(seed);
+    pub fn with_warm_start(mut self, start: Vec<Gene>) -> Driver<'s> {
+        if start.len() + 1 == self.state.n {
+            self.state.warm_start = Some(start);
         }
         self
     }
@@ -169,7 +165,7 @@ impl<'s> Driver<'s> {
         state: DriverState,
         ev: &mut Evaluator,
     ) -> Result<Driver<'s>> {
-        let mut ga = Driver::new(
+        let mut driver = Driver::new(
             space,
             state.n,
             state.population_size,
@@ -185,11 +181,11 @@ impl<'s> Driver<'s> {
         let scored = ev.evaluate_batch(&jobs)?;
         ev.evaluations -= jobs.len() as u64;
         match state.ils {
-            Some(_) => ga.current = scored.into_iter().next(),
-            None => ga.scored = scored,
+            Some(_) => driver.current = scored.into_iter().next(),
+            None => driver.scored = scored,
         }
-        ga.state = state;
-        Ok(ga)
+        driver.state = state;
+        Ok(driver)
     }
 
     pub fn done(&self) -> bool {
@@ -316,8 +312,8 @@ impl<'s> Driver<'s> {
     ) -> Result<First> {
         if self.state.building.is_none() {
             let n = self.state.n;
-            let start = match &self.state.seed {
-                Some(seed) if self.state.generation == 0 => seed.clone(),
+            let start = match &self.state.warm_start {
+                Some(warm) if self.state.generation == 0 => warm.clone(),
                 _ => Vec::new(),
             };
             if size == 0 || self.state.generation != 0 {

@@ -32,7 +32,6 @@ use serde::{Deserialize, Serialize};
 
 /// The knobs of the local search (in [`super::driver::DriverParams`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
 pub struct IlsParams {
     /// Proposals per step (scored in parallel).
     pub batch: usize,
@@ -54,19 +53,14 @@ pub struct IlsParams {
     /// baseline's construction).
     pub refine: f64,
     /// Share of the budget, at its end, spent on a pattern search of the
-    /// current placement ([`IlsState::polish`]; 0: none, what a state saved
-    /// before there was a polish goes on with).
-    #[serde(default)]
+    /// current placement ([`IlsState::polish`]; 0: none).
     pub polish: f64,
     /// Share of each new landmark's sampled candidates in the construction
     /// that are the best unchosen candidates of the landmark before
     /// ([`super::construct`]; 0: all drawn afresh).
-    #[serde(default)]
     pub reuse: f64,
     /// Probability that a relocation of the local search goes to a vertex
-    /// of W no landmark is on ([`Space::free_vertex`]; 0: never, what a
-    /// state saved before there was this knob goes on with).
-    #[serde(default)]
+    /// of W no landmark is on ([`Space::free_vertex`]; 0: never).
     pub corner_jump: f64,
 }
 
@@ -91,9 +85,9 @@ impl Default for IlsParams {
 const SIGMA_MIN: f64 = 0.004;
 const SIGMA_MAX: f64 = 0.3;
 
-/// What the local search keeps between steps (saved with the GA's state).
+/// What the local search keeps between steps (saved with the driver's
+/// state).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default)]
 pub struct IlsState {
     /// The placement the moves start from.
     pub current: Option<Member>,

@@ -11,7 +11,6 @@ use serde::{Deserialize, Serialize};
 /// The GA's knobs. [`DriverParams::default`] is what `optimize` runs; the
 /// `ga_vs_climber` example varies them (BENCHMARKS.md has what was tried).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
 pub struct DriverParams {
     /// Tournament size.
     pub tournament: usize,
@@ -31,17 +30,14 @@ pub struct DriverParams {
     /// Share of the other initial members that are one-landmark moves of
     /// the greedy first member (the rest are random).
     pub around: f64,
-    /// What searches after the first member. A state saved before there
-    /// was a choice ran the GA, and goes on with it.
-    #[serde(default = "DriverMethod::saved", rename = "search")]
+    /// What searches after the first member.
     pub method: DriverMethod,
     /// The knobs of [`DriverMethod::Ils`].
     pub ils: IlsParams,
 }
 
-/// What a [`super::driver::Driver`] runs after its first member (state.json's
-/// `search`, "ga" or "ils"; not the sweep's choice of search,
-/// [`super::choice::Search`]).
+/// What a [`super::driver::Driver`] runs after its first member ("ga" or
+/// "ils"; not the sweep's choice of search, [`super::choice::Search`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DriverMethod {
@@ -49,12 +45,6 @@ pub enum DriverMethod {
     Ga,
     /// Iterated local search of the first member ([`super::ils`]).
     Ils,
-}
-
-impl DriverMethod {
-    fn saved() -> DriverMethod {
-        DriverMethod::Ga
-    }
 }
 
 impl Default for DriverParams {

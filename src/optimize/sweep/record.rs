@@ -68,16 +68,13 @@ pub struct RunResult {
     pub interrupted: bool,
     /// With `--route`: the route's localized fraction for the returned
     /// placement by check-route's pose test (the final judge).
-    #[serde(default)]
     pub route_check_fraction: Option<f64>,
     /// With the search over candidates: the upper bound on the objective
     /// of any n of its candidates on the search grid (compare with
     /// `lattice.value`, on that grid; not a bound off the lattice or on
     /// the scene's grid).
-    #[serde(default)]
     pub bound: Option<f64>,
     /// What the search over candidates found ([`crate::optimize::search::candidate_search::LatticeRecord`]).
-    #[serde(default)]
     pub lattice: Option<crate::optimize::search::candidate_search::LatticeRecord>,
     pub scene_file: String,
     pub picture: String,

@@ -1,6 +1,6 @@
-//! A sweep: one GA run per (n, placement), with the search on a grid that
-//! may be coarser than the scene's; the best distinct candidates of each
-//! run are scored again on the scene's grid ([`super::rerank`]) and the
+//! A sweep: one run per (n, placement mode), its search ([`Search`]) on a
+//! grid that may be coarser than the scene's; the finalists of each run
+//! (its best distinct placements) are scored again on the scene's grid ([`super::rerank`]) and the
 //! best there is returned and built with [`Engine::build`].
 //!
 //! The sweep computes; it writes nothing itself. It hands its state (before
@@ -48,9 +48,9 @@ pub struct Progress {
 
 impl Progress {
     /// Where run `run` of `runs` (n markers, `placement`) stands after a
-    /// generation of `ga`.
+    /// generation of `driver`.
     fn of(
-        ga: &Driver,
+        driver: &Driver,
         (run, runs): (usize, usize),
         (n, placement): (usize, PlacementMode),
         evals_per_second: f64,
@@ -60,12 +60,12 @@ impl Progress {
             runs,
             n,
             placement,
-            generation: ga.state.generation,
-            evaluations: ga.state.evaluations,
-            budget: ga.state.budget,
-            best: ga.best().map_or(0.0, |b| b.value),
+            generation: driver.state.generation,
+            evaluations: driver.state.evaluations,
+            budget: driver.state.budget,
+            best: driver.best().map_or(0.0, |b| b.value),
             evals_per_second,
-            finished: ga.done(),
+            finished: driver.done(),
         }
     }
 }
@@ -355,7 +355,7 @@ impl RunCtx<'_> {
     ) -> Result<Option<LatticeRecord>> {
         let start: Vec<usize> = match self.config.target {
             Some(_) => state
-                .lattice_seeds
+                .lattice_warm_starts
                 .iter()
                 .find(|s| s.n + 1 == n && s.placement == space.mode)
                 .map(|s| s.placed.clone())
@@ -404,10 +404,10 @@ impl RunCtx<'_> {
                 lattice = Some(rec);
             }
         }
-        let (ga, seconds0, fps0) = if let Some(c) = resumed {
+        let (driver, seconds0, fps0) = if let Some(c) = resumed {
             lattice = c.lattice;
             (
-                Driver::resume(space, c.ga, ev)?,
+                Driver::resume(space, c.driver, ev)?,
                 c.seconds,
                 c.footprints_computed,
             )
@@ -415,22 +415,23 @@ impl RunCtx<'_> {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
             let genes = self.candidate_search(space)?.genes(&rec.placed);
             let (budget, pop) = (run_budget(self.config, true), self.config.population);
-            let ga = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
-            (ga, rec.seconds, 0)
+            let driver = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
+            (driver, rec.seconds, 0)
         } else {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let mut ga = Driver::new(space, n, self.config.population, self.config.budget, rng)?
-                .with_params(DriverParams::for_objective(self.config.objective));
+            let mut driver =
+                Driver::new(space, n, self.config.population, self.config.budget, rng)?
+                    .with_params(DriverParams::for_objective(self.config.objective));
             let seed = state
-                .seeds
+                .warm_starts
                 .iter()
                 .find(|s| s.n + 1 == n && s.placement == space.mode);
             if let (Some(_), Some(s)) = (self.config.target, seed) {
-                ga = ga.with_seed(s.genes.clone());
+                driver = driver.with_warm_start(s.genes.clone());
             }
-            (ga, 0.0, 0)
+            (driver, 0.0, 0)
         };
-        Ok(Some((ga, seconds0, fps0, lattice)))
+        Ok(Some((driver, seconds0, fps0, lattice)))
     }
 
     /// One run, fresh or resumed from `state.current`, until its budget
@@ -452,7 +453,8 @@ impl RunCtx<'_> {
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        let Some((mut ga, seconds0, fps0, lattice)) = self.start(state, ev, &space, n, hooks)?
+        let Some((mut driver, seconds0, fps0, lattice)) =
+            self.start(state, ev, &space, n, hooks)?
         else {
             // Stopped in its search over candidates, before any placement.
             return Ok(None);
@@ -465,16 +467,16 @@ impl RunCtx<'_> {
         // whether `state.current` has changed since the last hand-over.
         let mut handed = false;
         let mut unsaved = false;
-        let current = |ga: &Driver, ev: &Evaluator| CurrentRun {
+        let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
             n,
             placement: mode,
-            ga: ga.state.clone(),
+            driver: driver.state.clone(),
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
             lattice: lattice.clone(),
         };
-        while !ga.done() {
-            let (spent_before, work_before) = (self.spent_here, ga.spent());
+        while !driver.done() {
+            let (spent_before, work_before) = (self.spent_here, driver.spent());
             let last_saved = self.saved;
             let mut stopped = false;
             let mut poll = |in_generation: u64| {
@@ -487,15 +489,15 @@ impl RunCtx<'_> {
                     Poll::Go
                 }
             };
-            let step = ga.step_polled(ev, &mut poll)?;
-            let spent = ga.spent() - work_before;
+            let step = driver.step_polled(ev, &mut poll)?;
+            let spent = driver.spent() - work_before;
             self.spent_here += spent;
             let Some(_) = step else {
                 // Stopped or paused within a generation: the state after the
                 // last whole one, with the construction's progress, is what
                 // a resumed run continues from.
-                if ga.state.building.is_some() {
-                    state.current = Some(current(&ga, ev));
+                if driver.state.building.is_some() {
+                    state.current = Some(current(&driver, ev));
                     unsaved = true;
                 }
                 if unsaved {
@@ -508,19 +510,19 @@ impl RunCtx<'_> {
                 }
                 continue;
             };
-            state.current = Some(current(&ga, ev));
+            state.current = Some(current(&driver, ev));
             unsaved = true;
             if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
                 self.checkpoint(state, sink)?;
                 (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress::of(
-                &ga,
+                &driver,
                 (ri, self.runs),
                 (n, mode),
                 rate.update(spent),
             ));
-            if !ga.done() && hooks.stop(self.spent_here) {
+            if !driver.done() && hooks.stop(self.spent_here) {
                 if unsaved {
                     self.checkpoint(state, sink)?;
                 }
@@ -528,13 +530,13 @@ impl RunCtx<'_> {
                 break;
             }
         }
-        let Some(best) = ga.best().cloned() else {
+        let Some(best) = driver.best().cloned() else {
             // Stopped before its first generation was whole: nothing to
             // report yet; resuming goes on from the state handed over.
             return Ok(None);
         };
-        space.check_spacing(&best.genes, ga.state.evaluations)?;
-        let cands = rerank::finalists(&ga.state, &space, RERANK);
+        space.check_spacing(&best.genes, driver.state.evaluations)?;
+        let cands = rerank::finalists(&driver.state, &space, RERANK);
         let (chosen, finalists) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
             keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
@@ -546,8 +548,8 @@ impl RunCtx<'_> {
             search_value: cands[chosen].value,
             search_best_value: best.value,
             finalists,
-            evaluations: ga.state.evaluations,
-            generations: ga.state.generation,
+            evaluations: driver.state.evaluations,
+            generations: driver.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             interrupted,
@@ -633,15 +635,17 @@ fn keep_warm_starts(
     genes: &[crate::optimize::space::Gene],
     lattice: Option<&LatticeRecord>,
 ) {
-    state.seeds.retain(|s| !(s.n == n && s.placement == mode));
-    state.seeds.push(WarmStart {
+    state
+        .warm_starts
+        .retain(|s| !(s.n == n && s.placement == mode));
+    state.warm_starts.push(WarmStart {
         n,
         placement: mode,
         genes: genes.to_vec(),
     });
     if let Some(rec) = lattice {
-        (state.lattice_seeds).retain(|s| !(s.n == n && s.placement == mode));
-        state.lattice_seeds.push(LatticeWarmStart {
+        (state.lattice_warm_starts).retain(|s| !(s.n == n && s.placement == mode));
+        state.lattice_warm_starts.push(LatticeWarmStart {
             n,
             placement: mode,
             placed: rec.placed.clone(),
@@ -649,7 +653,7 @@ fn keep_warm_starts(
     }
 }
 
-/// What a finished GA run tells [`RunCtx::finish_run`].
+/// What a finished run tells [`RunCtx::finish_run`].
 struct RunInfo {
     n: usize,
     mode: PlacementMode,

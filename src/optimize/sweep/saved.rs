@@ -34,19 +34,15 @@ pub struct SweepConfig {
     /// reach with as few landmarks as the range allows. The runs go up in n,
     /// each warm-started from the best placement of n - 1, and stop after
     /// the first n whose best placement (in some mode) reaches it.
-    #[serde(default)]
     pub target: Option<f64>,
     /// `--route`: the route the `route` objective scores, and whose
     /// check-route fraction every result reports.
-    #[serde(default)]
     pub route: Option<RouteSpec>,
-    /// The search each run makes ([`Search`]; a state saved before the
-    /// choice: the sampled one).
-    #[serde(default)]
+    /// The search each run makes ([`Search`], resolved: never `auto` in a
+    /// saved state).
     pub search: Search,
     /// Spacing of the candidate markers of [`Search::Lattice`] (`None`:
     /// the search grid's cell size).
-    #[serde(default)]
     pub candidate_spacing: Option<f64>,
 }
 
@@ -55,12 +51,11 @@ pub struct SweepConfig {
 pub struct CurrentRun {
     pub n: usize,
     pub placement: PlacementMode,
-    pub ga: DriverState,
+    pub driver: DriverState,
     pub seconds: f64,
     pub footprints_computed: u64,
     /// What the search over candidates found before the local search began
     /// ([`Search::Lattice`]).
-    #[serde(default)]
     pub lattice: Option<LatticeRecord>,
 }
 
@@ -79,16 +74,13 @@ pub struct SweepState {
     pub current: Option<CurrentRun>,
     /// The returned placement of each finished run (the warm starts of
     /// `--target`).
-    #[serde(default)]
-    pub seeds: Vec<WarmStart>,
+    pub warm_starts: Vec<WarmStart>,
     /// The placement over candidates of each finished run
     /// ([`Search::Lattice`]; the warm starts of `--target`).
-    #[serde(default)]
-    pub lattice_seeds: Vec<LatticeWarmStart>,
+    pub lattice_warm_starts: Vec<LatticeWarmStart>,
     /// The files outside the scene text the results depend on (map YAML
     /// and image, masks) and their digests when the sweep started: a
     /// resume refuses a state whose files changed.
-    #[serde(default)]
     pub inputs: Vec<InputFile>,
 }
 

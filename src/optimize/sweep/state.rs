@@ -13,8 +13,12 @@ use serde::Deserialize;
 /// candidates (`search`, `candidate_spacing`, `lattice_seeds`); 6 the
 /// progress of a construction under way (`building`); 7 the results rows'
 /// measures as the build's `Measures` (`volume`, `localizable_voxels` and
-/// `d_lim` added).
-pub(crate) const STATE_VERSION: u32 = 7;
+/// `d_lim` added); 8 the words of the glossary (ARCHITECTURE.md): the run
+/// in progress's `ga` is `driver`, the driver's `seed` is `warm_start` and
+/// its params' `search` is `method`, `seeds` and `lattice_seeds` are
+/// `warm_starts` and `lattice_warm_starts`. A state of another version is
+/// refused, so no field has a default for states saved before it.
+pub(crate) const STATE_VERSION: u32 = 8;
 
 /// FNV-1a (64 bits) of the scene text and the settings, in hex. It catches
 /// edits and corruption, not an adversary.
@@ -175,7 +179,7 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
         }
     }
     if let Some(cur) = &st.current {
-        let g = &cur.ga;
+        let g = &cur.driver;
         let ok = known(cur.n, cur.placement)
             && g.n == cur.n
             && g.budget == super::settings::run_budget(c, cur.lattice.is_some())
@@ -209,8 +213,8 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
         config,
         completed: Vec::new(),
         current: None,
-        seeds: Vec::new(),
-        lattice_seeds: Vec::new(),
+        warm_starts: Vec::new(),
+        lattice_warm_starts: Vec::new(),
         inputs: input_files(scene),
     }
 }

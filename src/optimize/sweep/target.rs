@@ -30,10 +30,8 @@ pub struct TargetOutcome {
     /// With the search over candidates: the fewest markers whose bound
     /// reaches the target, over those candidates on the search grid (no
     /// fewer can reach it there; `None`: no n in range can, or no bound).
-    #[serde(default)]
     pub lower_bound_n: Option<usize>,
     /// Whether the bound was computed (the search over candidates ran).
-    #[serde(default)]
     pub bounded: bool,
 }
 
