@@ -400,14 +400,15 @@ fn a_swap_stopped_while_undone_or_finished_is_completed_by_the_next_run() {
             .write(|s| write_build_into(s, &scene, &engine, &b, &OutputOptions::default()))
             .map(|_| ())
     };
-    // A swap failing at its 8th move is undone; the undo is stopped at
-    // each of its steps in turn (as a kill there would), and the next run
-    // puts the previous files back.
+    // A swap failing at its 20th step (the 4th file moved in, after the
+    // 15 previous ones moved aside) is undone; the undo is stopped at each
+    // of its steps in turn (as a kill there would), and the next run puts
+    // the previous files back.
     for j in 0.. {
         let d = tmp.path().join(format!("u{j}"));
         copy_dir(&t, &d);
         let hook: locspace::output::generation::SwapHook = Box::new(move |s: &Step| {
-            let stop = (s.phase == Phase::Swap && s.index == 8)
+            let stop = (s.phase == Phase::Swap && s.index == 20)
                 || (s.phase == Phase::Recover && s.index == j);
             if stop {
                 Err(std::io::Error::other("injected"))
