@@ -699,3 +699,58 @@ fn hand_written_drawings_refuse_what_cannot_be_read() {
         "{e}"
     );
 }
+
+/// Damaged drawings (lines replaced by junk, dropped or repeated, the end
+/// kept) are refused or read, never a panic: the reader's own failure
+/// message (a caught panic) never appears.
+#[test]
+fn damaged_drawings_are_refused_without_a_panic() {
+    let text = std::fs::read_to_string(data("hall_mm.dxf")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("damaged.dxf");
+    let junk = [
+        "",
+        "x",
+        "-1",
+        "1e400",
+        "NaN",
+        "99999999999",
+        "SECTION",
+        "0",
+        "ENDSEC",
+        "\u{fffd}",
+    ];
+    let (mut refused, mut read) = (0, 0);
+    for seed in 0..60u64 {
+        let mut r = common::Rng::new(seed);
+        let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        for _ in 0..1 + r.below(4) {
+            let k = r.below(out.len() - 4);
+            match r.below(3) {
+                0 => out[k] = junk[r.below(junk.len())].to_string(),
+                1 => {
+                    out.remove(k);
+                }
+                _ => {
+                    let l = out[k].clone();
+                    out.insert(k, l);
+                }
+            }
+        }
+        std::fs::write(&path, out.join("\n") + "\n").unwrap();
+        match locspace::map::dxf::load(&path, &DxfOptions::default()) {
+            Ok(_) => read += 1,
+            Err(e) => {
+                let m = e.to_string();
+                assert!(!m.contains("the DXF reader failed"), "seed {seed}: {m}");
+                assert!(m.contains("damaged.dxf"), "{m}");
+                refused += 1;
+            }
+        }
+    }
+    assert!(
+        refused > 0 && refused + read == 60,
+        "{refused} refused, {read} read"
+    );
+}
