@@ -325,8 +325,10 @@ fn the_binary_hall_reads_as_the_ascii_one() {
 }
 
 /// Bulges, ellipses, splines (one rational), an old-style POLYLINE, a
-/// wide LWPOLYLINE and blocks inserted mirrored, rotated, scaled and
-/// nested, in centimetres: W keeps clear of every curve as ezdxf draws it.
+/// wide LWPOLYLINE, blocks inserted mirrored, rotated, scaled and nested,
+/// a circle and a polyline in a tilted plane (their OCS by the arbitrary
+/// axis algorithm), in centimetres: W keeps clear of every curve as ezdxf
+/// draws it.
 #[test]
 fn the_shapes_drawing_keeps_clear_of_every_curve_as_ezdxf_draws_it() {
     let o = DxfOptions {
@@ -340,10 +342,11 @@ fn the_shapes_drawing_keeps_clear_of_every_curve_as_ezdxf_draws_it() {
     let n = |k: &str| info.entities.get(k).copied().unwrap_or(0);
     assert_eq!(
         (n("ELLIPSE"), n("SPLINE"), n("POLYLINE"), n("LWPOLYLINE")),
-        (2, 2, 1, 2)
+        (2, 2, 1, 3)
     );
-    // BOLLARD twice directly, twice through PAIR: 4 circles, 4 arcs.
-    assert_eq!((n("CIRCLE"), n("ARC"), n("INSERT")), (4, 4, 5));
+    // BOLLARD twice directly, twice through PAIR: 4 circles, 4 arcs; and
+    // the tilted circle.
+    assert_eq!((n("CIRCLE"), n("ARC"), n("INSERT")), (5, 4, 5));
     let chords = ezdxf_chords("shapes_cm_curves.csv", 0.01);
     let clear = least_clearance(&world.workspace, &chords);
     assert!(clear > 0.0, "a drawn curve within {clear} m of W");
@@ -687,6 +690,13 @@ fn hand_written_drawings_refuse_what_cannot_be_read() {
         "{}",
         w.workspace.area()
     );
+    // Inches ($INSUNITS 1): a 100 in square is 2.54 m on a side.
+    let big = square.replace("\n10\n", "\n100\n");
+    let inches = write("in.dxf", dxf(1, &big));
+    let w = locspace::map::dxf::load(&inches, &DxfOptions::default()).unwrap();
+    assert_eq!(w.info.drawing.as_ref().unwrap().units, DxfUnits::Inches);
+    let a = w.workspace.area();
+    assert!(a > 2.44 * 2.44 && a < 2.54 * 2.54, "{a}");
     // A spline of fit points only: named by type, handle and layer.
     let fitted = write("fit.dxf", dxf(6, &format!("{square}{fit}")));
     let e = locspace::map::dxf::load(&fitted, &DxfOptions::default())

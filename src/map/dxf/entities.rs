@@ -320,10 +320,10 @@ fn polyline_pieces(
 
 /// An obstacle entity's pieces and its half width (entity units), or
 /// why it is refused.
-fn pieces(e: &EntityType) -> std::result::Result<(Vec<Piece>, f64), String> {
+fn pieces(entity: &Entity) -> std::result::Result<(Vec<Piece>, f64), String> {
     use EntityType as T;
     let explode = "explode it in the CAD program (into lines, arcs and polylines), or remove its layer from dxf_layers";
-    Ok(match e {
+    Ok(match &entity.specific {
         T::Line(l) => (vec![Piece::Chain(vec![v3(&l.p1), v3(&l.p2)])], 0.0),
         T::Circle(c) => {
             let m = ocs(vec3(&c.normal));
@@ -352,7 +352,9 @@ fn pieces(e: &EntityType) -> std::result::Result<(Vec<Piece>, f64), String> {
                 .iter()
                 .flat_map(|v| [v.starting_width, v.ending_width])
                 .fold(p.constant_width, f64::max);
-            (polyline_pieces(m, 0.0, &vs, p.flags & 1 != 0), 0.5 * width.max(0.0))
+            // An LWPOLYLINE's elevation (group 38) is its OCS z.
+            let z = entity.common.elevation;
+            (polyline_pieces(m, z, &vs, p.flags & 1 != 0), 0.5 * width.max(0.0))
         }
         T::Polyline(p) => {
             if p.flags & (16 | 64) != 0 {
@@ -505,8 +507,7 @@ impl Walker<'_> {
                 *self.geometry.ignored.entry(k).or_default() += 1;
                 continue;
             }
-            let (pieces, half_width) =
-                pieces(&e.specific).map_err(|why| (self.invalid)(&name, why))?;
+            let (pieces, half_width) = pieces(e).map_err(|why| (self.invalid)(&name, why))?;
             *self.geometry.counts.entry(k).or_default() += 1;
             let source = self.geometry.sources.len();
             self.geometry.sources.push(name.clone());

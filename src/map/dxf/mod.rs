@@ -377,3 +377,29 @@ fn check_extent(
         ),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The codes of the DXF reference's $INSUNITS table.
+    #[test]
+    fn insunits_codes() {
+        let codes = [
+            (1, "in"),
+            (2, "ft"),
+            (4, "mm"),
+            (5, "cm"),
+            (6, "m"),
+            (10, "yd"),
+            (14, "dm"),
+        ];
+        for (code, name) in codes {
+            assert_eq!(DxfUnits::from_insunits(code).map(|u| u.name()), Some(name));
+        }
+        for code in [0, 3, 7, 8, 9, 11, 12, 13, 15, 20, 21, -1] {
+            assert_eq!(DxfUnits::from_insunits(code), None, "{code}");
+        }
+        assert_eq!(DxfUnits::Feet.metres(), 0.3048);
+    }
+}

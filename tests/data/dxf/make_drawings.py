@@ -28,8 +28,9 @@ Writes, in tests/data/dxf/:
 - shapes_cm.dxf: a 10 x 6 m room in centimetres ($INSUNITS 5) with rounded
   corners (LWPOLYLINE bulges), a full ELLIPSE, an elliptical arc, an open
   cubic SPLINE, a rational quadratic SPLINE, a closed 2D POLYLINE with a
-  bulge, a LWPOLYLINE 20 cm wide, and a BOLLARD block (CIRCLE and ARC)
-  inserted mirrored (extrusion (0, 0, -1)), rotated and scaled, and nested.
+  bulge, a LWPOLYLINE 20 cm wide, a BOLLARD block (CIRCLE and ARC)
+  inserted mirrored (extrusion (0, 0, -1)), rotated and scaled, and nested,
+  and a CIRCLE and a LWPOLYLINE (with an elevation) in a tilted plane.
 """
 
 import math
@@ -163,6 +164,20 @@ def shapes():
     )
     msp.add_blockref(
         "PAIR", (400, 250), dxfattribs={"layer": "OBSTACLES", "rotation": -30, "xscale": 1.5, "yscale": 1.5}
+    )
+    # Tilted extrusions (the arbitrary axis algorithm): a circle that is an
+    # ellipse in plan, and a triangle with an elevation, both placed by
+    # their world centre.
+    from ezdxf.math import OCS
+    tilt = Vec3(0.3, 0.5, 0.81).normalize()
+    ocs = OCS(tilt)
+    c = ocs.from_wcs(Vec3(880, 520, 0))
+    msp.add_circle(c, 30, dxfattribs={"layer": "OBSTACLES", "extrusion": tilt})
+    t = ocs.from_wcs(Vec3(450, 540, 0))
+    msp.add_lwpolyline(
+        [(t.x - 30, t.y - 20), (t.x + 30, t.y - 20), (t.x, t.y + 30)],
+        close=True,
+        dxfattribs={"layer": "OBSTACLES", "extrusion": tilt, "elevation": t.z},
     )
     msp.add_text("shapes", height=20, dxfattribs={"layer": "NOTES", "insert": (20, 20)})
     doc.saveas(os.path.join(HERE, "shapes_cm.dxf"))
