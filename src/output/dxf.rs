@@ -133,10 +133,27 @@ pub fn localizable_rings(build: &Build) -> Result<Vec<Vec<DVec2>>> {
         }
     }
     let (labels, sizes) = crate::map::outline::components(&mask, nx, ny);
+    // Each component's box of image rows and columns, so that outlining
+    // it costs its box, not the grid.
+    let mut boxes = vec![(usize::MAX, usize::MAX, 0, 0); sizes.len()];
+    for (k, &l) in labels.iter().enumerate() {
+        if l > 0 {
+            let b = &mut boxes[l as usize];
+            let (r, c) = (k / nx, k % nx);
+            *b = (b.0.min(r), b.1.min(c), b.2.max(r), b.3.max(c));
+        }
+    }
     let mut rings = Vec::new();
-    for id in 1..sizes.len() {
-        let region: Vec<bool> = labels.iter().map(|&l| l as usize == id).collect();
-        let o = crate::map::outline::outline(&region, nx, ny, g.h, g.origin)?;
+    for (id, &(r0, c0, r1, c1)) in boxes.iter().enumerate().skip(1) {
+        let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
+        let region: Vec<bool> = (r0..=r1)
+            .flat_map(|r| (c0..=c1).map(move |c| (r, c)))
+            .map(|(r, c)| labels[r * nx + c] as usize == id)
+            .collect();
+        // The box's lower-left corner: its bottom image row is grid row
+        // ny - 1 - r1.
+        let origin = g.origin + glam::DVec2::new(c0 as f64, (ny - 1 - r1) as f64) * g.h;
+        let o = crate::map::outline::outline(&region, w, h, g.h, origin)?;
         rings.push(o.workspace.outer);
         rings.extend(o.workspace.holes);
     }

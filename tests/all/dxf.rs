@@ -376,8 +376,10 @@ fn pairs(text: &str) -> Vec<(i32, String)> {
         .collect()
 }
 
-/// `$INSUNITS` and the CIRCLE centres on `layer`.
-fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
+/// `$INSUNITS`, the CIRCLE centres on `layer` and the closed
+/// LWPOLYLINEs of LOCSPACE_LOCALIZABLE: how many, and the sum of their
+/// signed areas (outer rings counter-clockwise, holes clockwise).
+fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize, f64) {
     let pairs = pairs(text);
     let units = pairs
         .windows(2)
@@ -393,6 +395,7 @@ fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
         .unwrap();
     let mut circles = Vec::new();
     let mut closed_polylines = 0;
+    let mut area = 0.0;
     let mut k = start + 1;
     while k < pairs.len() && pairs[k] != (0, "ENDSEC".to_string()) {
         let kind = pairs[k].1.clone();
@@ -411,10 +414,23 @@ fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
             let flags: i32 = get(70).unwrap().parse().unwrap();
             assert_eq!(flags & 1, 1, "closed");
             closed_polylines += 1;
+            let xs = body
+                .iter()
+                .filter(|p| p.0 == 10)
+                .map(|p| p.1.parse::<f64>().unwrap());
+            let ys = body
+                .iter()
+                .filter(|p| p.0 == 20)
+                .map(|p| p.1.parse::<f64>().unwrap());
+            let ring: Vec<DVec2> = xs.zip(ys).map(|(x, y)| p(x, y)).collect();
+            area += (0..ring.len())
+                .map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()]))
+                .sum::<f64>()
+                / 2.0;
         }
         k = end;
     }
-    (units, circles, closed_polylines)
+    (units, circles, closed_polylines, area)
 }
 
 #[test]
@@ -443,7 +459,7 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
         "{summary}"
     );
     let text = std::fs::read_to_string(out.join("markers.dxf")).unwrap();
-    let (units, circles, rings) = read_markers(&text, "LOCSPACE_MARKERS");
+    let (units, circles, rings, area) = read_markers(&text, "LOCSPACE_MARKERS");
     assert_eq!(units, 4, "millimetres");
     assert_eq!(circles.len(), 14);
     for (x, y) in MARKERS {
@@ -454,6 +470,17 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
     assert!(rings >= 1);
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    // The rings enclose the projected localizable cells (chamfers aside).
+    let scene = Scene::load(&path, &SceneOverrides::default()).unwrap();
+    let projected = report["measures"]["projected_area_fraction"]
+        .as_f64()
+        .unwrap()
+        * scene.workspace.area();
+    let drawn = area * 1e-6;
+    assert!(
+        (drawn - projected).abs() < 1e-6 * projected,
+        "rings {drawn} m2, projected cells {projected} m2"
+    );
     let d = &report["map"]["drawing"];
     assert_eq!(d["units"], "mm");
     assert_eq!(d["entities"]["CIRCLE"], 6);
@@ -477,7 +504,7 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(out2.join("markers.dxf")).unwrap();
-    let (units, circles, _) = read_markers(&text, "LOCSPACE_MARKERS");
+    let (units, circles, _, _) = read_markers(&text, "LOCSPACE_MARKERS");
     assert_eq!(units, 6, "metres");
     let scene = Scene::default_scene(&SceneOverrides::default()).unwrap();
     assert_eq!(circles.len(), scene.landmarks.len());
