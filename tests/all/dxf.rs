@@ -325,8 +325,10 @@ fn the_binary_hall_reads_as_the_ascii_one() {
 }
 
 /// Bulges, ellipses, splines (one rational), an old-style POLYLINE, a
-/// wide LWPOLYLINE and blocks inserted mirrored, rotated, scaled and
-/// nested, in centimetres: W keeps clear of every curve as ezdxf draws it.
+/// wide LWPOLYLINE, blocks inserted mirrored, rotated, scaled and nested,
+/// a circle and a polyline in a tilted plane (their OCS by the arbitrary
+/// axis algorithm), in centimetres: W keeps clear of every curve as ezdxf
+/// draws it.
 #[test]
 fn the_shapes_drawing_keeps_clear_of_every_curve_as_ezdxf_draws_it() {
     let o = DxfOptions {
@@ -340,10 +342,11 @@ fn the_shapes_drawing_keeps_clear_of_every_curve_as_ezdxf_draws_it() {
     let n = |k: &str| info.entities.get(k).copied().unwrap_or(0);
     assert_eq!(
         (n("ELLIPSE"), n("SPLINE"), n("POLYLINE"), n("LWPOLYLINE")),
-        (2, 2, 1, 2)
+        (2, 2, 1, 3)
     );
-    // BOLLARD twice directly, twice through PAIR: 4 circles, 4 arcs.
-    assert_eq!((n("CIRCLE"), n("ARC"), n("INSERT")), (4, 4, 5));
+    // BOLLARD twice directly, twice through PAIR: 4 circles, 4 arcs; and
+    // the tilted circle.
+    assert_eq!((n("CIRCLE"), n("ARC"), n("INSERT")), (5, 4, 5));
     let chords = ezdxf_chords("shapes_cm_curves.csv", 0.01);
     let clear = least_clearance(&world.workspace, &chords);
     assert!(clear > 0.0, "a drawn curve within {clear} m of W");
@@ -373,8 +376,10 @@ fn pairs(text: &str) -> Vec<(i32, String)> {
         .collect()
 }
 
-/// `$INSUNITS` and the CIRCLE centres on `layer`.
-fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
+/// `$INSUNITS`, the CIRCLE centres on `layer` and the closed
+/// LWPOLYLINEs of LOCSPACE_LOCALIZABLE: how many, and the sum of their
+/// signed areas (outer rings counter-clockwise, holes clockwise).
+fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize, f64) {
     let pairs = pairs(text);
     let units = pairs
         .windows(2)
@@ -390,6 +395,7 @@ fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
         .unwrap();
     let mut circles = Vec::new();
     let mut closed_polylines = 0;
+    let mut area = 0.0;
     let mut k = start + 1;
     while k < pairs.len() && pairs[k] != (0, "ENDSEC".to_string()) {
         let kind = pairs[k].1.clone();
@@ -408,10 +414,23 @@ fn read_markers(text: &str, layer: &str) -> (i32, Vec<DVec2>, usize) {
             let flags: i32 = get(70).unwrap().parse().unwrap();
             assert_eq!(flags & 1, 1, "closed");
             closed_polylines += 1;
+            let xs = body
+                .iter()
+                .filter(|p| p.0 == 10)
+                .map(|p| p.1.parse::<f64>().unwrap());
+            let ys = body
+                .iter()
+                .filter(|p| p.0 == 20)
+                .map(|p| p.1.parse::<f64>().unwrap());
+            let ring: Vec<DVec2> = xs.zip(ys).map(|(x, y)| p(x, y)).collect();
+            area += (0..ring.len())
+                .map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()]))
+                .sum::<f64>()
+                / 2.0;
         }
         k = end;
     }
-    (units, circles, closed_polylines)
+    (units, circles, closed_polylines, area)
 }
 
 #[test]
@@ -440,7 +459,7 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
         "{summary}"
     );
     let text = std::fs::read_to_string(out.join("markers.dxf")).unwrap();
-    let (units, circles, rings) = read_markers(&text, "LOCSPACE_MARKERS");
+    let (units, circles, rings, area) = read_markers(&text, "LOCSPACE_MARKERS");
     assert_eq!(units, 4, "millimetres");
     assert_eq!(circles.len(), 14);
     for (x, y) in MARKERS {
@@ -451,6 +470,17 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
     assert!(rings >= 1);
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    // The rings enclose the projected localizable cells (chamfers aside).
+    let scene = Scene::load(&path, &SceneOverrides::default()).unwrap();
+    let projected = report["measures"]["projected_area_fraction"]
+        .as_f64()
+        .unwrap()
+        * scene.workspace.area();
+    let drawn = area * 1e-6;
+    assert!(
+        (drawn - projected).abs() < 1e-6 * projected,
+        "rings {drawn} m2, projected cells {projected} m2"
+    );
     let d = &report["map"]["drawing"];
     assert_eq!(d["units"], "mm");
     assert_eq!(d["entities"]["CIRCLE"], 6);
@@ -474,7 +504,7 @@ fn markers_dxf_reads_back_in_the_drawings_units() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(out2.join("markers.dxf")).unwrap();
-    let (units, circles, _) = read_markers(&text, "LOCSPACE_MARKERS");
+    let (units, circles, _, _) = read_markers(&text, "LOCSPACE_MARKERS");
     assert_eq!(units, 6, "metres");
     let scene = Scene::default_scene(&SceneOverrides::default()).unwrap();
     assert_eq!(circles.len(), scene.landmarks.len());
@@ -687,6 +717,13 @@ fn hand_written_drawings_refuse_what_cannot_be_read() {
         "{}",
         w.workspace.area()
     );
+    // Inches ($INSUNITS 1): a 100 in square is 2.54 m on a side.
+    let big = square.replace("\n10\n", "\n100\n");
+    let inches = write("in.dxf", dxf(1, &big));
+    let w = locspace::map::dxf::load(&inches, &DxfOptions::default()).unwrap();
+    assert_eq!(w.info.drawing.as_ref().unwrap().units, DxfUnits::Inches);
+    let a = w.workspace.area();
+    assert!(a > 2.44 * 2.44 && a < 2.54 * 2.54, "{a}");
     // A spline of fit points only: named by type, handle and layer.
     let fitted = write("fit.dxf", dxf(6, &format!("{square}{fit}")));
     let e = locspace::map::dxf::load(&fitted, &DxfOptions::default())
@@ -697,5 +734,60 @@ fn hand_written_drawings_refuse_what_cannot_be_read() {
             && e.contains("SPLINE 2B on layer WALLS")
             && e.contains("fit points only"),
         "{e}"
+    );
+}
+
+/// Damaged drawings (lines replaced by junk, dropped or repeated, the end
+/// kept) are refused or read, never a panic: the reader's own failure
+/// message (a caught panic) never appears.
+#[test]
+fn damaged_drawings_are_refused_without_a_panic() {
+    let text = std::fs::read_to_string(data("hall_mm.dxf")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("damaged.dxf");
+    let junk = [
+        "",
+        "x",
+        "-1",
+        "1e400",
+        "NaN",
+        "99999999999",
+        "SECTION",
+        "0",
+        "ENDSEC",
+        "\u{fffd}",
+    ];
+    let (mut refused, mut read) = (0, 0);
+    for seed in 0..60u64 {
+        let mut r = common::Rng::new(seed);
+        let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        for _ in 0..1 + r.below(4) {
+            let k = r.below(out.len() - 4);
+            match r.below(3) {
+                0 => out[k] = junk[r.below(junk.len())].to_string(),
+                1 => {
+                    out.remove(k);
+                }
+                _ => {
+                    let l = out[k].clone();
+                    out.insert(k, l);
+                }
+            }
+        }
+        std::fs::write(&path, out.join("\n") + "\n").unwrap();
+        match locspace::map::dxf::load(&path, &DxfOptions::default()) {
+            Ok(_) => read += 1,
+            Err(e) => {
+                let m = e.to_string();
+                assert!(!m.contains("the DXF reader failed"), "seed {seed}: {m}");
+                assert!(m.contains("damaged.dxf"), "{m}");
+                refused += 1;
+            }
+        }
+    }
+    assert!(
+        refused > 0 && refused + read == 60,
+        "{refused} refused, {read} read"
     );
 }
