@@ -19,6 +19,7 @@ pub mod gpu;
 pub mod graph;
 pub mod grid;
 pub mod layers;
+pub mod live;
 pub mod map;
 pub mod measures;
 pub mod memory;

@@ -10,6 +10,7 @@ mod evaluate;
 mod graph;
 mod optimize;
 mod plan;
+mod serve;
 mod stack;
 
 use anyhow::Result;
@@ -45,6 +46,8 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Is a route safe with the scene's markers? Samples it with the pose test: route.json, route.png.
     CheckRoute(check_route::CheckRouteArgs),
+    /// A live editor in the browser: drag, add and delete markers and see the localization space change (prints the URL to open first).
+    Serve(serve::ServeArgs),
 }
 
 /// A ROS map_server YAML file rather than a scene: by its extension.
@@ -330,6 +333,7 @@ pub fn run() -> i32 {
         Command::Optimize(a) => optimize::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::CheckRoute(a) => check_route::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(code) => code,

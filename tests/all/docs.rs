@@ -6,7 +6,7 @@
 
 use crate::common::bin;
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn read(rel: &str) -> String {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
@@ -262,14 +262,24 @@ fn readme_names_every_flag_of_the_help_and_no_other() {
 /// returns it (`main` for the shared ones).
 fn exit_codes_in_source() -> BTreeMap<u64, BTreeSet<String>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files: Vec<_> = std::fs::read_dir(root.join("src/cli"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.push(root.join("src/main.rs"));
+    // A command in a folder of its own (src/cli/serve/) is named after it.
+    let mut files: Vec<(PathBuf, Option<String>)> = Vec::new();
+    for e in std::fs::read_dir(root.join("src/cli")).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            let name = p.file_name().unwrap().to_string_lossy().replace('_', "-");
+            for f in std::fs::read_dir(&p).unwrap() {
+                files.push((f.unwrap().path(), Some(name.clone())));
+            }
+        } else {
+            files.push((p, None));
+        }
+    }
+    files.push((root.join("src/main.rs"), None));
     let mut codes: BTreeMap<u64, BTreeSet<String>> = BTreeMap::new();
-    for f in files {
-        let stem = f.file_stem().unwrap().to_string_lossy().replace('_', "-");
+    for (f, folder) in files {
+        let stem =
+            folder.unwrap_or_else(|| f.file_stem().unwrap().to_string_lossy().replace('_', "-"));
         let cmd = if matches!(stem.as_str(), "mod" | "term") {
             "main".to_string()
         } else {

@@ -18,6 +18,7 @@ const DOMAIN: &[&str] = &[
     "src/graph",
     "src/planner",
     "src/optimize",
+    "src/live",
     "src/route",
     "src/engine.rs",
     "src/geometry.rs",

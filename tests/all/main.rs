@@ -24,6 +24,7 @@ mod hardening_interrupt;
 mod html_report;
 mod landmarks_file;
 mod layering;
+mod live;
 mod many_landmarks;
 mod map;
 mod map_cli;
@@ -40,6 +41,9 @@ mod route;
 mod scene_errors;
 mod scene_roundtrip;
 mod sensors;
+mod serve;
+#[cfg(unix)]
+mod serve_page;
 mod shaders;
 mod simplify;
 mod spacing;
