@@ -11,6 +11,7 @@
 //! module reads finished results; it never computes the localization space
 //! itself.
 
+pub mod dxf;
 pub mod export;
 pub mod files;
 pub mod generation;
@@ -54,7 +55,7 @@ fn write_stack_files(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = markers::write_marker_files(dir, None, scene, &opts.markers)?;
+    let mut files = markers::write_marker_files(dir, None, scene, build, &opts.markers)?;
     let nav2_dir = dir.join("nav2");
     if let Some(o) = &opts.nav2 {
         files.extend(nav2::write_nav2(
@@ -185,7 +186,7 @@ pub struct OutputTimings {
 /// Writes the exports, the pictures and report.json of a build to `dir`
 /// (created if needed) as one generation ([`generation`]): the files of the
 /// folder's previous run are replaced only once all are written. Returns
-/// the files written, report.json last.
+/// the files now in the folder, sorted.
 pub fn write_build(
     dir: &Path,
     scene: &Scene,
@@ -193,17 +194,15 @@ pub fn write_build(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let g = generation::Generation::begin(dir)?;
-    let files = write_build_into(&g, scene, engine, build, opts).map_err(|e| g.in_user_terms(e))?;
-    let files = files.iter().map(|f| g.final_path(f)).collect();
-    g.commit()?;
+    let g = generation::Generation::begin(dir, "build")?;
+    let (_, files) = g.write(|s| write_build_into(s, scene, engine, build, opts))?;
     Ok(files)
 }
 
-/// [`write_build`]'s files, written into the staging folder of `g` (the
+/// [`write_build`]'s files, written into the staging folder `g` (the
 /// caller commits it, after adding files of its own).
 pub fn write_build_into(
-    g: &generation::Generation,
+    g: &generation::Staging,
     scene: &Scene,
     engine: &Engine,
     build: &Build,

@@ -7,7 +7,6 @@ use anyhow::Result;
 use glam::DVec2;
 use locspace::live::Live;
 use locspace::live::improve::{Improved, Settings, Step, Watch, improve};
-use locspace::output::generation::Generation;
 use locspace::{BackendChoice, Engine, Scene};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -145,25 +144,18 @@ impl App {
         for (l, n) in scene.landmarks.iter_mut().zip(names.unwrap_or(&[])) {
             l.name = (!n.trim().is_empty()).then(|| n.trim().to_string());
         }
-        let generation = Generation::begin(&self.out)?;
+        let generation = super::super::out::begin(&self.out, "serve")?;
         let header = format!(
             "# Written by `locspace-gpu serve` from {}: {} markers as edited in the browser.\n",
             self.scene.origin,
             positions.len()
         );
-        let write = |name: &str, bytes: &[u8]| {
-            locspace::output::atomic_write(&generation.path().join(name), bytes)
-                .map_err(|e| generation.in_user_terms(e))
-        };
-        write(
-            "markers.csv",
-            &locspace::output::markers::markers_csv(&scene)?,
-        )?;
-        write(
-            "scene.toml",
-            format!("{header}{}", scene.to_toml()).as_bytes(),
-        )?;
-        let files = generation.commit()?;
+        let toml = format!("{header}{}", scene.to_toml());
+        let csv = locspace::output::markers::markers_csv(&scene)?;
+        let ((), files) = generation.write(|staging| {
+            locspace::output::atomic_write(&staging.path().join("markers.csv"), &csv)?;
+            locspace::output::atomic_write(&staging.path().join("scene.toml"), toml.as_bytes())
+        })?;
         *lock(&self.saved) = Saved {
             positions: positions.to_vec(),
             what: format!(
