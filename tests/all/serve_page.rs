@@ -8,7 +8,8 @@
 //! pointer names its markers, dragging a marker along its wall moves it,
 //! and the readout and the measures change with it (the measures the
 //! server's of the new placement); dropping a marker within d_lim of
-//! another is refused in place with the reason.
+//! another is refused in place with the reason; a right-click deletes a
+//! marker, the Undo button brings it back, a click on a wall adds one.
 //!
 //! Skipped where the build found no browser (build.rs, cfg `no_browser`),
 //! as tests/all/html_report.rs is; under CI it always runs.
@@ -285,6 +286,48 @@ fn dragging_a_marker_changes_the_readout_and_the_measures() {
     assert_eq!(refused["markers"], after["markers"], "{refused}");
     let st = refused["status"].as_str().unwrap();
     assert!(st.contains("refused") && st.contains("d_lim"), "{st}");
+    // Right-click 'south-east' (8, 0): deleted; Undo (its button)
+    // brings it back; a click on the west wall at (0, 5) adds a marker.
+    let se = b.client_of(8.0, 0.0);
+    b.send(
+        "Input.dispatchMouseEvent",
+        json!({ "type": "mousePressed", "x": se[0], "y": se[1], "button": "right", "buttons": 2, "clickCount": 1 }),
+    );
+    b.send(
+        "Input.dispatchMouseEvent",
+        json!({ "type": "mouseReleased", "x": se[0], "y": se[1], "button": "right", "buttons": 0, "clickCount": 1 }),
+    );
+    let deleted = b.wait_for("the deletion", |c| {
+        c["markers"].as_array().unwrap().len() == 10
+    });
+    assert!(
+        !deleted["names"]
+            .as_array()
+            .unwrap()
+            .contains(&json!("south-east")),
+        "{deleted}"
+    );
+    let undo: [f64; 2] = serde_json::from_value(b.eval(
+        "(function () { var r = document.getElementById('undo').getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2]; })()",
+    ))
+    .unwrap();
+    b.mouse("mouseMoved", undo, false);
+    b.mouse("mousePressed", undo, true);
+    b.mouse("mouseReleased", undo, false);
+    let undone = b.wait_for("the undo", |c| c["markers"].as_array().unwrap().len() == 11);
+    assert_eq!(undone["markers"], after["markers"], "{undone}");
+    let wall = b.client_of(0.0, 5.0);
+    b.mouse("mouseMoved", wall, false);
+    b.mouse("mousePressed", wall, true);
+    b.mouse("mouseReleased", wall, false);
+    let added = b.wait_for("the addition", |c| {
+        c["markers"].as_array().unwrap().len() == 12
+    });
+    let new: [f64; 2] = serde_json::from_value(added["markers"][11].clone()).unwrap();
+    assert!(
+        new[0] == 0.0 && (new[1] - 5.0).abs() < 0.1,
+        "on the west wall: {added}"
+    );
     if let Some(path) = std::env::var_os("LOCSPACE_EDITOR_SCREENSHOT") {
         b.probe(4.0, 1.2, 2);
         let shot = b.send("Page.captureScreenshot", json!({ "format": "png" }));
