@@ -162,6 +162,16 @@ impl<'e> Live<'e> {
             .map(|h| h.expect("every marker held"))
             .collect();
         let t1 = std::time::Instant::now();
+        if removed.is_empty() && added.is_empty() {
+            // The same markers, perhaps in another order: the counts and
+            // every measure are those of before (none depends on the
+            // order), so a view that only changes its layer costs nothing.
+            self.held = held;
+            self.positions = positions.to_vec();
+            edit.seconds =
+                [t1 - t0, Default::default(), Default::default()].map(|d| d.as_secs_f64());
+            return Ok(edit);
+        }
         let g = self.engine.env.grid;
         if held.len().max(before) > MAX_PLACED_LANDMARKS {
             let fps: Vec<&[u32]> = held.iter().map(|h| h.footprint.as_slice()).collect();

@@ -261,7 +261,17 @@ impl App {
     /// it can be typed back.
     pub fn what_was_lost(&self) -> String {
         let saved = lock(&self.saved);
-        let last = self.live().positions().to_vec();
+        // An evaluation still under way holds the placement: not waited for.
+        let last = match self.live.try_lock() {
+            Ok(live) => live.positions().to_vec(),
+            Err(std::sync::TryLockError::Poisoned(e)) => e.into_inner().positions().to_vec(),
+            Err(std::sync::TryLockError::WouldBlock) => {
+                return format!(
+                    "an edit was being evaluated when it stopped: the placement the page showed last may not be saved (the last saved is {})",
+                    saved.what
+                );
+            }
+        };
         let busy = self.in_flight.load(Ordering::SeqCst);
         let cut = if busy > 0 {
             format!(" ({busy} request(s) were cut off unanswered)")
