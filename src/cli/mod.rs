@@ -12,12 +12,15 @@ mod optimize;
 mod out;
 mod plan;
 mod serve;
+mod signal;
 mod stack;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::PathBuf;
+
+pub use out::OutArgs;
 
 #[derive(Parser)]
 #[command(
@@ -135,7 +138,7 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     use locspace::fmt::deg;
     let step = scene.grid.theta_step_deg;
     let range = |r: Option<f64>| r.map_or("inf".to_string(), |r| format!("{r}"));
-    let s = &scene.sensor;
+    let s = &scene.sensors;
     if let Some(h) = s.only() {
         return vec![format!(
             "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
@@ -148,11 +151,11 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     }
     let mut lines = vec![format!(
         "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
-        s.heads.len(),
+        s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
     )];
-    for h in &s.heads {
+    for h in &s.list {
         let near = if h.min_range > 0.0 {
             format!(" from {}", h.min_range)
         } else {
@@ -331,6 +334,7 @@ const FLAGS: &[(&str, &str)] = &[
     ("nav2_speed_floor", "--nav2-speed-floor"),
     ("tag_z", "--tag-z"),
     ("tag_size", "--tag-size"),
+    ("out", "--out"),
 ];
 
 /// The flag of a library parameter, or the parameter's own name.
@@ -358,6 +362,7 @@ pub fn message(e: &anyhow::Error) -> String {
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
     let cli = Cli::parse();
+    signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),
         Command::Adapters => adapters::run(),

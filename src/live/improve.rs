@@ -15,7 +15,7 @@ use crate::geometry::on_segment;
 use crate::optimize::rng::Rng;
 use crate::optimize::space::{Gene, Space, snap};
 use crate::optimize::{Driver, Evaluator, Objective};
-use crate::scene::{CellSpec, Placement, Scene};
+use crate::scene::{CellSpec, PlacementMode, Scene};
 use glam::DVec2;
 
 /// How the search runs.
@@ -34,7 +34,7 @@ pub struct Settings {
     pub d_lim: Option<f64>,
     /// Where markers may go (`Both` searches as `Inside`, which holds the
     /// walls).
-    pub placement: Placement,
+    pub placement: PlacementMode,
 }
 
 /// Where a search stands after a generation.
@@ -87,7 +87,7 @@ pub fn improve(
     }
     let engine = Engine::new(&search_scene, backend, None)?;
     let mode = match settings.placement {
-        Placement::Both => Placement::Inside,
+        PlacementMode::Both => PlacementMode::Inside,
         m => m,
     };
     let space = Space::new(scene, mode).with_min_distance(settings.d_lim);
@@ -142,10 +142,10 @@ pub fn improve(
 
 /// The gene of a marker at `p` (snapped as a scene's landmark) in `mode`:
 /// on a wall in border mode, with its arc length along the boundary.
-fn gene(scene: &Scene, mode: Placement, p: DVec2) -> Result<Gene> {
+fn gene(scene: &Scene, mode: PlacementMode, p: DVec2) -> Result<Gene> {
     let q = snap(scene, p)?;
     let s = match mode {
-        Placement::Border => Some(arc_length(scene, q).ok_or_else(|| {
+        PlacementMode::Border => Some(arc_length(scene, q).ok_or_else(|| {
             Error::parameter(
                 "landmarks",
                 format!("({}, {})", q.x, q.y),

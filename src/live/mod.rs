@@ -205,7 +205,7 @@ impl<'e> Live<'e> {
     fn measure(&mut self, changed: Option<Changed>) {
         let env = &self.engine.env;
         let g = &env.grid;
-        let l = env.sensor.min_landmarks.min(255) as u8;
+        let l = env.sensors.min_landmarks.min(255) as u8;
         let sizes = measures::sizes_at_least(g, &self.counts, l, &mut self.scratch);
         self.any = layers_localizable(g, &self.counts, l);
         let secure = self.any.iter().filter(|&&n| n as usize == g.layers).count() as u64;

@@ -3,7 +3,7 @@
 //! user would.
 
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
-use locspace::optimize::{Objective, Placement};
+use locspace::optimize::{Objective, PlacementMode};
 use locspace::output::sweep::SweepFolder;
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::Path;
@@ -355,7 +355,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
     .unwrap();
     let cfg = SweepConfig {
         landmarks: vec![3],
-        modes: vec![Placement::Inside],
+        modes: vec![PlacementMode::Inside],
         objective: Objective::Cost,
         seed: 5,
         // One generation of children is 200 candidates: a stop asked after
@@ -366,7 +366,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
         d_lim: None,
         target: None,
         route: None,
-        search: Default::default(),
+        search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
@@ -400,7 +400,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
     .unwrap();
     assert!(cut.interrupted);
     let saved = locspace::output::sweep::load_state(&b).unwrap();
-    let ga = &saved.current.as_ref().expect("a run in progress").ga;
+    let ga = &saved.current.as_ref().expect("a run in progress").driver;
     // The state holds whole steps only (a step of the default local search
     // is a few evaluations, a GA generation 200 here): a boundary near the
     // stop, never the evaluations of a step abandoned.

@@ -46,7 +46,7 @@ fn check(scene: &Scene, engine: &Engine, live: &Live, ev: &mut Evaluator, r: &mu
     let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
     let layers = engine.layers(&refs, true).unwrap();
     assert!(live.counts() == layers.counts.as_slice(), "{what}: counts");
-    let l = scene.sensor.min_landmarks as u8;
+    let l = scene.sensors.min_landmarks as u8;
     for c in 0..g.cells() {
         let n = (0..g.layers)
             .filter(|&k| layers.counts[k * g.cells() + c] >= l)

@@ -679,7 +679,7 @@ fn sigterm_ends_it_within_3_s_while_a_search_runs() {
     assert_eq!(code, Some(0), "{err}");
     assert!(secs < 3.0, "{secs} s: {err}");
     assert!(
-        err.contains("stopped (SIGTERM)") && err.contains("nothing was lost"),
+        err.contains("stopped (Ctrl-C, SIGTERM or SIGHUP)") && err.contains("nothing was lost"),
         "{err}"
     );
 }

@@ -112,9 +112,9 @@ fn scene_json(app: &App) -> Value {
             "cell_size": g.h, "theta_step_deg": step,
         },
         "sensor": {
-            "min_landmarks": s.sensor.min_landmarks,
-            "effective_fov_deg": s.sensor.heads[0].fov.to_degrees() - step,
-            "heads": s.sensor.heads.iter().map(|h| serde_json::json!({
+            "min_landmarks": s.sensors.min_landmarks,
+            "effective_fov_deg": s.sensors.list[0].fov.to_degrees() - step,
+            "heads": s.sensors.list.iter().map(|h| serde_json::json!({
                 "name": h.name, "yaw_deg": h.yaw.to_degrees(), "fov_deg": h.fov.to_degrees(),
                 "range": h.range, "min_range": h.min_range,
             })).collect::<Vec<_>>(),

@@ -70,27 +70,15 @@ pub async fn serve(listener: TcpListener, app: Arc<App>) -> &'static str {
     }
 }
 
-/// Ctrl-C or SIGTERM, whichever comes first.
+/// Ctrl-C, SIGTERM or SIGHUP: the process's one handler (`cli::signal`,
+/// which cannot tell them apart) wakes the server instead of ending the
+/// process.
 async fn stop_signal() -> &'static str {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => tokio::select! {
-                _ = tokio::signal::ctrl_c() => "Ctrl-C",
-                _ = term.recv() => "SIGTERM",
-            },
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-                "Ctrl-C"
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-        "Ctrl-C"
-    }
+    let woken = std::sync::Arc::new(tokio::sync::Notify::new());
+    let w = woken.clone();
+    super::super::signal::on_interrupt(move || w.notify_one());
+    woken.notified().await;
+    "Ctrl-C, SIGTERM or SIGHUP"
 }
 
 /// Counts a request in flight while it lives.

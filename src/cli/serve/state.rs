@@ -144,7 +144,9 @@ impl App {
         for (l, n) in scene.landmarks.iter_mut().zip(names.unwrap_or(&[])) {
             l.name = (!n.trim().is_empty()).then(|| n.trim().to_string());
         }
-        let generation = super::super::out::begin(&self.out, "serve")?;
+        // Not `OutArgs::begin`: it would make an interrupt give the save up,
+        // and the interrupt is the server's to handle (`http::serve`).
+        let generation = locspace::output::generation::Generation::begin(&self.out, "serve")?;
         let header = format!(
             "# Written by `locspace-gpu serve` from {}: {} markers as edited in the browser.\n",
             self.scene.origin,
