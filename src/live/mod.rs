@@ -304,7 +304,7 @@ fn layers_localizable(g: &crate::grid::Grid, counts: &[u8], l: u8) -> Vec<u16> {
     any
 }
 
-/// `positions` placed as a scene file's landmarks ([`Scene::with_landmarks`]:
+/// `positions` placed as a scene file's landmarks ([`crate::Scene::with_landmarks`]:
 /// checked to lie in W, snapped onto a wall within its tolerance), repeated
 /// until nothing moves, as `evaluate --placements` places a line: so that
 /// a placement written out and read back is the one measured. A refusal

@@ -2,7 +2,7 @@
 //! created exclusively when a command starts writing into a folder and
 //! removed when it is done, so that two runs into one folder cannot mix
 //! their files. A lock whose process is gone is taken over. And one kind of
-//! run per folder: [`sweep_marks`] tells a sweep's folder, which a
+//! run per folder: `sweep_marks` tells a sweep's folder, which a
 //! generation's run refuses (the generation's record tells the other way
 //! round, `super::generation::holds_generation`).
 

@@ -102,7 +102,7 @@ impl PlanOptions {
     }
 
     /// Refuses a rotation weight below 0, not finite, or above
-    /// [`PlanOptions::max_rotation_weight`] (an [`Error::Parameter`]
+    /// [`PlanOptions::max_rotation_weight`] (an [`crate::Error::Parameter`]
     /// named `"rotation_weight"`, with the range allowed).
     pub fn check(&self, grid: &Grid) -> Result<()> {
         let w = self.rotation_weight;

@@ -1,7 +1,7 @@
 //! The search driver, [`Driver`] (it runs the local search by default, the
 //! GA for some objectives): a first member built greedily with
 //! a share of the budget (from the warm start of `--target` when there is
-//! one), then one of two searches ([`Search`]). Both spend a budget of
+//! one), then one of two searches ([`super::choice::Search`]). Both spend a budget of
 //! evaluations and are deterministic for a seed: every random draw is made
 //! on one thread in a fixed order, and batches are scored in parallel but
 //! returned in order. The state is saved after every step (a generation)

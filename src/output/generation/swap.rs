@@ -7,7 +7,7 @@
 //! folder, and writes the new `.generation`: that write is the swap's one
 //! point of no return. Then the backup and staging folders and the journal
 //! are removed. A swap that fails before that point is undone at once
-//! ([`undo`]); one stopped by a kill is undone, or finished when the new
+//! (`undo`); one stopped by a kill is undone, or finished when the new
 //! `.generation` was already written, by the next run that takes the
 //! folder's lock ([`recover`]). Undoing and finishing are safe to stop and
 //! start again at any step.
@@ -21,9 +21,9 @@ use std::path::{Path, PathBuf};
 /// Which procedure a [`Step`] belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
-    /// The swap itself ([`swap`]).
+    /// The swap itself (`swap`).
     Swap,
-    /// Undoing or finishing a swap ([`recover`], [`undo`]).
+    /// Undoing or finishing a swap ([`recover`], `undo`).
     Recover,
 }
 
