@@ -176,6 +176,8 @@ fn simplified_map_scene(seed: u64) -> Option<(tempfile::TempDir, Scene, Workspac
         [0.2, 0.25, 0.5][r.below(3)],
         [5.0, 10.0][r.below(2)],
     );
+    // A scene lists each marker once (a second at the same place is refused).
+    let mut placed: Vec<DVec2> = Vec::new();
     for _ in 0..6 {
         let p = if r.below(2) == 0 {
             let e = edges[r.below(edges.len())];
@@ -186,6 +188,10 @@ fn simplified_map_scene(seed: u64) -> Option<(tempfile::TempDir, Scene, Workspac
             };
             pixel_centre(k, w, h)
         };
+        if placed.iter().any(|q| q.distance(p) < 1e-3) {
+            continue;
+        }
+        placed.push(p);
         text.push_str(&format!("[[landmarks]]\nx = {:?}\ny = {:?}\n", p.x, p.y));
     }
     let origin = dir.path().join("s.toml").display().to_string();

@@ -220,6 +220,7 @@ fn grid_aligned_scene(seed: u64) -> Scene {
         .workspace;
     let mut text = base.clone();
     let (mut placed, want) = (0, 3 + r.below(4));
+    let mut seen: Vec<DVec2> = Vec::new();
     while placed < want {
         let p = match r.below(4) {
             // On the outer wall, at a grid point or between.
@@ -232,7 +233,9 @@ fn grid_aligned_scene(seed: u64) -> Scene {
             }
             _ => DVec2::new(r.range(0.0, side), r.range(0.0, side)),
         };
-        if ws.contains(p) {
+        // A scene lists each marker once (a second at the same place is refused).
+        if ws.contains(p) && !seen.iter().any(|q: &DVec2| q.distance(p) < 1e-3) {
+            seen.push(p);
             text.push_str(&format!("[[landmarks]]\nx = {}\ny = {}\n", p.x, p.y));
             placed += 1;
         }
