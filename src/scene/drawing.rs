@@ -6,7 +6,7 @@
 //!
 //! Never reads the drawing itself (map/dxf/ does).
 
-use super::field::{Ctx, list};
+use super::field::Ctx;
 use super::raw::{At, Given, RawWorkspace};
 use crate::error::{Error, Result};
 use crate::fmt::short;
@@ -138,19 +138,6 @@ fn options(cx: &Ctx, raw: &RawWorkspace) -> Result<DxfOptions> {
         }
         o.resolution = v;
     }
-    if let Some(r) = &raw.region {
-        let v = &r.value;
-        if v.len() != 2 || !v.iter().all(|c| c.is_finite()) {
-            return Err(cx.invalid(
-                "workspace.region",
-                cx.lines.of(&r.at),
-                format!(
-                    "{} is not a point; give [x, y] in the drawing's frame (metres)",
-                    list(v)
-                ),
-            ));
-        }
-        o.region = Some(DVec2::new(v[0], v[1]));
-    }
+    o.region = super::validate::region(cx, raw, "the drawing's frame")?;
     Ok(o)
 }
