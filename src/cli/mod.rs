@@ -294,6 +294,20 @@ pub fn finite(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A clap parser for a whole number >= 0 of type `T`, whose refusal says
+/// what is wrong in words (a negative one, one too large for `T`), not as
+/// Rust's parse error ("invalid digit found in string").
+pub fn whole<T: TryFrom<i128>>(s: &str) -> Result<T, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("{v} is below 0: give a whole number >= 0")),
+        Ok(v) => T::try_from(v).map_err(|_| format!("{v} is too large")),
+        Err(_) => Err(format!(
+            "`{}` is not a whole number: give one >= 0",
+            s.trim()
+        )),
+    }
+}
+
 /// A clap parser for a library enum declared with `locspace::named_enum!`:
 /// the names it lists are the library's own, so flags, files and messages
 /// spell every value alike.
@@ -343,6 +357,8 @@ const FLAGS: &[(&str, &str)] = &[
     ("imk_subtype", "--imk-subtype"),
     ("imk_size", "--imk-size"),
     ("imk_layer", "--imk-layer"),
+    ("markers_format", "--markers-format"),
+    ("candidate_spacing", "--candidate-spacing"),
     ("out", "--out"),
 ];
 
@@ -368,9 +384,27 @@ pub fn message(e: &anyhow::Error) -> String {
     format!("{e:#}")
 }
 
+/// The command line as clap reads it, where every value may be a negative
+/// number: `--seed -1` is then a value to refuse with its own words (the
+/// flag's range), not an unknown `-1` with clap's tip to write `-- -1`,
+/// which leads to another error. Set on every argument that takes a value,
+/// so a flag added later has it too.
+fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let negative = |a: clap::Arg| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    };
+    let cmd = Cli::command().mut_subcommands(move |s| s.mut_args(negative));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
-    let cli = Cli::parse();
+    let cli = parse();
     signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),

@@ -13,7 +13,8 @@ use locspace::optimize::score::evaluator::RouteSpec;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
 use locspace::optimize::{Objective, default_min_distance};
-use locspace::output::sweep::{STATE_FILE, SweepFolder};
+use locspace::output::markers::check_formats;
+use locspace::output::sweep::{BestExtras, STATE_FILE, SweepFolder};
 use locspace::route::Route;
 use locspace::scene::PlacementMode;
 use std::io::IsTerminal;
@@ -44,13 +45,13 @@ pub struct OptimizeArgs {
     #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Accuracy)]
     pub objective: Objective,
     /// Seed of the search: same seed and backend, same result.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::whole::<u64>)]
     pub seed: u64,
     /// Evaluations per run (per n and placement).
-    #[arg(long, default_value_t = DEFAULT_BUDGET)]
+    #[arg(long, default_value_t = DEFAULT_BUDGET, value_parser = super::whole::<u64>)]
     pub budget: u64,
     /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
-    #[arg(long, default_value_t = DEFAULT_POPULATION)]
+    #[arg(long, default_value_t = DEFAULT_POPULATION, value_parser = super::whole::<usize>)]
     pub population: usize,
     /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
     #[arg(long, default_value_t = DEFAULT_SEARCH_RESOLUTION)]
@@ -192,7 +193,7 @@ impl Hooks for CliHooks {
 
 /// The state to run, the folder it goes to, fresh or resumed, and the
 /// spacing line of the summary.
-fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
+fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFolder, String)> {
     if let Some(dir) = &a.resume {
         let (folder, state) = SweepFolder::resume(dir).map_err(|e| with_hint(e, dir, true))?;
         let scene = locspace::scene::parse_scene(
@@ -200,6 +201,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
             &state.scene_origin,
             &Default::default(),
         )?;
+        check_formats(&scene, &extras.markers)?;
         let from = if scene.optimize.min_distance.is_some() {
             "the saved scene's [optimize] min_distance"
         } else {
@@ -213,6 +215,8 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
         return Ok((state, folder, line));
     }
     let scene = a.scene.load()?;
+    // Before any search: a format that cannot hold W's positions.
+    check_formats(&scene, &extras.markers)?;
     let landmarks = parse_landmarks(&a.landmarks)?;
     let placement = a.placement.unwrap_or(scene.optimize.placement);
     let (d_lim, from) = match (a.scene.min_distance, scene.optimize.min_distance) {
@@ -304,11 +308,11 @@ fn with_hint(e: Error, dir: &std::path::Path, resuming: bool) -> anyhow::Error {
 }
 
 pub fn run(a: OptimizeArgs) -> Result<i32> {
-    let extras = locspace::output::sweep::BestExtras {
+    let extras = BestExtras {
         html: a.html,
         markers: a.markers.formats()?,
     };
-    let (state, folder, spacing) = prepare(&a)?;
+    let (state, folder, spacing) = prepare(&a, &extras)?;
     let mut folder = folder.with_extras(extras);
     let out = folder.dir.clone();
     if !a.quiet {

@@ -206,6 +206,40 @@ fn millimetres(scene: &Scene, b: usize, v: f64) -> Result<i32> {
     Ok(mm as i32)
 }
 
+/// Refuses a marker format that cannot hold every position of the scene's
+/// workspace, before any work: the NAV350 layout's x_mm and y_mm are
+/// 32-bit millimetres, so a workspace reaching farther than i32::MAX mm
+/// (2147 km) from its origin on either axis (a map in UTM-like
+/// coordinates) is refused for `imk`, as an [`Error::Parameter`] named
+/// `"markers_format"`.
+pub fn check_formats(scene: &Scene, formats: &MarkerFormats) -> Result<()> {
+    if formats.imk.is_none() {
+        return Ok(());
+    }
+    let (lo, hi) = scene.workspace.bbox();
+    let far = [("x", lo.x), ("x", hi.x), ("y", lo.y), ("y", hi.y)]
+        .into_iter()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .filter(|(_, v)| {
+            let mm = (v * 1000.0).round();
+            !mm.is_finite() || mm.abs() > i32::MAX as f64
+        });
+    let Some((axis, v)) = far else {
+        return Ok(());
+    };
+    Err(Error::parameter(
+        "markers_format",
+        "imk",
+        format!(
+            "the NAV350 layout's x_mm and y_mm fields are 32-bit millimetres, at most {} m from the origin, and the workspace of {} reaches {axis} = {} m ({} mm): move the scene to a local origin (the map YAML's origin, or the rings' coordinates), or leave imk out",
+            i32::MAX / 1000,
+            scene.origin,
+            short(v),
+            short((v * 1000.0).round())
+        ),
+    ))
+}
+
 /// The .imk layout: a header comment, the `globID` header line, one
 /// reflector per line; landmark b gets globID b + 1.
 pub fn imk(scene: &Scene, o: &ImkOptions) -> Result<String> {
@@ -344,6 +378,52 @@ pub fn write_marker_files(
         let _ = std::fs::remove_file(&p);
     }
     Ok(files)
+}
+
+/// The marker lists of `formats` (beyond markers.csv) whose files under
+/// `stem` are missing from `dir`, written; the files of other formats are
+/// left as they are. What a resumed sweep gives the best placements of its
+/// earlier runs; returns the files written.
+pub fn write_missing_formats(
+    dir: &Path,
+    stem: Option<&str>,
+    scene: &Scene,
+    build: &crate::engine::Build,
+    formats: &MarkerFormats,
+) -> Result<Vec<PathBuf>> {
+    let [_, imk_name, tags_name, dxf_name] = marker_file_names(stem);
+    let mut files = Vec::new();
+    let mut put = |name: &str, bytes: &dyn Fn() -> Result<Vec<u8>>| -> Result<()> {
+        let p = dir.join(name);
+        if !p.exists() {
+            atomic_write(&p, &bytes()?)?;
+            files.push(p);
+        }
+        Ok(())
+    };
+    if let Some(o) = &formats.imk {
+        put(&imk_name, &|| Ok(imk(scene, o)?.into_bytes()))?;
+    }
+    if let Some(o) = &formats.apriltag {
+        put(&tags_name, &|| Ok(apriltag_yaml(scene, o).into_bytes()))?;
+    }
+    if formats.dxf {
+        put(&dxf_name, &|| super::dxf::markers_dxf(scene, build))?;
+    }
+    Ok(files)
+}
+
+/// The files of `formats` (beyond markers.csv) under `stem`, by name.
+pub fn format_file_names(stem: Option<&str>, formats: &MarkerFormats) -> Vec<String> {
+    let [_, imk_name, tags_name, dxf_name] = marker_file_names(stem);
+    [
+        (formats.imk.is_some(), imk_name),
+        (formats.apriltag.is_some(), tags_name),
+        (formats.dxf, dxf_name),
+    ]
+    .into_iter()
+    .filter_map(|(asked, name)| asked.then_some(name))
+    .collect()
 }
 
 #[cfg(test)]

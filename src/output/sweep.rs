@@ -4,7 +4,7 @@
 //! command line hands to [`crate::optimize::sweep::run`].
 
 use super::lock::FolderLock;
-use super::markers::{MarkerFormats, write_marker_files};
+use super::markers::{MarkerFormats, format_file_names, write_marker_files, write_missing_formats};
 use super::pictures::{LinePlot, Series, write_line_plots, write_placement_picture};
 use super::{atomic_write, create_dir, write_json};
 use crate::engine::Build;
@@ -195,6 +195,53 @@ fn remove_sweep_files(dir: &Path, names: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The title of a best placement's picture and page.
+fn best_title(scene: &Scene, r: &RunResult, build: &Build) -> String {
+    let m = &build.measures;
+    format!(
+        "{} {}: n = {}, volume {:.1}%, {} component{} ({} counted), cost {}",
+        scene.name,
+        r.placement.name(),
+        r.n,
+        100.0 * m.volume_fraction,
+        fmt::or_dash(m.components, |c| c.to_string()),
+        if m.components == Some(1) { "" } else { "s" },
+        fmt::or_dash(m.components_counted, |c| c.to_string()),
+        fmt::or_dash(m.cost, |c| format!("{c:.3}"))
+    )
+}
+
+impl SweepFolder {
+    /// Reads the map under the pictures, at the first one.
+    fn load_map(&mut self, scene: &Scene) -> Result<()> {
+        if self.map.is_none() {
+            self.map = Some(crate::map::backdrop::for_map(scene.map.as_ref())?);
+        }
+        Ok(())
+    }
+
+    /// `{stem}.html`, the page of `best` built as `build`.
+    fn write_page(&mut self, stem: &str, title: String, best: &Scene, build: &Build) -> Result<()> {
+        let g = build.layers.grid;
+        if self.free.as_ref().is_none_or(|(fg, _)| *fg != g) {
+            let delta = crate::grid::cpu_delta(&g);
+            self.free = Some((g, crate::grid::free_cells(&g, &best.workspace, delta)));
+        }
+        self.load_map(best)?;
+        let map = self.map.as_ref().and_then(Option::as_ref);
+        let free = self.free.as_ref().map_or(&[][..], |(_, f)| f.as_slice());
+        let input = super::html::HtmlInput {
+            title,
+            scene: best,
+            grid: &g,
+            free,
+            build,
+            map,
+        };
+        super::html::write_html(&self.dir.join(format!("{stem}.html")), &input)
+    }
+}
+
 impl SweepSink for SweepFolder {
     fn checkpoint(&mut self, state: &SweepState) -> Result<()> {
         if self.route.is_none() {
@@ -204,6 +251,32 @@ impl SweepSink for SweepFolder {
         let bytes = serde_json::to_vec(state)
             .map_err(|e| Error::Internal(format!("the optimiser state does not serialise: {e}")))?;
         atomic_write(&self.dir.join("state.json"), &bytes)
+    }
+
+    fn missing(&self, r: &RunResult) -> Vec<String> {
+        let stem = r.scene_file.trim_end_matches(".toml");
+        let mut names = format_file_names(Some(stem), &self.extras.markers);
+        if self.extras.html {
+            names.push(format!("{stem}.html"));
+        }
+        names.retain(|n| !self.dir.join(n).exists());
+        names
+    }
+
+    fn catch_up(
+        &mut self,
+        r: &RunResult,
+        scene: &Scene,
+        best: &Scene,
+        build: &Build,
+    ) -> Result<()> {
+        let stem = r.scene_file.trim_end_matches(".toml");
+        write_missing_formats(&self.dir, Some(stem), best, build, &self.extras.markers)?;
+        if self.extras.html && !self.dir.join(format!("{stem}.html")).exists() {
+            let title = best_title(scene, r, build);
+            self.write_page(stem, title, best, build)?;
+        }
+        Ok(())
     }
 
     fn best(&mut self, r: &RunResult, scene: &Scene, best: &Scene, build: &Build) -> Result<()> {
@@ -220,42 +293,15 @@ impl SweepSink for SweepFolder {
             &self.dir.join(&r.scene_file),
             format!("{header}{}", best.to_toml()).as_bytes(),
         )?;
-        let m = &build.measures;
-        let title = format!(
-            "{} {}: n = {}, volume {:.1}%, {} component{} ({} counted), cost {}",
-            scene.name,
-            r.placement.name(),
-            r.n,
-            100.0 * m.volume_fraction,
-            fmt::or_dash(m.components, |c| c.to_string()),
-            if m.components == Some(1) { "" } else { "s" },
-            fmt::or_dash(m.components_counted, |c| c.to_string()),
-            fmt::or_dash(m.cost, |c| format!("{c:.3}"))
-        );
-        if self.map.is_none() {
-            self.map = Some(crate::map::backdrop::for_map(scene.map.as_ref())?);
-        }
-        let map = self.map.as_ref().and_then(Option::as_ref);
+        let title = best_title(scene, r, build);
         let path = self.dir.join(&r.picture);
+        self.load_map(scene)?;
+        let map = self.map.as_ref().and_then(Option::as_ref);
         write_placement_picture(&path, best, build, &title, map, self.route.as_deref())?;
         let stem = r.scene_file.trim_end_matches(".toml");
         write_marker_files(&self.dir, Some(stem), best, build, &self.extras.markers)?;
         if self.extras.html {
-            let g = build.layers.grid;
-            if self.free.as_ref().is_none_or(|(fg, _)| *fg != g) {
-                let delta = crate::grid::cpu_delta(&g);
-                self.free = Some((g, crate::grid::free_cells(&g, &best.workspace, delta)));
-            }
-            let free = self.free.as_ref().map_or(&[][..], |(_, f)| f.as_slice());
-            let input = super::html::HtmlInput {
-                title,
-                scene: best,
-                grid: &g,
-                free,
-                build,
-                map,
-            };
-            super::html::write_html(&self.dir.join(format!("{stem}.html")), &input)?;
+            self.write_page(stem, title, best, build)?;
         }
         Ok(())
     }

@@ -25,6 +25,7 @@ mod hardening_answers;
 mod hardening_flags;
 mod hardening_inputs;
 mod hardening_interrupt;
+mod hardening_sweep;
 mod html_report;
 mod landmarks_file;
 mod layering;

@@ -136,6 +136,26 @@ impl CandidateSet {
     }
 }
 
+/// At most how many candidates [`CandidateSet::new`] makes for `mode`
+/// every `spacing`, from W's rings and bounding box alone, before any is
+/// made: every corner, every position along the walls, and inside every
+/// point of the lattice over the bounding box (those outside W are not
+/// candidates, so this bounds them from above).
+pub fn most_candidates(ws: &crate::geometry::Workspace, mode: PlacementMode, spacing: f64) -> f64 {
+    let corners: f64 = ws.rings().map(|r| r.len() as f64).sum();
+    let along: f64 = ws
+        .edges()
+        .iter()
+        .map(|e| ((e.a.distance(e.b) / spacing).ceil() - 1.0).max(0.0))
+        .sum();
+    if mode == PlacementMode::Border {
+        return corners + along;
+    }
+    let (lo, hi) = ws.bbox();
+    let side = |w: f64| (w / spacing).floor() + 1.0;
+    corners + along + side(hi.x - lo.x) * side(hi.y - lo.y)
+}
+
 /// Footprints of candidates, sparse: per candidate the cells it counts in
 /// (ascending) and their layer ranges (the engine's words).
 #[derive(Clone, Debug)]

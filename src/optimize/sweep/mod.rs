@@ -15,19 +15,24 @@
 //! - [`target`]: what a `--target` sweep found.
 //! - [`rerank`]: the best candidates scored again on the reported grid.
 //! - [`record`]: what a sweep records of each run (results.json's rows).
-//! - `runner`: the runs themselves ([`run`]), the hooks and the sink.
+//! - [`sink`]: what a sweep hands its caller (the hooks and the sink), the
+//!   best placement as a scene, and a resumed sweep's catch-up of the
+//!   files its earlier runs lack.
+//! - `runner`: the runs themselves ([`run`]).
 
 pub mod record;
 pub mod rerank;
 mod runner;
 pub mod saved;
 pub mod settings;
+pub mod sink;
 pub mod state;
 pub mod target;
 
 pub use record::{MeasureRow, RunResult};
-pub use runner::{CHECKPOINT_INTERVAL, Hooks, Outcome, Progress, SweepSink, file_stem, run};
+pub use runner::{Outcome, file_stem, run};
 pub use saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 pub use settings::validate;
+pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink};
 pub use state::{new_state, parse_state, state_digest};
 pub use target::{TargetOutcome, target_outcome};

@@ -17,8 +17,9 @@ use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Finalist, RERANK};
 use super::saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 use super::settings::{check_population_memory, run_budget, validate};
+use super::sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink, best_scene, catch_up};
 use super::target::{TargetOutcome, reached_below, target_outcome};
-use crate::engine::{BackendChoice, Build, Engine};
+use crate::engine::{BackendChoice, Engine};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
 use crate::optimize::score::evaluator::{Evaluator, RouteSpec};
@@ -30,87 +31,6 @@ use crate::optimize::space::Space;
 use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use std::time::Instant;
-
-/// What the sweep reports while it runs.
-#[derive(Clone, Debug)]
-pub struct Progress {
-    pub run: usize,
-    pub runs: usize,
-    pub n: usize,
-    pub placement: PlacementMode,
-    pub generation: u64,
-    pub evaluations: u64,
-    pub budget: u64,
-    pub best: f64,
-    pub evals_per_second: f64,
-    pub finished: bool,
-}
-
-impl Progress {
-    /// Where run `run` of `runs` (n markers, `placement`) stands after a
-    /// generation of `driver`.
-    fn of(
-        driver: &Driver,
-        (run, runs): (usize, usize),
-        (n, placement): (usize, PlacementMode),
-        evals_per_second: f64,
-    ) -> Progress {
-        Progress {
-            run,
-            runs,
-            n,
-            placement,
-            generation: driver.state.generation,
-            evaluations: driver.state.evaluations,
-            budget: driver.state.budget,
-            best: driver.best().map_or(0.0, |b| b.value),
-            evals_per_second,
-            finished: driver.done(),
-        }
-    }
-}
-
-/// Least time between two states handed to [`SweepSink::checkpoint`]
-/// within a run. Writing the state (a few hundred kilobytes, synced to disk)
-/// after every generation stalled the search for a third of a default
-/// sweep's wall time; a process killed without warning now loses at most
-/// this much work, a stop request (Ctrl-C) none.
-pub const CHECKPOINT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
-
-/// The caller's side of a sweep: progress display and stop requests.
-pub trait Hooks {
-    fn progress(&mut self, _p: &Progress) {}
-    /// Asked after every generation, between the chunks of a construction
-    /// and between the steps of a search over candidates; true stops the
-    /// sweep (state is saved).
-    fn stop(&mut self, _evaluations_this_sweep: u64) -> bool {
-        false
-    }
-}
-
-/// Where a sweep's results go (the output layer writes them to a folder).
-pub trait SweepSink {
-    /// The state to resume from: before the first run of a fresh sweep,
-    /// after the first generation of every run, then at most once every
-    /// [`CHECKPOINT_INTERVAL`] (within a long first generation too: the
-    /// construction's progress at a chunk boundary), when the sweep is
-    /// stopped, and after every run. It holds whole generations, and the
-    /// progress of a construction under way.
-    fn checkpoint(&mut self, state: &SweepState) -> Result<()>;
-    /// A run is over (its budget spent, or interrupted): the sweep's scene,
-    /// the best placement as a scene of its own, and that placement built on
-    /// the scene's grid.
-    fn best(
-        &mut self,
-        result: &RunResult,
-        scene: &Scene,
-        best: &Scene,
-        build: &Build,
-    ) -> Result<()>;
-    /// The results so far, after each run and once at the end (with the
-    /// interrupted run's partial result, if any).
-    fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()>;
-}
 
 /// How a sweep ended.
 pub struct Outcome {
@@ -184,6 +104,13 @@ pub fn run(
     // that was saved.
     sink.checkpoint(&state)?;
     sink.results(&state.completed, &config)?;
+    // A resumed sweep's runs finished earlier get what is asked for now.
+    let caught_up = catch_up(
+        (&engines.scene, &engines.final_engine),
+        &config,
+        &state.completed,
+        sink,
+    )?;
     let backend_name = engines.search().backend_name().to_string();
     let route = config.route.as_ref().map(RouteSpec::route);
     let focus = |e| -> Result<Evaluator> {
@@ -245,6 +172,7 @@ pub fn run(
         }
         state.completed.push(result);
         state.current = None;
+        super::state::seal(&mut state);
         ctx.checkpoint(&state, sink)?;
         sink.results(&state.completed, &config)?;
     }
@@ -252,6 +180,7 @@ pub fn run(
     results.extend(partial);
     sink.results(&results, &config)?;
     let mut notices = engines.notices.clone();
+    notices.extend(caught_up);
     if ev.device_evaluations > 0 {
         notices.push(format!(
             "notice: {} of {} candidates scored on the GPU (counts and components on the device)",
@@ -573,16 +502,7 @@ impl RunCtx<'_> {
             Some(e) => Some(MeasureRow::new(e, e.build(positions, d_lim)?.measures)),
             None => None,
         };
-        let mut best_scene = scene.with_landmarks(positions)?;
-        // The scene file says under which spacing it was placed.
-        best_scene.optimize.min_distance = d_lim;
-        best_scene.name = format!(
-            "{}: best {} placement of {} landmarks ({} objective)",
-            scene.name,
-            info.mode.name(),
-            info.n,
-            self.config.objective.name()
-        );
+        let best_scene = best_scene(scene, self.config, positions, (info.n, info.mode))?;
         let stem = file_stem(info.n, info.mode);
         let route_check_fraction = match &self.config.route {
             Some(r) => Some(
@@ -651,6 +571,7 @@ fn keep_warm_starts(
             placed: rec.placed.clone(),
         });
     }
+    super::state::seal(state);
 }
 
 /// What a finished run tells [`RunCtx::finish_run`].

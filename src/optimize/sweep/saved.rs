@@ -66,9 +66,10 @@ pub struct SweepState {
     pub scene_origin: String,
     pub scene_toml: String,
     pub config: SweepConfig,
-    /// [`super::state::state_digest`] of the scene and the settings: a state whose scene
-    /// or settings were edited by hand is refused rather than continued
-    /// under results that belong to other ones.
+    /// [`super::state::state_digest`] of the scene, the settings, the input
+    /// files and the finished runs: a state edited by hand (a setting, a
+    /// result, a landmark) is refused rather than continued under results
+    /// that belong to other ones.
     pub digest: String,
     pub completed: Vec<RunResult>,
     pub current: Option<CurrentRun>,

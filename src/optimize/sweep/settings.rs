@@ -86,14 +86,27 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
             ),
         ));
     }
-    if let Some(d) = c.candidate_spacing
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(Error::parameter(
-            "candidate_spacing",
-            crate::fmt::short(d),
-            "give a positive distance in scene units",
-        ));
+    if let Some(d) = c.candidate_spacing {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Error::parameter(
+                "candidate_spacing",
+                crate::fmt::short(d),
+                "give a positive distance in scene units",
+            ));
+        }
+        if c.search != Search::Lattice {
+            return Err(Error::parameter(
+                "candidate_spacing",
+                crate::fmt::short(d),
+                format!(
+                    "spaces the candidate markers of the search over candidates, and this sweep's search is the sampled one (--search sampled, or auto with the {} objective), which has none: leave it out, or give --search lattice",
+                    c.objective.name()
+                ),
+            ));
+        }
+    }
+    if c.search == Search::Lattice {
+        check_candidates(scene, c)?;
     }
     if c.search_resolution == Some(0) {
         return Err(Error::parameter(
@@ -158,6 +171,93 @@ fn spacing_fits(scene: &Scene, c: &SweepConfig, d: f64) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The bytes the candidates of `mode` every `spacing` could need at most,
+/// and how many there could be: per candidate its footprint on the search
+/// grid (8 bytes a cell, at most the cells of W within the sensors' reach,
+/// `footprint_cells`), its neighbours closer than d_lim (4 bytes each) and
+/// 64 bytes of its own.
+fn candidate_bytes(
+    scene: &Scene,
+    c: &SweepConfig,
+    mode: PlacementMode,
+    spacing: f64,
+    footprint_cells: f64,
+) -> (f64, f64) {
+    use crate::optimize::score::candidates::most_candidates;
+    let count = most_candidates(&scene.workspace, mode, spacing);
+    let near = c
+        .d_lim
+        .map_or(0.0, |d| std::f64::consts::PI * (d / spacing + 1.0).powi(2));
+    (
+        count * (8.0 * footprint_cells + 4.0 * near.min(count) + 64.0),
+        count,
+    )
+}
+
+/// Refuses a spacing of candidate markers (`--candidate-spacing`, default
+/// the search grid's cell size) whose candidates could not be held in
+/// memory ([`candidate_bytes`], an upper bound), before any is made:
+/// saying how many there would be and the least spacing that fits.
+fn check_candidates(scene: &Scene, c: &SweepConfig) -> Result<()> {
+    let mut search = scene.clone();
+    if let Some(r) = c.search_resolution {
+        let g = crate::grid::Grid::new(scene)?;
+        if g.nx.max(g.ny) > r as usize {
+            search.grid.cells = crate::scene::CellSpec::Resolution(r);
+        }
+    }
+    let g = crate::grid::Grid::new(&search)?;
+    let spacing = c.candidate_spacing.unwrap_or(g.h);
+    let in_w = scene.workspace.area() / (g.h * g.h) + scene.workspace.perimeter() / g.h;
+    let reach = scene.sensors.range().map_or(f64::INFINITY, |r| {
+        std::f64::consts::PI * (r / g.h + 2.0).powi(2)
+    });
+    let cells = in_w.min(reach).min(g.cells() as f64);
+    let limit = (crate::memory::memory_limit_mib() << 20) as f64;
+    for &mode in &c.modes {
+        let bytes = |s: f64| candidate_bytes(scene, c, mode, s, cells);
+        let (need, count) = bytes(spacing);
+        if need <= limit {
+            continue;
+        }
+        // The least spacing that fits, by bisection (fewer candidates the
+        // wider they are spaced); up to the box's diagonal, one candidate.
+        let (lo, hi) = scene.workspace.bbox();
+        let (mut a, mut b) = (spacing, (hi - lo).length().max(spacing));
+        for _ in 0..100 {
+            let m = (a * b).sqrt();
+            if bytes(m).0 <= limit { b = m } else { a = m }
+        }
+        let short = crate::fmt::short;
+        return Err(Error::parameter(
+            "candidate_spacing",
+            short(spacing),
+            format!(
+                "{}the {} candidates of {} would be up to {}, whose footprints on the search grid ({} cells of W each at most) could need up to {} MiB, more than the {} MiB this process may use; give a spacing of at least {} (or search on a coarser grid, --search-resolution)",
+                if c.candidate_spacing.is_none() {
+                    "(the default: the search grid's cell size) "
+                } else {
+                    ""
+                },
+                mode.name(),
+                scene.origin,
+                short(count.ceil()),
+                short(cells.ceil()),
+                short((need / (1u64 << 20) as f64).ceil()),
+                short(limit / (1u64 << 20) as f64),
+                short(up_to_3_digits(b)),
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `x` > 0 rounded up to three significant digits.
+fn up_to_3_digits(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor() - 2.0);
+    (x / p).ceil() * p
 }
 
 /// The evaluations a run spends (`over_candidates`: after a search over

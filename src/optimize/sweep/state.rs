@@ -16,19 +16,42 @@ use serde::Deserialize;
 /// `d_lim` added); 8 the words of the glossary (ARCHITECTURE.md): the run
 /// in progress's `ga` is `driver`, the driver's `seed` is `warm_start` and
 /// its params' `search` is `method`, `seeds` and `lattice_seeds` are
-/// `warm_starts` and `lattice_warm_starts`. A state of another version is
-/// refused, so no field has a default for states saved before it.
-pub(crate) const STATE_VERSION: u32 = 8;
+/// `warm_starts` and `lattice_warm_starts`; 9 the digest covers the input
+/// files, the finished runs and their warm starts. A state of another
+/// version is refused, so no field has a default for states saved before
+/// it.
+pub(crate) const STATE_VERSION: u32 = 9;
 
-/// FNV-1a (64 bits) of the scene text and the settings, in hex. It catches
-/// edits and corruption, not an adversary.
-pub fn state_digest(scene_toml: &str, config: &SweepConfig) -> String {
-    let settings = serde_json::to_string(config).expect("plain data serialises");
+/// FNV-1a (64 bits), in hex, of what a sweep continues from and what it
+/// has found: the scene text, the settings, the input files' digests, the
+/// finished runs' results and their warm starts (each as its JSON, which
+/// reads back to the same text). Not the run in progress, rewritten every
+/// second. It catches edits and corruption, not an adversary.
+pub fn state_digest(st: &SweepState) -> String {
+    fn json<T: serde::Serialize>(v: &T) -> String {
+        serde_json::to_string(v).expect("plain data serialises")
+    }
+    let parts = [
+        st.scene_toml.clone(),
+        json(&st.config),
+        json(&st.inputs),
+        json(&st.completed),
+        json(&st.warm_starts),
+        json(&st.lattice_warm_starts),
+    ];
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in scene_toml.bytes().chain([0]).chain(settings.bytes()) {
-        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    for part in &parts {
+        for b in part.bytes().chain([0]) {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
     }
     format!("{h:016x}")
+}
+
+/// Sets `st`'s digest to what it holds now: after a run finishes (its
+/// result and warm starts kept), before the state is written again.
+pub(crate) fn seal(st: &mut SweepState) {
+    st.digest = state_digest(st);
 }
 
 /// FNV-1a (64 bits) of bytes, in hex.
@@ -88,19 +111,31 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
     let version = serde_json::from_str::<Versioned>(text)
         .map_err(not_a_state)?
         .version;
+    if version > STATE_VERSION {
+        // Newer: its writer can continue it; starting over would throw
+        // its runs away.
+        return Err(invalid(
+            "version",
+            format!(
+                "state version {version} was written by a newer locspace-gpu than this one, which reads version {STATE_VERSION}; continue the sweep with that newer version"
+            ),
+        ));
+    }
     if version != STATE_VERSION {
         return Err(invalid(
             "version",
             format!(
-                "state version {version} is not the version {STATE_VERSION} this program writes; start the sweep again with --force"
+                "state version {version} was written by an older locspace-gpu; this one reads only version {STATE_VERSION}: continue the sweep with the version that wrote it, or start it again with --force (which removes its files)"
             ),
         ));
     }
     let st: SweepState = serde_json::from_str(text).map_err(not_a_state)?;
-    if st.digest != state_digest(&st.scene_toml, &st.config) {
+    // Which runs it holds, first: an edit of them names the run.
+    check_counts(&st).map_err(|(field, m)| invalid(&field, m))?;
+    if st.digest != state_digest(&st) {
         return Err(invalid(
             "digest",
-            "does not match the scene_toml and config saved beside it: the file was edited or damaged; start the sweep again with --force".into(),
+            "does not match what the file holds beside it (the scene, the settings, the input files, the finished runs' results and warm starts): it was edited or damaged, and its results cannot be trusted; restore it, or start the sweep again with --force (which removes its files)".into(),
         ));
     }
     let scene = parse_scene(&st.scene_toml, &st.scene_origin, &SceneOverrides::default())
@@ -138,7 +173,6 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
         } => invalid(&format!("config.{name}"), format!("{value}: {message}")),
         e => invalid("config", e.to_string()),
     })?;
-    check_counts(&st).map_err(|(field, m)| invalid(&field, m))?;
     Ok(st)
 }
 
@@ -204,17 +238,18 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
 
 /// A fresh state for a scene and configuration.
 pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
-    let scene_toml = scene.to_toml();
-    SweepState {
+    let mut st = SweepState {
         version: STATE_VERSION,
         scene_origin: scene.origin.clone(),
-        digest: state_digest(&scene_toml, &config),
-        scene_toml,
+        digest: String::new(),
+        scene_toml: scene.to_toml(),
         config,
         completed: Vec::new(),
         current: None,
         warm_starts: Vec::new(),
         lattice_warm_starts: Vec::new(),
         inputs: input_files(scene),
-    }
+    };
+    seal(&mut st);
+    st
 }
