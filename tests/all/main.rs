@@ -29,6 +29,7 @@ mod hardening_sweep;
 mod html_report;
 mod landmarks_file;
 mod layering;
+mod live;
 mod many_landmarks;
 mod map;
 mod map_cli;
@@ -46,6 +47,9 @@ mod route;
 mod scene_errors;
 mod scene_roundtrip;
 mod sensors;
+mod serve;
+#[cfg(unix)]
+mod serve_page;
 mod shaders;
 mod simplify;
 mod spacing;
