@@ -77,7 +77,10 @@ struct VisParams {
     half_fov: f32,
     // r + 3 delta in cells (computed in f64), when the range is finite.
     reach: f32,
-    _pad3: f32,
+    // 1: some sensor is mounted off the robot's centre; each entry writes
+    // its sensor's own words unmerged (the host's offset pass,
+    // src/visibility/offset.rs, merges them after).
+    unmerged: u32,
     _pad4: f32,
     // Per sensor: (yaw, (alpha - step) / 2, 1 for a full turn, _), radians.
     heads: array<vec4<f32>, 8>,
@@ -603,6 +606,9 @@ fn cell_footprint_with(lm: Landmark, u0: f32, u1: f32, v0: f32, v1: f32, ang: ve
         if (in_head_band(lm, h, rel)) {
             words[h] = head_range(h, phi_min, phi_max);
         }
+    }
+    if (params.unmerged != 0u) {
+        return words[lm.plane];
     }
     return union_arcs(words, params.n_heads)[lm.plane];
 }

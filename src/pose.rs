@@ -1,7 +1,9 @@
 //! The independent pose test: does a sensor at pose (X, theta) see landmark
 //! B? Straight from DESIGN.md section 1, in f64, with no grid, no margins and
-//! none of the engine's code: range, angle, the marker's cone and distance
-//! band, and the segment [X, B] checked against every boundary edge.
+//! none of the engine's code: each sensor placed at its mounting position
+//! (X plus its offset turned by theta), range, angle, the marker's cone and
+//! distance band from there, and the segment from there to B checked
+//! against every boundary edge (so a sensor outside W sees nothing).
 //!
 //! A landmark is anything [`Target`]: a bare position (seen from all
 //! directions at any distance the sensor allows) or a scene's
@@ -136,26 +138,47 @@ pub fn segment_in_w(ws: &Workspace, x: DVec2, b: DVec2) -> bool {
 /// does ([`head_sees`]).
 pub fn sees(ws: &Workspace, sensor: &Sensors, x: DVec2, theta: f64, target: impl Target) -> bool {
     let b = target.at();
-    let dist = (b - x).length();
-    if dist == 0.0 || sensor.range().is_some_and(|r| dist > r) {
-        return false;
-    }
-    if !detected_from(&target.marker(), b, x) {
-        return false;
-    }
-    let in_view = (sensor.list.iter()).any(|h| head_in_view(h, x, theta, b));
-    in_view && segment_in_w(ws, x, b)
+    let marker = target.marker();
+    // Sensors at one position share the walls' verdict (all of them, for
+    // a robot whose sensors sit at its centre).
+    let mut blocked: Option<DVec2> = None;
+    (sensor.list.iter()).any(|h| {
+        let at = mounted_at(h, x, theta);
+        if blocked == Some(at) || !head_in_view(h, at, theta, b) || !detected_from(&marker, b, at) {
+            return false;
+        }
+        let clear = segment_in_w(ws, at, b);
+        if !clear {
+            blocked = Some(at);
+        }
+        clear
+    })
 }
 
-/// Sensors `h` of a robot at (x, theta) sees landmark `target`: within its
-/// range and nearest distance, within half its opening of its own heading
-/// theta + yaw, the marker detected from x, the segment [x, b] in W.
+/// Sensor `h` of a robot at (x, theta) sees landmark `target`: from its
+/// mounting position ([`mounted_at`]), within its range and nearest
+/// distance, within half its opening of its own heading theta + yaw, the
+/// marker detected from there, the segment from there to b in W.
 pub fn head_sees(ws: &Workspace, h: &Sensor, x: DVec2, theta: f64, target: impl Target) -> bool {
     let b = target.at();
-    head_in_view(h, x, theta, b) && detected_from(&target.marker(), b, x) && segment_in_w(ws, x, b)
+    let at = mounted_at(h, x, theta);
+    head_in_view(h, at, theta, b)
+        && detected_from(&target.marker(), b, at)
+        && segment_in_w(ws, at, b)
 }
 
-/// Range, nearest distance and opening of sensor `h` (no walls, no marker).
+/// Where sensor `h` stands when the robot is at (x, theta): x plus its
+/// offset (robot frame: along the heading, to the left) turned by theta.
+/// Computed here, not taken from the scene's helper, so that the judge
+/// shares no code with what it judges.
+pub fn mounted_at(h: &Sensor, x: DVec2, theta: f64) -> DVec2 {
+    let (s, c) = theta.sin_cos();
+    let o = h.offset;
+    x + DVec2::new(c * o.x - s * o.y, s * o.x + c * o.y)
+}
+
+/// Range, nearest distance and opening of sensor `h` standing at `x`
+/// (no walls, no marker).
 fn head_in_view(h: &Sensor, x: DVec2, theta: f64, b: DVec2) -> bool {
     let d = b - x;
     let dist = d.length();
@@ -334,6 +357,7 @@ mod tests {
             fov: f64::to_radians(fov),
             range,
             min_range,
+            offset: DVec2::ZERO,
         };
         let s = Sensors {
             min_landmarks: 1,
@@ -377,5 +401,60 @@ mod tests {
             seen(&w, &s, &[ahead, behind_far, behind_near], x, 0.0),
             [0, 1]
         );
+    }
+    /// A sensor mounted off the centre sees from where it stands, turned
+    /// with the robot, and sees nothing when that lies outside W.
+    #[test]
+    fn a_mounted_sensor_sees_from_its_offset() {
+        let w = room();
+        let head = |x: f64, y: f64, fov: f64| Sensor {
+            name: "m".into(),
+            yaw: 0.0,
+            fov: f64::to_radians(fov),
+            range: Some(3.0),
+            min_range: 0.0,
+            offset: DVec2::new(x, y),
+        };
+        let one = |h: Sensor| Sensors {
+            min_landmarks: 1,
+            list: vec![h],
+            listed: true,
+        };
+        let (x, quarter) = (DVec2::new(1.0, 1.0), std::f64::consts::FRAC_PI_2);
+        // 1 ahead: from (2, 1) the landmark 2.5 away is within range, from
+        // the centre (3.5 away) it would not be.
+        let ahead = one(head(1.0, 0.0, 90.0));
+        let centred = one(head(0.0, 0.0, 90.0));
+        let b = DVec2::new(4.5, 1.0);
+        assert!(sees(&w, &ahead, x, 0.0, b));
+        assert!(!sees(&w, &centred, x, 0.0, b));
+        assert_eq!(mounted_at(&ahead.list[0], x, 0.0), DVec2::new(2.0, 1.0));
+        // Turned a quarter: the sensor stands at (1, 2), looking up.
+        let at = mounted_at(&ahead.list[0], x, quarter);
+        assert!((at - DVec2::new(1.0, 2.0)).length() < 1e-12, "{at:?}");
+        assert!(sees(&w, &ahead, x, quarter, DVec2::new(1.0, 4.5)));
+        assert!(!sees(&w, &centred, x, quarter, DVec2::new(1.0, 4.5)));
+        assert!(!sees(&w, &ahead, x, quarter, b));
+        // 1 to the left of a robot at (0.5, 5) beside the wall x = 0:
+        // facing -x the sensor stands at (0.5, 4), facing -y at (1.5, 5),
+        // facing +y at (-0.5, 5), outside W, where it sees nothing, not
+        // even a landmark on the wall beside it.
+        let left = one(head(0.0, 1.0, 360.0));
+        let near_wall = DVec2::new(0.5, 5.0);
+        let at = mounted_at(&left.list[0], near_wall, std::f64::consts::PI);
+        assert!((at - DVec2::new(0.5, 4.0)).length() < 1e-12, "{at:?}");
+        let at = mounted_at(&left.list[0], near_wall, -quarter);
+        assert!((at - DVec2::new(1.5, 5.0)).length() < 1e-12, "{at:?}");
+        let outside = mounted_at(&left.list[0], near_wall, quarter);
+        assert!((outside - DVec2::new(-0.5, 5.0)).length() < 1e-12);
+        for lm in [
+            DVec2::new(2.5, 5.0),
+            DVec2::new(0.0, 6.0),
+            DVec2::new(0.0, 5.0),
+        ] {
+            assert!(!sees(&w, &left, near_wall, quarter, lm), "{lm:?}");
+            assert!(!head_sees(&w, &left.list[0], near_wall, quarter, lm));
+            assert!(sees(&w, &left, near_wall, -quarter, lm), "{lm:?}");
+        }
     }
 }

@@ -146,8 +146,18 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
             scene.landmarks.len()
         )];
     }
+    let mounted = s
+        .list
+        .iter()
+        .filter(|h| h.offset != glam::DVec2::ZERO)
+        .count();
+    let placed = match mounted {
+        0 => "at the robot's centre".to_string(),
+        m if m == s.list.len() => "mounted off the robot's centre".to_string(),
+        m => format!("{m} of them mounted off the robot's centre"),
+    };
     let mut lines = vec![format!(
-        "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
+        "sensors     {} {placed}, l = {} distinct landmarks seen by any of them, {} landmarks",
         s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
@@ -158,8 +168,17 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
         } else {
             String::new()
         };
+        let at = if h.offset != glam::DVec2::ZERO {
+            format!(
+                ", at x {} y {} (robot frame)",
+                locspace::fmt::short(h.offset.x),
+                locspace::fmt::short(h.offset.y)
+            )
+        } else {
+            String::new()
+        };
         lines.push(format!(
-            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}",
+            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}{at}",
             h.name,
             deg(h.yaw.to_degrees()),
             deg(h.fov.to_degrees()),

@@ -267,7 +267,7 @@ fn landmark_group(
     fp_usage: wgpu::BufferUsages,
 ) -> LandmarkGroupBuffers {
     let g = &env.grid;
-    let planes = env.planes();
+    let planes = env.head_planes();
     let lms: Vec<&LandmarkGeom> = entries.clone().map(|e| &all[e / planes]).collect();
     let gl: Vec<GpuLandmark> = (entries.zip(&lms))
         .map(|(e, lm)| GpuLandmark::entry(env, lm, e % planes))
@@ -305,7 +305,7 @@ fn upload_sight(
         .par_iter()
         .map(|lm| crate::visibility::sight::sight_bits(env, lm))
         .collect();
-    let planes = env.planes();
+    let planes = env.head_planes();
     let mut bufs = Vec::new();
     for band in &plan.bands {
         for g in &plan.landmarks {
@@ -356,7 +356,17 @@ impl GpuEngine {
     /// the outputs, checks them and unpacks them.
     pub(super) fn run(&self, env: &Env, job: Work) -> Result<Output> {
         let (n_lms, with_masks, set_words) = (job.n_lms(), job.with_masks(), job.set_words());
-        let planes = env.planes();
+        // The visibility stage writes one entry per landmark and sensor
+        // (merged when every sensor sits at the centre: the footprint's
+        // planes); the layer stage reads the footprint's planes.
+        let planes = match job {
+            Work::Footprints(_) => env.head_planes(),
+            Work::FootprintsAndLayers { .. } => {
+                debug_assert!(env.offsets.is_none(), "offset pass between the stages");
+                env.planes()
+            }
+            Work::Layers { .. } => env.planes(),
+        };
         let plan = Plan::new(
             &self.grid,
             self.ctx.limits,

@@ -273,7 +273,18 @@ impl GpuEngine {
         if lms.is_empty() {
             return Ok(Vec::new());
         }
-        Ok(self.run(env, Work::Footprints(lms))?.footprints)
+        let heads = self.run(env, Work::Footprints(lms))?.footprints;
+        Ok(match &env.offsets {
+            None => heads,
+            // Sensors off the centre: the device's centred words, then the
+            // host's pass (the CPU path's own, on these words).
+            Some(plan) => {
+                use rayon::prelude::*;
+                (heads.par_iter())
+                    .map(|h| crate::visibility::offset::apply(env, plan, h))
+                    .collect()
+            }
+        })
     }
 
     /// Layers from footprints, computed by `shaders/layers.wgsl`.
@@ -314,6 +325,13 @@ impl GpuEngine {
                 Vec::new(),
                 crate::layers::accumulate(&self.grid, &[], with_sets)?,
             ));
+        }
+        if env.offsets.is_some() {
+            // The offset pass runs on the host between the two shaders.
+            let fps = self.footprints(env, lms)?;
+            let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+            let layers = self.layers(env, &refs, with_sets)?;
+            return Ok((fps, layers));
         }
         let job = Work::FootprintsAndLayers {
             landmarks: lms,
@@ -361,7 +379,8 @@ fn scene_params(env: &Env, free_words: usize) -> VisParams {
         step: g.step as f32,
         half_fov: env.sensor_geoms[0].half as f32,
         reach: env.range_cells.map_or(0.0, |r| (r + 3.0 * m.delta) as f32),
-        n_heads: env.planes() as u32,
+        n_heads: env.head_planes() as u32,
+        unmerged: env.offsets.is_some() as u32,
         heads: std::array::from_fn(|h| match env.sensor_geoms.get(h) {
             Some(hd) => [hd.yaw as f32, hd.half as f32, hd.full as u32 as f32, 0.0],
             None => [0.0; 4],

@@ -58,7 +58,10 @@ pub struct VisParams {
     pub step: f32,
     pub half_fov: f32,
     pub reach: f32,
-    pub _pad3: f32,
+    /// 1: some sensor is mounted off the robot's centre, and each entry
+    /// writes its own sensor's centred words, unmerged (the host's
+    /// `visibility::offset` pass merges them).
+    pub unmerged: u32,
     pub _pad4: f32,
     /// Per sensor: (yaw, (alpha - step) / 2, 1 for a full turn, 0), radians.
     pub heads: [[f32; 4]; MAX_SENSORS],
@@ -300,6 +303,7 @@ pub(super) mod tests {
         assert_eq!(offset_of!(VisParams, has_range), 36);
         assert_eq!(offset_of!(VisParams, delta), 48);
         assert_eq!(offset_of!(VisParams, half_fov), 64);
+        assert_eq!(offset_of!(VisParams, unmerged), 72);
         assert_eq!(size_of::<GpuLandmark>(), 144);
         assert_eq!(offset_of!(GpuLandmark, head_range2), 80);
         assert_eq!(offset_of!(GpuLandmark, has_range), 44);
@@ -349,6 +353,7 @@ pub(super) mod tests {
             ("step", offset_of!(VisParams, step)),
             ("half_fov", offset_of!(VisParams, half_fov)),
             ("reach", offset_of!(VisParams, reach)),
+            ("unmerged", offset_of!(VisParams, unmerged)),
             ("n_heads", offset_of!(VisParams, n_heads)),
             ("heads", offset_of!(VisParams, heads)),
         ];

@@ -274,6 +274,10 @@ pub struct HeadReport {
     /// `null` when infinite.
     pub range: Option<f64>,
     pub min_range: f64,
+    /// Mounting position in the robot's frame (x along the heading, y to
+    /// its left); 0, 0 at the robot's centre.
+    pub x: f64,
+    pub y: f64,
 }
 
 impl HeadReport {
@@ -289,6 +293,8 @@ impl HeadReport {
                     effective_fov_deg: h.fov.to_degrees() - step,
                     range: h.range,
                     min_range: h.min_range,
+                    x: h.offset.x,
+                    y: h.offset.y,
                 })
                 .collect()
         })

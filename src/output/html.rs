@@ -80,6 +80,9 @@ struct SensorPart {
     yaw_deg: f64,
     fov_deg: f64,
     range: Option<f64>,
+    /// Mounting position in the robot's frame: the cone is drawn from it.
+    x: f64,
+    y: f64,
 }
 
 #[derive(Serialize)]
@@ -282,6 +285,8 @@ pub fn report_html(input: &HtmlInput) -> Result<String> {
                     yaw_deg: h.yaw.to_degrees(),
                     fov_deg: h.fov.to_degrees(),
                     range: h.range,
+                    x: h.offset.x,
+                    y: h.offset.y,
                 })
                 .collect(),
         },

@@ -26,11 +26,13 @@ const LANDMARK_R: (f64, f64) = (4.5, 3.0);
 const LANDMARK_SMALL_R: (f64, f64) = (2.5, 1.5);
 
 /// One sensor's field of view in a picture: its mounting angle from the
-/// robot's heading and its opening, radians.
+/// robot's heading and its opening, radians, and where it is mounted
+/// (robot frame, scene units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cone {
     pub yaw: f64,
     pub fov: f64,
+    pub offset: DVec2,
 }
 
 impl Cone {
@@ -40,6 +42,7 @@ impl Cone {
             .map(|h| Cone {
                 yaw: h.yaw,
                 fov: h.fov,
+                offset: h.offset,
             })
             .collect()
     }
@@ -539,19 +542,35 @@ impl Canvas {
 
     /// A compass-like inset: a circle with the robot's heading as an
     /// arrow and the edges of each sensor's field of view, centred at a
-    /// pixel.
+    /// pixel. Sensors mounted off the robot's centre are drawn where they
+    /// sit (the farthest at half the radius; a dot each, its cone's edges
+    /// from there): the robot's sensor layout at this heading.
     pub fn sensor_inset(&mut self, centre: (f64, f64), radius: f64, theta: f64, cones: &[Cone]) {
         self.circle_px(centre.0, centre.1, radius, 1.0, DARK_GREY);
+        let far = cones.iter().map(|c| c.offset.length()).fold(0.0, f64::max);
+        let per_unit = if far > 0.0 { radius * 0.5 / far } else { 0.0 };
         for cone in cones {
+            let o = DVec2::from_angle(theta).rotate(cone.offset) * per_unit;
+            let at = (centre.0 + o.x, centre.1 - o.y);
+            let reach = if far > 0.0 { radius * 0.5 } else { radius };
             if cone.fov < std::f64::consts::TAU - 1e-9 {
                 for side in [-0.5, 0.5] {
                     let a = theta + cone.yaw + side * cone.fov;
-                    let end = (centre.0 + a.cos() * radius, centre.1 - a.sin() * radius);
-                    self.line_px(centre, end, 1.0, DARK_GREY);
+                    let end = (at.0 + a.cos() * reach, at.1 - a.sin() * reach);
+                    self.line_px(at, end, 1.0, DARK_GREY);
                 }
+            }
+            if far > 0.0 {
+                self.line_px(centre, at, 1.0, DARK_GREY);
             }
         }
         self.arrow_px(centre, theta, radius * 0.95, 2.0, BLUE);
+        // The sensors' dots over the arrow: one mounted straight ahead
+        // (a forklift's mast) stays visible.
+        for cone in cones.iter().filter(|_| far > 0.0) {
+            let o = DVec2::from_angle(theta).rotate(cone.offset) * per_unit;
+            self.disk_px(centre.0 + o.x, centre.1 - o.y, 2.5, DARK_GREY);
+        }
     }
 }
 
@@ -573,5 +592,33 @@ mod tests {
         let (x, y) = c.px(DVec2::new(0.5, 0.5));
         assert_eq!(c.get(x as u32, y as u32), RED);
         assert_eq!(c.into_image().get_pixel(0, 0).0, WHITE);
+    }
+    /// The inset draws each sensor where it is mounted, turned by the
+    /// heading, the farthest at half the radius; at the centre, no dot.
+    #[test]
+    fn sensor_inset_draws_the_layout_at_the_heading() {
+        let cone = |x: f64, y: f64| Cone {
+            yaw: 0.0,
+            fov: std::f64::consts::TAU,
+            offset: DVec2::new(x, y),
+        };
+        let (centre, r) = ((50.0, 50.0), 40.0);
+        // 1.2 ahead, heading +y (a quarter turn): the dot is 20 px up.
+        let mut c = Canvas::blank(100, 100);
+        c.sensor_inset(centre, r, std::f64::consts::FRAC_PI_2, &[cone(1.2, 0.0)]);
+        assert_eq!(c.get(50, 30), DARK_GREY);
+        assert_ne!(c.get(70, 50), DARK_GREY);
+        // Two corners: (0.5, 0.35) and (-0.5, -0.35) at heading 0, the
+        // first right of and above the centre, the second opposite.
+        let mut c = Canvas::blank(100, 100);
+        c.sensor_inset(centre, r, 0.0, &[cone(0.5, 0.35), cone(-0.5, -0.35)]);
+        let s = 20.0 / DVec2::new(0.5, 0.35).length();
+        let (dx, dy) = ((0.5 * s).round() as u32, (0.35 * s).round() as u32);
+        assert_eq!(c.get(50 + dx, 50 - dy), DARK_GREY);
+        assert_eq!(c.get(50 - dx, 50 + dy), DARK_GREY);
+        // At the centre nothing but the circle and the heading's arrow.
+        let mut c = Canvas::blank(100, 100);
+        c.sensor_inset(centre, r, std::f64::consts::FRAC_PI_2, &[cone(0.0, 0.0)]);
+        assert_ne!(c.get(50, 70), DARK_GREY);
     }
 }

@@ -284,8 +284,17 @@ impl<'a> Ctx<'a> {
             None => {
                 let names: Vec<String> = (s.list.iter())
                     .map(|h| {
+                        let at = if h.offset != glam::DVec2::ZERO {
+                            format!(
+                                " mounted at ({}, {})",
+                                crate::fmt::short(h.offset.x),
+                                crate::fmt::short(h.offset.y)
+                            )
+                        } else {
+                            String::new()
+                        };
                         format!(
-                            "{} {} deg at {} deg, range {}",
+                            "{} {} deg at {} deg{at}, range {}",
                             h.name,
                             fmt_deg(h.fov.to_degrees()),
                             fmt_deg(h.yaw.to_degrees()),

@@ -420,8 +420,17 @@ fn fov_legend(s: &crate::scene::Sensors) -> Vec<Legend> {
     }
     (s.list.iter())
         .map(|h| {
+            let at = if h.offset != glam::DVec2::ZERO {
+                format!(
+                    ", mounted at ({}, {})",
+                    crate::fmt::short(h.offset.x),
+                    crate::fmt::short(h.offset.y)
+                )
+            } else {
+                String::new()
+            };
             Legend::Text(format!(
-                "{}: {} deg at {} deg",
+                "{}: {} deg at {} deg{at}",
                 h.name,
                 fmt_deg(h.fov.to_degrees()),
                 fmt_deg(h.yaw.to_degrees())

@@ -129,6 +129,10 @@ pub(crate) struct RawListedSensor {
     /// A number or "inf", as `[sensor] range`.
     pub range: Given<toml::Value>,
     pub min_range: Option<Given<f64>>,
+    /// Mounting position in the robot's frame (x along the heading, y to
+    /// its left), scene units; default 0.
+    pub x: Option<Given<f64>>,
+    pub y: Option<Given<f64>>,
 }
 
 #[derive(Deserialize)]

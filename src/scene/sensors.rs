@@ -1,8 +1,11 @@
 //! The robot's sensors (DESIGN.md 1, 3 and 6): `[sensor]` with `range` and
 //! `fov_deg` is one sensor along the robot's heading, as the paper has it;
 //! `[[sensors]]` lists several, each with its own mounting angle, opening
-//! and range, and `[sensor]` then keeps only `min_landmarks`. Every sensor
-//! sits at the robot's centre (mounting offsets are not modelled).
+//! and range, and `[sensor]` then keeps only `min_landmarks`. A listed
+//! sensor may be mounted off the robot's centre (`x`, `y` in the robot's
+//! frame); `[sensor]` alone sits at the centre. A pan unit turning sensors
+//! mounted off its axis is not modelled, so `[robot] pan_limit_deg` > 0
+//! with an offset sensor is refused ([`refuse_pan_with_offsets`]).
 //!
 //! Owns the sensor types and the validation of both forms (a scene giving
 //! both is refused, naming the field and its line). Never decides what a
@@ -13,12 +16,13 @@ use super::raw::{At, Given, RawListedSensor, RawSensor};
 use super::{MAX_MIN_LANDMARKS, Sensors};
 use crate::error::Result;
 use crate::fmt::short;
+use glam::DVec2;
 
 /// Most sensors a scene may list (the shaders keep one word per sensor of a
 /// cell in registers).
 pub const MAX_SENSORS: usize = 8;
 
-/// One sensor of the robot, at its centre.
+/// One sensor of the robot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensor {
     /// Its name in messages and pictures (`[sensor]` alone: "sensor").
@@ -31,6 +35,18 @@ pub struct Sensor {
     pub range: Option<f64>,
     /// Nearest distance it detects at (0: none).
     pub min_range: f64,
+    /// Where it is mounted, in the robot's frame: x along the heading, y
+    /// to its left, scene units ((0, 0): the robot's centre). At heading
+    /// theta it stands at the robot's position plus this turned by theta.
+    pub offset: DVec2,
+}
+
+impl Sensor {
+    /// Where the sensor stands when the robot is at `x` with heading
+    /// `theta`.
+    pub fn position(&self, x: DVec2, theta: f64) -> DVec2 {
+        x + DVec2::from_angle(theta).rotate(self.offset)
+    }
 }
 
 impl Sensors {
@@ -45,6 +61,7 @@ impl Sensors {
                 fov,
                 range,
                 min_range: 0.0,
+                offset: DVec2::ZERO,
             }],
             listed: false,
         }
@@ -56,6 +73,11 @@ impl Sensors {
         self.list
             .iter()
             .try_fold(0.0f64, |far, h| h.range.map(|r| far.max(r)))
+    }
+
+    /// Whether some sensor is mounted off the robot's centre.
+    pub fn has_offsets(&self) -> bool {
+        self.list.iter().any(|h| h.offset != DVec2::ZERO)
     }
 
     /// The one sensor of a scene with `[sensor]` alone.
@@ -232,11 +254,54 @@ fn head(cx: &Ctx, s: usize, raw: &RawListedSensor, before: &[Sensor]) -> Result<
             m.value
         }
     };
+    let coord = |g: &Option<Given<f64>>, axis: &str, along: &str| -> Result<f64> {
+        let Some(c) = g else { return Ok(0.0) };
+        if !(c.value.is_finite() && c.value.abs() <= MAX_OFFSET) {
+            let v = short(c.value);
+            let m = format!(
+                "{v} is not a valid mounting position; give scene units in [-{MAX_OFFSET}, {MAX_OFFSET}] in the robot's frame ({axis} {along}; 0 is the robot's centre)"
+            );
+            return Err(cx.refuse(&field(axis), c, v, m));
+        }
+        Ok(c.value)
+    };
+    let offset = DVec2::new(
+        coord(&raw.x, "x", "along the heading")?,
+        coord(&raw.y, "y", "to the robot's left")?,
+    );
     Ok(Sensor {
         name,
         yaw,
         fov,
         range,
         min_range,
+        offset,
     })
+}
+
+/// Farthest a sensor may be mounted from the robot's centre along either
+/// axis, scene units: far beyond any vehicle, and it keeps the
+/// visibility stage's blocks of cells (visibility/offset.rs) bounded.
+pub const MAX_OFFSET: f64 = 100.0;
+
+/// `[robot] pan_limit_deg` > 0 turns the sensors about the robot's centre;
+/// a sensor mounted off it would turn about the pan unit's own axis,
+/// which is not modelled: refused, naming the field.
+pub(super) fn refuse_pan_with_offsets(
+    cx: &Ctx,
+    robot: Option<&Given<f64>>,
+    sensors: &Sensors,
+) -> Result<()> {
+    let (Some(p), Some(s)) = (
+        robot.filter(|p| p.value > 0.0),
+        sensors.list.iter().position(|h| h.offset != DVec2::ZERO),
+    ) else {
+        return Ok(());
+    };
+    let v = short(p.value);
+    let m = format!(
+        "{v} is not valid with sensors[{s}] (\"{}\") mounted off the robot's centre: the pan of a sensor off its axis is not modelled; give pan_limit_deg = 0, or mount the sensors at x = 0, y = 0",
+        sensors.list[s].name
+    );
+    Err(cx.refuse("robot.pan_limit_deg", p, v, m))
 }

@@ -50,6 +50,8 @@ pub(super) fn scene(
     let grid = grid(&cx, &raw.grid, narrowest, &workspace)?;
     let sensors = checked.sensors;
     let robot = raw.robot.as_ref().map(|r| robot(&cx, r)).transpose()?;
+    let pan = raw.robot.as_ref().and_then(|r| r.pan_limit_deg.as_ref());
+    super::sensors::refuse_pan_with_offsets(&cx, pan, &sensors)?;
     let optimize = optimize(&cx, raw.optimize.as_ref())?;
     let markers = markers(&cx, raw.markers.as_ref(), sensors.range())?;
     let landmarks = landmarks(&cx, &raw.landmarks, &workspace, map.as_ref())?;

@@ -104,6 +104,10 @@ struct HeadFile<'a> {
     range: toml::Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     min_range: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    x: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    y: Option<f64>,
 }
 
 /// A range as the file spells it: a number, or "inf".
@@ -287,6 +291,8 @@ pub(super) fn write_scene(s: &Scene) -> String {
                     fov_deg: exact_degrees(h.fov),
                     range: range_value(h.range),
                     min_range: (h.min_range > 0.0).then_some(h.min_range),
+                    x: (h.offset.x != 0.0).then_some(h.offset.x),
+                    y: (h.offset.y != 0.0).then_some(h.offset.y),
                 })
                 .collect(),
         },

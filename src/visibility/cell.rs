@@ -46,7 +46,9 @@ pub fn cell_footprint_with(
 
 /// The words of cell (i, j) for every sensor, one per plane: each
 /// sensor's layer range where its own band holds, merged into disjoint
-/// ranges ([`union_arcs`]); `out` has one slot per sensor.
+/// ranges ([`union_arcs`]); `out` has one slot per sensor. With sensors
+/// mounted off the centre they are left unmerged, each sensor's own
+/// (what `offset::apply` reads).
 pub fn cell_words_with(
     env: &Env,
     lm: &LandmarkGeom,
@@ -65,7 +67,9 @@ pub fn cell_words_with(
             *w = h.layer_range(phi_min, phi_max, m, &env.grid).word();
         }
     }
-    union_arcs(out, env.grid.layers);
+    if env.offsets.is_none() {
+        union_arcs(out, env.grid.layers);
+    }
 }
 
 /// The directions phi_min ..= phi_max from the cell's corners to B

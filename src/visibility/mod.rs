@@ -35,6 +35,7 @@ pub mod brute;
 mod cell;
 pub mod contact;
 pub mod marker;
+pub mod offset;
 mod row;
 pub mod sensors;
 pub mod sight;
@@ -234,6 +235,9 @@ pub struct Env {
     /// `[markers]`, and the markers of the scene's own landmarks by position.
     pub markers: MarkerDefaults,
     pub scene_markers: Vec<(DVec2, Marker)>,
+    /// Sensors mounted off the robot's centre ([`offset`]); `None` when
+    /// every sensor sits at it.
+    pub offsets: Option<offset::OffsetPlan>,
 }
 
 impl Env {
@@ -256,6 +260,7 @@ impl Env {
                 .collect(),
             markers: scene.markers,
             scene_markers: scene.landmarks.iter().map(|l| (l.pos, l.marker)).collect(),
+            offsets: offset::OffsetPlan::new(&scene.sensors.list, &grid),
         })
     }
 
@@ -264,8 +269,20 @@ impl Env {
         self.workspace.area()
     }
 
-    /// Words per cell of a footprint: one plane per sensor.
+    /// Words per cell of a footprint: one plane per sensor, or with
+    /// sensors mounted off the centre [`offset::OffsetPlan::planes`].
     pub fn planes(&self) -> usize {
+        match &self.offsets {
+            None => self.sensor_geoms.len(),
+            Some(p) => p.planes(),
+        }
+    }
+
+    /// Planes of the per-sensor stage: one per sensor, merged into
+    /// disjoint ranges when every sensor sits at the centre (then these
+    /// are the footprint's planes), each sensor's own centred words when
+    /// some do not (the input of [`offset::apply`]).
+    pub fn head_planes(&self) -> usize {
         self.sensor_geoms.len()
     }
 
@@ -595,15 +612,25 @@ pub fn shadow_spans(env: &Env, lm: &LandmarkGeom, m: &Margins, reach: &Reach) ->
     diff
 }
 
-/// The footprint of one landmark on the CPU (f64): one plane of (ny, nx)
-/// packed words per sensor ([`Env::planes`], plane-major; [`sensors`]).
-/// Only the cells of the landmark's [`Reach`] are visited; the others are
-/// beyond range and stay 0.
+/// The footprint of one landmark on the CPU (f64): [`Env::planes`]
+/// planes of (ny, nx) packed words (plane-major; [`sensors`]; with
+/// sensors mounted off the centre, [`offset`]'s pass over each sensor's
+/// centred words). Only the cells of the landmark's [`Reach`] are
+/// visited for those; the others are beyond range and stay 0.
 pub fn footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
+    let heads = head_footprint(env, lm, m);
+    match &env.offsets {
+        None => heads,
+        Some(plan) => offset::apply(env, plan, &heads),
+    }
+}
+
+/// The per-sensor stage of [`footprint`]: [`Env::head_planes`] planes.
+fn head_footprint(env: &Env, lm: &LandmarkGeom, m: &Margins) -> Vec<u32> {
     let g = &env.grid;
     let reach = Reach::new(env, lm, m);
     let diff = shadow_spans(env, lm, m, &reach);
-    let planes = env.planes();
+    let planes = env.head_planes();
     let band_words = g.nx * FOOTPRINT_BAND;
     // Bands of rows, each a task: a band walks its rows in order, so the
     // top line of corner angles of a row is the bottom line of the next,

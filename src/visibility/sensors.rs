@@ -74,6 +74,12 @@ impl SensorGeom {
     }
 }
 
+/// Most ranges [`union_arcs`] merges: one per sensor, or with sensors
+/// mounted off the centre the centred ones' and one per anchor
+/// ([`super::offset::ANCHORS`]). The WGSL twin merges the sensors' alone
+/// (8 slots): the offset pass runs on the host.
+pub const MAX_ARCS: usize = MAX_SENSORS + super::offset::ANCHORS;
+
 /// The union of the ranges `words[..n]` on the circle of `layers` layers,
 /// written back as disjoint ranges in ascending order of their first layer
 /// (a full circle as layers 0 .. T), the other slots [`LayerRange::EMPTY`].
@@ -81,10 +87,10 @@ impl SensorGeom {
 /// union gives the same words. The WGSL twin is `union_arcs`.
 pub fn union_arcs(words: &mut [u32], layers: usize) {
     let n = words.len();
-    debug_assert!(n <= MAX_SENSORS);
+    assert!(n <= MAX_ARCS, "{n} ranges; at most {MAX_ARCS}");
     let t = layers as u32;
     // (start, end) on the unrolled line, start < T, end - start <= T.
-    let mut arcs = [(0u32, 0u32); MAX_SENSORS];
+    let mut arcs = [(0u32, 0u32); MAX_ARCS];
     let mut m = 0;
     for &w in words.iter() {
         let r = LayerRange::from_word(w);
@@ -109,7 +115,7 @@ pub fn union_arcs(words: &mut [u32], layers: usize) {
     }
     // Merge along the line, then the last arc with the first ones it
     // reaches past T.
-    let mut out = [(0u32, 0u32); MAX_SENSORS];
+    let mut out = [(0u32, 0u32); MAX_ARCS];
     let mut o = 0;
     for &(s, e) in &arcs[..m] {
         if o > 0 && s <= out[o - 1].1 {

@@ -85,22 +85,49 @@ fn bracket(dev: &SharedGpu, scene: &Scene) -> (u64, u64) {
     let got = g.footprints(&env, &lms).unwrap();
     assert_eq!(got.len(), lms.len());
     let (mut cells_lower, mut cells_gpu) = (0u64, 0u64);
+    let cells = env.grid.cells();
+    // The layers of a cell over every plane (several sensors, or sensors
+    // mounted off the centre: disjoint ranges whose split into planes may
+    // differ between paths that count different sets).
+    let layers_of = |fp: &[u32], c: usize| -> Vec<usize> {
+        (0..t)
+            .filter(|&k| locspace::visibility::sensors::covers(fp, cells, c, k, t))
+            .collect()
+    };
     for b in 0..lms.len() {
-        for c in 0..env.grid.cells() {
-            let (lo, gw, up) = (lower[b][c], got[b][c], upper[b][c]);
+        for c in 0..cells {
+            if env.planes() == 1 {
+                let (lo, gw, up) = (lower[b][c], got[b][c], upper[b][c]);
+                assert!(
+                    within(lo, gw, t) && within(gw, up, t),
+                    "{}: landmark {b} at {:?}, cell (i {}, j {}): layers {:?} (CPU, 2x GPU margins) <= {:?} (GPU) <= {:?} (CPU) fails",
+                    scene.origin,
+                    lms[b].pos,
+                    c / env.grid.nx,
+                    c % env.grid.nx,
+                    unpacked(lo),
+                    unpacked(gw),
+                    unpacked(up)
+                );
+                cells_lower += LayerRange::from_word(lo).len() as u64;
+                cells_gpu += LayerRange::from_word(gw).len() as u64;
+                continue;
+            }
+            let (lo, gw, up) = (
+                layers_of(&lower[b], c),
+                layers_of(&got[b], c),
+                layers_of(&upper[b], c),
+            );
             assert!(
-                within(lo, gw, t) && within(gw, up, t),
-                "{}: landmark {b} at {:?}, cell (i {}, j {}): layers {:?} (CPU, 2x GPU margins) <= {:?} (GPU) <= {:?} (CPU) fails",
+                lo.iter().all(|k| gw.contains(k)) && gw.iter().all(|k| up.contains(k)),
+                "{}: landmark {b} at {:?}, cell (i {}, j {}): layers {lo:?} (CPU, 2x GPU margins) <= {gw:?} (GPU) <= {up:?} (CPU) fails",
                 scene.origin,
                 lms[b].pos,
                 c / env.grid.nx,
                 c % env.grid.nx,
-                unpacked(lo),
-                unpacked(gw),
-                unpacked(up)
             );
-            cells_lower += LayerRange::from_word(lo).len() as u64;
-            cells_gpu += LayerRange::from_word(gw).len() as u64;
+            cells_lower += lo.len() as u64;
+            cells_gpu += gw.len() as u64;
         }
     }
     (cells_lower, cells_gpu)

@@ -32,6 +32,7 @@ mod map_cli;
 mod markers;
 mod nav2;
 mod objectives;
+mod offsets;
 mod optimize;
 mod output_folder;
 mod pictures;
