@@ -11,6 +11,7 @@ mod graph;
 mod optimize;
 mod out;
 mod plan;
+mod serve;
 mod signal;
 mod stack;
 
@@ -49,6 +50,8 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Is a route safe with the scene's markers? Samples it with the pose test: route.json, route.png.
     CheckRoute(check_route::CheckRouteArgs),
+    /// A live editor in the browser: drag, add and delete markers and see the localization space change (prints the URL to open first).
+    Serve(serve::ServeArgs),
 }
 
 /// A ROS map_server YAML file rather than a scene: by its extension.
@@ -203,10 +206,10 @@ pub struct SceneArgs {
     /// Layer width in degrees (must divide 360).
     #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
     pub theta_step: Option<f64>,
-    /// Sensors opening in degrees.
+    /// Sensor opening in degrees.
     #[arg(long, value_parser = finite, allow_hyphen_values = true)]
     pub fov: Option<f64>,
-    /// Sensors range in scene units, or "inf".
+    /// Sensor range in scene units, or "inf".
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
     /// Landmarks needed to localize (l).
@@ -251,10 +254,18 @@ impl SceneArgs {
             Some(p) if is_map_yaml(p) => Scene::from_map_yaml(p, &ov)?,
             p => Scene::load_or_default(p, &ov)?,
         };
-        Ok(match &self.landmarks_file {
+        let scene = match &self.landmarks_file {
             Some(f) => scene.with_landmarks_file(f)?,
             None => scene,
-        })
+        };
+        let from = self
+            .landmarks_file
+            .as_ref()
+            .map_or(scene.origin.clone(), |f| f.display().to_string());
+        for w in scene.marker_warnings() {
+            errln!("warning: {from}: {w}");
+        }
+        Ok(scene)
     }
 
     /// A short name for output folders: the file stem, or "u_shape".
@@ -350,6 +361,10 @@ const FLAGS: &[(&str, &str)] = &[
     ("nav2_speed_floor", "--nav2-speed-floor"),
     ("tag_z", "--tag-z"),
     ("tag_size", "--tag-size"),
+    ("imk_type", "--imk-type"),
+    ("imk_subtype", "--imk-subtype"),
+    ("imk_size", "--imk-size"),
+    ("imk_layer", "--imk-layer"),
     ("out", "--out"),
 ];
 
@@ -387,6 +402,7 @@ pub fn run() -> i32 {
         Command::Optimize(a) => optimize::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::CheckRoute(a) => check_route::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(code) => code,

@@ -88,7 +88,11 @@ fn pose(name: &'static str, s: &str) -> Result<[f64; 3]> {
         )
         .into());
     }
-    Ok([v[0], v[1], v[2].to_radians()])
+    Ok([
+        v[0],
+        v[1],
+        locspace::geometry::heading_deg(v[2]).to_radians(),
+    ])
 }
 
 /// The queries to plan: --start/--goal, else the scene's [[plan]] ones;
@@ -128,15 +132,14 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     if a.radius.is_some() || a.pan_limit.is_some() {
         scene = scene.with_robot(a.radius, a.pan_limit)?;
     }
-    if a.rotation_weight < 0.0 {
-        return Err(locspace::Error::parameter(
-            "rotation_weight",
-            a.rotation_weight,
-            "give a number >= 0",
-        )
-        .into());
-    }
     let queries = queries(&a, &scene)?;
+    let opts = PlanOptions {
+        rotation_weight: a.rotation_weight,
+        allow_blind: a.allow_blind,
+        smooth: !a.no_smooth,
+    };
+    // Before any work: the range depends on the grid alone.
+    opts.check(&locspace::grid::Grid::new(&scene)?)?;
     let generation = a.out.begin("plan", "plan", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
@@ -158,11 +161,6 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             e => e,
         })?;
     }
-    let opts = PlanOptions {
-        rotation_weight: a.rotation_weight,
-        allow_blind: a.allow_blind,
-        smooth: !a.no_smooth,
-    };
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",

@@ -257,9 +257,12 @@ impl MarkerDefaults {
     }
 }
 
-pub use place::wall_normal;
+pub use place::{Facing, facing, same_marker_tolerance, wall_normal};
 
-/// A planning query: poses (x, y, theta in radians) of the robot.
+/// A planning query: poses (x, y, theta in radians) of the robot; a scene
+/// file's theta_deg is reduced into [0, 360) first
+/// ([`crate::geometry::heading_deg`]), so a query read has theta in
+/// [0, 2 pi).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanQuery {
     pub start: [f64; 3],
@@ -430,6 +433,58 @@ impl Scene {
             });
         }
         Ok(s)
+    }
+
+    /// A marker listed twice: when landmark b lies within
+    /// [`same_marker_tolerance`] of an earlier landmark a (the smallest such
+    /// b), what is wrong, naming both as `landmarks[b]` and `landmarks[a]`.
+    /// Every reader of a user's landmarks refuses them (a scene file, a
+    /// landmarks file, `evaluate`'s placements); [`Scene::with_landmarks`]
+    /// does not, for the optimiser's own candidates.
+    pub fn listed_twice(&self) -> Option<String> {
+        let pos = self.landmark_positions();
+        let tol = same_marker_tolerance(&self.workspace);
+        let (a, b) = place::twin(&pos, tol)?;
+        let l = self.sensors.min_landmarks;
+        let (later, earlier) = (format!("landmarks[{b}]"), format!("landmarks[{a}]"));
+        Some(place::twin_message(&later, &earlier, pos[a], tol, l))
+    }
+
+    /// Landmarks that face along or into their wall (DESIGN.md 6): on a
+    /// wall, with a cone, whose normal does not point into the room, though
+    /// part of their cone does (a cone with no direction into the room is
+    /// refused when read). One line each, naming the landmark, the share of
+    /// its cone that sees the room and the wall's inward normal; what the
+    /// binary prints as warnings.
+    pub fn marker_warnings(&self) -> Vec<String> {
+        let deg = |a: f64| crate::fmt::deg(a.to_degrees());
+        let mut out = Vec::new();
+        for (b, l) in self.landmarks.iter().enumerate() {
+            let Some((n, i)) = l.marker.cone() else {
+                continue;
+            };
+            let Some(f) = place::facing(&self.workspace, l.pos, n, i) else {
+                continue;
+            };
+            if f.into_room {
+                continue;
+            }
+            let name = l
+                .name
+                .as_ref()
+                .map(|n| format!(" \"{n}\""))
+                .unwrap_or_default();
+            out.push(format!(
+                "landmarks[{b}]{name} at ({}, {}) faces {} degrees, along or into its wall: only {} of its cone's {} degrees look into the room; the wall's inward normal there is {} degrees (normal_deg is the direction the marker faces, counter-clockwise from +x, not a compass bearing)",
+                crate::fmt::short(l.pos.x),
+                crate::fmt::short(l.pos.y),
+                deg(n),
+                deg(f.seen),
+                deg(f.cone),
+                deg(f.inward),
+            ));
+        }
+        out
     }
 
     /// Landmark positions in file order.
