@@ -117,6 +117,7 @@ fn scene_json(app: &App) -> Value {
             "heads": s.sensors.list.iter().map(|h| serde_json::json!({
                 "name": h.name, "yaw_deg": h.yaw.to_degrees(), "fov_deg": h.fov.to_degrees(),
                 "range": h.range, "min_range": h.min_range,
+                "x": h.offset.x, "y": h.offset.y,
             })).collect::<Vec<_>>(),
         },
         "workspace": {
