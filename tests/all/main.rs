@@ -36,6 +36,7 @@ mod map_cli;
 mod markers;
 mod nav2;
 mod objectives;
+mod offsets;
 mod optimize;
 mod output_folder;
 mod pictures;
