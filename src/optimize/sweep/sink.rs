@@ -1,8 +1,8 @@
 //! What a sweep hands its caller while it runs: its progress and the stop
 //! question ([`Hooks`]: the command line's bars and Ctrl-C), and its state,
 //! best placements and results ([`SweepSink`]: the output layer's folder).
-//! Also the best placement as a scene of its own ([`best_scene`]), and the
-//! files a resumed sweep's earlier runs lack ([`catch_up`]). Never searches.
+//! Also the best placement as a scene of its own (`best_scene`), and the
+//! files a resumed sweep's earlier runs lack (`catch_up`). Never searches.
 
 use super::record::RunResult;
 use super::saved::{SweepConfig, SweepState};
