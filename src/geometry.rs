@@ -104,6 +104,63 @@ pub struct Workspace {
     /// The map image W was outlined from, if any: messages then speak of
     /// its pixels, not of rings the user never wrote.
     pub map_frame: Option<MapFrame>,
+    /// A map's real walls, fitted through its pixel staircase
+    /// (`map::walls`): the normals markers face and the corners; `None`
+    /// for a drawn workspace, whose edges are its walls.
+    pub walls: Option<std::sync::Arc<WallFit>>,
+}
+
+/// One fitted wall of a ring: the ring's edges from vertex `start` to
+/// vertex `end` (cyclically), their inward normal, and whether `start`
+/// is a corner (the fitted walls turn there by 30 degrees or more).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FittedWall {
+    pub start: usize,
+    pub end: usize,
+    /// The inward normal (radians, in (-pi, pi]).
+    pub normal: f64,
+    pub corner: bool,
+}
+
+/// The fitted walls of every ring (outer first), and which wall each edge
+/// belongs to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallFit {
+    pub rings: Vec<Vec<FittedWall>>,
+    /// Per ring, per edge (edge i runs from vertex i to i + 1): its wall.
+    edge_wall: Vec<Vec<u32>>,
+}
+
+impl WallFit {
+    /// The fit of `ws` from each ring's walls (in ring order, each
+    /// starting where the one before ends).
+    pub fn new(rings: Vec<Vec<FittedWall>>, ws: &Workspace) -> WallFit {
+        let edge_wall = ws
+            .rings()
+            .zip(&rings)
+            .map(|(ring, walls)| {
+                let n = ring.len();
+                let mut of = vec![0u32; n];
+                for (k, w) in walls.iter().enumerate() {
+                    let mut i = w.start;
+                    loop {
+                        of[i] = k as u32;
+                        i = (i + 1) % n;
+                        if i == w.end {
+                            break;
+                        }
+                    }
+                }
+                of
+            })
+            .collect();
+        WallFit { rings, edge_wall }
+    }
+
+    /// The wall of edge `edge` of ring `ring`.
+    pub fn wall_of(&self, ring: usize, edge: usize) -> &FittedWall {
+        &self.rings[ring][self.edge_wall[ring][edge] as usize]
+    }
 }
 
 /// Two workspaces are equal when their rings are: the map frame only names
@@ -148,6 +205,7 @@ impl Workspace {
             outer,
             holes,
             map_frame: None,
+            walls: None,
         }
     }
 

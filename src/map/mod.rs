@@ -14,6 +14,7 @@ pub mod outline;
 mod pnm;
 pub mod raster;
 pub mod simplify;
+pub mod walls;
 pub mod yaml;
 
 pub use outline::CHAMFER;
@@ -210,6 +211,7 @@ pub fn from_raster(
         width: w,
         height: h,
     });
+    ws.walls = Some(std::sync::Arc::new(walls::fit(&ws, meta.resolution)));
     let info = MapInfo {
         yaml: path.to_path_buf(),
         meta: meta.clone(),
@@ -271,6 +273,8 @@ impl MapWorld {
         }
         self.info.simplify = tol.max(0.0);
         self.info.edges = self.workspace.rings().map(|r| r.len()).sum();
+        let fit = walls::fit(&self.workspace, self.info.meta.resolution);
+        self.workspace.walls = Some(std::sync::Arc::new(fit));
     }
 
     /// Distance from `p` to the nearest pixel of the region taken (closed

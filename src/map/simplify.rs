@@ -383,6 +383,7 @@ impl State {
             outer,
             holes: it.collect(),
             map_frame: None,
+            walls: None,
         }
     }
 }

@@ -29,7 +29,7 @@ pub mod space;
 pub mod sweep;
 
 // The modules' former paths (`optimize::fitness`, ...), kept for callers.
-pub use score::{bound, candidates, coverage, fitness, focus};
+pub use score::{bound, candidates, coverage, fitness, focus, lp};
 pub use search::{climber, construct, exact, greedy, ils, lattice};
 pub use sweep::{record, rerank, state, target};
 

@@ -26,31 +26,74 @@ use std::f64::consts::{PI, TAU};
 pub fn wall_normal(w: &Workspace, pos: DVec2) -> Option<f64> {
     let tol = snap_tolerance(w);
     let edges = w.edges();
-    let near: Vec<_> = edges
-        .iter()
-        .filter(|e| closest_on_segment(e.a, e.b, pos).0 <= tol)
+    let near: Vec<usize> = (0..edges.len())
+        .filter(|&i| closest_on_segment(edges[i].a, edges[i].b, pos).0 <= tol)
         .collect();
-    let dir = match near.as_slice() {
-        [e] => angle_of(e.b - e.a) + PI / 2.0,
-        [e0, e1] => {
-            // The incoming edge ends at the vertex, the outgoing starts there;
-            // the free directions run from the outgoing edge counter-clockwise
-            // to the reversed incoming one.
-            let (inc, out) = if e0.b == e1.a {
-                (e0, e1)
-            } else if e1.b == e0.a {
-                (e1, e0)
-            } else {
-                return None;
+    // The incoming edge ends at the vertex, the outgoing starts there.
+    let at_vertex = |i: usize, j: usize| {
+        if edges[i].b == edges[j].a {
+            Some((i, j))
+        } else if edges[j].b == edges[i].a {
+            Some((j, i))
+        } else {
+            None
+        }
+    };
+    // (The direction of the outgoing wall, and of the incoming one
+    // reversed.)
+    let (out_dir, back_dir) = match near.as_slice() {
+        [i] => {
+            let d = match &w.walls {
+                Some(fit) => {
+                    let (r, k) = ring_edge(w, *i);
+                    fit.wall_of(r, k).normal
+                }
+                None => angle_of(edges[*i].b - edges[*i].a) + PI / 2.0,
             };
-            let start = angle_of(out.b - out.a);
-            let width = (angle_of(inc.a - out.a) - start).rem_euclid(TAU);
-            start + width / 2.0
+            return Some(wrap(d));
+        }
+        [i, j] => {
+            let (inc, out) = at_vertex(*i, *j)?;
+            match &w.walls {
+                Some(fit) => {
+                    let (ri, ki) = ring_edge(w, inc);
+                    let (ro, ko) = ring_edge(w, out);
+                    let (wi, wo) = (fit.wall_of(ri, ki), fit.wall_of(ro, ko));
+                    if wi == wo {
+                        // A step of the staircase inside one wall.
+                        return Some(wrap(wo.normal));
+                    }
+                    (wo.normal - PI / 2.0, wi.normal + PI / 2.0)
+                }
+                None => (
+                    angle_of(edges[out].b - edges[out].a),
+                    angle_of(edges[inc].a - edges[out].a),
+                ),
+            }
         }
         _ => return None,
     };
-    let r = (dir + PI).rem_euclid(TAU) - PI;
-    Some(if r <= -PI { r + TAU } else { r })
+    // The free directions run from the outgoing wall counter-clockwise to
+    // the reversed incoming one: their bisector.
+    let width = (back_dir - out_dir).rem_euclid(TAU);
+    Some(wrap(out_dir + width / 2.0))
+}
+
+/// The ring and the edge within it of edge `i` of [`Workspace::edges`].
+fn ring_edge(w: &Workspace, mut i: usize) -> (usize, usize) {
+    for (r, ring) in w.rings().enumerate() {
+        if i < ring.len() {
+            return (r, i);
+        }
+        i -= ring.len();
+    }
+    unreachable!("an edge of the workspace")
+}
+
+/// An angle in (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let r = (a + PI).rem_euclid(TAU) - PI;
+    if r <= -PI { r + TAU } else { r }
 }
 
 /// Checks that `p` lies in W and returns the position to use.

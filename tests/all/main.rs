@@ -5,6 +5,7 @@
 mod common;
 
 mod analytic;
+mod bound;
 mod checkpoint;
 mod cli_build;
 mod cones;

@@ -32,4 +32,5 @@ mod device;
 pub mod fitness;
 pub mod focus;
 mod held;
+pub mod lp;
 pub mod scored;

@@ -1,0 +1,782 @@
+//! The linear relaxation of "the best n of these candidates" (issue 42,
+//! item 2), solved by a first-order primal-dual method with a valid upper
+//! bound at every step.
+//!
+//! Items i (voxels or cells) weigh w_i > 0; an item counts when at least
+//! `need` placed candidates cover it. The relaxation:
+//!
+//!   P(n) = max sum_i w_i y_i  s.t.  need y_i <= (A x)_i,  0 <= y <= 1,
+//!          sum_c x_c = n,  0 <= x <= 1,
+//!
+//! where (A x)_i sums x over the candidates covering i. With prices
+//! mu_i = (w_i / need) nu_i, nu in [0, 1], weak duality gives for every nu
+//!
+//!   B(nu) = sum_i w_i (1 - nu_i) + (the n largest of a_c),
+//!   a_c = sum_{i covered by c} (w_i / need) nu_i,
+//!
+//! at or above P(n), hence above every placement of n candidates (a 0/1
+//! point). And for every feasible x, f(x) = sum_i w_i min(1, (A x)_i / need)
+//! is at or below P(n). So min B over the iterates is a bound, max f a
+//! witness of how tight it is; their gap says how far the bound can be
+//! from P(n).
+//!
+//! The solver is PDHG (Chambolle and Pock's primal-dual hybrid gradient, as
+//! PDLP runs it) on the saddle problem min_nu max_x L(x, nu) = sum w +
+//! sum_i w_i nu_i ((A x)_i / need - 1) over x in the capped simplex and nu
+//! in the box: diagonal steps (Pock and Chambolle's, alpha = 1: one over a
+//! column's and a row's sum), adaptive restarts to the current or the
+//! averaged iterate on the duality gap (both sets are bounded, so the gap
+//! itself is the restart measure), and the primal weight updated at each
+//! restart. Each step is two products with A, made on runs of consecutive
+//! items (a candidate's footprint is a few runs per grid row): prefix sums
+//! for A^T, difference arrays for A. The products are summed in a fixed
+//! order whatever the threads, so the same problem gives the same bound.
+//!
+//! Owns the relaxation's numbers only; which items and candidates it holds
+//! is the caller's ([`super::bound`]).
+
+use rayon::prelude::*;
+
+/// The relaxation's data: items, weights and the candidates' runs.
+#[derive(Clone, Debug)]
+pub struct CoverLp {
+    /// Item weights (0: the item never counts, its price stays 0).
+    weight: Vec<f64>,
+    /// w_i / need.
+    scaled: Vec<f64>,
+    need: f64,
+    /// Candidates covering each item (the dual step's scale).
+    cover: Vec<u32>,
+    /// Candidate c's runs are `runs[offsets[c]..offsets[c + 1]]`, each
+    /// [start, end) of item indices.
+    offsets: Vec<usize>,
+    runs: Vec<[u32; 2]>,
+    /// Per candidate, the sum of its items' scaled weights (the primal
+    /// step's scale; 0: it covers nothing that weighs).
+    colsum: Vec<f64>,
+    /// Sum of the weights (the bound when every item counts).
+    total: f64,
+    /// Fixed chunks of candidates for the scatter of A x (each its own
+    /// difference array), summed in order.
+    chunks: usize,
+}
+
+/// How far to solve, and when to stop early.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LpParams {
+    /// Stop when (bound - primal) <= tol * bound.
+    pub tol: f64,
+    /// Steps at most.
+    pub max_steps: usize,
+    /// Stop as soon as the bound is below this (it then rules the value
+    /// out); `None`: never.
+    pub stop_below: Option<f64>,
+    /// Stop as soon as a primal point reaches this (the relaxation cannot
+    /// rule it out); `None`: never.
+    pub stop_above: Option<f64>,
+}
+
+impl Default for LpParams {
+    fn default() -> LpParams {
+        LpParams {
+            tol: 2e-3,
+            max_steps: 20_000,
+            stop_below: None,
+            stop_above: None,
+        }
+    }
+}
+
+/// What a solve found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LpSolution {
+    /// An upper bound on P(n): the least B(nu) seen, times (1 + 1e-9) for
+    /// rounding.
+    pub bound: f64,
+    /// A lower bound on P(n): the best f(x) seen.
+    pub primal: f64,
+    /// Steps taken, and restarts.
+    pub steps: usize,
+    pub restarts: usize,
+    /// The primal and dual points of the best values (a warm start).
+    pub x: Vec<f64>,
+    pub nu: Vec<f64>,
+}
+
+impl LpSolution {
+    /// The relative gap between bound and primal.
+    pub fn gap(&self) -> f64 {
+        if self.bound > 0.0 {
+            ((self.bound - self.primal) / self.bound).max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Running sums of the iterates since the last restart.
+struct Average {
+    count: f64,
+    x: Vec<f64>,
+    nu: Vec<f64>,
+    s: Vec<f64>,
+    a: Vec<f64>,
+}
+
+impl Average {
+    fn new(m: usize, items: usize) -> Average {
+        Average {
+            count: 0.0,
+            x: vec![0.0; m],
+            nu: vec![0.0; items],
+            s: vec![0.0; items],
+            a: vec![0.0; m],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.count = 0.0;
+        for v in [&mut self.x, &mut self.nu, &mut self.s, &mut self.a] {
+            v.par_iter_mut().for_each(|e| *e = 0.0);
+        }
+    }
+
+    fn add(&mut self, x: &[f64], nu: &[f64], s: &[f64], a: &[f64]) {
+        self.count += 1.0;
+        let k = 1.0 / self.count;
+        let mix = |avg: &mut Vec<f64>, v: &[f64]| {
+            avg.par_iter_mut()
+                .zip(v.par_iter())
+                .for_each(|(m, &e)| *m += k * (e - *m))
+        };
+        mix(&mut self.x, x);
+        mix(&mut self.nu, nu);
+        mix(&mut self.s, s);
+        mix(&mut self.a, a);
+    }
+}
+
+impl CoverLp {
+    /// The relaxation of items weighing `weight` (0: never counts), each
+    /// counting with `need` candidates, over candidates given as runs of
+    /// item indices: candidate c covers `runs[offsets[c]..offsets[c + 1]]`
+    /// (each [start, end), within the items; runs of one candidate must not
+    /// overlap). A run may span items that weigh 0.
+    pub fn new(weight: Vec<f64>, need: f64, offsets: Vec<usize>, runs: Vec<[u32; 2]>) -> CoverLp {
+        assert!(need >= 1.0, "an item needs at least one candidate");
+        assert!(
+            offsets.first() == Some(&0) && offsets.last() == Some(&runs.len()),
+            "offsets index the runs"
+        );
+        let items = weight.len();
+        let scaled: Vec<f64> = weight.iter().map(|w| w / need).collect();
+        let chunks = if items <= (1 << 22) { 4 } else { 1 };
+        let mut lp = CoverLp {
+            weight,
+            scaled,
+            need,
+            cover: Vec::new(),
+            offsets,
+            runs,
+            colsum: Vec::new(),
+            total: 0.0,
+            chunks,
+        };
+        let m = lp.candidates();
+        let mut s = vec![0.0; items];
+        lp.times_x(&vec![1.0; m], &mut s);
+        lp.cover = s.iter().map(|&c| c.round() as u32).collect();
+        let mut a = vec![0.0; m];
+        lp.transpose_times(&vec![1.0; items], &mut a);
+        lp.colsum = a;
+        lp.total = sum_fixed(&lp.weight);
+        lp
+    }
+
+    /// Candidates held.
+    pub fn candidates(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Items held (weighing or not).
+    pub fn items(&self) -> usize {
+        self.weight.len()
+    }
+
+    /// Runs held, over all candidates.
+    pub fn runs(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// Sum of the weights.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.weight.len() * (8 + 8 + 4) + self.runs.len() * 8 + self.offsets.len() * 16
+    }
+
+    /// a = A^T (w / need * nu): each candidate's priced items.
+    fn transpose_times(&self, nu: &[f64], a: &mut [f64]) {
+        let mut pre = vec![0.0; nu.len() + 1];
+        let mut acc = 0.0;
+        for (i, (&v, &w)) in nu.iter().zip(&self.scaled).enumerate() {
+            acc += w * v;
+            pre[i + 1] = acc;
+        }
+        a.par_iter_mut().enumerate().for_each(|(c, out)| {
+            *out = self.runs[self.offsets[c]..self.offsets[c + 1]]
+                .iter()
+                .map(|&[s, e]| pre[e as usize] - pre[s as usize])
+                .sum();
+        });
+    }
+
+    /// s = A x: each item's covering mass.
+    fn times_x(&self, x: &[f64], s: &mut [f64]) {
+        let (m, items) = (self.candidates(), self.items());
+        let per = m.div_ceil(self.chunks).max(1);
+        let parts: Vec<Vec<f64>> = (0..self.chunks)
+            .into_par_iter()
+            .map(|k| {
+                let mut d = vec![0.0; items + 1];
+                let first = (k * per).min(m);
+                for (c, &v) in x
+                    .iter()
+                    .enumerate()
+                    .take(((k + 1) * per).min(m))
+                    .skip(first)
+                {
+                    if v == 0.0 {
+                        continue;
+                    }
+                    for &[a, b] in &self.runs[self.offsets[c]..self.offsets[c + 1]] {
+                        d[a as usize] += v;
+                        d[b as usize] -= v;
+                    }
+                }
+                d
+            })
+            .collect();
+        let mut run = 0.0;
+        for (i, out) in s.iter_mut().enumerate() {
+            for p in &parts {
+                run += p[i];
+            }
+            *out = run;
+        }
+    }
+
+    /// f(x) = sum w min(1, s / need), from s = A x.
+    fn primal_value(&self, s: &[f64]) -> f64 {
+        let need = self.need;
+        chunked(s.len(), |r| {
+            s[r.clone()]
+                .iter()
+                .zip(&self.weight[r])
+                .map(|(&s, &w)| {
+                    if w > 0.0 {
+                        w * (s / need).min(1.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        })
+    }
+
+    /// B(nu) from nu and a = A^T (w / need * nu), for n candidates;
+    /// `scratch` holds m values.
+    fn dual_value(&self, nu: &[f64], a: &[f64], n: usize, scratch: &mut Vec<f64>) -> f64 {
+        let first = chunked(nu.len(), |r| {
+            nu[r.clone()]
+                .iter()
+                .zip(&self.weight[r])
+                .map(|(&v, &w)| w * (1.0 - v))
+                .sum()
+        });
+        first + top_sum(a, n, scratch)
+    }
+
+    /// P(n), from `warm` (a primal and a dual point, e.g. of another n)
+    /// or from nu = 1 and `start` (a placement's 0/1 indicator, or none).
+    pub fn solve(
+        &self,
+        n: usize,
+        start: Option<&[f64]>,
+        warm: Option<(&[f64], &[f64])>,
+        params: &LpParams,
+    ) -> LpSolution {
+        let (m, items) = (self.candidates(), self.items());
+        if n >= m || m == 0 {
+            // Every candidate placed: the best is every item that can count.
+            let x = vec![1.0; m];
+            let mut s = vec![0.0; items];
+            self.times_x(&x, &mut s);
+            let v = self.primal_value(&s);
+            return LpSolution {
+                bound: self.total * (1.0 + 1e-9) + 1e-300,
+                primal: v,
+                steps: 0,
+                restarts: 0,
+                x,
+                nu: vec![0.0; items],
+            };
+        }
+        if items + m < SMALL {
+            // Small problems run on one thread: the pool's overhead would
+            // be most of each step.
+            if let Ok(pool) = rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                return pool.install(|| self.solve_here(n, start, warm, params));
+            }
+        }
+        self.solve_here(n, start, warm, params)
+    }
+
+    /// [`Self::solve`] on the current thread pool.
+    fn solve_here(
+        &self,
+        n: usize,
+        start: Option<&[f64]>,
+        warm: Option<(&[f64], &[f64])>,
+        params: &LpParams,
+    ) -> LpSolution {
+        let mut p = Pdhg::new(self, n, start, warm);
+        let done = |b: f64, f: f64| {
+            b - f <= params.tol * b.abs().max(1e-300)
+                || params.stop_below.is_some_and(|t| b < t)
+                || params.stop_above.is_some_and(|t| f >= t)
+        };
+        while p.steps < params.max_steps && !done(p.best_bound, p.best_primal) {
+            p.step();
+            if p.steps.is_multiple_of(EVALUATE_EVERY) || p.steps >= params.max_steps {
+                p.evaluate_and_restart();
+            }
+        }
+        // Float sums may round either way: a relative slack of 1e-9 keeps
+        // the bound above the exact B(nu).
+        LpSolution {
+            bound: p.best_bound.min(self.total) * (1.0 + 1e-9) + 1e-300,
+            primal: p.best_primal,
+            steps: p.steps,
+            restarts: p.restarts,
+            x: p.best_x,
+            nu: p.best_nu,
+        }
+    }
+}
+
+/// Problems with fewer items and candidates than this run on one thread.
+const SMALL: usize = 20_000;
+
+/// Steps between two evaluations of the iterates (values, restarts).
+const EVALUATE_EVERY: usize = 8;
+
+/// The state of one solve: iterates, their products, the running
+/// average, the step sizes and the best values seen.
+struct Pdhg<'a> {
+    lp: &'a CoverLp,
+    n: usize,
+    x: Vec<f64>,
+    nu: Vec<f64>,
+    /// s = A x and a = A^T (w / need * nu) of the current iterates.
+    s: Vec<f64>,
+    a: Vec<f64>,
+    /// The primal step's scale per candidate and the dual's per item.
+    tau: Vec<f64>,
+    inv_cover: Vec<f64>,
+    lambda: f64,
+    /// Step size and primal weight (PDLP's eta and omega).
+    eta: f64,
+    omega: f64,
+    avg: Average,
+    last_gap: f64,
+    prev_candidate: f64,
+    last_x: Vec<f64>,
+    last_nu: Vec<f64>,
+    since: usize,
+    steps: usize,
+    restarts: usize,
+    best_bound: f64,
+    best_primal: f64,
+    best_x: Vec<f64>,
+    best_nu: Vec<f64>,
+    scratch: Vec<f64>,
+    // Buffers of a step.
+    x_new: Vec<f64>,
+    nu_new: Vec<f64>,
+    s_new: Vec<f64>,
+    a_new: Vec<f64>,
+}
+
+impl<'a> Pdhg<'a> {
+    fn new(
+        lp: &'a CoverLp,
+        n: usize,
+        start: Option<&[f64]>,
+        warm: Option<(&[f64], &[f64])>,
+    ) -> Pdhg<'a> {
+        let (m, items) = (lp.candidates(), lp.items());
+        // A candidate that covers nothing that weighs gets the largest
+        // step: with no price to hold it up, the projection's threshold
+        // takes its mass to the others.
+        let least = lp
+            .colsum
+            .iter()
+            .copied()
+            .filter(|&c| c > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let tau: Vec<f64> = lp
+            .colsum
+            .iter()
+            .map(|&c| {
+                if c > 0.0 {
+                    1.0 / c
+                } else if least.is_finite() {
+                    1.0 / least
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let inv_cover: Vec<f64> = lp
+            .cover
+            .iter()
+            .zip(&lp.weight)
+            .map(|(&c, &w)| {
+                if c > 0 && w > 0.0 {
+                    1.0 / c as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let nu: Vec<f64> = match warm {
+            Some((_, v)) if v.len() == items => v.to_vec(),
+            _ => lp.weight.iter().map(|&w| (w > 0.0) as u8 as f64).collect(),
+        };
+        // Prices of items no candidate covers are fixed: 1 where the item
+        // weighs (it can never count), 0 where it does not.
+        let mut nu = nu;
+        for ((v, &c), &w) in nu.iter_mut().zip(&lp.cover).zip(&lp.weight) {
+            if c == 0 || w <= 0.0 {
+                *v = (w > 0.0) as u8 as f64;
+            }
+        }
+        let mut x: Vec<f64> = match (warm, start) {
+            (Some((w, _)), _) if w.len() == m => w.to_vec(),
+            (_, Some(s)) if s.len() == m => s.to_vec(),
+            _ => vec![n as f64 / m as f64; m],
+        };
+        let mut lambda = 0.0;
+        project(&mut x, &vec![1.0; m], n as f64, &mut lambda);
+        let mut s = vec![0.0; items];
+        lp.times_x(&x, &mut s);
+        let mut a = vec![0.0; m];
+        lp.transpose_times(&nu, &mut a);
+        let mut scratch = Vec::with_capacity(m);
+        let best_bound = lp.dual_value(&nu, &a, n, &mut scratch).min(lp.total);
+        let best_primal = lp.primal_value(&s);
+        // The ratio of the dual's to the primal's distances, roughly, in
+        // the steps' norms: sqrt(m / n).
+        let omega = (m as f64 / n.max(1) as f64).sqrt();
+        Pdhg {
+            lp,
+            n,
+            best_x: x.clone(),
+            best_nu: nu.clone(),
+            last_x: x.clone(),
+            last_nu: nu.clone(),
+            x_new: x.clone(),
+            nu_new: nu.clone(),
+            s_new: s.clone(),
+            a_new: a.clone(),
+            x,
+            nu,
+            s,
+            a,
+            tau,
+            inv_cover,
+            lambda: 0.0,
+            eta: 0.95,
+            omega,
+            avg: Average::new(m, items),
+            last_gap: (best_bound - best_primal).max(0.0),
+            prev_candidate: f64::INFINITY,
+            since: 0,
+            steps: 0,
+            restarts: 0,
+            best_bound,
+            best_primal,
+            scratch,
+        }
+    }
+
+    /// One PDHG step with PDLP's adaptive step size: tried at eta, taken
+    /// when eta is at most the largest step the move allows
+    /// (||dz||^2_omega / (2 |dnu^T K dx|)), else tried again smaller.
+    fn step(&mut self) {
+        let lp = self.lp;
+        loop {
+            let step_x = self.eta / self.omega;
+            let (x, a, tau) = (&self.x, &self.a, &self.tau);
+            self.x_new
+                .par_iter_mut()
+                .zip(x.par_iter().zip(a.par_iter().zip(tau.par_iter())))
+                .for_each(|(z, (&x, (&a, &t)))| *z = x + step_x * t * a);
+            project(&mut self.x_new, &self.tau, self.n as f64, &mut self.lambda);
+            lp.times_x(&self.x_new, &mut self.s_new);
+            let step_nu = self.eta * self.omega;
+            let need = lp.need;
+            let (nu, s, sn, ic) = (&self.nu, &self.s, &self.s_new, &self.inv_cover);
+            self.nu_new
+                .par_iter_mut()
+                .zip(nu.par_iter())
+                .zip(sn.par_iter().zip(s.par_iter().zip(ic.par_iter())))
+                .for_each(|((v, &old), (&sn, (&so, &ic)))| {
+                    let bar = 2.0 * sn - so;
+                    // An item no candidate covers keeps its price (1 when
+                    // it weighs: it adds to no candidate's a_c).
+                    if ic != 0.0 {
+                        *v = (old - step_nu * (bar - need) * ic).clamp(0.0, 1.0);
+                    } else {
+                        *v = old;
+                    }
+                });
+            lp.transpose_times(&self.nu_new, &mut self.a_new);
+            self.steps += 1;
+            // The largest step this move allows, in the steps' norms.
+            let (xn, xo, col) = (&self.x_new, &self.x, &lp.colsum);
+            let dx = chunked(xn.len(), |r| {
+                (xn[r.clone()].iter().zip(&xo[r.clone()]))
+                    .zip(&col[r])
+                    .map(|((a, b), &c)| (a - b) * (a - b) * c)
+                    .sum()
+            });
+            let (vn, vo, sn, so) = (&self.nu_new, &self.nu, &self.s_new, &self.s);
+            let (dnu, cross) = chunked2(vn.len(), |r| {
+                let mut p = (0.0, 0.0);
+                for i in r {
+                    let d = vn[i] - vo[i];
+                    p.0 += d * d * lp.scaled[i] * lp.cover[i] as f64;
+                    p.1 += lp.scaled[i] * d * (sn[i] - so[i]);
+                }
+                p
+            });
+            let norm = self.omega * dx + dnu / self.omega;
+            let limit = if cross.abs() > 1e-300 {
+                norm / (2.0 * cross.abs())
+            } else {
+                f64::INFINITY
+            };
+            let k = self.steps as f64 + 1.0;
+            let next = ((1.0 - k.powf(-0.3)) * limit).min((1.0 + k.powf(-0.6)) * self.eta);
+            if self.eta <= limit {
+                std::mem::swap(&mut self.x, &mut self.x_new);
+                std::mem::swap(&mut self.nu, &mut self.nu_new);
+                std::mem::swap(&mut self.s, &mut self.s_new);
+                std::mem::swap(&mut self.a, &mut self.a_new);
+                self.eta = next.max(1e-12);
+                self.since += 1;
+                self.avg.add(&self.x, &self.nu, &self.s, &self.a);
+                return;
+            }
+            self.eta = next.max(1e-12);
+        }
+    }
+
+    /// The exact values of the current and the averaged iterates (the
+    /// best kept), and a restart to the better of them when its gap has
+    /// fallen enough (PDLP's rule: to 0.2 of the gap at the last restart,
+    /// or to 0.8 with no progress since the last evaluation, or after a
+    /// long time).
+    fn evaluate_and_restart(&mut self) {
+        let lp = self.lp;
+        let fc = lp.primal_value(&self.s);
+        let bc = lp.dual_value(&self.nu, &self.a, self.n, &mut self.scratch);
+        let fa = lp.primal_value(&self.avg.s);
+        let ba = lp.dual_value(&self.avg.nu, &self.avg.a, self.n, &mut self.scratch);
+        if bc < self.best_bound {
+            self.best_bound = bc;
+            self.best_nu.clone_from(&self.nu);
+        }
+        if ba < self.best_bound {
+            self.best_bound = ba;
+            self.best_nu.clone_from(&self.avg.nu);
+        }
+        if fc > self.best_primal {
+            self.best_primal = fc;
+            self.best_x.clone_from(&self.x);
+        }
+        if fa > self.best_primal {
+            self.best_primal = fa;
+            self.best_x.clone_from(&self.avg.x);
+        }
+        let (gc, ga) = ((bc - fc).max(0.0), (ba - fa).max(0.0));
+        let (candidate, to_avg) = if ga < gc { (ga, true) } else { (gc, false) };
+        let restart = candidate <= 0.2 * self.last_gap
+            || (candidate <= 0.8 * self.last_gap && candidate > self.prev_candidate)
+            || (self.since as f64 >= 0.36 * self.steps as f64 && self.since >= 64);
+        self.prev_candidate = candidate;
+        if !restart {
+            return;
+        }
+        if to_avg {
+            self.x.clone_from(&self.avg.x);
+            self.nu.clone_from(&self.avg.nu);
+            self.s.clone_from(&self.avg.s);
+            self.a.clone_from(&self.avg.a);
+        }
+        let dx = weighted_distance(&self.x, &self.last_x, &lp.colsum);
+        let cw: Vec<f64> = (lp.scaled.par_iter().zip(lp.cover.par_iter()))
+            .map(|(&w, &c)| w * c as f64)
+            .collect();
+        let dnu = weighted_distance(&self.nu, &self.last_nu, &cw);
+        if dx > 1e-12 && dnu > 1e-12 {
+            self.omega = (0.5 * (dnu / dx).ln() + 0.5 * self.omega.ln()).exp();
+        }
+        self.last_x.clone_from(&self.x);
+        self.last_nu.clone_from(&self.nu);
+        self.last_gap = candidate;
+        self.prev_candidate = f64::INFINITY;
+        self.avg.clear();
+        self.since = 0;
+        self.restarts += 1;
+    }
+}
+
+/// The distance of two vectors in the norm sum_k q_k d_k^2.
+fn weighted_distance(a: &[f64], b: &[f64], q: &[f64]) -> f64 {
+    chunked(a.len(), |r| {
+        (a[r.clone()].iter().zip(&b[r.clone()]))
+            .zip(&q[r])
+            .map(|((x, y), q)| (x - y) * (x - y) * q)
+            .sum()
+    })
+    .sqrt()
+}
+
+/// Elements per chunk of a reduction.
+const CHUNK: usize = 1 << 13;
+
+/// The sum of `f` over fixed chunks of 0..len, in parallel, added in
+/// order: the rounding does not depend on the threads (a resumed sweep
+/// finds the same bound as an uninterrupted one).
+fn chunked(len: usize, f: impl Fn(std::ops::Range<usize>) -> f64 + Sync) -> f64 {
+    chunked2(len, |r| (f(r), 0.0)).0
+}
+
+/// [`chunked`] of pairs.
+fn chunked2(len: usize, f: impl Fn(std::ops::Range<usize>) -> (f64, f64) + Sync) -> (f64, f64) {
+    let parts: Vec<(f64, f64)> = (0..len.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| f(k * CHUNK..((k + 1) * CHUNK).min(len)))
+        .collect();
+    parts
+        .into_iter()
+        .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+/// The sum of the `n` largest of `a` (all of them when n >= len).
+fn top_sum(a: &[f64], n: usize, scratch: &mut Vec<f64>) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    scratch.clear();
+    scratch.extend_from_slice(a);
+    if n < scratch.len() {
+        scratch.select_nth_unstable_by(n - 1, |x, y| y.total_cmp(x));
+        scratch.truncate(n);
+    }
+    // In a fixed order, so the rounding does not depend on the selection.
+    scratch.sort_unstable_by(|x, y| y.total_cmp(x));
+    scratch.iter().sum()
+}
+
+/// `z` projected onto {x : sum x = n, 0 <= x <= 1} in the metric of
+/// `tau` (x_c = clamp(z_c - lambda tau_c, 0, 1) for the lambda that makes
+/// the sum n; `lambda` is the start and the result). Candidates with tau
+/// 0 keep clamp(z_c, 0, 1).
+fn project(z: &mut [f64], tau: &[f64], n: f64, lambda: &mut f64) {
+    let sum_at = |l: f64| -> (f64, f64) {
+        chunked2(z.len(), |r| {
+            let mut p = (0.0, 0.0);
+            for (&z, &t) in z[r.clone()].iter().zip(&tau[r]) {
+                let v = z - l * t;
+                if v >= 1.0 {
+                    p.0 += 1.0;
+                } else if v > 0.0 {
+                    p.0 += v;
+                    p.1 += t;
+                }
+            }
+            p
+        })
+    };
+    // Bracket: g decreases in lambda.
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut l = *lambda;
+    for _ in 0..200 {
+        let (g, slope) = sum_at(l);
+        if (g - n).abs() <= 1e-12 * n.max(1.0) {
+            break;
+        }
+        if g > n {
+            lo = l;
+        } else {
+            hi = l;
+        }
+        let newton = if slope > 0.0 {
+            l + (g - n) / slope
+        } else {
+            f64::NAN
+        };
+        l = if newton.is_finite() && newton > lo && newton < hi {
+            newton
+        } else if lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else if lo.is_finite() {
+            lo + (lo.abs() + 1.0) * 2.0
+        } else {
+            hi - (hi.abs() + 1.0) * 2.0
+        };
+    }
+    *lambda = l;
+    z.par_iter_mut().zip(tau.par_iter()).for_each(|(z, &t)| {
+        *z = (*z - l * t).clamp(0.0, 1.0);
+    });
+}
+
+/// A sum whose rounding does not depend on the threads.
+fn sum_fixed(xs: &[f64]) -> f64 {
+    chunked(xs.len(), |r| xs[r].iter().sum())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three items, three candidates, need 1: a set cover LP whose optimum
+    /// is known by hand.
+    #[test]
+    fn a_small_cover_reaches_its_optimum() {
+        // c0 covers items 0, 1; c1 covers 1, 2; c2 covers 2.
+        let lp = CoverLp::new(
+            vec![1.0, 1.0, 1.0],
+            1.0,
+            vec![0, 1, 2, 3],
+            vec![[0, 2], [1, 3], [2, 3]],
+        );
+        let p = LpParams {
+            tol: 1e-9,
+            max_steps: 100_000,
+            ..Default::default()
+        };
+        let one = lp.solve(1, None, None, &p);
+        assert!((one.bound - 2.0).abs() < 1e-6, "{one:?}");
+        let two = lp.solve(2, None, None, &p);
+        assert!((two.bound - 3.0).abs() < 1e-6, "{two:?}");
+    }
+}
