@@ -3,7 +3,7 @@
 //! out) so that other tools can drive the evaluator without paying start-up
 //! per placement. One engine and one footprint cache serve every line.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use glam::DVec2;
 use locspace::fmt::{or_dash, percent};
@@ -16,6 +16,7 @@ use std::io::BufRead;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(mut_arg("out", |a| a.requires("nav2").help("Output folder of --nav2 (default out/evaluate-<scene>); the masks go to its nav2/")))]
 pub struct EvaluateArgs {
     #[command(flatten)]
     pub scene: super::SceneArgs,
@@ -29,9 +30,8 @@ pub struct EvaluateArgs {
     pub json: bool,
     #[command(flatten)]
     pub nav2: super::stack::Nav2Args,
-    /// Output folder of --nav2 (default out/evaluate-<scene>); the masks go to its nav2/.
-    #[arg(long, value_name = "DIR", requires = "nav2")]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +55,10 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
         .into());
     }
     let scene = a.scene.load()?;
+    let generation = match nav2 {
+        Some(_) => Some(a.out.begin("evaluate", "evaluate", &a.scene, true)?),
+        None => None,
+    };
     let engine = a.backend.engine(&scene)?;
     let mut ev = Evaluator::new(&engine, Objective::Cost, scene.optimize.min_distance);
     let Some(path) = &a.placements else {
@@ -91,23 +95,19 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 m.d_lim.map_or("none".into(), |d| format!("{d}"))
             );
         }
-        if let Some(o) = &nav2 {
-            let out = a
-                .out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("out/evaluate-{}", a.scene.stem())));
+        if let (Some(o), Some(generation)) = (&nav2, generation) {
             let build = engine.build(&pos, scene.optimize.min_distance)?;
-            let generation = locspace::output::generation::Generation::begin(&out)?;
-            let dir = out.join("nav2");
-            locspace::output::nav2::write_nav2(
-                &generation.path().join("nav2"),
-                &dir,
-                &engine.env.grid,
-                &engine.env.free,
-                &build.localizable,
-                o,
-            )?;
-            let files = generation.commit()?;
+            let dir = generation.dir().join("nav2");
+            let (_, files) = generation.write(|s| {
+                locspace::output::nav2::write_nav2(
+                    &s.path().join("nav2"),
+                    &dir,
+                    &engine.env.grid,
+                    &engine.env.free,
+                    &build.localizable,
+                    o,
+                )
+            })?;
             if !a.json {
                 outln!(
                     "wrote       {} nav2 files to {}",
@@ -129,7 +129,17 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
     let origin = path.display().to_string();
     let mut failures = 0usize;
     for (k, line) in input.lines().enumerate() {
-        let line = line.with_context(|| format!("{origin}: cannot read line {}", k + 1))?;
+        // A directory opens and fails at its first read: bad input, as a
+        // missing file is, named by its path; a line that is not UTF-8 is
+        // named by its number.
+        let line = line.map_err(|e| match e.kind() {
+            std::io::ErrorKind::InvalidData => locspace::Error::Parse {
+                origin: origin.clone(),
+                line: Some(k + 1),
+                message: format!("not UTF-8 text ({e}); placements are JSON lines"),
+            },
+            _ => locspace::Error::io(path, "cannot read placements")(e),
+        })?;
         // A byte-order mark (Windows editors) and CR line ends are fine.
         let text = line.trim_start_matches('\u{feff}').trim_end_matches('\r');
         if text.trim().is_empty() {
@@ -181,6 +191,9 @@ fn score_line(
     let placed = scene
         .with_landmarks(&pts)
         .map_err(|e| format!("{origin}:{line_no}: {e}"))?;
+    if let Some(m) = placed.listed_twice() {
+        return Err(format!("{origin}:{line_no}: {m}"));
+    }
     // Snapped to a fixed point, so that a line fed back with this output's
     // positions scores the very same positions.
     let pos = placed

@@ -9,13 +9,17 @@ mod check_route;
 mod evaluate;
 mod graph;
 mod optimize;
+mod out;
 mod plan;
+mod signal;
 mod stack;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::PathBuf;
+
+pub use out::OutArgs;
 
 #[derive(Parser)]
 #[command(
@@ -59,6 +63,9 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
     let Some(m) = &scene.map else {
         return Vec::new();
     };
+    if let Some(d) = &m.drawing {
+        return drawing_lines(m, d);
+    }
     let mut lines = vec![format!(
         "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
         m.yaml.display(),
@@ -93,13 +100,42 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
     lines
 }
 
+/// The summary lines of a scene read from a CAD drawing: the drawing,
+/// then its raster as the map path outlined it.
+fn drawing_lines(m: &locspace::map::MapInfo, d: &locspace::map::dxf::DrawingInfo) -> Vec<String> {
+    vec![
+        format!("drawing     {}", d.summary()),
+        format!(
+            "raster      {} x {} px of {} m ({} free, {} occupied); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+            m.width,
+            m.height,
+            locspace::fmt::short(m.meta.resolution),
+            m.free_pixels,
+            m.occupied_pixels,
+            m.region_pixels,
+            m.edges_exact,
+            if m.simplify > 0.0 {
+                format!(
+                    ", {} simplified within {} m",
+                    m.edges,
+                    locspace::fmt::short(m.simplify)
+                )
+            } else {
+                String::new()
+            },
+            m.holes,
+            m.pinches
+        ),
+    ]
+}
+
 /// The summary lines of the sensors: one for `[sensor]` alone (as it
 /// always read), else l and then one line per sensor of `[[sensors]]`.
 pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     use locspace::fmt::deg;
     let step = scene.grid.theta_step_deg;
     let range = |r: Option<f64>| r.map_or("inf".to_string(), |r| format!("{r}"));
-    let s = &scene.sensor;
+    let s = &scene.sensors;
     if let Some(h) = s.only() {
         return vec![format!(
             "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
@@ -112,11 +148,11 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
     }
     let mut lines = vec![format!(
         "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
-        s.heads.len(),
+        s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
     )];
-    for h in &s.heads {
+    for h in &s.list {
         let near = if h.min_range > 0.0 {
             format!(" from {}", h.min_range)
         } else {
@@ -196,10 +232,18 @@ impl SceneArgs {
             Some(p) if is_map_yaml(p) => Scene::from_map_yaml(p, &ov)?,
             p => Scene::load_or_default(p, &ov)?,
         };
-        Ok(match &self.landmarks_file {
+        let scene = match &self.landmarks_file {
             Some(f) => scene.with_landmarks_file(f)?,
             None => scene,
-        })
+        };
+        let from = self
+            .landmarks_file
+            .as_ref()
+            .map_or(scene.origin.clone(), |f| f.display().to_string());
+        for w in scene.marker_warnings() {
+            errln!("warning: {from}: {w}");
+        }
+        Ok(scene)
     }
 
     /// A short name for output folders: the file stem, or "u_shape".
@@ -295,6 +339,11 @@ const FLAGS: &[(&str, &str)] = &[
     ("nav2_speed_floor", "--nav2-speed-floor"),
     ("tag_z", "--tag-z"),
     ("tag_size", "--tag-size"),
+    ("imk_type", "--imk-type"),
+    ("imk_subtype", "--imk-subtype"),
+    ("imk_size", "--imk-size"),
+    ("imk_layer", "--imk-layer"),
+    ("out", "--out"),
 ];
 
 /// The flag of a library parameter, or the parameter's own name.
@@ -322,6 +371,7 @@ pub fn message(e: &anyhow::Error) -> String {
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
     let cli = Cli::parse();
+    signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),
         Command::Adapters => adapters::run(),

@@ -3,13 +3,12 @@
 use anyhow::Result;
 use clap::Args;
 use locspace::output::files::PlanFile;
-use locspace::output::generation::Generation;
+use locspace::output::generation::Staging;
 use locspace::output::pictures::{write_plan_3d_picture, write_plan_picture};
 use locspace::output::write_json;
 use locspace::planner::{Outcome, PlanOptions, Planner};
 use locspace::robot::RobotSpace;
 use locspace::scene::PlanQuery;
-use std::path::PathBuf;
 
 /// Exit code when a valid query has no reliable path (and `--allow-blind`
 /// found none either).
@@ -70,9 +69,8 @@ pub struct PlanArgs {
     /// Keep the raster path (no straight shortcuts).
     #[arg(long = "no-smooth")]
     pub no_smooth: bool,
-    /// Output folder (default out/plan-<scene>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutArgs,
 }
 
 /// "X,Y,THETA" (degrees) -> [x, y, theta in radians].
@@ -90,7 +88,11 @@ fn pose(name: &'static str, s: &str) -> Result<[f64; 3]> {
         )
         .into());
     }
-    Ok([v[0], v[1], v[2].to_radians()])
+    Ok([
+        v[0],
+        v[1],
+        locspace::geometry::heading_deg(v[2]).to_radians(),
+    ])
 }
 
 /// The queries to plan: --start/--goal, else the scene's [[plan]] ones;
@@ -130,15 +132,15 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     if a.radius.is_some() || a.pan_limit.is_some() {
         scene = scene.with_robot(a.radius, a.pan_limit)?;
     }
-    if a.rotation_weight < 0.0 {
-        return Err(locspace::Error::parameter(
-            "rotation_weight",
-            a.rotation_weight,
-            "give a number >= 0",
-        )
-        .into());
-    }
     let queries = queries(&a, &scene)?;
+    let opts = PlanOptions {
+        rotation_weight: a.rotation_weight,
+        allow_blind: a.allow_blind,
+        smooth: !a.no_smooth,
+    };
+    // Before any work: the range depends on the grid alone.
+    opts.check(&locspace::grid::Grid::new(&scene)?)?;
+    let generation = a.out.begin("plan", "plan", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
     let rs = RobotSpace::new(
@@ -159,16 +161,6 @@ pub fn run(a: PlanArgs) -> Result<i32> {
             e => e,
         })?;
     }
-    let opts = PlanOptions {
-        rotation_weight: a.rotation_weight,
-        allow_blind: a.allow_blind,
-        smooth: !a.no_smooth,
-    };
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/plan-{}", a.scene.stem())));
-    let generation = Generation::begin(&out)?;
     outln!("scene       {} ({})", scene.name, scene.origin);
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers of {} deg); L built in {:.3}s on {}",
@@ -180,31 +172,24 @@ pub fn run(a: PlanArgs) -> Result<i32> {
         engine.backend_description()
     );
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
-    let mut code = 0;
-    let mut wrote = Vec::new();
-    for (n, q) in queries.iter().enumerate() {
-        let stem = if queries.len() == 1 {
-            "plan".to_string()
-        } else {
-            format!("plan-{n}")
-        };
-        let (found, line) = plan_one(
-            &planner,
-            &scene,
-            &rs,
-            &opts,
-            &generation,
-            &stem,
-            n,
-            q,
-            map.as_ref(),
-        )?;
-        if !found {
-            code = NO_PATH_EXIT;
+    let ((code, wrote), _) = generation.write(|s| {
+        let mut code = 0;
+        let mut wrote = Vec::new();
+        for (n, q) in queries.iter().enumerate() {
+            let stem = if queries.len() == 1 {
+                "plan".to_string()
+            } else {
+                format!("plan-{n}")
+            };
+            let (found, line) =
+                plan_one(&planner, &scene, &rs, &opts, s, &stem, n, q, map.as_ref())?;
+            if !found {
+                code = NO_PATH_EXIT;
+            }
+            wrote.push(line);
         }
-        wrote.push(line);
-    }
-    generation.commit()?;
+        Ok((code, wrote))
+    })?;
     for line in wrote {
         outln!("{line}");
     }
@@ -220,12 +205,12 @@ fn plan_one(
     scene: &locspace::Scene,
     rs: &RobotSpace,
     opts: &PlanOptions,
-    out: &Generation,
+    out: &Staging,
     stem: &str,
     n: usize,
     q: &PlanQuery,
     map: Option<&locspace::map::backdrop::Backdrop>,
-) -> Result<(bool, String)> {
+) -> locspace::Result<(bool, String)> {
     outln!(
         "query {n}     start ({}, {}, {:.1} deg, pan {:.1}) -> goal ({}, {}, {:.1} deg, pan {:.1})",
         q.start[0],

@@ -13,7 +13,7 @@ use crate::fmt;
 use crate::optimize::sweep::{
     RunResult, SweepConfig, SweepSink, SweepState, TargetOutcome, target_outcome,
 };
-use crate::scene::{Placement, Scene};
+use crate::scene::{PlacementMode, Scene};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -58,6 +58,22 @@ impl SweepFolder {
         create_dir(dir)?;
         let lock = FolderLock::take(dir)?;
         super::remove_stale_temporaries(dir);
+        if let Some((what, files)) = super::generation::holds_generation(dir)? {
+            let shown: Vec<&str> = files.iter().take(6).map(String::as_str).collect();
+            let more = files.len() - shown.len();
+            let listed = match (shown.is_empty(), more) {
+                (true, _) => String::new(),
+                (false, 0) => format!(" ({})", shown.join(", ")),
+                (false, m) => format!(" ({} and {m} more)", shown.join(", ")),
+            };
+            return Err(Error::Folder {
+                dir: dir.to_path_buf(),
+                problem: FolderProblem::HoldsGeneration,
+                message: format!(
+                    "holds the files of {what}{listed}: a sweep's files would be mixed with them; choose another output folder"
+                ),
+            });
+        }
         let earlier = sweep_files(dir)?;
         if !earlier.is_empty() && !replace {
             let (problem, message) = if earlier.iter().any(|f| f == STATE_FILE) {
@@ -223,7 +239,7 @@ impl SweepSink for SweepFolder {
         let path = self.dir.join(&r.picture);
         write_placement_picture(&path, best, build, &title, map, self.route.as_deref())?;
         let stem = r.scene_file.trim_end_matches(".toml");
-        write_marker_files(&self.dir, Some(stem), best, &self.extras.markers)?;
+        write_marker_files(&self.dir, Some(stem), best, build, &self.extras.markers)?;
         if self.extras.html {
             let g = build.layers.grid;
             if self.free.as_ref().is_none_or(|(fg, _)| *fg != g) {
@@ -411,7 +427,7 @@ fn csv_bytes(rows: &[&RunResult]) -> Result<Vec<u8>> {
 
 fn write_plots(dir: &Path, rows: &[&RunResult]) -> Result<Vec<PathBuf>> {
     let curves = |f: &dyn Fn(&RunResult) -> f64| -> Vec<Series> {
-        [Placement::Inside, Placement::Border]
+        [PlacementMode::Inside, PlacementMode::Border]
             .into_iter()
             .filter(|m| rows.iter().any(|r| r.placement == *m))
             .map(|m| Series {

@@ -10,9 +10,10 @@
 //! the voxel grid: it only asks the grid for its size, to refuse a grid
 //! that cannot exist before anything is allocated.
 //!
-//! A workspace is given as rings or as a ROS map YAML file (`[workspace]
-//! map = ...`, read by [`crate::map`]); a map-built workspace is valid by
-//! construction and skips the rings' pairwise checks.
+//! A workspace is given as rings, as a ROS map YAML file (`[workspace]
+//! map = ...`, read by [`crate::map`]) or as a CAD drawing (`[workspace]
+//! dxf = ...`, drawing.rs, read by [`crate::map::dxf`]); a map-built
+//! workspace is valid by construction and skips the rings' pairwise checks.
 //!
 //! The steps, one file each: raw.rs reads the text into the schema,
 //! overrides.rs puts the overrides in place of the file's values,
@@ -21,6 +22,7 @@
 //! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
 //! hold it to that.
 
+mod drawing;
 mod field;
 mod landmarks_csv;
 mod overrides;
@@ -35,7 +37,7 @@ mod write;
 
 pub use overrides::SceneOverrides;
 pub use roi::{MASK_WHITE, Roi, RoiMask, RoiShape};
-pub use sensors::{Head, MAX_SENSORS};
+pub use sensors::{MAX_SENSORS, Sensor};
 pub use shape::{BYTES_PER_VOXEL, MAX_SIDE_CELLS, Shape, check_grid};
 pub use write::exact_degrees;
 
@@ -71,12 +73,12 @@ pub const DEFAULT_SCENE_ORIGIN: &str = "<embedded u_shape.toml>";
 /// The robot's sensors and how many landmarks it needs (DESIGN.md 1): a
 /// landmark counts when one of the sensors sees it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Sensor {
+pub struct Sensors {
     /// l: distinct landmarks needed to localize, >= 1.
     pub min_landmarks: u32,
     /// The sensors, at least one and at most [`MAX_SENSORS`], in file
     /// order; all at the robot's centre.
-    pub heads: Vec<Head>,
+    pub list: Vec<Sensor>,
     /// Listed as `[[sensors]]` (written back so; the reports list them);
     /// false for `[sensor]` alone, one sensor at yaw 0.
     pub listed: bool,
@@ -138,7 +140,7 @@ impl Robot {
 crate::named_enum! {
     /// Where the optimiser may put landmarks: anywhere in the closed W, only
     /// on its boundary, or both compared (one run each).
-    pub enum Placement {
+    pub enum PlacementMode {
         /// Anywhere in the closed workspace.
         Inside = "inside",
         /// On the boundary of W (outer ring and obstacles).
@@ -148,14 +150,14 @@ crate::named_enum! {
     }
 }
 
-impl Placement {
+impl PlacementMode {
     /// The single placements a choice stands for: `Both` is `Inside` then
     /// `Border`; the others are themselves.
-    pub fn modes(self) -> &'static [Placement] {
+    pub fn modes(self) -> &'static [PlacementMode] {
         match self {
-            Placement::Inside => &[Placement::Inside],
-            Placement::Border => &[Placement::Border],
-            Placement::Both => &[Placement::Inside, Placement::Border],
+            PlacementMode::Inside => &[PlacementMode::Inside],
+            PlacementMode::Border => &[PlacementMode::Border],
+            PlacementMode::Both => &[PlacementMode::Inside, PlacementMode::Border],
         }
     }
 }
@@ -163,7 +165,7 @@ impl Placement {
 /// Defaults for `optimize`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptimizeParams {
-    pub placement: Placement,
+    pub placement: PlacementMode,
     /// d_lim of the placement cost.
     pub min_distance: Option<f64>,
     /// Smallest volume of a component the cost counts (units^2 rad;
@@ -255,9 +257,12 @@ impl MarkerDefaults {
     }
 }
 
-pub use place::wall_normal;
+pub use place::{Facing, facing, same_marker_tolerance, wall_normal};
 
-/// A planning query: poses (x, y, theta in radians) of the robot.
+/// A planning query: poses (x, y, theta in radians) of the robot; a scene
+/// file's theta_deg is reduced into [0, 360) first
+/// ([`crate::geometry::heading_deg`]), so a query read has theta in
+/// [0, 2 pi).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanQuery {
     pub start: [f64; 3],
@@ -274,7 +279,7 @@ pub struct Scene {
     /// Where it came from (a path, or the embedded default), for messages.
     pub origin: String,
     pub workspace: Workspace,
-    pub sensor: Sensor,
+    pub sensors: Sensors,
     pub grid: GridParams,
     pub robot: Option<Robot>,
     pub optimize: OptimizeParams,
@@ -378,7 +383,11 @@ impl Scene {
             unknown: info.unknown,
             region: info.region.map(DVec2::from),
         };
-        match crate::map::load(&info.yaml, &options) {
+        let world = match &info.drawing {
+            Some(d) => crate::map::dxf::reload(d),
+            None => crate::map::load(&info.yaml, &options),
+        };
+        match world {
             Ok(world) => world.landmark_problem(p),
             Err(_) => generic,
         }
@@ -424,6 +433,58 @@ impl Scene {
             });
         }
         Ok(s)
+    }
+
+    /// A marker listed twice: when landmark b lies within
+    /// [`same_marker_tolerance`] of an earlier landmark a (the smallest such
+    /// b), what is wrong, naming both as `landmarks[b]` and `landmarks[a]`.
+    /// Every reader of a user's landmarks refuses them (a scene file, a
+    /// landmarks file, `evaluate`'s placements); [`Scene::with_landmarks`]
+    /// does not, for the optimiser's own candidates.
+    pub fn listed_twice(&self) -> Option<String> {
+        let pos = self.landmark_positions();
+        let tol = same_marker_tolerance(&self.workspace);
+        let (a, b) = place::twin(&pos, tol)?;
+        let l = self.sensors.min_landmarks;
+        let (later, earlier) = (format!("landmarks[{b}]"), format!("landmarks[{a}]"));
+        Some(place::twin_message(&later, &earlier, pos[a], tol, l))
+    }
+
+    /// Landmarks that face along or into their wall (DESIGN.md 6): on a
+    /// wall, with a cone, whose normal does not point into the room, though
+    /// part of their cone does (a cone with no direction into the room is
+    /// refused when read). One line each, naming the landmark, the share of
+    /// its cone that sees the room and the wall's inward normal; what the
+    /// binary prints as warnings.
+    pub fn marker_warnings(&self) -> Vec<String> {
+        let deg = |a: f64| crate::fmt::deg(a.to_degrees());
+        let mut out = Vec::new();
+        for (b, l) in self.landmarks.iter().enumerate() {
+            let Some((n, i)) = l.marker.cone() else {
+                continue;
+            };
+            let Some(f) = place::facing(&self.workspace, l.pos, n, i) else {
+                continue;
+            };
+            if f.into_room {
+                continue;
+            }
+            let name = l
+                .name
+                .as_ref()
+                .map(|n| format!(" \"{n}\""))
+                .unwrap_or_default();
+            out.push(format!(
+                "landmarks[{b}]{name} at ({}, {}) faces {} degrees, along or into its wall: only {} of its cone's {} degrees look into the room; the wall's inward normal there is {} degrees (normal_deg is the direction the marker faces, counter-clockwise from +x, not a compass bearing)",
+                crate::fmt::short(l.pos.x),
+                crate::fmt::short(l.pos.y),
+                deg(n),
+                deg(f.seen),
+                deg(f.cone),
+                deg(f.inward),
+            ));
+        }
+        out
     }
 
     /// Landmark positions in file order.

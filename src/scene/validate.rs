@@ -8,7 +8,10 @@
 
 use super::Shape;
 use super::field::{Ctx, list};
-use super::place::{MarkerFields, marker, marker_defaults, place_landmark};
+use super::place::{
+    MarkerFields, marker, marker_defaults, place_landmark, same_marker_tolerance, twin,
+    twin_message,
+};
 use super::polygon;
 use super::raw::{
     At, Given, Lines, RawGrid, RawLandmark, RawMarkers, RawOptimize, RawPlan, RawRobot, RawScene,
@@ -16,7 +19,7 @@ use super::raw::{
 };
 use super::{
     CellSpec, GridParams, Landmark, MAX_LANDMARKS, MAX_LAYERS, MAX_RESOLUTION, MarkerDefaults,
-    OptimizeParams, Placement, PlanQuery, Robot, Scene, Sensor,
+    OptimizeParams, PlacementMode, PlanQuery, Robot, Scene, Sensors,
 };
 use crate::error::{Error, Result};
 use crate::fmt::short;
@@ -45,21 +48,28 @@ pub(super) fn scene(
         .map(|l| DVec2::new(l.value.x.value, l.value.y.value))
         .collect();
     let (workspace, map) = workspace(&cx, &raw.workspace, map, &keep)?;
-    let sensors = super::sensors::sensors(&cx, &raw.sensor, &raw.sensors)?;
-    let narrowest = (&sensors.narrowest, sensors.narrowest_field.as_str());
+    let checked = super::sensors::sensors(&cx, &raw.sensor, &raw.sensors)?;
+    let narrowest = (&checked.narrowest, checked.narrowest_field.as_str());
     let grid = grid(&cx, &raw.grid, narrowest, &workspace)?;
-    let sensor = sensors.sensor;
+    let sensors = checked.sensors;
     let robot = raw.robot.as_ref().map(|r| robot(&cx, r)).transpose()?;
     let optimize = optimize(&cx, raw.optimize.as_ref())?;
-    let markers = markers(&cx, raw.markers.as_ref(), sensor.range())?;
+    let markers = markers(&cx, raw.markers.as_ref(), sensors.range())?;
     let landmarks = landmarks(&cx, &raw.landmarks, &workspace, map.as_ref())?;
+    distinct(
+        &cx,
+        &raw.landmarks,
+        &landmarks,
+        &workspace,
+        sensors.min_landmarks,
+    )?;
     let landmarks = landmark_markers(
         &cx,
         &raw.landmarks,
         landmarks,
         &workspace,
         &markers,
-        &sensor,
+        &sensors,
     )?;
     let plans = raw
         .plan
@@ -78,7 +88,7 @@ pub(super) fn scene(
         name,
         origin: origin.to_string(),
         workspace,
-        sensor,
+        sensors,
         grid,
         robot,
         optimize,
@@ -99,6 +109,10 @@ fn workspace(
 ) -> Result<(Workspace, Option<MapWorld>)> {
     let line = |at: &At| cx.lines.of(at);
     let tol = simplify(cx, raw)?;
+    super::drawing::refuse_stray(cx, raw)?;
+    if let (Some(d), None) = (&raw.dxf, &preloaded) {
+        return super::drawing::workspace(cx, raw, d, tol, keep);
+    }
     let holes = raw.holes.as_ref().map(|h| h.value.as_slice());
     match (&raw.outer, &raw.map) {
         (Some(outer), None) => {
@@ -358,7 +372,7 @@ fn robot(cx: &Ctx, raw: &RawRobot) -> Result<Robot> {
 
 fn optimize(cx: &Ctx, raw: Option<&RawOptimize>) -> Result<OptimizeParams> {
     let mut optimize = OptimizeParams {
-        placement: Placement::Both,
+        placement: PlacementMode::Both,
         min_distance: None,
         min_component: None,
     };
@@ -368,7 +382,7 @@ fn optimize(cx: &Ctx, raw: Option<&RawOptimize>) -> Result<OptimizeParams> {
     if let Some(p) = &raw.placement {
         optimize.placement = p.value.parse().map_err(|_| {
             let v = format!("\"{}\"", p.value);
-            let m = format!("{v} is not valid; give {}", one_of(&Placement::names()));
+            let m = format!("{v} is not valid; give {}", one_of(&PlacementMode::names()));
             cx.refuse("optimize.placement", p, v, m)
         })?;
     }
@@ -439,6 +453,38 @@ fn landmarks(
         .collect()
 }
 
+/// No two landmarks at one position (a marker listed twice): the later one
+/// is refused, naming the earlier one and its line.
+fn distinct(
+    cx: &Ctx,
+    raw: &[Given<RawLandmark>],
+    landmarks: &[Landmark],
+    ws: &Workspace,
+    l: u32,
+) -> Result<()> {
+    let pos: Vec<DVec2> = landmarks.iter().map(|l| l.pos).collect();
+    let tol = same_marker_tolerance(ws);
+    let Some((a, b)) = twin(&pos, tol) else {
+        return Ok(());
+    };
+    let line = |k: usize| cx.lines.of(&raw[k].value.x.at);
+    let earlier = format!(
+        "landmarks[{a}]{}{}",
+        landmarks[a]
+            .name
+            .as_ref()
+            .map(|n| format!(" \"{n}\""))
+            .unwrap_or_default(),
+        line(a).map(|n| format!(" (line {n})")).unwrap_or_default()
+    );
+    let later = match &landmarks[b].name {
+        Some(n) => format!("landmark \"{n}\""),
+        None => "this landmark".into(),
+    };
+    let m = twin_message(&later, &earlier, pos[a], tol, l);
+    Err(cx.invalid(format!("landmarks[{b}]"), line(b), m))
+}
+
 /// The values of optional fields.
 fn values<const N: usize>(g: [&Option<Given<f64>>; N]) -> [Option<f64>; N] {
     g.map(|g| g.as_ref().map(|g| g.value))
@@ -476,7 +522,7 @@ fn landmark_markers(
     mut landmarks: Vec<Landmark>,
     ws: &Workspace,
     defaults: &MarkerDefaults,
-    sensor: &Sensor,
+    sensor: &Sensors,
 ) -> Result<Vec<Landmark>> {
     for (b, (l, lm)) in raw.iter().zip(landmarks.iter_mut()).enumerate() {
         let l = &l.value;
@@ -526,7 +572,7 @@ fn plan(cx: &Ctx, q: usize, raw: &RawPlan) -> Result<PlanQuery> {
                 ),
             ));
         }
-        Ok([c[0], c[1], c[2].to_radians()])
+        Ok([c[0], c[1], crate::geometry::heading_deg(c[2]).to_radians()])
     };
     let pan = |v: &Option<Given<f64>>, what: &str| -> Result<f64> {
         match v {

@@ -3,7 +3,7 @@
 //! cases, its bound is never below it, and its primal never above it.
 
 use locspace::optimize::Rng;
-use locspace::optimize::lp::{CoverLp, LpParams};
+use locspace::optimize::score::lp::{CoverLp, LpParams};
 use microlp::{ComparisonOp, OptimizationDirection, Problem};
 
 /// The relaxation solved exactly: max sum w y, need y_i <= sum_{c covers

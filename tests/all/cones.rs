@@ -13,7 +13,7 @@ use glam::DVec2;
 use locspace::error::Error;
 use locspace::gpu::GpuEngine;
 use locspace::grid::cell_box;
-use locspace::scene::{Marker, parse_scene, wall_normal};
+use locspace::scene::{Marker, facing, parse_scene, wall_normal};
 use locspace::visibility::{Env, LayerRange, Margins, footprint, footprints};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides, pose};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
@@ -33,7 +33,7 @@ fn parse(extra: &str) -> Result<Scene, Error> {
 /// normal or none; random incidence and band; then through the file.
 pub(crate) fn with_random_markers(base: Scene, r: &mut Rng) -> Scene {
     let mut s = base;
-    let p = s.sensor.range();
+    let p = s.sensors.range();
     for l in &mut s.landmarks {
         let normal = match (l.marker.normal, r.below(3)) {
             (Some(n), 0 | 1) => Some(n),
@@ -56,6 +56,12 @@ pub(crate) fn with_random_markers(base: Scene, r: &mut Rng) -> Scene {
             0 => None,
             _ => Some(min_range + r.range(0.5, 10.0)),
         };
+        // A cone that holds no direction into the room is refused (the
+        // marker could never be seen): such a wall marker faces the room.
+        let blind = normal.is_some_and(|n| {
+            facing(&s.workspace, l.pos, n, max_incidence).is_some_and(|f| f.seen <= 1e-9)
+        });
+        let normal = if blind { l.marker.normal } else { normal };
         l.marker = Marker {
             normal,
             max_incidence,
@@ -182,7 +188,7 @@ fn a_marker_counts_cells_inside_its_sector_and_fills_it() {
                 let th = (b - x).to_angle();
                 assert!(pose::sees(
                     &scene.workspace,
-                    &scene.sensor,
+                    &scene.sensors,
                     x,
                     th,
                     &scene.landmarks[0]
@@ -462,7 +468,7 @@ fn the_gpu_twin_brackets_cones_and_bands() {
 /// on the scene it would write.
 #[test]
 fn border_placements_get_the_default_cone() {
-    use locspace::optimize::{Evaluator, Ga, Objective, Placement, Space};
+    use locspace::optimize::{Driver, Evaluator, Objective, PlacementMode, Space};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/u_shape.toml");
     let text = std::fs::read_to_string(path).unwrap()
         + "\n[markers]\nmax_incidence_deg = 70\nmin_range = 0.3\n";
@@ -474,8 +480,8 @@ fn border_placements_get_the_default_cone() {
     let s = parse_scene(&text, path, &ov).unwrap();
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
     let mut ev = Evaluator::new(&engine, Objective::Cost, None);
-    let space = Space::new(&s, Placement::Border);
-    let mut ga = Ga::new(&space, 5, 12, 200, Rng::new(4)).unwrap();
+    let space = Space::new(&s, PlacementMode::Border);
+    let mut ga = Driver::new(&space, 5, 12, 200, Rng::new(4)).unwrap();
     while !ga.done() {
         ga.step(&mut ev).unwrap();
     }

@@ -2,7 +2,7 @@
 //! every shipped scene (whatever is in scenes/ now) and for random ones.
 
 use crate::common::{Rng, random_scene};
-use locspace::scene::{CellSpec, Placement, PlanQuery, Robot, parse_scene};
+use locspace::scene::{CellSpec, PlacementMode, PlanQuery, Robot, parse_scene};
 use locspace::{Scene, SceneOverrides};
 
 /// Writes `s`, reads it back under the same origin, and checks that the
@@ -58,7 +58,11 @@ fn random_scenes_with_every_table_round_trip() {
                 .min(180.0)
                 .to_radians(),
         });
-        s.optimize.placement = [Placement::Inside, Placement::Border, Placement::Both][r.below(3)];
+        s.optimize.placement = [
+            PlacementMode::Inside,
+            PlacementMode::Border,
+            PlacementMode::Both,
+        ][r.below(3)];
         s.optimize.min_distance = Some(r.range(0.1, 3.0));
         if seed % 2 == 0 {
             s.grid.cells = CellSpec::CellSize(r.range(0.2, 1.0));
@@ -67,18 +71,12 @@ fn random_scenes_with_every_table_round_trip() {
             l.name = (b % 2 == 0).then(|| format!("L{b} 'q' \"w\""));
         }
         let deg = |r: &mut Rng| (r.range(-720.0, 720.0) * 1000.0).round() / 1000.0;
+        // A query's heading as a file's reads: reduced into [0, 360).
+        let heading = |r: &mut Rng| locspace::geometry::heading_deg(deg(r)).to_radians();
         for _ in 0..r.below(3) {
             s.plans.push(PlanQuery {
-                start: [
-                    r.range(0.0, 20.0),
-                    r.range(0.0, 20.0),
-                    deg(&mut r).to_radians(),
-                ],
-                goal: [
-                    r.range(0.0, 20.0),
-                    r.range(0.0, 20.0),
-                    deg(&mut r).to_radians(),
-                ],
+                start: [r.range(0.0, 20.0), r.range(0.0, 20.0), heading(&mut r)],
+                goal: [r.range(0.0, 20.0), r.range(0.0, 20.0), heading(&mut r)],
                 start_pan: (deg(&mut r) / 4.0).clamp(-180.0, 180.0).to_radians(),
                 goal_pan: (deg(&mut r) / 4.0).clamp(-180.0, 180.0).to_radians(),
             });

@@ -1,6 +1,6 @@
-//! A sweep: one GA run per (n, placement), with the search on a grid that
-//! may be coarser than the scene's; the best distinct candidates of each
-//! run are scored again on the scene's grid ([`super::rerank`]) and the
+//! A sweep: one run per (n, placement mode), its search ([`Search`]) on a
+//! grid that may be coarser than the scene's; the finalists of each run
+//! (its best distinct placements) are scored again on the scene's grid ([`super::rerank`]) and the
 //! best there is returned and built with [`Engine::build`].
 //!
 //! The sweep computes; it writes nothing itself. It hands its state (before
@@ -14,19 +14,20 @@
 //! would have made, so it ends with the same placements.
 
 use super::record::{MeasureRow, RunResult};
-use super::rerank::{self, Candidate, RERANK};
-use super::saved::{CurrentRun, Seed, SweepConfig, SweepState};
+use super::rerank::{self, Finalist, RERANK};
+use super::saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 use super::settings::{check_population_memory, run_budget, validate};
 use super::target::{TargetOutcome, reached_below, target_outcome};
 use crate::engine::{BackendChoice, Build, Engine};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
-use crate::optimize::score::fitness::{Evaluator, RouteSpec};
+use crate::optimize::score::evaluator::{Evaluator, RouteSpec};
+use crate::optimize::search::candidate_search::{CandidateSearch, LatticeRecord, LatticeWarmStart};
+use crate::optimize::search::choice::Search;
 use crate::optimize::search::construct::Poll;
 use crate::optimize::search::driver::{Driver, DriverParams};
-use crate::optimize::search::exact::{LatticeRecord, LatticeSeed, Prepared, SearchKind};
 use crate::optimize::space::Space;
-use crate::scene::{CellSpec, Placement, Scene, SceneOverrides, parse_scene};
+use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use std::time::Instant;
 
@@ -36,7 +37,7 @@ pub struct Progress {
     pub run: usize,
     pub runs: usize,
     pub n: usize,
-    pub placement: Placement,
+    pub placement: PlacementMode,
     pub generation: u64,
     pub evaluations: u64,
     pub budget: u64,
@@ -47,11 +48,11 @@ pub struct Progress {
 
 impl Progress {
     /// Where run `run` of `runs` (n markers, `placement`) stands after a
-    /// generation of `ga`.
+    /// generation of `driver`.
     fn of(
-        ga: &Driver,
+        driver: &Driver,
         (run, runs): (usize, usize),
-        (n, placement): (usize, Placement),
+        (n, placement): (usize, PlacementMode),
         evals_per_second: f64,
     ) -> Progress {
         Progress {
@@ -59,12 +60,12 @@ impl Progress {
             runs,
             n,
             placement,
-            generation: ga.state.generation,
-            evaluations: ga.state.evaluations,
-            budget: ga.state.budget,
-            best: ga.best().map_or(0.0, |b| b.value),
+            generation: driver.state.generation,
+            evaluations: driver.state.evaluations,
+            budget: driver.state.budget,
+            best: driver.best().map_or(0.0, |b| b.value),
             evals_per_second,
-            finished: ga.done(),
+            finished: driver.done(),
         }
     }
 }
@@ -122,7 +123,7 @@ pub struct Outcome {
 }
 
 /// The name shared by a run's files: `best_nNN_PLACEMENT`.
-pub fn file_stem(n: usize, mode: Placement) -> String {
+pub fn file_stem(n: usize, mode: PlacementMode) -> String {
     format!("best_n{n:02}_{}", mode.name())
 }
 
@@ -197,7 +198,7 @@ pub fn run(
         Some(_) => Some(focus(&engines.final_engine)?),
         None => None,
     };
-    let jobs: Vec<(usize, Placement)> = config
+    let jobs: Vec<(usize, PlacementMode)> = config
         .landmarks
         .iter()
         .flat_map(|&n| config.modes.iter().map(move |&m| (n, m)))
@@ -209,7 +210,7 @@ pub fn run(
         runs: jobs.len(),
         spent_here: 0,
         reported,
-        prepared: Vec::new(),
+        candidate_searches: Vec::new(),
         route,
         lower: None,
         saved: Instant::now(),
@@ -257,7 +258,8 @@ pub fn run(
             ev.device_evaluations, ev.evaluations
         ));
     }
-    notices.extend(ev.device_notice.take());
+    notices.extend(ev.notices());
+    notices.extend(ctx.reported.iter().flat_map(Evaluator::notices));
     Ok(Outcome {
         target: target_outcome(&results, &config),
         results,
@@ -277,8 +279,8 @@ struct RunCtx<'a> {
     spent_here: u64,
     /// The evaluator on the reported grid, when the search runs on another.
     reported: Option<Evaluator<'a>>,
-    /// The candidates of each mode searched so far ([`SearchKind::Lattice`]).
-    prepared: Vec<Prepared>,
+    /// The candidates of each mode searched so far ([`Search::Lattice`]).
+    candidate_searches: Vec<CandidateSearch>,
     route: Option<crate::route::Route>,
     /// With `--target` over candidates: the fewest n whose bound reaches
     /// the target (`Some(None)`: none in range).
@@ -296,29 +298,33 @@ impl RunCtx<'_> {
     }
 
     /// The candidates of `mode` on the search grid, made on first use.
-    fn prepared(&mut self, space: &Space) -> Result<&mut Prepared> {
-        let i = match self.prepared.iter().position(|p| p.mode == space.mode) {
+    fn candidate_search(&mut self, space: &Space) -> Result<&mut CandidateSearch> {
+        let i = match self
+            .candidate_searches
+            .iter()
+            .position(|p| p.mode == space.mode)
+        {
             Some(i) => i,
             None => {
-                let p = Prepared::new(
+                let p = CandidateSearch::new(
                     space,
                     self.engines.search(),
                     self.config.candidate_spacing,
                     self.config.objective,
                     self.route.clone(),
                 )?;
-                self.prepared.push(p);
-                self.prepared.len() - 1
+                self.candidate_searches.push(p);
+                self.candidate_searches.len() - 1
             }
         };
-        Ok(&mut self.prepared[i])
+        Ok(&mut self.candidate_searches[i])
     }
 
-    /// With `--target` and [`SearchKind::Lattice`]: the fewest n of the
+    /// With `--target` and [`Search::Lattice`]: the fewest n of the
     /// range whose bound reaches the target in some mode (`Some(None)`: no
     /// n in range); `None` otherwise.
     fn lower_bound_n(&mut self) -> Result<Option<Option<usize>>> {
-        let (Some(target), SearchKind::Lattice) = (self.config.target, self.config.search) else {
+        let (Some(target), Search::Lattice) = (self.config.target, self.config.search) else {
             return Ok(None);
         };
         let mut fewest: Option<usize> = None;
@@ -326,7 +332,9 @@ impl RunCtx<'_> {
         for &mode in &self.config.modes {
             let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
             let landmarks = self.config.landmarks.clone();
-            let lb = self.prepared(&space)?.lower_bound_n(&landmarks, target);
+            let lb = self
+                .candidate_search(&space)?
+                .lower_bound_n(&landmarks, target);
             fewest = match (fewest, lb) {
                 (Some(a), Some(b)) => Some(a.min(b)),
                 (a, b) => a.or(b),
@@ -347,7 +355,7 @@ impl RunCtx<'_> {
     ) -> Result<Option<LatticeRecord>> {
         let start: Vec<usize> = match self.config.target {
             Some(_) => state
-                .lattice_seeds
+                .lattice_warm_starts
                 .iter()
                 .find(|s| s.n + 1 == n && s.placement == space.mode)
                 .map(|s| s.placed.clone())
@@ -359,7 +367,7 @@ impl RunCtx<'_> {
         let (lower, spent) = (self.lower.flatten(), self.spent_here);
         let mut stop = || hooks.stop(spent);
         let found = self
-            .prepared(space)?
+            .candidate_search(space)?
             .search(engine, roi, n, &start, &mut stop)?;
         Ok(found.map(|rec| LatticeRecord {
             lower_bound_n: lower,
@@ -386,7 +394,7 @@ impl RunCtx<'_> {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
             _ => None,
         };
-        if resumed.is_none() && self.config.search == SearchKind::Lattice {
+        if resumed.is_none() && self.config.search == Search::Lattice {
             let Some(rec) = self.lattice_run(state, space, n, hooks)? else {
                 return Ok(None);
             };
@@ -396,33 +404,34 @@ impl RunCtx<'_> {
                 lattice = Some(rec);
             }
         }
-        let (ga, seconds0, fps0) = if let Some(c) = resumed {
+        let (driver, seconds0, fps0) = if let Some(c) = resumed {
             lattice = c.lattice;
             (
-                Driver::resume(space, c.ga, ev)?,
+                Driver::resume(space, c.driver, ev)?,
                 c.seconds,
                 c.footprints_computed,
             )
         } else if let Some(rec) = &lattice {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let genes = self.prepared(space)?.genes(&rec.placed);
+            let genes = self.candidate_search(space)?.genes(&rec.placed);
             let (budget, pop) = (run_budget(self.config, true), self.config.population);
-            let ga = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
-            (ga, rec.seconds, 0)
+            let driver = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
+            (driver, rec.seconds, 0)
         } else {
             let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let mut ga = Driver::new(space, n, self.config.population, self.config.budget, rng)?
-                .with_params(DriverParams::for_objective(self.config.objective));
+            let mut driver =
+                Driver::new(space, n, self.config.population, self.config.budget, rng)?
+                    .with_params(DriverParams::for_objective(self.config.objective));
             let seed = state
-                .seeds
+                .warm_starts
                 .iter()
                 .find(|s| s.n + 1 == n && s.placement == space.mode);
             if let (Some(_), Some(s)) = (self.config.target, seed) {
-                ga = ga.with_seed(s.genes.clone());
+                driver = driver.with_warm_start(s.genes.clone());
             }
-            (ga, 0.0, 0)
+            (driver, 0.0, 0)
         };
-        Ok(Some((ga, seconds0, fps0, lattice)))
+        Ok(Some((driver, seconds0, fps0, lattice)))
     }
 
     /// One run, fresh or resumed from `state.current`, until its budget
@@ -438,13 +447,14 @@ impl RunCtx<'_> {
         ev: &mut Evaluator,
         ri: usize,
         n: usize,
-        mode: Placement,
+        mode: PlacementMode,
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        let Some((mut ga, seconds0, fps0, lattice)) = self.start(state, ev, &space, n, hooks)?
+        let Some((mut driver, seconds0, fps0, lattice)) =
+            self.start(state, ev, &space, n, hooks)?
         else {
             // Stopped in its search over candidates, before any placement.
             return Ok(None);
@@ -457,16 +467,16 @@ impl RunCtx<'_> {
         // whether `state.current` has changed since the last hand-over.
         let mut handed = false;
         let mut unsaved = false;
-        let current = |ga: &Driver, ev: &Evaluator| CurrentRun {
+        let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
             n,
             placement: mode,
-            ga: ga.state.clone(),
+            driver: driver.state.clone(),
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
             lattice: lattice.clone(),
         };
-        while !ga.done() {
-            let (spent_before, work_before) = (self.spent_here, ga.spent());
+        while !driver.done() {
+            let (spent_before, work_before) = (self.spent_here, driver.spent());
             let last_saved = self.saved;
             let mut stopped = false;
             let mut poll = |in_generation: u64| {
@@ -479,15 +489,15 @@ impl RunCtx<'_> {
                     Poll::Go
                 }
             };
-            let step = ga.step_polled(ev, &mut poll)?;
-            let spent = ga.spent() - work_before;
+            let step = driver.step_polled(ev, &mut poll)?;
+            let spent = driver.spent() - work_before;
             self.spent_here += spent;
             let Some(_) = step else {
                 // Stopped or paused within a generation: the state after the
                 // last whole one, with the construction's progress, is what
                 // a resumed run continues from.
-                if ga.state.building.is_some() {
-                    state.current = Some(current(&ga, ev));
+                if driver.state.building.is_some() {
+                    state.current = Some(current(&driver, ev));
                     unsaved = true;
                 }
                 if unsaved {
@@ -500,19 +510,19 @@ impl RunCtx<'_> {
                 }
                 continue;
             };
-            state.current = Some(current(&ga, ev));
+            state.current = Some(current(&driver, ev));
             unsaved = true;
             if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
                 self.checkpoint(state, sink)?;
                 (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress::of(
-                &ga,
+                &driver,
                 (ri, self.runs),
                 (n, mode),
                 rate.update(spent),
             ));
-            if !ga.done() && hooks.stop(self.spent_here) {
+            if !driver.done() && hooks.stop(self.spent_here) {
                 if unsaved {
                     self.checkpoint(state, sink)?;
                 }
@@ -520,26 +530,26 @@ impl RunCtx<'_> {
                 break;
             }
         }
-        let Some(best) = ga.best().cloned() else {
+        let Some(best) = driver.best().cloned() else {
             // Stopped before its first generation was whole: nothing to
             // report yet; resuming goes on from the state handed over.
             return Ok(None);
         };
-        space.check_spacing(&best.genes, ga.state.evaluations)?;
-        let cands = rerank::candidates(&ga.state, &space, RERANK);
-        let (chosen, candidates) = rerank::rerank(&cands, self.reported.as_mut())?;
+        space.check_spacing(&best.genes, driver.state.evaluations)?;
+        let cands = rerank::finalists(&driver.state, &space, RERANK);
+        let (chosen, finalists) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
-            keep_seeds(state, n, mode, &cands[chosen].genes, lattice.as_ref());
+            keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
         let info = RunInfo {
             n,
             mode,
-            value: candidates[chosen].reported_value,
+            value: finalists[chosen].reported_value,
             search_value: cands[chosen].value,
             search_best_value: best.value,
-            candidates,
-            evaluations: ga.state.evaluations,
-            generations: ga.state.generation,
+            finalists,
+            evaluations: driver.state.evaluations,
+            generations: driver.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             interrupted,
@@ -596,7 +606,7 @@ impl RunCtx<'_> {
             value: info.value,
             search_value: info.search_value,
             search_best_value: info.search_best_value,
-            candidates: info.candidates,
+            finalists: info.finalists,
             measures: MeasureRow::new(&self.engines.final_engine, build.measures.clone()),
             search_measures,
             evaluations: info.evaluations,
@@ -618,22 +628,24 @@ impl RunCtx<'_> {
 
 /// Keeps a finished run's placements as the warm starts of n + 1
 /// (`--target`): the returned one, and the one over candidates.
-fn keep_seeds(
+fn keep_warm_starts(
     state: &mut SweepState,
     n: usize,
-    mode: Placement,
+    mode: PlacementMode,
     genes: &[crate::optimize::space::Gene],
     lattice: Option<&LatticeRecord>,
 ) {
-    state.seeds.retain(|s| !(s.n == n && s.placement == mode));
-    state.seeds.push(Seed {
+    state
+        .warm_starts
+        .retain(|s| !(s.n == n && s.placement == mode));
+    state.warm_starts.push(WarmStart {
         n,
         placement: mode,
         genes: genes.to_vec(),
     });
     if let Some(rec) = lattice {
-        (state.lattice_seeds).retain(|s| !(s.n == n && s.placement == mode));
-        state.lattice_seeds.push(LatticeSeed {
+        (state.lattice_warm_starts).retain(|s| !(s.n == n && s.placement == mode));
+        state.lattice_warm_starts.push(LatticeWarmStart {
             n,
             placement: mode,
             placed: rec.placed.clone(),
@@ -641,15 +653,15 @@ fn keep_seeds(
     }
 }
 
-/// What a finished GA run tells [`RunCtx::finish_run`].
+/// What a finished run tells [`RunCtx::finish_run`].
 struct RunInfo {
     n: usize,
-    mode: Placement,
+    mode: PlacementMode,
     /// The objective of the returned placement on the reported grid.
     value: f64,
     search_value: f64,
     search_best_value: f64,
-    candidates: Vec<Candidate>,
+    finalists: Vec<Finalist>,
     evaluations: u64,
     generations: u64,
     footprints: u64,
