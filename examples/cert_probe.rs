@@ -1,8 +1,8 @@
 //! Probe (not shipped): candidates on the scene's grid, footprints, runs,
 //! and the LP bound's solve times.
-use locspace::optimize::candidates::CandidateSet;
+use locspace::optimize::score::candidates::CandidateSet;
 use locspace::optimize::score::lp::{CoverLp, LpParams};
-use locspace::optimize::{Placement, Space};
+use locspace::optimize::{PlacementMode, Space};
 use locspace::visibility::LayerRange;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::time::Instant;
@@ -25,7 +25,7 @@ fn main() -> anyhow::Result<()> {
     };
     let engine = Engine::new(&scene, BackendChoice::Cpu, None)?;
     let g = engine.env.grid;
-    let space = Space::new(&scene, Placement::Border);
+    let space = Space::new(&scene, PlacementMode::Border);
     let t0 = Instant::now();
     let set = CandidateSet::new(&space, spacing)?;
     let fp = set.footprints(&engine)?;
@@ -51,7 +51,7 @@ fn main() -> anyhow::Result<()> {
     let t1 = Instant::now();
     let cells = g.cells();
     let t = g.layers;
-    let need = engine.env.sensor.min_landmarks.max(1) as usize;
+    let need = engine.env.sensors.min_landmarks.max(1) as usize;
     let mut cover = vec![0u32; cells];
     for c in 0..fp.len() {
         for &x in fp.of(c).0 {
@@ -129,14 +129,14 @@ pub fn search_probe(
     engine: &Engine,
     scene: &Scene,
     set: &CandidateSet,
-    fp: &locspace::optimize::candidates::Footprints,
+    fp: &locspace::optimize::score::candidates::Footprints,
     n: usize,
 ) -> anyhow::Result<()> {
     use locspace::optimize::Objective;
-    use locspace::optimize::coverage::Coverage;
-    use locspace::optimize::lattice::Lattice;
+    use locspace::optimize::score::coverage::Coverage;
+    use locspace::optimize::search::lattice::Lattice;
     let pos = set.positions();
-    let l = engine.env.sensor.min_landmarks;
+    let l = engine.env.sensors.min_landmarks;
     let focus = (&engine.env.workspace, &scene.roi[..], None);
     let d = locspace::optimize::default_min_distance(scene);
     let cov = Coverage::new(

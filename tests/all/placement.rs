@@ -135,6 +135,68 @@ fn every_exact_gain_equals_a_full_evaluation_on_random_scenes() {
     }
 }
 
+/// Issue 37 item 0: with several sensors a footprint holds a plane of
+/// words per sensor (its cells' disjoint layer ranges), which the search
+/// over candidates read as cells past the grid's end (a panic). Every
+/// exact change equals a full evaluation on scenes with 2 to 4 sensors,
+/// for every additive objective, border and inside.
+#[test]
+fn every_exact_gain_equals_a_full_evaluation_with_several_sensors() {
+    let mut multi = 0;
+    for seed in 0..10 {
+        let s = common::random_sensors_scene(300 + seed, 20);
+        if s.sensors.list.len() < 2 {
+            continue;
+        }
+        multi += 1;
+        check_gains(&s, seed, 10);
+    }
+    assert!(multi >= 4, "only {multi} scenes with several sensors");
+}
+
+/// With several sensors the bound is never below the exhaustive optimum
+/// of a handful of candidates, for every additive objective.
+#[test]
+fn with_several_sensors_the_bound_is_never_below_the_exhaustive_optimum() {
+    let mut cases = 0;
+    for seed in 0..10 {
+        let base = common::random_sensors_scene(300 + seed, 16);
+        if base.sensors.list.len() < 2 {
+            continue;
+        }
+        let (s, route) = with_focus(&base);
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let (set, fp) = candidates(&engine, &s, PlacementMode::Border, 4.0 * engine.env.grid.h);
+        let pos = set.positions();
+        let l = engine.env.sensors.min_landmarks;
+        let focus = (&engine.env.workspace, &s.roi[..], Some(&route));
+        for o in ADDITIVE {
+            if o == Objective::Route && route.poses.len() < 2 {
+                continue;
+            }
+            let b = Bound::new(&fp, &engine.env.grid, o, l, focus).unwrap();
+            for n in 1..=3usize {
+                if locspace::optimize::search::lattice::binomial(pos.len() as u64, n as u64)
+                    > 50_000
+                {
+                    continue;
+                }
+                let cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).unwrap();
+                let mut all = Lattice::new(cov, &pos, None);
+                let (best, _) = exhaustive(&mut all, n, u64::MAX).unwrap();
+                let opt = all.cov.unscaled_value(best);
+                let bound = b.bound(n, opt);
+                assert!(
+                    bound >= opt,
+                    "seed {seed} {o:?} n {n}: bound {bound} below the optimum {opt}"
+                );
+                cases += 1;
+            }
+        }
+    }
+    assert!(cases >= 20, "only {cases} cases");
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -213,6 +275,8 @@ fn on_tiny_cases_exhaustive_search_confirms_the_bound_and_the_search() {
             genes,
             spacing: 1.0,
             corners: 0,
+            inside: 12,
+            inside_spacing: None,
         };
         let fp = set.footprints(&engine).unwrap();
         let pos = set.positions();

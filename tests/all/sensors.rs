@@ -477,3 +477,62 @@ fn stress_multi_sensor_scenes() {
         Some((scene, ()))
     });
 }
+
+/// Issue 37 item 0: `optimize --placement border` on a robot with two
+/// `[[sensors]]` (front and rear scanners, l = 3: their arcs disjoint in a cell, a
+/// footprint of two planes) panicked in
+/// the search over candidates (a footprint's second plane read as cells
+/// past the grid). Every objective with every search answers, and each
+/// run's value is a number.
+#[test]
+fn optimize_with_two_scanners_answers_every_objective_and_search() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = format!(
+        "{ROOM}[sensor]\nmin_landmarks = 3\n[[sensors]]\nname = \"front\"\nyaw_deg = 0\nfov_deg = 200\nrange = 12\n[[sensors]]\nname = \"rear\"\nyaw_deg = 180\nfov_deg = 100\nrange = 12\n[grid]\nresolution = 24\ntheta_step_deg = 15\n[[roi]]\npolygon = [[1, 1], [4, 1], [4, 4], [1, 4]]\n"
+    );
+    let scene = tmp.path().join("two.toml");
+    std::fs::write(&scene, text).unwrap();
+    let route = tmp.path().join("route.csv");
+    std::fs::write(&route, "x,y,theta_deg\n1,1,0\n3,1,0\n8,2,90\n8,8,180\n").unwrap();
+    let objectives = [
+        "cost",
+        "volume",
+        "projected",
+        "secure",
+        "accuracy",
+        "roi",
+        "route",
+    ];
+    for objective in objectives {
+        for search in ["auto", "lattice", "sampled"] {
+            let out = tmp.path().join(format!("{objective}-{search}"));
+            let o = common::bin()
+                .arg("optimize")
+                .arg(&scene)
+                .args(["--placement", "border", "--objective", objective])
+                .args(["--search", search, "--landmarks", "4", "--budget", "40"])
+                .args(["--population", "4", "--backend", "cpu", "--quiet"])
+                .args(["--route"])
+                .arg(&route)
+                .arg("--out")
+                .arg(&out)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            if objective == "cost" && search == "lattice" {
+                // Not additive: refused as bad input, never a panic.
+                assert_eq!(o.status.code(), Some(2), "{objective} {search}: {err}");
+                continue;
+            }
+            assert_eq!(o.status.code(), Some(0), "{objective} {search}: {err}");
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap())
+                    .unwrap();
+            let value = &v["results"][0]["value"];
+            assert!(
+                value.as_f64().is_some_and(|x| x.is_finite() && x >= 0.0),
+                "{objective} {search}: value {value}"
+            );
+        }
+    }
+}

@@ -283,24 +283,28 @@ fn item_runs(
     let mut offsets = vec![0];
     let mut runs_out = Vec::new();
     for c in 0..fp.len() {
-        let (cs, ws) = fp.of(c);
-        for (&x, &w) in cs.iter().zip(ws) {
-            let r = LayerRange::from_word(w);
+        // A cell once, whatever the count of its disjoint ranges (one per
+        // sensor plane that counts it).
+        for (x, ws) in fp.cells_of(c) {
+            let ranges = ws.iter().map(|&w| LayerRange::from_word(w));
             if per_cell == 1 {
                 let covers = match layer_of {
                     Some(layer) => {
-                        layer[x as usize] != usize::MAX && r.contains(layer[x as usize], t)
+                        layer[x] != usize::MAX
+                            && ranges.into_iter().any(|r| r.contains(layer[x], t))
                     }
                     None => true,
                 };
-                if covers && weight[x as usize] > 0.0 {
-                    runs_out.push((x, 0, 1));
+                if covers && weight[x] > 0.0 {
+                    runs_out.push((x as u32, 0, 1));
                 }
             } else {
-                let (a, b, e) = runs(r, t);
-                runs_out.push((x, a as u16, b as u16));
-                if e > 0 {
-                    runs_out.push((x, 0, e as u16));
+                for r in ranges {
+                    let (a, b, e) = runs(r, t);
+                    runs_out.push((x as u32, a as u16, b as u16));
+                    if e > 0 {
+                        runs_out.push((x as u32, 0, e as u16));
+                    }
                 }
             }
         }

@@ -46,7 +46,8 @@ enum Focus {
     Tally(Vec<u16>),
     /// Good-pair layers per cell (`words` u64 a cell), accurate layers per
     /// cell, markers counting each cell (`mask` u64 a cell, bit = slot),
-    /// and each slot's footprint words (dense).
+    /// and per slot and cell where its marker's words at that cell start
+    /// among its footprint's entries, plus one (dense; 0: none).
     Accuracy {
         words: usize,
         good: Vec<u64>,
@@ -112,12 +113,16 @@ fn count_eq(row: &[u8], r: LayerRange, v: u8) -> u32 {
     eq(&row[a..b]) + eq(&row[..c])
 }
 
-/// Bits of the layers of `r` (layer k = bit k % 64 of word k / 64).
-fn range_bits(r: LayerRange, t: usize, out: &mut [u64]) {
+/// Bits of the layers of the ranges `words` (a footprint's words at one
+/// cell, one per sensor plane that counts it; layer k = bit k % 64 of word
+/// k / 64).
+fn range_bits(words: &[u32], t: usize, out: &mut [u64]) {
     out.fill(0);
-    let (a, b, c) = runs(r, t);
-    for k in (a..b).chain(0..c) {
-        out[k / 64] |= 1 << (k % 64);
+    for &w in words {
+        let (a, b, c) = runs(LayerRange::from_word(w), t);
+        for k in (a..b).chain(0..c) {
+            out[k / 64] |= 1 << (k % 64);
+        }
     }
 }
 
@@ -332,8 +337,13 @@ impl<'f> Coverage<'f> {
             Focus::Tally(tally) => {
                 let secure = self.objective == Objective::Secure;
                 let mut n = 0i64;
-                for (x, r) in it {
-                    let d = count_eq(self.row(x), r, at) as i64;
+                // A cell's layers crossing l, summed over its disjoint
+                // ranges (several sensors), change its tally at once.
+                for (x, ws) in self.fp.cells_of(c) {
+                    let d: i64 = ws
+                        .iter()
+                        .map(|&w| count_eq(self.row(x), LayerRange::from_word(w), at) as i64)
+                        .sum();
                     if d == 0 {
                         continue;
                     }
@@ -349,22 +359,22 @@ impl<'f> Coverage<'f> {
             }
             Focus::Accuracy { .. } => {
                 let mut sc = AccScratch::new(t);
-                let n: i64 = it
-                    .map(|(x, r)| self.acc_cell(c, x, r, removing, &mut sc).0)
+                let n: i64 = (self.fp.cells_of(c))
+                    .map(|(x, ws)| self.acc_cell(c, x, ws, removing, &mut sc).0)
                     .sum();
                 n as f64
             }
         }
     }
 
-    /// At cell `x` of candidate `c`'s footprint (range `rc`): the change of
+    /// At cell `x` of candidate `c`'s footprint (ranges `rc`): the change of
     /// accurate layers that adding `c` (or removing it from slot
     /// `removing`) makes, and the good-pair layers after (in `sc.good`).
     fn acc_cell(
         &self,
         c: usize,
         x: usize,
-        rc: LayerRange,
+        rc: &[u32],
         removing: Option<usize>,
         sc: &mut AccScratch,
     ) -> (i64, u16) {
@@ -396,7 +406,7 @@ impl<'f> Coverage<'f> {
                 let dc = self.positions[c] - centre;
                 for s in members {
                     let cb = self.slots[s].expect("a covering slot holds a marker");
-                    range_bits(LayerRange::from_word(dense[s][x]), t, &mut sc.other);
+                    range_bits(self.slot_words(cb, dense[s][x]), t, &mut sc.other);
                     let new = (0..w).any(|i| sc.rc[i] & sc.other[i] & !sc.good[i] != 0);
                     if new && good_pair(dc, self.positions[cb] - centre) {
                         for i in 0..w {
@@ -417,7 +427,8 @@ impl<'f> Coverage<'f> {
                 let others: Vec<usize> = members.filter(|&s| s != gone).collect();
                 sc.bits.clear();
                 for &s in &others {
-                    range_bits(LayerRange::from_word(dense[s][x]), t, &mut sc.other);
+                    let cs = self.slots[s].expect("a covering slot holds a marker");
+                    range_bits(self.slot_words(cs, dense[s][x]), t, &mut sc.other);
                     sc.bits.extend_from_slice(&sc.other);
                 }
                 'pairs: for a in 0..others.len() {
@@ -452,7 +463,11 @@ impl<'f> Coverage<'f> {
             let step: i16 = if removing.is_some() { -1 } else { 1 };
             let mut n = 0u32;
             for (k, &count) in row.iter().enumerate() {
-                let add = if rc.contains(k, t) { step } else { 0 };
+                let add = if sc.rc[k / 64] >> (k % 64) & 1 == 1 {
+                    step
+                } else {
+                    0
+                };
                 if count as i16 + add >= self.l as i16 && sc.good[k / 64] >> (k % 64) & 1 == 1 {
                     n += 1;
                 }
@@ -551,15 +566,27 @@ impl<'f> Coverage<'f> {
         self.raw += gain;
     }
 
-    fn apply_accuracy(&mut self, c: usize, slot: usize, removing: bool) {
+    /// The words of candidate `c` at the cell whose entries start at its
+    /// `at`-th (plus one, as a slot's dense index keeps it; 0: none).
+    fn slot_words(&self, c: usize, at: u32) -> &[u32] {
         let (cells, words) = self.fp.of(c);
+        let Some(a) = (at as usize).checked_sub(1) else {
+            return &[];
+        };
+        let b = a + cells[a..].iter().take_while(|&&x| x == cells[a]).count();
+        &words[a..b]
+    }
+
+    fn apply_accuracy(&mut self, c: usize, slot: usize, removing: bool) {
+        let (cells, _) = self.fp.of(c);
         let t = self.grid.layers;
         let mut sc = AccScratch::new(t);
         let mut updates = Vec::with_capacity(cells.len());
-        for (&x, &w) in cells.iter().zip(words) {
-            let (x, r) = (x as usize, LayerRange::from_word(w));
-            let (_, after) = self.acc_cell(c, x, r, removing.then_some(slot), &mut sc);
-            updates.push((x, after, sc.good.clone()));
+        let mut at = 0u32;
+        for (x, ws) in self.fp.cells_of(c) {
+            let (_, after) = self.acc_cell(c, x, ws, removing.then_some(slot), &mut sc);
+            updates.push((x, at + 1, after, sc.good.clone()));
+            at += ws.len() as u32;
         }
         let Focus::Accuracy {
             words: wd,
@@ -572,7 +599,13 @@ impl<'f> Coverage<'f> {
         else {
             unreachable!("accuracy focus")
         };
-        for (x, after, g) in updates {
+        let d = &mut dense[slot];
+        if !removing && d.is_empty() {
+            d.resize(self.grid.cells(), 0);
+        }
+        for (x, first, after, g) in updates {
+            // The slot's first entry at each cell of its footprint.
+            d[x] = if removing { 0 } else { first };
             good[x * *wd..(x + 1) * *wd].copy_from_slice(&g);
             accurate[x] = after;
             let bit = &mut cover[x * *mask + slot / 64];
@@ -580,17 +613,6 @@ impl<'f> Coverage<'f> {
                 *bit &= !(1 << (slot % 64));
             } else {
                 *bit |= 1 << (slot % 64);
-            }
-        }
-        let d = &mut dense[slot];
-        if removing {
-            cells.iter().for_each(|&x| d[x as usize] = 0);
-        } else {
-            if d.is_empty() {
-                d.resize(self.grid.cells(), 0);
-            }
-            for (&x, &w) in cells.iter().zip(words) {
-                d[x as usize] = w;
             }
         }
     }
