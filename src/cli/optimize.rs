@@ -359,7 +359,10 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     match &outcome.target {
         Some(t) if t.fewest.is_none() => {
             if a.quiet {
-                errln!("{}", target_line(t, &state_range(&outcome.results)));
+                errln!(
+                    "{}",
+                    target_line(t, &state_range(&outcome.results), &outcome.results)
+                );
             }
             Ok(4)
         }
@@ -400,10 +403,8 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
                 if r.interrupted { "  (interrupted)" } else { "" }
             );
         }
-        for r in &outcome.results {
-            if let Some(l) = &r.lattice {
-                outln!("{}", lattice_line(r.n, r.placement, l));
-            }
+        if let Some(table) = bound_table(&outcome.results) {
+            outln!("{table}");
         }
         outln!(
             "backend {}; wrote results to {}",
@@ -414,7 +415,10 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
     if let Some(t) = &outcome.target
         && !quiet
     {
-        outln!("{}", target_line(t, &state_range(&outcome.results)));
+        outln!(
+            "{}",
+            target_line(t, &state_range(&outcome.results), &outcome.results)
+        );
     }
 }
 
@@ -529,33 +533,59 @@ fn left_at_once(dir: &std::path::Path) -> String {
     line
 }
 
-/// The summary's line on one run's search over candidates.
-fn lattice_line(
-    n: usize,
-    placement: PlacementMode,
-    l: &locspace::optimize::search::candidate_search::LatticeRecord,
-) -> String {
+/// The table of the runs' searches over candidates (`None` without
+/// one): n, value on the scene's grid, the same placement's value on the
+/// search grid, the bound, the gap between the bound and the value on the
+/// grid it covers, and seconds; then the bound's scope, once.
+fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
     let short = locspace::fmt::short;
-    let gap = if l.bound > 0.0 {
-        100.0 * (l.bound - l.value).max(0.0) / l.bound
-    } else {
-        0.0
-    };
-    let verdict = if l.optimal {
-        "optimal for these candidates".to_string()
-    } else {
-        format!("within {gap:.1}% of the bound")
-    };
-    format!(
-        "{n:>3} {:<7} over {} candidates ({} corners, every {}; footprints {} MiB): {} on the search grid, {verdict} ({}; the bound covers these candidates on the search grid, not positions off them nor the scene's grid)",
-        placement.name(),
+    let first = results
+        .iter()
+        .find_map(|r| r.lattice.as_ref().map(|l| (r, l)))?;
+    let mut lines = vec![format!(
+        "{:>3} {:<7} {:>9} {:>12} {:>9} {:>7} {:>8}",
+        "n", "placing", "value", "search-grid", "bound", "gap%", "seconds"
+    )];
+    for r in results {
+        let Some(l) = &r.lattice else { continue };
+        let gap = if l.optimal {
+            "optimal".to_string()
+        } else if l.bound > 0.0 {
+            format!("{:.1}", 100.0 * (l.bound - l.value).max(0.0) / l.bound)
+        } else {
+            "0.0".to_string()
+        };
+        lines.push(format!(
+            "{:>3} {:<7} {:>9.4} {:>12.4} {:>9.4} {:>7} {:>8.1}",
+            r.n,
+            r.placement.name(),
+            r.value,
+            l.value,
+            l.bound,
+            gap,
+            r.seconds
+        ));
+    }
+    let (r, l) = first;
+    let [nx, ny, _] = r.search_grid;
+    let same = r.search_grid == r.reported_grid;
+    lines.push(format!(
+        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}; footprints {} MiB) score on {}; gap: bound over the search-grid value{}",
         l.candidates,
         l.corners,
         short(l.spacing),
         short(l.footprint_bytes as f64 / (1u64 << 20) as f64),
-        short(l.value),
-        short(l.bound),
-    )
+        if same {
+            format!("this grid ({nx} x {ny} cells)")
+        } else {
+            format!(
+                "the search grid ({nx} x {ny} cells), not on the scene's grid ({} x {} cells) where value is judged",
+                r.reported_grid[0], r.reported_grid[1]
+            )
+        },
+        if same { "" } else { " (both on the search grid)" }
+    ));
+    Some(lines.join("\n"))
 }
 
 /// The n tried, in words.
@@ -570,7 +600,11 @@ fn state_range(results: &[locspace::optimize::sweep::RunResult]) -> String {
 }
 
 /// The summary's line on a `--target` sweep.
-fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> String {
+fn target_line(
+    t: &locspace::optimize::sweep::TargetOutcome,
+    tried: &str,
+    results: &[locspace::optimize::sweep::RunResult],
+) -> String {
     let short = locspace::fmt::short;
     let line = match t.fewest {
         Some(n) => format!(
@@ -594,12 +628,54 @@ fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> Str
     if !t.bounded {
         return line;
     }
+    let Some(scope) = bound_scope(results) else {
+        return line;
+    };
+    let found = match t.fewest {
+        Some(n) => format!("; {n} found"),
+        None => String::new(),
+    };
     match t.lower_bound_n {
         Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} of the candidates reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
+            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {}{found}",
+            short(t.value)
         ),
         None => format!(
-            "{line}\nbound       no placement of the candidates with n in range reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
+            "{line}\nbound       no placement of at most {} markers on {scope} reaches {}",
+            results.iter().map(|r| r.n).max().unwrap_or(0),
+            short(t.value)
         ),
     }
+}
+
+/// "these 5013 wall positions on this grid": what the rows' bounds cover,
+/// in the user's words (with both placements, each mode's count).
+fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
+    let mut sets: Vec<(PlacementMode, usize)> = Vec::new();
+    for r in results {
+        if let Some(l) = &r.lattice
+            && !sets.iter().any(|s| s.0 == r.placement)
+        {
+            sets.push((r.placement, l.candidates));
+        }
+    }
+    let r = results.iter().find(|r| r.lattice.is_some())?;
+    let what = match sets[..] {
+        [(PlacementMode::Border, c)] => format!("these {c} wall positions"),
+        [(PlacementMode::Inside, c)] => format!("these {c} positions"),
+        _ => {
+            let each: Vec<String> = (sets.iter())
+                .map(|(m, c)| format!("{c} {}", m.name()))
+                .collect();
+            format!("these candidate positions ({})", each.join(", "))
+        }
+    };
+    let [nx, ny, _] = r.search_grid;
+    Some(if r.search_grid == r.reported_grid {
+        format!("{what} on this grid")
+    } else {
+        format!(
+            "{what} on the search grid ({nx} x {ny} cells; the scene's grid, where the target is judged, may score higher)"
+        )
+    })
 }

@@ -175,7 +175,10 @@ fn cli_target_exit_codes_and_resume() {
     // is run all the same (the target is judged on the scene's grid).
     assert!(v["target"]["lower_bound_n"].is_null());
     assert_eq!(v["target"]["bounded"], true);
-    assert!(text.contains("no placement of the candidates"), "{text}");
+    assert!(
+        text.contains("no placement of at most 3 markers on these "),
+        "{text}"
+    );
     assert_eq!(v["results"].as_array().unwrap().len(), 3);
     // Reachable: exit 0, the scene file of that placement written.
     let full = tmp.path().join("yes");
@@ -189,6 +192,40 @@ fn cli_target_exit_codes_and_resume() {
     );
     let v = json(&full.join("results.json"));
     let f = v["target"]["fewest"].as_u64().unwrap() as usize;
+    // Not quiet: one table of the bounds, its scope said once beneath it,
+    // and the lower bound in the user's words.
+    let o = bin()
+        .arg("optimize")
+        .arg(&scene)
+        .args([
+            "--objective",
+            "projected",
+            "--budget",
+            "60",
+            "--population",
+            "8",
+        ])
+        .args(["--backend", "cpu", "--out"])
+        .arg(tmp.path().join("loud"))
+        .args(args)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(said.matches("gap%").count(), 1, "{said}");
+    assert_eq!(
+        said.matches("bound: an upper bound on what any n of the")
+            .count(),
+        1,
+        "{said}"
+    );
+    let lb = v["target"]["lower_bound_n"].as_u64().unwrap();
+    assert!(
+        said.contains(&format!(
+            "no placement of fewer than {lb} markers on these "
+        )),
+        "{said}"
+    );
+    assert!(said.contains(&format!("reaches 0.5; {f} found")), "{said}");
     assert!(full.join(format!("best_n{f:02}_inside.toml")).is_file());
     assert_eq!(v["results"].as_array().unwrap().len(), f);
     // Stopped part way (as Ctrl-C would) and resumed: the same answer.
@@ -272,10 +309,87 @@ fn a_target_sweep_over_candidates_runs_from_the_bounds_fewest_n() {
         assert!(l.candidates > 0 && l.placed.len() == r.n);
         assert!(l.bound >= l.value, "{l:?}");
         assert_eq!(r.bound, Some(l.bound));
-        if r.n < lb {
-            assert!(l.bound < 0.6 && l.value < 0.6, "{l:?}");
+        // Issue 42 item 3 (issue 37 item 16): one lower bound, from the
+        // rows' own bounds: every row ruled out by its bound lies below it,
+        // and the row just below it is ruled out (when it ran).
+        if l.bound < 0.6 {
+            assert!(
+                r.n < lb,
+                "row n = {} has bound {} < 0.6 yet lower_bound_n is {lb}",
+                r.n,
+                l.bound
+            );
+        }
+        if r.n + 1 == lb {
+            assert!(
+                l.bound < 0.6,
+                "lower_bound_n {lb} not proven by the row below: {l:?}"
+            );
         }
     }
+}
+
+/// `fewest_by_bound` per mode: above every row whose bound is below the
+/// target, the least over the modes; none when the range's last n is
+/// ruled out in every mode.
+#[test]
+fn the_lower_bound_is_the_first_n_above_every_row_ruled_out() {
+    use locspace::optimize::sweep::{RunResult, fewest_by_bound};
+    let tmp = tempfile::tempdir().unwrap();
+    let s = room();
+    let cfg = SweepConfig {
+        landmarks: vec![2],
+        modes: vec![PlacementMode::Border],
+        objective: Objective::Projected,
+        seed: 1,
+        budget: 20,
+        population: 4,
+        search_resolution: None,
+        d_lim: None,
+        target: None,
+        route: None,
+        search: locspace::optimize::Search::Lattice,
+        candidate_spacing: Some(1.0),
+    };
+    let o = sweep::run(
+        sweep::new_state(&s, cfg),
+        BackendChoice::Cpu,
+        None,
+        &mut Never,
+        &mut SweepFolder::fresh(&tmp.path().join("t"), false).unwrap(),
+    )
+    .unwrap();
+    let base = o.results[0].clone();
+    let row = |n: usize, m: PlacementMode, b: f64| RunResult {
+        n,
+        placement: m,
+        bound: Some(b),
+        ..base.clone()
+    };
+    let (bo, ins) = (PlacementMode::Border, PlacementMode::Inside);
+    let range: Vec<usize> = (4..=10).collect();
+    // A bound above the target at 5, below it at 6: 6 rules out 5 too.
+    let rows = [
+        row(4, bo, 0.5),
+        row(5, bo, 0.95),
+        row(6, bo, 0.8),
+        row(7, bo, 0.92),
+    ];
+    assert_eq!(fewest_by_bound(&rows, &range, &[bo], 0.9), Some(7));
+    assert_eq!(fewest_by_bound(&rows[..1], &range, &[bo], 0.9), Some(5));
+    assert_eq!(fewest_by_bound(&rows[1..2], &range, &[bo], 0.9), Some(4));
+    assert_eq!(
+        fewest_by_bound(&[row(10, bo, 0.8)], &range, &[bo], 0.9),
+        None
+    );
+    // Both modes: the least of the two.
+    let both = [
+        row(4, bo, 0.5),
+        row(4, ins, 0.5),
+        row(5, ins, 0.5),
+        row(6, bo, 0.5),
+    ];
+    assert_eq!(fewest_by_bound(&both, &range, &[bo, ins], 0.9), Some(6));
 }
 
 /// The fewest n `optimize --target` returns on `map` (border, projected,

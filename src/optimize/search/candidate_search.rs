@@ -53,9 +53,6 @@ pub struct LatticeRecord {
     pub gains: u64,
     pub swaps: u64,
     pub seconds: f64,
-    /// With `--target`: the fewest markers whose bound reaches the target
-    /// (on the search grid, over these candidates); `None`: none in range.
-    pub lower_bound_n: Option<usize>,
 }
 
 /// The placement of a finished run's search over candidates, the warm start
@@ -197,27 +194,7 @@ impl CandidateSearch {
             gains,
             swaps,
             seconds: t0.elapsed().as_secs_f64(),
-            lower_bound_n: None,
         }))
-    }
-
-    /// The fewest n of `range` (ascending) whose bound reaches `target`
-    /// (objective units on the search grid), by bisection (the bound grows
-    /// with n); `None` when even the largest does not.
-    pub fn lower_bound_n(&mut self, range: &[usize], target: f64) -> Option<usize> {
-        let (mut lo, mut hi) = (0usize, range.len());
-        // Invariant: range[..lo] cannot reach it; range[hi..] can (or hi
-        // is the end).
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            // Steps aimed at the target: they stop once below it.
-            if self.bound.bound(range[mid], target) >= target {
-                hi = mid;
-            } else {
-                lo = mid + 1;
-            }
-        }
-        range.get(lo).copied()
     }
 }
 

@@ -30,4 +30,4 @@ pub use runner::{CHECKPOINT_INTERVAL, Hooks, Outcome, Progress, SweepSink, file_
 pub use saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 pub use settings::validate;
 pub use state::{new_state, parse_state, state_digest};
-pub use target::{TargetOutcome, target_outcome};
+pub use target::{TargetOutcome, fewest_by_bound, target_outcome};

@@ -212,15 +212,8 @@ pub fn run(
         reported,
         candidate_searches: Vec::new(),
         route,
-        lower: None,
         saved: Instant::now(),
     };
-    // With --target over candidates: the fewest n the bound allows on the
-    // search grid. Reported, never used to skip an n: the target is judged
-    // on the scene's grid, where a placement can score well above its
-    // value on the coarser search grid (0.97 against 0.88 on the shipped
-    // warehouse map).
-    ctx.lower = ctx.lower_bound_n()?;
     let mut partial = None;
     let mut interrupted = false;
     for (ri, &(n, mode)) in jobs.iter().enumerate() {
@@ -282,9 +275,6 @@ struct RunCtx<'a> {
     /// The candidates of each mode searched so far ([`Search::Lattice`]).
     candidate_searches: Vec<CandidateSearch>,
     route: Option<crate::route::Route>,
-    /// With `--target` over candidates: the fewest n whose bound reaches
-    /// the target (`Some(None)`: none in range).
-    lower: Option<Option<usize>>,
     /// When the state was last handed to the sink.
     saved: Instant,
 }
@@ -320,29 +310,6 @@ impl RunCtx<'_> {
         Ok(&mut self.candidate_searches[i])
     }
 
-    /// With `--target` and [`Search::Lattice`]: the fewest n of the
-    /// range whose bound reaches the target in some mode (`Some(None)`: no
-    /// n in range); `None` otherwise.
-    fn lower_bound_n(&mut self) -> Result<Option<Option<usize>>> {
-        let (Some(target), Search::Lattice) = (self.config.target, self.config.search) else {
-            return Ok(None);
-        };
-        let mut fewest: Option<usize> = None;
-        let engines = self.engines;
-        for &mode in &self.config.modes {
-            let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-            let landmarks = self.config.landmarks.clone();
-            let lb = self
-                .candidate_search(&space)?
-                .lower_bound_n(&landmarks, target);
-            fewest = match (fewest, lb) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
-            };
-        }
-        Ok(Some(fewest))
-    }
-
     /// The search over candidates for `n` (warm-started, with `--target`,
     /// from the placement of n - 1); `None` when the hooks stopped it
     /// (asked between its steps, with the sweep's evaluations so far).
@@ -364,15 +331,10 @@ impl RunCtx<'_> {
         };
         let engines = self.engines;
         let (engine, roi) = (engines.search(), &engines.scene.roi);
-        let (lower, spent) = (self.lower.flatten(), self.spent_here);
+        let spent = self.spent_here;
         let mut stop = || hooks.stop(spent);
-        let found = self
-            .candidate_search(space)?
-            .search(engine, roi, n, &start, &mut stop)?;
-        Ok(found.map(|rec| LatticeRecord {
-            lower_bound_n: lower,
-            ..rec
-        }))
+        self.candidate_search(space)?
+            .search(engine, roi, n, &start, &mut stop)
     }
 
     /// A run's search, fresh or resumed from `state.current`: its driver,

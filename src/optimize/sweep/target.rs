@@ -27,9 +27,10 @@ pub struct TargetOutcome {
     pub best_mode: PlacementMode,
     /// The scene file of that placement.
     pub scene_file: String,
-    /// With the search over candidates: the fewest markers whose bound
-    /// reaches the target, over those candidates on the search grid (no
-    /// fewer can reach it there; `None`: no n in range can, or no bound).
+    /// With the search over candidates: the fewest n of the range that the
+    /// rows' own bounds leave possible ([`fewest_by_bound`]): no placement
+    /// of fewer of those candidates reaches the target on the grid the
+    /// bounds cover; `None`: no n of the range can, or no bound.
     pub lower_bound_n: Option<usize>,
     /// Whether the bound was computed (the search over candidates ran).
     pub bounded: bool,
@@ -56,12 +57,38 @@ pub fn target_outcome(results: &[RunResult], config: &SweepConfig) -> Option<Tar
         best_n: pick.n,
         best_mode: pick.placement,
         scene_file: pick.scene_file.clone(),
-        lower_bound_n: results
-            .iter()
-            .find_map(|r| r.lattice.as_ref())
-            .and_then(|l| l.lower_bound_n),
+        lower_bound_n: fewest_by_bound(results, &config.landmarks, &config.modes, x),
         bounded: results.iter().any(|r| r.lattice.is_some()),
     })
+}
+
+/// The fewest n of `range` whose bound may reach `x`, from the rows' own
+/// bounds (`bound`, the bound of the row's search over candidates). Per
+/// mode: the first n of the range above every n whose row's bound is below
+/// `x` (the best value of n' candidates is at most that of n >= n', so a
+/// bound below `x` at n rules out every n' <= n); the least over the modes.
+/// So every row whose bound is below `x` has n below it. `None`: in every
+/// mode some row at the range's end is ruled out.
+pub fn fewest_by_bound(
+    results: &[RunResult],
+    range: &[usize],
+    modes: &[PlacementMode],
+    x: f64,
+) -> Option<usize> {
+    modes
+        .iter()
+        .filter_map(|&m| {
+            let ruled_out = results
+                .iter()
+                .filter(|r| r.placement == m && r.bound.is_some_and(|b| b < x))
+                .map(|r| r.n)
+                .max();
+            match ruled_out {
+                Some(below) => range.iter().copied().filter(|&n| n > below).min(),
+                None => range.iter().copied().min(),
+            }
+        })
+        .min()
 }
 
 /// Whether a `--target` sweep already reached its target with fewer than
