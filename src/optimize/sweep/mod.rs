@@ -35,4 +35,4 @@ pub use saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
 pub use settings::validate;
 pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink};
 pub use state::{new_state, parse_state, state_digest};
-pub use target::{TargetOutcome, target_outcome};
+pub use target::{TargetOutcome, fewest_by_bound, target_outcome};
