@@ -138,6 +138,6 @@ fn options(cx: &Ctx, raw: &RawWorkspace) -> Result<DxfOptions> {
         }
         o.resolution = v;
     }
-    o.region = super::validate::region(cx, raw, "the drawing's frame")?;
+    o.region = super::field::region(cx, raw, "the drawing's frame")?;
     Ok(o)
 }

@@ -71,3 +71,27 @@ pub(super) fn range(cx: &Ctx, g: &Given<toml::Value>, field: &str) -> Result<Opt
     );
     Err(cx.refuse(field, g, shown, m))
 }
+
+/// `workspace.region` of a map or a drawing: a finite point `[x, y]` in
+/// `frame` (metres), `None` when absent.
+pub(super) fn region(
+    cx: &Ctx,
+    raw: &super::raw::RawWorkspace,
+    frame: &str,
+) -> Result<Option<DVec2>> {
+    let Some(r) = &raw.region else {
+        return Ok(None);
+    };
+    let v = &r.value;
+    if v.len() != 2 || !v.iter().all(|c| c.is_finite()) {
+        return Err(cx.invalid(
+            "workspace.region",
+            cx.lines.of(&r.at),
+            format!(
+                "{} is not a point; give [x, y] in {frame} (metres)",
+                list(v)
+            ),
+        ));
+    }
+    Ok(Some(DVec2::new(v[0], v[1])))
+}

@@ -169,26 +169,6 @@ fn workspace(
     }
 }
 
-/// `workspace.region` of a map or a drawing: a finite point `[x, y]` in
-/// `frame` (metres), `None` when absent.
-pub(super) fn region(cx: &Ctx, raw: &RawWorkspace, frame: &str) -> Result<Option<DVec2>> {
-    let Some(r) = &raw.region else {
-        return Ok(None);
-    };
-    let v = &r.value;
-    if v.len() != 2 || !v.iter().all(|c| c.is_finite()) {
-        return Err(cx.invalid(
-            "workspace.region",
-            cx.lines.of(&r.at),
-            format!(
-                "{} is not a point; give [x, y] in {frame} (metres)",
-                list(v)
-            ),
-        ));
-    }
-    Ok(Some(DVec2::new(v[0], v[1])))
-}
-
 /// `workspace.simplify`: metres >= 0, 0 when absent.
 fn simplify(cx: &Ctx, raw: &RawWorkspace) -> Result<f64> {
     match &raw.simplify {
@@ -222,7 +202,7 @@ fn map_world(cx: &Ctx, raw: &RawWorkspace, m: &Given<String>) -> Result<MapWorld
             )
         })?;
     }
-    options.region = region(cx, raw, "the map frame")?;
+    options.region = super::field::region(cx, raw, "the map frame")?;
     let folder = Path::new(cx.origin).parent().unwrap_or(Path::new(""));
     let path = folder.join(&m.value);
     crate::map::load(&path, &options).map_err(|e| {
