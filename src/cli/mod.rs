@@ -182,11 +182,11 @@ pub struct SceneArgs {
     #[arg(long, conflicts_with = "resolution", value_parser = finite, allow_hyphen_values = true)]
     pub cell_size: Option<f64>,
     /// Layer width in degrees (must divide 360).
-    #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
-    pub theta_step: Option<f64>,
+    #[arg(long = "theta-step", value_name = "THETA_STEP", value_parser = finite, allow_hyphen_values = true)]
+    pub theta_step_deg: Option<f64>,
     /// Sensor opening in degrees.
-    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
-    pub fov: Option<f64>,
+    #[arg(long = "fov", value_name = "FOV", value_parser = finite, allow_hyphen_values = true)]
+    pub fov_deg: Option<f64>,
     /// Sensor range in scene units, or "inf".
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
@@ -220,8 +220,8 @@ impl SceneArgs {
         let ov = SceneOverrides {
             resolution: self.resolution,
             cell_size: self.cell_size,
-            theta_step_deg: self.theta_step,
-            fov_deg: self.fov,
+            theta_step_deg: self.theta_step_deg,
+            fov_deg: self.fov_deg,
             range,
             min_landmarks: self.min_landmarks,
             min_distance: self.min_distance,
@@ -299,47 +299,20 @@ where
         .map(|s| s.parse::<T>().expect("clap admits only the listed names"))
 }
 
-/// The flag that sets each library parameter ([`locspace::Error::Parameter`]
-/// names), so that a refusal names what the user typed.
-const FLAGS: &[(&str, &str)] = &[
-    ("resolution", "--resolution"),
-    ("cell_size", "--cell-size"),
-    ("theta_step_deg", "--theta-step"),
-    ("fov_deg", "--fov"),
-    ("range", "--range"),
-    ("min_landmarks", "--min-landmarks"),
-    ("min_distance", "--min-distance"),
-    ("simplify", "--simplify"),
-    ("min_component", "--min-component"),
-    ("landmarks", "--landmarks"),
-    ("placement", "--placement"),
-    ("objective", "--objective"),
-    ("population", "--population"),
-    ("budget", "--budget"),
-    ("search_resolution", "--search-resolution"),
-    ("target", "--target"),
-    ("rotation_weight", "--rotation-weight"),
-    ("radius", "--radius"),
-    ("pan_limit_deg", "--pan-limit"),
-    ("start", "--start"),
-    ("goal", "--goal"),
-    ("start_pan", "--start-pan"),
-    ("goal_pan", "--goal-pan"),
-    ("layer_deg", "--layer-deg"),
-    ("placements", "--placements"),
-    ("positions", "--landmarks"),
-    ("nav2_speed_floor", "--nav2-speed-floor"),
-    ("tag_z", "--tag-z"),
-    ("tag_size", "--tag-size"),
-    ("out", "--out"),
-];
-
-/// The flag of a library parameter, or the parameter's own name.
-pub fn flag_of(name: &str) -> &str {
-    FLAGS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map_or(name, |(_, f)| f)
+/// The flag of a library parameter ([`locspace::Error::Parameter`]
+/// names): the flag whose field bears the parameter's name (the flags'
+/// fields are named as the library's parameters, whatever their spelling
+/// on the command line: `theta_step_deg` is `--theta-step`), else the
+/// parameter's own name. Read from the flags' definitions, so a new flag
+/// needs no entry here.
+pub fn flag_of(name: &str) -> String {
+    use clap::CommandFactory;
+    let cmd = Cli::command();
+    let long = (cmd.get_subcommands())
+        .flat_map(|c| c.get_arguments())
+        .find(|a| a.get_id() == name)
+        .and_then(|a| a.get_long());
+    long.map_or_else(|| name.to_string(), |l| format!("--{l}"))
 }
 
 /// The message of an error for the user: library parameters under their

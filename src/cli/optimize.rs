@@ -8,11 +8,11 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::fmt::{or_dash, percent};
+use locspace::optimize::Objective;
 use locspace::optimize::Search;
 use locspace::optimize::score::evaluator::RouteSpec;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
-use locspace::optimize::{Objective, default_min_distance};
 use locspace::output::sweep::{STATE_FILE, SweepFolder};
 use locspace::route::Route;
 use locspace::scene::PlacementMode;
@@ -21,59 +21,21 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Default evaluations per run.
-pub const DEFAULT_BUDGET: u64 = 1200;
-/// Default population size.
-pub const DEFAULT_POPULATION: usize = 24;
-/// Default cells along the longer side while searching.
-pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
-
 #[derive(Args)]
 pub struct OptimizeArgs {
     #[command(flatten)]
     pub scene: super::SceneArgs,
     #[command(flatten)]
     pub backend: super::BackendArgs,
-    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
-    #[arg(long, default_value = "2..20")]
-    pub landmarks: String,
-    /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
-    #[arg(long, value_parser = super::named::<PlacementMode>(PlacementMode::names()))]
-    pub placement: Option<PlacementMode>,
-    /// What to maximise (each times the spacing factor K): accuracy (the volume where two landmarks in view subtend 30..150 degrees: spread markers that give a fix), the paper's cost C = K * volume / components, a measure, roi (the scene's [[roi]] regions) or route (--route).
-    #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Accuracy)]
-    pub objective: Objective,
-    /// Seed of the search: same seed and backend, same result.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Evaluations per run (per n and placement).
-    #[arg(long, default_value_t = DEFAULT_BUDGET)]
-    pub budget: u64,
-    /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
-    #[arg(long, default_value_t = DEFAULT_POPULATION)]
-    pub population: usize,
-    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
-    #[arg(long, default_value_t = DEFAULT_SEARCH_RESOLUTION)]
-    pub search_resolution: u32,
-    /// A route the robot drives (CSV x,y,theta_deg, as check-route reads it): what --objective route scores, and every result reports its check-route fraction.
-    #[arg(long, value_name = "ROUTE.csv")]
-    pub route: Option<PathBuf>,
-    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n goes up through --landmarks, each run warm-started from the best of n - 1, and stops at the first n that reaches it; exit 4 when none does.
-    #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
-    pub target: Option<f64>,
-    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
-    #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = Search::Auto)]
-    pub search: Search,
-    /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
-    #[arg(long, value_parser = super::finite)]
-    pub candidate_spacing: Option<f64>,
+    #[command(flatten)]
+    pub sweep: SweepArgs,
     #[command(flatten)]
     pub out: super::OutArgs,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
     /// Continue the sweep saved in DIR (scene and settings come from DIR/state.json; results go to DIR).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance", "min_component", "landmarks_file", "target", "route", "search", "candidate_spacing"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = resume_conflicts())]
     pub resume: Option<PathBuf>,
     /// Start over in an output folder that holds an earlier sweep (its files are removed).
     #[arg(long, conflicts_with = "resume")]
@@ -86,6 +48,63 @@ pub struct OptimizeArgs {
     /// Testing aid: stop as Ctrl-C would once this many evaluations are done in this invocation.
     #[arg(long, hide = true)]
     pub stop_after: Option<u64>,
+}
+
+/// What `--resume` refuses beside it: every flag of the scene
+/// (`SceneArgs`), of the sweep's settings (`SweepArgs`) and of the output
+/// folder (`OutArgs`), read from their definitions, so that a flag added to
+/// one of them is refused with `--resume` without being named here (and a
+/// refusal names the flag given).
+fn resume_conflicts() -> Vec<clap::Id> {
+    let cmd = clap::Command::new("resume");
+    let cmd =
+        super::OutArgs::augment_args(SweepArgs::augment_args(super::SceneArgs::augment_args(cmd)));
+    cmd.get_arguments().map(|a| a.get_id().clone()).collect()
+}
+
+/// The settings of a sweep ([`SweepConfig`]); their defaults are the
+/// library's ([`SweepConfig::default`]; placement and d_lim the scene's,
+/// [`SweepConfig::for_scene`]).
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
+    #[arg(long, default_value_t = range_text(&sweep::DEFAULT_LANDMARKS))]
+    pub landmarks: String,
+    /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
+    #[arg(long, value_parser = super::named::<PlacementMode>(PlacementMode::names()))]
+    pub placement: Option<PlacementMode>,
+    /// What to maximise (each times the spacing factor K): accuracy (the volume where two landmarks in view subtend 30..150 degrees: spread markers that give a fix), the paper's cost C = K * volume / components, a measure, roi (the scene's [[roi]] regions) or route (--route).
+    #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = SweepConfig::default().objective)]
+    pub objective: Objective,
+    /// Seed of the search: same seed and backend, same result.
+    #[arg(long, default_value_t = SweepConfig::default().seed)]
+    pub seed: u64,
+    /// Evaluations per run (per n and placement).
+    #[arg(long, default_value_t = sweep::DEFAULT_BUDGET)]
+    pub budget: u64,
+    /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
+    #[arg(long, default_value_t = sweep::DEFAULT_POPULATION)]
+    pub population: usize,
+    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
+    #[arg(long, default_value_t = sweep::DEFAULT_SEARCH_RESOLUTION)]
+    pub search_resolution: u32,
+    /// A route the robot drives (CSV x,y,theta_deg, as check-route reads it): what --objective route scores, and every result reports its check-route fraction.
+    #[arg(long, value_name = "ROUTE.csv")]
+    pub route: Option<PathBuf>,
+    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n goes up through --landmarks, each run warm-started from the best of n - 1, and stops at the first n that reaches it; exit 4 when none does.
+    #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
+    pub target: Option<f64>,
+    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
+    #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = SweepConfig::default().search)]
+    pub search: Search,
+    /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
+    #[arg(long, value_parser = super::finite)]
+    pub candidate_spacing: Option<f64>,
+}
+
+/// "2..20", as `--landmarks` is written.
+fn range_text(r: &std::ops::RangeInclusive<usize>) -> String {
+    format!("{}..{}", r.start(), r.end())
 }
 
 /// Parses "8", "2..20" or "2..=20" (inclusive).
@@ -213,36 +232,41 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
         return Ok((state, folder, line));
     }
     let scene = a.scene.load()?;
-    let landmarks = parse_landmarks(&a.landmarks)?;
-    let placement = a.placement.unwrap_or(scene.optimize.placement);
-    let (d_lim, from) = match (a.scene.min_distance, scene.optimize.min_distance) {
-        (Some(_), Some(d)) => (d, "--min-distance"),
-        (None, Some(d)) => (d, "the scene's [optimize] min_distance"),
-        _ => (default_min_distance(&scene), DEFAULT_SPACING),
+    let w = &a.sweep;
+    let from = if a.scene.min_distance.is_some() {
+        "--min-distance"
+    } else if scene.optimize.min_distance.is_some() {
+        "the scene's [optimize] min_distance"
+    } else {
+        DEFAULT_SPACING
     };
+    let defaults = SweepConfig::for_scene(&scene);
     let config = SweepConfig {
-        landmarks,
-        modes: placement.modes().to_vec(),
-        objective: a.objective,
-        seed: a.seed,
-        budget: a.budget,
-        population: a.population,
-        search_resolution: Some(a.search_resolution),
-        d_lim: Some(d_lim),
-        target: a.target,
-        route: match &a.route {
+        landmarks: parse_landmarks(&w.landmarks)?,
+        modes: match w.placement {
+            Some(p) => p.modes().to_vec(),
+            None => defaults.modes.clone(),
+        },
+        objective: w.objective,
+        seed: w.seed,
+        budget: w.budget,
+        population: w.population,
+        search_resolution: Some(w.search_resolution),
+        target: w.target,
+        route: match &w.route {
             Some(p) => Some(RouteSpec::of(&Route::load(p, &scene)?)),
             None => None,
         },
-        search: a.search.resolve(a.objective),
-        candidate_spacing: a.candidate_spacing,
+        search: w.search,
+        candidate_spacing: w.candidate_spacing,
+        ..defaults
     };
     sweep::validate(&scene, &config)?;
     let out = a.out.dir("optimize", &a.scene);
     let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out, false))?;
     let lines = format!(
         "{}\n{}",
-        spacing_line(Some(d_lim), from),
+        spacing_line(config.d_lim, from),
         component_line(&scene)
     );
     Ok((sweep::new_state(&scene, config), folder, lines))

@@ -64,8 +64,8 @@ pub struct PlanArgs {
     #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
     pub radius: Option<f64>,
     /// Override the scene's [robot] pan_limit_deg.
-    #[arg(long = "pan-limit", value_parser = super::finite, allow_hyphen_values = true)]
-    pub pan_limit: Option<f64>,
+    #[arg(long = "pan-limit", value_name = "PAN_LIMIT", value_parser = super::finite, allow_hyphen_values = true)]
+    pub pan_limit_deg: Option<f64>,
     /// Keep the raster path (no straight shortcuts).
     #[arg(long = "no-smooth")]
     pub no_smooth: bool,
@@ -125,8 +125,8 @@ fn queries(a: &PlanArgs, scene: &locspace::Scene) -> Result<Vec<PlanQuery>> {
 
 pub fn run(a: PlanArgs) -> Result<i32> {
     let mut scene = a.scene.load()?;
-    if a.radius.is_some() || a.pan_limit.is_some() {
-        scene = scene.with_robot(a.radius, a.pan_limit)?;
+    if a.radius.is_some() || a.pan_limit_deg.is_some() {
+        scene = scene.with_robot(a.radius, a.pan_limit_deg)?;
     }
     if a.rotation_weight < 0.0 {
         return Err(locspace::Error::parameter(

@@ -399,12 +399,12 @@ impl Scene {
     /// file's), each with the `[markers]` defaults and the normal of the
     /// wall it lands on; one at the position of a landmark of this scene
     /// keeps that landmark's marker (the k-th there its k-th). More than [`MAX_LANDMARKS`] is an [`Error::Parameter`]
-    /// named `"positions"`.
+    /// named `"landmarks"`.
     pub fn with_landmarks(&self, positions: &[DVec2]) -> Result<Scene> {
         if positions.len() > MAX_LANDMARKS {
             let n = positions.len();
             return Err(Error::parameter(
-                "positions",
+                "landmarks",
                 format!("({n} landmarks)"),
                 format!("{n} landmarks given; at most {MAX_LANDMARKS} are supported"),
             ));

@@ -14,6 +14,7 @@ mod docs;
 mod dxf;
 mod evaluate;
 mod exports;
+mod flags;
 mod fuzz_scene;
 mod generation;
 mod gpu;

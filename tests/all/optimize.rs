@@ -887,3 +887,72 @@ fn a_huge_budget_is_scored_a_chunk_at_a_time_and_stops() {
         );
     }
 }
+
+/// A library user runs what `optimize` runs, through the library alone:
+/// `SweepConfig::for_scene` (the library's defaults, the scene's placement
+/// mode and d_lim; `auto` resolved by the library: the search over
+/// candidates for the projected objective) and `sweep::run` into a
+/// `SweepFolder` write the state and results the binary writes for the same
+/// settings, timings aside.
+#[test]
+fn a_sweep_through_the_library_alone_writes_what_optimize_writes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cli, lib) = (tmp.path().join("cli"), tmp.path().join("lib"));
+    let status = bin()
+        .args(["optimize", "scenes/hexagon.toml", "--resolution", "24"])
+        .args([
+            "--theta-step",
+            "15",
+            "--landmarks",
+            "2..3",
+            "--budget",
+            "80",
+        ])
+        .args(["--objective", "projected", "--backend", "cpu", "--quiet"])
+        .arg("--out")
+        .arg(&cli)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let overrides = SceneOverrides {
+        resolution: Some(24),
+        theta_step_deg: Some(15.0),
+        ..Default::default()
+    };
+    let s = Scene::load(Path::new("scenes/hexagon.toml"), &overrides).unwrap();
+    let config = SweepConfig {
+        landmarks: vec![2, 3],
+        budget: 80,
+        objective: Objective::Projected,
+        ..SweepConfig::for_scene(&s)
+    };
+    sweep::validate(&s, &config).unwrap();
+    let mut folder = SweepFolder::fresh(&lib, false).unwrap();
+    let state = sweep::new_state(&s, config);
+    assert_eq!(state.config.search, locspace::optimize::Search::Lattice);
+    let outcome = sweep::run(state, BackendChoice::Cpu, None, &mut Never, &mut folder).unwrap();
+    assert_eq!(
+        outcome.results.len(),
+        2 * s.optimize.placement.modes().len()
+    );
+    // Timings are the only fields that may differ.
+    fn untimed(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("seconds");
+                m.values_mut().for_each(untimed);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(untimed),
+            _ => {}
+        }
+    }
+    for file in ["results.json", "state.json"] {
+        let read = |d: &Path| {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(d.join(file)).unwrap()).unwrap();
+            untimed(&mut v);
+            v
+        };
+        assert_eq!(read(&lib), read(&cli), "{file}");
+    }
+}

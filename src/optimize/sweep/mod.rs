@@ -28,6 +28,9 @@ pub mod target;
 pub use record::{MeasureRow, RunResult};
 pub use runner::{CHECKPOINT_INTERVAL, Hooks, Outcome, Progress, SweepSink, file_stem, run};
 pub use saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
-pub use settings::validate;
+pub use settings::{
+    DEFAULT_BUDGET, DEFAULT_LANDMARKS, DEFAULT_POPULATION, DEFAULT_SEARCH_RESOLUTION, d_lim_of,
+    validate,
+};
 pub use state::{new_state, parse_state, state_digest};
 pub use target::{TargetOutcome, target_outcome};

@@ -324,7 +324,8 @@ impl RunCtx<'_> {
     /// range whose bound reaches the target in some mode (`Some(None)`: no
     /// n in range); `None` otherwise.
     fn lower_bound_n(&mut self) -> Result<Option<Option<usize>>> {
-        let (Some(target), Search::Lattice) = (self.config.target, self.config.search) else {
+        let (Some(target), Search::Lattice) = (self.config.target, self.config.resolved_search())
+        else {
             return Ok(None);
         };
         let mut fewest: Option<usize> = None;
@@ -394,7 +395,7 @@ impl RunCtx<'_> {
             Some(c) if c.n == n && c.placement == space.mode => Some(c),
             _ => None,
         };
-        if resumed.is_none() && self.config.search == Search::Lattice {
+        if resumed.is_none() && self.config.resolved_search() == Search::Lattice {
             let Some(rec) = self.lattice_run(state, space, n, hooks)? else {
                 return Ok(None);
             };

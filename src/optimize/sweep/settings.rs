@@ -1,6 +1,8 @@
-//! A sweep's settings checked before any work ([`validate`]), the memory a
-//! population needs, and the evaluations each run spends (`run_budget`).
-//! Never runs a search.
+//! A sweep's settings: what one runs unless told otherwise
+//! ([`SweepConfig::default`], [`SweepConfig::for_scene`]: the defaults and
+//! where d_lim comes from), checked before any work ([`validate`]), the
+//! memory a population needs, and the evaluations each run spends
+//! (`run_budget`). Never runs a search.
 
 use super::saved::SweepConfig;
 use crate::engine::Engine;
@@ -9,6 +11,66 @@ use crate::optimize::score::evaluator::Objective;
 use crate::optimize::search::choice::Search;
 use crate::optimize::search::driver::check_settings;
 use crate::scene::{PlacementMode, Scene};
+
+/// Evaluations per run unless told otherwise.
+pub const DEFAULT_BUDGET: u64 = 1200;
+/// Population size unless told otherwise.
+pub const DEFAULT_POPULATION: usize = 24;
+/// Cells along the longer side while searching unless told otherwise.
+pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
+/// Numbers of landmarks a sweep tries unless told otherwise (one run each).
+pub const DEFAULT_LANDMARKS: std::ops::RangeInclusive<usize> = 2..=20;
+
+impl Default for SweepConfig {
+    /// What a sweep runs unless told otherwise, whatever the scene: 2 to 20
+    /// landmarks inside W, the accuracy objective, seed 1, the default
+    /// budget, population and search grid, the search chosen per objective
+    /// ([`Search::Auto`]); no spacing, target or route. A sweep of a scene
+    /// takes the scene's placement mode and spacing:
+    /// [`SweepConfig::for_scene`].
+    fn default() -> SweepConfig {
+        SweepConfig {
+            landmarks: DEFAULT_LANDMARKS.collect(),
+            modes: vec![PlacementMode::Inside],
+            objective: Objective::Accuracy,
+            seed: 1,
+            budget: DEFAULT_BUDGET,
+            population: DEFAULT_POPULATION,
+            search_resolution: Some(DEFAULT_SEARCH_RESOLUTION),
+            d_lim: None,
+            target: None,
+            route: None,
+            search: Search::Auto,
+            candidate_spacing: None,
+        }
+    }
+}
+
+impl SweepConfig {
+    /// What `optimize` runs on `scene` unless told otherwise: the defaults,
+    /// the scene's placement mode (`[optimize] placement`) and d_lim, the
+    /// scene's `[optimize] min_distance` (overrides included), else
+    /// [`default_min_distance`](crate::optimize::default_min_distance).
+    pub fn for_scene(scene: &Scene) -> SweepConfig {
+        SweepConfig {
+            modes: scene.optimize.placement.modes().to_vec(),
+            d_lim: Some(d_lim_of(scene)),
+            ..SweepConfig::default()
+        }
+    }
+
+    /// The search each run makes, `auto` resolved for the objective
+    /// ([`Search::resolve`]).
+    pub fn resolved_search(&self) -> Search {
+        self.search.resolve(self.objective)
+    }
+}
+
+/// A sweep's d_lim on `scene` unless told otherwise: the scene's
+/// `[optimize] min_distance`, else 2% of the workspace's diagonal.
+pub fn d_lim_of(scene: &Scene) -> f64 {
+    (scene.optimize.min_distance).unwrap_or_else(|| crate::optimize::default_min_distance(scene))
+}
 
 /// Refuses a configuration that cannot run, before any work.
 pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
@@ -74,7 +136,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
     if let Some(m) = needs {
         return Err(Error::parameter("objective", c.objective.name(), m));
     }
-    if c.search == Search::Lattice
+    if c.resolved_search() == Search::Lattice
         && !crate::optimize::score::coverage::Coverage::supports(c.objective)
     {
         return Err(Error::parameter(

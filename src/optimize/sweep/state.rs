@@ -202,8 +202,13 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
     Ok(())
 }
 
-/// A fresh state for a scene and configuration.
+/// A fresh state for a scene and configuration, its search resolved
+/// (`auto` is never saved: [`SweepConfig::resolved_search`]).
 pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
+    let config = SweepConfig {
+        search: config.resolved_search(),
+        ..config
+    };
     let scene_toml = scene.to_toml();
     SweepState {
         version: STATE_VERSION,
