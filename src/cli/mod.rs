@@ -11,6 +11,7 @@ mod graph;
 mod optimize;
 mod out;
 mod plan;
+mod serve;
 mod signal;
 mod stack;
 
@@ -49,6 +50,8 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Is a route safe with the scene's markers? Samples it with the pose test: route.json, route.png.
     CheckRoute(check_route::CheckRouteArgs),
+    /// A live editor in the browser: drag, add and delete markers and see the localization space change (prints the URL to open first).
+    Serve(serve::ServeArgs),
 }
 
 /// A ROS map_server YAML file rather than a scene: by its extension.
@@ -232,10 +235,18 @@ impl SceneArgs {
             Some(p) if is_map_yaml(p) => Scene::from_map_yaml(p, &ov)?,
             p => Scene::load_or_default(p, &ov)?,
         };
-        Ok(match &self.landmarks_file {
+        let scene = match &self.landmarks_file {
             Some(f) => scene.with_landmarks_file(f)?,
             None => scene,
-        })
+        };
+        let from = self
+            .landmarks_file
+            .as_ref()
+            .map_or(scene.origin.clone(), |f| f.display().to_string());
+        for w in scene.marker_warnings() {
+            errln!("warning: {from}: {w}");
+        }
+        Ok(scene)
     }
 
     /// A short name for output folders: the file stem, or "u_shape".
@@ -341,6 +352,7 @@ pub fn run() -> i32 {
         Command::Optimize(a) => optimize::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::CheckRoute(a) => check_route::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(code) => code,
