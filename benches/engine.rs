@@ -43,7 +43,7 @@ fn main() {
                 None
             }
         };
-        let env: &Env = &cpu.env;
+        let env = &Env::new(&s).unwrap();
         let m = Margins::cpu(&env.grid);
         let lms = cpu.landmarks(&pos);
         let fps = footprints(env, &lms, &m);

@@ -95,7 +95,7 @@ fn warehouse(b: &harness::Bench) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/warehouse.toml");
     let s = Scene::load(&path, &SceneOverrides::default()).unwrap();
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let setup = Setup::new(&s, &engine, false);
     let mut group = b.group(format!(
         "fitness_warehouse_{}x{}x{}_n20",

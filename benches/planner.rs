@@ -24,7 +24,7 @@ fn main() {
     let base = Scene::default_scene(&ov).unwrap();
     let engine = Engine::new(&base, BackendChoice::Cpu, None).unwrap();
     let build = engine.build(&base.landmark_positions(), None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     eprintln!("grid {} x {} x {}", g.nx, g.ny, g.layers);
     // West arm top to east arm top: across the whole U.
     let q = PlanQuery {
@@ -41,7 +41,7 @@ fn main() {
             radius: 0.1,
             pan_limit: pan_deg.to_radians(),
         });
-        let rs = RobotSpace::new(&scene, &g, &engine.env.free, &build.localizable).unwrap();
+        let rs = RobotSpace::new(&scene, &g, engine.free(), &build.localizable).unwrap();
         made.push((pan_deg, scene, rs));
     }
     let planners: Vec<Planner> = made
@@ -62,7 +62,7 @@ fn main() {
             Outcome::NoPath(n) => eprintln!("pan {pan_deg}: no path: {}", n.reason),
         }
         group.bench(format!("robot_space_pan{pan_deg}"), || {
-            black_box(RobotSpace::new(scene, &g, &engine.env.free, &build.localizable).unwrap());
+            black_box(RobotSpace::new(scene, &g, engine.free(), &build.localizable).unwrap());
         });
         group.bench(format!("graph_plus_query_pan{pan_deg}"), || {
             let rg = RegionGraph::build(&build.layers, &rs.sensor_loc).unwrap();

@@ -152,7 +152,7 @@ fn device_fitness_rate(
 ) -> Result<f64, String> {
     let e = |e: locspace::Error| e.to_string();
     let dev = engine.gpu().ok_or("no device")?;
-    let grid = engine.env.grid;
+    let grid = *engine.grid();
     let p = population(s, reps)?;
     let fps0 = engine.footprints(&engine.landmarks(&p.pos)).map_err(e)?;
     let mut counts = vec![0u8; grid.voxels()];
@@ -197,7 +197,7 @@ fn device_fitness_rate(
 /// (`measures::label_at_least`) in parallel, footprints computed before.
 fn cpu_counts_rate(engine: &Engine, s: &Scene, reps: usize) -> Result<f64, String> {
     let e = |e: locspace::Error| e.to_string();
-    let grid = engine.env.grid;
+    let grid = *engine.grid();
     let p = population(s, reps)?;
     let fps0 = engine.footprints(&engine.landmarks(&p.pos)).map_err(e)?;
     let mut base = vec![0u8; grid.voxels()];
@@ -287,7 +287,7 @@ fn main() {
                 (Ok(c), Ok(g)) => ratio_text(g / c),
                 _ => "-".into(),
             };
-            let (nx, ny, t) = (cpu.env.grid.nx, cpu.env.grid.ny, cpu.env.grid.layers);
+            let (nx, ny, t) = (cpu.grid().nx, cpu.grid().ny, cpu.grid().layers);
             let ms = |x: f64| format!("{:.1} ms", x * 1e3);
             row(
                 &mut out,
@@ -301,7 +301,7 @@ fn main() {
         }
         // Components alone, of the own landmarks' counts.
         let b = cpu.build(&own, None).expect("cpu build");
-        let (grid, l) = (cpu.env.grid, s.sensors.min_landmarks.min(255) as u8);
+        let (grid, l) = (*cpu.grid(), s.sensors.min_landmarks.min(255) as u8);
         let timed = |f: &dyn Fn() -> Result<(), String>| -> Result<f64, String> {
             f()?;
             let mut t = Vec::new();

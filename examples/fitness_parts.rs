@@ -51,7 +51,7 @@ fn main() {
     }
     .expect("scene");
     let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
-    let g = &engine.env.grid;
+    let g = engine.grid();
     let d_lim = Some(locspace::optimize::default_min_distance(&s));
     let d_lim = s.optimize.min_distance.or(d_lim);
     let space = Space::new(&s, PlacementMode::Inside).with_min_distance(d_lim);

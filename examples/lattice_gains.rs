@@ -28,15 +28,15 @@ fn main() -> anyhow::Result<()> {
     let mut scene = Scene::load(std::path::Path::new(path), &SceneOverrides::default())?;
     scene.grid.cells = CellSpec::Resolution(128);
     let engine = Engine::new(&scene, BackendChoice::Cpu, None)?;
-    let g = &engine.env.grid;
+    let g = engine.grid();
     let space = Space::new(&scene, PlacementMode::Border);
     let t0 = Instant::now();
     let set = CandidateSet::new(&space, g.h)?;
     let fp = set.footprints(&engine)?;
     let made = t0.elapsed().as_secs_f64();
     let pos = set.positions();
-    let l = engine.env.sensors.min_landmarks;
-    let focus = (&engine.env.workspace, &scene.roi[..], None);
+    let l = engine.min_landmarks();
+    let focus = (engine.workspace(), &scene.roi[..], None);
     let mut cov = Coverage::new(&fp, &pos, g, objective, l, None, markers, focus)?;
     let mut rng = Rng::new(1);
     while cov.placed().len() < markers {

@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scene = Scene::from_map_yaml(&yaml, &SceneOverrides::default())?;
     let scene = scene.with_landmarks(&markers())?;
     let engine = Engine::new(&scene, BackendChoice::Cpu, None)?;
-    let g = engine.env.grid;
+    let g = *engine.grid();
     println!(
         "grid {} x {} x {} ({} voxels), {} markers, {} rayon threads",
         g.nx,

@@ -198,12 +198,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let load_s = t0.elapsed().as_secs_f64();
     let engine = Engine::new(&scene, backend, None)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let t = &build.timings;
     let m = &build.measures;
     println!(
         "map {W} x {H} px, {} edges; grid {} x {} x {} = {} voxels (cell {cell} m); {} landmarks; backend {}",
-        engine.env.edges.len(),
+        engine.edge_count(),
         g.nx,
         g.ny,
         g.layers,

@@ -57,8 +57,8 @@ fn main() {
     };
     let s = Scene::load(&a.scene, &o).expect("scene");
     let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("engine");
-    let g = engine.env.grid;
-    let l = engine.env.sensors.min_landmarks.min(255) as u8;
+    let g = *engine.grid();
+    let l = engine.min_landmarks().min(255) as u8;
     let d_lim = s
         .optimize
         .min_distance

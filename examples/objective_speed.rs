@@ -22,7 +22,7 @@ fn main() {
     })
     .expect("u_shape");
     let engine = Engine::new(&s, BackendChoice::Cpu, None).expect("cpu engine");
-    let g = &engine.env.grid;
+    let g = engine.grid();
     println!(
         "u_shape {}x{}x{}, 20 landmarks, batches of 32, {} threads",
         g.nx,

@@ -76,14 +76,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let engines: Vec<Engine> = (variants.iter())
         .map(|(_, s)| Engine::new(s, backend, None))
         .collect::<Result<_, _>>()?;
-    let g = engines[0].env.grid;
+    let g = *engines[0].grid();
     println!(
         "warehouse: {} x {} x {} voxels, {} landmarks, {} edges; backend {}; best of {rounds} alternating rounds",
         g.nx,
         g.ny,
         g.layers,
         variants[0].1.landmarks.len(),
-        engines[0].env.edges.len(),
+        engines[0].edge_count(),
         engines[0].backend_description()
     );
     let mut best = vec![(f64::INFINITY, f64::INFINITY, f64::INFINITY); variants.len()];

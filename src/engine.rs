@@ -1,6 +1,9 @@
-//! The engine: one scene's shared state ([`Env`]) and a backend (GPU or CPU),
-//! with the calls everything above it uses: footprints of landmarks, layers
-//! from footprints, and a whole build with measures and stage timings.
+//! The engine: one scene's shared state ([`Env`], private: callers read
+//! the grid, the free cells, W and l through its methods) and a backend
+//! (GPU or CPU), with the calls everything above it uses: footprints of
+//! landmarks, layers from footprints, counts summed or derived on the host,
+//! the measures of footprints, and a whole build ([`Build`]: plain data,
+//! its grid and free cells with it, what output and render read).
 //!
 //! The backend policy lives here: the backend of a scene ([`Engine::new`];
 //! DESIGN: `auto` takes a hardware GPU when there is one; on a software
@@ -12,7 +15,9 @@
 //! choice; what the device can score is `optimize/score/device.rs`'s.
 
 use crate::error::{Error, Result};
+use crate::geometry::Workspace;
 use crate::gpu::{AdapterSummary, ChildJob, ComponentCounts, DeviceCounts, GpuEngine};
+use crate::grid::Grid;
 use crate::layers::{Layers, accumulate};
 use crate::measures::{Components, Measures, measure};
 use crate::scene::Scene;
@@ -41,7 +46,7 @@ enum Backend {
 
 /// A scene ready to evaluate landmark sets on one backend.
 pub struct Engine {
-    pub env: Env,
+    env: Env,
     backend: Backend,
     /// A line for the user about how the backend was chosen, if noteworthy.
     pub notice: Option<String>,
@@ -57,14 +62,21 @@ pub struct Engine {
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Timings {
     pub setup: f64,
+    /// The footprints; on the GPU path the footprints and the layers, which
+    /// run in one submission there (`layers` is then 0).
     pub visibility: f64,
     pub layers: f64,
     pub measures: f64,
     pub total: f64,
 }
 
-/// The result of a build.
+/// The result of a build: plain data, all that output and render read of
+/// it (the backend in words aside).
 pub struct Build {
+    /// The grid it was computed on (the engine's).
+    pub grid: Grid,
+    /// (ny, nx), 1 where the whole closed cell lies in W (the engine's).
+    pub free: Vec<u8>,
     pub footprints: Vec<Vec<u32>>,
     pub layers: Layers,
     /// Voxels with at least l landmarks (0/1, layout (T, ny, nx)).
@@ -179,6 +191,36 @@ impl Engine {
         }
     }
 
+    /// The grid the engine computes on.
+    pub fn grid(&self) -> &Grid {
+        &self.env.grid
+    }
+
+    /// (ny, nx), 1 where the whole closed cell lies in W.
+    pub fn free(&self) -> &[u8] {
+        &self.env.free
+    }
+
+    /// The workspace W.
+    pub fn workspace(&self) -> &Workspace {
+        &self.env.workspace
+    }
+
+    /// Area of W.
+    pub fn area(&self) -> f64 {
+        self.env.area()
+    }
+
+    /// Landmarks needed to localize (l).
+    pub fn min_landmarks(&self) -> u32 {
+        self.env.sensors.min_landmarks
+    }
+
+    /// Edges of W (outer ring and holes).
+    pub fn edge_count(&self) -> usize {
+        self.env.edges.len()
+    }
+
     /// Prepares landmarks (positions must lie in W).
     pub fn landmarks(&self, positions: &[DVec2]) -> Vec<LandmarkGeom> {
         self.env.landmarks(positions)
@@ -202,27 +244,78 @@ impl Engine {
         }
     }
 
-    /// Footprints, layers, localizable set, measures and components of a
-    /// landmark set, timed per stage.
-    pub fn build(&self, positions: &[DVec2], d_lim: Option<f64>) -> Result<Build> {
-        let t0 = Instant::now();
-        let lms = self.landmarks(positions);
-        let fps = self.footprints(&lms)?;
-        let t1 = Instant::now();
-        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
-        let layers = self.layers(&refs, true)?;
-        let t2 = Instant::now();
+    /// The counts of footprints (layout (T, ny, nx)) into `out`, on the
+    /// host on either backend: one candidate's counts, made inside the
+    /// optimiser's parallel loop, where a device call per candidate would
+    /// queue the loop behind the device ([`crate::layers::sum_counts`]).
+    pub fn sum_counts(&self, fps: &[&[u32]], out: &mut [u8]) {
+        crate::layers::sum_counts(&self.env.grid, fps, out);
+    }
+
+    /// The counts of a child into `out`: its base's, with the footprints
+    /// that left (-1) and came (+1) applied, on the host as
+    /// [`Self::sum_counts`] ([`crate::layers::derive_counts`]).
+    pub fn derive_counts(&self, base: &[u8], out: &mut [u8], changes: &[(&[u32], i8)]) {
+        crate::layers::derive_counts(&self.env.grid, base, out, changes);
+    }
+
+    /// The localizable set (voxels with at least l landmarks), measures and
+    /// components of `layers` (those of `positions`), with `d_lim`.
+    pub fn measure(
+        &self,
+        layers: &Layers,
+        positions: &[DVec2],
+        d_lim: Option<f64>,
+    ) -> Result<(Vec<u8>, Measures, Components)> {
         let localizable = layers.localizable(self.env.sensors.min_landmarks)?;
         let (measures, components) = measure(
-            &layers,
+            layers,
             &localizable,
             self.env.area(),
             positions,
             d_lim,
             self.min_component,
         );
+        Ok((localizable, measures, components))
+    }
+
+    /// Footprints and layers (with sets) of landmarks at `positions`, and the seconds of
+    /// each: on the GPU path in one submission (the footprints stay on the
+    /// device between the two shaders, [`GpuEngine::footprints_and_layers`]),
+    /// timed together as the footprints'.
+    fn footprints_and_layers(
+        &self,
+        positions: &[DVec2],
+    ) -> Result<(Vec<Vec<u32>>, Layers, [f64; 2])> {
+        let t0 = Instant::now();
+        let lms = &self.landmarks(positions)[..];
+        match &self.backend {
+            Backend::Cpu => {
+                let fps = footprints(&self.env, lms, &Margins::cpu(&self.env.grid));
+                let t1 = Instant::now();
+                let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+                let layers = accumulate(&self.env.grid, &refs, true)?;
+                let seconds = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
+                Ok((fps, layers, seconds))
+            }
+            Backend::Gpu(g) => {
+                let (fps, layers) = g.footprints_and_layers(&self.env, lms, true)?;
+                Ok((fps, layers, [t0.elapsed().as_secs_f64(), 0.0]))
+            }
+        }
+    }
+
+    /// Footprints, layers, localizable set, measures and components of a
+    /// landmark set, timed per stage, with the grid and free cells.
+    pub fn build(&self, positions: &[DVec2], d_lim: Option<f64>) -> Result<Build> {
+        let t0 = Instant::now();
+        let (fps, layers, [visibility, layers_s]) = self.footprints_and_layers(positions)?;
+        let t2 = Instant::now();
+        let (localizable, measures, components) = self.measure(&layers, positions, d_lim)?;
         let t3 = Instant::now();
         Ok(Build {
+            grid: self.env.grid,
+            free: self.env.free.clone(),
             footprints: fps,
             layers,
             localizable,
@@ -230,8 +323,8 @@ impl Engine {
             components,
             timings: Timings {
                 setup: self.setup_seconds,
-                visibility: (t1 - t0).as_secs_f64(),
-                layers: (t2 - t1).as_secs_f64(),
+                visibility,
+                layers: layers_s,
                 measures: (t3 - t2).as_secs_f64(),
                 total: (t3 - t0).as_secs_f64() + self.setup_seconds,
             },

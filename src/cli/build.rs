@@ -67,7 +67,7 @@ fn summary(
     bare: bool,
     write_s: f64,
 ) {
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let m = &build.measures;
     let tm = &build.timings;
     outln!("scene       {} ({})", scene.name, scene.origin);
@@ -125,11 +125,14 @@ fn summary(
         or_dash(m.cost, |c| format!("{c:.4}")),
         m.k_factor
     );
+    // On the GPU path the two stages are one submission, timed as one.
+    let stages = match engine.backend_name() {
+        "gpu" => format!("visibility and layers {:.3}s", tm.visibility),
+        _ => format!("visibility {:.3}s, layers {:.3}s", tm.visibility, tm.layers),
+    };
     outln!(
-        "time        setup {:.3}s, visibility {:.3}s, layers {:.3}s, measures {:.3}s, total {:.3}s; writing {:.2}s",
+        "time        setup {:.3}s, {stages}, measures {:.3}s, total {:.3}s; writing {:.2}s",
         tm.setup,
-        tm.visibility,
-        tm.layers,
         tm.measures,
         tm.total,
         write_s
@@ -146,13 +149,8 @@ fn robot_space(
 ) -> locspace::Result<()> {
     use locspace::output::pictures::write_robot_pictures;
     use locspace::robot::RobotSpace;
-    let rs = RobotSpace::new(
-        scene,
-        &engine.env.grid,
-        &engine.env.free,
-        &build.localizable,
-    )?;
-    let m = rs.measures(engine.env.area());
+    let rs = RobotSpace::new(scene, &build.grid, &build.free, &build.localizable)?;
+    let m = rs.measures(engine.area());
     outln!(
         "robot       radius {}, pan limit +-{} deg ({} layers); fits in {:.2}% of W",
         m.radius,

@@ -52,7 +52,7 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
     // The tint of route.png: cells of L in some orientation, for context.
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let cells = g.cells();
     let somewhere: Vec<bool> = (0..cells)
         .map(|x| (0..g.layers).any(|k| build.localizable[k * cells + x] != 0))

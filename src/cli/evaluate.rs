@@ -102,8 +102,8 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 locspace::output::nav2::write_nav2(
                     &s.path().join("nav2"),
                     &dir,
-                    &engine.env.grid,
-                    &engine.env.free,
+                    &build.grid,
+                    &build.free,
                     &build.localizable,
                     o,
                 )

@@ -30,7 +30,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let rg = RegionGraph::build(&build.layers, &build.localizable)?;
     let secs = t.elapsed().as_secs_f64();
     let sum = rg.summary();
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let layer = match a.layer_deg {
         Some(d) => g.layer_of(d.to_radians()),
         None => {
@@ -46,7 +46,7 @@ pub fn run(a: GraphArgs) -> Result<i32> {
     let map = locspace::map::backdrop::for_map(scene.map.as_ref())?;
     let ((jp, pic), _) = generation.write(|s| {
         let pic = s.path().join(format!("graph_layer_{layer:03}.png"));
-        write_graph_layer(&pic, &scene, g, &engine.env.free, &rg, layer, map.as_ref())?;
+        write_graph_layer(&pic, &scene, g, &build.free, &rg, layer, map.as_ref())?;
         let jp = s.path().join("graph.json");
         write_json(
             &jp,

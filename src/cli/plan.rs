@@ -143,12 +143,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     let generation = a.out.begin("plan", "plan", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
-    let rs = RobotSpace::new(
-        &scene,
-        &engine.env.grid,
-        &engine.env.free,
-        &build.localizable,
-    )?;
+    let rs = RobotSpace::new(&scene, &build.grid, &build.free, &build.localizable)?;
     let planner = Planner::new(&scene, &rs);
     // Every query is judged before the first is planned, so a bad one is
     // refused before any work and names where it was given.

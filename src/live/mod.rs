@@ -83,7 +83,7 @@ impl<'e> Live<'e> {
     /// No marker yet; `d_lim` is the cost's spacing (the scene's
     /// `min_distance`, as `evaluate` takes it).
     pub fn new(engine: &'e Engine, d_lim: Option<f64>) -> Result<Live<'e>> {
-        let g = &engine.env.grid;
+        let g = engine.grid();
         let mut live = Live {
             engine,
             d_lim,
@@ -172,10 +172,10 @@ impl<'e> Live<'e> {
                 [t1 - t0, Default::default(), Default::default()].map(|d| d.as_secs_f64());
             return Ok(edit);
         }
-        let g = self.engine.env.grid;
+        let g = *self.engine.grid();
         if held.len().max(before) > MAX_PLACED_LANDMARKS {
             let fps: Vec<&[u32]> = held.iter().map(|h| h.footprint.as_slice()).collect();
-            layers::sum_counts(&g, &fps, &mut self.counts);
+            self.engine.sum_counts(&fps, &mut self.counts);
             edit.summed = true;
         } else {
             // Removed first: a voxel never counts more than it will.
@@ -203,9 +203,8 @@ impl<'e> Live<'e> {
     /// accurate voxels (derived from the previous placement's when the
     /// footprints that left and the indices of those that came are given).
     fn measure(&mut self, changed: Option<Changed>) {
-        let env = &self.engine.env;
-        let g = &env.grid;
-        let l = env.sensors.min_landmarks.min(255) as u8;
+        let g = self.engine.grid();
+        let l = self.engine.min_landmarks().min(255) as u8;
         let sizes = measures::sizes_at_least(g, &self.counts, l, &mut self.scratch);
         self.any = layers_localizable(g, &self.counts, l);
         let secure = self.any.iter().filter(|&&n| n as usize == g.layers).count() as u64;
@@ -250,7 +249,7 @@ impl<'e> Live<'e> {
 
     /// The counts of layer `k` (ny, nx).
     pub fn layer(&self, k: usize) -> &[u8] {
-        let cells = self.engine.env.grid.cells();
+        let cells = self.engine.grid().cells();
         &self.counts[k * cells..(k + 1) * cells]
     }
 
@@ -263,7 +262,7 @@ impl<'e> Live<'e> {
     /// The markers (indices into [`Self::positions`]) that voxel (k, i, j)
     /// counts.
     pub fn counted_at(&self, k: usize, i: usize, j: usize) -> Vec<usize> {
-        let g = &self.engine.env.grid;
+        let g = self.engine.grid();
         let c = i * g.nx + j;
         (self.held.iter().enumerate())
             .filter(|(_, h)| {
@@ -282,8 +281,8 @@ type Changed<'a> = (&'a [Arc<Vec<u32>>], &'a [usize]);
 /// What the measures are taken against.
 fn basis(engine: &Engine, d_lim: Option<f64>) -> Basis<'_> {
     Basis {
-        grid: &engine.env.grid,
-        area_w: engine.env.area(),
+        grid: engine.grid(),
+        area_w: engine.area(),
         d_lim,
         min_component: engine.min_component,
     }

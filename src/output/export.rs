@@ -122,7 +122,7 @@ pub struct MetaFiles {
 
 impl<'a> Meta<'a> {
     pub fn new(scene: &'a Scene, engine: &Engine, build: &Build, sets: bool) -> Meta<'a> {
-        let g = &engine.env.grid;
+        let g = &build.grid;
         let step = scene.grid.theta_step_deg;
         Meta {
             layout: "counts[k, i, j] and sets[k, i, j]: layer k (orientation theta_k = k * theta_step_deg, covering theta_k +- step/2), row i (y = origin[1] + (i + 0.5) * cell_size, row 0 at the bottom), column j (x = origin[0] + (j + 0.5) * cell_size); free[i, j]; set_table[s, w]: bits 64 w .. 64 w + 63 of landmark set s (bit b = landmark b; set 0 is empty); C order",
@@ -167,7 +167,7 @@ pub fn write_exports(
     build: &Build,
     sets: bool,
 ) -> Result<Vec<PathBuf>> {
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let shape = [g.layers, g.ny, g.nx];
     let counts = dir.join("counts.npy");
     let free = dir.join("free.npy");
@@ -200,7 +200,7 @@ pub fn write_exports(
                     }
                     _ => Ok(()),
                 },
-                || write_npy(&free, &[g.ny, g.nx], &engine.env.free),
+                || write_npy(&free, &[g.ny, g.nx], &build.free),
             )
         },
     );
@@ -342,7 +342,7 @@ pub fn write_report(
     output: &OutputTimings,
     files: &[String],
 ) -> Result<()> {
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let step = scene.grid.theta_step_deg;
     let report = Report {
         scene: ReportScene {
@@ -358,7 +358,7 @@ pub fn write_report(
             layers: g.layers,
             theta_step_deg: step,
             voxels: g.voxels(),
-            free_cells: engine.env.free.iter().filter(|&&f| f != 0).count(),
+            free_cells: build.free.iter().filter(|&&f| f != 0).count(),
         },
         sensor: ReportSensor {
             range: scene.sensors.range(),

@@ -38,10 +38,8 @@ pub const PAYLOAD_VERSION: u32 = 1;
 pub struct HtmlInput<'a> {
     pub title: String,
     pub scene: &'a Scene,
-    pub grid: &'a Grid,
-    /// ny x nx, 1 where the cell lies wholly in W.
-    pub free: &'a [u8],
-    /// Its layers must hold the landmark sets.
+    /// Its layers must hold the landmark sets (its grid and free cells are
+    /// the page's).
     pub build: &'a Build,
     pub map: Option<&'a Backdrop>,
 }
@@ -225,16 +223,17 @@ fn landmarks(scene: &Scene) -> Vec<LandmarkPart> {
 
 /// The page's text.
 pub fn report_html(input: &HtmlInput) -> Result<String> {
-    let (g, scene, build) = (input.grid, input.scene, input.build);
+    let (scene, build) = (input.scene, input.build);
+    let (g, free) = (&build.grid, &build.free[..]);
     let sets = build.layers.sets.as_ref().ok_or_else(|| {
         Error::Internal("report.html needs the landmark sets of the build".into())
     })?;
     let table = sets.to_table()?;
-    if table.ids.len() != g.voxels() || input.free.len() != g.cells() {
+    if table.ids.len() != g.voxels() || free.len() != g.cells() {
         return Err(Error::Internal(format!(
             "report.html: {} voxels and {} free cells do not fit the grid {} x {} x {}",
             table.ids.len(),
-            input.free.len(),
+            free.len(),
             g.nx,
             g.ny,
             g.layers
@@ -292,7 +291,7 @@ pub fn report_html(input: &HtmlInput) -> Result<String> {
         sets: pack(&set_bytes)?,
         set_count: table.len(),
         max_count,
-        free: pack(input.free)?,
+        free: pack(free)?,
         map,
     };
     let json = serde_json::to_string(&payload)

@@ -51,7 +51,6 @@ fn write_stack_files(
     dir: &Path,
     read_from: &Path,
     scene: &Scene,
-    engine: &Engine,
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
@@ -61,8 +60,8 @@ fn write_stack_files(
         files.extend(nav2::write_nav2(
             &nav2_dir,
             &read_from.join("nav2"),
-            &engine.env.grid,
-            &engine.env.free,
+            &build.grid,
+            &build.free,
             &build.localizable,
             o,
         )?);
@@ -74,7 +73,6 @@ fn write_stack_files(
 fn write_report_page(
     dir: &Path,
     scene: &Scene,
-    engine: &Engine,
     build: &Build,
     opts: &OutputOptions,
     map: Option<&crate::map::backdrop::Backdrop>,
@@ -86,8 +84,6 @@ fn write_report_page(
     let input = html::HtmlInput {
         title: format!("{}: localization space", scene.name),
         scene,
-        grid: &engine.env.grid,
-        free: &engine.env.free,
         build,
         map,
     };
@@ -223,15 +219,15 @@ pub fn write_build_into(
         || {
             timed(&|| {
                 export::write_exports(dir, scene, engine, build, opts.sets)?;
-                write_stack_files(dir, read_from, scene, engine, build, opts)?;
+                write_stack_files(dir, read_from, scene, build, opts)?;
                 Ok(())
             })
         },
         || {
             timed(&|| {
                 let map = crate::map::backdrop::for_map(scene.map.as_ref())?;
-                pictures::write_pictures(dir, scene, engine, build, opts, map.as_ref())?;
-                write_report_page(dir, scene, engine, build, opts, map.as_ref())?;
+                pictures::write_pictures(dir, scene, build, opts, map.as_ref())?;
+                write_report_page(dir, scene, build, opts, map.as_ref())?;
                 Ok(())
             })
         },

@@ -3,7 +3,7 @@
 //! Owns the file names and which files a command writes; never draws.
 
 use super::{OutputOptions, atomic_write, create_dir};
-use crate::engine::{Build, Engine};
+use crate::engine::Build;
 use crate::error::{Error, Result};
 use crate::graph::RegionGraph;
 use crate::grid::Grid;
@@ -33,12 +33,11 @@ pub fn write_png(path: &Path, c: Canvas) -> Result<()> {
 pub fn write_pictures(
     dir: &Path,
     scene: &Scene,
-    engine: &Engine,
     build: &Build,
     opts: &OutputOptions,
     map: Option<&Backdrop>,
 ) -> Result<Vec<PathBuf>> {
-    let ctx = Ctx::new(scene, engine, build).with_backdrop(map);
+    let ctx = Ctx::new(scene, build).with_backdrop(map);
     type Drawing<'b> = (String, Box<dyn Fn() -> Canvas + Send + Sync + 'b>);
     let mut jobs: Vec<Drawing> = vec![
         (

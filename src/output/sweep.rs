@@ -33,8 +33,6 @@ pub struct SweepFolder {
     /// What each best placement gets beyond its scene file, picture and
     /// markers.csv.
     extras: BestExtras,
-    /// The free cells of the reported grid, made at the first page.
-    free: Option<(crate::grid::Grid, Vec<u8>)>,
     _lock: FolderLock,
 }
 
@@ -103,7 +101,6 @@ impl SweepFolder {
             map: None,
             route: None,
             extras: BestExtras::default(),
-            free: None,
             _lock: lock,
         })
     }
@@ -129,7 +126,6 @@ impl SweepFolder {
             map: None,
             route: route_poses(&state),
             extras: BestExtras::default(),
-            free: None,
             _lock: lock,
         };
         Ok((folder, state))
@@ -241,17 +237,9 @@ impl SweepSink for SweepFolder {
         let stem = r.scene_file.trim_end_matches(".toml");
         write_marker_files(&self.dir, Some(stem), best, build, &self.extras.markers)?;
         if self.extras.html {
-            let g = build.layers.grid;
-            if self.free.as_ref().is_none_or(|(fg, _)| *fg != g) {
-                let delta = crate::grid::cpu_delta(&g);
-                self.free = Some((g, crate::grid::free_cells(&g, &best.workspace, delta)));
-            }
-            let free = self.free.as_ref().map_or(&[][..], |(_, f)| f.as_slice());
             let input = super::html::HtmlInput {
                 title,
                 scene: best,
-                grid: &g,
-                free,
                 build,
                 map,
             };

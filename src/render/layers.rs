@@ -11,7 +11,7 @@ use super::backdrop;
 use super::canvas::Canvas;
 use super::colour::{Color, GREY, WHITE, ramp};
 use super::layout::{Legend, fmt_deg, pct};
-use crate::engine::{Build, Engine};
+use crate::engine::Build;
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
 use crate::measures::{Components, NO_COMPONENT};
@@ -78,8 +78,8 @@ pub struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    pub fn new(scene: &'a Scene, engine: &'a Engine, build: &'a Build) -> Ctx<'a> {
-        let grid = engine.env.grid;
+    pub fn new(scene: &'a Scene, build: &'a Build) -> Ctx<'a> {
+        let grid = build.grid;
         let comps = &build.components;
         let mut rank_of = vec![NO_COMPONENT; comps.count];
         for (r, id) in comps.by_size().into_iter().enumerate() {
@@ -115,7 +115,7 @@ impl<'a> Ctx<'a> {
         Ctx {
             scene,
             grid,
-            free: &engine.env.free,
+            free: &build.free,
             counts: &build.layers.counts,
             l: scene.sensors.min_landmarks,
             max_count: build.layers.counts.par_iter().copied().max().unwrap_or(0),

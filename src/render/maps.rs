@@ -448,7 +448,7 @@ mod tests {
         .unwrap();
         let engine = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
         let build = engine.build(&scene.landmark_positions(), None).unwrap();
-        let ctx = Ctx::new(&scene, &engine, &build);
+        let ctx = Ctx::new(&scene, &build);
         let fig = projected(&ctx);
         let mut map = ctx.map(MAP_PIXELS, MAP_MARGIN);
         // The same decoration as the figure's map: where its labels went.

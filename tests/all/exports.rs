@@ -64,7 +64,7 @@ fn no_temp_files(dir: &Path) {
 fn npy_files_hold_the_voxel_arrays_in_c_order() {
     let scene = Scene::default_scene(&overrides(40)).unwrap();
     let (engine, b) = build(&scene);
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let dir = tempfile::tempdir().unwrap();
     let opts = OutputOptions {
         sets: true,
@@ -125,7 +125,7 @@ fn npy_files_hold_the_voxel_arrays_in_c_order() {
     assert_eq!(shape, vec![g.ny as u64, g.nx as u64]);
     assert_eq!(order, npyz::Order::C);
     assert_eq!(descr, "'|u1'");
-    assert_eq!(free, engine.env.free);
+    assert_eq!(free, engine.free());
     // Row 0 at the bottom: the U's notch (x in [3, 7], y in [3, 10]) is
     // outside W at the top, while the same x at the bottom is free.
     let cell = |x: f64, y: f64| {
@@ -141,7 +141,7 @@ fn npy_files_hold_the_voxel_arrays_in_c_order() {
 fn meta_json_has_every_field_with_its_type() {
     let scene = Scene::default_scene(&overrides(32)).unwrap();
     let (engine, b) = build(&scene);
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let dir = tempfile::tempdir().unwrap();
     write_build(dir.path(), &scene, &engine, &b, &OutputOptions::default()).unwrap();
     let meta: Value =
@@ -216,10 +216,7 @@ fn report_json_lists_what_was_written() {
         serde_json::from_slice(&std::fs::read(dir.path().join("report.json")).unwrap()).unwrap();
     assert_eq!(report["scene"]["name"], scene.name.as_str());
     assert_eq!(report["scene"]["origin"], scene.origin.as_str());
-    assert_eq!(
-        report["grid"]["nx"].as_u64(),
-        Some(engine.env.grid.nx as u64)
-    );
+    assert_eq!(report["grid"]["nx"].as_u64(), Some(engine.grid().nx as u64));
     assert_eq!(report["backend"]["name"], "cpu");
     assert_eq!(
         report["backend"]["description"],
@@ -247,7 +244,7 @@ fn report_json_lists_what_was_written() {
             "{name} listed, not written"
         );
     }
-    let layers = engine.env.grid.layers;
+    let layers = engine.grid().layers;
     for k in [0, layers - 1] {
         let name = format!("layers/layer_{k:03}.png");
         assert!(listed.contains(&name.as_str()), "{name} missing");

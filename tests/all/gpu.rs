@@ -440,6 +440,35 @@ fn gpu_builds_are_conservative() {
     assert!(checked > 30_000, "only {checked} poses checked");
 }
 
+/// `Engine::build` on the GPU path makes the footprints and the layers in
+/// one submission (`GpuEngine::footprints_and_layers`): they are what the
+/// engine's separate calls give (footprints, then the layers of those),
+/// sets beyond 64 landmarks included, timed as one stage; and the build
+/// carries the engine's grid and free cells.
+#[test]
+#[cfg_attr(
+    no_gpu_adapter,
+    ignore = "no GPU adapter: no Vulkan driver was found when the tests were built (install mesa-vulkan-drivers for lavapipe, then touch build.rs; or set LOCSPACE_GPU_TESTS=1)"
+)]
+fn gpu_builds_in_one_submission_equal_the_separate_calls() {
+    let shared = common::gpu::open();
+    let mut all = shipped_scenes();
+    all.push(crowded(21, 48, 70));
+    for scene in all {
+        let engine = common::gpu::scene_engine(&shared, &scene);
+        let pos = scene.landmark_positions();
+        let b = engine.build(&pos, None).unwrap();
+        let fps = engine.footprints(&engine.landmarks(&pos)).unwrap();
+        assert_eq!(b.footprints, fps, "{}: footprints", scene.origin);
+        let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
+        let separate = engine.layers(&refs, true).unwrap();
+        assert_eq!(b.layers, separate, "{}: layers", scene.origin);
+        assert_eq!(b.timings.layers, 0.0, "{}", scene.origin);
+        assert_eq!(b.grid, *engine.grid(), "{}", scene.origin);
+        assert_eq!(b.free, engine.free(), "{}", scene.origin);
+    }
+}
+
 #[test]
 #[cfg_attr(
     no_gpu_adapter,

@@ -96,9 +96,9 @@ fn device_components_equal_the_cpus_on_the_shipped_scenes() {
     // warehouse.toml is the sample map (scenes/maps/) with its landmarks.
     for (f, s) in common::shipped_scenes_at(96) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = gpu(&shared, &engine.env);
+        let g = gpu(&shared, &Env::new(&s).unwrap());
         let b = engine.build(&s.landmark_positions(), None).unwrap();
-        let grid = engine.env.grid;
+        let grid = *engine.grid();
         let l = s.sensors.min_landmarks.min(255) as u8;
         let min = min_voxels(&grid, engine.min_component);
         let got = g.component_counts(&grid, &b.layers.counts, l, min).unwrap();

@@ -300,8 +300,8 @@ fn device_children_equal_the_cpus_on_the_shipped_scenes() {
     let shared = common::gpu::open();
     for (f, s) in common::shipped_scenes_at(40) {
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = gpu(&shared, &engine.env, None);
-        let grid = engine.env.grid;
+        let g = gpu(&shared, &Env::new(&s).unwrap(), None);
+        let grid = *engine.grid();
         let own = s.landmark_positions();
         let n = own.len();
         // The scene's landmarks, then positions they move to.

@@ -13,7 +13,7 @@ fn check(scene: &Scene) -> usize {
     let e = Engine::new(scene, BackendChoice::Cpu, None).unwrap();
     let b = e.build(&scene.landmark_positions(), None).unwrap();
     let rg = RegionGraph::build(&b.layers, &b.localizable).unwrap();
-    let g = e.env.grid;
+    let g = *e.grid();
     let (nx, ny, t, cells) = (g.nx, g.ny, g.layers, g.cells());
     let sets = b.layers.sets.as_ref().unwrap();
     // Partition: exactly the localizable voxels carry a region; counts add up.

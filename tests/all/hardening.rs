@@ -481,7 +481,7 @@ fn fractions_far_from_the_origin_equal_those_at_the_origin() {
     let measure = |s: &Scene| {
         let e = locspace::Engine::new(s, BackendChoice::Cpu, None).unwrap();
         let b = e.build(&s.landmark_positions(), None).unwrap();
-        (e.env.area(), b.measures)
+        (e.area(), b.measures)
     };
     let (area0, m0) = measure(&square_at(0.0));
     assert!((area0 - 100.0).abs() < 1e-12, "{area0}");

@@ -195,7 +195,7 @@ fn build_html(scene: &Path, out: &Path, extra: &[&str]) {
 fn known_voxels(scene: &Scene, layers: &[usize]) -> Vec<([f64; 2], Vec<String>)> {
     let engine = Engine::new(scene, BackendChoice::Cpu, None).unwrap();
     let build = engine.build(&scene.landmark_positions(), None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let sets = build.layers.sets.as_ref().unwrap();
     let voxel = |k: usize| {
         // The cell with the most landmarks in layer k (the first such).

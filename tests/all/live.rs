@@ -40,7 +40,7 @@ fn fresh(ev: &mut Evaluator, pos: &[DVec2]) -> Measures {
 fn check(scene: &Scene, engine: &Engine, live: &Live, ev: &mut Evaluator, r: &mut Rng, what: &str) {
     let pos = live.positions().to_vec();
     assert_eq!(live.measures(), &fresh(ev, &pos), "{what}: measures");
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let lms = engine.landmarks(&pos);
     let fps = engine.footprints(&lms).unwrap();
     let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();

@@ -61,7 +61,7 @@ fn child_of(ev: &mut Evaluator, base: &Scored, p: &[DVec2]) -> Scored {
 /// read from the footprints, every pair's angle by acos.
 fn brute_accurate(engine: &Engine, positions: &[DVec2]) -> u64 {
     let build = engine.build(positions, None).unwrap();
-    let g = &engine.env.grid;
+    let g = engine.grid();
     let mut n = 0;
     for k in 0..g.layers {
         for i in 0..g.ny {
@@ -95,7 +95,7 @@ fn accurate_volume_equals_brute_force_and_the_measures() {
     for (range, l) in [("inf", 2), ("4.0", 2), ("inf", 3)] {
         let s = room(range, l);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = engine.env.grid;
+        let g = *engine.grid();
         let mut ev = Evaluator::new(&engine, Objective::Accuracy, None);
         for (t, pos) in placements(&s, 5, 4, 7).into_iter().enumerate() {
             let brute = brute_accurate(&engine, &pos);
@@ -174,8 +174,8 @@ fn accurate_volume_of_children_equals_fresh() {
             assert!(
                 (child.fitness.measures.accurate_volume.unwrap()
                     - brute_accurate(&engine, &p) as f64
-                        * engine.env.grid.cell_area()
-                        * engine.env.grid.step)
+                        * engine.grid().cell_area()
+                        * engine.grid().step)
                     .abs()
                     < 1e-9 * child.fitness.measures.accurate_volume.unwrap().max(1.0),
                 "{range} l={l} step {step}"
@@ -249,7 +249,7 @@ fn roi_objective_equals_brute_force() {
     for (range, l) in [("inf", 2), ("3.5", 1)] {
         let s = room(range, l);
         let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-        let g = engine.env.grid;
+        let g = *engine.grid();
         let mut ev = Evaluator::new(&engine, Objective::Roi, Some(0.5))
             .with_roi(&s.roi)
             .unwrap();
@@ -292,7 +292,7 @@ fn route(s: &Scene) -> Route {
 fn route_objective_equals_brute_force() {
     let s = room("inf", 2);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let r = route(&s);
     let mut ev = Evaluator::new(&engine, Objective::Route, None)
         .with_route(&r)
@@ -366,7 +366,7 @@ theta_step_deg = 10
         }
         let best = ga.best().unwrap().positions();
         let placed = s.with_landmarks(&best).unwrap();
-        let check = check_route(&placed, &engine.env.grid, &r).unwrap();
+        let check = check_route(&placed, engine.grid(), &r).unwrap();
         eprintln!(
             "{}: route fraction on voxels {:?}, by the pose test {:.3}",
             objective.name(),

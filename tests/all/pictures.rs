@@ -44,7 +44,7 @@ fn projected_picture_draws_the_map_under_the_results() {
         .expect("a map scene has a backdrop");
     let engine = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
     let build = engine.build(&scene.landmark_positions(), None).unwrap();
-    let ctx = Ctx::new(&scene, &engine, &build).with_backdrop(Some(&backdrop));
+    let ctx = Ctx::new(&scene, &build).with_backdrop(Some(&backdrop));
     let fig = maps::projected(&ctx);
     let map = ctx.map(MAP_PIXELS, MAP_MARGIN);
     let top = figure_top(ctx.subtitle(String::new()).len());
@@ -65,7 +65,7 @@ fn projected_picture_draws_the_map_under_the_results() {
     // Somewhere is localizable, and coloured.
     assert!(ctx.loc_layers.iter().any(|&n| n > 0));
     // The same scene without its map keeps the grey of cells not in W.
-    let plain = Ctx::new(&scene, &engine, &build);
+    let plain = Ctx::new(&scene, &build);
     let fig = maps::projected(&plain);
     let map = plain.map(MAP_PIXELS, MAP_MARGIN);
     let (x, y) = map.px(DVec2::new(3.5, 2.5));

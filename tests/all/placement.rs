@@ -83,7 +83,7 @@ fn close(a: f64, b: f64) -> bool {
 fn check_gains(s: &Scene, seed: u64, steps: usize) {
     let (s, route) = with_focus(s);
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let spacing = 2.0 * engine.env.grid.h;
+    let spacing = 2.0 * engine.grid().h;
     for mode in [PlacementMode::Border, PlacementMode::Inside] {
         let (set, fp) = candidates(&engine, &s, mode, spacing);
         let pos = set.positions();
@@ -92,9 +92,9 @@ fn check_gains(s: &Scene, seed: u64, steps: usize) {
                 continue;
             }
             let mut ev = evaluator(&engine, &s, o, &route);
-            let l = engine.env.sensors.min_landmarks;
-            let focus = (&engine.env.workspace, &s.roi[..], Some(&route));
-            let mut cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, 8, focus).unwrap();
+            let l = engine.min_landmarks();
+            let focus = (engine.workspace(), &s.roi[..], Some(&route));
+            let mut cov = Coverage::new(&fp, &pos, engine.grid(), o, l, None, 8, focus).unwrap();
             let mut rng = Rng::new(seed * 31 + o as u64);
             for step in 0..steps {
                 let placed = cov.placed();
@@ -162,16 +162,16 @@ fn search_and_bound(
         &engine,
         s,
         PlacementMode::Border,
-        spacing_cells * engine.env.grid.h,
+        spacing_cells * engine.grid().h,
     );
     let pos = set.positions();
-    let l = engine.env.sensors.min_landmarks;
-    let focus = (&engine.env.workspace, &s.roi[..], Some(route));
-    let cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).ok()?;
+    let l = engine.min_landmarks();
+    let focus = (engine.workspace(), &s.roi[..], Some(route));
+    let cov = Coverage::new(&fp, &pos, engine.grid(), o, l, None, n, focus).ok()?;
     let mut lat = Lattice::new(cov, &pos, None);
     lat.search(n);
     let found = lat.cov.unscaled_value(lat.cov.raw());
-    let b = Bound::new(&fp, &engine.env.grid, o, l, focus).unwrap();
+    let b = Bound::new(&fp, engine.grid(), o, l, focus).unwrap();
     Some((found, b.bound(n, found)))
 }
 
@@ -216,16 +216,16 @@ fn on_tiny_cases_exhaustive_search_confirms_the_bound_and_the_search() {
         };
         let fp = set.footprints(&engine).unwrap();
         let pos = set.positions();
-        let l = engine.env.sensors.min_landmarks;
-        let focus = (&engine.env.workspace, &s.roi[..], Some(&route));
+        let l = engine.min_landmarks();
+        let focus = (engine.workspace(), &s.roi[..], Some(&route));
         for o in ADDITIVE {
             if o == Objective::Route && route.poses.len() < 2 {
                 continue;
             }
-            let b = Bound::new(&fp, &engine.env.grid, o, l, focus).unwrap();
+            let b = Bound::new(&fp, engine.grid(), o, l, focus).unwrap();
             for n in 1..=4 {
                 let cov =
-                    |n| Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).unwrap();
+                    |n| Coverage::new(&fp, &pos, engine.grid(), o, l, None, n, focus).unwrap();
                 let mut lat = Lattice::new(cov(n), &pos, None);
                 lat.search(n);
                 let got = lat.cov.raw();

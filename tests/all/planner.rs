@@ -26,7 +26,7 @@ fn scene(name: &str, res: Option<u32>) -> Scene {
 fn robot_space(s: &Scene) -> RobotSpace {
     let e = Engine::new(s, BackendChoice::Cpu, None).unwrap();
     let b = e.build(&s.landmark_positions(), None).unwrap();
-    RobotSpace::new(s, &e.env.grid, &e.env.free, &b.localizable).unwrap()
+    RobotSpace::new(s, e.grid(), e.free(), &b.localizable).unwrap()
 }
 
 /// The test's own check of a trajectory: motion is the linear interpolation
@@ -357,10 +357,10 @@ fn random_scenes_paths_are_verified() {
         });
         let e = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
         let b = e.build(&s.landmark_positions(), None).unwrap();
-        let Ok(rs) = RobotSpace::new(&s, &e.env.grid, &e.env.free, &b.localizable) else {
+        let Ok(rs) = RobotSpace::new(&s, e.grid(), e.free(), &b.localizable) else {
             continue;
         };
-        let g = e.env.grid;
+        let g = *e.grid();
         let vox: Vec<usize> = (0..g.voxels()).filter(|&x| rs.sensor_loc[x] != 0).collect();
         if vox.is_empty() {
             continue;

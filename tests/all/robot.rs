@@ -10,7 +10,7 @@ use locspace::{BackendChoice, Engine, Error, Scene, SceneOverrides, pose};
 fn space(scene: &Scene) -> (Engine, locspace::Build, RobotSpace) {
     let e = Engine::new(scene, BackendChoice::Cpu, None).unwrap();
     let b = e.build(&scene.landmark_positions(), None).unwrap();
-    let rs = RobotSpace::new(scene, &e.env.grid, &e.env.free, &b.localizable).unwrap();
+    let rs = RobotSpace::new(scene, e.grid(), e.free(), &b.localizable).unwrap();
     (e, b, rs)
 }
 
@@ -25,10 +25,10 @@ fn robot_cells_keep_the_whole_disk_in_w() {
         });
         let e = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
         let b = e.build(&scene.landmark_positions(), None).unwrap();
-        let Ok(rs) = RobotSpace::new(&scene, &e.env.grid, &e.env.free, &b.localizable) else {
+        let Ok(rs) = RobotSpace::new(&scene, e.grid(), e.free(), &b.localizable) else {
             continue;
         };
-        let g = e.env.grid;
+        let g = *e.grid();
         let ws = &scene.workspace;
         let mut rng = Rng::new(seed);
         let mut allowed = 0;
@@ -59,7 +59,7 @@ fn robot_cells_keep_the_whole_disk_in_w() {
                             "seed {seed}: cell ({i}, {j}) point {p:?} is {d} < r = {r} from a wall"
                         );
                     }
-                } else if e.env.free[i * g.nx + j] != 0 {
+                } else if e.free()[i * g.nx + j] != 0 {
                     // Tightness: a cell whose centre clears r + half a diagonal
                     // (plus the free-cell margin) must be allowed.
                     let d = ws.boundary_distance(centre).0;
@@ -93,7 +93,7 @@ fn l_is_built_against_w_then_restricted() {
         pan_limit: 0.0,
     });
     let (e, b, rs) = space(&scene);
-    let cells = e.env.grid.cells();
+    let cells = e.grid().cells();
     let mut dropped = 0;
     for x in 0..b.localizable.len() {
         let c = x % cells;
@@ -109,7 +109,7 @@ fn l_is_built_against_w_then_restricted() {
     let b2 = e2.build(&no_robot.landmark_positions(), None).unwrap();
     assert_eq!(b2.localizable, b.localizable);
     // The corridor is 1 wide: a robot of radius 0.6 cannot enter it.
-    let g = e.env.grid;
+    let g = *e.grid();
     let (i, j) = g.cell_of(DVec2::new(10.0, 4.0)).unwrap();
     assert!(!rs.fits(i, j));
 }
@@ -125,7 +125,7 @@ fn pan_dilation_matches_brute_force_and_is_conservative() {
             pan_limit: pan,
         });
         let (e, _, rs) = space(&scene);
-        let g = e.env.grid;
+        let g = *e.grid();
         let (t, cells) = (g.layers, g.cells());
         let d = rs.pan_layers;
         assert_eq!(d, ((pan / step) + 1e-9).floor() as usize);
@@ -175,7 +175,7 @@ fn pan_dilation_matches_brute_force_and_is_conservative() {
 fn dilation_of_a_full_circle() {
     let scene = random_scene(3, 24);
     let e = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
-    let g = e.env.grid;
+    let g = *e.grid();
     let mut loc = vec![0u8; g.voxels()];
     loc[5] = 1;
     let out = dilate_theta(&g, &loc, g.layers);
@@ -203,7 +203,7 @@ fn a_radius_that_leaves_no_cell_is_refused() {
     });
     let e = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
     let b = e.build(&scene.landmark_positions(), None).unwrap();
-    let err = RobotSpace::new(&scene, &e.env.grid, &e.env.free, &b.localizable).unwrap_err();
+    let err = RobotSpace::new(&scene, e.grid(), e.free(), &b.localizable).unwrap_err();
     assert!(matches!(err, Error::Invalid { .. }));
     let msg = err.to_string();
     assert!(msg.contains("robot.radius"), "{msg}");

@@ -123,7 +123,7 @@ fn a_mask_painted_from_a_polygon_selects_the_same_cells_and_objective() {
     .unwrap();
     assert!(matches!(mask.roi[0].shape, RoiShape::Mask(_)));
     let engine = Engine::new(&poly, BackendChoice::Cpu, None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     // No cell centre on the polygon's boundary, where the polygon (closed)
     // and the mask (a point on a pixel edge belongs to the pixel above and
     // right of it) may differ.
@@ -187,7 +187,7 @@ fn the_roi_objective_on_a_mask_equals_a_direct_count() {
     img.save(dir.path().join("ragged.png")).unwrap();
     let s = load(dir.path(), "[[roi]]\nmask = \"ragged.png\"\n").unwrap();
     let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let mut ev = Evaluator::new(&engine, Objective::Roi, None)
         .with_roi(&s.roi)
         .unwrap();

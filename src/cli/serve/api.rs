@@ -90,8 +90,8 @@ pub fn scene(app: &App) -> Reply {
 fn scene_json(app: &App) -> Value {
     let s = app.scene();
     let live = app.live();
-    let env = &live.engine().env;
-    let g = env.grid;
+    let engine = live.engine();
+    let g = *engine.grid();
     let ring = |r: &[DVec2]| r.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let map = locspace::map::backdrop::for_map(s.map.as_ref())
         .ok()
@@ -123,7 +123,7 @@ fn scene_json(app: &App) -> Value {
             "outer": ring(&s.workspace.outer),
             "holes": s.workspace.holes.iter().map(|h| ring(h)).collect::<Vec<_>>(),
         },
-        "free": Runs::of(env.free.iter().map(|&f| f as u32)),
+        "free": Runs::of(engine.free().iter().map(|&f| f as u32)),
         "map": map,
         "landmarks": s.landmarks.iter().enumerate().map(|(b, l)| serde_json::json!({
             "name": s.landmark_label(b), "x": l.pos.x, "y": l.pos.y,
@@ -227,7 +227,7 @@ fn refused(e: &locspace::Error) -> Reply {
 fn evaluate(app: &App, pos: &[DVec2], layer: Option<LayerArg>) -> Reply {
     let t = Instant::now();
     let mut live = app.live();
-    let g = live.engine().env.grid;
+    let g = *live.engine().grid();
     let layer = match layer {
         None => Some(0),
         Some(LayerArg::One(k)) if k < g.layers => Some(k),
@@ -278,7 +278,7 @@ fn cell(app: &App, pos: &[DVec2], p: &Placement) -> Reply {
         );
     };
     let mut live = app.live();
-    let g = live.engine().env.grid;
+    let g = *live.engine().grid();
     let k = match p.layer {
         Some(LayerArg::One(k)) if k < g.layers => k,
         None => 0,
@@ -306,7 +306,7 @@ fn cell(app: &App, pos: &[DVec2], p: &Placement) -> Reply {
         StatusCode::OK,
         &serde_json::json!({
             "x": x, "y": y, "i": i, "j": j, "layer": k,
-            "free": live.engine().env.free[i * g.nx + j] == 1,
+            "free": live.engine().free()[i * g.nx + j] == 1,
             "count": markers.len(), "markers": markers,
             "any_layers": live.any_layers()[i * g.nx + j],
         }),

@@ -125,7 +125,7 @@ impl CandidateSet {
     /// chunk are held at once) and kept sparse.
     pub fn footprints(&self, engine: &Engine) -> Result<Footprints> {
         const CHUNK: usize = 256;
-        let g = &engine.env.grid;
+        let g = engine.grid();
         let mut fp = Footprints::from_dense(g.layers, g.cells(), &[]);
         for part in self.positions().chunks(CHUNK) {
             for d in engine.footprints(&engine.landmarks(part))? {

@@ -48,8 +48,8 @@ pub(super) fn score_on_device<'f>(
     if !engine.has_device() {
         return Ok(Vec::new());
     }
-    let g = &engine.env.grid;
-    let l = engine.env.sensors.min_landmarks.min(255) as u8;
+    let g = engine.grid();
+    let l = engine.min_landmarks().min(255) as u8;
     let picked: Vec<(usize, &Scored, Moved)> = (jobs.iter().enumerate())
         .filter(|(_, j)| j.positions.len() >= l as usize)
         .filter_map(|(i, j)| {

@@ -8,7 +8,7 @@
 //!   a rayon loop over landmarks on the CPU).
 //! - Counts of a candidate are derived from those of a base candidate (its
 //!   parent) by removing the footprints of the landmarks that left and
-//!   adding those that came, in one pass ([`layers::derive_counts`]); counts are exact
+//!   adding those that came, in one pass ([`Engine::derive_counts`]); counts are exact
 //!   integers, so the result is the same as summing from zero.
 //! - Components ([`measures::sizes_at_least`]) of all the candidates of a batch are
 //!   computed in parallel with rayon; results come back in input order, so
@@ -97,7 +97,7 @@ const CACHE_BYTES: usize = 256 << 20;
 
 impl<'e> Evaluator<'e> {
     pub fn new(engine: &'e Engine, objective: Objective, d_lim: Option<f64>) -> Evaluator<'e> {
-        let fp_bytes = engine.env.grid.cells() * 4;
+        let fp_bytes = engine.grid().cells() * 4;
         Evaluator {
             engine,
             objective,
@@ -110,7 +110,7 @@ impl<'e> Evaluator<'e> {
             capacity: (CACHE_BYTES / fp_bytes.max(1)).max(256),
             footprints_computed: 0,
             evaluations: 0,
-            spare: Arc::new(Spare::new(engine.env.grid.voxels())),
+            spare: Arc::new(Spare::new(engine.grid().voxels())),
             scratch: Mutex::new(Vec::new()),
             device: device::supports(engine, objective) && engine.scores_on_device_by_default(),
             device_notice: None,
@@ -221,15 +221,15 @@ impl<'e> Evaluator<'e> {
             self.roi = None;
             return Ok(self);
         }
-        let env = &self.engine.env;
-        let cells = roi_cells(&env.grid, &env.workspace, rois);
+        let e = self.engine;
+        let cells = roi_cells(e.grid(), e.workspace(), rois);
         if cells.is_empty() && self.objective == Objective::Roi {
             return Err(Error::parameter(
                 "objective",
                 "roi",
                 format!(
                     "no cell centre of the {} cell grid lies in both a [[roi]] region and the workspace; give a region that covers part of W",
-                    crate::fmt::short(env.grid.h)
+                    crate::fmt::short(e.grid().h)
                 ),
             ));
         }
@@ -240,7 +240,7 @@ impl<'e> Evaluator<'e> {
     /// Scores `route` on this evaluator's grid (its samples as
     /// [`crate::route::weighted_samples`] draws them there).
     pub fn with_route(mut self, route: &Route) -> Result<Self> {
-        self.route = Some(route_voxels(&self.engine.env.grid, route)?);
+        self.route = Some(route_voxels(self.engine.grid(), route)?);
         Ok(self)
     }
 
@@ -301,7 +301,7 @@ impl<'e> Evaluator<'e> {
     /// accuracy with l <= 2, where a good pair is enough), or those and
     /// their components (cost), each read in one pass over its base's.
     fn lazy_counts(&self) -> bool {
-        let l = self.engine.env.sensors.min_landmarks;
+        let l = self.engine.min_landmarks();
         !self.all_measures
             && self.roi.is_none()
             && self.route.is_none()
@@ -353,7 +353,7 @@ impl<'e> Evaluator<'e> {
     /// it differs: the base's positions that left and the indices of ours
     /// that came.
     fn counts(&self, positions: &[DVec2], base: Option<&Scored>) -> Result<(Made, Option<Moved>)> {
-        let g = &self.engine.env.grid;
+        let g = self.engine.grid();
         if let Some((b, m)) = base.and_then(|b| Some((b, moved(positions, b)?))) {
             // A base held on a device that has failed cannot be read back:
             // the counts are then summed from the footprints (exact
@@ -366,7 +366,7 @@ impl<'e> Evaluator<'e> {
                         .collect();
                     let changes: Vec<(&[u32], i8)> =
                         held.iter().map(|(fp, s)| (fp.as_slice(), *s)).collect();
-                    let l = self.engine.env.sensors.min_landmarks.min(255) as u8;
+                    let l = self.engine.min_landmarks().min(255) as u8;
                     let unmade = if !self.lazy_counts() {
                         None
                     } else if self.objective == Objective::Cost {
@@ -389,7 +389,8 @@ impl<'e> Evaluator<'e> {
                         return Ok((Made::Lazy(recipe, unmade), Some(m)));
                     }
                     let mut counts = self.buffer();
-                    layers::derive_counts(g, base_counts, &mut counts, &changes);
+                    self.engine
+                        .derive_counts(base_counts, &mut counts, &changes);
                     return Ok((Made::Full(counts), Some(m)));
                 }
                 Err(Error::Gpu(why)) => self.readback_failed(why),
@@ -398,7 +399,7 @@ impl<'e> Evaluator<'e> {
         }
         let mut counts = self.buffer();
         let fps: Vec<&[u32]> = positions.iter().map(|&p| self.footprint(p)).collect();
-        layers::sum_counts(g, &fps, &mut counts);
+        self.engine.sum_counts(&fps, &mut counts);
         Ok((Made::Full(counts), None))
     }
 
@@ -443,9 +444,8 @@ impl<'e> Evaluator<'e> {
         unmade: Option<Unmade>,
         reuse: Option<(&GoodLayers, &Moved)>,
     ) -> (Fitness, Option<GoodLayers>) {
-        let env = &self.engine.env;
-        let g = &env.grid;
-        let l = env.sensors.min_landmarks.min(255) as u8;
+        let g = self.engine.grid();
+        let l = self.engine.min_landmarks().min(255) as u8;
         debug_assert!(counts.len() == g.voxels() || (unmade.is_some() && self.lazy_counts()));
         let (voxels, sizes) = match unmade {
             Some(u) => (Some(u.voxels), u.sizes),
@@ -498,8 +498,8 @@ impl<'e> Evaluator<'e> {
     /// value from them.
     fn assemble(&self, positions: &[DVec2], p: Parts) -> Fitness {
         let basis = measures::Basis {
-            grid: &self.engine.env.grid,
-            area_w: self.engine.env.area(),
+            grid: self.engine.grid(),
+            area_w: self.engine.area(),
             d_lim: self.d_lim,
             min_component: self.engine.min_component,
         };
@@ -532,15 +532,7 @@ impl<'e> Evaluator<'e> {
             .collect();
         let refs: Vec<&[u32]> = fps.iter().map(|f| f.as_slice()).collect();
         let layers = self.engine.layers(&refs, true)?;
-        let loc = layers.localizable(self.engine.env.sensors.min_landmarks)?;
-        let (m, _) = measures::measure(
-            &layers,
-            &loc,
-            self.engine.env.area(),
-            positions,
-            self.d_lim,
-            self.engine.min_component,
-        );
+        let (_, m, _) = self.engine.measure(&layers, positions, self.d_lim)?;
         self.evaluations += 1;
         Ok(m)
     }

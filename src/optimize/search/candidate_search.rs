@@ -90,15 +90,14 @@ impl CandidateSearch {
         objective: Objective,
         route: Option<Route>,
     ) -> Result<CandidateSearch> {
-        let set = CandidateSet::new(space, spacing.unwrap_or(engine.env.grid.h))?;
+        let set = CandidateSet::new(space, spacing.unwrap_or(engine.grid().h))?;
         let footprints = set.footprints(engine)?;
-        let env = &engine.env;
         let bound = Bound::new(
             &footprints,
-            &env.grid,
+            engine.grid(),
             objective,
-            env.sensors.min_landmarks,
-            (&env.workspace, &space.scene.roi, route.as_ref()),
+            engine.min_landmarks(),
+            (engine.workspace(), &space.scene.roi, route.as_ref()),
         )?;
         Ok(CandidateSearch {
             mode: space.mode,
@@ -231,15 +230,14 @@ fn coverage_of<'a>(
     roi: &[crate::scene::Roi],
     slots: usize,
 ) -> Result<Coverage<'a>> {
-    let env = &engine.env;
     Coverage::new(
         fp,
         positions,
-        &env.grid,
+        engine.grid(),
         what.0,
-        env.sensors.min_landmarks,
+        engine.min_landmarks(),
         what.1,
         slots,
-        (&env.workspace, roi, what.2),
+        (engine.workspace(), roi, what.2),
     )
 }

@@ -230,7 +230,7 @@ fn best_of(
         })
         .collect();
     let scored = ev.evaluate_batch(&jobs)?;
-    let l = ev.engine.env.sensors.min_landmarks.min(255) as u8;
+    let l = ev.engine.min_landmarks().min(255) as u8;
     let keys = keys(space, cands, &scored, k, l)?;
     let bi = (0..keys.len())
         .max_by(|&a, &b| key_order(keys[a], keys[b]).then(b.cmp(&a)))
@@ -339,7 +339,7 @@ pub fn construct(
     held: &mut Kept,
     poll: &mut dyn FnMut(u64) -> Poll,
 ) -> Result<Option<Built>> {
-    let l = ev.engine.env.sensors.min_landmarks.clamp(1, 255) as u8;
+    let l = ev.engine.min_landmarks().clamp(1, 255) as u8;
     rescore(ev, c, held)?;
     let at_call = c.spent;
     while c.genes.len() < c.n || !c.scored {

@@ -64,7 +64,7 @@ impl<'s> Driver<'s> {
                 let polishing =
                     p.polish > 0.0 && (left as f64) <= p.polish * self.state.budget as f64;
                 let props = if polishing {
-                    let h0 = ev.engine.env.grid.h;
+                    let h0 = ev.engine.grid().h;
                     ils.polish(space, h0, k, &mut self.state.rng)?
                 } else {
                     ils.propose(space, &p, k, &mut self.state.rng)?

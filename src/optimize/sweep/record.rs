@@ -22,7 +22,7 @@ pub struct MeasureRow {
 
 impl MeasureRow {
     pub(super) fn new(engine: &Engine, mut measures: Measures) -> MeasureRow {
-        let g = &engine.env.grid;
+        let g = engine.grid();
         measures.component_list = Vec::new();
         MeasureRow {
             grid: [g.nx, g.ny, g.layers],

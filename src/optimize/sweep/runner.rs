@@ -149,7 +149,7 @@ impl Engines {
         let notices = final_engine.notice.iter().cloned().collect();
         check_population_memory(&state.config, &final_engine)?;
         let search_engine = match state.config.search_resolution {
-            Some(r) if final_engine.env.grid.nx.max(final_engine.env.grid.ny) > r as usize => {
+            Some(r) if final_engine.grid().nx.max(final_engine.grid().ny) > r as usize => {
                 let mut s = scene.clone();
                 s.grid.cells = CellSpec::Resolution(r);
                 Some(Engine::new(&s, backend, adapter)?)
@@ -589,14 +589,14 @@ impl RunCtx<'_> {
             Some(r) => Some(
                 crate::route::check_route(
                     &best_scene,
-                    &self.engines.final_engine.env.grid,
+                    self.engines.final_engine.grid(),
                     &r.route(),
                 )?
                 .localized_fraction,
             ),
             None => None,
         };
-        let grid = |e: &Engine| [e.env.grid.nx, e.env.grid.ny, e.env.grid.layers];
+        let grid = |e: &Engine| [e.grid().nx, e.grid().ny, e.grid().layers];
         let result = RunResult {
             n: info.n,
             placement: info.mode,

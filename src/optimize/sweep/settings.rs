@@ -238,7 +238,7 @@ pub(crate) fn run_budget(c: &SweepConfig, over_candidates: bool) -> u64 {
 /// and child keeps one byte per voxel of the search grid (the scene's grid
 /// bounds it from above).
 pub(super) fn check_population_memory(c: &SweepConfig, engine: &Engine) -> Result<()> {
-    let g = &engine.env.grid;
+    let g = engine.grid();
     let voxels = match c.search_resolution {
         Some(r) => {
             let (nx, ny) = (g.nx as f64, g.ny as f64);
