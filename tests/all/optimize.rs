@@ -935,11 +935,13 @@ fn a_sweep_through_the_library_alone_writes_what_optimize_writes() {
         outcome.results.len(),
         2 * s.optimize.placement.modes().len()
     );
-    // Timings are the only fields that may differ.
+    // Timings are the only fields that may differ, and state.json's
+    // digest, which covers the results' seconds.
     fn untimed(v: &mut serde_json::Value) {
         match v {
             serde_json::Value::Object(m) => {
                 m.remove("seconds");
+                m.remove("digest");
                 m.values_mut().for_each(untimed);
             }
             serde_json::Value::Array(a) => a.iter_mut().for_each(untimed),
