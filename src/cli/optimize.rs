@@ -21,6 +21,9 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use summary::{bound_table, state_range, target_line};
+
+mod summary;
 
 #[derive(Args)]
 pub struct OptimizeArgs {
@@ -387,7 +390,10 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     match &outcome.target {
         Some(t) if t.fewest.is_none() => {
             if a.quiet {
-                errln!("{}", target_line(t, &state_range(&outcome.results)));
+                errln!(
+                    "{}",
+                    target_line(t, &state_range(&outcome.results), &outcome.results)
+                );
             }
             Ok(4)
         }
@@ -428,10 +434,8 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
                 if r.interrupted { "  (interrupted)" } else { "" }
             );
         }
-        for r in &outcome.results {
-            if let Some(l) = &r.lattice {
-                outln!("{}", lattice_line(r.n, r.placement, l));
-            }
+        if let Some(table) = bound_table(&outcome.results) {
+            outln!("{table}");
         }
         outln!(
             "backend {}; wrote results to {}",
@@ -442,7 +446,10 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
     if let Some(t) = &outcome.target
         && !quiet
     {
-        outln!("{}", target_line(t, &state_range(&outcome.results)));
+        outln!(
+            "{}",
+            target_line(t, &state_range(&outcome.results), &outcome.results)
+        );
     }
 }
 
@@ -555,79 +562,4 @@ fn left_at_once(dir: &std::path::Path) -> String {
         line.push_str("; nothing to continue from");
     }
     line
-}
-
-/// The summary's line on one run's search over candidates.
-fn lattice_line(
-    n: usize,
-    placement: PlacementMode,
-    l: &locspace::optimize::search::candidate_search::LatticeRecord,
-) -> String {
-    let short = locspace::fmt::short;
-    let gap = if l.bound > 0.0 {
-        100.0 * (l.bound - l.value).max(0.0) / l.bound
-    } else {
-        0.0
-    };
-    let verdict = if l.optimal {
-        "optimal for these candidates".to_string()
-    } else {
-        format!("within {gap:.1}% of the bound")
-    };
-    format!(
-        "{n:>3} {:<7} over {} candidates ({} corners, every {}; footprints {} MiB): {} on the search grid, {verdict} ({}; the bound covers these candidates on the search grid, not positions off them nor the scene's grid)",
-        placement.name(),
-        l.candidates,
-        l.corners,
-        short(l.spacing),
-        short(l.footprint_bytes as f64 / (1u64 << 20) as f64),
-        short(l.value),
-        short(l.bound),
-    )
-}
-
-/// The n tried, in words.
-fn state_range(results: &[locspace::optimize::sweep::RunResult]) -> String {
-    let lo = results.iter().map(|r| r.n).min().unwrap_or(0);
-    let hi = results.iter().map(|r| r.n).max().unwrap_or(0);
-    if lo == hi {
-        format!("n = {lo}")
-    } else {
-        format!("n = {lo}..{hi}")
-    }
-}
-
-/// The summary's line on a `--target` sweep.
-fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> String {
-    let short = locspace::fmt::short;
-    let line = match t.fewest {
-        Some(n) => format!(
-            "target      {} >= {} reached with n = {n} landmarks ({} placement, {}: {})",
-            t.objective.name(),
-            short(t.value),
-            t.best_mode.name(),
-            short(t.best_value),
-            t.scene_file
-        ),
-        None => format!(
-            "target      NOT REACHED: {} >= {} with none of {tried}; the best was {} with n = {} ({}, {}); try more landmarks or a lower target",
-            t.objective.name(),
-            short(t.value),
-            short(t.best_value),
-            t.best_n,
-            t.best_mode.name(),
-            t.scene_file
-        ),
-    };
-    if !t.bounded {
-        return line;
-    }
-    match t.lower_bound_n {
-        Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} of the candidates reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
-        ),
-        None => format!(
-            "{line}\nbound       no placement of the candidates with n in range reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
-        ),
-    }
 }
