@@ -8,11 +8,11 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use locspace::Error;
 use locspace::fmt::{or_dash, percent};
+use locspace::optimize::Objective;
 use locspace::optimize::Search;
 use locspace::optimize::score::evaluator::RouteSpec;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
-use locspace::optimize::{Objective, default_min_distance};
 use locspace::output::markers::check_formats;
 use locspace::output::sweep::{BestExtras, STATE_FILE, SweepFolder};
 use locspace::route::Route;
@@ -21,13 +21,9 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use summary::{bound_table, state_range, target_line};
 
-/// Default evaluations per run.
-pub const DEFAULT_BUDGET: u64 = 1200;
-/// Default population size.
-pub const DEFAULT_POPULATION: usize = 24;
-/// Default cells along the longer side while searching.
-pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
+mod summary;
 
 #[derive(Args)]
 pub struct OptimizeArgs {
@@ -35,46 +31,15 @@ pub struct OptimizeArgs {
     pub scene: super::SceneArgs,
     #[command(flatten)]
     pub backend: super::BackendArgs,
-    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
-    #[arg(long, default_value = "2..20")]
-    pub landmarks: String,
-    /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
-    #[arg(long, value_parser = super::named::<PlacementMode>(PlacementMode::names()))]
-    pub placement: Option<PlacementMode>,
-    /// What to maximise (each times the spacing factor K): accuracy (the volume where two landmarks in view subtend 30..150 degrees: spread markers that give a fix), the paper's cost C = K * volume / components, a measure, roi (the scene's [[roi]] regions) or route (--route).
-    #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Accuracy)]
-    pub objective: Objective,
-    /// Seed of the search: same seed and backend, same result.
-    #[arg(long, default_value_t = 1, value_parser = super::whole::<u64>)]
-    pub seed: u64,
-    /// Evaluations per run (per n and placement).
-    #[arg(long, default_value_t = DEFAULT_BUDGET, value_parser = super::whole::<u64>)]
-    pub budget: u64,
-    /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
-    #[arg(long, default_value_t = DEFAULT_POPULATION, value_parser = super::whole::<usize>)]
-    pub population: usize,
-    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
-    #[arg(long, default_value_t = DEFAULT_SEARCH_RESOLUTION)]
-    pub search_resolution: u32,
-    /// A route the robot drives (CSV x,y,theta_deg, as check-route reads it): what --objective route scores, and every result reports its check-route fraction.
-    #[arg(long, value_name = "ROUTE.csv")]
-    pub route: Option<PathBuf>,
-    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n goes up through --landmarks, each run warm-started from the best of n - 1, and stops at the first n that reaches it; exit 4 when none does.
-    #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
-    pub target: Option<f64>,
-    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
-    #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = Search::Auto)]
-    pub search: Search,
-    /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
-    #[arg(long, value_parser = super::finite)]
-    pub candidate_spacing: Option<f64>,
+    #[command(flatten)]
+    pub sweep: SweepArgs,
     #[command(flatten)]
     pub out: super::OutArgs,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
     /// Continue the sweep saved in DIR (scene and settings come from DIR/state.json; results go to DIR).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "out", "landmarks", "placement", "objective", "seed", "budget", "population", "search_resolution", "resolution", "cell_size", "theta_step", "fov", "range", "min_landmarks", "min_distance", "min_component", "landmarks_file", "target", "route", "search", "candidate_spacing"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = resume_conflicts())]
     pub resume: Option<PathBuf>,
     /// Start over in an output folder that holds an earlier sweep (its files are removed).
     #[arg(long, conflicts_with = "resume")]
@@ -87,6 +52,63 @@ pub struct OptimizeArgs {
     /// Testing aid: stop as Ctrl-C would once this many evaluations are done in this invocation.
     #[arg(long, hide = true)]
     pub stop_after: Option<u64>,
+}
+
+/// What `--resume` refuses beside it: every flag of the scene
+/// (`SceneArgs`), of the sweep's settings (`SweepArgs`) and of the output
+/// folder (`OutArgs`), read from their definitions, so that a flag added to
+/// one of them is refused with `--resume` without being named here (and a
+/// refusal names the flag given).
+fn resume_conflicts() -> Vec<clap::Id> {
+    let cmd = clap::Command::new("resume");
+    let cmd =
+        super::OutArgs::augment_args(SweepArgs::augment_args(super::SceneArgs::augment_args(cmd)));
+    cmd.get_arguments().map(|a| a.get_id().clone()).collect()
+}
+
+/// The settings of a sweep ([`SweepConfig`]); their defaults are the
+/// library's ([`SweepConfig::default`]; placement and d_lim the scene's,
+/// [`SweepConfig::for_scene`]).
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
+    #[arg(long, default_value_t = range_text(&sweep::DEFAULT_LANDMARKS))]
+    pub landmarks: String,
+    /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
+    #[arg(long, value_parser = super::named::<PlacementMode>(PlacementMode::names()))]
+    pub placement: Option<PlacementMode>,
+    /// What to maximise (each times the spacing factor K): accuracy (the volume where two landmarks in view subtend 30..150 degrees: spread markers that give a fix), the paper's cost C = K * volume / components, a measure, roi (the scene's [[roi]] regions) or route (--route).
+    #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = SweepConfig::default().objective)]
+    pub objective: Objective,
+    /// Seed of the search: same seed and backend, same result.
+    #[arg(long, default_value_t = SweepConfig::default().seed, value_parser = super::whole::<u64>)]
+    pub seed: u64,
+    /// Evaluations per run (per n and placement).
+    #[arg(long, default_value_t = sweep::DEFAULT_BUDGET, value_parser = super::whole::<u64>)]
+    pub budget: u64,
+    /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
+    #[arg(long, default_value_t = sweep::DEFAULT_POPULATION, value_parser = super::whole::<usize>)]
+    pub population: usize,
+    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
+    #[arg(long, default_value_t = sweep::DEFAULT_SEARCH_RESOLUTION)]
+    pub search_resolution: u32,
+    /// A route the robot drives (CSV x,y,theta_deg, as check-route reads it): what --objective route scores, and every result reports its check-route fraction.
+    #[arg(long, value_name = "ROUTE.csv")]
+    pub route: Option<PathBuf>,
+    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n goes up through --landmarks, each run warm-started from the best of n - 1, and stops at the first n that reaches it; exit 4 when none does.
+    #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
+    pub target: Option<f64>,
+    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
+    #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = SweepConfig::default().search)]
+    pub search: Search,
+    /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
+    #[arg(long, value_parser = super::finite)]
+    pub candidate_spacing: Option<f64>,
+}
+
+/// "2..20", as `--landmarks` is written.
+fn range_text(r: &std::ops::RangeInclusive<usize>) -> String {
+    format!("{}..{}", r.start(), r.end())
 }
 
 /// Parses "8", "2..20" or "2..=20" (inclusive).
@@ -217,36 +239,41 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
     let scene = a.scene.load()?;
     // Before any search: a format that cannot hold W's positions.
     check_formats(&scene, &extras.markers)?;
-    let landmarks = parse_landmarks(&a.landmarks)?;
-    let placement = a.placement.unwrap_or(scene.optimize.placement);
-    let (d_lim, from) = match (a.scene.min_distance, scene.optimize.min_distance) {
-        (Some(_), Some(d)) => (d, "--min-distance"),
-        (None, Some(d)) => (d, "the scene's [optimize] min_distance"),
-        _ => (default_min_distance(&scene), DEFAULT_SPACING),
+    let w = &a.sweep;
+    let from = if a.scene.min_distance.is_some() {
+        "--min-distance"
+    } else if scene.optimize.min_distance.is_some() {
+        "the scene's [optimize] min_distance"
+    } else {
+        DEFAULT_SPACING
     };
+    let defaults = SweepConfig::for_scene(&scene);
     let config = SweepConfig {
-        landmarks,
-        modes: placement.modes().to_vec(),
-        objective: a.objective,
-        seed: a.seed,
-        budget: a.budget,
-        population: a.population,
-        search_resolution: Some(a.search_resolution),
-        d_lim: Some(d_lim),
-        target: a.target,
-        route: match &a.route {
+        landmarks: parse_landmarks(&w.landmarks)?,
+        modes: match w.placement {
+            Some(p) => p.modes().to_vec(),
+            None => defaults.modes.clone(),
+        },
+        objective: w.objective,
+        seed: w.seed,
+        budget: w.budget,
+        population: w.population,
+        search_resolution: Some(w.search_resolution),
+        target: w.target,
+        route: match &w.route {
             Some(p) => Some(RouteSpec::of(&Route::load(p, &scene)?)),
             None => None,
         },
-        search: a.search.resolve(a.objective),
-        candidate_spacing: a.candidate_spacing,
+        search: w.search,
+        candidate_spacing: w.candidate_spacing,
+        ..defaults
     };
     sweep::validate(&scene, &config)?;
     let out = a.out.dir("optimize", &a.scene);
     let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out, false))?;
     let lines = format!(
         "{}\n{}",
-        spacing_line(Some(d_lim), from),
+        spacing_line(config.d_lim, from),
         component_line(&scene)
     );
     Ok((sweep::new_state(&scene, config), folder, lines))
@@ -535,151 +562,4 @@ fn left_at_once(dir: &std::path::Path) -> String {
         line.push_str("; nothing to continue from");
     }
     line
-}
-
-/// The table of the runs' searches over candidates (`None` without
-/// one): n, value on the scene's grid, the same placement's value on the
-/// search grid, the bound, the gap between the bound and the value on the
-/// grid it covers, and seconds; then the bound's scope, once.
-fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
-    let short = locspace::fmt::short;
-    let first = results
-        .iter()
-        .find_map(|r| r.lattice.as_ref().map(|l| (r, l)))?;
-    let mut lines = vec![format!(
-        "{:>3} {:<7} {:>9} {:>12} {:>9} {:>7} {:>8}",
-        "n", "placing", "value", "search-grid", "bound", "gap%", "seconds"
-    )];
-    for r in results {
-        let Some(l) = &r.lattice else { continue };
-        let gap = if l.optimal {
-            "optimal".to_string()
-        } else if l.bound > 0.0 {
-            format!("{:.1}", 100.0 * (l.bound - l.value).max(0.0) / l.bound)
-        } else {
-            "0.0".to_string()
-        };
-        lines.push(format!(
-            "{:>3} {:<7} {:>9.4} {:>12.4} {:>9.4} {:>7} {:>8.1}",
-            r.n,
-            r.placement.name(),
-            r.value,
-            l.value,
-            l.bound,
-            gap,
-            r.seconds
-        ));
-    }
-    let (r, l) = first;
-    let [nx, ny, _] = r.search_grid;
-    let same = r.search_grid == r.reported_grid;
-    lines.push(format!(
-        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}; footprints {} MiB) score on {}; gap: bound over the search-grid value{}",
-        l.candidates,
-        l.corners,
-        short(l.spacing),
-        short(l.footprint_bytes as f64 / (1u64 << 20) as f64),
-        if same {
-            format!("this grid ({nx} x {ny} cells)")
-        } else {
-            format!(
-                "the search grid ({nx} x {ny} cells), not on the scene's grid ({} x {} cells) where value is judged",
-                r.reported_grid[0], r.reported_grid[1]
-            )
-        },
-        if same { "" } else { " (both on the search grid)" }
-    ));
-    Some(lines.join("\n"))
-}
-
-/// The n tried, in words.
-fn state_range(results: &[locspace::optimize::sweep::RunResult]) -> String {
-    let lo = results.iter().map(|r| r.n).min().unwrap_or(0);
-    let hi = results.iter().map(|r| r.n).max().unwrap_or(0);
-    if lo == hi {
-        format!("n = {lo}")
-    } else {
-        format!("n = {lo}..{hi}")
-    }
-}
-
-/// The summary's line on a `--target` sweep.
-fn target_line(
-    t: &locspace::optimize::sweep::TargetOutcome,
-    tried: &str,
-    results: &[locspace::optimize::sweep::RunResult],
-) -> String {
-    let short = locspace::fmt::short;
-    let line = match t.fewest {
-        Some(n) => format!(
-            "target      {} >= {} reached with n = {n} landmarks ({} placement, {}: {})",
-            t.objective.name(),
-            short(t.value),
-            t.best_mode.name(),
-            short(t.best_value),
-            t.scene_file
-        ),
-        None => format!(
-            "target      NOT REACHED: {} >= {} with none of {tried}; the best was {} with n = {} ({}, {}); try more landmarks or a lower target",
-            t.objective.name(),
-            short(t.value),
-            short(t.best_value),
-            t.best_n,
-            t.best_mode.name(),
-            t.scene_file
-        ),
-    };
-    if !t.bounded {
-        return line;
-    }
-    let Some(scope) = bound_scope(results) else {
-        return line;
-    };
-    let found = match t.fewest {
-        Some(n) => format!("; {n} found"),
-        None => String::new(),
-    };
-    match t.lower_bound_n {
-        Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {}{found}",
-            short(t.value)
-        ),
-        None => format!(
-            "{line}\nbound       no placement of at most {} markers on {scope} reaches {}",
-            results.iter().map(|r| r.n).max().unwrap_or(0),
-            short(t.value)
-        ),
-    }
-}
-
-/// "these 5013 wall positions on this grid": what the rows' bounds cover,
-/// in the user's words (with both placements, each mode's count).
-fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
-    let mut sets: Vec<(PlacementMode, usize)> = Vec::new();
-    for r in results {
-        if let Some(l) = &r.lattice
-            && !sets.iter().any(|s| s.0 == r.placement)
-        {
-            sets.push((r.placement, l.candidates));
-        }
-    }
-    let r = results.iter().find(|r| r.lattice.is_some())?;
-    let what = match sets[..] {
-        [(PlacementMode::Border, c)] => format!("these {c} wall positions"),
-        [(PlacementMode::Inside, c)] => format!("these {c} positions"),
-        _ => {
-            let each: Vec<String> = (sets.iter())
-                .map(|(m, c)| format!("{c} {}", m.name()))
-                .collect();
-            format!("these candidate positions ({})", each.join(", "))
-        }
-    };
-    let [nx, ny, _] = r.search_grid;
-    Some(if r.search_grid == r.reported_grid {
-        format!("{what} on this grid")
-    } else {
-        format!(
-            "{what} on the search grid ({nx} x {ny} cells; the scene's grid, where the target is judged, may score higher)"
-        )
-    })
 }

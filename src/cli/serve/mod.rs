@@ -40,7 +40,7 @@ pub struct ServeArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Evaluations of "Optimise from here" (optimize's --budget).
-    #[arg(long, default_value_t = super::optimize::DEFAULT_BUDGET)]
+    #[arg(long, default_value_t = locspace::optimize::sweep::DEFAULT_BUDGET)]
     pub budget: u64,
 }
 

@@ -236,8 +236,13 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
     Ok(())
 }
 
-/// A fresh state for a scene and configuration.
+/// A fresh state for a scene and configuration, its search resolved
+/// (`auto` is never saved: [`SweepConfig::resolved_search`]).
 pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
+    let config = SweepConfig {
+        search: config.resolved_search(),
+        ..config
+    };
     let mut st = SweepState {
         version: STATE_VERSION,
         scene_origin: scene.origin.clone(),
