@@ -74,13 +74,26 @@ pub fn or_dash<T>(v: Option<T>, text: impl FnOnce(T) -> String) -> String {
 }
 
 /// A fraction that may not have been counted, in percent with `decimals`
-/// decimals (without the sign), or "-" ([`or_dash`]).
+/// decimals (without the sign), or "-" ([`or_dash`]). A share above 0 too
+/// small to show at `decimals` is "<0.1" (at one decimal), never "0.0".
 ///
 /// ```
 /// use locspace::fmt::percent;
 /// assert_eq!(percent(Some(0.1234), 2), "12.34");
+/// assert_eq!(percent(Some(0.0), 1), "0.0");
+/// assert_eq!(percent(Some(0.0004), 1), "<0.1");
+/// assert_eq!(percent(Some(0.00004), 2), "<0.01");
+/// assert_eq!(percent(Some(1.0), 1), "100.0");
 /// assert_eq!(percent(None, 1), "-");
 /// ```
 pub fn percent(v: Option<f64>, decimals: usize) -> String {
-    or_dash(v, |f| format!("{:.decimals$}", 100.0 * f))
+    or_dash(v, |f| {
+        let p = 100.0 * f;
+        let least = 10f64.powi(-(decimals as i32));
+        if p > 0.0 && p < least {
+            format!("<{least:.decimals$}")
+        } else {
+            format!("{p:.decimals$}")
+        }
+    })
 }

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use locspace::fmt::{or_dash, percent};
+use locspace::fmt::percent;
 use locspace::output::{OutputOptions, write_build_into, write_report_into};
 
 #[derive(Args)]
@@ -87,44 +87,9 @@ fn summary(
         outln!("{l}");
     }
     outln!("backend     {}", engine.backend_description());
-    outln!(
-        "volume      {:.2}% of W x 2pi ({:.4} units^2 rad)",
-        100.0 * m.volume_fraction,
-        m.volume
-    );
-    outln!(
-        "components  {}{}; {} of at least {} units^2 rad counted in C",
-        or_dash(m.components, |c| c.to_string()),
-        m.component_list
-            .first()
-            .map(|c| format!(
-                " (largest {:.1}% of the volume)",
-                100.0 * c.volume / m.volume.max(f64::MIN_POSITIVE)
-            ))
-            .unwrap_or_default(),
-        or_dash(m.components_counted, |c| c.to_string()),
-        locspace::fmt::short(m.min_component)
-    );
-    outln!(
-        "projected   {}% of W (some orientation)",
-        percent(m.projected_area_fraction, 2)
-    );
-    outln!(
-        "secure      {}% of W (every orientation)",
-        percent(m.secure_area_fraction, 2)
-    );
-    match m.triangulation_quality {
-        Some(q) => outln!(
-            "triangulation {:.1}% of the volume has a landmark pair at 30..150 deg",
-            100.0 * q
-        ),
-        None => outln!("triangulation n/a (no landmark sets)"),
+    for l in super::measure_lines(m) {
+        outln!("{l}");
     }
-    outln!(
-        "cost        C = K * volume / counted components = {} (K = {:.3})",
-        or_dash(m.cost, |c| format!("{c:.4}")),
-        m.k_factor
-    );
     outln!(
         "time        setup {:.3}s, visibility {:.3}s, layers {:.3}s, measures {:.3}s, total {:.3}s; writing {:.2}s",
         tm.setup,
@@ -154,20 +119,20 @@ fn robot_space(
     )?;
     let m = rs.measures(engine.env.area());
     outln!(
-        "robot       radius {}, pan limit +-{} deg ({} layers); fits in {:.2}% of W",
+        "robot       radius {}, pan limit +-{} deg ({} layers); fits in {}% of W",
         m.radius,
-        m.pan_limit_deg,
+        locspace::fmt::deg(m.pan_limit_deg),
         m.pan_layers,
-        100.0 * m.fits_area_fraction
+        percent(Some(m.fits_area_fraction), 2)
     );
     outln!(
-        "robot space volume {:.2}% (sensor-space L where the robot fits: {:.2}%), components {} (without pan: {}), projected {:.2}%, secure {:.2}%",
-        100.0 * m.volume_fraction,
-        100.0 * m.restricted_volume_fraction,
+        "robot space volume {}% (sensor-space L where the robot fits: {}%), components {} (without pan: {}), projected {}%, secure {}%",
+        percent(Some(m.volume_fraction), 2),
+        percent(Some(m.restricted_volume_fraction), 2),
         m.components,
         m.restricted_components,
-        100.0 * m.projected_area_fraction,
-        100.0 * m.secure_area_fraction
+        percent(Some(m.projected_area_fraction), 2),
+        percent(Some(m.secure_area_fraction), 2)
     );
     locspace::output::write_json(&out.join("robot_space.json"), &m)?;
     // The build's pictures read the map too (output::write_build): a map

@@ -80,8 +80,8 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
         check.min_landmarks
     );
     outln!(
-        "localized   {:.1}% of the route (by length; turns on the spot by their samples)",
-        100.0 * check.localized_fraction
+        "localized   {}% of the route (by length; turns on the spot by their samples)",
+        locspace::fmt::percent(Some(check.localized_fraction), 1)
     );
     if check.lost.is_empty() {
         outln!("lost        none");

@@ -6,7 +6,6 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use glam::DVec2;
-use locspace::fmt::{or_dash, percent};
 use locspace::measures::Measures;
 use locspace::optimize::{Evaluator, Objective};
 use locspace::output::files::EvaluationLine;
@@ -77,23 +76,9 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
                 pos.len()
             );
             outln!("backend     {}", engine.backend_description());
-            outln!("volume      {:.2}% of W x 2pi", 100.0 * m.volume_fraction);
-            outln!("components  {}", or_dash(m.components, |c| c.to_string()));
-            outln!(
-                "projected   {}% of W",
-                percent(m.projected_area_fraction, 2)
-            );
-            outln!("secure      {}% of W", percent(m.secure_area_fraction, 2));
-            if let Some(q) = m.triangulation_quality {
-                outln!("triangulation {:.1}% of the volume", 100.0 * q);
+            for l in super::measure_lines(&m) {
+                outln!("{l}");
             }
-            outln!(
-                "cost        C = {} (K = {:.3}, d_min {}, d_lim {})",
-                or_dash(m.cost, |c| format!("{c:.4}")),
-                m.k_factor,
-                m.d_min.map_or("-".into(), |d| format!("{d:.3}")),
-                m.d_lim.map_or("none".into(), |d| format!("{d}"))
-            );
         }
         if let (Some(o), Some(generation)) = (&nav2, generation) {
             let build = engine.build(&pos, scene.optimize.min_distance)?;

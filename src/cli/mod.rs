@@ -67,7 +67,7 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         return drawing_lines(m, d);
     }
     let mut lines = vec![format!(
-        "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+        "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); {}",
         m.yaml.display(),
         m.width,
         m.height,
@@ -76,19 +76,7 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         m.occupied_pixels,
         m.unknown_pixels,
         m.unknown,
-        m.region_pixels,
-        m.edges_exact,
-        if m.simplify > 0.0 {
-            format!(
-                ", {} simplified within {} m",
-                m.edges,
-                locspace::fmt::short(m.simplify)
-            )
-        } else {
-            String::new()
-        },
-        m.holes,
-        m.pinches
+        outline_words(m)
     )];
     if bare {
         let d = locspace::scene::MAP_DEFAULTS;
@@ -106,68 +94,103 @@ fn drawing_lines(m: &locspace::map::MapInfo, d: &locspace::map::dxf::DrawingInfo
     vec![
         format!("drawing     {}", d.summary()),
         format!(
-            "raster      {} x {} px of {} m ({} free, {} occupied); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+            "raster      {} x {} px of {} m ({} free, {} occupied); {}",
             m.width,
             m.height,
             locspace::fmt::short(m.meta.resolution),
             m.free_pixels,
             m.occupied_pixels,
-            m.region_pixels,
-            m.edges_exact,
-            if m.simplify > 0.0 {
-                format!(
-                    ", {} simplified within {} m",
-                    m.edges,
-                    locspace::fmt::short(m.simplify)
-                )
-            } else {
-                String::new()
-            },
-            m.holes,
-            m.pinches
+            outline_words(m)
         ),
     ]
 }
 
-/// The summary lines of the sensors: one for `[sensor]` alone (as it
-/// always read), else l and then one line per sensor of `[[sensors]]`.
+/// The map's region and outline in words, for the map and drawing lines.
+fn outline_words(m: &locspace::map::MapInfo) -> String {
+    let simplified = if m.simplify > 0.0 {
+        format!(
+            ", {} simplified within {} m",
+            m.edges,
+            locspace::fmt::short(m.simplify)
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "region of {} px, outline of {} edges{simplified} ({} holes, {} corner contacts closed)",
+        m.region_pixels, m.edges_exact, m.holes, m.pinches
+    )
+}
+
+/// The summary lines of the sensors: one for `[sensor]` alone, else l and
+/// then one line per sensor of `[[sensors]]` ([`locspace::scene::Sensors::describe`]).
 pub fn sensor_lines(scene: &Scene) -> Vec<String> {
-    use locspace::fmt::deg;
-    let step = scene.grid.theta_step_deg;
-    let range = |r: Option<f64>| r.map_or("inf".to_string(), |r| format!("{r}"));
     let s = &scene.sensors;
-    if let Some(h) = s.only() {
+    let words = s.describe(scene.grid.theta_step_deg);
+    if s.only().is_some() {
         return vec![format!(
-            "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
-            range(h.range),
-            deg(h.fov.to_degrees()),
-            deg(h.fov.to_degrees() - step),
+            "sensor      {}, l = {}, {} landmarks",
+            words[0],
             s.min_landmarks,
             scene.landmarks.len()
         )];
     }
-    let mut lines = vec![format!(
+    let head = format!(
         "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
         s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
-    )];
-    for h in &s.list {
-        let near = if h.min_range > 0.0 {
-            format!(" from {}", h.min_range)
-        } else {
-            String::new()
-        };
-        lines.push(format!(
-            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}",
-            h.name,
-            deg(h.yaw.to_degrees()),
-            deg(h.fov.to_degrees()),
-            deg(h.fov.to_degrees() - step),
-            range(h.range)
-        ));
-    }
-    lines
+    );
+    [head]
+        .into_iter()
+        .chain(words.iter().map(|w| format!("  {w}")))
+        .collect()
+}
+
+/// The summary lines of a placement's measures, as `build` and `evaluate`
+/// print them; a measure the evaluator did not count shows "-".
+pub fn measure_lines(m: &locspace::measures::Measures) -> Vec<String> {
+    use locspace::fmt::{or_dash, percent, short};
+    let largest = (m.component_list.first()).map_or(String::new(), |c| {
+        let share = c.volume / m.volume.max(f64::MIN_POSITIVE);
+        format!(" (largest {}% of the volume)", percent(Some(share), 1))
+    });
+    let triangulation = match m.triangulation_quality {
+        Some(q) => format!(
+            "{}% of the volume has a landmark pair at 30..150 deg",
+            percent(Some(q), 1)
+        ),
+        None => "n/a (not counted)".to_string(),
+    };
+    vec![
+        format!(
+            "volume      {}% of W x 2pi ({:.4} units^2 rad)",
+            percent(Some(m.volume_fraction), 2),
+            m.volume
+        ),
+        format!(
+            "components  {}{largest}; {} of at least {} units^2 rad counted in C",
+            or_dash(m.components, |c| c.to_string()),
+            or_dash(m.components_counted, |c| c.to_string()),
+            short(m.min_component)
+        ),
+        format!(
+            "projected   {}% of W (some orientation)",
+            percent(m.projected_area_fraction, 2)
+        ),
+        format!(
+            "secure      {}% of W (every orientation)",
+            percent(m.secure_area_fraction, 2)
+        ),
+        format!("triangulation {triangulation}"),
+        format!(
+            "cost        C = K * volume / counted components = {} (K = {:.3}, d_min {}, d_lim {})",
+            or_dash(m.cost, |c| format!("{c:.4}")),
+            m.k_factor,
+            or_dash(m.d_min, |d| format!("{d:.3}")),
+            m.d_lim.map_or("none".into(), short)
+        ),
+    ]
 }
 
 /// The scene and the values that override it.

@@ -103,37 +103,43 @@ pub struct Basis<'a> {
     pub min_component: f64,
 }
 
+impl Basis<'_> {
+    /// `cells` cells as a fraction of area(W).
+    pub fn area_fraction(&self, cells: u64) -> f64 {
+        cells as f64 * self.grid.cell_area() / self.area_w
+    }
+
+    /// A volume as a fraction of area(W) * 2 pi.
+    pub fn volume_fraction(&self, volume: f64) -> f64 {
+        volume / (self.area_w * std::f64::consts::TAU)
+    }
+}
+
 impl Measures {
     /// The measures of a tally of the placement `landmarks`: the one place
     /// where counts become volumes, fractions, K and C (without the list of
     /// components, which only [`measure`] labels).
     pub fn of(basis: &Basis, tally: &Tally, landmarks: &[DVec2]) -> Measures {
         let g = basis.grid;
-        let full = basis.area_w * std::f64::consts::TAU;
         let volume = voxel_volume(g, tally.voxels);
-        let area_fraction = |cells: u64| cells as f64 * g.cell_area() / basis.area_w;
         let dm = d_min(landmarks);
         let k = k_factor(dm, basis.d_lim);
         let accurate_volume = tally.accurate_voxels.map(|v| voxel_volume(g, v));
         Measures {
             volume,
-            volume_fraction: volume / full,
+            volume_fraction: basis.volume_fraction(volume),
             localizable_voxels: tally.voxels,
             components: tally.components.map(|c| c.0),
             components_counted: tally.components.map(|c| c.1),
             min_component: basis.min_component,
             component_list: Vec::new(),
-            projected_area_fraction: tally.cells.map(|c| area_fraction(c.0)),
-            secure_area_fraction: tally.cells.map(|c| area_fraction(c.1)),
-            triangulation_quality: tally.accurate_voxels.map(|good| {
-                if tally.voxels == 0 {
-                    0.0
-                } else {
-                    good as f64 / tally.voxels as f64
-                }
-            }),
+            projected_area_fraction: tally.cells.map(|c| basis.area_fraction(c.0)),
+            secure_area_fraction: tally.cells.map(|c| basis.area_fraction(c.1)),
+            triangulation_quality: tally
+                .accurate_voxels
+                .map(|good| quality(good, tally.voxels)),
             accurate_volume,
-            accurate_fraction: accurate_volume.map(|v| v / full),
+            accurate_fraction: accurate_volume.map(|v| basis.volume_fraction(v)),
             d_min: dm,
             d_lim: basis.d_lim,
             k_factor: k,
@@ -270,11 +276,17 @@ pub fn projected_secure(grid: &Grid, loc: &[u8]) -> (u64, u64) {
 /// degrees at the cell centre. `None` for layers without sets.
 pub fn triangulation_quality(layers: &Layers, loc: &[u8], landmarks: &[DVec2]) -> Option<f64> {
     let (good, total) = accuracy_of(layers, loc, landmarks)?;
-    Some(if total == 0 {
+    Some(quality(good, total))
+}
+
+/// Triangulation quality: `good` of `total` localizable voxels (0 when
+/// there are none).
+fn quality(good: u64, total: u64) -> f64 {
+    if total == 0 {
         0.0
     } else {
         good as f64 / total as f64
-    })
+    }
 }
 
 /// Accurate voxels (a counted pair subtends [30, 150] degrees at the cell

@@ -5,7 +5,8 @@
 use super::backdrop;
 use super::canvas::Canvas;
 use super::colour::{Color, DARK_GREY, GREY, WHITE, palette};
-use super::layout::{Legend, figure, fmt_deg, scale_legend};
+use super::layout::{Legend, figure, scale_legend};
+use crate::fmt::deg;
 use crate::graph::{NO_REGION, RegionGraph};
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
@@ -104,7 +105,7 @@ pub fn layer(
     figure(
         &format!(
             "Regions of layer {k} (theta = {} deg)",
-            fmt_deg(grid.theta(k).to_degrees())
+            deg(grid.theta(k).to_degrees())
         ),
         &[format!(
             "{}: {} regions, {} landmark sets; north up",

@@ -10,8 +10,9 @@
 use super::backdrop;
 use super::canvas::Canvas;
 use super::colour::{Color, GREY, WHITE, ramp};
-use super::layout::{Legend, fmt_deg, pct};
+use super::layout::Legend;
 use crate::engine::{Build, Engine};
+use crate::fmt::{deg, percent};
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
 use crate::measures::{Components, NO_COMPONENT};
@@ -267,52 +268,40 @@ impl<'a> Ctx<'a> {
         v
     }
 
-    /// The subtitle lines: scene, sensor, grid.
+    /// The subtitle lines: scene, sensors ([`Sensors::describe`]), grid.
+    ///
+    /// [`Sensors::describe`]: crate::scene::Sensors::describe
     pub fn sensor_text(&self) -> Vec<String> {
         let s = &self.scene.sensors;
-        let range = |r: Option<f64>| r.map_or("infinite".into(), |r| format!("{r}"));
-        let first = match s.only() {
-            Some(h) => format!(
-                "{}: sensor opening {} deg (voxels counted with {} deg), range {}, l = {} landmarks needed, {} landmarks",
+        let words = s.describe(self.step_deg);
+        let needed = format!(
+            "l = {} landmarks needed, {} landmarks",
+            s.min_landmarks,
+            self.points.len()
+        );
+        let mut lines = match s.only() {
+            Some(_) => vec![format!(
+                "{}: sensor {}, {needed}",
+                self.scene.name, words[0]
+            )],
+            None => [format!(
+                "{}: {} sensors, {needed}",
                 self.scene.name,
-                fmt_deg(h.fov.to_degrees()),
-                fmt_deg(h.fov.to_degrees() - self.step_deg),
-                range(h.range),
-                s.min_landmarks,
-                self.points.len(),
-            ),
-            None => {
-                let names: Vec<String> = (s.list.iter())
-                    .map(|h| {
-                        format!(
-                            "{} {} deg at {} deg, range {}",
-                            h.name,
-                            fmt_deg(h.fov.to_degrees()),
-                            fmt_deg(h.yaw.to_degrees()),
-                            range(h.range)
-                        )
-                    })
-                    .collect();
-                format!(
-                    "{}: sensors {}; l = {} landmarks needed, {} landmarks",
-                    self.scene.name,
-                    names.join("; "),
-                    s.min_landmarks,
-                    self.points.len(),
-                )
-            }
+                s.list.len()
+            )]
+            .into_iter()
+            .chain(words.iter().map(|w| format!("  {w}")))
+            .collect(),
         };
-        vec![
-            first,
-            format!(
-                "grid {} x {} cells of {:.4} x {} layers of {} deg; north up",
-                self.grid.nx,
-                self.grid.ny,
-                self.grid.h,
-                self.grid.layers,
-                fmt_deg(self.step_deg),
-            ),
-        ]
+        lines.push(format!(
+            "grid {} x {} cells of {:.4} x {} layers of {} deg; north up",
+            self.grid.nx,
+            self.grid.ny,
+            self.grid.h,
+            self.grid.layers,
+            deg(self.step_deg),
+        ));
+        lines
     }
 
     /// The subtitle lines after a line of its own.
@@ -339,7 +328,7 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
             format!(
                 "#{}: {} of L, {} voxels",
                 r + 1,
-                pct(comp.volume / total),
+                percent(Some(comp.volume / total), 1) + "%",
                 comp.voxels
             ),
         ));
@@ -349,7 +338,7 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
         v.push(Legend::Text(format!(
             "+ {} smaller: {} of L together",
             m.component_list.len() - shown,
-            pct(rest / total)
+            percent(Some(rest / total), 1) + "%"
         )));
     }
     v

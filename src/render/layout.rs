@@ -207,24 +207,6 @@ pub fn figure(title: &str, subtitle: &[String], map: &Canvas, legend: &[Legend])
     f
 }
 
-/// A percentage for the keys: small shares stay visible as "<0.1%".
-pub fn pct(x: f64) -> String {
-    if x > 0.0 && x < 0.001 {
-        "<0.1%".into()
-    } else {
-        format!("{:.1}%", 100.0 * x)
-    }
-}
-
-/// Degrees without a useless ".0".
-pub fn fmt_deg(d: f64) -> String {
-    if (d - d.round()).abs() < 1e-9 {
-        format!("{}", d.round() as i64)
-    } else {
-        format!("{d:.1}")
-    }
-}
-
 /// "s" unless `n` is one.
 pub fn plural(n: usize) -> &'static str {
     if n == 1 { "" } else { "s" }
@@ -233,14 +215,6 @@ pub fn plural(n: usize) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn formats_degrees_and_percentages() {
-        assert_eq!(fmt_deg(5.0), "5");
-        assert_eq!(fmt_deg(2.5), "2.5");
-        assert_eq!(pct(0.0), "0.0%");
-        assert_eq!(pct(0.0004), "<0.1%");
-    }
 
     #[test]
     fn figure_keeps_title_map_and_key_apart() {

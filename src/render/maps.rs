@@ -6,9 +6,9 @@
 use super::canvas::{Canvas, Cone};
 use super::colour::{BLACK, BLUE, Color, GREY, ramp};
 use super::layers::{Ctx, NOT_FREE, NOT_LOCALIZABLE, component_colour, component_legend};
-use super::layout::{Legend, figure, fmt_deg, key_origin, pct, scale_legend};
+use super::layout::{Legend, figure, key_origin, scale_legend};
 use super::text::Style;
-use crate::fmt::{or_dash, percent};
+use crate::fmt::{deg, or_dash, percent};
 use crate::measures::NO_COMPONENT;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -93,7 +93,7 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
         sheet.text_px(
             x + 8,
             y + 6,
-            &format!("{} deg", fmt_deg(theta)),
+            &format!("{} deg", deg(theta)),
             Style::BODY,
             BLACK,
         );
@@ -120,7 +120,7 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     legend.extend([
         Legend::Text(format!(
             "(covers theta_k +- {} deg)",
-            fmt_deg(ctx.step_deg / 2.0)
+            deg(ctx.step_deg / 2.0)
         )),
         Legend::Text("corner: sensor direction (blue)".into()),
         Legend::Text("and field of view (grey)".into()),
@@ -129,8 +129,8 @@ pub fn contact_sheet(ctx: &Ctx) -> Canvas {
     legend.extend(ctx.landmark_legend(true));
     figure(
         &format!(
-            "Localization space, layer by layer: {:.1}% of W x 2pi",
-            100.0 * ctx.build.measures.volume_fraction
+            "Localization space, layer by layer: {}% of W x 2pi",
+            percent(Some(ctx.build.measures.volume_fraction), 1)
         ),
         &ctx.subtitle("one tile per layer k, at orientation theta_k, coloured by the number of landmarks counted".into()),
         &sheet,
@@ -169,7 +169,7 @@ pub fn projected(ctx: &Ctx) -> Canvas {
         ),
         Legend::Text(format!(
             "(layers of {} deg)",
-            fmt_deg(ctx.scene.grid.theta_step_deg)
+            deg(ctx.scene.grid.theta_step_deg)
         )),
     ];
     legend.extend(ctx.ground_legend("none: not localizable"));
@@ -227,9 +227,9 @@ pub fn secure(ctx: &Ctx) -> Canvas {
             SOME,
             format!(
                 "some orientations only ({}%)",
-                or_dash(
-                    m.projected_area_fraction.zip(m.secure_area_fraction),
-                    |(p, s)| format!("{:.1}", 100.0 * (p - s))
+                percent(
+                    (m.projected_area_fraction.zip(m.secure_area_fraction)).map(|(p, s)| p - s),
+                    1
                 )
             ),
         ),
@@ -346,7 +346,7 @@ pub fn components(ctx: &Ctx) -> Canvas {
         &format!(
             "Connected components: {} (volume {} of W x 2pi)",
             or_dash(m.components, |c| c.to_string()),
-            pct(m.volume_fraction)
+            percent(Some(m.volume_fraction), 1) + "%"
         ),
         &ctx.subtitle(
             "components of the localizable voxels (6-connected, theta wraps), projected to the plane"
@@ -374,21 +374,21 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
         Legend::Space(INSET_ROOM),
         Legend::Text(format!(
             "theta = {} deg (+- {})",
-            fmt_deg(theta),
-            fmt_deg(ctx.step_deg / 2.0)
+            deg(theta),
+            deg(ctx.step_deg / 2.0)
         )),
     ];
-    legend.extend(fov_legend(&ctx.scene.sensors));
+    legend.extend(fov_legend(&ctx.scene.sensors, ctx.step_deg));
     legend.push(Legend::Gap);
     legend.extend(ctx.count_legend());
     legend.extend(scale_legend(&c));
     legend.extend(ctx.landmark_legend(false));
     let subtitle = ctx.subtitle(format!(
         "{} of the free cells localizable in this layer, coloured by the number of landmarks counted",
-        pct(loc as f64 / free as f64)
+        percent(Some(loc as f64 / free as f64), 1) + "%"
     ));
     let mut f = figure(
-        &format!("Layer {k}: theta = {} deg", fmt_deg(theta)),
+        &format!("Layer {k}: theta = {} deg", deg(theta)),
         &subtitle,
         &c,
         &legend,
@@ -409,24 +409,11 @@ pub fn layer(ctx: &Ctx, k: usize) -> Canvas {
     f
 }
 
-/// The key's lines of the sensors' fields of view: one for `[sensor]`
-/// alone (as it always read), else one per sensor with its mounting angle.
-fn fov_legend(s: &crate::scene::Sensors) -> Vec<Legend> {
-    if let Some(h) = s.only() {
-        return vec![Legend::Text(format!(
-            "field of view {} deg",
-            fmt_deg(h.fov.to_degrees())
-        ))];
-    }
-    (s.list.iter())
-        .map(|h| {
-            Legend::Text(format!(
-                "{}: {} deg at {} deg",
-                h.name,
-                fmt_deg(h.fov.to_degrees()),
-                fmt_deg(h.yaw.to_degrees())
-            ))
-        })
+/// The key's lines of the sensors' fields of view, in the words of
+/// [`crate::scene::Sensors::describe`].
+fn fov_legend(s: &crate::scene::Sensors, step_deg: f64) -> Vec<Legend> {
+    (s.describe(step_deg).into_iter())
+        .map(Legend::Text)
         .collect()
 }
 

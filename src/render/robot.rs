@@ -6,7 +6,8 @@
 use super::backdrop::{self, NO_FIT_ON_MAP};
 use super::canvas::Canvas;
 use super::colour::{Color, GREY, WHITE, palette, ramp};
-use super::layout::{Legend, figure, fmt_deg, scale_legend};
+use super::layout::{Legend, figure, scale_legend};
+use crate::fmt::deg;
 use crate::map::backdrop::Backdrop;
 use crate::measures::{NO_COMPONENT, label};
 use crate::robot::RobotSpace;
@@ -69,7 +70,7 @@ fn subtitle(scene: &Scene, rs: &RobotSpace) -> Vec<String> {
         "{}: robot radius {}, pan +-{} deg; north up",
         scene.name,
         rs.radius,
-        fmt_deg(rs.pan_limit.to_degrees())
+        deg(rs.pan_limit.to_degrees())
     )]
 }
 

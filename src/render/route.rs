@@ -6,7 +6,8 @@
 use super::backdrop;
 use super::canvas::Canvas;
 use super::colour::{BLACK, BLUE, Color, GOAL, RED, START};
-use super::layout::{Legend, figure, pct, plural, scale_legend};
+use super::layout::{Legend, figure, plural, scale_legend};
+use crate::fmt::percent;
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
 use crate::route::{Route, RouteCheck};
@@ -62,11 +63,14 @@ fn flush(c: &mut Canvas, run: &mut Vec<(f64, f64)>, width: f64, col: Color) {
 
 fn title(check: &RouteCheck) -> String {
     if check.fully_localized {
-        format!("Route localized all along: {} (by length)", pct(1.0))
+        format!(
+            "Route localized all along: {} (by length)",
+            percent(Some(1.0), 1) + "%"
+        )
     } else {
         format!(
             "Route {} localized (by length); {} lost stretch{}",
-            pct(check.localized_fraction),
+            percent(Some(check.localized_fraction), 1) + "%",
             check.lost.len(),
             if check.lost.len() == 1 { "" } else { "es" }
         )

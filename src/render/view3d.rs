@@ -11,9 +11,10 @@
 use super::canvas::Canvas;
 use super::colour::{BLACK, Color, DARK_GREY, RED, shade};
 use super::layers::{Ctx, component_colour, component_legend};
-use super::layout::{Legend, figure, fmt_deg, plural};
+use super::layout::{Legend, figure, plural};
 use super::oblique::{Margins, Oblique, VERTICAL_SHARE};
 use super::text::Style;
+use crate::fmt::deg;
 use crate::measures::NO_COMPONENT;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -432,10 +433,10 @@ fn draw_axes(s: &mut Scene3d, ctx: &Ctx, blocks: &Blocks) {
     s.cv.text_px(x as i64 + 56, y as i64 - 8, "y", Style::AXIS, BLACK);
     // Layer k spans theta_k +- step/2: theta at height z is (z/zs * bt - 0.5) * step.
     let z_of = |deg: f64| (deg / ctx.step_deg + 0.5) / blocks.bt as f64 * zs;
-    for deg in [0.0, 90.0, 180.0, 270.0] {
-        let (x, y) = s.pr.px([0.0, 0.0, z_of(deg)]);
+    for d in [0.0, 90.0, 180.0, 270.0] {
+        let (x, y) = s.pr.px([0.0, 0.0, z_of(d)]);
         s.cv.line_px((x, y), (x - 7.0, y), 1.0, BLACK);
-        let t = fmt_deg(deg);
+        let t = deg(d);
         s.cv.text_px(
             x as i64 - 10 - body.width(&t),
             y as i64 - body.height() / 2,

@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 use crate::geometry::{Workspace, closest_on_segment, segments_intersect};
 use crate::grid::Grid;
-use crate::measures::{label, projected_secure, voxel_volume};
+use crate::measures::{Basis, Measures, Tally, label, projected_secure};
 use crate::scene::Scene;
 use glam::DVec2;
 use rayon::prelude::*;
@@ -108,25 +108,39 @@ impl RobotSpace {
         self.allowed[i * self.grid.nx + j] != 0
     }
 
-    /// Robot-space measures.
+    /// Robot-space measures, made by [`Measures::of`] as the build's are.
     pub fn measures(&self, area_w: f64) -> RobotMeasures {
         let g = &self.grid;
-        let frac = |v: u64| voxel_volume(g, v) / (area_w * std::f64::consts::TAU);
-        let comps = label(g, |x| self.robot_loc[x] != 0);
-        let rcomps = label(g, |x| self.sensor_loc[x] != 0);
-        let (proj, secure) = projected_secure(g, &self.robot_loc);
-        let fits = self.allowed.iter().filter(|&&a| a != 0).count() as f64;
+        let basis = Basis {
+            grid: g,
+            area_w,
+            d_lim: None,
+            min_component: 0.0,
+        };
+        let of = |loc: &[u8], cells: Option<(u64, u64)>| {
+            let comps = label(g, |x| loc[x] != 0);
+            let tally = Tally {
+                voxels: comps.voxels.iter().sum(),
+                components: Some((comps.count, comps.count)),
+                cells,
+                accurate_voxels: None,
+            };
+            Measures::of(&basis, &tally, &[])
+        };
+        let robot = of(&self.robot_loc, Some(projected_secure(g, &self.robot_loc)));
+        let restricted = of(&self.sensor_loc, None);
+        let fits = self.allowed.iter().filter(|&&a| a != 0).count() as u64;
         RobotMeasures {
             radius: self.radius,
             pan_limit_deg: self.pan_limit.to_degrees(),
             pan_layers: self.pan_layers,
-            fits_area_fraction: fits * g.cell_area() / area_w,
-            volume_fraction: frac(comps.voxels.iter().sum()),
-            components: comps.count,
-            projected_area_fraction: proj as f64 * g.cell_area() / area_w,
-            secure_area_fraction: secure as f64 * g.cell_area() / area_w,
-            restricted_volume_fraction: frac(rcomps.voxels.iter().sum()),
-            restricted_components: rcomps.count,
+            fits_area_fraction: basis.area_fraction(fits),
+            volume_fraction: robot.volume_fraction,
+            components: robot.components.unwrap_or(0),
+            projected_area_fraction: robot.projected_area_fraction.unwrap_or(0.0),
+            secure_area_fraction: robot.secure_area_fraction.unwrap_or(0.0),
+            restricted_volume_fraction: restricted.volume_fraction,
+            restricted_components: restricted.components.unwrap_or(0),
         }
     }
 }

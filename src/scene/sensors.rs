@@ -65,6 +65,39 @@ impl Sensors {
             _ => None,
         }
     }
+
+    /// The sensors in words, as the summaries and the pictures give them,
+    /// `step_deg` the layer width (the opening a voxel is counted with is
+    /// alpha - step): for `[sensor]` alone one line, "opening 90 deg
+    /// (effective 85 deg), range inf"; else one line per sensor, "front:
+    /// yaw 0 deg, opening 90 deg (effective 85 deg), range 8 from 0.5".
+    pub fn describe(&self, step_deg: f64) -> Vec<String> {
+        use crate::fmt::deg;
+        let words = |h: &Sensor| {
+            let near = if h.min_range > 0.0 {
+                format!(" from {}", short(h.min_range))
+            } else {
+                String::new()
+            };
+            let range = h.range.map_or("inf".to_string(), short);
+            let opening = h.fov.to_degrees();
+            let (fov, effective) = (deg(opening), deg(opening - step_deg));
+            format!("opening {fov} deg (effective {effective} deg), range {range}{near}")
+        };
+        match self.only() {
+            Some(h) => vec![words(h)],
+            None => (self.list.iter())
+                .map(|h| {
+                    format!(
+                        "{}: yaw {} deg, {}",
+                        h.name,
+                        deg(h.yaw.to_degrees()),
+                        words(h)
+                    )
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The sensors of a scene and the narrowest opening in degrees, with the
@@ -239,4 +272,41 @@ fn head(cx: &Ctx, s: usize, raw: &RawListedSensor, before: &[Sensor]) -> Result<
         range,
         min_range,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One spelling for every reader: "inf" for an infinite range, degrees
+    /// without the rounding of radians, the effective opening alpha - step.
+    #[test]
+    fn sensors_are_described_once() {
+        let one = Sensors::single(None, 90f64.to_radians(), 2);
+        assert_eq!(
+            one.describe(5.0),
+            ["opening 90 deg (effective 85 deg), range inf"]
+        );
+        let near = |name: &str, yaw: f64, range: Option<f64>| {
+            let mut h = one.list[0].clone();
+            h.name = name.into();
+            h.yaw = yaw.to_radians();
+            h.fov = 270f64.to_radians();
+            h.range = range;
+            h.min_range = if range.is_some() { 0.5 } else { 0.0 };
+            h
+        };
+        let two = Sensors {
+            min_landmarks: 2,
+            list: vec![near("front", 0.0, Some(8.0)), near("rear", 180.0, None)],
+            listed: true,
+        };
+        assert_eq!(
+            two.describe(5.0),
+            [
+                "front: yaw 0 deg, opening 270 deg (effective 265 deg), range 8 from 0.5",
+                "rear: yaw 180 deg, opening 270 deg (effective 265 deg), range inf"
+            ]
+        );
+    }
 }

@@ -20,19 +20,15 @@ pub(crate) const STATE_VERSION: u32 = 7;
 /// edits and corruption, not an adversary.
 pub fn state_digest(scene_toml: &str, config: &SweepConfig) -> String {
     let settings = serde_json::to_string(config).expect("plain data serialises");
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in scene_toml.bytes().chain([0]).chain(settings.bytes()) {
-        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    fnv(scene_toml.bytes().chain([0]).chain(settings.bytes()))
 }
 
-/// FNV-1a (64 bits) of bytes, in hex.
-fn fnv(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
+/// FNV-1a (64 bits) of bytes, in hex: the digest of state.json's scene and
+/// settings and of its input files.
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> String {
+    let h = (bytes.into_iter()).fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
     format!("{h:016x}")
 }
 
@@ -54,7 +50,7 @@ pub fn input_files(scene: &Scene) -> Vec<InputFile> {
     paths
         .into_iter()
         .map(|p| InputFile {
-            digest: std::fs::read(&p).map_or_else(|_| "unreadable".into(), |b| fnv(&b)),
+            digest: std::fs::read(&p).map_or_else(|_| "unreadable".into(), fnv),
             path: p.display().to_string(),
         })
         .collect()
@@ -212,5 +208,17 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
         seeds: Vec::new(),
         lattice_seeds: Vec::new(),
         inputs: input_files(scene),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The published FNV-1a 64 test vectors, so that a digest saved in a
+    /// state.json reads back equal.
+    #[test]
+    fn fnv_is_fnv1a_64() {
+        assert_eq!(super::fnv(*b""), "cbf29ce484222325");
+        assert_eq!(super::fnv(*b"a"), "af63dc4c8601ec8c");
+        assert_eq!(super::fnv(*b"foobar"), "85944171f73967e8");
     }
 }
