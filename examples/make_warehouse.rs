@@ -196,11 +196,12 @@ fn main() -> std::io::Result<()> {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes"));
     std::fs::create_dir_all(dir.join("maps"))?;
     let m = draw();
-    let mut pgm = format!("P5\n{W} {H}\n255\n").into_bytes();
     // Row 0 of the image is the top of the map.
+    let mut top_first = Vec::with_capacity(W * H);
     for y in (0..H).rev() {
-        pgm.extend_from_slice(&m.0[y * W..(y + 1) * W]);
+        top_first.extend_from_slice(&m.0[y * W..(y + 1) * W]);
     }
+    let pgm = locspace::output::pgm(W, H, &top_first).map_err(std::io::Error::other)?;
     std::fs::write(dir.join("maps/warehouse.pgm"), pgm)?;
     let yaml = format!(
         "image: warehouse.pgm\nresolution: {RES}\norigin: [{:?}, {:?}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",

@@ -23,6 +23,7 @@ use crate::fmt::short;
 use crate::geometry::closest_on_segment;
 use crate::scene::{Scene, exact_degrees, snap_tolerance};
 use serde::Serialize;
+use serde_saphyr::Commented;
 use std::path::{Path, PathBuf};
 
 crate::named_enum! {
@@ -248,42 +249,91 @@ pub fn tag_quaternion(yaw: f64) -> [f64; 4] {
     ]
 }
 
+/// One tag of the bundle's layout; `id` carries the landmark's label (and
+/// its facing) as a comment. Without a facing direction the orientation is
+/// left out (the bundle's default, face up).
+#[derive(Serialize)]
+struct TagEntry {
+    id: Commented<usize>,
+    size: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    orientation: Option<TagOrientation>,
+}
+
+#[derive(Serialize)]
+struct TagOrientation {
+    qw: f64,
+    qx: f64,
+    qy: f64,
+    qz: f64,
+}
+
+#[derive(Serialize)]
+struct TagBundle {
+    name: &'static str,
+    layout: Vec<TagEntry>,
+}
+
+/// apriltag_ros's tags.yaml.
+#[derive(Serialize)]
+struct TagsYaml {
+    standalone_tags: [TagEntry; 0],
+    tag_bundles: [TagBundle; 1],
+}
+
 /// The AprilTag map: apriltag_ros's `tags.yaml` with one bundle, the map,
 /// in which tag b (id b) sits at the landmark's x, y and `--tag-z`, facing
 /// its normal. A landmark without a normal gets no orientation (the
 /// bundle's default, face up) and a comment saying so.
-pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> String {
-    let mut s = format!(
+pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> Result<String> {
+    let header = format!(
         "# AprilTag map written by locspace-gpu from {}, for apriltag_ros\n\
          # (AprilRobotics/apriltag_ros, config/tags.yaml): one tag bundle whose frame is the map\n\
          # frame; the bundle's detected pose locates the camera in the map. Each tag: id (landmark\n\
          # order), size (edge, m), x, y (the marker), z (mounting height), and the orientation\n\
          # of apriltag_ros's tag frame (x right, y up, z out of the printed face) for a tag on a\n\
-         # vertical wall facing yaw degrees. Set tag_family in your detector settings.\n\
-         standalone_tags: []\n\
-         tag_bundles:\n  - name: locspace_map\n    layout:\n",
+         # vertical wall facing yaw degrees. Set tag_family in your detector settings.\n",
         one_line(&scene.origin)
     );
-    for (b, l) in scene.landmarks.iter().enumerate() {
-        let label = one_line(&scene.landmark_label(b));
-        let (x, y) = (l.pos.x, l.pos.y);
-        match l.marker.normal {
-            Some(yaw) => {
-                let [qw, qx, qy, qz] = tag_quaternion(yaw);
-                s.push_str(&format!(
-                    "      - {{id: {b}, size: {:?}, x: {x:?}, y: {y:?}, z: {:?}, qw: {qw:?}, qx: {qx:?}, qy: {qy:?}, qz: {qz:?}}}  # {label}: yaw {} deg\n",
-                    o.size,
-                    o.z,
-                    short(exact_degrees(yaw))
-                ));
+    let layout = (scene.landmarks.iter().enumerate())
+        .map(|(b, l)| {
+            let label = one_line(&scene.landmark_label(b));
+            let (note, orientation) = match l.marker.normal {
+                Some(yaw) => {
+                    let [qw, qx, qy, qz] = tag_quaternion(yaw);
+                    (
+                        format!("{label}: yaw {} deg", short(exact_degrees(yaw))),
+                        Some(TagOrientation { qw, qx, qy, qz }),
+                    )
+                }
+                None => (
+                    format!(
+                        "{label}: no facing direction in the scene (free-standing); give its orientation"
+                    ),
+                    None,
+                ),
+            };
+            TagEntry {
+                id: Commented(b, note),
+                size: o.size,
+                x: l.pos.x,
+                y: l.pos.y,
+                z: o.z,
+                orientation,
             }
-            None => s.push_str(&format!(
-                "      - {{id: {b}, size: {:?}, x: {x:?}, y: {y:?}, z: {:?}}}  # {label}: no facing direction in the scene (free-standing); give its orientation\n",
-                o.size, o.z
-            )),
-        }
-    }
-    s
+        })
+        .collect();
+    let tags = TagsYaml {
+        standalone_tags: [],
+        tag_bundles: [TagBundle {
+            name: "locspace_map",
+            layout,
+        }],
+    };
+    super::yaml_text(&header, &tags)
 }
 
 /// The file names of a command's marker lists: `markers.csv`,
@@ -329,7 +379,7 @@ pub fn write_marker_files(
     let p = dir.join(tags_name);
     match &formats.apriltag {
         Some(o) => {
-            atomic_write(&p, apriltag_yaml(scene, o).as_bytes())?;
+            atomic_write(&p, apriltag_yaml(scene, o)?.as_bytes())?;
             files.push(p);
         }
         None => {

@@ -163,6 +163,37 @@ pub fn remove_stale_temporaries(dir: &Path) {
     }
 }
 
+/// A binary PGM (P5, maxval 255) of `width` x `height` grey values, rows
+/// top first, through `image`'s PNM encoder: the header is "P5", the width,
+/// height and maxval separated by white space (netpbm's format; map_server
+/// reads it through GraphicsMagick), then the bytes.
+pub fn pgm(width: usize, height: usize, pixels: &[u8]) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    use image::codecs::pnm::{PnmEncoder, PnmSubtype, SampleEncoding};
+    let too_big = || Error::Internal(format!("PGM of {width} x {height} pixels: too large"));
+    let (w, h) = (
+        u32::try_from(width).map_err(|_| too_big())?,
+        u32::try_from(height).map_err(|_| too_big())?,
+    );
+    let mut bytes = Vec::with_capacity(pixels.len() + 32);
+    PnmEncoder::new(&mut bytes)
+        .with_subtype(PnmSubtype::Graymap(SampleEncoding::Binary))
+        .write_image(pixels, w, h, image::ExtendedColorType::L8)
+        .map_err(|e| Error::Internal(format!("PGM of {width} x {height} pixels: {e}")))?;
+    Ok(bytes)
+}
+
+/// YAML text of `value` through serde-saphyr, after `header` (comment
+/// lines, each starting with "# "): the one way a YAML file is written.
+/// Block lists are indented under their key (`  - name: ...`), as ROS
+/// parameter files write them.
+pub fn yaml_text<T: serde::Serialize>(header: &str, value: &T) -> Result<String> {
+    let options = serde_saphyr::ser_options! { compact_list_indent: false };
+    let body = serde_saphyr::to_string_with_options(value, options)
+        .map_err(|e| Error::Internal(format!("cannot write YAML: {e}")))?;
+    Ok(format!("{header}{body}"))
+}
+
 /// Pretty JSON with a final newline, atomically.
 pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     let mut bytes = serde_json::to_vec_pretty(value)

@@ -16,6 +16,8 @@
 use super::{atomic_write, create_dir};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
+use serde::Serialize;
+use serde_saphyr::{Commented, FlowSeq};
 use std::path::{Path, PathBuf};
 
 /// The pixel value map_server reads as -1 (no information) in raw mode.
@@ -123,29 +125,39 @@ impl MaskValues {
     }
 }
 
-/// A binary PGM (P5, maxval 255) of `w` x `h` values, rows top first.
-fn pgm(w: usize, h: usize, px: &[u8]) -> Vec<u8> {
-    let mut v = format!("P5\n{w} {h}\n255\n").into_bytes();
-    v.extend_from_slice(px);
-    v
+/// A map_server map YAML of a raw-mode mask (nav2_map_server map_io.cpp
+/// `loadMapYaml`): `origin` the grid's lower-left corner (yaw 0),
+/// `resolution` its cell size.
+#[derive(Serialize)]
+struct MaskYaml<'a> {
+    image: &'a str,
+    mode: &'static str,
+    resolution: f64,
+    origin: FlowSeq<[f64; 3]>,
+    negate: u8,
+    occupied_thresh: f64,
+    free_thresh: f64,
 }
 
-/// A map_server YAML of a raw-mode mask: `origin` the grid's lower-left
-/// corner (yaw 0), `resolution` its cell size.
-fn mask_yaml(image: &str, what: &str, grid: &Grid) -> String {
-    format!(
+/// The text of a mask's YAML, `what` its first comment line(s).
+fn mask_yaml(image: &str, what: &str, grid: &Grid) -> Result<String> {
+    let header = format!(
         "# {what}.\n\
          # Written by locspace-gpu. mode raw: a pixel's value is the OccupancyGrid value\n\
          # (0..100); 255 is -1, no information (cells not wholly in the workspace).\n\
-         # Row 0 of the image is the top (largest y).\n\
-         image: {image}\n\
-         mode: raw\n\
-         resolution: {:?}\n\
-         origin: [{:?}, {:?}, 0.0]\n\
-         negate: 0\n\
-         occupied_thresh: 0.65\n\
-         free_thresh: 0.196\n",
-        grid.h, grid.origin.x, grid.origin.y
+         # Row 0 of the image is the top (largest y).\n"
+    );
+    super::yaml_text(
+        &header,
+        &MaskYaml {
+            image,
+            mode: "raw",
+            resolution: grid.h,
+            origin: FlowSeq([grid.origin.x, grid.origin.y, 0.0]),
+            negate: 0,
+            occupied_thresh: 0.65,
+            free_thresh: 0.196,
+        },
     )
 }
 
@@ -165,88 +177,188 @@ pub fn check_folder(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// A path as a double-quoted YAML string.
-fn yaml_string(s: &str) -> String {
-    serde_json::to_string(s).unwrap_or_else(|_| format!("{s:?}"))
+/// A ROS 2 node's parameters, as a params file nests them.
+#[derive(Serialize)]
+struct Node<T> {
+    #[serde(rename = "ros__parameters")]
+    parameters: T,
+}
+
+/// A costmap filter mask's map_server.
+#[derive(Serialize)]
+struct MaskServer<'a> {
+    frame_id: &'static str,
+    topic_name: &'static str,
+    yaml_filename: &'a str,
+}
+
+/// A costmap_filter_info_server: `type` 0 keepout, 1 speed in percent.
+#[derive(Serialize)]
+struct InfoServer {
+    #[serde(rename = "type")]
+    kind: u8,
+    filter_info_topic: &'static str,
+    mask_topic: &'static str,
+    base: f64,
+    multiplier: f64,
+}
+
+#[derive(Serialize)]
+struct LifecycleManager {
+    autostart: bool,
+    node_names: FlowSeq<[&'static str; 4]>,
+}
+
+/// A costmap's filter plugin entry.
+#[derive(Serialize)]
+struct Filter {
+    plugin: &'static str,
+    enabled: bool,
+    filter_info_topic: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    speed_limit_topic: Option<&'static str>,
+}
+
+#[derive(Serialize)]
+struct Inflation {
+    plugin: &'static str,
+    cost_scaling_factor: Commented<f64>,
+    inflation_radius: f64,
+}
+
+/// A costmap's filters, in the order of its `filters` list.
+#[derive(Serialize)]
+struct CostmapFilters {
+    filters: FlowSeq<Vec<&'static str>>,
+    keepout_filter: Filter,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    speed_filter: Option<Filter>,
+    keepout_inflation_layer: Inflation,
+}
+
+#[derive(Serialize)]
+struct GlobalCostmap {
+    global_costmap: Node<CostmapFilters>,
+}
+
+#[derive(Serialize)]
+struct LocalCostmap {
+    local_costmap: Node<CostmapFilters>,
+}
+
+/// filters.yaml, field by field.
+#[derive(Serialize)]
+struct FiltersYaml<'a> {
+    keepout_filter_mask_server: Node<MaskServer<'a>>,
+    keepout_costmap_filter_info_server: Node<InfoServer>,
+    speed_filter_mask_server: Node<MaskServer<'a>>,
+    speed_costmap_filter_info_server: Node<InfoServer>,
+    lifecycle_manager_costmap_filters: Node<LifecycleManager>,
+    global_costmap: GlobalCostmap,
+    local_costmap: LocalCostmap,
 }
 
 /// filters.yaml: a map_server and a costmap_filter_info_server per mask
 /// (topics matched), their lifecycle manager, and the costmap entries of
 /// the keepout and speed filters, the keepout filter before an inflation
 /// layer in the `filters` list.
-pub fn filters_yaml(keepout_yaml: &str, speed_yaml: &str) -> String {
-    let k = yaml_string(keepout_yaml);
-    let s = yaml_string(speed_yaml);
-    format!(
-        r#"# nav2 parameters that load the masks beside this file (written by locspace-gpu).
-# Parameter names follow nav2 {NAV2_RELEASE}: nav2_bringup/params/keepout_params.yaml,
-# speed_filter_params.yaml and keepout_nav2_params.yaml, and docs.nav2.org (Costmap Filter
-# Info Server, Keepout Filter, Speed Filter). Include it in your params file, run the four
-# servers below under lifecycle_manager_costmap_filters, and point your controller_server's
-# speed_limit_topic at /speed_limit. Speed filter values are percent of the maximum speed
-# (type 1): speed_limit = base + multiplier * mask value, 0 = no limit.
-keepout_filter_mask_server:
-  ros__parameters:
-    frame_id: "map"
-    topic_name: "/keepout_filter_mask"
-    yaml_filename: {k}
-keepout_costmap_filter_info_server:
-  ros__parameters:
-    type: 0
-    filter_info_topic: "/keepout_costmap_filter_info"
-    mask_topic: "/keepout_filter_mask"
-    base: 0.0
-    multiplier: 1.0
-speed_filter_mask_server:
-  ros__parameters:
-    frame_id: "map"
-    topic_name: "/speed_filter_mask"
-    yaml_filename: {s}
-speed_costmap_filter_info_server:
-  ros__parameters:
-    type: 1
-    filter_info_topic: "/speed_costmap_filter_info"
-    mask_topic: "/speed_filter_mask"
-    base: 0.0
-    multiplier: 1.0
-lifecycle_manager_costmap_filters:
-  ros__parameters:
-    autostart: true
-    node_names: ["keepout_filter_mask_server", "keepout_costmap_filter_info_server", "speed_filter_mask_server", "speed_costmap_filter_info_server"]
-global_costmap:
-  global_costmap:
-    ros__parameters:
-      # Filters take no inflation of their own: the inflation layer after the keepout
-      # filter inflates its lethal cells (docs.nav2.org, Keepout Filter, note).
-      filters: ["keepout_filter", "speed_filter", "keepout_inflation_layer"]
-      keepout_filter:
-        plugin: "nav2_costmap_2d::KeepoutFilter"
-        enabled: true
-        filter_info_topic: "/keepout_costmap_filter_info"
-      speed_filter:
-        plugin: "nav2_costmap_2d::SpeedFilter"
-        enabled: true
-        filter_info_topic: "/speed_costmap_filter_info"
-        speed_limit_topic: "/speed_limit"
-      keepout_inflation_layer:
-        plugin: "nav2_costmap_2d::InflationLayer"
-        # nav2_bringup's values: tune them to your robot.
-        cost_scaling_factor: 3.0
-        inflation_radius: 0.7
-local_costmap:
-  local_costmap:
-    ros__parameters:
-      filters: ["keepout_filter", "keepout_inflation_layer"]
-      keepout_filter:
-        plugin: "nav2_costmap_2d::KeepoutFilter"
-        enabled: true
-        filter_info_topic: "/keepout_costmap_filter_info"
-      keepout_inflation_layer:
-        plugin: "nav2_costmap_2d::InflationLayer"
-        cost_scaling_factor: 3.0
-        inflation_radius: 0.7
-"#
-    )
+pub fn filters_yaml(keepout_yaml: &str, speed_yaml: &str) -> Result<String> {
+    let header = format!(
+        "# nav2 parameters that load the masks beside this file (written by locspace-gpu).\n\
+         # Parameter names follow nav2 {NAV2_RELEASE}: nav2_bringup/params/keepout_params.yaml,\n\
+         # speed_filter_params.yaml and keepout_nav2_params.yaml, and docs.nav2.org (Costmap Filter\n\
+         # Info Server, Keepout Filter, Speed Filter). Include it in your params file, run the four\n\
+         # servers below under lifecycle_manager_costmap_filters, and point your controller_server's\n\
+         # speed_limit_topic at /speed_limit. Speed filter values are percent of the maximum speed\n\
+         # (type 1): speed_limit = base + multiplier * mask value, 0 = no limit.\n\
+         # Filters take no inflation of their own: the inflation layer after the keepout\n\
+         # filter inflates its lethal cells (docs.nav2.org, Keepout Filter, note).\n"
+    );
+    let mask = |topic, yaml_filename| Node {
+        parameters: MaskServer {
+            frame_id: "map",
+            topic_name: topic,
+            yaml_filename,
+        },
+    };
+    let info = |kind, filter_info_topic, mask_topic| Node {
+        parameters: InfoServer {
+            kind,
+            filter_info_topic,
+            mask_topic,
+            base: 0.0,
+            multiplier: 1.0,
+        },
+    };
+    let keepout_filter = || Filter {
+        plugin: "nav2_costmap_2d::KeepoutFilter",
+        enabled: true,
+        filter_info_topic: "/keepout_costmap_filter_info",
+        speed_limit_topic: None,
+    };
+    let inflation = || Inflation {
+        plugin: "nav2_costmap_2d::InflationLayer",
+        cost_scaling_factor: Commented(
+            3.0,
+            "nav2_bringup's values: tune them to your robot".into(),
+        ),
+        inflation_radius: 0.7,
+    };
+    let filters = FiltersYaml {
+        keepout_filter_mask_server: mask("/keepout_filter_mask", keepout_yaml),
+        keepout_costmap_filter_info_server: info(
+            0,
+            "/keepout_costmap_filter_info",
+            "/keepout_filter_mask",
+        ),
+        speed_filter_mask_server: mask("/speed_filter_mask", speed_yaml),
+        speed_costmap_filter_info_server: info(
+            1,
+            "/speed_costmap_filter_info",
+            "/speed_filter_mask",
+        ),
+        lifecycle_manager_costmap_filters: Node {
+            parameters: LifecycleManager {
+                autostart: true,
+                node_names: FlowSeq([
+                    "keepout_filter_mask_server",
+                    "keepout_costmap_filter_info_server",
+                    "speed_filter_mask_server",
+                    "speed_costmap_filter_info_server",
+                ]),
+            },
+        },
+        global_costmap: GlobalCostmap {
+            global_costmap: Node {
+                parameters: CostmapFilters {
+                    filters: FlowSeq(vec![
+                        "keepout_filter",
+                        "speed_filter",
+                        "keepout_inflation_layer",
+                    ]),
+                    keepout_filter: keepout_filter(),
+                    speed_filter: Some(Filter {
+                        plugin: "nav2_costmap_2d::SpeedFilter",
+                        enabled: true,
+                        filter_info_topic: "/speed_costmap_filter_info",
+                        speed_limit_topic: Some("/speed_limit"),
+                    }),
+                    keepout_inflation_layer: inflation(),
+                },
+            },
+        },
+        local_costmap: LocalCostmap {
+            local_costmap: Node {
+                parameters: CostmapFilters {
+                    filters: FlowSeq(vec!["keepout_filter", "keepout_inflation_layer"]),
+                    keepout_filter: keepout_filter(),
+                    speed_filter: None,
+                    keepout_inflation_layer: inflation(),
+                },
+            },
+        },
+    };
+    super::yaml_text(&header, &filters)
 }
 
 /// Writes `dir` (created if needed): keepout.pgm/.yaml, speed.pgm/.yaml and
@@ -290,11 +402,11 @@ pub fn write_nav2(
     let mut yamls = Vec::new();
     for (name, px, what) in masks {
         let image = dir.join(format!("{name}.pgm"));
-        atomic_write(&image, &pgm(m.width, m.height, px))?;
+        atomic_write(&image, &super::pgm(m.width, m.height, px)?)?;
         let yaml = dir.join(format!("{name}.yaml"));
         atomic_write(
             &yaml,
-            mask_yaml(&format!("{name}.pgm"), what, grid).as_bytes(),
+            mask_yaml(&format!("{name}.pgm"), what, grid)?.as_bytes(),
         )?;
         files.extend([image, yaml.clone()]);
         let read = read_from.join(format!("{name}.yaml"));
@@ -303,7 +415,7 @@ pub fn write_nav2(
         yamls.push(read.to_string_lossy().into_owned());
     }
     let filters = dir.join("filters.yaml");
-    atomic_write(&filters, filters_yaml(&yamls[0], &yamls[1]).as_bytes())?;
+    atomic_write(&filters, filters_yaml(&yamls[0], &yamls[1])?.as_bytes())?;
     files.push(filters);
     Ok(files)
 }

@@ -16,7 +16,7 @@
 //! found none (build.rs, cfg `no_browser`) the browser tests are listed as
 //! ignored with the reason; under CI they always run.
 
-use crate::common::{Rng, bin};
+use crate::common::bin;
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -296,123 +296,8 @@ fn report_page_of_the_warehouse_map_passes_in_a_browser() {
     check_page(&browser, &tmp.path().join("report.html"), &scene);
 }
 
-// ---- the 30 x 50 m warehouse (as examples/map_scale.rs draws it) ----
-
-const RES: f64 = 0.05;
-const W: usize = 620;
-const H: usize = 1020;
-const ORIGIN: [f64; 2] = [-0.5, -0.5];
-
-fn racks() -> Vec<[f64; 4]> {
-    (0..11)
-        .flat_map(|r| {
-            let y = 3.0 + 4.0 * r as f64;
-            [[2.0, y, 13.0, y + 1.0], [16.5, y, 28.0, y + 1.0]]
-        })
-        .collect()
-}
-
-/// Two landmarks on each long face of every rack (88), twelve on the walls.
-fn big_landmarks() -> Vec<[f64; 2]> {
-    let mut v = Vec::new();
-    for [x0, y0, x1, y1] in racks() {
-        for f in [0.25, 0.75] {
-            let x = ((x0 + (x1 - x0) * f) / RES).round() * RES;
-            v.push([x, y0]);
-            v.push([x, y1]);
-        }
-    }
-    for k in 0..6 {
-        let y = 4.0 + 8.0 * k as f64 + 1.5;
-        v.push([0.0, y]);
-        v.push([30.0, y]);
-    }
-    v
-}
-
-/// The map's pixels (rows bottom first): walls, racks with unknown insides,
-/// pillars, rough faces and speckle, as map_scale draws them.
-fn big_map() -> Vec<u8> {
-    let (free, occ, unk) = (254u8, 0u8, 205u8);
-    let mut m = vec![unk; W * H];
-    let px = |v: f64, o: f64| (((v - o) / RES).round().max(0.0) as usize).min(W.max(H));
-    let rect = |m: &mut Vec<u8>, x0: f64, y0: f64, x1: f64, y1: f64, v: u8| {
-        for y in px(y0, ORIGIN[1])..px(y1, ORIGIN[1]).min(H) {
-            for x in px(x0, ORIGIN[0])..px(x1, ORIGIN[0]).min(W) {
-                m[y * W + x] = v;
-            }
-        }
-    };
-    rect(&mut m, -0.2, -0.2, 30.2, 50.2, occ);
-    rect(&mut m, 0.0, 0.0, 30.0, 50.0, free);
-    for [x0, y0, x1, y1] in racks() {
-        rect(&mut m, x0, y0, x1, y1, occ);
-        rect(&mut m, x0 + 0.1, y0 + 0.1, x1 - 0.1, y1 - 0.1, unk);
-    }
-    for k in 0..6 {
-        let y = 1.0 + 8.0 * k as f64;
-        for x in [14.75, 29.0] {
-            rect(&mut m, x - 0.2, y - 0.2, x + 0.2, y + 0.2, occ);
-        }
-    }
-    let lms = big_landmarks();
-    let near = |x: usize, y: usize| {
-        let p = [
-            ORIGIN[0] + (x as f64 + 0.5) * RES,
-            ORIGIN[1] + (y as f64 + 0.5) * RES,
-        ];
-        lms.iter().any(|l| (p[0] - l[0]).hypot(p[1] - l[1]) < 0.25)
-    };
-    let mut rng = Rng::new(7);
-    let snap = m.clone();
-    for y in 1..H - 1 {
-        for x in 1..W - 1 {
-            if snap[y * W + x] != free || near(x, y) {
-                continue;
-            }
-            let by_wall = [(1i64, 0i64), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, -1)]
-                .iter()
-                .any(|&(dx, dy)| {
-                    snap[(y as i64 + dy) as usize * W + (x as i64 + dx) as usize] == occ
-                });
-            if by_wall && rng.below(40) == 0 {
-                m[y * W + x] = occ;
-            }
-        }
-    }
-    for k in 0..600 {
-        let (x, y) = (1 + rng.below(W - 2), 1 + rng.below(H - 2));
-        if m[y * W + x] == free && !near(x, y) {
-            m[y * W + x] = if k % 4 == 0 { unk } else { occ };
-        }
-    }
-    m
-}
-
 fn write_big(dir: &Path) -> PathBuf {
-    let m = big_map();
-    let mut pgm = format!("P5\n{W} {H}\n255\n").into_bytes();
-    for y in (0..H).rev() {
-        pgm.extend_from_slice(&m[y * W..(y + 1) * W]);
-    }
-    std::fs::write(dir.join("big.pgm"), pgm).unwrap();
-    std::fs::write(
-        dir.join("big.yaml"),
-        format!(
-            "image: big.pgm\nresolution: {RES}\norigin: [{:?}, {:?}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
-            ORIGIN[0], ORIGIN[1]
-        ),
-    )
-    .unwrap();
-    let mut toml = String::from(
-        "name = \"30 x 50 m warehouse\"\n[workspace]\nmap = \"big.yaml\"\n[sensor]\nrange = 10.0\nfov_deg = 180.0\nmin_landmarks = 2\n[grid]\ncell_size = 0.1\ntheta_step_deg = 5.0\n",
-    );
-    for [x, y] in big_landmarks() {
-        toml.push_str(&format!("[[landmarks]]\nx = {x:?}\ny = {y:?}\n"));
-    }
-    let p = dir.join("big.toml");
-    std::fs::write(&p, toml).unwrap();
-    p
+    crate::common::scale_warehouse::write(dir, "30 x 50 m warehouse", 0.1, None).unwrap()
 }
 
 /// The page of the 30 x 50 m warehouse (300 x 500 x 72 voxels, 100

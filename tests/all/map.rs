@@ -19,11 +19,7 @@ const YAML: &str = "image: m.pgm\nresolution: 0.5\norigin: [1.0, -2.0, 0.0]\nneg
 
 /// A binary PGM (P5) of grey values, rows top first.
 fn p5(rows: &[&[u8]]) -> Vec<u8> {
-    let mut v = format!("P5\n{} {}\n255\n", rows[0].len(), rows.len()).into_bytes();
-    for r in rows {
-        v.extend_from_slice(r);
-    }
-    v
+    p5_flat(rows[0].len(), rows.len(), &rows.concat())
 }
 
 /// Writes `files` into a fresh folder; returns it (kept alive) and the

@@ -18,7 +18,7 @@ const YAML: &str = "image: m.pgm\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\nnega
 /// of 2 x 2 pixels at x in [3, 4], y in [2, 3], free elsewhere.
 fn map_pgm() -> Vec<u8> {
     let (w, h) = (24usize, 10usize);
-    let mut v = format!("P5\n{w} {h}\n255\n").into_bytes();
+    let mut v = Vec::with_capacity(w * h);
     for row in 0..h {
         let y = h - 1 - row;
         for x in 0..w {
@@ -27,7 +27,7 @@ fn map_pgm() -> Vec<u8> {
             v.push(if border || pillar { 0 } else { 254 });
         }
     }
-    v
+    crate::common::maps::p5_flat(w, h, &v)
 }
 
 #[test]

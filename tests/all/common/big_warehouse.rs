@@ -73,8 +73,7 @@ pub fn pixels() -> Vec<u8> {
 /// path.
 pub fn write(dir: &Path) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
-    let mut pgm = format!("P5\n{W} {H}\n255\n").into_bytes();
-    pgm.extend(pixels());
+    let pgm = locspace::output::pgm(W, H, &pixels()).map_err(std::io::Error::other)?;
     std::fs::write(dir.join("big_warehouse.pgm"), pgm)?;
     let yaml = dir.join("big_warehouse.yaml");
     std::fs::write(

@@ -5,12 +5,11 @@ use super::Rng;
 use glam::DVec2;
 use locspace::geometry::Workspace;
 
-/// A binary PGM (P5) of `w` x `h` grey values, rows top first.
+/// A binary PGM (P5) of `w` x `h` grey values, rows top first (the
+/// library's writer, `image`'s PNM encoder).
 pub fn p5_flat(w: usize, h: usize, px: &[u8]) -> Vec<u8> {
     assert_eq!(px.len(), w * h, "{w} x {h} pixels");
-    let mut v = format!("P5\n{w} {h}\n255\n").into_bytes();
-    v.extend_from_slice(px);
-    v
+    locspace::output::pgm(w, h, px).unwrap()
 }
 
 /// A random map of `w` x `h` pixels: obstacles of density `density`, with
