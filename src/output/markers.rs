@@ -123,6 +123,27 @@ struct MarkerRow {
     range: Option<f64>,
 }
 
+/// A number a person reads in a marker list, rounded where arithmetic
+/// left float fall (3.9000000000000004, 4.329780281177467e-17): to 15
+/// significant digits, and to 0 below 1e-12 in magnitude (a picometre, or
+/// a quaternion entry of no angle a detector can tell). Every number given
+/// with at most 15 significant digits reads back to the same f64 after
+/// this (what an f64 holds exactly in decimal), so an input is written back
+/// as it was given, and a derived number as the short decimal it stands
+/// for. The one rounding of the marker lists: markers.csv's wall columns
+/// (its marker columns are a landmarks file, which reads back to the very
+/// placement: written exactly, degrees by `exact_degrees`), the AprilTag
+/// bundle's numbers and the .imk's millimetres.
+pub fn round_derived(v: f64) -> f64 {
+    if !v.is_finite() {
+        return v;
+    }
+    if v.abs() < 1e-12 {
+        return 0.0;
+    }
+    format!("{v:.14e}").parse().unwrap_or(v)
+}
+
 /// The wall segment landmark `b` is on (within the snap tolerance); at a
 /// corner the first of its walls in the outline's order.
 pub fn wall_of(scene: &Scene, b: usize) -> Option<[f64; 4]> {
@@ -167,10 +188,10 @@ pub fn markers_csv(scene: &Scene) -> Result<Vec<u8>> {
             x: l.pos.x,
             y: l.pos.y,
             normal_deg: m.normal.map(exact_degrees),
-            wall_x0: wall.map(|w| w[0]),
-            wall_y0: wall.map(|w| w[1]),
-            wall_x1: wall.map(|w| w[2]),
-            wall_y1: wall.map(|w| w[3]),
+            wall_x0: wall.map(|w| round_derived(w[0])),
+            wall_y0: wall.map(|w| round_derived(w[1])),
+            wall_x1: wall.map(|w| round_derived(w[2])),
+            wall_y1: wall.map(|w| round_derived(w[3])),
             max_incidence_deg: m.normal.map(|_| exact_degrees(m.max_incidence)),
             min_range: m.min_range,
             range: m.range,
@@ -191,7 +212,7 @@ fn one_line(s: &str) -> String {
 
 /// A coordinate in whole millimetres as an i32 (`atoi` into `int32_t`).
 fn millimetres(scene: &Scene, b: usize, v: f64) -> Result<i32> {
-    let mm = (v * 1000.0).round();
+    let mm = (round_derived(v) * 1000.0).round();
     if !mm.is_finite() || mm.abs() > i32::MAX as f64 {
         return Err(Error::Invalid {
             origin: scene.origin.clone(),
@@ -306,7 +327,12 @@ pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> Result<String> {
                     let [qw, qx, qy, qz] = tag_quaternion(yaw);
                     (
                         format!("{label}: yaw {} deg", short(exact_degrees(yaw))),
-                        Some(TagOrientation { qw, qx, qy, qz }),
+                        Some(TagOrientation {
+                            qw: round_derived(qw),
+                            qx: round_derived(qx),
+                            qy: round_derived(qy),
+                            qz: round_derived(qz),
+                        }),
                     )
                 }
                 None => (
@@ -318,10 +344,10 @@ pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> Result<String> {
             };
             TagEntry {
                 id: Commented(b, note),
-                size: o.size,
-                x: l.pos.x,
-                y: l.pos.y,
-                z: o.z,
+                size: round_derived(o.size),
+                x: round_derived(l.pos.x),
+                y: round_derived(l.pos.y),
+                z: round_derived(o.z),
                 orientation,
             }
         })

@@ -439,3 +439,60 @@ fn every_best_placement_gets_its_marker_lists_and_page() {
     assert!(!out.join("best_n03_inside.html").exists());
     assert!(out.join("best_n02_inside_markers.csv").is_file());
 }
+
+/// The numbers of every marker list in `scene` with `tags`, as text.
+fn marker_texts(scene: &Scene, tags: &locspace::output::markers::TagOptions) -> [String; 2] {
+    use locspace::output::markers::{apriltag_yaml, markers_csv};
+    [
+        String::from_utf8(markers_csv(scene).unwrap()).unwrap(),
+        apriltag_yaml(scene, tags).unwrap(),
+    ]
+}
+
+/// Decimal numbers of a text, as written.
+fn numbers_in(text: &str) -> Vec<String> {
+    text.split(|c: char| !(c.is_ascii_digit() || "+-.e".contains(c)))
+        .filter(|w| w.contains('.') && w.parse::<f64>().is_ok())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Issue 41 item 11: the tag bundle held float fall (3.9000000000000004
+/// from a placement's arithmetic, quaternion entries of
+/// 4.329780281177467e-17). Its numbers are written short, within 1e-12 of
+/// the exact value; numbers given with up to 15 significant digits are
+/// written back exactly as given; markers.csv, a landmarks file, reads
+/// back to the very positions.
+#[test]
+fn marker_lists_write_derived_numbers_short_and_inputs_as_given() {
+    use glam::DVec2;
+    let base = Scene::load(Path::new("scenes/u_shape.toml"), &SceneOverrides::default()).unwrap();
+    // 1.3 * 3.0 = 3.9000000000000004, 0.1 * 17.0 = 1.7000000000000002.
+    let derived = base
+        .with_landmarks(&[DVec2::new(1.3 * 3.0, 0.0), DVec2::new(0.0, 0.1 * 17.0)])
+        .unwrap();
+    let given = base
+        .with_landmarks(&[DVec2::new(0.123456789012345, 0.0), DVec2::new(0.0, 2.5)])
+        .unwrap();
+    let tags = locspace::output::markers::TagOptions::new(1.2, 0.16).unwrap();
+    let [csv, yaml] = marker_texts(&derived, &tags);
+    for n in numbers_in(&yaml) {
+        let digits = n.split('e').next().unwrap().replace(['-', '.'], "");
+        let significant = digits.trim_start_matches('0').len();
+        assert!(significant <= 15, "{n} in:\n{yaml}");
+        assert!(!n.contains("e-1"), "{n} in:\n{yaml}");
+    }
+    assert!(
+        yaml.contains("x: 3.9\n") && yaml.contains("\"y\": 1.7\n"),
+        "{yaml}"
+    );
+    let back = derived.with_landmarks_csv(&csv, "markers.csv").unwrap();
+    for (a, b) in back.landmarks.iter().zip(&derived.landmarks) {
+        assert_eq!(a.pos, b.pos);
+    }
+    let [csv, yaml] = marker_texts(&given, &tags);
+    assert!(csv.contains(",0.123456789012345,0.0,"), "{csv}");
+    assert!(yaml.contains("0.123456789012345"), "{yaml}");
+    let back = given.with_landmarks_csv(&csv, "markers.csv").unwrap();
+    assert_eq!(back.landmarks[0].pos, given.landmarks[0].pos);
+}
