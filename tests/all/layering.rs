@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 /// Modules that must not reach up to render or output.
 const DOMAIN: &[&str] = &[
     "src/scene",
+    "src/map",
     "src/grid",
     "src/visibility",
     "src/layers",

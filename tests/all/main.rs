@@ -49,4 +49,5 @@ mod shaders;
 mod simplify;
 mod spacing;
 mod target;
+mod tidy;
 mod walls;
