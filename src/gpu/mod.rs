@@ -99,7 +99,7 @@
 //! r^2 (1 - 2^-16), computed in f64. So each GPU test is at least as strict
 //! as the exact one (a voxel may be lost, never gained: DESIGN.md 3), and at
 //! most as strict as the f64 test with twice the margins, which is what
-//! tests/gpu.rs checks cell by cell: CPU(gpu margins x 2) <= GPU <= CPU(cpu
+//! tests/all/gpu.rs checks cell by cell: CPU(gpu margins x 2) <= GPU <= CPU(cpu
 //! margins).
 //!
 //! # Chunking

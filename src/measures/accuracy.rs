@@ -82,7 +82,7 @@ impl GoodLayers {
 /// good layers that a landmark that left covered and no new pair covers
 /// are open, and the pairs among the unchanged landmarks are judged for
 /// those alone, stopping when none is left. The result is the one a fresh
-/// count gives (tests/objectives.rs).
+/// count gives (tests/all/objectives.rs).
 pub fn accurate_cells(
     grid: &Grid,
     counts: &[u8],

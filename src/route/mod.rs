@@ -1,4 +1,4 @@
-//! Checking a route the robot drives (issue 11, "Is my route safe with the
+//! Checking a route the robot drives ("Is my route safe with the
 //! markers I have?"): a route file ([`parse`]) is sampled densely and every
 //! sample judged with the independent pose test [`crate::pose`], as the
 //! planner verifies its own paths. Owns the sampling, the weights and the

@@ -19,7 +19,7 @@
 //! overrides.rs puts the overrides in place of the file's values,
 //! validate.rs (with polygon.rs for the rings and place.rs for the
 //! landmarks) judges every section, write.rs writes a scene back. Nothing
-//! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
+//! here may panic on any input: the fuzz tests in `tests/all/fuzz_scene.rs`
 //! hold it to that.
 
 mod drawing;

@@ -115,7 +115,8 @@ pub(super) fn sensors(
     listed: &[Given<RawListedSensor>],
 ) -> Result<Validated> {
     let raw = &table.value;
-    // Checked after the range and the opening, in the order of before.
+    // Checked after the range and the opening, so that a file with several
+    // faults is refused for the same one every time.
     let min_landmarks = || {
         let l = &raw.min_landmarks;
         if !(1..=MAX_MIN_LANDMARKS).contains(&l.value) {

@@ -166,9 +166,9 @@ impl Margins {
     /// 2^-16 n leaves a factor 64; the angle margin covers the shader's atan2
     /// approximation (< 1e-6 rad), the corner directions, the sums before
     /// the division by the step and the division (below 4e-6 rad in all:
-    /// src/gpu/mod.rs), a factor 2.5. It was 2e-4 rad; a twentieth of that
-    /// keeps the layers of narrow sensors (pan_pointer's 4 degrees lost 3%
-    /// of its voxels to it at 37 cells, 0.6% with 2e-5).
+    /// src/gpu/mod.rs), a factor 2.5. A margin ten times wider (2e-4 rad)
+    /// would cost narrow sensors their layers: pan_pointer's 4 degrees
+    /// lose 3% of their voxels to it at 37 cells, 0.6% to 2e-5.
     pub fn gpu(grid: &Grid) -> Margins {
         Margins {
             delta: grid.nx.max(grid.ny) as f64 * (1.0 / 65536.0) + 1.0 / 4096.0,
@@ -434,7 +434,7 @@ pub fn clip_half_plane(poly: &[DVec2], n: DVec2, d: f64) -> Vec<DVec2> {
 ///   corner beyond range and is refused by the range test anyway.
 ///
 /// Footprints are thus the same words as without any of this, barring a tie
-/// at the last bit of a clipped vertex (tests/walls.rs checks it against a
+/// at the last bit of a clipped vertex (tests/all/walls.rs checks it against a
 /// run with infinite range, masked by the range test). The cut is exact
 /// where it matters for the contract too: it only ever drops shadow marks
 /// on cells the range test refuses.

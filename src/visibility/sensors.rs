@@ -61,8 +61,8 @@ impl SensorGeom {
         if self.full {
             return LayerRange::new(0, g.layers);
         }
-        // With yaw 0 the subtraction is exact: the words of one sensor
-        // along the heading are those of before, bit for bit.
+        // With yaw 0 the subtraction is exact: a sensor along the heading
+        // gives the words of the plain single-sensor test, bit for bit.
         let k_lo = ceil_i64((phi_max - self.yaw + m.angle - self.half) / g.step);
         let k_hi = floor_i64((phi_min - self.yaw - m.angle + self.half) / g.step);
         if k_hi < k_lo {

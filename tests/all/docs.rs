@@ -337,7 +337,23 @@ fn exit_code_lists_name_every_code_and_its_commands() {
             .nth(1)
             .expect("DESIGN.md has section 9, Exit codes"),
     );
-    for (doc, text) in [("README.md", readme_list), ("docs/DESIGN.md", design_list)] {
+    // main.rs's module doc, the first thing a reader of the binary sees.
+    let main_doc: String = read("src/main.rs")
+        .lines()
+        .filter_map(|l| l.strip_prefix("//!"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let main_list = flat(
+        main_doc
+            .split("Exit codes: ")
+            .nth(1)
+            .expect("src/main.rs's doc has an `Exit codes:` list"),
+    );
+    for (doc, text) in [
+        ("README.md", readme_list),
+        ("docs/DESIGN.md", design_list),
+        ("src/main.rs", main_list),
+    ] {
         let list = exit_code_list(&text);
         let listed: BTreeSet<u64> = list.keys().copied().collect();
         assert_eq!(listed, found, "{doc}: the exit codes listed");
@@ -397,4 +413,155 @@ fn landmarks_file_columns_are_the_ones_the_reader_accepts() {
         assert!(flag_help.contains(c), "--landmarks-file's help lacks {c}");
     }
     assert!(bullet.contains("`x,y`") && paragraph.contains("`x,y`"));
+}
+
+/// The files under `dir` (relative to the package root) whose names end
+/// with `ext`, at every depth, as paths relative to the root.
+fn files_under(dir: &str, ext: &str) -> Vec<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut out = Vec::new();
+    let mut stack = vec![root.join(dir)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.to_string_lossy().ends_with(ext) {
+                out.push(p.strip_prefix(root).unwrap().to_string_lossy().into_owned());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The comment text of a Rust file: what follows `//` on lines that are
+/// comments (`//`, `///`, `//!`), one per line.
+fn comments(rust: &str) -> String {
+    rust.lines()
+        .filter_map(|l| l.trim_start().strip_prefix("//"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The repository paths a text names: a word that starts with one of the
+/// repository's top-level folders and a slash (`src/map/pnm.rs`,
+/// `scenes/maps/`), not inside a longer path or word. Placeholders in
+/// capitals (`tests/all/NAME.rs`, `shaders/X.wgsl`) and patterns (`*`,
+/// `{`) are no path.
+fn repository_paths(text: &str, roots: &[String]) -> Vec<String> {
+    let is_path = |c: char| c.is_ascii_alphanumeric() || "_./-".contains(c);
+    let mut out = Vec::new();
+    for (i, _) in text.char_indices() {
+        let before = text[..i].chars().next_back();
+        if before.is_some_and(|c| is_path(c) || c == ':') {
+            continue;
+        }
+        let rest = &text[i..];
+        if !roots.iter().any(|r| rest.starts_with(r.as_str())) {
+            continue;
+        }
+        let word: String = rest.chars().take_while(|&c| is_path(c)).collect();
+        let word = word.trim_end_matches(['.', ',', ':', ';']);
+        let placeholder = word
+            .split(['/', '.', '_', '-'])
+            .any(|w| !w.is_empty() && w.chars().all(|c| c.is_ascii_uppercase()));
+        let pattern = rest[word.len()..].starts_with(['*', '{', '<']);
+        if !placeholder && !pattern {
+            out.push(word.to_string());
+        }
+    }
+    out
+}
+
+/// Every repository path that README.md, ARCHITECTURE.md, BENCHMARKS.md,
+/// docs/*.md and the comments of src/ name exists (a file, or a folder
+/// when it ends with `/`), so that a file moved or renamed takes its
+/// mentions along.
+#[test]
+fn every_repository_path_named_in_docs_and_comments_exists() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut roots: Vec<String> = std::fs::read_dir(root)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.') && n != "target")
+        .map(|n| format!("{n}/"))
+        .collect();
+    roots.sort();
+    assert!(roots.contains(&"src/".to_string()), "{roots:?}");
+    let mut texts: Vec<(String, String)> = ["README.md", "ARCHITECTURE.md", "BENCHMARKS.md"]
+        .into_iter()
+        .chain(files_under("docs", ".md").iter().map(String::as_str))
+        .map(|f| (f.to_string(), read(f)))
+        .collect();
+    let sources = files_under("src", ".rs");
+    assert!(sources.len() > 50, "{} files in src", sources.len());
+    for f in sources {
+        let c = comments(&read(&f));
+        texts.push((f, c));
+    }
+    let mut missing = Vec::new();
+    let mut named = 0;
+    for (file, text) in &texts {
+        for p in repository_paths(text, &roots) {
+            named += 1;
+            if !root.join(&p).exists() {
+                missing.push(format!("{file}: {p}"));
+            }
+        }
+    }
+    assert!(named > 100, "only {named} paths found: the scan is broken");
+    assert!(
+        missing.is_empty(),
+        "paths named that do not exist:\n{}",
+        missing.join("\n")
+    );
+}
+
+/// README.md and ARCHITECTURE.md, what a clone of the repository is read
+/// by, link nowhere outside it: no URL, no path above the checkout, and
+/// every markdown link's target is a file of the repository.
+#[test]
+fn readme_and_architecture_link_nowhere_outside_the_repository() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for doc in ["README.md", "ARCHITECTURE.md"] {
+        let text = read(doc);
+        for bad in ["://", "../"] {
+            assert!(!text.contains(bad), "{doc} names `{bad}`");
+        }
+        for (i, _) in text.match_indices("](") {
+            let target: String = text[i + 2..].chars().take_while(|&c| c != ')').collect();
+            let file = target.split('#').next().unwrap();
+            assert!(
+                file.is_empty() || root.join(file).exists(),
+                "{doc} links to {target}, not a file of the repository"
+            );
+        }
+    }
+}
+
+/// The comments of src/ say what is, not what was: no issue numbers (the
+/// tracker is not in the repository; a test names the probe it keeps) and
+/// no comparison with an earlier version ("of before", "It was").
+#[test]
+fn source_comments_speak_of_the_present() {
+    let mut found = Vec::new();
+    for f in files_under("src", ".rs") {
+        for line in comments(&read(&f)).split('\n') {
+            let lower = line.to_lowercase();
+            let issue = lower
+                .match_indices("issue ")
+                .any(|(i, _)| lower[i + 6..].starts_with(|c: char| c.is_ascii_digit()));
+            if issue || lower.contains("of before") || line.contains("It was ") {
+                found.push(format!("{f}: {}", line.trim()));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "history in comments:\n{}",
+        found.join("\n")
+    );
 }

@@ -1,5 +1,5 @@
 //! An upper bound on the objective of n markers over a set of candidates
-//! on the search grid (issue 29, item 4): the Lagrangian dual of the
+//! on the search grid: the Lagrangian dual of the
 //! linear relaxation, which needs no LP solver and is valid at every step
 //! of its descent (DESIGN section 7, "the bound").
 //!

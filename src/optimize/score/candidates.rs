@@ -1,4 +1,4 @@
-//! Candidate markers on a lattice (issue 29, item 1): where the exact
+//! Candidate markers on a lattice: where the exact
 //! search ([`crate::optimize::search::lattice`]) and the bound ([`super::bound`]) may put a
 //! marker. Border placement: positions along every wall of W, one every
 //! `spacing` of arc length from each corner, plus every corner. Inside: a

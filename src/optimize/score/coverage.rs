@@ -1,4 +1,4 @@
-//! Exact incremental evaluation over candidates (issue 29, item 2): the
+//! Exact incremental evaluation over candidates: the
 //! counts of a placement of candidates on the search grid, changed by
 //! adding or removing one footprint, and the exact change of an additive
 //! objective that adding or removing one candidate makes, read from the

@@ -12,7 +12,7 @@
 //! software adapter, no); `Evaluator::use_device` overrides it. A device
 //! error gives the device path up for the evaluator's life, with a notice,
 //! and the batch is scored on the CPU: the same scores, as the device twin
-//! is tested equal to the CPU (tests/device_fitness.rs).
+//! is tested equal to the CPU (tests/all/device_fitness.rs).
 //!
 //! Owns which jobs go to the device and the bases' uploads; never decides
 //! what a child is, nor computes a measure itself, nor knows the

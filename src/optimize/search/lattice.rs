@@ -1,4 +1,4 @@
-//! The search over candidates (issue 29, item 3), with the exact gains of
+//! The search over candidates, with the exact gains of
 //! [`Coverage`]: markers added one at a time, each the candidate of best
 //! gain; when no single candidate gains (with l >= 2 a lone marker in a
 //! room nobody sees gains nothing while a pair gains the room), the best
