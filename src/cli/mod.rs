@@ -11,6 +11,7 @@ mod graph;
 mod optimize;
 mod out;
 mod plan;
+mod serve;
 mod signal;
 mod stack;
 
@@ -49,6 +50,8 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Is a route safe with the scene's markers? Samples it with the pose test: route.json, route.png.
     CheckRoute(check_route::CheckRouteArgs),
+    /// A live editor in the browser: drag, add and delete markers and see the localization space change (prints the URL to open first).
+    Serve(serve::ServeArgs),
 }
 
 /// A ROS map_server YAML file rather than a scene: by its extension.
@@ -135,8 +138,18 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
             scene.landmarks.len()
         )];
     }
+    let mounted = s
+        .list
+        .iter()
+        .filter(|h| h.offset != glam::DVec2::ZERO)
+        .count();
+    let placed = match mounted {
+        0 => "at the robot's centre".to_string(),
+        m if m == s.list.len() => "mounted off the robot's centre".to_string(),
+        m => format!("{m} of them mounted off the robot's centre"),
+    };
     let head = format!(
-        "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
+        "sensors     {} {placed}, l = {} distinct landmarks seen by any of them, {} landmarks",
         s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
@@ -317,6 +330,20 @@ pub fn finite(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A clap parser for a whole number >= 0 of type `T`, whose refusal says
+/// what is wrong in words (a negative one, one too large for `T`), not as
+/// Rust's parse error ("invalid digit found in string").
+pub fn whole<T: TryFrom<i128>>(s: &str) -> Result<T, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("{v} is below 0: give a whole number >= 0")),
+        Ok(v) => T::try_from(v).map_err(|_| format!("{v} is too large")),
+        Err(_) => Err(format!(
+            "`{}` is not a whole number: give one >= 0",
+            s.trim()
+        )),
+    }
+}
+
 /// A clap parser for a library enum declared with `locspace::named_enum!`:
 /// the names it lists are the library's own, so flags, files and messages
 /// spell every value alike.
@@ -366,6 +393,8 @@ const FLAGS: &[(&str, &str)] = &[
     ("imk_subtype", "--imk-subtype"),
     ("imk_size", "--imk-size"),
     ("imk_layer", "--imk-layer"),
+    ("markers_format", "--markers-format"),
+    ("candidate_spacing", "--candidate-spacing"),
     ("out", "--out"),
 ];
 
@@ -391,9 +420,27 @@ pub fn message(e: &anyhow::Error) -> String {
     format!("{e:#}")
 }
 
+/// The command line as clap reads it, where every value may be a negative
+/// number: `--seed -1` is then a value to refuse with its own words (the
+/// flag's range), not an unknown `-1` with clap's tip to write `-- -1`,
+/// which leads to another error. Set on every argument that takes a value,
+/// so a flag added later has it too.
+fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let negative = |a: clap::Arg| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    };
+    let cmd = Cli::command().mut_subcommands(move |s| s.mut_args(negative));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
-    let cli = Cli::parse();
+    let cli = parse();
     signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),
@@ -403,6 +450,7 @@ pub fn run() -> i32 {
         Command::Optimize(a) => optimize::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::CheckRoute(a) => check_route::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(code) => code,

@@ -24,8 +24,60 @@ use std::f64::consts::{PI, TAU};
 /// inside it); `None` farther from every wall, or where walls that do not
 /// meet at one vertex are that close.
 pub fn wall_normal(w: &Workspace, pos: DVec2) -> Option<f64> {
+    if let Some(fit) = &w.walls {
+        return fitted_normal(w, fit, pos);
+    }
     let (start, width) = free_cone(w, pos)?;
     Some(principal(start + width / 2.0))
+}
+
+/// [`wall_normal`] on a map's fitted walls: the normal of the wall whose
+/// edge `pos` is on (a step of the staircase inside one wall included),
+/// the bisector of the two fitted walls where one ends and the next starts.
+fn fitted_normal(w: &Workspace, fit: &crate::geometry::WallFit, pos: DVec2) -> Option<f64> {
+    let tol = snap_tolerance(w);
+    let edges = w.edges();
+    let near: Vec<usize> = (0..edges.len())
+        .filter(|&i| closest_on_segment(edges[i].a, edges[i].b, pos).0 <= tol)
+        .collect();
+    let wall = |i: usize| {
+        let (r, k) = ring_edge(w, i);
+        fit.wall_of(r, k)
+    };
+    match near.as_slice() {
+        [i] => Some(principal(wall(*i).normal)),
+        [i, j] => {
+            // The incoming edge ends at the vertex, the outgoing starts there.
+            let (inc, out) = if edges[*i].b == edges[*j].a {
+                (*i, *j)
+            } else if edges[*j].b == edges[*i].a {
+                (*j, *i)
+            } else {
+                return None;
+            };
+            let (wi, wo) = (wall(inc), wall(out));
+            if wi == wo {
+                return Some(principal(wo.normal));
+            }
+            // From the outgoing wall's direction counter-clockwise to the
+            // reversed incoming one's: their bisector.
+            let (start, back) = (wo.normal - PI / 2.0, wi.normal + PI / 2.0);
+            let width = (back - start).rem_euclid(TAU);
+            Some(principal(start + width / 2.0))
+        }
+        _ => None,
+    }
+}
+
+/// The ring and the edge within it of edge `i` of [`Workspace::edges`].
+fn ring_edge(w: &Workspace, mut i: usize) -> (usize, usize) {
+    for (r, ring) in w.rings().enumerate() {
+        if i < ring.len() {
+            return (r, i);
+        }
+        i -= ring.len();
+    }
+    unreachable!("an edge of the workspace")
 }
 
 /// An angle in (-pi, pi].

@@ -19,6 +19,7 @@ const DOMAIN: &[&str] = &[
     "src/graph",
     "src/planner",
     "src/optimize",
+    "src/live",
     "src/route",
     "src/engine.rs",
     "src/geometry.rs",

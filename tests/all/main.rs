@@ -5,6 +5,7 @@
 mod common;
 
 mod analytic;
+mod bound;
 mod checkpoint;
 mod cli_build;
 mod cones;
@@ -25,15 +26,18 @@ mod hardening_answers;
 mod hardening_flags;
 mod hardening_inputs;
 mod hardening_interrupt;
+mod hardening_sweep;
 mod html_report;
 mod landmarks_file;
 mod layering;
+mod live;
 mod many_landmarks;
 mod map;
 mod map_cli;
 mod markers;
 mod nav2;
 mod objectives;
+mod offsets;
 mod optimize;
 mod output_folder;
 mod pictures;
@@ -45,6 +49,9 @@ mod route;
 mod scene_errors;
 mod scene_roundtrip;
 mod sensors;
+mod serve;
+#[cfg(unix)]
+mod serve_page;
 mod shaders;
 mod simplify;
 mod spacing;
