@@ -2,7 +2,7 @@
 //! placement being edited rather than from a greedy construction, with the
 //! same number of markers, on the search grid `optimize` uses, for the
 //! default objective (accuracy) and the scene's placement mode, every pair
-//! kept at least d_lim apart. Until issue 38's `--existing` lands (markers
+//! kept at least d_lim apart. There is no `--existing` yet (markers
 //! that stay where they are), every marker may move: the current markers
 //! are a warm start, not fixed.
 //!

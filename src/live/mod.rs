@@ -1,4 +1,4 @@
-//! A placement being edited (the `serve` editor, issue 39): one engine's
+//! A placement being edited (the `serve` editor): one engine's
 //! footprints kept per marker and the counts of the whole grid kept up to
 //! date as markers move, appear and disappear, so that an edit costs the
 //! footprints of the markers it moved, not those of all of them.
@@ -164,7 +164,7 @@ impl<'e> Live<'e> {
         let t1 = std::time::Instant::now();
         if removed.is_empty() && added.is_empty() {
             // The same markers, perhaps in another order: the counts and
-            // every measure are those of before (none depends on the
+            // every measure are the ones already held (none depends on the
             // order), so a view that only changes its layer costs nothing.
             self.held = held;
             self.positions = positions.to_vec();

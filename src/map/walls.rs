@@ -1,4 +1,4 @@
-//! The real walls of a map's outline (issue 42, item 4): a map's free
+//! The real walls of a map's outline: a map's free
 //! region is outlined in pixel edges, so a wall that runs at 30 degrees is
 //! a staircase of short horizontal and vertical edges, each of whose
 //! vertices turns 90 degrees. A marker's normal and the candidates'

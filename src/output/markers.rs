@@ -481,7 +481,7 @@ pub fn write_missing_formats(
         put(&imk_name, &|| Ok(imk(scene, o)?.into_bytes()))?;
     }
     if let Some(o) = &formats.apriltag {
-        put(&tags_name, &|| Ok(apriltag_yaml(scene, o).into_bytes()))?;
+        put(&tags_name, &|| Ok(apriltag_yaml(scene, o)?.into_bytes()))?;
     }
     if formats.dxf {
         put(&dxf_name, &|| super::dxf::markers_dxf(scene, build))?;

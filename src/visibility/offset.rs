@@ -104,7 +104,7 @@ fn arc_range(a: f64, b: f64, phase: f64) -> (f64, f64) {
 
 /// What the pass needs of a scene's sensors: which sit at the centre, the
 /// blocks of the others, the anchors. `None` from [`OffsetPlan::new`]
-/// when every sensor sits at the centre (the footprint of before).
+/// when every sensor sits at the centre (the plain footprint pass).
 #[derive(Clone, Debug, PartialEq)]
 pub struct OffsetPlan {
     /// Sensors at the centre, by index: their words kept as they are.

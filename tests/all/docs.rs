@@ -538,8 +538,20 @@ fn readme_and_architecture_link_nowhere_outside_the_repository() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for doc in ["README.md", "ARCHITECTURE.md"] {
         let text = read(doc);
-        for bad in ["://", "../"] {
-            assert!(!text.contains(bad), "{doc} names `{bad}`");
+        assert!(
+            !text.contains("../"),
+            "{doc} names a path above the checkout"
+        );
+        // A URL only of this machine (the address `serve` prints).
+        for (i, _) in text.match_indices("://") {
+            let host = &text[i + 3..];
+            assert!(
+                ["127.0.0.1", "localhost", "[::1]"]
+                    .iter()
+                    .any(|h| host.starts_with(h)),
+                "{doc} links out: {}",
+                &text[i.saturating_sub(8)..(i + 40).min(text.len())]
+            );
         }
         for (i, _) in text.match_indices("](") {
             let target: String = text[i + 2..].chars().take_while(|&c| c != ')').collect();

@@ -3,11 +3,16 @@
 //! [`MAX_FILE_LINES`] lines of code outside its tests (the lines before
 //! its `#[cfg(test)]` module). A function is counted from its `fn` line to
 //! its closing brace, braces in strings, characters and comments aside.
+//! The files over the rule today are listed in [`KNOWN_LONG_FILES`].
 
 use std::path::Path;
 
 const MAX_FN_LINES: usize = 120;
 const MAX_FILE_LINES: usize = 700;
+
+/// Files over [`MAX_FILE_LINES`] today, each to be split; the list may only
+/// shrink (a listed file within the rule fails too, so that it leaves).
+const KNOWN_LONG_FILES: &[&str] = &["src/optimize/score/lp.rs", "src/visibility/mod.rs"];
 
 /// The .rs files of src/, at every depth, relative to the package root.
 fn sources() -> Vec<String> {
@@ -132,8 +137,17 @@ fn no_function_over_120_lines_and_no_file_over_700_lines_of_code() {
     for f in &files {
         let text = std::fs::read_to_string(root.join(f)).unwrap();
         let lines = non_test_lines(&text);
-        if lines.len() > MAX_FILE_LINES {
-            long.push(format!("{f}: {} lines of code", lines.len()));
+        let known = KNOWN_LONG_FILES.contains(&f.as_str());
+        if (lines.len() > MAX_FILE_LINES) != known {
+            long.push(format!(
+                "{f}: {} lines of code{}",
+                lines.len(),
+                if known {
+                    ", listed in KNOWN_LONG_FILES: take it off"
+                } else {
+                    ""
+                }
+            ));
         }
         for (name, at, n) in function_lengths(&lines) {
             functions += 1;

@@ -1,4 +1,4 @@
-//! `locspace-gpu serve`: the live editor (issue 39). A local web server
+//! `locspace-gpu serve`: the live editor. A local web server
 //! after Jupyter's: loopback by default, a random token in the URL it
 //! prints first, the Host header checked (DNS rebinding), no request path
 //! that reaches the file system (the page is served from memory), limits

@@ -1,5 +1,5 @@
-//! The linear relaxation of "the best n of these candidates" (issue 42,
-//! item 2), solved by a first-order primal-dual method with a valid upper
+//! The linear relaxation of "the best n of these candidates",
+//! solved by a first-order primal-dual method with a valid upper
 //! bound at every step.
 //!
 //! Items i (voxels or cells) weigh w_i > 0; an item counts when at least
