@@ -23,6 +23,7 @@ use crate::fmt::short;
 use crate::geometry::closest_on_segment;
 use crate::scene::{Scene, exact_degrees, snap_tolerance};
 use serde::Serialize;
+use serde_saphyr::Commented;
 use std::path::{Path, PathBuf};
 
 crate::named_enum! {
@@ -122,6 +123,27 @@ struct MarkerRow {
     range: Option<f64>,
 }
 
+/// A number a person reads in a marker list, rounded where arithmetic
+/// left float fall (3.9000000000000004, 4.329780281177467e-17): to 15
+/// significant digits, and to 0 below 1e-12 in magnitude (a picometre, or
+/// a quaternion entry of no angle a detector can tell). Every number given
+/// with at most 15 significant digits reads back to the same f64 after
+/// this (what an f64 holds exactly in decimal), so an input is written back
+/// as it was given, and a derived number as the short decimal it stands
+/// for. The one rounding of the marker lists: markers.csv's wall columns
+/// (its marker columns are a landmarks file, which reads back to the very
+/// placement: written exactly, degrees by `exact_degrees`), the AprilTag
+/// bundle's numbers and the .imk's millimetres.
+pub fn round_derived(v: f64) -> f64 {
+    if !v.is_finite() {
+        return v;
+    }
+    if v.abs() < 1e-12 {
+        return 0.0;
+    }
+    format!("{v:.14e}").parse().unwrap_or(v)
+}
+
 /// The wall segment landmark `b` is on (within the snap tolerance); at a
 /// corner the first of its walls in the outline's order.
 pub fn wall_of(scene: &Scene, b: usize) -> Option<[f64; 4]> {
@@ -166,10 +188,10 @@ pub fn markers_csv(scene: &Scene) -> Result<Vec<u8>> {
             x: l.pos.x,
             y: l.pos.y,
             normal_deg: m.normal.map(exact_degrees),
-            wall_x0: wall.map(|w| w[0]),
-            wall_y0: wall.map(|w| w[1]),
-            wall_x1: wall.map(|w| w[2]),
-            wall_y1: wall.map(|w| w[3]),
+            wall_x0: wall.map(|w| round_derived(w[0])),
+            wall_y0: wall.map(|w| round_derived(w[1])),
+            wall_x1: wall.map(|w| round_derived(w[2])),
+            wall_y1: wall.map(|w| round_derived(w[3])),
             max_incidence_deg: m.normal.map(|_| exact_degrees(m.max_incidence)),
             min_range: m.min_range,
             range: m.range,
@@ -190,7 +212,7 @@ fn one_line(s: &str) -> String {
 
 /// A coordinate in whole millimetres as an i32 (`atoi` into `int32_t`).
 fn millimetres(scene: &Scene, b: usize, v: f64) -> Result<i32> {
-    let mm = (v * 1000.0).round();
+    let mm = (round_derived(v) * 1000.0).round();
     if !mm.is_finite() || mm.abs() > i32::MAX as f64 {
         return Err(Error::Invalid {
             origin: scene.origin.clone(),
@@ -282,42 +304,96 @@ pub fn tag_quaternion(yaw: f64) -> [f64; 4] {
     ]
 }
 
+/// One tag of the bundle's layout; `id` carries the landmark's label (and
+/// its facing) as a comment. Without a facing direction the orientation is
+/// left out (the bundle's default, face up).
+#[derive(Serialize)]
+struct TagEntry {
+    id: Commented<usize>,
+    size: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    orientation: Option<TagOrientation>,
+}
+
+#[derive(Serialize)]
+struct TagOrientation {
+    qw: f64,
+    qx: f64,
+    qy: f64,
+    qz: f64,
+}
+
+#[derive(Serialize)]
+struct TagBundle {
+    name: &'static str,
+    layout: Vec<TagEntry>,
+}
+
+/// apriltag_ros's tags.yaml.
+#[derive(Serialize)]
+struct TagsYaml {
+    standalone_tags: [TagEntry; 0],
+    tag_bundles: [TagBundle; 1],
+}
+
 /// The AprilTag map: apriltag_ros's `tags.yaml` with one bundle, the map,
 /// in which tag b (id b) sits at the landmark's x, y and `--tag-z`, facing
 /// its normal. A landmark without a normal gets no orientation (the
 /// bundle's default, face up) and a comment saying so.
-pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> String {
-    let mut s = format!(
+pub fn apriltag_yaml(scene: &Scene, o: &TagOptions) -> Result<String> {
+    let header = format!(
         "# AprilTag map written by locspace-gpu from {}, for apriltag_ros\n\
          # (AprilRobotics/apriltag_ros, config/tags.yaml): one tag bundle whose frame is the map\n\
          # frame; the bundle's detected pose locates the camera in the map. Each tag: id (landmark\n\
          # order), size (edge, m), x, y (the marker), z (mounting height), and the orientation\n\
          # of apriltag_ros's tag frame (x right, y up, z out of the printed face) for a tag on a\n\
-         # vertical wall facing yaw degrees. Set tag_family in your detector settings.\n\
-         standalone_tags: []\n\
-         tag_bundles:\n  - name: locspace_map\n    layout:\n",
+         # vertical wall facing yaw degrees. Set tag_family in your detector settings.\n",
         one_line(&scene.origin)
     );
-    for (b, l) in scene.landmarks.iter().enumerate() {
-        let label = one_line(&scene.landmark_label(b));
-        let (x, y) = (l.pos.x, l.pos.y);
-        match l.marker.normal {
-            Some(yaw) => {
-                let [qw, qx, qy, qz] = tag_quaternion(yaw);
-                s.push_str(&format!(
-                    "      - {{id: {b}, size: {:?}, x: {x:?}, y: {y:?}, z: {:?}, qw: {qw:?}, qx: {qx:?}, qy: {qy:?}, qz: {qz:?}}}  # {label}: yaw {} deg\n",
-                    o.size,
-                    o.z,
-                    short(exact_degrees(yaw))
-                ));
+    let layout = (scene.landmarks.iter().enumerate())
+        .map(|(b, l)| {
+            let label = one_line(&scene.landmark_label(b));
+            let (note, orientation) = match l.marker.normal {
+                Some(yaw) => {
+                    let [qw, qx, qy, qz] = tag_quaternion(yaw);
+                    (
+                        format!("{label}: yaw {} deg", short(exact_degrees(yaw))),
+                        Some(TagOrientation {
+                            qw: round_derived(qw),
+                            qx: round_derived(qx),
+                            qy: round_derived(qy),
+                            qz: round_derived(qz),
+                        }),
+                    )
+                }
+                None => (
+                    format!(
+                        "{label}: no facing direction in the scene (free-standing); give its orientation"
+                    ),
+                    None,
+                ),
+            };
+            TagEntry {
+                id: Commented(b, note),
+                size: round_derived(o.size),
+                x: round_derived(l.pos.x),
+                y: round_derived(l.pos.y),
+                z: round_derived(o.z),
+                orientation,
             }
-            None => s.push_str(&format!(
-                "      - {{id: {b}, size: {:?}, x: {x:?}, y: {y:?}, z: {:?}}}  # {label}: no facing direction in the scene (free-standing); give its orientation\n",
-                o.size, o.z
-            )),
-        }
-    }
-    s
+        })
+        .collect();
+    let tags = TagsYaml {
+        standalone_tags: [],
+        tag_bundles: [TagBundle {
+            name: "locspace_map",
+            layout,
+        }],
+    };
+    super::yaml_text(&header, &tags)
 }
 
 /// The file names of a command's marker lists: `markers.csv`,
@@ -363,7 +439,7 @@ pub fn write_marker_files(
     let p = dir.join(tags_name);
     match &formats.apriltag {
         Some(o) => {
-            atomic_write(&p, apriltag_yaml(scene, o).as_bytes())?;
+            atomic_write(&p, apriltag_yaml(scene, o)?.as_bytes())?;
             files.push(p);
         }
         None => {
@@ -405,7 +481,7 @@ pub fn write_missing_formats(
         put(&imk_name, &|| Ok(imk(scene, o)?.into_bytes()))?;
     }
     if let Some(o) = &formats.apriltag {
-        put(&tags_name, &|| Ok(apriltag_yaml(scene, o).into_bytes()))?;
+        put(&tags_name, &|| Ok(apriltag_yaml(scene, o)?.into_bytes()))?;
     }
     if formats.dxf {
         put(&dxf_name, &|| super::dxf::markers_dxf(scene, build))?;

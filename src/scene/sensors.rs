@@ -87,6 +87,50 @@ impl Sensors {
             _ => None,
         }
     }
+
+    /// The sensors in words, as the summaries and the pictures give them,
+    /// `step_deg` the layer width (the opening a voxel is counted with is
+    /// alpha - step): for `[sensor]` alone one line, "opening 90 deg
+    /// (effective 85 deg), range inf"; else one line per sensor, "front:
+    /// yaw 0 deg, opening 90 deg (effective 85 deg), range 8 from 0.5",
+    /// and where it is mounted off the robot's centre ", at x 0.4 y 0
+    /// (robot frame)".
+    pub fn describe(&self, step_deg: f64) -> Vec<String> {
+        use crate::fmt::deg;
+        let words = |h: &Sensor| {
+            let near = if h.min_range > 0.0 {
+                format!(" from {}", short(h.min_range))
+            } else {
+                String::new()
+            };
+            let range = h.range.map_or("inf".to_string(), short);
+            let opening = h.fov.to_degrees();
+            let (fov, effective) = (deg(opening), deg(opening - step_deg));
+            let at = if h.offset != DVec2::ZERO {
+                format!(
+                    ", at x {} y {} (robot frame)",
+                    short(h.offset.x),
+                    short(h.offset.y)
+                )
+            } else {
+                String::new()
+            };
+            format!("opening {fov} deg (effective {effective} deg), range {range}{near}{at}")
+        };
+        match self.only() {
+            Some(h) => vec![words(h)],
+            None => (self.list.iter())
+                .map(|h| {
+                    format!(
+                        "{}: yaw {} deg, {}",
+                        h.name,
+                        deg(h.yaw.to_degrees()),
+                        words(h)
+                    )
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The sensors of a scene and the narrowest opening in degrees, with the
@@ -104,7 +148,8 @@ pub(super) fn sensors(
     listed: &[Given<RawListedSensor>],
 ) -> Result<Validated> {
     let raw = &table.value;
-    // Checked after the range and the opening, in the order of before.
+    // Checked after the range and the opening, so that a file with several
+    // faults is refused for the same one every time.
     let min_landmarks = || {
         let l = &raw.min_landmarks;
         if !(1..=MAX_MIN_LANDMARKS).contains(&l.value) {
@@ -315,4 +360,41 @@ pub(super) fn refuse_pan_with_offsets(
         sensors.list[s].name
     );
     Err(cx.refuse("robot.pan_limit_deg", p, v, m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One spelling for every reader: "inf" for an infinite range, degrees
+    /// without the rounding of radians, the effective opening alpha - step.
+    #[test]
+    fn sensors_are_described_once() {
+        let one = Sensors::single(None, 90f64.to_radians(), 2);
+        assert_eq!(
+            one.describe(5.0),
+            ["opening 90 deg (effective 85 deg), range inf"]
+        );
+        let near = |name: &str, yaw: f64, range: Option<f64>| {
+            let mut h = one.list[0].clone();
+            h.name = name.into();
+            h.yaw = yaw.to_radians();
+            h.fov = 270f64.to_radians();
+            h.range = range;
+            h.min_range = if range.is_some() { 0.5 } else { 0.0 };
+            h
+        };
+        let two = Sensors {
+            min_landmarks: 2,
+            list: vec![near("front", 0.0, Some(8.0)), near("rear", 180.0, None)],
+            listed: true,
+        };
+        assert_eq!(
+            two.describe(5.0),
+            [
+                "front: yaw 0 deg, opening 270 deg (effective 265 deg), range 8 from 0.5",
+                "rear: yaw 180 deg, opening 270 deg (effective 265 deg), range inf"
+            ]
+        );
+    }
 }

@@ -57,4 +57,5 @@ mod shaders;
 mod simplify;
 mod spacing;
 mod target;
+mod tidy;
 mod walls;
