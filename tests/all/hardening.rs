@@ -310,9 +310,15 @@ fn hand_edited_state_is_refused_naming_state_json() {
     let mut v = good.clone();
     v["completed"][0]["evaluations"] = 999999.into();
     edits.push(("completed[0]", v));
+    // A larger budget still fits the finished runs: the digest refuses it.
+    let mut v = good.clone();
+    let budget = v["config"]["budget"].as_u64().unwrap();
+    v["config"]["budget"] = (budget + 1000).into();
+    edits.push(("digest", v));
+    // A budget below the finished runs' evaluations: the run is named.
     let mut v = good.clone();
     v["config"]["budget"] = 0.into();
-    edits.push(("digest", v));
+    edits.push(("completed[0]", v));
     // An older version's state, whose rows lack a field of this one's: the
     // version is what is refused, not the field.
     let mut v = good.clone();

@@ -156,7 +156,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
                 "give a positive distance in scene units",
             ));
         }
-        if c.search != Search::Lattice {
+        if c.resolved_search() != Search::Lattice {
             return Err(Error::parameter(
                 "candidate_spacing",
                 crate::fmt::short(d),
@@ -167,7 +167,7 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
             ));
         }
     }
-    if c.search == Search::Lattice {
+    if c.resolved_search() == Search::Lattice {
         check_candidates(scene, c)?;
     }
     if c.search_resolution == Some(0) {
