@@ -33,6 +33,9 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     let nav2 = a.nav2.options()?;
     let markers = a.markers.formats()?;
     let scene = a.scene.load()?;
+    for w in scene.zone_warnings() {
+        errln!("warning: {}: {w}", scene.origin);
+    }
     let generation = a.out.begin("build", "build", &a.scene, nav2.is_some())?;
     let out = generation.dir().to_path_buf();
     let engine = a.backend.engine(&scene)?;

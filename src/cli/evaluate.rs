@@ -55,6 +55,9 @@ pub fn run(a: EvaluateArgs) -> Result<i32> {
         .into());
     }
     let scene = a.scene.load()?;
+    for w in scene.zone_warnings() {
+        errln!("warning: {}: {w}", scene.origin);
+    }
     let generation = match nav2 {
         Some(_) => Some(a.out.begin("evaluate", "evaluate", &a.scene, true)?),
         None => None,

@@ -28,6 +28,7 @@ pub mod score;
 pub mod search;
 pub mod space;
 pub mod sweep;
+pub mod zones;
 
 pub use crate::scene::PlacementMode;
 pub use rng::Rng;

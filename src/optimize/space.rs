@@ -79,6 +79,21 @@ pub struct Space<'a> {
     pub(super) min_distance: Option<f64>,
     /// [`Space::vertices`], made on first use.
     vertices: std::sync::OnceLock<Vec<Gene>>,
+    /// The boundary's pieces the mount zones allow (`optimize::zones`).
+    pub(super) arcs: std::sync::OnceLock<Arcs>,
+}
+
+/// The allowed pieces of W's boundary: closed arc-length intervals along
+/// the whole boundary ([`crate::geometry::Workspace::point_at_arc_length`]),
+/// per ring the runs of allowed points, a run through a ring's first
+/// vertex split at it. Made and read by `optimize::zones`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Arcs {
+    /// (start, end) arc lengths, end >= start, in order.
+    pub pieces: Vec<(f64, f64)>,
+    /// Per ring: its runs' lengths (a run through the first vertex
+    /// joined), and whether the whole ring is allowed.
+    pub(crate) rings: Vec<(Vec<f64>, bool, f64)>,
 }
 
 /// Share of the workspace's bounding-box diagonal that is the default d_lim.
@@ -117,6 +132,7 @@ impl<'a> Space<'a> {
             extent: (hi - lo).max_element(),
             min_distance: None,
             vertices: std::sync::OnceLock::new(),
+            arcs: std::sync::OnceLock::new(),
         }
     }
 
@@ -160,7 +176,9 @@ impl<'a> Space<'a> {
 
     /// Refuses a search's result that breaks the spacing (no placement that
     /// keeps it was found in `evaluations`), so that none is ever returned.
+    /// Refuses one with a marker outside the mount zones as well.
     pub fn check_spacing(&self, genes: &[Gene], evaluations: u64) -> Result<()> {
+        self.check_zones(&genes.iter().map(|g| g.pos()).collect::<Vec<_>>())?;
         match self.min_distance {
             Some(d) if !self.keeps_spacing(genes) => Err(Error::parameter(
                 "min_distance",
@@ -201,13 +219,16 @@ impl<'a> Space<'a> {
     /// of this mode, at their arc lengths in border mode: the corners, where
     /// a landmark on an obstacle's corner sees around it, and which a
     /// uniform draw along the boundary never hits exactly. (A vertex that
-    /// a scene's landmark cannot take is left out.)
+    /// a scene's landmark cannot take, or the mount zones forbid, is left
+    /// out.)
     pub fn vertices(&self) -> &[Gene] {
         self.vertices.get_or_init(|| {
             let mut s = 0.0;
             let mut out = Vec::new();
             for e in self.scene.workspace.edges() {
-                if let Ok(p) = self.snap(e.a) {
+                if let Ok(p) = self.snap(e.a)
+                    && self.allows(p)
+                {
                     out.push(Gene {
                         x: p.x,
                         y: p.y,

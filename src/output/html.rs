@@ -85,6 +85,17 @@ struct SensorPart {
     y: f64,
 }
 
+/// A mount zone (`kind` "mount": markers only in such zones) or a
+/// no-mount zone (`kind` "no_mount"): its polygon, or for a mask the
+/// cells whose centre is in it (row-major indices, row 0 at the bottom).
+#[derive(Serialize)]
+struct ZonePart {
+    kind: &'static str,
+    name: Option<String>,
+    polygon: Option<Vec<[f64; 2]>>,
+    cells: Option<Vec<usize>>,
+}
+
 #[derive(Serialize)]
 struct LandmarkPart {
     name: String,
@@ -116,6 +127,8 @@ struct Payload<'a> {
     grid: GridPart,
     sensor: SensorsPart,
     landmarks: Vec<LandmarkPart>,
+    /// Where markers may be mounted, the page outlines them.
+    zones: Vec<ZonePart>,
     /// report.json's measures (without the component list).
     measures: Measures,
     /// Runs of (set id, length) per row i of each layer k, k major.
@@ -128,6 +141,27 @@ struct Payload<'a> {
     max_count: usize,
     free: Packed,
     map: Option<MapPart>,
+}
+
+/// The payload's zones: no-mount zones, then mount zones.
+fn zone_parts(scene: &Scene, g: &Grid) -> Vec<ZonePart> {
+    let z = &scene.mount_zones;
+    let kinds =
+        (z.forbidden.iter().map(|r| ("no_mount", r))).chain(z.allowed.iter().map(|r| ("mount", r)));
+    kinds
+        .map(|(kind, r)| ZonePart {
+            kind,
+            name: r.name.clone(),
+            polygon: r
+                .polygon()
+                .map(|ring| ring.iter().map(|p| [p.x, p.y]).collect()),
+            cells: r.mask().map(|m| {
+                (0..g.cells())
+                    .filter(|&c| m.contains(g.cell_center(c / g.nx, c % g.nx)))
+                    .collect()
+            }),
+        })
+        .collect()
 }
 
 /// LEB128 unsigned varint.
@@ -258,7 +292,9 @@ pub fn report_html(input: &HtmlInput) -> Result<String> {
         None => None,
     };
     let step = scene.grid.theta_step_deg;
+    let zones = zone_parts(scene, g);
     let payload = Payload {
+        zones,
         version: PAYLOAD_VERSION,
         title: &input.title,
         scene: &scene.name,

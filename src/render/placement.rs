@@ -3,7 +3,8 @@
 //! map shows there), the walls, every marker labelled without overlaps, a
 //! title, and a key listing the chosen markers with their coordinates and
 //! a scale bar; the scene's regions of interest (polygons outlined, masks'
-//! cells tinted, each named) and the route of `--route` with its poses,
+//! cells tinted, each named), the mount zones (green: markers only
+//! there; orange: never there) and the route of `--route` with its poses,
 //! when there are any. Returns a canvas; never writes files.
 
 use super::backdrop;
@@ -14,7 +15,7 @@ use crate::engine::Build;
 use crate::grid::Grid;
 use crate::map::Pixel;
 use crate::map::backdrop::Backdrop;
-use crate::scene::{Roi, RoiShape, Scene};
+use crate::scene::{MountZones, Roi, RoiShape, Scene};
 use glam::DVec2;
 
 /// Pixels along the longer side of the map, and its margin.
@@ -23,6 +24,9 @@ const MAP_MARGIN: u32 = 24;
 
 /// Regions of interest: outlines, a mask's tint and the names.
 const ROI: Color = [225, 0, 140];
+/// Mount zones (markers only there) and no-mount zones (never there).
+const MOUNT: Color = [0, 150, 60];
+const NO_MOUNT: Color = [235, 120, 0];
 /// Weight of the tint over a mask's cells.
 const ROI_TINT: f32 = 0.4;
 /// Widths of a region's outline and of the white halo under it, pixels.
@@ -73,6 +77,7 @@ pub fn placement(
         map.is_none_or(|b| b.class_at(g.cell_center(cell / g.nx, cell % g.nx)) == Some(Pixel::Free))
     };
     let names = draw_rois(&mut c, g, &scene.roi, &on_free);
+    let zone_names = draw_zones(&mut c, g, &scene.mount_zones, &on_free);
     c.workspace(&scene.workspace, if map.is_some() { 1.0 } else { 2.0 });
     if let Some(r) = route {
         draw_route(&mut c, r);
@@ -81,6 +86,9 @@ pub fn placement(
     let labels: Vec<String> = (0..pts.len()).map(|b| scene.landmark_label(b)).collect();
     c.landmarks(&pts, &labels);
     draw_roi_names(&mut c, &names);
+    for (p, n, colour) in &zone_names {
+        c.label(*p, n, *colour);
+    }
     let mut legend = vec![
         Legend::Heading("Orientations in which".into()),
         Legend::Heading("the cell is localizable".into()),
@@ -92,6 +100,7 @@ pub fn placement(
         legend.push(Legend::Swatch(GREY, "none".into()));
     }
     legend.extend(roi_legend(&scene.roi));
+    legend.extend(zone_legend(&scene.mount_zones));
     if route.is_some() {
         legend.extend(route_legend());
     }
@@ -129,15 +138,26 @@ pub(super) fn draw_rois(
     rois: &[Roi],
     free: &dyn Fn(usize) -> bool,
 ) -> Vec<(DVec2, String)> {
+    draw_regions(c, grid, rois, free, ROI)
+}
+
+/// [`draw_rois`] in colour `colour`.
+fn draw_regions(
+    c: &mut Canvas,
+    grid: &Grid,
+    rois: &[Roi],
+    free: &dyn Fn(usize) -> bool,
+    colour: Color,
+) -> Vec<(DVec2, String)> {
     let mut names = Vec::new();
     for r in rois {
         let anchor = match &r.shape {
             RoiShape::Polygon(ring) => {
                 c.ring(ring, HALO_W, WHITE);
-                c.ring(ring, ROI_W, ROI);
+                c.ring(ring, ROI_W, colour);
                 ring.iter().copied().max_by(|a, b| a.y.total_cmp(&b.y))
             }
-            RoiShape::Mask(_) => tint_cells(c, grid, r, free),
+            RoiShape::Mask(_) => tint_cells(c, grid, r, free, colour),
         };
         if let (Some(p), Some(n)) = (anchor, &r.name) {
             names.push((p, n.clone()));
@@ -146,9 +166,59 @@ pub(super) fn draw_rois(
     names
 }
 
+/// No-mount zones (orange) and mount zones (green) where the optimiser may
+/// put markers: outlined, or a mask's cells tinted; names returned as
+/// [`draw_rois`] returns them.
+pub(super) fn draw_zones(
+    c: &mut Canvas,
+    grid: &Grid,
+    zones: &MountZones,
+    free: &dyn Fn(usize) -> bool,
+) -> Vec<(DVec2, String, Color)> {
+    let with = |names: Vec<(DVec2, String)>, colour: Color| {
+        names.into_iter().map(move |(p, n)| (p, n, colour))
+    };
+    let mut names: Vec<_> =
+        with(draw_regions(c, grid, &zones.allowed, free, MOUNT), MOUNT).collect();
+    names.extend(with(
+        draw_regions(c, grid, &zones.forbidden, free, NO_MOUNT),
+        NO_MOUNT,
+    ));
+    names
+}
+
+/// The key's entries for the mount zones (none without any).
+pub(super) fn zone_legend(zones: &MountZones) -> Vec<Legend> {
+    let mut v = Vec::new();
+    if zones.is_empty() {
+        return v;
+    }
+    v.push(Legend::Gap);
+    v.push(Legend::Heading("Where markers may go".into()));
+    if !zones.allowed.is_empty() {
+        v.push(Legend::Swatch(
+            MOUNT,
+            format!("mount zone ({}): only inside", zones.allowed.len()),
+        ));
+    }
+    if !zones.forbidden.is_empty() {
+        v.push(Legend::Swatch(
+            NO_MOUNT,
+            format!("no-mount zone ({}): never", zones.forbidden.len()),
+        ));
+    }
+    v
+}
+
 /// Tints the cells of `grid` whose centre is in the region `r` and that
 /// are `free`; returns the centre of the topmost such cell.
-fn tint_cells(c: &mut Canvas, grid: &Grid, r: &Roi, free: &dyn Fn(usize) -> bool) -> Option<DVec2> {
+fn tint_cells(
+    c: &mut Canvas,
+    grid: &Grid,
+    r: &Roi,
+    free: &dyn Fn(usize) -> bool,
+    colour: Color,
+) -> Option<DVec2> {
     let inside: Vec<bool> = (0..grid.cells())
         .map(|x| r.contains(grid.cell_center(x / grid.nx, x % grid.nx)) && free(x))
         .collect();
@@ -160,7 +230,7 @@ fn tint_cells(c: &mut Canvas, grid: &Grid, r: &Roi, free: &dyn Fn(usize) -> bool
     for y in 0..h {
         for x in 0..w {
             if c.cell_at(grid, x, y).is_some_and(|cell| inside[cell]) {
-                c.blend(x, y, ROI, ROI_TINT);
+                c.blend(x, y, colour, ROI_TINT);
             }
         }
     }

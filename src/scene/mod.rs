@@ -34,12 +34,14 @@ mod sensors;
 mod shape;
 mod validate;
 mod write;
+mod zones;
 
 pub use overrides::SceneOverrides;
 pub use roi::{MASK_WHITE, Roi, RoiMask, RoiShape};
 pub use sensors::{MAX_SENSORS, Sensor};
 pub use shape::{BYTES_PER_VOXEL, MAX_SIDE_CELLS, Shape, check_grid};
 pub use write::exact_degrees;
+pub use zones::{MountZones, zone_contains};
 
 use crate::error::{Error, Result};
 use crate::geometry::Workspace;
@@ -290,6 +292,9 @@ pub struct Scene {
     pub plans: Vec<PlanQuery>,
     /// Regions of interest, in file order.
     pub roi: Vec<Roi>,
+    /// Where markers may be mounted (`[[no_mount_zone]]`,
+    /// `[[mount_zone]]`): the optimiser's positions keep to them.
+    pub mount_zones: MountZones,
     /// The map the workspace was outlined from (`[workspace] map = ...`, or
     /// [`Scene::from_map_yaml`]): its file, thresholds, region and edge
     /// counts; `None` for a workspace given as rings.
@@ -448,6 +453,23 @@ impl Scene {
         let l = self.sensors.min_landmarks;
         let (later, earlier) = (format!("landmarks[{b}]"), format!("landmarks[{a}]"));
         Some(place::twin_message(&later, &earlier, pos[a], tol, l))
+    }
+
+    /// The scene's own landmarks where the mount zones allow no marker
+    /// (DESIGN.md 6), one line each naming the landmark and the zone:
+    /// what `build` and `evaluate` print as warnings.
+    pub fn zone_warnings(&self) -> Vec<String> {
+        (self.landmarks.iter().enumerate())
+            .filter_map(|(b, l)| {
+                let why = self.mount_zones.why_not(l.pos)?;
+                Some(format!(
+                    "landmarks[{b}] {} at ({}, {}) {why}: the optimiser would never put a marker there",
+                    self.landmark_label(b),
+                    crate::fmt::short(l.pos.x),
+                    crate::fmt::short(l.pos.y),
+                ))
+            })
+            .collect()
     }
 
     /// Landmarks that face along or into their wall (DESIGN.md 6): on a

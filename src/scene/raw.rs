@@ -67,6 +67,12 @@ pub(crate) struct RawScene {
     pub plan: Vec<Given<RawPlan>>,
     #[serde(default)]
     pub roi: Vec<Given<RawRoi>>,
+    /// Zones where no marker may be mounted, read as `[[roi]]` is.
+    #[serde(default)]
+    pub no_mount_zone: Vec<Given<RawRoi>>,
+    /// Zones where markers may be mounted (when any is given, only there).
+    #[serde(default)]
+    pub mount_zone: Vec<Given<RawRoi>>,
 }
 
 /// A region of interest: a simple polygon, or a mask image in the map's

@@ -122,25 +122,39 @@ pub(super) fn rois(
     map: Option<&MapWorld>,
     ws: &Workspace,
 ) -> Result<Vec<Roi>> {
+    regions(cx, "roi", raw, map, ws)
+}
+
+/// [`rois`] for any table of regions read as `[[roi]]` is: `table` names
+/// the table in messages (`roi`, `no_mount_zone`, `mount_zone`).
+pub(super) fn regions(
+    cx: &Ctx,
+    table: &str,
+    raw: &[Given<RawRoi>],
+    map: Option<&MapWorld>,
+    ws: &Workspace,
+) -> Result<Vec<Roi>> {
     raw.iter()
         .enumerate()
         .map(|(q, g)| {
             let r = &g.value;
             let shape = match (&r.polygon, &r.mask) {
                 (Some(p), None) => {
-                    RoiShape::Polygon(polygon::ring(cx, &format!("roi[{q}].polygon"), p)?)
+                    RoiShape::Polygon(polygon::ring(cx, &format!("{table}[{q}].polygon"), p)?)
                 }
-                (None, Some(m)) => RoiShape::Mask(Arc::new(mask(cx, q, m, map, ws)?)),
+                (None, Some(m)) => {
+                    RoiShape::Mask(Arc::new(mask(cx, &format!("{table}[{q}].mask"), m, map, ws)?))
+                }
                 (Some(_), Some(m)) => {
                     return Err(cx.invalid(
-                        format!("roi[{q}].mask"),
+                        format!("{table}[{q}].mask"),
                         cx.lines.of(&m.at),
-                        "both polygon and mask are given; give one of them per [[roi]]: polygon = [[x, y], ...] or mask = \"region.png\"",
+                        format!("both polygon and mask are given; give one of them per [[{table}]]: polygon = [[x, y], ...] or mask = \"region.png\""),
                     ));
                 }
                 (None, None) => {
                     return Err(cx.invalid(
-                        format!("roi[{q}]"),
+                        format!("{table}[{q}]"),
                         cx.lines.of(&g.at),
                         "neither polygon nor mask is given; give polygon = [[x, y], ...] or, in a map-based scene, mask = \"region.png\" (white = matters, the map image's size)",
                     ));
@@ -154,16 +168,15 @@ pub(super) fn rois(
         .collect()
 }
 
-/// Reads and checks the mask of `roi[q]`.
+/// Reads and checks the mask named by `field` (`roi[q].mask`).
 fn mask(
     cx: &Ctx,
-    q: usize,
+    field: &str,
     m: &Given<String>,
     map: Option<&MapWorld>,
     ws: &Workspace,
 ) -> Result<RoiMask> {
-    let field = format!("roi[{q}].mask");
-    let refuse = |message: String| cx.invalid(field.as_str(), cx.lines.of(&m.at), message);
+    let refuse = |message: String| cx.invalid(field, cx.lines.of(&m.at), message);
     let Some(world) = map else {
         return Err(refuse(
             "a mask is in the map's frame and applies only to a map-based scene ([workspace] map = \"floor.yaml\"); give polygon = [[x, y], ...] instead".into(),

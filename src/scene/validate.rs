@@ -80,6 +80,11 @@ pub(super) fn scene(
         .map(|(q, p)| plan(&cx, q, &p.value))
         .collect::<Result<_>>()?;
     let roi = super::roi::rois(&cx, &raw.roi, map.as_ref(), &workspace)?;
+    let region = |table, raw| super::roi::regions(&cx, table, raw, map.as_ref(), &workspace);
+    let mount_zones = super::MountZones {
+        forbidden: region("no_mount_zone", &raw.no_mount_zone)?,
+        allowed: region("mount_zone", &raw.mount_zone)?,
+    };
     let name = raw.name.unwrap_or_else(|| {
         std::path::Path::new(origin)
             .file_stem()
@@ -98,6 +103,7 @@ pub(super) fn scene(
         markers,
         plans,
         roi,
+        mount_zones,
         map: map.map(|m| m.info),
     })
 }

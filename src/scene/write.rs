@@ -27,6 +27,10 @@ struct SceneFile<'a> {
     plan: Vec<PlanFile>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     roi: Vec<RoiFile<'a>>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    no_mount_zone: Vec<RoiFile<'a>>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    mount_zone: Vec<RoiFile<'a>>,
 }
 
 #[derive(Serialize)]
@@ -41,6 +45,17 @@ struct RoiFile<'a> {
 }
 
 type RingFile = Vec<[f64; 2]>;
+
+/// Regions as `[[roi]]` (and the mount zones) spell them.
+fn region_files(rois: &[crate::scene::Roi]) -> Vec<RoiFile<'_>> {
+    rois.iter()
+        .map(|r| RoiFile {
+            polygon: r.polygon().map(|r| r.iter().map(|p| [p.x, p.y]).collect()),
+            mask: r.mask().map(|m| m.file.display().to_string()),
+            name: r.name.as_deref(),
+        })
+        .collect()
+}
 
 /// The rings, or the map they were outlined from (its YAML file's path as
 /// found, so that the written scene reads the same map from anywhere).
@@ -331,15 +346,9 @@ pub(super) fn write_scene(s: &Scene) -> String {
                 goal_pan_deg: exact_degrees(p.goal_pan),
             })
             .collect(),
-        roi: s
-            .roi
-            .iter()
-            .map(|r| RoiFile {
-                polygon: r.polygon().map(ring),
-                mask: r.mask().map(|m| m.file.display().to_string()),
-                name: r.name.as_deref(),
-            })
-            .collect(),
+        roi: region_files(&s.roi),
+        no_mount_zone: region_files(&s.mount_zones.forbidden),
+        mount_zone: region_files(&s.mount_zones.allowed),
     };
     // Every field is a string, a number, an array or a table of those:
     // nothing the serialiser refuses.

@@ -55,3 +55,4 @@ mod simplify;
 mod spacing;
 mod target;
 mod walls;
+mod zones;

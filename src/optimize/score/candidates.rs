@@ -49,7 +49,7 @@ impl CandidateSet {
         let mut seen = HashSet::new();
         let border = space.mode == PlacementMode::Border;
         let mut push = |g: Gene, out: &mut CandidateSet| {
-            if seen.insert((g.x.to_bits(), g.y.to_bits())) {
+            if space.allows(g.pos()) && seen.insert((g.x.to_bits(), g.y.to_bits())) {
                 out.genes.push(g);
             }
         };

@@ -13,6 +13,10 @@ use crate::optimize::space::{Gene, Space};
 use crate::scene::PlacementMode;
 use glam::DVec2;
 
+/// Draws of a position before a draw that the mount zones keep refusing
+/// gives up (an error naming the zones).
+const ZONE_TRIES: usize = 256;
+
 /// Draws before a spaced step gives up and relocates instead.
 const STEP_TRIES: usize = 32;
 
@@ -76,17 +80,46 @@ impl Space<'_> {
         )))
     }
 
-    /// A random landmark of this mode.
+    /// A random landmark of this mode, where the mount zones allow one
+    /// (drawn again a bounded number of times while its snapped position
+    /// is not allowed).
     pub fn sample(&self, rng: &mut Rng) -> Result<Gene> {
+        for _ in 0..ZONE_TRIES {
+            let g = self.sample_once(rng)?;
+            if self.allows(g.pos()) {
+                return Ok(g);
+            }
+        }
+        Err(Error::parameter(
+            "mount_zone",
+            self.scene.origin.clone(),
+            format!(
+                "no position the mount zones allow was drawn in {ZONE_TRIES} tries ({} placement); widen the [[mount_zone]]s or narrow the [[no_mount_zone]]s",
+                self.mode.name()
+            ),
+        ))
+    }
+
+    fn sample_once(&self, rng: &mut Rng) -> Result<Gene> {
+        let wall = |rng: &mut Rng| self.draw_arc_length(rng);
         match self.mode {
-            PlacementMode::Border => self.border_gene(rng.range(0.0, self.perimeter)),
+            PlacementMode::Border => match wall(rng) {
+                Some(s) => self.border_gene(s),
+                None => self.border_gene(rng.range(0.0, self.perimeter)),
+            },
             PlacementMode::Inside | PlacementMode::Both => {
-                if rng.chance(WALL_JUMP) {
-                    let s = rng.range(0.0, self.perimeter);
+                if rng.chance(WALL_JUMP)
+                    && let Some(s) = wall(rng)
+                {
                     self.inside_gene(self.scene.workspace.point_at_arc_length(s))
-                } else {
+                } else if !self.zoned() {
                     let p = self.uniform_in_w(rng)?;
                     self.inside_gene(p)
+                } else if let Some(p) = self.draw_allowed_in_w(rng) {
+                    self.inside_gene(p)
+                } else {
+                    let s = wall(rng).unwrap_or(0.0);
+                    self.inside_gene(self.scene.workspace.point_at_arc_length(s))
                 }
             }
         }
@@ -179,14 +212,23 @@ impl Space<'_> {
     fn step(&self, g: &Gene, sigma: f64, rng: &mut Rng) -> Result<Gene> {
         match self.mode {
             PlacementMode::Border => {
-                let s = g.s.unwrap_or(0.0);
-                self.border_gene(s + sigma * rng.normal())
+                for _ in 0..16 {
+                    let s = g.s.unwrap_or(0.0);
+                    let moved = self.border_gene(s + sigma * rng.normal())?;
+                    if self.allows(moved.pos()) {
+                        return Ok(moved);
+                    }
+                }
+                self.sample(rng)
             }
             PlacementMode::Inside | PlacementMode::Both => {
                 for _ in 0..16 {
                     let p = g.pos() + DVec2::new(rng.normal(), rng.normal()) * sigma;
                     if self.scene.workspace.contains(p) {
-                        return self.inside_gene(p);
+                        let moved = self.inside_gene(p)?;
+                        if self.allows(moved.pos()) {
+                            return Ok(moved);
+                        }
                     }
                 }
                 self.sample(rng)
@@ -269,5 +311,8 @@ pub(super) fn shifted(space: &Space, g: Gene, d: DVec2) -> Result<Option<Gene>> 
         }
     };
     let q = space.snap(p)?;
+    if !space.allows(q) {
+        return Ok(None);
+    }
     Ok(Some(Gene { x: q.x, y: q.y, s }))
 }

@@ -453,6 +453,7 @@ impl RunCtx<'_> {
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
+        space.check_room(n)?;
         let Some((mut driver, seconds0, fps0, lattice)) =
             self.start(state, ev, &space, n, hooks)?
         else {
