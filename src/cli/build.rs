@@ -36,6 +36,7 @@ pub fn run(a: BuildArgs) -> Result<i32> {
     for w in scene.zone_warnings() {
         errln!("warning: {}: {w}", scene.origin);
     }
+    locspace::output::markers::check_formats(&scene, &markers)?;
     let generation = a.out.begin("build", "build", &a.scene, nav2.is_some())?;
     let out = generation.dir().to_path_buf();
     let engine = a.backend.engine(&scene)?;

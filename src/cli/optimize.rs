@@ -13,7 +13,8 @@ use locspace::optimize::score::evaluator::RouteSpec;
 use locspace::optimize::sweep::SweepState;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig};
 use locspace::optimize::{Objective, default_min_distance};
-use locspace::output::sweep::{STATE_FILE, SweepFolder};
+use locspace::output::markers::check_formats;
+use locspace::output::sweep::{BestExtras, STATE_FILE, SweepFolder};
 use locspace::route::Route;
 use locspace::scene::PlacementMode;
 use std::io::IsTerminal;
@@ -44,13 +45,13 @@ pub struct OptimizeArgs {
     #[arg(long, value_parser = super::named::<Objective>(Objective::names()), default_value_t = Objective::Accuracy)]
     pub objective: Objective,
     /// Seed of the search: same seed and backend, same result.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::whole::<u64>)]
     pub seed: u64,
     /// Evaluations per run (per n and placement).
-    #[arg(long, default_value_t = DEFAULT_BUDGET)]
+    #[arg(long, default_value_t = DEFAULT_BUDGET, value_parser = super::whole::<u64>)]
     pub budget: u64,
     /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
-    #[arg(long, default_value_t = DEFAULT_POPULATION)]
+    #[arg(long, default_value_t = DEFAULT_POPULATION, value_parser = super::whole::<usize>)]
     pub population: usize,
     /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
     #[arg(long, default_value_t = DEFAULT_SEARCH_RESOLUTION)]
@@ -192,7 +193,7 @@ impl Hooks for CliHooks {
 
 /// The state to run, the folder it goes to, fresh or resumed, and the
 /// spacing line of the summary.
-fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
+fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFolder, String)> {
     if let Some(dir) = &a.resume {
         let (folder, state) = SweepFolder::resume(dir).map_err(|e| with_hint(e, dir, true))?;
         let scene = locspace::scene::parse_scene(
@@ -200,6 +201,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
             &state.scene_origin,
             &Default::default(),
         )?;
+        check_formats(&scene, &extras.markers)?;
         let from = if scene.optimize.min_distance.is_some() {
             "the saved scene's [optimize] min_distance"
         } else {
@@ -213,6 +215,8 @@ fn prepare(a: &OptimizeArgs) -> Result<(SweepState, SweepFolder, String)> {
         return Ok((state, folder, line));
     }
     let scene = a.scene.load()?;
+    // Before any search: a format that cannot hold W's positions.
+    check_formats(&scene, &extras.markers)?;
     let landmarks = parse_landmarks(&a.landmarks)?;
     let placement = a.placement.unwrap_or(scene.optimize.placement);
     let (d_lim, from) = match (a.scene.min_distance, scene.optimize.min_distance) {
@@ -304,11 +308,11 @@ fn with_hint(e: Error, dir: &std::path::Path, resuming: bool) -> anyhow::Error {
 }
 
 pub fn run(a: OptimizeArgs) -> Result<i32> {
-    let extras = locspace::output::sweep::BestExtras {
+    let extras = BestExtras {
         html: a.html,
         markers: a.markers.formats()?,
     };
-    let (state, folder, spacing) = prepare(&a)?;
+    let (state, folder, spacing) = prepare(&a, &extras)?;
     let mut folder = folder.with_extras(extras);
     let out = folder.dir.clone();
     if !a.quiet {
@@ -359,7 +363,10 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     match &outcome.target {
         Some(t) if t.fewest.is_none() => {
             if a.quiet {
-                errln!("{}", target_line(t, &state_range(&outcome.results)));
+                errln!(
+                    "{}",
+                    target_line(t, &state_range(&outcome.results), &outcome.results)
+                );
             }
             Ok(4)
         }
@@ -400,10 +407,8 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
                 if r.interrupted { "  (interrupted)" } else { "" }
             );
         }
-        for r in &outcome.results {
-            if let Some(l) = &r.lattice {
-                outln!("{}", lattice_line(r.n, r.placement, l));
-            }
+        if let Some(table) = bound_table(&outcome.results) {
+            outln!("{table}");
         }
         outln!(
             "backend {}; wrote results to {}",
@@ -414,7 +419,10 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
     if let Some(t) = &outcome.target
         && !quiet
     {
-        outln!("{}", target_line(t, &state_range(&outcome.results)));
+        outln!(
+            "{}",
+            target_line(t, &state_range(&outcome.results), &outcome.results)
+        );
     }
 }
 
@@ -529,33 +537,59 @@ fn left_at_once(dir: &std::path::Path) -> String {
     line
 }
 
-/// The summary's line on one run's search over candidates.
-fn lattice_line(
-    n: usize,
-    placement: PlacementMode,
-    l: &locspace::optimize::search::candidate_search::LatticeRecord,
-) -> String {
+/// The table of the runs' searches over candidates (`None` without
+/// one): n, value on the scene's grid, the same placement's value on the
+/// search grid, the bound, the gap between the bound and the value on the
+/// grid it covers, and seconds; then the bound's scope, once.
+fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
     let short = locspace::fmt::short;
-    let gap = if l.bound > 0.0 {
-        100.0 * (l.bound - l.value).max(0.0) / l.bound
-    } else {
-        0.0
-    };
-    let verdict = if l.optimal {
-        "optimal for these candidates".to_string()
-    } else {
-        format!("within {gap:.1}% of the bound")
-    };
-    format!(
-        "{n:>3} {:<7} over {} candidates ({} corners, every {}; footprints {} MiB): {} on the search grid, {verdict} ({}; the bound covers these candidates on the search grid, not positions off them nor the scene's grid)",
-        placement.name(),
+    let first = results
+        .iter()
+        .find_map(|r| r.lattice.as_ref().map(|l| (r, l)))?;
+    let mut lines = vec![format!(
+        "{:>3} {:<7} {:>9} {:>12} {:>9} {:>7} {:>8}",
+        "n", "placing", "value", "search-grid", "bound", "gap%", "seconds"
+    )];
+    for r in results {
+        let Some(l) = &r.lattice else { continue };
+        let gap = if l.optimal {
+            "optimal".to_string()
+        } else if l.bound > 0.0 {
+            format!("{:.1}", 100.0 * (l.bound - l.value).max(0.0) / l.bound)
+        } else {
+            "0.0".to_string()
+        };
+        lines.push(format!(
+            "{:>3} {:<7} {:>9.4} {:>12.4} {:>9.4} {:>7} {:>8.1}",
+            r.n,
+            r.placement.name(),
+            r.value,
+            l.value,
+            l.bound,
+            gap,
+            r.seconds
+        ));
+    }
+    let (r, l) = first;
+    let [nx, ny, _] = r.search_grid;
+    let same = r.search_grid == r.reported_grid;
+    lines.push(format!(
+        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}; footprints {} MiB) score on {}; gap: bound over the search-grid value{}",
         l.candidates,
         l.corners,
         short(l.spacing),
         short(l.footprint_bytes as f64 / (1u64 << 20) as f64),
-        short(l.value),
-        short(l.bound),
-    )
+        if same {
+            format!("this grid ({nx} x {ny} cells)")
+        } else {
+            format!(
+                "the search grid ({nx} x {ny} cells), not on the scene's grid ({} x {} cells) where value is judged",
+                r.reported_grid[0], r.reported_grid[1]
+            )
+        },
+        if same { "" } else { " (both on the search grid)" }
+    ));
+    Some(lines.join("\n"))
 }
 
 /// The n tried, in words.
@@ -570,7 +604,11 @@ fn state_range(results: &[locspace::optimize::sweep::RunResult]) -> String {
 }
 
 /// The summary's line on a `--target` sweep.
-fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> String {
+fn target_line(
+    t: &locspace::optimize::sweep::TargetOutcome,
+    tried: &str,
+    results: &[locspace::optimize::sweep::RunResult],
+) -> String {
     let short = locspace::fmt::short;
     let line = match t.fewest {
         Some(n) => format!(
@@ -594,12 +632,54 @@ fn target_line(t: &locspace::optimize::sweep::TargetOutcome, tried: &str) -> Str
     if !t.bounded {
         return line;
     }
+    let Some(scope) = bound_scope(results) else {
+        return line;
+    };
+    let found = match t.fewest {
+        Some(n) => format!("; {n} found"),
+        None => String::new(),
+    };
     match t.lower_bound_n {
         Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} of the candidates reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
+            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {}{found}",
+            short(t.value)
         ),
         None => format!(
-            "{line}\nbound       no placement of the candidates with n in range reaches it on the search grid (the scene's grid, where the target is judged, may score higher)"
+            "{line}\nbound       no placement of at most {} markers on {scope} reaches {}",
+            results.iter().map(|r| r.n).max().unwrap_or(0),
+            short(t.value)
         ),
     }
+}
+
+/// "these 5013 wall positions on this grid": what the rows' bounds cover,
+/// in the user's words (with both placements, each mode's count).
+fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
+    let mut sets: Vec<(PlacementMode, usize)> = Vec::new();
+    for r in results {
+        if let Some(l) = &r.lattice
+            && !sets.iter().any(|s| s.0 == r.placement)
+        {
+            sets.push((r.placement, l.candidates));
+        }
+    }
+    let r = results.iter().find(|r| r.lattice.is_some())?;
+    let what = match sets[..] {
+        [(PlacementMode::Border, c)] => format!("these {c} wall positions"),
+        [(PlacementMode::Inside, c)] => format!("these {c} positions"),
+        _ => {
+            let each: Vec<String> = (sets.iter())
+                .map(|(m, c)| format!("{c} {}", m.name()))
+                .collect();
+            format!("these candidate positions ({})", each.join(", "))
+        }
+    };
+    let [nx, ny, _] = r.search_grid;
+    Some(if r.search_grid == r.reported_grid {
+        format!("{what} on this grid")
+    } else {
+        format!(
+            "{what} on the search grid ({nx} x {ny} cells; the scene's grid, where the target is judged, may score higher)"
+        )
+    })
 }

@@ -5,6 +5,7 @@
 mod common;
 
 mod analytic;
+mod bound;
 mod checkpoint;
 mod cli_build;
 mod cones;
@@ -25,6 +26,7 @@ mod hardening_answers;
 mod hardening_flags;
 mod hardening_inputs;
 mod hardening_interrupt;
+mod hardening_sweep;
 mod html_report;
 mod landmarks_file;
 mod layering;
