@@ -247,3 +247,59 @@ fn build_and_evaluate_warn_about_landmarks_in_forbidden_zones() {
     .unwrap_err();
     assert!(e.to_string().contains("mount_zone[0].mask"), "{e}");
 }
+
+/// Over a map, a zone given as a mask: a `[[no_mount_zone]]` mask over
+/// the warehouse's west half (x < 14 m, on pixel columns) keeps every
+/// marker of both modes east of it.
+#[test]
+fn a_mask_zone_over_a_map_keeps_markers_out() {
+    const MAPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/maps");
+    let dir = tempfile::tempdir().unwrap();
+    let yaml = std::fs::read_to_string(Path::new(MAPS).join("warehouse.yaml")).unwrap();
+    let pgm = Path::new(MAPS).join("warehouse.pgm");
+    let yaml = yaml.replace("image: warehouse.pgm", &format!("image: {}", pgm.display()));
+    std::fs::write(dir.path().join("warehouse.yaml"), yaml).unwrap();
+    // 600 x 300 pixels of 0.05 m from x = -1: column u covers
+    // [-1 + 0.05 u, -1 + 0.05 (u + 1)); columns below 300 end at x = 14.
+    let (w, h) = (600, 300);
+    let px: Vec<u8> = (0..w * h)
+        .map(|i| if i % w < 300 { 255 } else { 0 })
+        .collect();
+    std::fs::write(
+        dir.path().join("west.pgm"),
+        crate::common::maps::p5_flat(w, h, &px),
+    )
+    .unwrap();
+    let text = "name = \"masked warehouse\"\n[workspace]\nmap = \"warehouse.yaml\"\n[sensor]\nrange = 8.0\nfov_deg = 180.0\nmin_landmarks = 2\n[grid]\ncell_size = 0.4\ntheta_step_deg = 15.0\n[optimize]\nmin_distance = 1.0\n[[no_mount_zone]]\nname = \"west half\"\nmask = \"west.pgm\"\n";
+    let scene = write(dir.path(), "scene.toml", text);
+    for placement in ["border", "inside"] {
+        let out = dir.path().join(format!("out-{placement}"));
+        let run = bin()
+            .args([
+                "optimize",
+                scene.to_str().unwrap(),
+                "--backend",
+                "cpu",
+                "--quiet",
+            ])
+            .args([
+                "--objective",
+                "projected",
+                "--landmarks",
+                "4",
+                "--placement",
+                placement,
+            ])
+            .args(["--budget", "120", "--search-resolution", "40"])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{placement}: {err}");
+        for (file, pts) in markers(&out) {
+            for (x, y) in pts {
+                assert!(x >= 14.0, "{placement}: {file} has a marker at ({x}, {y})");
+            }
+        }
+    }
+}

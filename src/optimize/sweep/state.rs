@@ -73,7 +73,8 @@ pub fn input_files(scene: &Scene) -> Vec<InputFile> {
         paths.push(m.yaml.clone());
         paths.push(m.meta.image.clone());
     }
-    for r in &scene.roi {
+    let z = &scene.mount_zones;
+    for r in scene.roi.iter().chain(&z.forbidden).chain(&z.allowed) {
         if let crate::scene::RoiShape::Mask(m) = &r.shape {
             paths.push(m.file.clone());
         }
