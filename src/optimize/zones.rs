@@ -17,6 +17,10 @@ use crate::optimize::space::{Arcs, Space};
 use crate::scene::{PlacementMode, Roi, RoiShape, Scene, zone_contains};
 use glam::DVec2;
 
+/// Square-by-edge tests [`Space::room`] makes of W's outer ring at most
+/// (beyond, the squares of W's bounding box count).
+const MAX_SQUARE_TESTS: usize = 20_000_000;
+
 /// Rejection draws of an allowed point inside W before a draw falls back
 /// to the allowed walls.
 const INSIDE_TRIES: usize = 4096;
@@ -372,11 +376,15 @@ fn inside_room(scene: &Scene, d: f64) -> usize {
         ((hi.x - lo.x) / c).floor() as usize + 1,
         ((hi.y - lo.y) / c).floor() as usize + 1,
     );
+    // The squares meeting W's outer ring, when that is affordable (a
+    // map's outline has thousands of edges); else every square of the
+    // box counts for W, a looser bound.
+    let outer = &scene.workspace.outer;
+    let test_w = (nx * ny).saturating_mul(outer.len()) <= MAX_SQUARE_TESTS;
     let mut count = 0;
     for i in 0..ny {
         for j in 0..nx {
             let at = lo + DVec2::new(j as f64, i as f64) * c;
-            let in_w = square_meets(&scene.workspace.outer, at, c);
             let in_allowed = z.allowed.is_empty()
                 || z.allowed.iter().any(|a| match &a.shape {
                     RoiShape::Polygon(r) => square_meets(r, at, c),
@@ -386,7 +394,8 @@ fn inside_room(scene: &Scene, d: f64) -> usize {
                 RoiShape::Polygon(r) => square_within(r, at, c),
                 RoiShape::Mask(_) => false,
             });
-            count += (in_w && in_allowed && !forbidden) as usize;
+            let in_w = || !test_w || square_meets(outer, at, c);
+            count += (in_allowed && !forbidden && in_w()) as usize;
         }
     }
     count

@@ -47,7 +47,8 @@ impl MountZones {
     /// A marker may be mounted at `p`: in no no-mount zone and, when
     /// mount zones are given, in one of them.
     pub fn allows(&self, p: DVec2) -> bool {
-        self.why_not(p).is_none()
+        !self.forbidden.iter().any(|z| zone_contains(z, p))
+            && (self.allowed.is_empty() || self.allowed.iter().any(|z| zone_contains(z, p)))
     }
 
     /// Why a marker may not be mounted at `p` (`None`: it may): the first
