@@ -19,7 +19,7 @@
 //! overrides.rs puts the overrides in place of the file's values,
 //! validate.rs (with polygon.rs for the rings and place.rs for the
 //! landmarks) judges every section, write.rs writes a scene back. Nothing
-//! here may panic on any input: the fuzz tests in `tests/fuzz_scene.rs`
+//! here may panic on any input: the fuzz tests in `tests/all/fuzz_scene.rs`
 //! hold it to that.
 
 mod drawing;
@@ -407,12 +407,12 @@ impl Scene {
     /// file's), each with the `[markers]` defaults and the normal of the
     /// wall it lands on; one at the position of a landmark of this scene
     /// keeps that landmark's marker (the k-th there its k-th). More than [`MAX_LANDMARKS`] is an [`Error::Parameter`]
-    /// named `"positions"`.
+    /// named `"landmarks"`.
     pub fn with_landmarks(&self, positions: &[DVec2]) -> Result<Scene> {
         if positions.len() > MAX_LANDMARKS {
             let n = positions.len();
             return Err(Error::parameter(
-                "positions",
+                "landmarks",
                 format!("({n} landmarks)"),
                 format!("{n} landmarks given; at most {MAX_LANDMARKS} are supported"),
             ));

@@ -18,7 +18,7 @@ const YAML: &str = "image: m.pgm\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\nnega
 /// of 2 x 2 pixels at x in [3, 4], y in [2, 3], free elsewhere.
 fn map_pgm() -> Vec<u8> {
     let (w, h) = (24usize, 10usize);
-    let mut v = format!("P5\n{w} {h}\n255\n").into_bytes();
+    let mut v = Vec::with_capacity(w * h);
     for row in 0..h {
         let y = h - 1 - row;
         for x in 0..w {
@@ -27,7 +27,7 @@ fn map_pgm() -> Vec<u8> {
             v.push(if border || pillar { 0 } else { 254 });
         }
     }
-    v
+    crate::common::maps::p5_flat(w, h, &v)
 }
 
 #[test]
@@ -44,7 +44,7 @@ fn projected_picture_draws_the_map_under_the_results() {
         .expect("a map scene has a backdrop");
     let engine = Engine::new(&scene, BackendChoice::Cpu, None).unwrap();
     let build = engine.build(&scene.landmark_positions(), None).unwrap();
-    let ctx = Ctx::new(&scene, &engine, &build).with_backdrop(Some(&backdrop));
+    let ctx = Ctx::new(&scene, &build).with_backdrop(Some(&backdrop));
     let fig = maps::projected(&ctx);
     let map = ctx.map(MAP_PIXELS, MAP_MARGIN);
     let top = figure_top(ctx.subtitle(String::new()).len());
@@ -65,7 +65,7 @@ fn projected_picture_draws_the_map_under_the_results() {
     // Somewhere is localizable, and coloured.
     assert!(ctx.loc_layers.iter().any(|&n| n > 0));
     // The same scene without its map keeps the grey of cells not in W.
-    let plain = Ctx::new(&scene, &engine, &build);
+    let plain = Ctx::new(&scene, &build);
     let fig = maps::projected(&plain);
     let map = plain.map(MAP_PIXELS, MAP_MARGIN);
     let (x, y) = map.px(DVec2::new(3.5, 2.5));

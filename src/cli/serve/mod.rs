@@ -1,4 +1,4 @@
-//! `locspace-gpu serve`: the live editor (issue 39). A local web server
+//! `locspace-gpu serve`: the live editor. A local web server
 //! after Jupyter's: loopback by default, a random token in the URL it
 //! prints first, the Host header checked (DNS rebinding), no request path
 //! that reaches the file system (the page is served from memory), limits
@@ -40,7 +40,7 @@ pub struct ServeArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Evaluations of "Optimise from here" (optimize's --budget).
-    #[arg(long, default_value_t = super::optimize::DEFAULT_BUDGET)]
+    #[arg(long, default_value_t = locspace::optimize::sweep::DEFAULT_BUDGET)]
     pub budget: u64,
 }
 

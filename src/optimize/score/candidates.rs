@@ -1,4 +1,4 @@
-//! Candidate markers on a lattice (issue 29, item 1): where the exact
+//! Candidate markers on a lattice: where the exact
 //! search ([`crate::optimize::search::lattice`]) and the bound ([`super::bound`]) may put a
 //! marker. Border placement: positions along every wall of W, one every
 //! `spacing` of arc length from each corner, plus every corner. Inside: a
@@ -169,7 +169,7 @@ impl CandidateSet {
     /// chunk are held at once) and kept sparse.
     pub fn footprints(&self, engine: &Engine) -> Result<Footprints> {
         const CHUNK: usize = 256;
-        let g = &engine.env.grid;
+        let g = engine.grid();
         let mut fp = Footprints::from_dense(g.layers, g.cells(), &[]);
         for part in self.positions().chunks(CHUNK) {
             for d in engine.footprints(&engine.landmarks(part))? {
