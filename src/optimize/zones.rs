@@ -1,6 +1,6 @@
-//! The scene's mount zones in the optimiser's space (issue 38 item 2;
-//! DESIGN.md 6): [`Space::allows`], the one test every position the
-//! optimiser considers goes through (candidates, draws, steps, moves,
+//! The scene's mount zones in the optimiser's space (DESIGN.md 6):
+//! [`Space::allows`], the one test every position the optimiser
+//! considers goes through (candidates, draws, steps, moves,
 //! corners), after it is snapped as a scene's landmark; the allowed
 //! pieces of W's boundary, which border draws take their arc lengths
 //! from; and [`Space::room`], an upper bound on how many markers at least
@@ -189,7 +189,7 @@ impl Space<'_> {
     }
 
     /// An arc length along the boundary for a draw: uniform over the
-    /// whole boundary without zones (the draw of before), over its
+    /// whole boundary without zones, over its
     /// allowed pieces with them (`None` when no piece is allowed).
     pub(crate) fn draw_arc_length(&self, rng: &mut Rng) -> Option<f64> {
         if !self.zoned() {
