@@ -59,3 +59,4 @@ mod spacing;
 mod target;
 mod tidy;
 mod walls;
+mod zones;
