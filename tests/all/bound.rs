@@ -113,3 +113,72 @@ fn the_first_order_bound_equals_an_exact_lp_solve_on_random_small_cases() {
     }
     eprintln!("largest relative difference from the exact LP: {worst:.2e}");
 }
+
+/// The search's bound (`Bound::bound`, the least of the subgradient's and
+/// the LP solve's) on small scenes' candidates, every additive objective
+/// with its own items: with the LP solved tight it equals the exact LP
+/// optimum (1e-6), and it is never below the exhaustive optimum.
+#[test]
+fn the_candidates_bound_equals_an_exact_lp_solve_on_small_scenes() {
+    use crate::common;
+    use locspace::optimize::score::bound::Bound;
+    use locspace::optimize::score::candidates::CandidateSet;
+    use locspace::optimize::score::coverage::Coverage;
+    use locspace::optimize::search::lattice::{Lattice, exhaustive};
+    use locspace::optimize::{Objective, PlacementMode, Space};
+    use locspace::{BackendChoice, Engine};
+    let mut cases = 0;
+    for seed in 0..8 {
+        let s = if seed % 2 == 0 {
+            common::random_scene(500 + seed, 14)
+        } else {
+            common::random_sensors_scene(500 + seed, 14)
+        };
+        let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+        let space = Space::new(&s, PlacementMode::Inside);
+        let mut rng = Rng::new(seed);
+        let genes: Vec<_> = (0..9).map(|_| space.sample(&mut rng).unwrap()).collect();
+        let set = CandidateSet {
+            genes,
+            spacing: 1.0,
+            corners: 0,
+            inside: 9,
+            inside_spacing: None,
+        };
+        let fp = set.footprints(&engine).unwrap();
+        let pos = set.positions();
+        let l = engine.env.sensors.min_landmarks;
+        let focus = (&engine.env.workspace, &s.roi[..], None);
+        for o in [
+            Objective::Volume,
+            Objective::Projected,
+            Objective::Secure,
+            Objective::Accuracy,
+        ] {
+            let mut b = Bound::new(&fp, &engine.env.grid, o, l, focus).unwrap();
+            b.lp_params = EXACT;
+            let (weight, need) = b.lp().weights();
+            let covers: Vec<Vec<usize>> = (0..pos.len())
+                .map(|c| b.lp().items_of(c).collect())
+                .collect();
+            for n in 1..=3 {
+                let exact = exact_lp(weight, need, &covers, n);
+                let got = b.bound(n, 0.0);
+                assert!(
+                    (got - exact).abs() <= 1e-6 * exact.abs() + 1e-9,
+                    "seed {seed} {o:?} n {n}: bound {got}, exact LP {exact}"
+                );
+                let cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).unwrap();
+                let mut all = Lattice::new(cov, &pos, None);
+                let (best, _) = exhaustive(&mut all, n, u64::MAX).unwrap();
+                let opt = all.cov.unscaled_value(best);
+                assert!(
+                    got >= opt,
+                    "seed {seed} {o:?} n {n}: bound {got} below the optimum {opt}"
+                );
+                cases += 1;
+            }
+        }
+    }
+    assert!(cases >= 90, "{cases} cases");
+}

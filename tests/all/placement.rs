@@ -347,3 +347,64 @@ fn candidates_are_every_corner_and_a_point_every_spacing_along_the_walls() {
     assert!(inside.len() > set.len());
     assert!(inside.genes.iter().all(|g| s.workspace.contains(g.pos())));
 }
+
+/// Issue 42 item 4: on a map, candidates lie on the fitted walls, each
+/// facing its wall's real normal, and corners only where the walls turn.
+/// A 10 x 10 m map at 0.05 m whose south wall runs at 30 degrees (a pixel
+/// staircase): the candidates along it face within 5 degrees of its
+/// normal (120 degrees), lie on W's boundary, and the corners are the
+/// outline's few real ones, not the staircase's hundreds.
+#[test]
+fn candidates_on_a_30_degree_wall_face_its_normal() {
+    const RES: f64 = 0.05;
+    const N: usize = 200;
+    let tan = 30f64.to_radians().tan();
+    let free = |x: f64, y: f64| (1.0..=9.0).contains(&x) && y <= 9.0 && y >= 1.0 + (x - 1.0) * tan;
+    let mut pgm = format!("P5\n{N} {N}\n255\n").into_bytes();
+    for row in (0..N).rev() {
+        for col in 0..N {
+            let (x, y) = ((col as f64 + 0.5) * RES, (row as f64 + 0.5) * RES);
+            pgm.push(if free(x, y) { 254 } else { 0 });
+        }
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("slant.pgm"), pgm).unwrap();
+    let yaml = tmp.path().join("slant.yaml");
+    std::fs::write(
+        &yaml,
+        "image: slant.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
+    )
+    .unwrap();
+    let s = Scene::from_map_yaml(&yaml, &SceneOverrides::default()).unwrap();
+    let space = Space::new(&s, PlacementMode::Border);
+    let set = CandidateSet::new(&space, 0.25).unwrap();
+    assert!(
+        set.corners <= 8,
+        "{} corners: the staircase's steps taken for corners",
+        set.corners
+    );
+    let dir = DVec2::new(1.0, tan).normalize();
+    let mut on_slant = 0;
+    for g in &set.genes {
+        let p = g.pos();
+        assert!(s.workspace.on_boundary(p), "{p:?} is not on a wall");
+        let off = p - DVec2::new(1.0, 1.0);
+        let (along, across) = (off.dot(dir), off.perp_dot(dir).abs());
+        if across > 0.1 || !(1.5..=7.5).contains(&along) {
+            continue;
+        }
+        on_slant += 1;
+        let normal = locspace::scene::wall_normal(&s.workspace, p).expect("a wall's normal");
+        let diff = (normal.to_degrees() - 120.0).rem_euclid(360.0);
+        let diff = diff.min(360.0 - diff);
+        assert!(
+            diff <= 5.0,
+            "the marker at {p:?} faces {} deg, its wall's normal 120",
+            normal.to_degrees()
+        );
+    }
+    assert!(
+        on_slant >= 20,
+        "only {on_slant} candidates on the slanted wall"
+    );
+}

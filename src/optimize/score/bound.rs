@@ -31,6 +31,7 @@
 
 use super::candidates::Footprints;
 use super::evaluator::{Objective, roi_cells, route_voxels};
+use super::lp::{CoverLp, LpParams};
 use crate::error::Result;
 use crate::grid::Grid;
 use crate::measures;
@@ -51,6 +52,10 @@ pub struct Bound {
     runs: Vec<(u32, u16, u16)>,
     /// Subgradient steps per bound.
     pub steps: usize,
+    /// The same relaxation for the first-order LP solve ([`super::lp`]).
+    lp: CoverLp,
+    /// How far the LP solve goes per bound.
+    pub lp_params: LpParams,
 }
 
 impl Bound {
@@ -148,6 +153,23 @@ impl Bound {
             }
         };
         let (offsets, runs_out) = item_runs(fp, t, per_cell, &weight, layer_of.as_deref());
+        // The LP's runs: item indices, consecutive ones merged (a
+        // footprint's cells come in runs along the grid's rows).
+        let (mut lp_offsets, mut lp_runs) = (vec![0], Vec::<[u32; 2]>::new());
+        for c in 0..offsets.len() - 1 {
+            let first = lp_runs.len();
+            for &(x, lo, hi) in &runs_out[offsets[c]..offsets[c + 1]] {
+                let at = x * per_cell as u32;
+                let (a, b) = (at + lo as u32, at + hi as u32);
+                let open = lp_runs.len() > first;
+                match lp_runs.last_mut() {
+                    Some(last) if open && last[1] == a => last[1] = b,
+                    _ => lp_runs.push([a, b]),
+                }
+            }
+            lp_offsets.push(lp_runs.len());
+        }
+        let lp = CoverLp::new(weight.clone(), need as f64, lp_offsets, lp_runs);
         Ok(Bound {
             per_cell,
             cells,
@@ -156,6 +178,8 @@ impl Bound {
             offsets,
             runs: runs_out,
             steps: 60,
+            lp,
+            lp_params: LpParams::default(),
         })
     }
 
@@ -166,7 +190,12 @@ impl Bound {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.weight.len() * 8 + self.runs.len() * 8 + self.offsets.len() * 8
+        self.weight.len() * 8 + self.runs.len() * 8 + self.offsets.len() * 8 + self.lp.bytes()
+    }
+
+    /// The relaxation as the LP solve holds it (items, weights, runs).
+    pub fn lp(&self) -> &CoverLp {
+        &self.lp
     }
 
     /// B(mu) for `n` markers and which candidates are the n largest.
@@ -205,11 +234,24 @@ impl Bound {
     }
 
     /// An upper bound on the objective (objective units, before K <= 1)
-    /// of any placement of `n` candidates; `found`, the best value known
-    /// (a placement's), steers the steps. Valid whatever the steps.
-    /// Each call starts afresh (no state is kept between calls), so a
-    /// resumed sweep finds the same bounds as an uninterrupted one.
+    /// of any placement of `n` candidates: the least of the subgradient
+    /// descent's bound and the first-order LP solve's ([`CoverLp::solve`],
+    /// to `lp_params`: within its tolerance of the relaxation's optimum);
+    /// `found`, the best value known (a placement's), steers the steps and
+    /// ends the work when met. Valid whatever the steps. Each call starts
+    /// afresh (no state is kept between calls), so a resumed sweep finds
+    /// the same bounds as an uninterrupted one.
     pub fn bound(&self, n: usize, found: f64) -> f64 {
+        let sub = self.subgradient(n, found);
+        if sub - found <= 1e-12 * sub.abs().max(1.0) {
+            return sub;
+        }
+        let lp = self.lp.solve(n, None, None, &self.lp_params);
+        sub.min(lp.bound * (1.0 + 1e-8) + 1e-12)
+    }
+
+    /// The subgradient descent's bound (Polyak's steps aimed at `found`).
+    fn subgradient(&self, n: usize, found: f64) -> f64 {
         let p = self.per_cell;
         // The plain bounds first: every item (mu = 0, `all`), and the n best
         // coverages over need (mu = w / need), where the descent starts.

@@ -203,6 +203,18 @@ impl CoverLp {
         self.weight.len()
     }
 
+    /// Item weights (0: never counts), and the items' need.
+    pub fn weights(&self) -> (&[f64], f64) {
+        (&self.weight, self.need)
+    }
+
+    /// The items candidate `c` covers, ascending within each run.
+    pub fn items_of(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
+        self.runs[self.offsets[c]..self.offsets[c + 1]]
+            .iter()
+            .flat_map(|&[s, e]| s as usize..e as usize)
+    }
+
     /// Runs held, over all candidates.
     pub fn runs(&self) -> usize {
         self.runs.len()
