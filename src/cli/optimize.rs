@@ -535,8 +535,9 @@ fn left_at_once(dir: &std::path::Path) -> String {
 
 /// The table of the runs' searches over candidates (`None` without
 /// one): n, value on the scene's grid, the same placement's value on the
-/// search grid, the bound, the gap between the bound and the value on the
-/// grid it covers, and seconds; then the bound's scope, once.
+/// search grid, the row's bound on the scene's grid (over the search's
+/// candidates), the gap between bound and value, and seconds; then the
+/// bound's scope, once.
 fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
     let short = locspace::fmt::short;
     let first = results
@@ -547,11 +548,13 @@ fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<Strin
         "n", "placing", "value", "search-grid", "bound", "gap%", "seconds"
     )];
     for r in results {
-        let Some(l) = &r.lattice else { continue };
-        let gap = if l.optimal {
+        let (Some(l), Some(bound)) = (&r.lattice, r.bound) else {
+            continue;
+        };
+        let gap = if l.optimal && r.search_grid == r.reported_grid {
             "optimal".to_string()
-        } else if l.bound > 0.0 {
-            format!("{:.1}", 100.0 * (l.bound - l.value).max(0.0) / l.bound)
+        } else if bound > 0.0 {
+            format!("{:.1}", 100.0 * (bound - r.value) / bound)
         } else {
             "0.0".to_string()
         };
@@ -561,29 +564,18 @@ fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<Strin
             r.placement.name(),
             r.value,
             l.value,
-            l.bound,
+            bound,
             gap,
             r.seconds
         ));
     }
     let (r, l) = first;
-    let [nx, ny, _] = r.search_grid;
-    let same = r.search_grid == r.reported_grid;
+    let [nx, ny, _] = r.reported_grid;
     lines.push(format!(
-        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}; footprints {} MiB) score on {}; gap: bound over the search-grid value{}",
+        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}) score on this grid ({nx} x {ny} cells, where value is judged); the returned placement is refined off those positions, so its value may pass it (a negative gap)",
         l.candidates,
         l.corners,
         short(l.spacing),
-        short(l.footprint_bytes as f64 / (1u64 << 20) as f64),
-        if same {
-            format!("this grid ({nx} x {ny} cells)")
-        } else {
-            format!(
-                "the search grid ({nx} x {ny} cells), not on the scene's grid ({} x {} cells) where value is judged",
-                r.reported_grid[0], r.reported_grid[1]
-            )
-        },
-        if same { "" } else { " (both on the search grid)" }
     ));
     Some(lines.join("\n"))
 }
@@ -648,7 +640,8 @@ fn target_line(
     }
 }
 
-/// "these 5013 wall positions on this grid": what the rows' bounds cover,
+/// "these 5013 wall positions on this grid" (the scene's: the rows' bounds
+/// are on it, [`locspace::optimize::sweep`]): what the rows' bounds cover,
 /// in the user's words (with both placements, each mode's count).
 fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
     let mut sets: Vec<(PlacementMode, usize)> = Vec::new();
@@ -659,7 +652,9 @@ fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<Strin
             sets.push((r.placement, l.candidates));
         }
     }
-    let r = results.iter().find(|r| r.lattice.is_some())?;
+    if sets.is_empty() {
+        return None;
+    }
     let what = match sets[..] {
         [(PlacementMode::Border, c)] => format!("these {c} wall positions"),
         [(PlacementMode::Inside, c)] => format!("these {c} positions"),
@@ -670,12 +665,5 @@ fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<Strin
             format!("these candidate positions ({})", each.join(", "))
         }
     };
-    let [nx, ny, _] = r.search_grid;
-    Some(if r.search_grid == r.reported_grid {
-        format!("{what} on this grid")
-    } else {
-        format!(
-            "{what} on the search grid ({nx} x {ny} cells; the scene's grid, where the target is judged, may score higher)"
-        )
-    })
+    Some(format!("{what} on this grid"))
 }

@@ -458,3 +458,67 @@ fn target_is_no_worse_than_ten_times_the_old_budget() {
         }
     }
 }
+
+/// Issue 42 item 1: with a search grid coarser than the scene's, each
+/// row's bound covers the scene's grid (where value is judged): it is at
+/// or above the scene-grid value of the row's placement over candidates
+/// (which lies on them), and `lower_bound_n` comes from those bounds.
+#[test]
+fn with_a_coarse_search_grid_the_rows_bounds_cover_the_scenes_grid() {
+    use locspace::optimize::Search;
+    use locspace::optimize::Space;
+    use locspace::optimize::score::candidates::CandidateSet;
+    let s = room();
+    let cfg = SweepConfig {
+        landmarks: (2..=7).collect(),
+        modes: vec![PlacementMode::Border],
+        objective: Objective::Projected,
+        seed: 2,
+        budget: 60,
+        population: 8,
+        search_resolution: Some(10),
+        d_lim: None,
+        target: Some(0.7),
+        route: None,
+        search: Search::Lattice,
+        candidate_spacing: Some(0.4),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let o = sweep::run(
+        sweep::new_state(&s, cfg),
+        BackendChoice::Cpu,
+        None,
+        &mut Never,
+        &mut SweepFolder::fresh(&tmp.path().join("t"), false).unwrap(),
+    )
+    .unwrap();
+    let engine = Engine::new(&s, BackendChoice::Cpu, None).unwrap();
+    let mut ev = Evaluator::new(&engine, Objective::Projected, None);
+    let set = CandidateSet::new(&Space::new(&s, PlacementMode::Border), 0.4).unwrap();
+    let pos = set.positions();
+    let mut differ = 0;
+    for r in &o.results {
+        assert_ne!(r.search_grid, r.reported_grid);
+        let l = r.lattice.as_ref().unwrap();
+        let bound = r.bound.expect("a row's bound");
+        let placed: Vec<DVec2> = l.placed.iter().map(|&c| pos[c]).collect();
+        let on_scene = ev.evaluate(&placed).unwrap().fitness.value;
+        assert!(
+            bound >= on_scene,
+            "n = {}: bound {bound} below the scene-grid value {on_scene} of its placement over candidates",
+            r.n
+        );
+        differ += (bound != l.bound) as usize;
+    }
+    assert!(differ > 0, "every row's bound is the search grid's");
+    let t = o.target.unwrap();
+    assert_eq!(
+        t.lower_bound_n,
+        sweep::fewest_by_bound(
+            &o.results,
+            &(2..=7).collect::<Vec<_>>(),
+            &[PlacementMode::Border],
+            0.7
+        )
+    );
+}

@@ -250,6 +250,14 @@ impl Bound {
         sub.min(lp.bound * (1.0 + 1e-8) + 1e-12)
     }
 
+    /// The LP solve's bound alone (to `params`), for grids where the
+    /// subgradient's passes over every item cost more than they gain.
+    pub fn lp_bound(&self, n: usize, params: &LpParams) -> f64 {
+        let all = sum_fixed(&self.weight);
+        let lp = self.lp.solve(n, None, None, params);
+        lp.bound.min(all) * (1.0 + 1e-8) + 1e-12
+    }
+
     /// The subgradient descent's bound (Polyak's steps aimed at `found`).
     fn subgradient(&self, n: usize, found: f64) -> f64 {
         let p = self.per_cell;

@@ -17,6 +17,7 @@
 //! - [`record`]: what a sweep records of each run (results.json's rows).
 //! - `runner`: the runs themselves ([`run`]), the hooks and the sink.
 
+mod certify;
 pub mod record;
 pub mod rerank;
 mod runner;

@@ -70,9 +70,10 @@ pub struct RunResult {
     /// placement by check-route's pose test (the final judge).
     pub route_check_fraction: Option<f64>,
     /// With the search over candidates: the upper bound on the objective
-    /// of any n of its candidates on the search grid (compare with
-    /// `lattice.value`, on that grid; not a bound off the lattice or on
-    /// the scene's grid).
+    /// of any n of its candidates on the scene's grid (compare with
+    /// `value`, on that grid; not a bound off the candidates, where the
+    /// returned placement may lie: [`super::certify`]). The search grid's
+    /// is `lattice.bound`.
     pub bound: Option<f64>,
     /// What the search over candidates found ([`crate::optimize::search::candidate_search::LatticeRecord`]).
     pub lattice: Option<crate::optimize::search::candidate_search::LatticeRecord>,

@@ -212,6 +212,7 @@ pub fn run(
         reported,
         candidate_searches: Vec::new(),
         route,
+        certificates: Default::default(),
         saved: Instant::now(),
     };
     let mut partial = None;
@@ -275,6 +276,8 @@ struct RunCtx<'a> {
     /// The candidates of each mode searched so far ([`Search::Lattice`]).
     candidate_searches: Vec<CandidateSearch>,
     route: Option<crate::route::Route>,
+    /// The candidates' bounds on the scene's grid (the rows' `bound`).
+    certificates: super::certify::Certificates,
     /// When the state was last handed to the sink.
     saved: Instant,
 }
@@ -503,7 +506,12 @@ impl RunCtx<'_> {
         if !interrupted {
             keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
+        let bound = match &lattice {
+            Some(l) => Some(self.row_bound(&space, n, l.bound)?),
+            None => None,
+        };
         let info = RunInfo {
+            bound,
             n,
             mode,
             value: finalists[chosen].reported_value,
@@ -519,6 +527,28 @@ impl RunCtx<'_> {
         };
         self.finish_run(&cands[chosen].positions(), info, sink)
             .map(Some)
+    }
+
+    /// The bound on the scene's grid of any `n` of `space`'s candidates
+    /// (`search_bound`: theirs on the search grid).
+    fn row_bound(&mut self, space: &Space, n: usize, search_bound: f64) -> Result<f64> {
+        let engines = self.engines;
+        let (objective, on_scene) = (self.config.objective, engines.search_engine.is_none());
+        let route = self.route.clone();
+        let mut certs = std::mem::take(&mut self.certificates);
+        let cs: &CandidateSearch = self.candidate_search(space)?;
+        let focus = (&engines.scene.roi[..], route.as_ref());
+        let b = certs.row_bound(
+            cs,
+            &engines.final_engine,
+            on_scene,
+            objective,
+            focus,
+            n,
+            search_bound,
+        );
+        self.certificates = certs;
+        b
     }
 
     /// Builds the best placement on the scene's grid (and the search grid),
@@ -578,7 +608,7 @@ impl RunCtx<'_> {
             backend: self.backend.to_string(),
             interrupted: info.interrupted,
             route_check_fraction,
-            bound: info.lattice.as_ref().map(|l| l.bound),
+            bound: info.bound,
             lattice: info.lattice,
             scene_file: format!("{stem}.toml"),
             picture: format!("{stem}.png"),
@@ -617,6 +647,8 @@ fn keep_warm_starts(
 
 /// What a finished run tells [`RunCtx::finish_run`].
 struct RunInfo {
+    /// The row's bound on the scene's grid ([`super::certify`]).
+    bound: Option<f64>,
     n: usize,
     mode: PlacementMode,
     /// The objective of the returned placement on the reported grid.
