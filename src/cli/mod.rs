@@ -149,8 +149,18 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
             scene.landmarks.len()
         )];
     }
+    let mounted = s
+        .list
+        .iter()
+        .filter(|h| h.offset != glam::DVec2::ZERO)
+        .count();
+    let placed = match mounted {
+        0 => "at the robot's centre".to_string(),
+        m if m == s.list.len() => "mounted off the robot's centre".to_string(),
+        m => format!("{m} of them mounted off the robot's centre"),
+    };
     let mut lines = vec![format!(
-        "sensors     {} at the robot's centre, l = {} distinct landmarks seen by any of them, {} landmarks",
+        "sensors     {} {placed}, l = {} distinct landmarks seen by any of them, {} landmarks",
         s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
@@ -161,8 +171,17 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
         } else {
             String::new()
         };
+        let at = if h.offset != glam::DVec2::ZERO {
+            format!(
+                ", at x {} y {} (robot frame)",
+                locspace::fmt::short(h.offset.x),
+                locspace::fmt::short(h.offset.y)
+            )
+        } else {
+            String::new()
+        };
         lines.push(format!(
-            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}",
+            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}{at}",
             h.name,
             deg(h.yaw.to_degrees()),
             deg(h.fov.to_degrees()),
@@ -297,6 +316,20 @@ pub fn finite(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A clap parser for a whole number >= 0 of type `T`, whose refusal says
+/// what is wrong in words (a negative one, one too large for `T`), not as
+/// Rust's parse error ("invalid digit found in string").
+pub fn whole<T: TryFrom<i128>>(s: &str) -> Result<T, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("{v} is below 0: give a whole number >= 0")),
+        Ok(v) => T::try_from(v).map_err(|_| format!("{v} is too large")),
+        Err(_) => Err(format!(
+            "`{}` is not a whole number: give one >= 0",
+            s.trim()
+        )),
+    }
+}
+
 /// A clap parser for a library enum declared with `locspace::named_enum!`:
 /// the names it lists are the library's own, so flags, files and messages
 /// spell every value alike.
@@ -346,6 +379,8 @@ const FLAGS: &[(&str, &str)] = &[
     ("imk_subtype", "--imk-subtype"),
     ("imk_size", "--imk-size"),
     ("imk_layer", "--imk-layer"),
+    ("markers_format", "--markers-format"),
+    ("candidate_spacing", "--candidate-spacing"),
     ("out", "--out"),
 ];
 
@@ -371,9 +406,27 @@ pub fn message(e: &anyhow::Error) -> String {
     format!("{e:#}")
 }
 
+/// The command line as clap reads it, where every value may be a negative
+/// number: `--seed -1` is then a value to refuse with its own words (the
+/// flag's range), not an unknown `-1` with clap's tip to write `-- -1`,
+/// which leads to another error. Set on every argument that takes a value,
+/// so a flag added later has it too.
+fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let negative = |a: clap::Arg| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    };
+    let cmd = Cli::command().mut_subcommands(move |s| s.mut_args(negative));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 /// Runs the command line; returns the exit code.
 pub fn run() -> i32 {
-    let cli = Cli::parse();
+    let cli = parse();
     signal::install();
     let result = match cli.command {
         Command::Build(a) => build::run(a),
