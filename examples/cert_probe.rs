@@ -24,7 +24,7 @@ fn main() -> anyhow::Result<()> {
         Scene::load(std::path::Path::new(path), &SceneOverrides::default())?
     };
     let engine = Engine::new(&scene, BackendChoice::Cpu, None)?;
-    let g = engine.env.grid;
+    let g = *engine.grid();
     let space = Space::new(&scene, PlacementMode::Border);
     let t0 = Instant::now();
     let set = CandidateSet::new(&space, spacing)?;
@@ -51,14 +51,14 @@ fn main() -> anyhow::Result<()> {
     let t1 = Instant::now();
     let cells = g.cells();
     let t = g.layers;
-    let need = engine.env.sensors.min_landmarks.max(1) as usize;
+    let need = engine.min_landmarks().max(1) as usize;
     let mut cover = vec![0u32; cells];
     for c in 0..fp.len() {
         for &x in fp.of(c).0 {
             cover[x as usize] += 1;
         }
     }
-    let area = engine.env.workspace.area();
+    let area = engine.area();
     let w = g.cell_area() / area;
     let weight: Vec<f64> = cover
         .iter()
@@ -136,13 +136,13 @@ pub fn search_probe(
     use locspace::optimize::score::coverage::Coverage;
     use locspace::optimize::search::lattice::Lattice;
     let pos = set.positions();
-    let l = engine.env.sensors.min_landmarks;
-    let focus = (&engine.env.workspace, &scene.roi[..], None);
+    let l = engine.min_landmarks();
+    let focus = (engine.workspace(), &scene.roi[..], None);
     let d = locspace::optimize::default_min_distance(scene);
     let cov = Coverage::new(
         fp,
         &pos,
-        &engine.env.grid,
+        engine.grid(),
         Objective::Projected,
         l,
         Some(d),

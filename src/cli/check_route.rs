@@ -52,7 +52,7 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
     // The tint of route.png: cells of L in some orientation, for context.
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
-    let g = &engine.env.grid;
+    let g = &build.grid;
     let cells = g.cells();
     let somewhere: Vec<bool> = (0..cells)
         .map(|x| (0..g.layers).any(|k| build.localizable[k * cells + x] != 0))
@@ -80,8 +80,8 @@ pub fn run(a: CheckRouteArgs) -> Result<i32> {
         check.min_landmarks
     );
     outln!(
-        "localized   {:.1}% of the route (by length; turns on the spot by their samples)",
-        100.0 * check.localized_fraction
+        "localized   {}% of the route (by length; turns on the spot by their samples)",
+        locspace::fmt::percent(Some(check.localized_fraction), 1)
     );
     if check.lost.is_empty() {
         outln!("lost        none");

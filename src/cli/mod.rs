@@ -70,7 +70,7 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         return drawing_lines(m, d);
     }
     let mut lines = vec![format!(
-        "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+        "map         {} ({} x {} px of {} m; {} free, {} occupied, {} unknown as {}); {}",
         m.yaml.display(),
         m.width,
         m.height,
@@ -79,19 +79,7 @@ pub fn map_lines(scene: &Scene, bare: bool) -> Vec<String> {
         m.occupied_pixels,
         m.unknown_pixels,
         m.unknown,
-        m.region_pixels,
-        m.edges_exact,
-        if m.simplify > 0.0 {
-            format!(
-                ", {} simplified within {} m",
-                m.edges,
-                locspace::fmt::short(m.simplify)
-            )
-        } else {
-            String::new()
-        },
-        m.holes,
-        m.pinches
+        outline_words(m)
     )];
     if bare {
         let d = locspace::scene::MAP_DEFAULTS;
@@ -109,42 +97,43 @@ fn drawing_lines(m: &locspace::map::MapInfo, d: &locspace::map::dxf::DrawingInfo
     vec![
         format!("drawing     {}", d.summary()),
         format!(
-            "raster      {} x {} px of {} m ({} free, {} occupied); region of {} px, outline of {} edges{} ({} holes, {} corner contacts closed)",
+            "raster      {} x {} px of {} m ({} free, {} occupied); {}",
             m.width,
             m.height,
             locspace::fmt::short(m.meta.resolution),
             m.free_pixels,
             m.occupied_pixels,
-            m.region_pixels,
-            m.edges_exact,
-            if m.simplify > 0.0 {
-                format!(
-                    ", {} simplified within {} m",
-                    m.edges,
-                    locspace::fmt::short(m.simplify)
-                )
-            } else {
-                String::new()
-            },
-            m.holes,
-            m.pinches
+            outline_words(m)
         ),
     ]
 }
 
-/// The summary lines of the sensors: one for `[sensor]` alone (as it
-/// always read), else l and then one line per sensor of `[[sensors]]`.
+/// The map's region and outline in words, for the map and drawing lines.
+fn outline_words(m: &locspace::map::MapInfo) -> String {
+    let simplified = if m.simplify > 0.0 {
+        format!(
+            ", {} simplified within {} m",
+            m.edges,
+            locspace::fmt::short(m.simplify)
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "region of {} px, outline of {} edges{simplified} ({} holes, {} corner contacts closed)",
+        m.region_pixels, m.edges_exact, m.holes, m.pinches
+    )
+}
+
+/// The summary lines of the sensors: one for `[sensor]` alone, else l and
+/// then one line per sensor of `[[sensors]]` ([`locspace::scene::Sensors::describe`]).
 pub fn sensor_lines(scene: &Scene) -> Vec<String> {
-    use locspace::fmt::deg;
-    let step = scene.grid.theta_step_deg;
-    let range = |r: Option<f64>| r.map_or("inf".to_string(), |r| format!("{r}"));
     let s = &scene.sensors;
-    if let Some(h) = s.only() {
+    let words = s.describe(scene.grid.theta_step_deg);
+    if s.only().is_some() {
         return vec![format!(
-            "sensor      range {}, opening {} deg (effective {} deg), l = {}, {} landmarks",
-            range(h.range),
-            deg(h.fov.to_degrees()),
-            deg(h.fov.to_degrees() - step),
+            "sensor      {}, l = {}, {} landmarks",
+            words[0],
             s.min_landmarks,
             scene.landmarks.len()
         )];
@@ -159,37 +148,62 @@ pub fn sensor_lines(scene: &Scene) -> Vec<String> {
         m if m == s.list.len() => "mounted off the robot's centre".to_string(),
         m => format!("{m} of them mounted off the robot's centre"),
     };
-    let mut lines = vec![format!(
+    let head = format!(
         "sensors     {} {placed}, l = {} distinct landmarks seen by any of them, {} landmarks",
         s.list.len(),
         s.min_landmarks,
         scene.landmarks.len()
-    )];
-    for h in &s.list {
-        let near = if h.min_range > 0.0 {
-            format!(" from {}", h.min_range)
-        } else {
-            String::new()
-        };
-        let at = if h.offset != glam::DVec2::ZERO {
-            format!(
-                ", at x {} y {} (robot frame)",
-                locspace::fmt::short(h.offset.x),
-                locspace::fmt::short(h.offset.y)
-            )
-        } else {
-            String::new()
-        };
-        lines.push(format!(
-            "  {:<9} yaw {} deg, opening {} deg (effective {} deg), range {}{near}{at}",
-            h.name,
-            deg(h.yaw.to_degrees()),
-            deg(h.fov.to_degrees()),
-            deg(h.fov.to_degrees() - step),
-            range(h.range)
-        ));
-    }
-    lines
+    );
+    [head]
+        .into_iter()
+        .chain(words.iter().map(|w| format!("  {w}")))
+        .collect()
+}
+
+/// The summary lines of a placement's measures, as `build` and `evaluate`
+/// print them; a measure the evaluator did not count shows "-".
+pub fn measure_lines(m: &locspace::measures::Measures) -> Vec<String> {
+    use locspace::fmt::{or_dash, percent, short};
+    let largest = (m.component_list.first()).map_or(String::new(), |c| {
+        let share = c.volume / m.volume.max(f64::MIN_POSITIVE);
+        format!(" (largest {}% of the volume)", percent(Some(share), 1))
+    });
+    let triangulation = match m.triangulation_quality {
+        Some(q) => format!(
+            "{}% of the volume has a landmark pair at 30..150 deg",
+            percent(Some(q), 1)
+        ),
+        None => "n/a (not counted)".to_string(),
+    };
+    vec![
+        format!(
+            "volume      {}% of W x 2pi ({:.4} units^2 rad)",
+            percent(Some(m.volume_fraction), 2),
+            m.volume
+        ),
+        format!(
+            "components  {}{largest}; {} of at least {} units^2 rad counted in C",
+            or_dash(m.components, |c| c.to_string()),
+            or_dash(m.components_counted, |c| c.to_string()),
+            short(m.min_component)
+        ),
+        format!(
+            "projected   {}% of W (some orientation)",
+            percent(m.projected_area_fraction, 2)
+        ),
+        format!(
+            "secure      {}% of W (every orientation)",
+            percent(m.secure_area_fraction, 2)
+        ),
+        format!("triangulation {triangulation}"),
+        format!(
+            "cost        C = K * volume / counted components = {} (K = {:.3}, d_min {}, d_lim {})",
+            or_dash(m.cost, |c| format!("{c:.4}")),
+            m.k_factor,
+            or_dash(m.d_min, |d| format!("{d:.3}")),
+            m.d_lim.map_or("none".into(), short)
+        ),
+    ]
 }
 
 /// The scene and the values that override it.
@@ -204,11 +218,11 @@ pub struct SceneArgs {
     #[arg(long, conflicts_with = "resolution", value_parser = finite, allow_hyphen_values = true)]
     pub cell_size: Option<f64>,
     /// Layer width in degrees (must divide 360).
-    #[arg(long = "theta-step", value_parser = finite, allow_hyphen_values = true)]
-    pub theta_step: Option<f64>,
+    #[arg(long = "theta-step", value_name = "THETA_STEP", value_parser = finite, allow_hyphen_values = true)]
+    pub theta_step_deg: Option<f64>,
     /// Sensor opening in degrees.
-    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
-    pub fov: Option<f64>,
+    #[arg(long = "fov", value_name = "FOV", value_parser = finite, allow_hyphen_values = true)]
+    pub fov_deg: Option<f64>,
     /// Sensor range in scene units, or "inf".
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<String>,
@@ -242,8 +256,8 @@ impl SceneArgs {
         let ov = SceneOverrides {
             resolution: self.resolution,
             cell_size: self.cell_size,
-            theta_step_deg: self.theta_step,
-            fov_deg: self.fov,
+            theta_step_deg: self.theta_step_deg,
+            fov_deg: self.fov_deg,
             range,
             min_landmarks: self.min_landmarks,
             min_distance: self.min_distance,
@@ -343,53 +357,20 @@ where
         .map(|s| s.parse::<T>().expect("clap admits only the listed names"))
 }
 
-/// The flag that sets each library parameter ([`locspace::Error::Parameter`]
-/// names), so that a refusal names what the user typed.
-const FLAGS: &[(&str, &str)] = &[
-    ("resolution", "--resolution"),
-    ("cell_size", "--cell-size"),
-    ("theta_step_deg", "--theta-step"),
-    ("fov_deg", "--fov"),
-    ("range", "--range"),
-    ("min_landmarks", "--min-landmarks"),
-    ("min_distance", "--min-distance"),
-    ("simplify", "--simplify"),
-    ("min_component", "--min-component"),
-    ("landmarks", "--landmarks"),
-    ("placement", "--placement"),
-    ("objective", "--objective"),
-    ("population", "--population"),
-    ("budget", "--budget"),
-    ("search_resolution", "--search-resolution"),
-    ("target", "--target"),
-    ("rotation_weight", "--rotation-weight"),
-    ("radius", "--radius"),
-    ("pan_limit_deg", "--pan-limit"),
-    ("start", "--start"),
-    ("goal", "--goal"),
-    ("start_pan", "--start-pan"),
-    ("goal_pan", "--goal-pan"),
-    ("layer_deg", "--layer-deg"),
-    ("placements", "--placements"),
-    ("positions", "--landmarks"),
-    ("nav2_speed_floor", "--nav2-speed-floor"),
-    ("tag_z", "--tag-z"),
-    ("tag_size", "--tag-size"),
-    ("imk_type", "--imk-type"),
-    ("imk_subtype", "--imk-subtype"),
-    ("imk_size", "--imk-size"),
-    ("imk_layer", "--imk-layer"),
-    ("markers_format", "--markers-format"),
-    ("candidate_spacing", "--candidate-spacing"),
-    ("out", "--out"),
-];
-
-/// The flag of a library parameter, or the parameter's own name.
-pub fn flag_of(name: &str) -> &str {
-    FLAGS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map_or(name, |(_, f)| f)
+/// The flag of a library parameter ([`locspace::Error::Parameter`]
+/// names): the flag whose field bears the parameter's name (the flags'
+/// fields are named as the library's parameters, whatever their spelling
+/// on the command line: `theta_step_deg` is `--theta-step`), else the
+/// parameter's own name. Read from the flags' definitions, so a new flag
+/// needs no entry here.
+pub fn flag_of(name: &str) -> String {
+    use clap::CommandFactory;
+    let cmd = Cli::command();
+    let long = (cmd.get_subcommands())
+        .flat_map(|c| c.get_arguments())
+        .find(|a| a.get_id() == name)
+        .and_then(|a| a.get_long());
+    long.map_or_else(|| name.to_string(), |l| format!("--{l}"))
 }
 
 /// The message of an error for the user: library parameters under their

@@ -64,8 +64,8 @@ pub struct PlanArgs {
     #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
     pub radius: Option<f64>,
     /// Override the scene's [robot] pan_limit_deg.
-    #[arg(long = "pan-limit", value_parser = super::finite, allow_hyphen_values = true)]
-    pub pan_limit: Option<f64>,
+    #[arg(long = "pan-limit", value_name = "PAN_LIMIT", value_parser = super::finite, allow_hyphen_values = true)]
+    pub pan_limit_deg: Option<f64>,
     /// Keep the raster path (no straight shortcuts).
     #[arg(long = "no-smooth")]
     pub no_smooth: bool,
@@ -129,8 +129,8 @@ fn queries(a: &PlanArgs, scene: &locspace::Scene) -> Result<Vec<PlanQuery>> {
 
 pub fn run(a: PlanArgs) -> Result<i32> {
     let mut scene = a.scene.load()?;
-    if a.radius.is_some() || a.pan_limit.is_some() {
-        scene = scene.with_robot(a.radius, a.pan_limit)?;
+    if a.radius.is_some() || a.pan_limit_deg.is_some() {
+        scene = scene.with_robot(a.radius, a.pan_limit_deg)?;
     }
     let queries = queries(&a, &scene)?;
     let opts = PlanOptions {
@@ -143,12 +143,7 @@ pub fn run(a: PlanArgs) -> Result<i32> {
     let generation = a.out.begin("plan", "plan", &a.scene, false)?;
     let engine = a.backend.engine(&scene)?;
     let build = engine.build(&scene.landmark_positions(), None)?;
-    let rs = RobotSpace::new(
-        &scene,
-        &engine.env.grid,
-        &engine.env.free,
-        &build.localizable,
-    )?;
+    let rs = RobotSpace::new(&scene, &build.grid, &build.free, &build.localizable)?;
     let planner = Planner::new(&scene, &rs);
     // Every query is judged before the first is planned, so a bad one is
     // refused before any work and names where it was given.

@@ -10,8 +10,9 @@
 use super::backdrop;
 use super::canvas::Canvas;
 use super::colour::{Color, GREY, WHITE, ramp};
-use super::layout::{Legend, fmt_deg, pct};
-use crate::engine::{Build, Engine};
+use super::layout::Legend;
+use crate::engine::Build;
+use crate::fmt::{deg, percent};
 use crate::grid::Grid;
 use crate::map::backdrop::Backdrop;
 use crate::measures::{Components, NO_COMPONENT};
@@ -78,8 +79,8 @@ pub struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    pub fn new(scene: &'a Scene, engine: &'a Engine, build: &'a Build) -> Ctx<'a> {
-        let grid = engine.env.grid;
+    pub fn new(scene: &'a Scene, build: &'a Build) -> Ctx<'a> {
+        let grid = build.grid;
         let comps = &build.components;
         let mut rank_of = vec![NO_COMPONENT; comps.count];
         for (r, id) in comps.by_size().into_iter().enumerate() {
@@ -115,7 +116,7 @@ impl<'a> Ctx<'a> {
         Ctx {
             scene,
             grid,
-            free: &engine.env.free,
+            free: &build.free,
             counts: &build.layers.counts,
             l: scene.sensors.min_landmarks,
             max_count: build.layers.counts.par_iter().copied().max().unwrap_or(0),
@@ -267,61 +268,40 @@ impl<'a> Ctx<'a> {
         v
     }
 
-    /// The subtitle lines: scene, sensor, grid.
+    /// The subtitle lines: scene, sensors ([`Sensors::describe`]), grid.
+    ///
+    /// [`Sensors::describe`]: crate::scene::Sensors::describe
     pub fn sensor_text(&self) -> Vec<String> {
         let s = &self.scene.sensors;
-        let range = |r: Option<f64>| r.map_or("infinite".into(), |r| format!("{r}"));
-        let first = match s.only() {
-            Some(h) => format!(
-                "{}: sensor opening {} deg (voxels counted with {} deg), range {}, l = {} landmarks needed, {} landmarks",
+        let words = s.describe(self.step_deg);
+        let needed = format!(
+            "l = {} landmarks needed, {} landmarks",
+            s.min_landmarks,
+            self.points.len()
+        );
+        let mut lines = match s.only() {
+            Some(_) => vec![format!(
+                "{}: sensor {}, {needed}",
+                self.scene.name, words[0]
+            )],
+            None => [format!(
+                "{}: {} sensors, {needed}",
                 self.scene.name,
-                fmt_deg(h.fov.to_degrees()),
-                fmt_deg(h.fov.to_degrees() - self.step_deg),
-                range(h.range),
-                s.min_landmarks,
-                self.points.len(),
-            ),
-            None => {
-                let names: Vec<String> = (s.list.iter())
-                    .map(|h| {
-                        let at = if h.offset != glam::DVec2::ZERO {
-                            format!(
-                                " mounted at ({}, {})",
-                                crate::fmt::short(h.offset.x),
-                                crate::fmt::short(h.offset.y)
-                            )
-                        } else {
-                            String::new()
-                        };
-                        format!(
-                            "{} {} deg at {} deg{at}, range {}",
-                            h.name,
-                            fmt_deg(h.fov.to_degrees()),
-                            fmt_deg(h.yaw.to_degrees()),
-                            range(h.range)
-                        )
-                    })
-                    .collect();
-                format!(
-                    "{}: sensors {}; l = {} landmarks needed, {} landmarks",
-                    self.scene.name,
-                    names.join("; "),
-                    s.min_landmarks,
-                    self.points.len(),
-                )
-            }
+                s.list.len()
+            )]
+            .into_iter()
+            .chain(words.iter().map(|w| format!("  {w}")))
+            .collect(),
         };
-        vec![
-            first,
-            format!(
-                "grid {} x {} cells of {:.4} x {} layers of {} deg; north up",
-                self.grid.nx,
-                self.grid.ny,
-                self.grid.h,
-                self.grid.layers,
-                fmt_deg(self.step_deg),
-            ),
-        ]
+        lines.push(format!(
+            "grid {} x {} cells of {:.4} x {} layers of {} deg; north up",
+            self.grid.nx,
+            self.grid.ny,
+            self.grid.h,
+            self.grid.layers,
+            deg(self.step_deg),
+        ));
+        lines
     }
 
     /// The subtitle lines after a line of its own.
@@ -348,7 +328,7 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
             format!(
                 "#{}: {} of L, {} voxels",
                 r + 1,
-                pct(comp.volume / total),
+                percent(Some(comp.volume / total), 1) + "%",
                 comp.voxels
             ),
         ));
@@ -358,7 +338,7 @@ pub fn component_legend(ctx: &Ctx, shown: usize) -> Vec<Legend> {
         v.push(Legend::Text(format!(
             "+ {} smaller: {} of L together",
             m.component_list.len() - shown,
-            pct(rest / total)
+            percent(Some(rest / total), 1) + "%"
         )));
     }
     v

@@ -147,15 +147,15 @@ fn the_candidates_bound_equals_an_exact_lp_solve_on_small_scenes() {
         };
         let fp = set.footprints(&engine).unwrap();
         let pos = set.positions();
-        let l = engine.env.sensors.min_landmarks;
-        let focus = (&engine.env.workspace, &s.roi[..], None);
+        let l = engine.min_landmarks();
+        let focus = (engine.workspace(), &s.roi[..], None);
         for o in [
             Objective::Volume,
             Objective::Projected,
             Objective::Secure,
             Objective::Accuracy,
         ] {
-            let mut b = Bound::new(&fp, &engine.env.grid, o, l, focus).unwrap();
+            let mut b = Bound::new(&fp, engine.grid(), o, l, focus).unwrap();
             b.lp_params = EXACT;
             let (weight, need) = b.lp().weights();
             let covers: Vec<Vec<usize>> = (0..pos.len())
@@ -168,7 +168,7 @@ fn the_candidates_bound_equals_an_exact_lp_solve_on_small_scenes() {
                     (got - exact).abs() <= 1e-6 * exact.abs() + 1e-9,
                     "seed {seed} {o:?} n {n}: bound {got}, exact LP {exact}"
                 );
-                let cov = Coverage::new(&fp, &pos, &engine.env.grid, o, l, None, n, focus).unwrap();
+                let cov = Coverage::new(&fp, &pos, engine.grid(), o, l, None, n, focus).unwrap();
                 let mut all = Lattice::new(cov, &pos, None);
                 let (best, _) = exhaustive(&mut all, n, u64::MAX).unwrap();
                 let opt = all.cov.unscaled_value(best);

@@ -131,10 +131,7 @@ impl App {
     /// The spacing edits and the search keep: `optimize`'s (the scene's
     /// `min_distance`, else 2% of the workspace's diagonal).
     pub fn spacing(&self) -> f64 {
-        self.scene
-            .optimize
-            .min_distance
-            .unwrap_or_else(|| locspace::optimize::default_min_distance(&self.scene))
+        locspace::optimize::sweep::d_lim_of(&self.scene)
     }
 
     /// Writes markers.csv and scene.toml of `positions` (with `names`, when
@@ -194,12 +191,15 @@ impl App {
         let status = s.status.clone();
         drop(s);
         let app = self.clone();
+        // What `optimize` runs on the scene unless told otherwise (the
+        // library's defaults), with the budget asked.
+        let defaults = locspace::optimize::SweepConfig::for_scene(&self.scene);
         let settings = Settings {
             budget,
-            population: super::super::optimize::DEFAULT_POPULATION,
-            seed: 1,
-            search_resolution: Some(super::super::optimize::DEFAULT_SEARCH_RESOLUTION),
-            d_lim: Some(self.spacing()),
+            population: defaults.population,
+            seed: defaults.seed,
+            search_resolution: defaults.search_resolution,
+            d_lim: defaults.d_lim,
             placement: self.scene.optimize.placement,
         };
         std::thread::spawn(move || {

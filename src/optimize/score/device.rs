@@ -12,7 +12,7 @@
 //! software adapter, no); `Evaluator::use_device` overrides it. A device
 //! error gives the device path up for the evaluator's life, with a notice,
 //! and the batch is scored on the CPU: the same scores, as the device twin
-//! is tested equal to the CPU (tests/device_fitness.rs).
+//! is tested equal to the CPU (tests/all/device_fitness.rs).
 //!
 //! Owns which jobs go to the device and the bases' uploads; never decides
 //! what a child is, nor computes a measure itself, nor knows the
@@ -48,8 +48,8 @@ pub(super) fn score_on_device<'f>(
     if !engine.has_device() {
         return Ok(Vec::new());
     }
-    let g = &engine.env.grid;
-    let l = engine.env.sensors.min_landmarks.min(255) as u8;
+    let g = engine.grid();
+    let l = engine.min_landmarks().min(255) as u8;
     let picked: Vec<(usize, &Scored, Moved)> = (jobs.iter().enumerate())
         .filter(|(_, j)| j.positions.len() >= l as usize)
         .filter_map(|(i, j)| {

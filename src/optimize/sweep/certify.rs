@@ -57,13 +57,13 @@ impl Certificates {
             Some(i) => i,
             None => {
                 let fp = cs.set.footprints(scene_engine)?;
-                let env = &scene_engine.env;
+                let e = scene_engine;
                 let b = Bound::new(
                     &fp,
-                    &env.grid,
+                    e.grid(),
                     objective,
-                    env.sensors.min_landmarks,
-                    (&env.workspace, roi, route),
+                    e.min_landmarks(),
+                    (e.workspace(), roi, route),
                 )?;
                 self.bounds.push((cs.mode, b));
                 self.bounds.len() - 1

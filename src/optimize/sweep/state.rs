@@ -39,13 +39,7 @@ pub fn state_digest(st: &SweepState) -> String {
         json(&st.warm_starts),
         json(&st.lattice_warm_starts),
     ];
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for part in &parts {
-        for b in part.bytes().chain([0]) {
-            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
+    fnv(parts.iter().flat_map(|p| p.bytes().chain([0])))
 }
 
 /// Sets `st`'s digest to what it holds now: after a run finishes (its
@@ -54,12 +48,12 @@ pub(crate) fn seal(st: &mut SweepState) {
     st.digest = state_digest(st);
 }
 
-/// FNV-1a (64 bits) of bytes, in hex.
-fn fnv(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
+/// FNV-1a (64 bits) of bytes, in hex: the digest of state.json's contents
+/// and of its input files.
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> String {
+    let h = (bytes.into_iter()).fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
     format!("{h:016x}")
 }
 
@@ -81,7 +75,7 @@ pub fn input_files(scene: &Scene) -> Vec<InputFile> {
     paths
         .into_iter()
         .map(|p| InputFile {
-            digest: std::fs::read(&p).map_or_else(|_| "unreadable".into(), |b| fnv(&b)),
+            digest: std::fs::read(&p).map_or_else(|_| "unreadable".into(), fnv),
             path: p.display().to_string(),
         })
         .collect()
@@ -236,8 +230,13 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
     Ok(())
 }
 
-/// A fresh state for a scene and configuration.
+/// A fresh state for a scene and configuration, its search resolved
+/// (`auto` is never saved: [`SweepConfig::resolved_search`]).
 pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
+    let config = SweepConfig {
+        search: config.resolved_search(),
+        ..config
+    };
     let mut st = SweepState {
         version: STATE_VERSION,
         scene_origin: scene.origin.clone(),
@@ -252,4 +251,16 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
     };
     seal(&mut st);
     st
+}
+
+#[cfg(test)]
+mod tests {
+    /// The published FNV-1a 64 test vectors, so that a digest saved in a
+    /// state.json reads back equal.
+    #[test]
+    fn fnv_is_fnv1a_64() {
+        assert_eq!(super::fnv(*b""), "cbf29ce484222325");
+        assert_eq!(super::fnv(*b"a"), "af63dc4c8601ec8c");
+        assert_eq!(super::fnv(*b"foobar"), "85944171f73967e8");
+    }
 }
