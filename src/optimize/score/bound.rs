@@ -153,22 +153,7 @@ impl Bound {
             }
         };
         let (offsets, runs_out) = item_runs(fp, t, per_cell, &weight, layer_of.as_deref());
-        // The LP's runs: item indices, consecutive ones merged (a
-        // footprint's cells come in runs along the grid's rows).
-        let (mut lp_offsets, mut lp_runs) = (vec![0], Vec::<[u32; 2]>::new());
-        for c in 0..offsets.len() - 1 {
-            let first = lp_runs.len();
-            for &(x, lo, hi) in &runs_out[offsets[c]..offsets[c + 1]] {
-                let at = x * per_cell as u32;
-                let (a, b) = (at + lo as u32, at + hi as u32);
-                let open = lp_runs.len() > first;
-                match lp_runs.last_mut() {
-                    Some(last) if open && last[1] == a => last[1] = b,
-                    _ => lp_runs.push([a, b]),
-                }
-            }
-            lp_offsets.push(lp_runs.len());
-        }
+        let (lp_offsets, lp_runs) = lp_runs(&offsets, &runs_out, per_cell);
         let lp = CoverLp::new(weight.clone(), need as f64, lp_offsets, lp_runs);
         Ok(Bound {
             per_cell,
@@ -361,6 +346,31 @@ fn item_runs(
         offsets.push(runs_out.len());
     }
     (offsets, runs_out)
+}
+
+/// The LP's runs of each candidate: item indices (cell * `per_cell` +
+/// layer), consecutive ones merged (a footprint's cells come in runs along
+/// the grid's rows).
+fn lp_runs(
+    offsets: &[usize],
+    runs_out: &[(u32, u16, u16)],
+    per_cell: usize,
+) -> (Vec<usize>, Vec<[u32; 2]>) {
+    let (mut lp_offsets, mut lp_runs) = (vec![0], Vec::<[u32; 2]>::new());
+    for c in 0..offsets.len() - 1 {
+        let first = lp_runs.len();
+        for &(x, lo, hi) in &runs_out[offsets[c]..offsets[c + 1]] {
+            let at = x * per_cell as u32;
+            let (a, b) = (at + lo as u32, at + hi as u32);
+            let open = lp_runs.len() > first;
+            match lp_runs.last_mut() {
+                Some(last) if open && last[1] == a => last[1] = b,
+                _ => lp_runs.push([a, b]),
+            }
+        }
+        lp_offsets.push(lp_runs.len());
+    }
+    (lp_offsets, lp_runs)
 }
 
 /// The first and second run of layers of `r` among `t`: [a, b) and [0, c).

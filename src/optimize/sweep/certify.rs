@@ -1,4 +1,4 @@
-//! The rows' bound on the scene's grid (issue 42, item 1): the grid the
+//! The rows' bound on the scene's grid: the grid the
 //! target is judged on and `build`/`evaluate` report. The search over
 //! candidates runs on the search grid; here the same candidates'
 //! footprints are made once per mode on the scene's grid, and each row's

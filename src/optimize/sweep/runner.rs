@@ -435,12 +435,10 @@ impl RunCtx<'_> {
         if !interrupted {
             keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
         }
-        let bound = match &lattice {
-            Some(l) => Some(self.row_bound(&space, n, l.bound)?),
-            None => None,
-        };
         let info = RunInfo {
-            bound,
+            bound: (lattice.as_ref())
+                .map(|l| self.row_bound(&space, n, l.bound))
+                .transpose()?,
             n,
             mode,
             value: finalists[chosen].reported_value,
