@@ -20,6 +20,7 @@
 //!   files its earlier runs lack.
 //! - `runner`: the runs themselves ([`run`]).
 
+mod certify;
 pub mod record;
 pub mod rerank;
 mod runner;
