@@ -6,7 +6,7 @@
 //! removed. Steps are reached with the binary's testing aid
 //! `LOCSPACE_TEST_SWAP_STEP` (src/cli/out.rs) and the library's swap hook.
 
-use crate::common::bin;
+use crate::common::{bin, stderr};
 use locspace::output::generation::{Generation, Phase, Step};
 use std::collections::BTreeMap;
 use std::io::BufRead;
@@ -14,10 +14,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 
 const SWAP_STEP: &str = "LOCSPACE_TEST_SWAP_STEP";
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Every file under `dir` (relative name, `/` joined) with its bytes, the
 /// lock aside.

@@ -9,14 +9,10 @@ use locspace::{BackendChoice, Scene, SceneOverrides};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-use crate::common::bin;
+use crate::common::{bin, stderr};
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Runs with stdout (or stderr) a pipe whose reader has gone away.

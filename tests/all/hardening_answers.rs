@@ -2,7 +2,7 @@
 //! Each test names its item, is of the class of inputs the item names, and
 //! failed on the code before its fix.
 
-use crate::common::{Rng, bin};
+use crate::common::{Rng, bin, refused, stderr};
 use glam::DVec2;
 use locspace::error::Error;
 use locspace::geometry::heading_deg;
@@ -10,19 +10,6 @@ use locspace::scene::{facing, parse_scene, same_marker_tolerance};
 use locspace::{BackendChoice, Engine, Scene, SceneOverrides};
 use std::path::Path;
 use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn refused(o: &Output, words: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{e}");
-    for w in words {
-        assert!(e.contains(w), "{w:?} not in: {e}");
-    }
-    assert!(!e.contains("internal error"), "{e}");
-}
 
 const U_SHAPE: &str = include_str!("../../scenes/u_shape.toml");
 

@@ -3,26 +3,12 @@
 //! item; a class of flags is listed from what the binary defines (its
 //! `--help`); each failed on the code before its fix.
 
-use crate::common::bin;
+use crate::common::{bin, refused, stderr};
 use locspace::SceneOverrides;
 use locspace::grid::Grid;
 use locspace::planner::PlanOptions;
 use locspace::scene::parse_scene;
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn refused(o: &Output, words: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{e}");
-    for w in words {
-        assert!(e.contains(w), "{w:?} not in: {e}");
-    }
-    assert!(!e.contains("internal error"), "{e}");
-}
 
 /// The subcommands that take arguments (`adapters` takes none).
 const COMMANDS: [&str; 6] = [

@@ -3,15 +3,11 @@
 //! rule 4 that are checked before work: each test named after what a
 //! hostile but ordinary user met, and each fails on the code before the fix.
 
-use crate::common::bin;
+use crate::common::{bin, stderr};
 use glam::DVec2;
 use locspace::{Scene, SceneOverrides};
 use std::path::{Path, PathBuf};
 use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The shipped warehouse map (YAML and PGM) copied into `dir`, with the
 /// YAML's lines `key: value` replaced by `edits`; the YAML's path.

@@ -7,11 +7,7 @@ use std::path::Path;
 use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::common::bin;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use crate::common::{bin, stderr};
 
 /// The small sweep every test runs: two runs (n = 3, 4 inside) of 60
 /// evaluations each.

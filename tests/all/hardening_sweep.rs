@@ -4,25 +4,12 @@
 //! asked for, a marker format that cannot hold the scene. Each test names
 //! its item and failed on the code before its fix.
 
-use crate::common::{SMALL_SWEEP, bin};
+use crate::common::{SMALL_SWEEP, bin, refused, stderr};
 use locspace::optimize::sweep::{self, SweepConfig};
 use locspace::optimize::{Objective, PlacementMode, Search};
 use locspace::{Scene, SceneOverrides};
 use std::path::Path;
 use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn refused(o: &Output, words: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{e}");
-    for w in words {
-        assert!(e.contains(w), "{w:?} not in: {e}");
-    }
-    assert!(!e.contains("internal error"), "{e}");
-}
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()

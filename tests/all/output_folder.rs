@@ -5,15 +5,11 @@
 //! masks where they are, and a name YAML cannot hold is refused; every
 //! error names the file in the output folder, never the staging folder.
 
-use crate::common::bin;
+use crate::common::{bin, stderr};
 use crate::generation::snapshot;
 use std::io::BufRead;
 use std::path::Path;
-use std::process::{Output, Stdio};
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Stdio;
 
 const CPU: [&str; 4] = ["--backend", "cpu", "--resolution", "24"];
 

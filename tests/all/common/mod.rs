@@ -8,6 +8,22 @@ pub mod scale_warehouse;
 
 /// The binary under test, run from the package root (where the tests' paths
 /// to scenes/ are relative to).
+/// A command's standard error as text.
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts that a command was refused as bad input (exit 2) with a message
+/// holding every one of `words`, and no internal error.
+pub fn refused(o: &std::process::Output, words: &[&str]) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    for w in words {
+        assert!(e.contains(w), "{w:?} not in: {e}");
+    }
+    assert!(!e.contains("internal error"), "{e}");
+}
+
 pub fn bin() -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_locspace-gpu"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
