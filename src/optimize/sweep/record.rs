@@ -72,7 +72,7 @@ pub struct RunResult {
     /// With the search over candidates: the upper bound on the objective
     /// of any n of its candidates on the scene's grid (compare with
     /// `value`, on that grid; not a bound off the candidates, where the
-    /// returned placement may lie: [`super::certify`]). The search grid's
+    /// returned placement may lie: `certify`). The search grid's
     /// is `lattice.bound`.
     pub bound: Option<f64>,
     /// What the search over candidates found ([`crate::optimize::search::candidate_search::LatticeRecord`]).
