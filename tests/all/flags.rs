@@ -12,7 +12,7 @@ use std::path::Path;
 
 /// Parameter names no flag sets: the GPU engine's and the evaluator's
 /// arguments (a caller's mistake, not a user's), the region graph's size,
-/// and the scene file's `[workspace] dxf_resolution`.
+/// and the scene file's `[workspace] dxf_resolution` and `[[mount_zone]]`s.
 const NOT_FLAGS: &[&str] = &[
     "children",
     "counts",
@@ -21,6 +21,7 @@ const NOT_FLAGS: &[&str] = &[
     "env",
     "fps",
     "grid",
+    "mount_zone",
     "regions",
 ];
 

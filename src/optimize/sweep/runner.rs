@@ -360,8 +360,7 @@ impl RunCtx<'_> {
         let mut interrupted = false;
         // Whether this run's first whole generation was handed over, and
         // whether `state.current` has changed since the last hand-over.
-        let mut handed = false;
-        let mut unsaved = false;
+        let (mut handed, mut unsaved) = (false, false);
         let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
             n,
             placement: mode,
