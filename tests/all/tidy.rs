@@ -12,7 +12,7 @@ const MAX_FILE_LINES: usize = 700;
 
 /// Files over [`MAX_FILE_LINES`] today, each to be split; the list may only
 /// shrink (a listed file within the rule fails too, so that it leaves).
-const KNOWN_LONG_FILES: &[&str] = &["src/optimize/score/lp.rs", "src/visibility/mod.rs"];
+const KNOWN_LONG_FILES: &[&str] = &[];
 
 /// The .rs files of src/, at every depth, relative to the package root.
 fn sources() -> Vec<String> {
