@@ -26,7 +26,12 @@ impl SweepSink for Drop {
     fn best(&mut self, _: &RunResult, _: &Scene, _: &Scene, _: &Build) -> locspace::Result<()> {
         Ok(())
     }
-    fn results(&mut self, _: &[RunResult], _: &SweepConfig) -> locspace::Result<()> {
+    fn results(
+        &mut self,
+        _: &[RunResult],
+        _: &[locspace::optimize::sweep::BoundCheck],
+        _: &SweepConfig,
+    ) -> locspace::Result<()> {
         Ok(())
     }
 }

@@ -89,19 +89,19 @@ pub struct SweepArgs {
     /// Population size (at least 2): the genetic algorithm's (objectives other than accuracy); for the default objective's local search (accuracy), how many of the best distinct placements it reached are kept, from which the re-ranking on the scene's grid takes up to 8.
     #[arg(long, default_value_t = sweep::DEFAULT_POPULATION, value_parser = super::whole::<usize>)]
     pub population: usize,
-    /// Cells along the longer side during the search (the best placements are then re-evaluated on the scene's grid); a value at or above the scene's searches on the scene's grid.
-    #[arg(long, default_value_t = sweep::DEFAULT_SEARCH_RESOLUTION)]
-    pub search_resolution: u32,
+    /// Cells along the longer side during the search (the results are judged on the scene's grid); a value at or above the scene's searches on the scene's grid. Default: the grid follows the site, cells of 0.4 (metres on a map), or 128 cells along the longer side where that is finer.
+    #[arg(long, value_parser = super::whole::<u32>)]
+    pub search_resolution: Option<u32>,
     /// A route the robot drives (CSV x,y,theta_deg, as check-route reads it): what --objective route scores, and every result reports its check-route fraction.
     #[arg(long, value_name = "ROUTE.csv")]
     pub route: Option<PathBuf>,
-    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n goes up through --landmarks, each run warm-started from the best of n - 1, and stops at the first n that reaches it; exit 4 when none does.
+    /// The fewest landmarks that reach this value of the objective (e.g. --objective projected --target 0.9): n is bracketed within --landmarks (doubled from its start until one reaches it, then bisected; with the search over candidates each n first checked against their bound, which rules it out without a search when below), each run warm-started from the returned placement of the largest n run below it; exit 4 when none does.
     #[arg(long, value_parser = super::finite, allow_hyphen_values = true)]
     pub target: Option<f64>,
-    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum, with a bound on how far from the best of those candidates; then the local search off the lattice), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
+    /// The search of each run: lattice (exact gains over candidate markers along the walls, or on a lattice inside, to a local optimum on the search grid, then moves among the candidates on the scene's grid; the placement returned lies on them, with a bound on what any n of them score), sampled (a greedy start, then the local search or the GA, with --budget evaluations), or auto (lattice for every objective but cost and accuracy, measured slower there).
     #[arg(long, value_parser = super::named::<Search>(Search::names()), default_value_t = SweepConfig::default().search)]
     pub search: Search,
-    /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
+    /// Spacing of the candidate markers of --search lattice along the walls (plus every corner), in scene units: those the bound covers and the returned placement lies on (default: the scene's cell size). The search itself runs over candidates no closer than the search grid's cell, and the inside lattice has that spacing.
     #[arg(long, value_parser = super::finite)]
     pub candidate_spacing: Option<f64>,
 }
@@ -213,9 +213,13 @@ impl Hooks for CliHooks {
     }
 }
 
-/// The state to run, the folder it goes to, fresh or resumed, and the
-/// spacing line of the summary.
-fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFolder, String)> {
+/// The state to run, the folder it goes to, fresh or resumed, the
+/// spacing line of the summary, and whether the scene is a map's (its
+/// units metres).
+fn prepare(
+    a: &OptimizeArgs,
+    extras: &BestExtras,
+) -> Result<(SweepState, SweepFolder, String, bool)> {
     if let Some(dir) = &a.resume {
         let (folder, state) = SweepFolder::resume(dir).map_err(|e| with_hint(e, dir, true))?;
         let scene = locspace::scene::parse_scene(
@@ -234,7 +238,8 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
             spacing_line(state.config.d_lim, from),
             component_line(&scene)
         );
-        return Ok((state, folder, line));
+        let metres = scene.map.is_some();
+        return Ok((state, folder, line, metres));
     }
     let scene = a.scene.load()?;
     // Before any search: a format that cannot hold W's positions.
@@ -258,7 +263,7 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
         seed: w.seed,
         budget: w.budget,
         population: w.population,
-        search_resolution: Some(w.search_resolution),
+        search_resolution: w.search_resolution.or(defaults.search_resolution),
         target: w.target,
         route: match &w.route {
             Some(p) => Some(RouteSpec::of(&Route::load(p, &scene)?)),
@@ -276,7 +281,8 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
         spacing_line(config.d_lim, from),
         component_line(&scene)
     );
-    Ok((sweep::new_state(&scene, config), folder, lines))
+    let metres = scene.map.is_some();
+    Ok((sweep::new_state(&scene, config), folder, lines, metres))
 }
 
 /// Where the default d_lim comes from, in the summary.
@@ -339,7 +345,7 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         html: a.html,
         markers: a.markers.formats()?,
     };
-    let (state, folder, spacing) = prepare(&a, &extras)?;
+    let (state, folder, spacing, metres) = prepare(&a, &extras)?;
     let mut folder = folder.with_extras(extras);
     let out = folder.dir.clone();
     if !a.quiet {
@@ -359,7 +365,6 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
             }
         });
     }
-    let jobs = pending_jobs(&state);
     let mut hooks = CliHooks {
         quiet: a.quiet,
         terminal: std::io::stderr().is_terminal(),
@@ -382,9 +387,12 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
     for n in &outcome.notices {
         errln!("{n}");
     }
-    print_summary(&outcome, &out, a.quiet);
+    print_summary(&outcome, &out, a.quiet, metres);
     if outcome.interrupted {
-        errln!("{}", interrupted_lines(&out, &outcome.results, &jobs));
+        errln!(
+            "{}",
+            interrupted_lines(&out, &outcome.results, outcome.stopped)
+        );
         return Ok(super::signal::INTERRUPTED);
     }
     match &outcome.target {
@@ -392,7 +400,7 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
             if a.quiet {
                 errln!(
                     "{}",
-                    target_line(t, &state_range(&outcome.results), &outcome.results)
+                    target_line(t, &state_range(&outcome.results), &outcome.results, metres)
                 );
             }
             Ok(4)
@@ -403,7 +411,7 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
 
 /// The table of the runs, the lattice lines, where the results went and
 /// the target's line (nothing with --quiet).
-fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
+fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool, metres: bool) {
     if !quiet {
         outln!(
             "{:>3} {:<7} {:>10} {:>8} {:>9} {:>10} {:>8} {:>6} {:>7}",
@@ -434,7 +442,11 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
                 if r.interrupted { "  (interrupted)" } else { "" }
             );
         }
-        if let Some(table) = bound_table(&outcome.results) {
+        let (checks, x) = match &outcome.target {
+            Some(t) => (&t.bound_checks[..], Some(t.value)),
+            None => (&[][..], None),
+        };
+        if let Some(table) = bound_table(&outcome.results, checks, x, metres) {
             outln!("{table}");
         }
         outln!(
@@ -448,19 +460,9 @@ fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
     {
         outln!(
             "{}",
-            target_line(t, &state_range(&outcome.results), &outcome.results)
+            target_line(t, &state_range(&outcome.results), &outcome.results, metres)
         );
     }
-}
-
-/// The runs a sweep has still to make, in order: (n, placement).
-fn pending_jobs(state: &SweepState) -> Vec<(usize, PlacementMode)> {
-    let c = &state.config;
-    c.landmarks
-        .iter()
-        .flat_map(|&n| c.modes.iter().map(move |&m| (n, m)))
-        .filter(|&(n, m)| !state.completed.iter().any(|r| r.n == n && r.placement == m))
-        .collect()
 }
 
 /// "n = 4 inside".
@@ -469,12 +471,13 @@ fn run_name(n: usize, placement: PlacementMode) -> String {
 }
 
 /// What an interrupted sweep left in `dir`, from what is there: the runs
-/// finished, the interrupted run's placement so far (if it had one), and
-/// how to continue (only when the state to continue from exists).
+/// finished, the interrupted run's placement so far (if it had one;
+/// `stopped`: the run under way), and how to continue (only when the state
+/// to continue from exists).
 fn interrupted_lines(
     dir: &std::path::Path,
     results: &[locspace::optimize::sweep::RunResult],
-    jobs: &[(usize, PlacementMode)],
+    stopped: Option<(usize, PlacementMode)>,
 ) -> String {
     let d = dir.display();
     let finished: Vec<String> = results
@@ -491,18 +494,13 @@ fn interrupted_lines(
         )
     }];
     let partial = results.iter().find(|r| r.interrupted);
-    let stopped = jobs.iter().find(|&&(n, m)| {
-        !results
-            .iter()
-            .any(|r| !r.interrupted && r.n == n && r.placement == m)
-    });
     match (partial, stopped) {
         (Some(r), _) if dir.join(&r.scene_file).is_file() => lines.push(format!(
             "the interrupted run ({}): its best placement so far is in {} (marked interrupted)",
             run_name(r.n, r.placement),
             dir.join(&r.scene_file).display()
         )),
-        (_, Some(&(n, m))) => {
+        (_, Some((n, m))) => {
             // Its progress is saved when the state holds it as the run in
             // progress; a run stopped in its search over candidates keeps
             // nothing, and --resume starts it again.

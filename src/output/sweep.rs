@@ -11,7 +11,7 @@ use crate::engine::Build;
 use crate::error::{Error, FolderProblem, Result};
 use crate::fmt;
 use crate::optimize::sweep::{
-    RunResult, SweepConfig, SweepSink, SweepState, TargetOutcome, target_outcome,
+    BoundCheck, RunResult, SweepConfig, SweepSink, SweepState, TargetOutcome, target_outcome,
 };
 use crate::scene::{PlacementMode, Scene};
 use serde::Serialize;
@@ -294,8 +294,13 @@ impl SweepSink for SweepFolder {
         Ok(())
     }
 
-    fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()> {
-        self.files = write_results(&self.dir, results, config)?;
+    fn results(
+        &mut self,
+        results: &[RunResult],
+        checks: &[BoundCheck],
+        config: &SweepConfig,
+    ) -> Result<()> {
+        self.files = write_results(&self.dir, results, checks, config)?;
         Ok(())
     }
 }
@@ -400,6 +405,7 @@ pub struct ResultsFile<'a> {
 pub fn write_results(
     dir: &Path,
     results: &[RunResult],
+    checks: &[BoundCheck],
     config: &SweepConfig,
 ) -> Result<Vec<PathBuf>> {
     let mut rows: Vec<&RunResult> = results.iter().collect();
@@ -412,7 +418,7 @@ pub fn write_results(
         &p,
         &ResultsFile {
             config,
-            target: target_outcome(results, config),
+            target: target_outcome(results, checks, config),
             results: rows.clone(),
         },
     )?;

@@ -169,19 +169,66 @@ fn a_stop_hands_over_the_last_whole_generation_and_a_resume_ends_as_an_uninterru
     }
 }
 
-/// The search over candidates, then the local search from its placement:
-/// stopped in either run's local search and resumed, the sweep ends as an
-/// uninterrupted one (with `--target`, the warm starts over candidates
-/// included).
-#[test]
-fn a_sweep_over_candidates_stopped_and_resumed_ends_as_an_uninterrupted_one() {
-    for (objective, target, stops) in [
-        (Objective::Accuracy, None, &[100, 500][..]),
-        (Objective::Projected, Some(1.0), &[30, 60][..]),
-    ] {
-        let (_, cfg) = over_candidates(objective, target);
-        stop_and_resume_with(cfg, stops);
+/// Stops at the `at`th stop question: between the steps of a search over
+/// candidates and before each bound check.
+struct Countdown {
+    asked: usize,
+    at: usize,
+}
+
+impl Hooks for Countdown {
+    fn stop(&mut self, _: u64) -> bool {
+        self.asked += 1;
+        self.asked >= self.at
     }
+}
+
+/// A `--target` sweep over candidates brackets n and checks bounds
+/// between its runs: stopped at several points (in a check, in a run's
+/// search) and resumed from the last state handed over, it ends as an
+/// uninterrupted one (its rows, placements and checks).
+#[test]
+fn a_bracketing_sweep_stopped_and_resumed_ends_as_an_uninterrupted_one() {
+    let (s, cfg) = over_candidates(Objective::Projected, Some(0.6));
+    let cfg = SweepConfig {
+        landmarks: (2..=9).collect(),
+        modes: vec![PlacementMode::Border],
+        ..cfg
+    };
+    let whole = uninterrupted(&s, cfg.clone());
+    let t = whole.target.as_ref().unwrap();
+    assert!(t.fewest.is_some() && !t.bound_checks.is_empty(), "{t:?}");
+    let mut stops = 0;
+    for at in [1, 2, 5, 20, 80] {
+        let what = format!("stop at question {at}");
+        let mut sink = common::Keep::default();
+        let mut hooks = Countdown { asked: 0, at };
+        let o = fresh_with(&s, cfg.clone(), &mut hooks, &mut sink);
+        if !o.interrupted {
+            break;
+        }
+        stops += 1;
+        let state = sink.states.last().unwrap().clone();
+        assert!(
+            state.current.is_none(),
+            "{what}: a run over candidates kept"
+        );
+        let resumed = sweep::run(
+            state,
+            BackendChoice::Cpu,
+            None,
+            &mut watch(u64::MAX),
+            &mut common::Keep::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            strip(resumed.results),
+            strip(whole.results.clone()),
+            "{what}"
+        );
+        assert_eq!(resumed.target, whole.target, "{what}");
+    }
+    assert!(stops >= 4, "only {stops} stops");
 }
 
 /// [`scene`] and [`config`] for the search over candidates.
@@ -440,7 +487,7 @@ impl Hooks for InSecondRun {
         self.finished += p.finished as usize;
     }
     fn stop(&mut self, spent: u64) -> bool {
-        if self.finished == 0 {
+        if self.finished != 1 {
             return false;
         }
         self.asked.push(spent);
@@ -454,30 +501,22 @@ impl Hooks for InSecondRun {
 /// an uninterrupted one (the search is deterministic from its warm start).
 #[test]
 fn a_stop_within_the_search_over_candidates_drops_it_and_a_resume_ends_as_an_uninterrupted_sweep() {
-    for (objective, target) in [(Objective::Projected, Some(1.0)), (Objective::Volume, None)] {
-        let (s, cfg) = over_candidates(objective, target);
+    for objective in [Objective::Projected, Objective::Volume] {
+        let (s, cfg) = over_candidates(objective, None);
         let mut all = in_second_run(usize::MAX);
         let whole = fresh_with(&s, cfg.clone(), &mut all, &mut common::Keep::default());
-        // The second run's search over candidates asks with nothing spent
-        // since the first run (it evaluates nothing); the refinement after
-        // it asks with evaluations spent.
-        let before = all.asked[0];
-        let asked_in_search = all.asked.iter().take_while(|&&a| a == before).count();
-        assert!(
-            asked_in_search >= 3 && asked_in_search < all.asked.len(),
-            "{objective:?}: {:?}",
-            all.asked
-        );
+        // The second run's questions: its growth, swaps, destroy and repair.
+        let asked_in_search = all.asked.len();
+        assert!(asked_in_search >= 3, "{objective:?}: {:?}", all.asked);
         // The first question is its growth's first step; the last among
-        // its swaps.
-        for stop_at in [1, asked_in_search] {
+        // its rounds of destroy and repair.
+        for stop_at in [1, asked_in_search / 2, asked_in_search] {
             let what = format!("{objective:?}, question {stop_at}");
             let mut hooks = in_second_run(stop_at);
             let mut sink = common::Keep::default();
             let o = fresh_with(&s, cfg.clone(), &mut hooks, &mut sink);
             assert!(o.interrupted, "{what}");
             assert_eq!(o.results.len(), 1, "{what}: only the first run");
-            assert_eq!(hooks.asked.last(), Some(&before), "{what}");
             let last = sink.states.last().unwrap().clone();
             assert!(last.current.is_none(), "{what}: no run in progress");
             assert_eq!(last.completed.len(), 1, "{what}");

@@ -4,11 +4,17 @@
 use locspace::scene::PlacementMode;
 
 /// The table of the runs' searches over candidates (`None` without
-/// one): n, value on the scene's grid, the same placement's value on the
-/// search grid, the row's bound on the scene's grid (over the search's
-/// candidates), the gap between bound and value, and seconds; then the
-/// bound's scope, once.
-pub fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
+/// one), by n: n, value on the scene's grid, the search's placement's value
+/// on the search grid, the row's bound on the scene's grid (over the
+/// bound's candidates), the gap between bound and value, and seconds; the
+/// n whose bound was only checked (`--target`) have their bound alone; then
+/// the bound's scope, once.
+pub fn bound_table(
+    results: &[locspace::optimize::sweep::RunResult],
+    checks: &[locspace::optimize::sweep::BoundCheck],
+    target: Option<f64>,
+    metres: bool,
+) -> Option<String> {
     let short = locspace::fmt::short;
     let first = results
         .iter()
@@ -17,6 +23,7 @@ pub fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<S
         "{:>3} {:<7} {:>9} {:>12} {:>9} {:>7} {:>8}",
         "n", "placing", "value", "search-grid", "bound", "gap%", "seconds"
     )];
+    let mut rows: Vec<(usize, u8, String)> = Vec::new();
     for r in results {
         let (Some(l), Some(bound)) = (&r.lattice, r.bound) else {
             continue;
@@ -28,7 +35,7 @@ pub fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<S
         } else {
             "0.0".to_string()
         };
-        lines.push(format!(
+        let line = format!(
             "{:>3} {:<7} {:>9.4} {:>12.4} {:>9.4} {:>7} {:>8.1}",
             r.n,
             r.placement.name(),
@@ -37,15 +44,38 @@ pub fn bound_table(results: &[locspace::optimize::sweep::RunResult]) -> Option<S
             bound,
             gap,
             r.seconds
-        ));
+        );
+        rows.push((r.n, r.placement as u8, line));
     }
+    for c in checks {
+        let ruled = target.is_some_and(|x| c.bound < x);
+        let line = format!(
+            "{:>3} {:<7} {:>9} {:>12} {:>9.4} {:>7} {:>8}  {}",
+            c.n,
+            c.placement.name(),
+            "-",
+            "-",
+            c.bound,
+            "-",
+            "-",
+            if ruled {
+                "(bound checked: below the target, not searched)"
+            } else {
+                "(bound checked)"
+            }
+        );
+        rows.push((c.n, c.placement as u8, line));
+    }
+    rows.sort_by_key(|r| (r.0, r.1));
+    lines.extend(rows.into_iter().map(|r| r.2));
     let (r, l) = first;
     let [nx, ny, _] = r.reported_grid;
     lines.push(format!(
-        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}) score on this grid ({nx} x {ny} cells, where value is judged); the returned placement is refined off those positions, so its value may pass it (a negative gap)",
+        "bound: an upper bound on what any n of the {} candidate positions ({} corners, every {}{}) score on this grid ({nx} x {ny} cells, where value is judged); the returned placement lies on those positions, so its value is at most its bound",
         l.candidates,
         l.corners,
         short(l.spacing),
+        if metres { " m" } else { "" },
     ));
     Some(lines.join("\n"))
 }
@@ -61,11 +91,13 @@ pub fn state_range(results: &[locspace::optimize::sweep::RunResult]) -> String {
     }
 }
 
-/// The summary's line on a `--target` sweep.
+/// The summary's line on a `--target` sweep (`metres`: the scene's units
+/// are metres, a map's).
 pub fn target_line(
     t: &locspace::optimize::sweep::TargetOutcome,
     tried: &str,
     results: &[locspace::optimize::sweep::RunResult],
+    metres: bool,
 ) -> String {
     let short = locspace::fmt::short;
     let line = match t.fewest {
@@ -90,7 +122,7 @@ pub fn target_line(
     if !t.bounded {
         return line;
     }
-    let Some(scope) = bound_scope(results) else {
+    let Some(scope) = bound_scope(results, metres) else {
         return line;
     };
     let found = match t.fewest {
@@ -99,41 +131,51 @@ pub fn target_line(
     };
     match t.lower_bound_n {
         Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {}{found}",
+            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {} on this grid{found}",
             short(t.value)
         ),
         None => format!(
-            "{line}\nbound       no placement of at most {} markers on {scope} reaches {}",
-            results.iter().map(|r| r.n).max().unwrap_or(0),
+            "{line}\nbound       no placement of at most {} markers on {scope} reaches {} on this grid",
+            (results.iter().map(|r| r.n))
+                .chain(t.bound_checks.iter().map(|c| c.n))
+                .max()
+                .unwrap_or(0),
             short(t.value)
         ),
     }
 }
 
-/// "these 5013 wall positions on this grid" (the scene's: the rows' bounds
-/// are on it, [`locspace::optimize::sweep`]): what the rows' bounds cover,
-/// in the user's words (with both placements, each mode's count).
-fn bound_scope(results: &[locspace::optimize::sweep::RunResult]) -> Option<String> {
-    let mut sets: Vec<(PlacementMode, usize)> = Vec::new();
+/// "these 5013 wall positions (every 0.1 m)": the candidates the rows'
+/// bounds cover (on the scene's grid, [`locspace::optimize::sweep`]) and
+/// the returned placements lie on, in the user's words (with both
+/// placements, each mode's count).
+fn bound_scope(results: &[locspace::optimize::sweep::RunResult], metres: bool) -> Option<String> {
+    let mut sets: Vec<(PlacementMode, usize, f64)> = Vec::new();
     for r in results {
         if let Some(l) = &r.lattice
             && !sets.iter().any(|s| s.0 == r.placement)
         {
-            sets.push((r.placement, l.candidates));
+            sets.push((r.placement, l.candidates, l.spacing));
         }
     }
-    if sets.is_empty() {
-        return None;
-    }
-    let what = match sets[..] {
-        [(PlacementMode::Border, c)] => format!("these {c} wall positions"),
-        [(PlacementMode::Inside, c)] => format!("these {c} positions"),
+    let every = |s: f64| {
+        format!(
+            "every {}{}",
+            locspace::fmt::short(s),
+            if metres { " m" } else { "" }
+        )
+    };
+    Some(match sets[..] {
+        [] => return None,
+        [(PlacementMode::Border, c, s)] => format!("these {c} wall positions ({})", every(s)),
+        [(PlacementMode::Inside, c, s)] => {
+            format!("these {c} positions ({} along the walls)", every(s))
+        }
         _ => {
             let each: Vec<String> = (sets.iter())
-                .map(|(m, c)| format!("{c} {}", m.name()))
+                .map(|(m, c, s)| format!("{c} {}, {}", m.name(), every(*s)))
                 .collect();
-            format!("these candidate positions ({})", each.join(", "))
+            format!("these candidate positions ({})", each.join("; "))
         }
-    };
-    Some(format!("{what} on this grid"))
+    })
 }

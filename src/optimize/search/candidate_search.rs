@@ -4,9 +4,11 @@
 //! their footprints on the search grid (made once per sweep and mode), the
 //! search to a local optimum ([`super::lattice`]), its bound
 //! ([`crate::optimize::score::bound`]) and, where the candidates are few enough, the
-//! exhaustive proof of optimality. What it found is a [`LatticeRecord`];
-//! the sweep then refines the placement off the lattice and re-ranks it on
-//! the scene's grid. Never writes.
+//! exhaustive proof of optimality. What it found is a [`LatticeRecord`].
+//! Where the search ran on another grid or over sparser candidates than
+//! those the rows' bounds cover, [`refine`] then moves its placement among
+//! those candidates on the scene's grid (the answer lies on them, so its
+//! value is at most its row's bound). Never writes.
 
 use super::lattice::{Lattice, binomial, exhaustive};
 use crate::engine::Engine;
@@ -30,18 +32,26 @@ pub const EXHAUSTIVE_LIMIT: u64 = 20_000;
 /// `lattice`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LatticeRecord {
-    /// Candidates, and how many of them are corners of W.
+    /// The candidates the row's bound covers and the returned placement
+    /// lies on: how many, how many of them are corners of W, and their
+    /// spacing along the walls (the inside lattice's is `search_spacing`).
     pub candidates: usize,
     pub corners: usize,
-    /// Their spacing along the walls (and of the inside lattice).
     pub spacing: f64,
-    /// Memory of the candidates' footprints (sparse) and of one placement's
-    /// counts and objective state, in bytes.
+    /// The candidates of the returned placement (indices into those).
+    pub placed: Vec<usize>,
+    /// The candidates the search ran over on the search grid (the same
+    /// ones when `search_spacing` is `spacing`): how many, and their
+    /// spacing (along the walls and of the inside lattice).
+    pub search_candidates: usize,
+    pub search_spacing: f64,
+    /// Memory of the candidates' footprints (sparse; both sets, on their
+    /// grids) and of one placement's counts and objective state, in bytes.
     pub footprint_bytes: usize,
     pub coverage_bytes: usize,
-    /// The candidates placed (indices), and the objective's value of that
-    /// placement on the search grid.
-    pub placed: Vec<usize>,
+    /// The search's placement over its candidates (indices), and that
+    /// placement's objective on the search grid.
+    pub search_placed: Vec<usize>,
     pub value: f64,
     /// The upper bound on the objective of any n of these candidates on
     /// the search grid ([`Bound`]).
@@ -52,11 +62,31 @@ pub struct LatticeRecord {
     /// Exact gains computed, and swaps taken.
     pub gains: u64,
     pub swaps: u64,
+    /// The same on the scene's grid ([`refine`]; 0 when the search ran
+    /// over the bound's candidates on that grid).
+    pub scene_gains: u64,
+    pub scene_swaps: u64,
     pub seconds: f64,
 }
 
-/// The placement of a finished run's search over candidates, the warm start
-/// of n + 1 in a `--target` sweep.
+impl LatticeRecord {
+    /// The record of a search whose placement was moved among `set`
+    /// (footprints of `bytes`) to `refined`.
+    pub fn moved_to(mut self, set: &CandidateSet, bytes: usize, refined: Refined) -> LatticeRecord {
+        self.candidates = set.len();
+        self.corners = set.corners;
+        self.spacing = set.spacing;
+        self.footprint_bytes += bytes;
+        self.placed = refined.placed;
+        self.scene_gains = refined.gains;
+        self.scene_swaps = refined.swaps;
+        self.optimal = false;
+        self
+    }
+}
+
+/// The placement over candidates of a finished run (the search's, on its
+/// candidates), the warm start of a larger n in a `--target` sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LatticeWarmStart {
     pub n: usize,
@@ -78,16 +108,16 @@ pub struct CandidateSearch {
 }
 
 impl CandidateSearch {
-    /// The candidates of `space`'s mode every `spacing` (`None`: the search
-    /// grid's cell size), their footprints made by `engine`.
+    /// The candidates of `space`'s mode every `spacing`, their footprints
+    /// made by `engine`.
     pub fn new(
         space: &Space,
         engine: &Engine,
-        spacing: Option<f64>,
+        spacing: f64,
         objective: Objective,
         route: Option<Route>,
     ) -> Result<CandidateSearch> {
-        let set = CandidateSet::new(space, spacing.unwrap_or(engine.grid().h))?;
+        let set = CandidateSet::new(space, spacing)?;
         let footprints = set.footprints(engine)?;
         let bound = Bound::new(
             &footprints,
@@ -125,45 +155,57 @@ impl CandidateSearch {
         )
     }
 
+    /// The spacing its placements keep (d_lim).
+    pub fn min_distance(&self) -> Option<f64> {
+        self.d_lim
+    }
+
     /// The genes of candidates `ids`.
     pub fn genes(&self, ids: &[usize]) -> Vec<Gene> {
         ids.iter().map(|&c| self.set.genes[c]).collect()
     }
 
-    /// The search for `n` markers from `start` (a warm start's candidates),
+    /// The search for `n` markers from `start` (a warm start's candidates;
+    /// with more than `n`, those whose removal loses least are removed):
+    /// grown in stages with swaps to a local optimum after each, then
+    /// rounds of destroy and repair (drawn from `seed`, n and the mode),
     /// its bound and, when few enough, the exhaustive proof. `stop` is
     /// asked between the search's steps; `None` when it stopped: its work
     /// is dropped, and the same call (the search is deterministic from its
     /// start) gives what an unstopped one would have.
+    #[allow(clippy::too_many_arguments)]
     pub fn search(
         &mut self,
         engine: &Engine,
         roi: &[crate::scene::Roi],
         n: usize,
         start: &[usize],
+        seed: u64,
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<Option<LatticeRecord>> {
         let t0 = Instant::now();
         let what = (self.objective, self.d_lim, self.route.as_ref());
         let (fp, pos) = (&self.footprints, &self.positions[..]);
-        let fresh = || coverage_of(fp, pos, what, engine, roi, n);
-        let mut lat = Lattice::new(fresh()?, pos, self.d_lim);
+        let fresh = |slots| coverage_of(fp, pos, what, engine, roi, slots);
+        let mut lat = Lattice::new(fresh(n.max(start.len()))?, pos, self.d_lim);
         lat.start_from(start);
-        if !lat.grow_until(n, stop) {
-            return Ok(None);
-        }
-        let Some(swaps) = lat.improve_until(stop) else {
+        lat.shrink_to(n);
+        let Some(swaps) = lat.grow_in_stages(n, stop) else {
             return Ok(None);
         };
+        let mut rng = crate::optimize::rng::Rng::derive(seed, n as u64, self.mode as u64);
+        if lat.len() == n && lat.destroy_repair(pos, &mut rng, stop).is_none() {
+            return Ok(None);
+        }
         let mut gains = lat.gains;
         let mut optimal = false;
         if lat.len() == n && binomial(pos.len() as u64, n as u64) <= EXHAUSTIVE_LIMIT {
-            let mut all = Lattice::new(fresh()?, pos, self.d_lim);
+            let mut all = Lattice::new(fresh(n)?, pos, self.d_lim);
             if let Some((best, ids)) = exhaustive(&mut all, n, EXHAUSTIVE_LIMIT) {
                 gains += binomial(pos.len() as u64, n as u64);
                 if best > lat.cov.raw() + 1e-9 {
                     // The exhaustive search found better: it is the answer.
-                    lat = Lattice::new(fresh()?, pos, self.d_lim);
+                    lat = Lattice::new(fresh(n)?, pos, self.d_lim);
                     lat.start_from(&ids);
                 }
                 optimal = true;
@@ -180,21 +222,75 @@ impl CandidateSearch {
             bound < lat.cov.unscaled_value(raw + 1.0) && value == lat.cov.unscaled_value(raw)
         };
         let optimal = optimal || meets;
+        let placed = lat.cov.placed();
         Ok(Some(LatticeRecord {
             candidates: self.set.len(),
             corners: self.set.corners,
             spacing: self.set.spacing,
+            placed: placed.clone(),
+            search_candidates: self.set.len(),
+            search_spacing: self.set.spacing,
             footprint_bytes: self.footprints.bytes(),
             coverage_bytes: lat.cov.bytes(),
-            placed: lat.cov.placed(),
+            search_placed: placed,
             value,
             bound,
             optimal,
             gains,
             swaps,
+            scene_gains: 0,
+            scene_swaps: 0,
             seconds: t0.elapsed().as_secs_f64(),
         }))
     }
+}
+
+/// What [`refine`] made of a placement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refined {
+    /// The candidates placed (indices).
+    pub placed: Vec<usize>,
+    pub gains: u64,
+    pub swaps: u64,
+}
+
+/// How far [`refine`] moves a marker, in spacings of the search's
+/// candidates: it could not tell positions within its grid's cell apart,
+/// and the fine adjustment of a few cells is what the scene's grid sees.
+pub const REFINE_REACH: f64 = 4.0;
+
+/// A placement (`start`, positions) moved among the candidates `fp` at
+/// `positions` on `engine`'s grid for `what` (objective, d_lim, route): each
+/// marker to the eligible candidate nearest it within `reach` (markers
+/// left unplaced, or too few, are added by the search's growth), then swap
+/// moves among the candidates within `reach` of each marker to a local
+/// optimum ([`Lattice::improve_near`]). `None` when `stop` stopped it.
+#[allow(clippy::too_many_arguments)]
+pub fn refine(
+    (fp, positions): (&Footprints, &[DVec2]),
+    what: (Objective, Option<f64>, Option<&Route>),
+    engine: &Engine,
+    roi: &[crate::scene::Roi],
+    n: usize,
+    start: &[DVec2],
+    reach: f64,
+    stop: &mut dyn FnMut() -> bool,
+) -> Result<Option<Refined>> {
+    let cov = coverage_of(fp, positions, what, engine, roi, n)?;
+    let mut lat = Lattice::new(cov, positions, what.1);
+    let index = super::lattice::Buckets::new(positions, reach);
+    lat.start_near(positions, &index, start, reach);
+    if !lat.grow_until(n, stop) {
+        return Ok(None);
+    }
+    let Some(swaps) = lat.improve_near(positions, &index, reach, stop) else {
+        return Ok(None);
+    };
+    Ok(Some(Refined {
+        placed: lat.cov.placed(),
+        gains: lat.gains,
+        swaps,
+    }))
 }
 
 /// An empty placement of candidates `fp` at `positions` for `what`

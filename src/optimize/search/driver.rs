@@ -143,10 +143,10 @@ impl<'s> Driver<'s> {
         Ok(driver)
     }
 
-    /// The same run warm-started from a placement of n - 1 landmarks
-    /// (before its first step; ignored unless it has n - 1).
+    /// The same run warm-started from a placement of fewer landmarks
+    /// (before its first step; ignored unless it has fewer than n).
     pub fn with_warm_start(mut self, start: Vec<Gene>) -> Driver<'s> {
-        if start.len() + 1 == self.state.n {
+        if start.len() < self.state.n {
             self.state.warm_start = Some(start);
         }
         self

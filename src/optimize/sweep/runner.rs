@@ -1,7 +1,12 @@
-//! A sweep: one run per (n, placement mode), its search ([`Search`]) on a
-//! grid that may be coarser than the scene's; the finalists of each run
-//! (its best distinct placements) are scored again on the scene's grid ([`super::rerank`]) and the
-//! best there is returned and built with [`Engine::build`].
+//! A sweep: one run per (n, placement mode) in the order of
+//! [`super::target::next_step`] (every n of the range; with `--target` a
+//! bracketing of n, with bound checks between the runs), its search
+//! ([`Search`]) on a grid that may be coarser than the scene's. The
+//! sampled search's finalists (its best distinct placements) are scored
+//! again on the scene's grid ([`super::rerank`]) and the best there is
+//! returned; the search over candidates returns its placement moved among
+//! the bound's candidates on the scene's grid (`over_candidates`). The
+//! returned placement is built with [`Engine::build`].
 //!
 //! The sweep computes; it writes nothing itself. It hands its state (before
 //! its first run, after a run's first generation, then at most once a
@@ -16,20 +21,24 @@
 use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Finalist, RERANK};
 use super::saved::{CurrentRun, SweepConfig, SweepState, WarmStart};
-use super::settings::{check_population_memory, run_budget, validate};
+use super::settings::{check_population_memory, validate};
 use super::sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink, best_scene, catch_up};
-use super::target::{TargetOutcome, reached_below, target_outcome};
+use super::target::{Step, TargetOutcome, next_step, target_outcome};
 use crate::engine::{BackendChoice, Engine};
 use crate::error::Result;
 use crate::optimize::rng::Rng;
 use crate::optimize::score::evaluator::{Evaluator, RouteSpec};
 use crate::optimize::search::candidate_search::{CandidateSearch, LatticeRecord, LatticeWarmStart};
+
+#[path = "over_candidates.rs"]
+mod over_candidates;
 use crate::optimize::search::choice::Search;
 use crate::optimize::search::construct::Poll;
 use crate::optimize::search::driver::{Driver, DriverParams};
 use crate::optimize::space::Space;
 use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
+use over_candidates::Over;
 use std::time::Instant;
 
 /// How a sweep ended.
@@ -40,6 +49,9 @@ pub struct Outcome {
     pub notices: Vec<String>,
     /// With `--target`: what it found.
     pub target: Option<TargetOutcome>,
+    /// The run under way when the sweep was stopped (`None` when it was
+    /// stopped between runs or in a bound check).
+    pub stopped: Option<(usize, PlacementMode)>,
 }
 
 /// The name shared by a run's files: `best_nNN_PLACEMENT`.
@@ -103,7 +115,7 @@ pub fn run(
     // columns, before any search: an interrupt from here on loses nothing
     // that was saved.
     sink.checkpoint(&state)?;
-    sink.results(&state.completed, &config)?;
+    sink.results(&state.completed, &state.bound_checks, &config)?;
     // A resumed sweep's runs finished earlier get what is asked for now.
     let caught_up = catch_up(
         (&engines.scene, &engines.final_engine),
@@ -125,16 +137,12 @@ pub fn run(
         Some(_) => Some(focus(&engines.final_engine)?),
         None => None,
     };
-    let jobs: Vec<(usize, PlacementMode)> = config
-        .landmarks
-        .iter()
-        .flat_map(|&n| config.modes.iter().map(move |&m| (n, m)))
-        .collect();
+    let runs = config.landmarks.len() * config.modes.len();
     let mut ctx = RunCtx {
         engines: &engines,
         config: &config,
         backend: &backend_name,
-        runs: jobs.len(),
+        runs,
         spent_here: 0,
         reported,
         candidate_searches: Vec::new(),
@@ -142,37 +150,40 @@ pub fn run(
         certificates: Default::default(),
         saved: Instant::now(),
     };
-    let mut partial = None;
-    let mut interrupted = false;
-    for (ri, &(n, mode)) in jobs.iter().enumerate() {
-        if reached_below(&state.completed, &config, n) {
-            break;
-        }
-        if state
-            .completed
-            .iter()
-            .any(|r| r.n == n && r.placement == mode)
-        {
-            continue;
-        }
-        let Some(result) = ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)? else {
-            interrupted = true;
-            break;
+    let bounded = config.resolved_search() == Search::Lattice;
+    let (mut partial, mut stopped, mut interrupted) = (None, None, false);
+    'sweep: loop {
+        let (n, modes) = match next_step(&state.completed, &state.bound_checks, &config, bounded) {
+            Step::Done => break,
+            Step::Check(n, modes) => {
+                if !ctx.check(&mut state, n, &modes, hooks)? {
+                    interrupted = true;
+                    break;
+                }
+                super::state::seal(&mut state);
+                ctx.checkpoint(&state, sink)?;
+                continue;
+            }
+            Step::Search(n, modes) => (n, modes),
         };
-        if result.interrupted {
-            interrupted = true;
-            partial = Some(result);
-            break;
+        for mode in modes {
+            let ri = state.completed.len();
+            let result = ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)?;
+            if result.as_ref().is_none_or(|r| r.interrupted) {
+                (stopped, interrupted, partial) = (Some((n, mode)), true, result);
+                break 'sweep;
+            }
+            let result = result.expect("a whole run");
+            state.completed.push(result);
+            state.current = None;
+            super::state::seal(&mut state);
+            ctx.checkpoint(&state, sink)?;
+            sink.results(&state.completed, &state.bound_checks, &config)?;
         }
-        state.completed.push(result);
-        state.current = None;
-        super::state::seal(&mut state);
-        ctx.checkpoint(&state, sink)?;
-        sink.results(&state.completed, &config)?;
     }
     let mut results = state.completed.clone();
     results.extend(partial);
-    sink.results(&results, &config)?;
+    sink.results(&results, &state.bound_checks, &config)?;
     let mut notices = engines.notices.clone();
     notices.extend(caught_up);
     if ev.device_evaluations > 0 {
@@ -184,11 +195,12 @@ pub fn run(
     notices.extend(ev.notices());
     notices.extend(ctx.reported.iter().flat_map(Evaluator::notices));
     Ok(Outcome {
-        target: target_outcome(&results, &config),
+        target: target_outcome(&results, &state.bound_checks, &config),
         results,
         interrupted,
         backend: backend_name,
         notices,
+        stopped,
     })
 }
 
@@ -219,121 +231,8 @@ impl RunCtx<'_> {
         Ok(())
     }
 
-    /// The candidates of `mode` on the search grid, made on first use.
-    fn candidate_search(&mut self, space: &Space) -> Result<&mut CandidateSearch> {
-        let i = match self
-            .candidate_searches
-            .iter()
-            .position(|p| p.mode == space.mode)
-        {
-            Some(i) => i,
-            None => {
-                let p = CandidateSearch::new(
-                    space,
-                    self.engines.search(),
-                    self.config.candidate_spacing,
-                    self.config.objective,
-                    self.route.clone(),
-                )?;
-                self.candidate_searches.push(p);
-                self.candidate_searches.len() - 1
-            }
-        };
-        Ok(&mut self.candidate_searches[i])
-    }
-
-    /// The search over candidates for `n` (warm-started, with `--target`,
-    /// from the placement of n - 1); `None` when the hooks stopped it
-    /// (asked between its steps, with the sweep's evaluations so far).
-    fn lattice_run(
-        &mut self,
-        state: &SweepState,
-        space: &Space,
-        n: usize,
-        hooks: &mut dyn Hooks,
-    ) -> Result<Option<LatticeRecord>> {
-        let start: Vec<usize> = match self.config.target {
-            Some(_) => state
-                .lattice_warm_starts
-                .iter()
-                .find(|s| s.n + 1 == n && s.placement == space.mode)
-                .map(|s| s.placed.clone())
-                .unwrap_or_default(),
-            None => Vec::new(),
-        };
-        let engines = self.engines;
-        let (engine, roi) = (engines.search(), &engines.scene.roi);
-        let spent = self.spent_here;
-        let mut stop = || hooks.stop(spent);
-        self.candidate_search(space)?
-            .search(engine, roi, n, &start, &mut stop)
-    }
-
-    /// A run's search, fresh or resumed from `state.current`: its driver,
-    /// the seconds and footprints of the run so far, and what its search
-    /// over candidates found; `None` when the hooks stopped the search over
-    /// candidates (nothing of the run is kept: a resumed sweep starts it
-    /// again).
-    #[allow(clippy::type_complexity)]
-    fn start<'s>(
-        &mut self,
-        state: &mut SweepState,
-        ev: &mut Evaluator,
-        space: &'s Space<'s>,
-        n: usize,
-        hooks: &mut dyn Hooks,
-    ) -> Result<Option<(Driver<'s>, f64, u64, Option<LatticeRecord>)>> {
-        let mut lattice = None;
-        let resumed = match state.current.take() {
-            Some(c) if c.n == n && c.placement == space.mode => Some(c),
-            _ => None,
-        };
-        if resumed.is_none() && self.config.resolved_search() == Search::Lattice {
-            let Some(rec) = self.lattice_run(state, space, n, hooks)? else {
-                return Ok(None);
-            };
-            // Fewer markers than n fit the candidates at d_lim: the sampled
-            // search runs instead.
-            if rec.placed.len() == n {
-                lattice = Some(rec);
-            }
-        }
-        let (driver, seconds0, fps0) = if let Some(c) = resumed {
-            lattice = c.lattice;
-            (
-                Driver::resume(space, c.driver, ev)?,
-                c.seconds,
-                c.footprints_computed,
-            )
-        } else if let Some(rec) = &lattice {
-            let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let genes = self.candidate_search(space)?.genes(&rec.placed);
-            let (budget, pop) = (run_budget(self.config, true), self.config.population);
-            let driver = Driver::from_placement(space, genes, pop, budget, rng, ev)?;
-            (driver, rec.seconds, 0)
-        } else {
-            let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
-            let mut driver =
-                Driver::new(space, n, self.config.population, self.config.budget, rng)?
-                    .with_params(DriverParams::for_objective(self.config.objective));
-            let seed = state
-                .warm_starts
-                .iter()
-                .find(|s| s.n + 1 == n && s.placement == space.mode);
-            if let (Some(_), Some(s)) = (self.config.target, seed) {
-                driver = driver.with_warm_start(s.genes.clone());
-            }
-            (driver, 0.0, 0)
-        };
-        Ok(Some((driver, seconds0, fps0, lattice)))
-    }
-
-    /// One run, fresh or resumed from `state.current`, until its budget
-    /// is spent or the hooks ask to stop; returns its result (marked
-    /// interrupted when stopped), or `None` when it was stopped before its
-    /// first generation was whole (its construction's progress is then in
-    /// the state handed over) or in its search over candidates (of which
-    /// nothing is kept).
+    /// A run, fresh or resumed: over candidates when the sweep searches
+    /// them (`over_candidates`), else the sampled search ([`Self::sampled`]).
     #[allow(clippy::too_many_arguments)]
     fn run_one(
         &mut self,
@@ -348,12 +247,71 @@ impl RunCtx<'_> {
         let engines = self.engines;
         let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
         space.check_room(n)?;
-        let Some((mut driver, seconds0, fps0, lattice)) =
-            self.start(state, ev, &space, n, hooks)?
-        else {
-            // Stopped in its search over candidates, before any placement.
-            return Ok(None);
-        };
+        let resumed = state
+            .current
+            .as_ref()
+            .is_some_and(|c| c.n == n && c.placement == mode);
+        if !resumed && self.config.resolved_search() == Search::Lattice {
+            // Fewer markers than n fit the candidates at d_lim: the sampled
+            // search runs instead.
+            match self.over_candidates(state, ev, &space, (ri, n), hooks, sink)? {
+                Over::Done(r) => return Ok(Some(*r)),
+                Over::Stopped => return Ok(None),
+                Over::TooFew => {}
+            }
+        }
+        self.sampled(state, ev, &space, (ri, n), hooks, sink)
+    }
+
+    /// A run's driver, fresh or resumed from `state.current`, with the
+    /// seconds and footprints of the run so far.
+    fn start<'s>(
+        &mut self,
+        state: &mut SweepState,
+        ev: &mut Evaluator,
+        space: &'s Space<'s>,
+        n: usize,
+    ) -> Result<(Driver<'s>, f64, u64)> {
+        match state.current.take() {
+            Some(c) if c.n == n && c.placement == space.mode => Ok((
+                Driver::resume(space, c.driver, ev)?,
+                c.seconds,
+                c.footprints_computed,
+            )),
+            _ => {
+                let rng = Rng::derive(self.config.seed, n as u64, space.mode as u64);
+                let mut driver =
+                    Driver::new(space, n, self.config.population, self.config.budget, rng)?
+                        .with_params(DriverParams::for_objective(self.config.objective));
+                // With --target, from the returned placement of the largest
+                // n run below.
+                let seed = (state.warm_starts.iter())
+                    .filter(|s| s.n < n && s.placement == space.mode)
+                    .max_by_key(|s| s.n);
+                if let (Some(_), Some(s)) = (self.config.target, seed) {
+                    driver = driver.with_warm_start(s.genes.clone());
+                }
+                Ok((driver, 0.0, 0))
+            }
+        }
+    }
+
+    /// One run of the sampled search, fresh or resumed from
+    /// `state.current`, until its budget is spent or the hooks ask to
+    /// stop; returns its result (marked interrupted when stopped), or
+    /// `None` when it was stopped before its first generation was whole
+    /// (its construction's progress is then in the state handed over).
+    fn sampled(
+        &mut self,
+        state: &mut SweepState,
+        ev: &mut Evaluator,
+        space: &Space,
+        (ri, n): (usize, usize),
+        hooks: &mut dyn Hooks,
+        sink: &mut dyn SweepSink,
+    ) -> Result<Option<RunResult>> {
+        let mode = space.mode;
+        let (mut driver, seconds0, fps0) = self.start(state, ev, space, n)?;
         let fp_start = ev.footprints_computed;
         let t0 = Instant::now();
         let mut rate = Rate::new();
@@ -367,7 +325,6 @@ impl RunCtx<'_> {
             driver: driver.state.clone(),
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
-            lattice: lattice.clone(),
         };
         while !driver.done() {
             let (spent_before, work_before) = (self.spent_here, driver.spent());
@@ -430,15 +387,13 @@ impl RunCtx<'_> {
             return Ok(None);
         };
         space.check_spacing(&best.genes, driver.state.evaluations)?;
-        let cands = rerank::finalists(&driver.state, &space, RERANK);
+        let cands = rerank::finalists(&driver.state, space, RERANK);
         let (chosen, finalists) = rerank::rerank(&cands, self.reported.as_mut())?;
         if !interrupted {
-            keep_warm_starts(state, n, mode, &cands[chosen].genes, lattice.as_ref());
+            keep_warm_starts(state, n, mode, &cands[chosen].genes, None);
         }
         let info = RunInfo {
-            bound: (lattice.as_ref())
-                .map(|l| self.row_bound(&space, n, l.bound))
-                .transpose()?,
+            bound: None,
             n,
             mode,
             value: finalists[chosen].reported_value,
@@ -450,32 +405,10 @@ impl RunCtx<'_> {
             footprints: fps0 + ev.footprints_computed - fp_start,
             seconds: seconds0 + t0.elapsed().as_secs_f64(),
             interrupted,
-            lattice,
+            lattice: None,
         };
         self.finish_run(&cands[chosen].positions(), info, sink)
             .map(Some)
-    }
-
-    /// The bound on the scene's grid of any `n` of `space`'s candidates
-    /// (`search_bound`: theirs on the search grid).
-    fn row_bound(&mut self, space: &Space, n: usize, search_bound: f64) -> Result<f64> {
-        let engines = self.engines;
-        let (objective, on_scene) = (self.config.objective, engines.search_engine.is_none());
-        let route = self.route.clone();
-        let mut certs = std::mem::take(&mut self.certificates);
-        let cs: &CandidateSearch = self.candidate_search(space)?;
-        let focus = (&engines.scene.roi[..], route.as_ref());
-        let b = certs.row_bound(
-            cs,
-            &engines.final_engine,
-            on_scene,
-            objective,
-            focus,
-            n,
-            search_bound,
-        );
-        self.certificates = certs;
-        b
     }
 
     /// Builds the best placement on the scene's grid (and the search grid),
@@ -536,8 +469,8 @@ impl RunCtx<'_> {
     }
 }
 
-/// Keeps a finished run's placements as the warm starts of n + 1
-/// (`--target`): the returned one, and the one over candidates.
+/// Keeps a finished run's placements as the warm starts of larger n
+/// (`--target`): the returned one, and the search's over its candidates.
 fn keep_warm_starts(
     state: &mut SweepState,
     n: usize,
@@ -558,7 +491,7 @@ fn keep_warm_starts(
         state.lattice_warm_starts.push(LatticeWarmStart {
             n,
             placement: mode,
-            placed: rec.placed.clone(),
+            placed: rec.search_placed.clone(),
         });
     }
     super::state::seal(state);

@@ -4,7 +4,7 @@
 
 use super::record::RunResult;
 use crate::optimize::score::evaluator::{Objective, RouteSpec};
-use crate::optimize::search::candidate_search::{LatticeRecord, LatticeWarmStart};
+use crate::optimize::search::candidate_search::LatticeWarmStart;
 use crate::optimize::search::choice::Search;
 use crate::optimize::search::driver::DriverState;
 use crate::optimize::space::Gene;
@@ -31,9 +31,9 @@ pub struct SweepConfig {
     /// `min_distance`, else [`default_min_distance`](crate::optimize::default_min_distance)).
     pub d_lim: Option<f64>,
     /// `--target`: the value of the objective (on the reported grid) to
-    /// reach with as few landmarks as the range allows. The runs go up in n,
-    /// each warm-started from the best placement of n - 1, and stop after
-    /// the first n whose best placement (in some mode) reaches it.
+    /// reach with as few landmarks as the range allows. The n are
+    /// bracketed ([`super::target`]), each run warm-started from the
+    /// returned placement of the largest n run below it.
     pub target: Option<f64>,
     /// `--route`: the route the `route` objective scores, and whose
     /// check-route fraction every result reports.
@@ -41,8 +41,9 @@ pub struct SweepConfig {
     /// The search each run makes ([`Search`], resolved: never `auto` in a
     /// saved state).
     pub search: Search,
-    /// Spacing of the candidate markers of [`Search::Lattice`] (`None`:
-    /// the search grid's cell size).
+    /// Spacing of the candidate markers of [`Search::Lattice`], those the
+    /// rows' bounds cover and the returned placements lie on (`None`: the
+    /// scene's cell size).
     pub candidate_spacing: Option<f64>,
 }
 
@@ -54,9 +55,6 @@ pub struct CurrentRun {
     pub driver: DriverState,
     pub seconds: f64,
     pub footprints_computed: u64,
-    /// What the search over candidates found before the local search began
-    /// ([`Search::Lattice`]).
-    pub lattice: Option<LatticeRecord>,
 }
 
 /// What state.json holds.
@@ -79,6 +77,9 @@ pub struct SweepState {
     /// The placement over candidates of each finished run
     /// ([`Search::Lattice`]; the warm starts of `--target`).
     pub lattice_warm_starts: Vec<LatticeWarmStart>,
+    /// The bounds checked without a search (`--target` over candidates):
+    /// which n the bracket ruled out, or could not.
+    pub bound_checks: Vec<BoundCheck>,
     /// The files outside the scene text the results depend on (map YAML
     /// and image, masks) and their digests when the sweep started: a
     /// resume refuses a state whose files changed.
@@ -99,4 +100,17 @@ pub struct WarmStart {
 pub struct InputFile {
     pub path: String,
     pub digest: String,
+}
+
+/// The bound of one n and mode computed before (or instead of) its search
+/// (`super::target`):
+/// the first-order LP solve of the relaxation over the candidates on the
+/// scene's grid, stopped as soon as it rules the target out or cannot
+/// (state.json's and results.json's `bound_checks`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoundCheck {
+    pub n: usize,
+    pub placement: PlacementMode,
+    /// An upper bound on the objective of any n of the candidates.
+    pub bound: f64,
 }

@@ -1,8 +1,9 @@
 //! A sweep's settings: what one runs unless told otherwise
 //! ([`SweepConfig::default`], [`SweepConfig::for_scene`]: the defaults and
-//! where d_lim comes from), checked before any work ([`validate`]), the
-//! memory a population needs, and the evaluations each run spends
-//! (`run_budget`). Never runs a search.
+//! where d_lim and the search grid come from), checked before any work
+//! ([`validate`]), the memory a population and the candidates need, and
+//! the spacings of the candidates (`candidate_spacings`). Never runs a
+//! search.
 
 use super::saved::SweepConfig;
 use crate::engine::Engine;
@@ -16,17 +17,25 @@ use crate::scene::{PlacementMode, Scene};
 pub const DEFAULT_BUDGET: u64 = 1200;
 /// Population size unless told otherwise.
 pub const DEFAULT_POPULATION: usize = 24;
-/// Cells along the longer side while searching unless told otherwise.
-pub const DEFAULT_SEARCH_RESOLUTION: u32 = 128;
+/// The search grid's cell unless told otherwise, in scene units (metres on
+/// a map): at most this, so that the grid follows the site (a 3 m aisle
+/// is 7.5 cells across on any map; the search's placement is then moved
+/// among the bound's candidates on the scene's grid) ...
+pub const DEFAULT_SEARCH_CELL: f64 = 0.4;
+/// ... and at least this many cells along the site's longer side, so that
+/// a small site is searched as finely as before (the default u_shape hall,
+/// 10 x 10: 128 cells of 0.078).
+pub const SEARCH_CELLS_AT_LEAST: u32 = 128;
 /// Numbers of landmarks a sweep tries unless told otherwise (one run each).
 pub const DEFAULT_LANDMARKS: std::ops::RangeInclusive<usize> = 2..=20;
 
 impl Default for SweepConfig {
     /// What a sweep runs unless told otherwise, whatever the scene: 2 to 20
     /// landmarks inside W, the accuracy objective, seed 1, the default
-    /// budget, population and search grid, the search chosen per objective
-    /// ([`Search::Auto`]); no spacing, target or route. A sweep of a scene
-    /// takes the scene's placement mode and spacing:
+    /// budget and population, a search grid of [`SEARCH_CELLS_AT_LEAST`]
+    /// cells, the search chosen per objective ([`Search::Auto`]); no
+    /// spacing, target or route. A sweep of a scene takes the scene's
+    /// placement mode and spacing and a search grid that follows the site:
     /// [`SweepConfig::for_scene`].
     fn default() -> SweepConfig {
         SweepConfig {
@@ -36,7 +45,7 @@ impl Default for SweepConfig {
             seed: 1,
             budget: DEFAULT_BUDGET,
             population: DEFAULT_POPULATION,
-            search_resolution: Some(DEFAULT_SEARCH_RESOLUTION),
+            search_resolution: Some(SEARCH_CELLS_AT_LEAST),
             d_lim: None,
             target: None,
             route: None,
@@ -50,11 +59,13 @@ impl SweepConfig {
     /// What `optimize` runs on `scene` unless told otherwise: the defaults,
     /// the scene's placement mode (`[optimize] placement`) and d_lim, the
     /// scene's `[optimize] min_distance` (overrides included), else
-    /// [`default_min_distance`](crate::optimize::default_min_distance).
+    /// [`default_min_distance`](crate::optimize::default_min_distance), and
+    /// the search grid of [`default_search_resolution`].
     pub fn for_scene(scene: &Scene) -> SweepConfig {
         SweepConfig {
             modes: scene.optimize.placement.modes().to_vec(),
             d_lim: Some(d_lim_of(scene)),
+            search_resolution: default_search_resolution(scene),
             ..SweepConfig::default()
         }
     }
@@ -64,6 +75,21 @@ impl SweepConfig {
     pub fn resolved_search(&self) -> Search {
         self.search.resolve(self.objective)
     }
+}
+
+/// The search grid of a sweep of `scene` unless told otherwise, as cells
+/// along the longer side of W's bounding box (`None`: the scene's own
+/// grid, when that is no finer): cells of [`DEFAULT_SEARCH_CELL`], or of a
+/// [`SEARCH_CELLS_AT_LEAST`]th of the longer side where that is finer.
+/// The cell follows the site, so a larger site is searched on more cells,
+/// not on coarser ones.
+pub fn default_search_resolution(scene: &Scene) -> Option<u32> {
+    let (lo, hi) = scene.workspace.bbox();
+    let side = (hi - lo).max_element();
+    let cell = DEFAULT_SEARCH_CELL.min(side / SEARCH_CELLS_AT_LEAST as f64);
+    let cells = (side / cell).ceil().clamp(1.0, u32::MAX as f64) as u32;
+    let scene_cells = crate::scene::Shape::of(&scene.workspace, scene.grid.cells);
+    (scene_cells.nx.max(scene_cells.ny) > cells as f64).then_some(cells)
 }
 
 /// A sweep's d_lim on `scene` unless told otherwise: the scene's
@@ -235,51 +261,91 @@ fn spacing_fits(scene: &Scene, c: &SweepConfig, d: f64) -> Result<()> {
     Ok(())
 }
 
-/// The bytes the candidates of `mode` every `spacing` could need at most,
-/// and how many there could be: per candidate its footprint on the search
-/// grid (8 bytes a cell, at most the cells of W within the sensors' reach,
+/// The spacings of a sweep's two sets of candidates, from the scene's
+/// cell and the search grid's: the candidates the rows' bounds cover and
+/// the returned placements lie on, along the walls every
+/// `--candidate-spacing` (default: the scene's cell size), and those the
+/// search over candidates runs over on the search grid, no closer than its
+/// cell (it could not tell closer ones apart; its placement is then moved
+/// among the first set on the scene's grid). The inside lattice of both
+/// sets has the second spacing.
+pub(crate) fn candidate_spacings(c: &SweepConfig, scene_cell: f64, search_cell: f64) -> (f64, f64) {
+    let along = c.candidate_spacing.unwrap_or(scene_cell);
+    (along, along.max(search_cell))
+}
+
+/// The bytes the candidates of `mode` could need at most, and how many
+/// there could be: along the walls every `along` and inside every
+/// `inside`, per candidate its footprint (8 bytes a cell, at most
 /// `footprint_cells`), its neighbours closer than d_lim (4 bytes each) and
 /// 64 bytes of its own.
 fn candidate_bytes(
     scene: &Scene,
     c: &SweepConfig,
     mode: PlacementMode,
-    spacing: f64,
+    (along, inside): (f64, f64),
     footprint_cells: f64,
 ) -> (f64, f64) {
     use crate::optimize::score::candidates::most_candidates;
-    let count = most_candidates(&scene.workspace, mode, spacing);
+    let ws = &scene.workspace;
+    let mut count = most_candidates(ws, PlacementMode::Border, along);
+    if mode != PlacementMode::Border {
+        count += most_candidates(ws, mode, inside);
+    }
     let near = c
         .d_lim
-        .map_or(0.0, |d| std::f64::consts::PI * (d / spacing + 1.0).powi(2));
+        .map_or(0.0, |d| std::f64::consts::PI * (d / along + 1.0).powi(2));
     (
         count * (8.0 * footprint_cells + 4.0 * near.min(count) + 64.0),
         count,
     )
 }
 
-/// Refuses a spacing of candidate markers (`--candidate-spacing`, default
-/// the search grid's cell size) whose candidates could not be held in
-/// memory ([`candidate_bytes`], an upper bound), before any is made:
-/// saying how many there would be and the least spacing that fits.
-fn check_candidates(scene: &Scene, c: &SweepConfig) -> Result<()> {
-    let mut search = scene.clone();
-    if let Some(r) = c.search_resolution {
-        let g = crate::grid::Grid::new(scene)?;
-        if g.nx.max(g.ny) > r as usize {
-            search.grid.cells = crate::scene::CellSpec::Resolution(r);
-        }
-    }
-    let g = crate::grid::Grid::new(&search)?;
-    let spacing = c.candidate_spacing.unwrap_or(g.h);
+/// At most how many cells of `g` a footprint of `scene` holds: the cells
+/// of W, and no more than the sensors' reach covers.
+fn footprint_cells(scene: &Scene, g: &crate::grid::Grid) -> f64 {
     let in_w = scene.workspace.area() / (g.h * g.h) + scene.workspace.perimeter() / g.h;
     let reach = scene.sensors.range().map_or(f64::INFINITY, |r| {
         std::f64::consts::PI * (r / g.h + 2.0).powi(2)
     });
-    let cells = in_w.min(reach).min(g.cells() as f64);
+    in_w.min(reach).min(g.cells() as f64)
+}
+
+/// Refuses a spacing of candidate markers (`--candidate-spacing`, default
+/// the scene's cell size) whose candidates could not be held in memory
+/// ([`candidate_bytes`], an upper bound), before any is made: the
+/// candidates of the bound with their footprints on the scene's grid, and
+/// where they differ, those of the search with theirs on the search grid
+/// ([`candidate_spacings`]); saying how many there would be and the least
+/// spacing that fits.
+fn check_candidates(scene: &Scene, c: &SweepConfig) -> Result<()> {
+    let scene_grid = crate::grid::Grid::new(scene)?;
+    let mut search = scene.clone();
+    if let Some(r) = c.search_resolution
+        && scene_grid.nx.max(scene_grid.ny) > r as usize
+    {
+        search.grid.cells = crate::scene::CellSpec::Resolution(r);
+    }
+    let search_grid = crate::grid::Grid::new(&search)?;
+    let (h0, h1) = (scene_grid.h, search_grid.h);
+    let spacing = c.candidate_spacing.unwrap_or(h0);
+    let (cells0, cells1) = (
+        footprint_cells(scene, &scene_grid),
+        footprint_cells(scene, &search_grid),
+    );
     let limit = (crate::memory::memory_limit_mib() << 20) as f64;
     for &mode in &c.modes {
-        let bytes = |s: f64| candidate_bytes(scene, c, mode, s, cells);
+        let bytes = |along: f64| {
+            let coarse = along.max(h1);
+            let (fine, count) = candidate_bytes(scene, c, mode, (along, coarse), cells0);
+            let distinct = coarse != along || h1 != h0;
+            let searched = if distinct {
+                candidate_bytes(scene, c, mode, (coarse, coarse), cells1).0
+            } else {
+                0.0
+            };
+            (fine + searched, count)
+        };
         let (need, count) = bytes(spacing);
         if need <= limit {
             continue;
@@ -297,16 +363,16 @@ fn check_candidates(scene: &Scene, c: &SweepConfig) -> Result<()> {
             "candidate_spacing",
             short(spacing),
             format!(
-                "{}the {} candidates of {} would be up to {}, whose footprints on the search grid ({} cells of W each at most) could need up to {} MiB, more than the {} MiB this process may use; give a spacing of at least {} (or search on a coarser grid, --search-resolution)",
+                "{}the {} candidates of {} would be up to {}, whose footprints on the scene's grid ({} cells of W each at most) and on the search grid could need up to {} MiB, more than the {} MiB this process may use; give a spacing of at least {}",
                 if c.candidate_spacing.is_none() {
-                    "(the default: the search grid's cell size) "
+                    "(the default: the scene's cell size) "
                 } else {
                     ""
                 },
                 mode.name(),
                 scene.origin,
                 short(count.ceil()),
-                short(cells.ceil()),
+                short(cells0.ceil()),
                 short((need / (1u64 << 20) as f64).ceil()),
                 short(limit / (1u64 << 20) as f64),
                 short(up_to_3_digits(b)),
@@ -320,18 +386,6 @@ fn check_candidates(scene: &Scene, c: &SweepConfig) -> Result<()> {
 fn up_to_3_digits(x: f64) -> f64 {
     let p = 10f64.powf(x.log10().floor() - 2.0);
     (x / p).ceil() * p
-}
-
-/// The evaluations a run spends (`over_candidates`: after a search over
-/// candidates). With `--target` each n's search over candidates runs to its
-/// local optimum and the refinement off the lattice gets a tenth of the
-/// budget (on the shipped warehouse map a whole budget moved the search
-/// grid's value by 0.08%); otherwise the whole budget.
-pub(crate) fn run_budget(c: &SweepConfig, over_candidates: bool) -> u64 {
-    match c.target {
-        Some(_) if over_candidates => (c.budget / 10).max(1),
-        _ => c.budget,
-    }
 }
 
 /// Refuses a population whose members' counts cannot be held: every member

@@ -5,7 +5,7 @@
 //! files a resumed sweep's earlier runs lack (`catch_up`). Never searches.
 
 use super::record::RunResult;
-use super::saved::{SweepConfig, SweepState};
+use super::saved::{BoundCheck, SweepConfig, SweepState};
 use crate::engine::{Build, Engine};
 use crate::error::Result;
 use crate::optimize::search::driver::Driver;
@@ -90,7 +90,13 @@ pub trait SweepSink {
     ) -> Result<()>;
     /// The results so far, after each run and once at the end (with the
     /// interrupted run's partial result, if any).
-    fn results(&mut self, results: &[RunResult], config: &SweepConfig) -> Result<()>;
+    /// `checks`: the bounds checked without a search (`--target`).
+    fn results(
+        &mut self,
+        results: &[RunResult],
+        checks: &[BoundCheck],
+        config: &SweepConfig,
+    ) -> Result<()>;
     /// A run that an earlier invocation finished (the sweep is resumed):
     /// the files of its best placement that this sink writes now and that
     /// are missing (asked for now and not then), by name; the sweep then

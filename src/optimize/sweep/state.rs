@@ -17,14 +17,18 @@ use serde::Deserialize;
 /// in progress's `ga` is `driver`, the driver's `seed` is `warm_start` and
 /// its params' `search` is `method`, `seeds` and `lattice_seeds` are
 /// `warm_starts` and `lattice_warm_starts`; 9 the digest covers the input
-/// files, the finished runs and their warm starts. A state of another
-/// version is refused, so no field has a default for states saved before
-/// it.
-pub(crate) const STATE_VERSION: u32 = 9;
+/// files, the finished runs and their warm starts; 10 the bracketing of
+/// n with `--target` (`bound_checks`, in the digest too) and runs over
+/// candidates that return a placement on them (no local search off them:
+/// `current.lattice` is gone; the lattice record names both candidate
+/// sets). A state of another version is refused, so no field has a
+/// default for states saved before it.
+pub(crate) const STATE_VERSION: u32 = 10;
 
 /// FNV-1a (64 bits), in hex, of what a sweep continues from and what it
 /// has found: the scene text, the settings, the input files' digests, the
-/// finished runs' results and their warm starts (each as its JSON, which
+/// finished runs' results, their warm starts and the bounds checked (each
+/// as its JSON, which
 /// reads back to the same text). Not the run in progress, rewritten every
 /// second. It catches edits and corruption, not an adversary.
 pub fn state_digest(st: &SweepState) -> String {
@@ -38,6 +42,7 @@ pub fn state_digest(st: &SweepState) -> String {
         json(&st.completed),
         json(&st.warm_starts),
         json(&st.lattice_warm_starts),
+        json(&st.bound_checks),
     ];
     fnv(parts.iter().flat_map(|p| p.bytes().chain([0])))
 }
@@ -207,11 +212,22 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
             ));
         }
     }
+    for (i, b) in st.bound_checks.iter().enumerate() {
+        if !known(b.n, b.placement) || c.target.is_none() {
+            return Err((
+                format!("bound_checks[{i}]"),
+                format!(
+                    "n = {} {} is not a run of config, or config has no target",
+                    b.n, b.placement
+                ),
+            ));
+        }
+    }
     if let Some(cur) = &st.current {
         let g = &cur.driver;
         let ok = known(cur.n, cur.placement)
             && g.n == cur.n
-            && g.budget == super::settings::run_budget(c, cur.lattice.is_some())
+            && g.budget == c.budget
             && g.population_size == c.population
             && g.evaluations <= g.budget
             && g.population.iter().all(|m| m.genes.len() == g.n)
@@ -248,6 +264,7 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
         current: None,
         warm_starts: Vec::new(),
         lattice_warm_starts: Vec::new(),
+        bound_checks: Vec::new(),
         inputs: input_files(scene),
     };
     seal(&mut st);

@@ -125,6 +125,7 @@ impl locspace::optimize::sweep::SweepSink for Keep {
     fn results(
         &mut self,
         _: &[locspace::optimize::sweep::RunResult],
+        _: &[locspace::optimize::sweep::BoundCheck],
         _: &locspace::optimize::SweepConfig,
     ) -> locspace::Result<()> {
         Ok(())
