@@ -67,6 +67,7 @@ fn main() -> anyhow::Result<()> {
             route: None,
             search,
             candidate_spacing: None,
+            existing: None,
         };
         let t = Instant::now();
         let o = sweep::run(

@@ -71,7 +71,7 @@ fn resume_conflicts() -> Vec<clap::Id> {
 /// [`SweepConfig::for_scene`]).
 #[derive(Args)]
 pub struct SweepArgs {
-    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each.
+    /// Numbers of landmarks: one number (8) or an inclusive range (2..20); one run each. With --existing, the markers added (0 allowed: the installed ones alone).
     #[arg(long, default_value_t = range_text(&sweep::DEFAULT_LANDMARKS))]
     pub landmarks: String,
     /// Where landmarks may go: anywhere in W, only on its boundary, or both compared (default: the scene's [optimize] placement).
@@ -104,6 +104,9 @@ pub struct SweepArgs {
     /// Spacing of the candidate markers of --search lattice, along the walls (plus every corner) and of the inside lattice, in scene units (default: the search grid's cell size).
     #[arg(long, value_parser = super::finite)]
     pub candidate_spacing: Option<f64>,
+    /// Markers already installed (a landmarks file: x,y and any marker columns, such as a markers.csv that build or optimize wrote): kept exactly where they are and as they face, counted in every value; the search adds markers around them (each at least d_lim from every marker) and --landmarks counts those added. The file's markers win over the scene's own [[landmarks]], which play no part.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "landmarks_file")]
+    pub existing: Option<PathBuf>,
 }
 
 /// "2..20", as `--landmarks` is written.
@@ -111,14 +114,16 @@ fn range_text(r: &std::ops::RangeInclusive<usize>) -> String {
     format!("{}..{}", r.start(), r.end())
 }
 
-/// Parses "8", "2..20" or "2..=20" (inclusive).
-pub fn parse_landmarks(s: &str) -> Result<Vec<usize>, Error> {
+/// Parses "8", "2..20" or "2..=20" (inclusive); 0 only when `added`
+/// (`--existing`: the markers added to those installed).
+pub fn parse_landmarks(s: &str, added: bool) -> Result<Vec<usize>, Error> {
+    let least = added as usize ^ 1;
     let bad = |why: &str| {
         Error::parameter(
             "landmarks",
             format!("{s:?}"),
             format!(
-                "{why}; give a number (8) or an inclusive range low..high (2..20) with 1 <= low <= high"
+                "{why}; give a number (8) or an inclusive range low..high (2..20) with {least} <= low <= high"
             ),
         )
     };
@@ -143,8 +148,10 @@ pub fn parse_landmarks(s: &str) -> Result<Vec<usize>, Error> {
     if hi < lo {
         return Err(bad(&format!("the range is reversed ({lo} > {hi})")));
     }
-    if lo == 0 {
-        return Err(bad("0 landmarks cannot be placed"));
+    if lo == 0 && !added {
+        return Err(bad(
+            "0 landmarks cannot be placed (0 added is a run with --existing)",
+        ));
     }
     Ok((lo..=hi).collect())
 }
@@ -229,17 +236,24 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
         } else {
             DEFAULT_SPACING
         };
-        let line = format!(
+        let mut line = format!(
             "{}\n{}",
             spacing_line(state.config.d_lim, from),
             component_line(&scene)
         );
+        if let Some(f) = &state.config.existing {
+            line = format!("{}\n{line}", existing_line(scene.landmarks.len(), f));
+        }
         return Ok((state, folder, line));
     }
     let scene = a.scene.load()?;
+    let w = &a.sweep;
+    let (scene, existing_line) = match &w.existing {
+        Some(f) => with_existing(scene, f)?,
+        None => (scene, None),
+    };
     // Before any search: a format that cannot hold W's positions.
     check_formats(&scene, &extras.markers)?;
-    let w = &a.sweep;
     let from = if a.scene.min_distance.is_some() {
         "--min-distance"
     } else if scene.optimize.min_distance.is_some() {
@@ -249,7 +263,7 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
     };
     let defaults = SweepConfig::for_scene(&scene);
     let config = SweepConfig {
-        landmarks: parse_landmarks(&w.landmarks)?,
+        landmarks: parse_landmarks(&w.landmarks, w.existing.is_some())?,
         modes: match w.placement {
             Some(p) => p.modes().to_vec(),
             None => defaults.modes.clone(),
@@ -266,17 +280,57 @@ fn prepare(a: &OptimizeArgs, extras: &BestExtras) -> Result<(SweepState, SweepFo
         },
         search: w.search,
         candidate_spacing: w.candidate_spacing,
+        existing: w.existing.as_ref().map(|f| f.display().to_string()),
         ..defaults
     };
     sweep::validate(&scene, &config)?;
+    for line in sweep::existing_notes(&scene, &config) {
+        errln!("{line}");
+    }
     let out = a.out.dir("optimize", &a.scene);
     let folder = SweepFolder::fresh(&out, a.force).map_err(|e| with_hint(e, &out, false))?;
-    let lines = format!(
+    let mut lines = format!(
         "{}\n{}",
         spacing_line(config.d_lim, from),
         component_line(&scene)
     );
+    if let Some(e) = existing_line {
+        lines = format!("{e}\n{lines}");
+    }
     Ok((sweep::new_state(&scene, config), folder, lines))
+}
+
+/// `scene` with the markers of `--existing FILE` as its landmarks (read as
+/// `--landmarks-file` reads them: a bad file is refused naming its line
+/// and field), and the summary's line on them; says on stderr when they
+/// replace the scene's own landmarks, and warns of markers that do not
+/// face the room.
+fn with_existing(
+    scene: locspace::Scene,
+    file: &std::path::Path,
+) -> Result<(locspace::Scene, Option<String>)> {
+    let own = scene.landmarks.len();
+    let with = scene.with_landmarks_file(file)?;
+    if own > 0 {
+        errln!(
+            "note: --existing {} replaces the {own} [[landmarks]] of {}: the file's markers are the ones installed, the scene's play no part",
+            file.display(),
+            scene.origin
+        );
+    }
+    for w in with.marker_warnings() {
+        errln!("warning: {}: {w}", file.display());
+    }
+    let line = existing_line(with.landmarks.len(), &file.display().to_string());
+    Ok((with, Some(line)))
+}
+
+/// The summary's line on the markers already installed.
+fn existing_line(count: usize, file: &str) -> String {
+    format!(
+        "existing    {count} marker{} already installed ({file}) kept where they are; n counts the markers added",
+        if count == 1 { "" } else { "s" }
+    )
 }
 
 /// Where the default d_lim comes from, in the summary.
@@ -405,6 +459,13 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
 /// the target's line (nothing with --quiet).
 fn print_summary(outcome: &sweep::Outcome, out: &std::path::Path, quiet: bool) {
     if !quiet {
+        // With markers already installed, n is the markers added.
+        let installed = outcome.results.iter().map(|r| r.existing).max();
+        if let Some(e) = installed.filter(|&e| e > 0) {
+            outln!(
+                "installed   {e} markers in every placement below, the first of its markers.csv (status existing); n: the markers added (status new)"
+            );
+        }
         outln!(
             "{:>3} {:<7} {:>10} {:>8} {:>9} {:>10} {:>8} {:>6} {:>7}",
             "n",

@@ -189,6 +189,21 @@ pub fn d_min(landmarks: &[DVec2]) -> Option<f64> {
     best
 }
 
+/// Smallest distance between two landmarks of which at least one is not
+/// among the first `fixed` (markers already installed, `optimize
+/// --existing`: their own spacing is as installed). `None` without such a
+/// pair.
+pub fn d_min_added(landmarks: &[DVec2], fixed: usize) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    for b in fixed.min(landmarks.len())..landmarks.len() {
+        for a in 0..b {
+            let d = landmarks[a].distance(landmarks[b]);
+            best = Some(best.map_or(d, |x: f64| x.min(d)));
+        }
+    }
+    best
+}
+
 /// K of the placement cost.
 pub fn k_factor(d_min: Option<f64>, d_lim: Option<f64>) -> f64 {
     match (d_min, d_lim) {

@@ -12,6 +12,11 @@
 //! landmarks. Placements are drawn and moved so that every pair stays at
 //! least d_lim apart, and [`Space::rank`] puts any candidate that still
 //! breaks it below every one that keeps it.
+//!
+//! Markers already installed (`optimize --existing`) are fixed points of
+//! the space ([`Space::with_fixed`]): never moved nor handed out, but every
+//! marker placed keeps d_lim from them too (they may be closer to one
+//! another: they are as installed).
 
 use crate::error::{Error, Result};
 use crate::scene::{PlacementMode, Scene};
@@ -81,6 +86,8 @@ pub struct Space<'a> {
     vertices: std::sync::OnceLock<Vec<Gene>>,
     /// The boundary's pieces the mount zones allow (`optimize::zones`).
     pub(super) arcs: std::sync::OnceLock<Arcs>,
+    /// Markers already installed, kept where they are ([`Space::with_fixed`]).
+    fixed: Vec<DVec2>,
 }
 
 /// The allowed pieces of W's boundary: closed arc-length intervals along
@@ -133,7 +140,21 @@ impl<'a> Space<'a> {
             min_distance: None,
             vertices: std::sync::OnceLock::new(),
             arcs: std::sync::OnceLock::new(),
+            fixed: Vec::new(),
         }
+    }
+
+    /// The same space around markers already installed at `fixed`: no
+    /// placement moves them, and every landmark placed keeps d_lim from
+    /// them as from the others.
+    pub fn with_fixed(mut self, fixed: &[DVec2]) -> Space<'a> {
+        self.fixed = fixed.to_vec();
+        self
+    }
+
+    /// The markers already installed ([`Space::with_fixed`]).
+    pub fn fixed(&self) -> &[DVec2] {
+        &self.fixed
     }
 
     /// The same space with d_lim as a hard constraint (`None`: none).
@@ -147,29 +168,34 @@ impl<'a> Space<'a> {
         self.min_distance
     }
 
-    /// `p` is at least d_lim from every gene of `genes` but `skip`.
+    /// `p` is at least d_lim from every gene of `genes` but `skip`, and
+    /// from every fixed marker.
     pub(super) fn clear_of(&self, genes: &[Gene], skip: usize, p: DVec2) -> bool {
         let Some(d) = self.min_distance else {
             return true;
         };
-        genes
-            .iter()
-            .enumerate()
-            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
+        self.fixed.iter().all(|f| f.distance(p) >= d)
+            && genes
+                .iter()
+                .enumerate()
+                .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
     }
 
-    /// Distance from `p` to the nearest gene of `genes` but `skip`.
-    pub(super) fn clearance(genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+    /// Distance from `p` to the nearest gene of `genes` but `skip`, or
+    /// fixed marker.
+    pub(super) fn clearance(&self, genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+        let fixed = self.fixed.iter().map(|f| f.distance(p));
         genes
             .iter()
             .enumerate()
             .filter(|(j, _)| *j != skip)
             .map(|(_, g)| g.pos().distance(p))
+            .chain(fixed)
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Every pair of landmarks is at least d_lim apart (always true
-    /// without a spacing).
+    /// Every pair of landmarks is at least d_lim apart, and every landmark
+    /// that far from the fixed markers (always true without a spacing).
     pub fn keeps_spacing(&self, genes: &[Gene]) -> bool {
         (0..genes.len()).all(|i| self.clear_of(&genes[..i], usize::MAX, genes[i].pos()))
     }
@@ -202,8 +228,10 @@ impl<'a> Space<'a> {
     pub fn rank(&self, genes: &[Gene], value: f64) -> f64 {
         match self.min_distance {
             Some(d) if !self.keeps_spacing(genes) => {
-                let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
-                let d_min = crate::measures::d_min(&pos).unwrap_or(d);
+                let pos: Vec<DVec2> = (self.fixed.iter().copied())
+                    .chain(genes.iter().map(|g| g.pos()))
+                    .collect();
+                let d_min = crate::measures::d_min_added(&pos, self.fixed.len()).unwrap_or(d);
                 -2.0 + (d_min / d).clamp(0.0, 1.0 - f64::EPSILON)
             }
             _ => value,

@@ -42,6 +42,10 @@ pub struct HtmlInput<'a> {
     /// the page's).
     pub build: &'a Build,
     pub map: Option<&'a Backdrop>,
+    /// How many of the scene's landmarks (the first) were already
+    /// installed (`optimize --existing`): the page draws them apart from
+    /// the new ones. `None`: not such a placement.
+    pub existing: Option<usize>,
 }
 
 /// A byte stream, zlib-compressed and base64-encoded, with its raw length.
@@ -104,6 +108,9 @@ struct LandmarkPart {
     max_incidence_deg: Option<f64>,
     min_range: f64,
     range: Option<f64>,
+    /// `existing` or `new` in a placement around markers already
+    /// installed; null otherwise.
+    status: Option<&'static str>,
 }
 
 #[derive(Serialize)]
@@ -241,7 +248,7 @@ fn set_members(table: &crate::layers::SetTable) -> (Vec<u8>, usize) {
     (out, largest)
 }
 
-fn landmarks(scene: &Scene) -> Vec<LandmarkPart> {
+fn landmarks(scene: &Scene, existing: Option<usize>) -> Vec<LandmarkPart> {
     scene
         .landmarks
         .iter()
@@ -254,6 +261,7 @@ fn landmarks(scene: &Scene) -> Vec<LandmarkPart> {
             max_incidence_deg: l.marker.cone().map(|(_, i)| exact_degrees(i)),
             min_range: l.marker.min_range,
             range: l.marker.range,
+            status: existing.map(|e| if b < e { "existing" } else { "new" }),
         })
         .collect()
 }
@@ -325,7 +333,7 @@ pub fn report_html(input: &HtmlInput) -> Result<String> {
                 })
                 .collect(),
         },
-        landmarks: landmarks(scene),
+        landmarks: landmarks(scene, input.existing),
         measures,
         voxels: pack(&runs_bytes)?,
         runs,

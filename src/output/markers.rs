@@ -121,6 +121,10 @@ struct MarkerRow {
     max_incidence_deg: Option<f64>,
     min_range: f64,
     range: Option<f64>,
+    /// With markers already installed (`optimize --existing`): `existing`
+    /// or `new`; the column is left out otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    status: Option<&'static str>,
 }
 
 /// A number a person reads in a marker list, rounded where arithmetic
@@ -175,10 +179,22 @@ pub const MARKER_COLUMNS: [&str; 11] = [
 
 /// markers.csv text of a scene's landmarks, in order.
 pub fn markers_csv(scene: &Scene) -> Result<Vec<u8>> {
+    markers_csv_of(scene, None)
+}
+
+/// [`markers_csv`] of a placement whose first `existing` landmarks were
+/// already installed (`optimize --existing`; `None`: not such a
+/// placement): a last column `status`, `existing` for those, `new` for the
+/// others.
+pub fn markers_csv_of(scene: &Scene, existing: Option<usize>) -> Result<Vec<u8>> {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
-    w.write_record(MARKER_COLUMNS)
+    let mut header = MARKER_COLUMNS.to_vec();
+    if existing.is_some() {
+        header.push("status");
+    }
+    w.write_record(header)
         .map_err(|e| Error::Internal(format!("markers.csv: {e}")))?;
     for (b, l) in scene.landmarks.iter().enumerate() {
         let m = &l.marker;
@@ -195,6 +211,7 @@ pub fn markers_csv(scene: &Scene) -> Result<Vec<u8>> {
             max_incidence_deg: m.normal.map(|_| exact_degrees(m.max_incidence)),
             min_range: m.min_range,
             range: m.range,
+            status: existing.map(|e| if b < e { "existing" } else { "new" }),
         };
         w.serialize(row)
             .map_err(|e| Error::Internal(format!("markers.csv: {e}")))?;
@@ -412,19 +429,21 @@ pub fn marker_file_names(stem: Option<&str>) -> [String; 4] {
     ]
 }
 
-/// Writes markers.csv and the formats asked for into `dir` (names from
-/// [`marker_file_names`]); a format not asked for that an earlier run left
-/// there is removed. Returns the files written.
+/// Writes markers.csv (with `status` when `existing` says how many of the
+/// scene's landmarks were installed, [`markers_csv_of`]) and the formats
+/// asked for into `dir` (names from [`marker_file_names`]); a format not
+/// asked for that an earlier run left there is removed. Returns the files
+/// written.
 pub fn write_marker_files(
     dir: &Path,
     stem: Option<&str>,
-    scene: &Scene,
+    (scene, existing): (&Scene, Option<usize>),
     build: &crate::engine::Build,
     formats: &MarkerFormats,
 ) -> Result<Vec<PathBuf>> {
     let [csv, imk_name, tags_name, dxf_name] = marker_file_names(stem);
     let p = dir.join(csv);
-    atomic_write(&p, &markers_csv(scene)?)?;
+    atomic_write(&p, &markers_csv_of(scene, existing)?)?;
     let mut files = vec![p];
     let p = dir.join(imk_name);
     match &formats.imk {

@@ -54,7 +54,7 @@ fn write_stack_files(
     build: &Build,
     opts: &OutputOptions,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = markers::write_marker_files(dir, None, scene, build, &opts.markers)?;
+    let mut files = markers::write_marker_files(dir, None, (scene, None), build, &opts.markers)?;
     let nav2_dir = dir.join("nav2");
     if let Some(o) = &opts.nav2 {
         files.extend(nav2::write_nav2(
@@ -86,6 +86,7 @@ fn write_report_page(
         scene,
         build,
         map,
+        existing: None,
     };
     html::write_html(&path, &input)?;
     Ok(vec![path])

@@ -125,16 +125,17 @@ pub fn write_plan_3d_picture(
 
 /// Writes the optimiser's placement picture (best_nNN_MODE.png) to
 /// `path`, over `map` if given, with the poses `[x, y, theta_deg]` of
-/// the optimiser's `--route` if given.
+/// the optimiser's `--route` if given; the first `existing` markers were
+/// already installed (drawn apart).
 pub fn write_placement_picture(
     path: &Path,
-    scene: &Scene,
+    (scene, existing): (&Scene, usize),
     build: &Build,
     title: &str,
     map: Option<&Backdrop>,
     route: Option<&[[f64; 3]]>,
 ) -> Result<()> {
-    let c = render::placement::placement(scene, build, title, map, route);
+    let c = render::placement::placement_kept(scene, build, title, (map, route), existing);
     write_png(path, c)
 }
 

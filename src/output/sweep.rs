@@ -194,11 +194,14 @@ fn remove_sweep_files(dir: &Path, names: &[String]) -> Result<()> {
 /// The title of a best placement's picture and page.
 fn best_title(scene: &Scene, r: &RunResult, build: &Build) -> String {
     let m = &build.measures;
+    let n = match r.existing {
+        0 => r.n.to_string(),
+        e => format!("{e} existing + {} new", r.n),
+    };
     format!(
-        "{} {}: n = {}, volume {:.1}%, {} component{} ({} counted), cost {}",
+        "{} {}: n = {n}, volume {:.1}%, {} component{} ({} counted), cost {}",
         scene.name,
         r.placement.name(),
-        r.n,
         100.0 * m.volume_fraction,
         fmt::or_dash(m.components, |c| c.to_string()),
         if m.components == Some(1) { "" } else { "s" },
@@ -216,8 +219,15 @@ impl SweepFolder {
         Ok(())
     }
 
-    /// `{stem}.html`, the page of `best` built as `build`.
-    fn write_page(&mut self, stem: &str, title: String, best: &Scene, build: &Build) -> Result<()> {
+    /// `{stem}.html`, the page of `best` built as `build`, the first
+    /// `existing` of its markers already installed.
+    fn write_page(
+        &mut self,
+        stem: &str,
+        title: String,
+        (best, existing): (&Scene, usize),
+        build: &Build,
+    ) -> Result<()> {
         self.load_map(best)?;
         let map = self.map.as_ref().and_then(Option::as_ref);
         let input = super::html::HtmlInput {
@@ -225,6 +235,7 @@ impl SweepFolder {
             scene: best,
             build,
             map,
+            existing: (existing > 0).then_some(existing),
         };
         super::html::write_html(&self.dir.join(format!("{stem}.html")), &input)
     }
@@ -262,17 +273,23 @@ impl SweepSink for SweepFolder {
         write_missing_formats(&self.dir, Some(stem), best, build, &self.extras.markers)?;
         if self.extras.html && !self.dir.join(format!("{stem}.html")).exists() {
             let title = best_title(scene, r, build);
-            self.write_page(stem, title, best, build)?;
+            self.write_page(stem, title, (best, r.existing), build)?;
         }
         Ok(())
     }
 
     fn best(&mut self, r: &RunResult, scene: &Scene, best: &Scene, build: &Build) -> Result<()> {
+        let what = match r.existing {
+            0 => format!("{} landmarks", r.n),
+            e => format!(
+                "{} landmarks added to the {e} already installed (the first {e} [[landmarks]])",
+                r.n
+            ),
+        };
         let header = format!(
-            "# Written by `locspace-gpu optimize` from {}: the best {} placement of {} landmarks\n# found with objective {} (seed see results.json, {} evaluations{}).\n",
+            "# Written by `locspace-gpu optimize` from {}: the best {} placement of {what}\n# found with objective {} (seed see results.json, {} evaluations{}).\n",
             scene.origin,
             r.placement.name(),
-            r.n,
             r.objective.name(),
             r.evaluations,
             if r.interrupted { ", interrupted" } else { "" }
@@ -285,11 +302,25 @@ impl SweepSink for SweepFolder {
         let path = self.dir.join(&r.picture);
         self.load_map(scene)?;
         let map = self.map.as_ref().and_then(Option::as_ref);
-        write_placement_picture(&path, best, build, &title, map, self.route.as_deref())?;
+        write_placement_picture(
+            &path,
+            (best, r.existing),
+            build,
+            &title,
+            map,
+            self.route.as_deref(),
+        )?;
         let stem = r.scene_file.trim_end_matches(".toml");
-        write_marker_files(&self.dir, Some(stem), best, build, &self.extras.markers)?;
+        let existing = (r.existing > 0).then_some(r.existing);
+        write_marker_files(
+            &self.dir,
+            Some(stem),
+            (best, existing),
+            build,
+            &self.extras.markers,
+        )?;
         if self.extras.html {
-            self.write_page(stem, title, best, build)?;
+            self.write_page(stem, title, (best, r.existing), build)?;
         }
         Ok(())
     }

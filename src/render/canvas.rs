@@ -401,7 +401,26 @@ impl Canvas {
     /// Landmarks as red dots (drawn first, so labels keep clear of every
     /// dot) with their labels; only the dots beyond [`MAX_LABELLED`].
     pub fn landmarks(&mut self, pts: &[DVec2], labels: &[String]) {
-        self.landmark_dots(pts, LANDMARK_R);
+        self.landmarks_kept(pts, labels, 0);
+    }
+
+    /// [`Self::landmarks`], the first `kept` (markers already installed)
+    /// drawn as white squares ringed in black, the others as red dots.
+    pub fn landmarks_kept(&mut self, pts: &[DVec2], labels: &[String], kept: usize) {
+        let kept = kept.min(pts.len());
+        for p in &pts[..kept] {
+            let (x, y) = self.px(*p);
+            let (x, y, r) = (
+                x.round() as i64,
+                y.round() as i64,
+                LANDMARK_R.0.ceil() as i64,
+            );
+            self.fill_px(x - r, y - r, x + r, y + r, BLACK);
+            self.fill_px(x - r + 2, y - r + 2, x + r - 2, y + r - 2, WHITE);
+            self.taken
+                .push(Rect::new(x - r, y - r, 2 * r + 1, 2 * r + 1));
+        }
+        self.landmark_dots(&pts[kept..], LANDMARK_R);
         if pts.len() > MAX_LABELLED {
             return;
         }

@@ -5,7 +5,10 @@
 //! a scale bar; the scene's regions of interest (polygons outlined, masks'
 //! cells tinted, each named), the mount zones (green: markers only
 //! there; orange: never there) and the route of `--route` with its poses,
-//! when there are any. Returns a canvas; never writes files.
+//! when there are any. Markers already installed (`optimize --existing`:
+//! the first of the placement) are white squares, the markers added red
+//! dots, each kind counted in the key. Returns a canvas; never writes
+//! files.
 
 use super::backdrop;
 use super::canvas::Canvas;
@@ -46,6 +49,18 @@ pub fn placement(
     map: Option<&Backdrop>,
     route: Option<&[[f64; 3]]>,
 ) -> Canvas {
+    placement_kept(scene, build, title, (map, route), 0)
+}
+
+/// [`placement`] of a placement whose first `existing` landmarks were
+/// already installed (`optimize --existing`), drawn apart from the others.
+pub fn placement_kept(
+    scene: &Scene,
+    build: &Build,
+    title: &str,
+    (map, route): (Option<&Backdrop>, Option<&[[f64; 3]]>),
+    existing: usize,
+) -> Canvas {
     let g = &build.layers.grid;
     let (lo, hi) = scene.workspace.bbox();
     let pixels = backdrop::picture_pixels(MAP_PIXELS, g, map.is_some());
@@ -84,7 +99,7 @@ pub fn placement(
     }
     let pts = scene.landmark_positions();
     let labels: Vec<String> = (0..pts.len()).map(|b| scene.landmark_label(b)).collect();
-    c.landmarks(&pts, &labels);
+    c.landmarks_kept(&pts, &labels, existing);
     draw_roi_names(&mut c, &names);
     for (p, n, colour) in &zone_names {
         c.label(*p, n, *colour);
@@ -105,24 +120,45 @@ pub fn placement(
         legend.extend(route_legend());
     }
     legend.extend(scale_legend(&c));
-    legend.extend(marker_table(&labels, &pts));
+    legend.extend(marker_table(&labels, &pts, existing));
     figure(title, &[], &c, &legend)
 }
 
-/// The key's table of the chosen markers: name and position.
-fn marker_table(labels: &[String], pts: &[glam::DVec2]) -> Vec<Legend> {
-    let mut v = vec![
-        Legend::Gap,
-        Legend::Heading(format!("Markers (red dots): {}", pts.len())),
-    ];
+/// The key's table of the chosen markers: name and position; with markers
+/// already installed (the first `existing`), how many of each kind and
+/// how each is drawn.
+fn marker_table(labels: &[String], pts: &[glam::DVec2], existing: usize) -> Vec<Legend> {
+    let mut v = vec![Legend::Gap];
+    if existing == 0 {
+        v.push(Legend::Heading(format!(
+            "Markers (red dots): {}",
+            pts.len()
+        )));
+    } else {
+        let added = pts.len().saturating_sub(existing);
+        v.push(Legend::Heading(format!("Markers: {}", pts.len())));
+        v.push(Legend::Swatch(
+            WHITE,
+            format!("existing (squares): {existing}"),
+        ));
+        v.push(Legend::Swatch(
+            super::colour::RED,
+            format!("new (red dots): {added}"),
+        ));
+    }
     if pts.len() > super::canvas::MAX_LABELLED {
         v.push(Legend::Text(
             "the placement's markers.csv lists them".into(),
         ));
         return v;
     }
-    for (l, p) in labels.iter().zip(pts) {
-        v.push(Legend::Text(format!("{l}: ({:.2}, {:.2})", p.x, p.y)));
+    for (b, (l, p)) in labels.iter().zip(pts).enumerate() {
+        let kind = match (existing, b < existing) {
+            (0, _) => "",
+            (_, true) => " existing",
+            (_, false) => " new",
+        };
+        v.push(Legend::Text(format!("{l}: ({:.2}, {:.2}){kind}", p.x, p.y)));
     }
     v
 }

@@ -4,7 +4,8 @@
 //! markers surveyed in a building to any command. The `markers.csv` that
 //! `build` and `optimize` write is such a file (its columns in another
 //! order, and the wall columns `wall_x0`, `wall_y0`, `wall_x1`, `wall_y1`,
-//! which are read and ignored: the wall is found again from the position).
+//! which are read and ignored: the wall is found again from the position;
+//! so is the optimiser's `status` column, `existing` or `new`).
 //! Each position is checked
 //! and snapped onto a wall exactly as a scene file's landmark is; a refusal
 //! names the CSV file, its line and what is valid. Reads only; never touches
@@ -43,8 +44,9 @@ const OPTIONAL: [&str; 5] = [
     "range",
 ];
 
-/// The wall columns of markers.csv: allowed, and ignored.
-const IGNORED: [&str; 4] = ["wall_x0", "wall_y0", "wall_x1", "wall_y1"];
+/// The wall columns of markers.csv, and the optimiser's `status`
+/// (`existing` or `new`): allowed, and ignored.
+const IGNORED: [&str; 5] = ["wall_x0", "wall_y0", "wall_x1", "wall_y1", "status"];
 
 /// `x` and `y` and optional columns, in any order, none twice.
 fn header_ok(names: &[&str]) -> bool {

@@ -35,6 +35,7 @@ fn config(s: &Scene) -> SweepConfig {
         route: None,
         search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
+        existing: None,
     }
 }
 

@@ -370,6 +370,7 @@ fn ctrl_c_stops_within_a_generation_and_resume_repeats_it() {
         route: None,
         search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
+        existing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));

@@ -114,6 +114,7 @@ fn a_tiny_candidate_spacing_is_refused_at_once_with_the_least_that_fits() {
         route: None,
         search: Search::Lattice,
         candidate_spacing: Some(spacing),
+        existing: None,
     };
     sweep::validate(&scene, &config(least)).unwrap();
     let below = sweep::validate(&scene, &config(least / 2.0)).unwrap_err();

@@ -316,6 +316,7 @@ fn sweep_resumed_after_stop_equals_uninterrupted() {
         route: None,
         search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
+        existing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
     let one = tmp.path().join("one");
@@ -746,6 +747,7 @@ fn returned_placement_is_the_best_of_the_reranked_set_on_the_reported_grid() {
             route: None,
             search: locspace::optimize::Search::Sampled,
             candidate_spacing: None,
+            existing: None,
         };
         let o = sweep::run(
             sweep::new_state(&s, cfg),

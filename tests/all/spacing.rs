@@ -182,6 +182,7 @@ fn sweep_placements_keep_the_spacing_on_random_scenes() {
             route: None,
             search: locspace::optimize::Search::Sampled,
             candidate_spacing: None,
+            existing: None,
         };
         let out = sweep::run(
             sweep::new_state(&scene, cfg),

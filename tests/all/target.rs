@@ -79,6 +79,7 @@ fn target_returns_the_fewest_n_and_n_minus_one_cannot_reach_it() {
         route: None,
         search: locspace::optimize::Search::Sampled,
         candidate_spacing: None,
+        existing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("t");
@@ -284,6 +285,7 @@ fn a_target_sweep_over_candidates_runs_from_the_bounds_fewest_n() {
         route: None,
         search: Search::Lattice,
         candidate_spacing: Some(0.25),
+        existing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
     let o = sweep::run(
@@ -350,6 +352,7 @@ fn the_lower_bound_is_the_first_n_above_every_row_ruled_out() {
         route: None,
         search: locspace::optimize::Search::Lattice,
         candidate_spacing: Some(1.0),
+        existing: None,
     };
     let o = sweep::run(
         sweep::new_state(&s, cfg),
@@ -482,6 +485,7 @@ fn with_a_coarse_search_grid_the_rows_bounds_cover_the_scenes_grid() {
         route: None,
         search: Search::Lattice,
         candidate_spacing: Some(0.4),
+        existing: None,
     };
     let tmp = tempfile::tempdir().unwrap();
     let o = sweep::run(

@@ -68,11 +68,17 @@ pub fn target_line(
     results: &[locspace::optimize::sweep::RunResult],
 ) -> String {
     let short = locspace::fmt::short;
+    let installed = results.iter().map(|r| r.existing).max().unwrap_or(0);
+    let markers = |n: usize| match installed {
+        0 => format!("n = {n} landmarks"),
+        e => format!("n = {n} markers added to the {e} installed"),
+    };
     let line = match t.fewest {
         Some(n) => format!(
-            "target      {} >= {} reached with n = {n} landmarks ({} placement, {}: {})",
+            "target      {} >= {} reached with {} ({} placement, {}: {})",
             t.objective.name(),
             short(t.value),
+            markers(n),
             t.best_mode.name(),
             short(t.best_value),
             t.scene_file
@@ -97,13 +103,17 @@ pub fn target_line(
         Some(n) => format!("; {n} found"),
         None => String::new(),
     };
+    let added = match installed {
+        0 => String::new(),
+        e => format!(" added to the {e} installed"),
+    };
     match t.lower_bound_n {
         Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {}{found}",
+            "{line}\nbound       no placement of fewer than {lb} markers{added} on {scope} reaches {}{found}",
             short(t.value)
         ),
         None => format!(
-            "{line}\nbound       no placement of at most {} markers on {scope} reaches {}",
+            "{line}\nbound       no placement of at most {} markers{added} on {scope} reaches {}",
             results.iter().map(|r| r.n).max().unwrap_or(0),
             short(t.value)
         ),

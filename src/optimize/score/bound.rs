@@ -26,6 +26,15 @@
 //! (secure: in the cell's layer with fewest candidates). The spacing factor
 //! K <= 1 and d_lim are left out, which only loosens the bound.
 //!
+//! Markers already installed (`optimize --existing`, [`Bound::with_fixed`])
+//! are held at 1: an item they already count weighs in the bound as it
+//! is (`counted`), and any other needs `need` less the markers fixed
+//! there (the item's own need, at least 1; for projected the fixed
+//! markers of the cell's best layer, for secure those of the layer the
+//! item is taken at). A placement's 0/1 point still meets every such
+//! constraint, so the bound stays above it, and tighter than the
+//! relaxation with the fixed markers as free candidates at x = 1.
+//!
 //! Scope: the bound covers these candidates on this grid, not positions
 //! off the lattice nor the scene's finer grid.
 
@@ -44,9 +53,15 @@ pub struct Bound {
     /// Items per cell: T (voxels) or 1 (cells).
     per_cell: usize,
     cells: usize,
-    /// Item weights in objective units (0: can never count).
+    /// Item weights in objective units (0: can never count, or counted
+    /// by the fixed markers already).
     weight: Vec<f64>,
     need: f64,
+    /// Per item, what it needs beyond the fixed markers (`None`: `need`
+    /// everywhere, no marker fixed).
+    needs: Option<Vec<u8>>,
+    /// The weight of the items the fixed markers count already.
+    counted: f64,
     /// Per candidate, (cell, first item, end item) of the items it covers.
     offsets: Vec<usize>,
     runs: Vec<(u32, u16, u16)>,
@@ -72,94 +87,59 @@ impl Bound {
             Option<&Route>,
         ),
     ) -> Result<Bound> {
+        Self::with_fixed(fp, 0, grid, objective, l, focus)
+    }
+
+    /// [`Bound::new`] with the last `fixed` footprints of `fp` markers
+    /// already installed, held at 1 (see the module's doc): the bound is
+    /// on those markers and any n of the others.
+    pub fn with_fixed(
+        fp: &Footprints,
+        fixed: usize,
+        grid: &Grid,
+        objective: Objective,
+        l: u32,
+        focus: (
+            &crate::geometry::Workspace,
+            &[crate::scene::Roi],
+            Option<&Route>,
+        ),
+    ) -> Result<Bound> {
         let (t, cells) = (grid.layers, grid.cells());
+        let free = fp.len() - fixed.min(fp.len());
         let l = l as usize;
         let need = if objective == Objective::Accuracy {
             l.max(2)
         } else {
             l.max(1)
         };
-        // Candidates covering each voxel (cell-major).
-        let mut cover = vec![0u32; cells * t];
-        for c in 0..fp.len() {
-            let (cs, ws) = fp.of(c);
-            for (&x, &w) in cs.iter().zip(ws) {
-                let (a, b, e) = runs(LayerRange::from_word(w), t);
-                let row = &mut cover[x as usize * t..(x as usize + 1) * t];
-                for k in (a..b).chain(0..e) {
-                    row[k] += 1;
-                }
-            }
-        }
-        let ok = |v: usize| cover[v] as usize >= need;
-        let area = focus.0.area();
-        let voxel = measures::voxel_volume(grid, 1);
-        let (per_cell, weight, layer_of): (usize, Vec<f64>, Option<Vec<usize>>) = match objective {
-            Objective::Volume | Objective::Accuracy | Objective::Cost => (
-                t,
-                (0..cells * t)
-                    .map(|v| if ok(v) { voxel } else { 0.0 })
-                    .collect(),
-                None,
-            ),
-            Objective::Roi => {
-                let list = roi_cells(grid, focus.0, focus.1);
-                let w = 1.0 / (list.len() * t).max(1) as f64;
-                let mut weight = vec![0.0; cells * t];
-                for &x in &list {
-                    for k in 0..t {
-                        if ok(x * t + k) {
-                            weight[x * t + k] = w;
-                        }
-                    }
-                }
-                (t, weight, None)
-            }
-            Objective::Route => {
-                let mut weight = vec![0.0; cells * t];
-                if let Some(r) = focus.2 {
-                    let vox = route_voxels(grid, r)?;
-                    let total = vox.iter().fold(0.0, |s, v| s + v.1);
-                    for &(v, w) in &vox {
-                        let (x, k) = (v % cells, v / cells);
-                        if total > 0.0 && ok(x * t + k) {
-                            weight[x * t + k] += w / total;
-                        }
-                    }
-                }
-                (t, weight, None)
-            }
-            Objective::Projected | Objective::Secure => {
-                let secure = objective == Objective::Secure;
-                let cell_w = grid.cell_area() / area;
-                let mut weight = vec![0.0; cells];
-                let mut layer = vec![usize::MAX; cells];
-                for x in 0..cells {
-                    let row = &cover[x * t..(x + 1) * t];
-                    if secure {
-                        let (k, &m) = row.iter().enumerate().min_by_key(|e| *e.1).expect("T > 0");
-                        if m as usize >= need {
-                            weight[x] = cell_w;
-                            layer[x] = k;
-                        }
-                    } else if row.iter().any(|&m| m as usize >= need) {
-                        // Some layer must have `need` markers, each of which
-                        // counts the cell; fewer candidates count it than
-                        // the sum over layers, so take those that count it.
-                        weight[x] = cell_w;
-                    }
-                }
-                (1, weight, secure.then_some(layer))
-            }
-        };
-        let (offsets, runs_out) = item_runs(fp, t, per_cell, &weight, layer_of.as_deref());
-        let (lp_offsets, lp_runs) = lp_runs(&offsets, &runs_out, per_cell);
-        let lp = CoverLp::new(weight.clone(), need as f64, lp_offsets, lp_runs);
+        // Free candidates, and fixed markers, covering each voxel
+        // (cell-major).
+        let cover = covering(fp, 0..free, cells * t, t);
+        let have = covering(fp, free..fp.len(), if fixed > 0 { cells * t } else { 0 }, t);
+        let items = Items::of(objective, grid, focus, need, &cover, &have)?;
+        let (offsets, runs_out) = item_runs(
+            fp,
+            free,
+            (t, items.per_cell),
+            &items.weight,
+            items.layer.as_deref(),
+        );
+        let (lp_offsets, lp_runs) = lp_runs(&offsets, &runs_out, items.per_cell);
+        let lp = CoverLp::with_needs(
+            items.weight.clone(),
+            need as f64,
+            items.needs.clone(),
+            lp_offsets,
+            lp_runs,
+        );
         Ok(Bound {
-            per_cell,
+            per_cell: items.per_cell,
             cells,
-            weight,
+            counted: items.counted,
+            weight: items.weight,
             need: need as f64,
+            needs: items.needs,
             offsets,
             runs: runs_out,
             steps: 60,
@@ -214,7 +194,7 @@ impl Bound {
             order.select_nth_unstable_by(n - 1, |&x, &y| a[y].total_cmp(&a[x]).then(x.cmp(&y)));
         }
         order.truncate(n);
-        let first = sum_fixed(&self.weight) - self.need * sum_fixed(mu);
+        let first = sum_fixed(&self.weight) - self.priced(mu);
         (first + order.iter().map(|&c| a[c]).sum::<f64>(), order)
     }
 
@@ -227,12 +207,41 @@ impl Bound {
     /// afresh (no state is kept between calls), so a resumed sweep finds
     /// the same bounds as an uninterrupted one.
     pub fn bound(&self, n: usize, found: f64) -> f64 {
+        // The relaxation bounds what the fixed markers do not count yet.
+        let found = found - self.counted;
         let sub = self.subgradient(n, found);
         if sub - found <= 1e-12 * sub.abs().max(1.0) {
-            return sub;
+            return self.with_counted(sub);
         }
         let lp = self.lp.solve(n, None, None, &self.lp_params);
-        sub.min(lp.bound * (1.0 + 1e-8) + 1e-12)
+        self.with_counted(sub.min(lp.bound * (1.0 + 1e-8) + 1e-12))
+    }
+
+    /// A bound on the rest, plus what the fixed markers count already
+    /// (with the same relative slack for its rounding).
+    fn with_counted(&self, rest: f64) -> f64 {
+        match self.counted {
+            0.0 => rest,
+            c => rest + c * (1.0 + 1e-8),
+        }
+    }
+
+    /// What item `i` needs beyond the fixed markers.
+    fn need_of(&self, i: usize) -> f64 {
+        self.needs.as_ref().map_or(self.need, |n| n[i] as f64)
+    }
+
+    /// sum_i need_i mu_i.
+    fn priced(&self, mu: &[f64]) -> f64 {
+        match &self.needs {
+            None => self.need * sum_fixed(mu),
+            Some(nd) => {
+                let each: Vec<f64> = (mu.par_iter().zip(nd.par_iter()))
+                    .map(|(m, &k)| m * k as f64)
+                    .collect();
+                sum_fixed(&each)
+            }
+        }
     }
 
     /// The LP solve's bound alone (to `params`), for grids where the
@@ -240,7 +249,7 @@ impl Bound {
     pub fn lp_bound(&self, n: usize, params: &LpParams) -> f64 {
         let all = sum_fixed(&self.weight);
         let lp = self.lp.solve(n, None, None, params);
-        lp.bound.min(all) * (1.0 + 1e-8) + 1e-12
+        self.with_counted(lp.bound.min(all) * (1.0 + 1e-8) + 1e-12)
     }
 
     /// The subgradient descent's bound (Polyak's steps aimed at `found`).
@@ -249,7 +258,9 @@ impl Bound {
         // The plain bounds first: every item (mu = 0, `all`), and the n best
         // coverages over need (mu = w / need), where the descent starts.
         let all = sum_fixed(&self.weight);
-        let mut mu: Vec<f64> = self.weight.iter().map(|w| w / self.need).collect();
+        let mut mu: Vec<f64> = (self.weight.iter().enumerate())
+            .map(|(i, w)| w / self.need_of(i))
+            .collect();
         let (mut best, top) = self.value(&mu, n);
         let mut theta = 1.0;
         let mut since = 0;
@@ -267,13 +278,17 @@ impl Bound {
                     cnt[base + hi as usize] = cnt[base + hi as usize].wrapping_sub(1);
                 }
             }
-            let need = self.need;
             let g: Vec<f64> = (cnt.par_chunks(p + 1).zip(self.weight.par_chunks(p)))
-                .flat_map_iter(|(d, w)| {
+                .enumerate()
+                .flat_map_iter(|(x, (d, w))| {
                     let mut run = 0u16;
                     (0..p).map(move |k| {
                         run = run.wrapping_add(d[k]);
-                        if w[k] > 0.0 { run as f64 - need } else { 0.0 }
+                        if w[k] > 0.0 {
+                            run as f64 - self.need_of(x * p + k)
+                        } else {
+                            0.0
+                        }
                     })
                 })
                 .collect();
@@ -286,7 +301,8 @@ impl Bound {
             mu.par_iter_mut()
                 .zip(&g)
                 .zip(&self.weight)
-                .for_each(|((m, g), w)| *m = (*m - step * g).clamp(0.0, w / need));
+                .enumerate()
+                .for_each(|(i, ((m, g), w))| *m = (*m - step * g).clamp(0.0, w / self.need_of(i)));
             (cur, cur_top) = self.value(&mu, n);
             if cur < best - 1e-12 * best.abs() {
                 best = cur;
@@ -305,19 +321,19 @@ impl Bound {
     }
 }
 
-/// Per candidate of `fp`, the (cell, first item, end item) runs of the
+/// Per candidate of the first `free` of `fp`, the (cell, first item, end item) runs of the
 /// items it covers: its layers' voxels (`per_cell` = T), or its cells that
 /// weigh (`per_cell` = 1; with `layer_of`, only where it counts that layer).
 fn item_runs(
     fp: &Footprints,
-    t: usize,
-    per_cell: usize,
+    free: usize,
+    (t, per_cell): (usize, usize),
     weight: &[f64],
     layer_of: Option<&[usize]>,
 ) -> (Vec<usize>, Vec<(u32, u16, u16)>) {
     let mut offsets = vec![0];
     let mut runs_out = Vec::new();
-    for c in 0..fp.len() {
+    for c in 0..free {
         // A cell once, whatever the count of its disjoint ranges (one per
         // sensor plane that counts it).
         for (x, ws) in fp.cells_of(c) {
@@ -371,6 +387,179 @@ fn lp_runs(
         lp_offsets.push(lp_runs.len());
     }
     (lp_offsets, lp_runs)
+}
+
+/// How many of the footprints `of` of `fp` cover each voxel (cell-major:
+/// voxel (c, k) is c * t + k), over `len` voxels (0: none counted).
+fn covering(fp: &Footprints, of: std::ops::Range<usize>, len: usize, t: usize) -> Vec<u32> {
+    let mut cover = vec![0u32; len];
+    if len == 0 {
+        return cover;
+    }
+    for c in of {
+        let (cs, ws) = fp.of(c);
+        for (&x, &w) in cs.iter().zip(ws) {
+            let (a, b, e) = runs(LayerRange::from_word(w), t);
+            let row = &mut cover[x as usize * t..(x as usize + 1) * t];
+            for k in (a..b).chain(0..e) {
+                row[k] += 1;
+            }
+        }
+    }
+    cover
+}
+
+/// The relaxation's items: their weights (0: never counts, or counted by
+/// the fixed markers already), what each needs beyond the fixed markers,
+/// the weight those count already, and for secure the layer each cell's
+/// item is taken at.
+struct Items {
+    per_cell: usize,
+    weight: Vec<f64>,
+    needs: Option<Vec<u8>>,
+    /// Summed in the items' order (the same sum whatever the threads).
+    counted: f64,
+    layer: Option<Vec<usize>>,
+}
+
+impl Items {
+    /// The items of `objective` on `grid`, each counting with `need`
+    /// markers, `cover` free candidates and `have` fixed markers covering
+    /// each voxel (`have` empty: none fixed).
+    fn of(
+        objective: Objective,
+        grid: &Grid,
+        focus: (
+            &crate::geometry::Workspace,
+            &[crate::scene::Roi],
+            Option<&Route>,
+        ),
+        need: usize,
+        cover: &[u32],
+        have: &[u32],
+    ) -> Result<Items> {
+        let (t, cells) = (grid.layers, grid.cells());
+        let has = |v: usize| have.get(v).map_or(0, |&h| h as usize);
+        let left = |v: usize| need.saturating_sub(has(v));
+        let mut counted = 0.0;
+        let mut weight = match objective {
+            Objective::Volume | Objective::Accuracy | Objective::Cost => {
+                vec![measures::voxel_volume(grid, 1); cells * t]
+            }
+            Objective::Roi => {
+                let list = roi_cells(grid, focus.0, focus.1);
+                let w = 1.0 / (list.len() * t).max(1) as f64;
+                let mut weight = vec![0.0; cells * t];
+                for &x in &list {
+                    weight[x * t..(x + 1) * t].fill(w);
+                }
+                weight
+            }
+            Objective::Route => {
+                let mut weight = vec![0.0; cells * t];
+                if let Some(r) = focus.2 {
+                    let vox = route_voxels(grid, r)?;
+                    let total = vox.iter().fold(0.0, |s, v| s + v.1);
+                    for &(v, w) in &vox {
+                        let (x, k) = (v % cells, v / cells);
+                        if total > 0.0 {
+                            weight[x * t + k] += w / total;
+                        }
+                    }
+                }
+                weight
+            }
+            Objective::Projected | Objective::Secure => {
+                return Ok(Self::cells(
+                    objective,
+                    grid,
+                    focus.0.area(),
+                    need,
+                    cover,
+                    have,
+                ));
+            }
+        };
+        // Voxels: counted when the fixed markers reach `need`, else weigh
+        // when the candidates can bring them there.
+        for (v, w) in weight.iter_mut().enumerate() {
+            if *w > 0.0 {
+                match left(v) {
+                    0 => {
+                        counted += *w;
+                        *w = 0.0;
+                    }
+                    k if cover[v] as usize >= k => {}
+                    _ => *w = 0.0,
+                }
+            }
+        }
+        let needs =
+            (!have.is_empty()).then(|| (0..cells * t).map(|v| left(v).max(1) as u8).collect());
+        Ok(Items {
+            per_cell: t,
+            weight,
+            needs,
+            counted,
+            layer: None,
+        })
+    }
+
+    /// The items of projected (secure): cells, which count when some
+    /// layer (every layer) has `need` markers, each of which counts the
+    /// cell; so the candidates covering one are those that count it in
+    /// some layer (secure: in the layer taken, the one of fewest markers
+    /// of those the fixed ones leave short), and it needs `need` less the
+    /// fixed markers of its best layer (of that layer).
+    fn cells(
+        objective: Objective,
+        grid: &Grid,
+        area: f64,
+        need: usize,
+        cover: &[u32],
+        have: &[u32],
+    ) -> Items {
+        let (t, cells) = (grid.layers, grid.cells());
+        let secure = objective == Objective::Secure;
+        let cell_w = grid.cell_area() / area;
+        let mut weight = vec![0.0; cells];
+        let mut layer = vec![usize::MAX; cells];
+        let mut needs = vec![need.min(255) as u8; cells];
+        let mut counted = 0.0;
+        for x in 0..cells {
+            let row = &cover[x * t..(x + 1) * t];
+            let h = |k: usize| have.get(x * t + k).map_or(0, |&h| h as usize);
+            let total = |k: usize| row[k] as usize + h(k);
+            if secure {
+                if (0..t).all(|k| h(k) >= need) {
+                    counted += cell_w;
+                } else if (0..t).all(|k| total(k) >= need) {
+                    let k = (0..t)
+                        .filter(|&k| h(k) < need)
+                        .min_by_key(|&k| total(k))
+                        .expect("a layer the fixed markers leave short");
+                    weight[x] = cell_w;
+                    layer[x] = k;
+                    needs[x] = (need - h(k)) as u8;
+                }
+            } else {
+                let best = (0..t).map(h).max().unwrap_or(0);
+                if best >= need {
+                    counted += cell_w;
+                } else if (0..t).any(|k| total(k) >= need) {
+                    weight[x] = cell_w;
+                    needs[x] = (need - best) as u8;
+                }
+            }
+        }
+        Items {
+            per_cell: 1,
+            weight,
+            needs: (!have.is_empty()).then_some(needs),
+            counted,
+            layer: secure.then_some(layer),
+        }
+    }
 }
 
 /// The first and second run of layers of `r` among `t`: [a, b) and [0, c).

@@ -80,6 +80,10 @@ pub struct Coverage<'f> {
     /// How the evaluator turns the count into a value (the same
     /// arithmetic, so the values are equal).
     per: Per,
+    /// Candidates from this index on are markers already installed
+    /// ([`Coverage::fixed_from`]): the spacing factor K is taken over the
+    /// pairs with one of the others, as the evaluator takes it.
+    fixed_from: usize,
 }
 
 /// The evaluator's arithmetic from a count to a value (before K).
@@ -222,7 +226,16 @@ impl<'f> Coverage<'f> {
                 Per::Share(_) => 0.0,
             },
             per,
+            fixed_from: positions.len(),
         })
+    }
+
+    /// The same coverage with the candidates from `first` on markers
+    /// already installed (`optimize --existing`): placed like the others,
+    /// but K of [`Self::value`] leaves their pairs out.
+    pub fn fixed_from(mut self, first: usize) -> Coverage<'f> {
+        self.fixed_from = first;
+        self
     }
 
     /// The candidates placed, by slot.
@@ -244,8 +257,14 @@ impl<'f> Coverage<'f> {
     /// The objective's value, as the evaluator scores the placement: K
     /// times its scale times the count.
     pub fn value(&self) -> f64 {
-        let pos: Vec<DVec2> = self.placed().iter().map(|&c| self.positions[c]).collect();
-        let k = measures::k_factor(measures::d_min(&pos), self.d_lim);
+        let placed = self.placed();
+        let (fixed, added): (Vec<usize>, Vec<usize>) =
+            placed.iter().partition(|&&c| c >= self.fixed_from);
+        let pos: Vec<DVec2> = (fixed.iter().chain(&added))
+            .map(|&c| self.positions[c])
+            .collect();
+        let dm = measures::d_min_added(&pos, fixed.len());
+        let k = measures::k_factor(dm, self.d_lim);
         k * self.unscaled_value(self.raw)
     }
 

@@ -90,6 +90,9 @@ pub struct Evaluator<'e> {
     readback_fallbacks: Mutex<(u64, Option<String>)>,
     /// Candidates scored on the device so far.
     pub device_evaluations: u64,
+    /// Markers already installed, before every placement scored
+    /// ([`Evaluator::with_fixed`]).
+    fixed: Vec<DVec2>,
 }
 
 /// Memory the footprint cache may hold, in bytes.
@@ -116,7 +119,28 @@ impl<'e> Evaluator<'e> {
             device_notice: None,
             readback_fallbacks: Mutex::new((0, None)),
             device_evaluations: 0,
+            fixed: Vec::new(),
         }
+    }
+
+    /// The same evaluator with markers already installed at `fixed`
+    /// (`optimize --existing`): every placement scored is those markers
+    /// then the job's, so they count in its measures and value; the
+    /// spacing factor K of the value is taken over the pairs with a marker
+    /// added (the installed ones are as they are).
+    pub fn with_fixed(mut self, fixed: &[DVec2]) -> Self {
+        self.fixed = fixed.to_vec();
+        self
+    }
+
+    /// The markers before every placement ([`Self::with_fixed`]).
+    pub fn fixed(&self) -> &[DVec2] {
+        &self.fixed
+    }
+
+    /// `positions` after the fixed markers.
+    fn whole(&self, positions: &[DVec2]) -> Vec<DVec2> {
+        self.fixed.iter().chain(positions).copied().collect()
     }
 
     /// Scores children on the device or not (`optimize::device`): asking
@@ -312,8 +336,25 @@ impl<'e> Evaluator<'e> {
             }
     }
 
-    /// Scores a batch in parallel; results in input order.
+    /// Scores a batch in parallel; results in input order. Each job's
+    /// positions are the markers added to the fixed ones
+    /// ([`Self::with_fixed`]; a base is one this evaluator scored).
     pub fn evaluate_batch(&mut self, jobs: &[Job]) -> Result<Vec<Scored>> {
+        if self.fixed.is_empty() {
+            return self.evaluate_whole(jobs);
+        }
+        let whole: Vec<Job> = (jobs.iter())
+            .map(|j| Job {
+                positions: self.whole(&j.positions),
+                base: j.base,
+            })
+            .collect();
+        self.evaluate_whole(&whole)
+    }
+
+    /// [`Self::evaluate_batch`] of whole placements (the fixed markers
+    /// included).
+    fn evaluate_whole(&mut self, jobs: &[Job]) -> Result<Vec<Scored>> {
         let all: Vec<DVec2> = jobs
             .iter()
             .flat_map(|j| j.positions.iter().copied())
@@ -427,7 +468,8 @@ impl<'e> Evaluator<'e> {
         })
     }
 
-    /// The measures of a candidate from its counts.
+    /// The measures of a candidate from its counts (`positions`: the whole
+    /// placement, the fixed markers first).
     pub fn fitness_of(&self, positions: &[DVec2], counts: &[u8]) -> Fitness {
         self.fitness_with(positions, counts, None, None).0
     }
@@ -504,9 +546,14 @@ impl<'e> Evaluator<'e> {
             min_component: self.engine.min_component,
         };
         let m = measures::Measures::of(&basis, &p.tally, positions);
-        let k = m.k_factor;
+        let k = match self.fixed.len() {
+            0 => m.k_factor,
+            f => measures::k_factor(measures::d_min_added(positions, f), self.d_lim),
+        };
         let value = match self.objective {
-            Objective::Cost => m.cost.unwrap_or(0.0),
+            Objective::Cost => {
+                (m.components_counted).map_or(0.0, |c| measures::cost(m.volume, c, k))
+            }
             Objective::Volume => k * m.volume,
             Objective::Projected => k * m.projected_area_fraction.unwrap_or(0.0),
             Objective::Secure => k * m.secure_area_fraction.unwrap_or(0.0),
@@ -523,8 +570,11 @@ impl<'e> Evaluator<'e> {
     }
 
     /// Every measure of DESIGN section 4 (triangulation included) of one
-    /// placement, from cached footprints and the engine's layers.
+    /// placement (after the fixed markers), from cached footprints and the
+    /// engine's layers.
     pub fn measures(&mut self, positions: &[DVec2]) -> Result<measures::Measures> {
+        let whole = self.whole(positions);
+        let positions = &whole[..];
         self.prefetch(positions)?;
         let fps: Vec<Arc<Vec<u32>>> = positions
             .iter()

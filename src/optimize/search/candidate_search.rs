@@ -6,7 +6,10 @@
 //! ([`crate::optimize::score::bound`]) and, where the candidates are few enough, the
 //! exhaustive proof of optimality. What it found is a [`LatticeRecord`];
 //! the sweep then refines the placement off the lattice and re-ranks it on
-//! the scene's grid. Never writes.
+//! the scene's grid. Markers already installed (the space's fixed ones,
+//! `optimize --existing`) follow the candidates in `positions` and
+//! `footprints`, placed and held in every placement, in the gains and in
+//! the bound. Never writes.
 
 use super::lattice::{Lattice, binomial, exhaustive};
 use crate::engine::Engine;
@@ -39,8 +42,9 @@ pub struct LatticeRecord {
     /// counts and objective state, in bytes.
     pub footprint_bytes: usize,
     pub coverage_bytes: usize,
-    /// The candidates placed (indices), and the objective's value of that
-    /// placement on the search grid.
+    /// The candidates placed (indices; the markers already installed left
+    /// out), and the objective's value of that placement (with them) on
+    /// the search grid.
     pub placed: Vec<usize>,
     pub value: f64,
     /// The upper bound on the objective of any n of these candidates on
@@ -69,7 +73,9 @@ pub struct LatticeWarmStart {
 pub struct CandidateSearch {
     pub mode: PlacementMode,
     pub set: CandidateSet,
+    /// The candidates' positions, then the fixed markers'.
     pub positions: Vec<DVec2>,
+    /// The candidates' footprints, then the fixed markers'.
     pub footprints: Footprints,
     pub bound: Bound,
     objective: Objective,
@@ -88,9 +94,11 @@ impl CandidateSearch {
         route: Option<Route>,
     ) -> Result<CandidateSearch> {
         let set = CandidateSet::new(space, spacing.unwrap_or(engine.grid().h))?;
-        let footprints = set.footprints(engine)?;
-        let bound = Bound::new(
+        let fixed = space.fixed();
+        let footprints = footprints_with(&set, fixed, engine)?;
+        let bound = Bound::with_fixed(
             &footprints,
+            fixed.len(),
             engine.grid(),
             objective,
             engine.min_landmarks(),
@@ -98,7 +106,11 @@ impl CandidateSearch {
         )?;
         Ok(CandidateSearch {
             mode: space.mode,
-            positions: set.positions(),
+            positions: set
+                .positions()
+                .into_iter()
+                .chain(fixed.iter().copied())
+                .collect(),
             set,
             footprints,
             bound,
@@ -106,6 +118,19 @@ impl CandidateSearch {
             d_lim: space.min_distance(),
             route,
         })
+    }
+
+    /// The fixed markers' indices (after the candidates').
+    pub fn fixed(&self) -> std::ops::Range<usize> {
+        self.set.len()..self.positions.len()
+    }
+
+    /// The candidates' footprints, then the fixed markers', made by
+    /// `engine` on its grid, and how many are fixed: what a bound on
+    /// another grid is made of (`Bound::with_fixed`).
+    pub fn footprints_on(&self, engine: &Engine) -> Result<(Footprints, usize)> {
+        let fixed = &self.positions[self.fixed()];
+        Ok((footprints_with(&self.set, fixed, engine)?, fixed.len()))
     }
 
     /// An empty placement of these candidates for up to `slots` markers.
@@ -146,8 +171,16 @@ impl CandidateSearch {
         let t0 = Instant::now();
         let what = (self.objective, self.d_lim, self.route.as_ref());
         let (fp, pos) = (&self.footprints, &self.positions[..]);
-        let fresh = || coverage_of(fp, pos, what, engine, roi, n);
-        let mut lat = Lattice::new(fresh()?, pos, self.d_lim);
+        let fixed: Vec<usize> = self.fixed().collect();
+        let (first, d_lim) = (self.set.len(), self.d_lim);
+        // An empty placement but for the fixed markers, held.
+        let fresh = || -> Result<Lattice> {
+            let cov = coverage_of(fp, pos, what, engine, roi, n + fixed.len())?;
+            let mut lat = Lattice::new(cov.fixed_from(first), pos, d_lim);
+            lat.fix(&fixed);
+            Ok(lat)
+        };
+        let mut lat = fresh()?;
         lat.start_from(start);
         if !lat.grow_until(n, stop) {
             return Ok(None);
@@ -157,13 +190,14 @@ impl CandidateSearch {
         };
         let mut gains = lat.gains;
         let mut optimal = false;
-        if lat.len() == n && binomial(pos.len() as u64, n as u64) <= EXHAUSTIVE_LIMIT {
-            let mut all = Lattice::new(fresh()?, pos, self.d_lim);
+        let sets = binomial(first as u64, n as u64);
+        if lat.len() == n && sets <= EXHAUSTIVE_LIMIT {
+            let mut all = fresh()?;
             if let Some((best, ids)) = exhaustive(&mut all, n, EXHAUSTIVE_LIMIT) {
-                gains += binomial(pos.len() as u64, n as u64);
+                gains += sets;
                 if best > lat.cov.raw() + 1e-9 {
                     // The exhaustive search found better: it is the answer.
-                    lat = Lattice::new(fresh()?, pos, self.d_lim);
+                    lat = fresh()?;
                     lat.start_from(&ids);
                 }
                 optimal = true;
@@ -186,7 +220,7 @@ impl CandidateSearch {
             spacing: self.set.spacing,
             footprint_bytes: self.footprints.bytes(),
             coverage_bytes: lat.cov.bytes(),
-            placed: lat.cov.placed(),
+            placed: lat.added(),
             value,
             bound,
             optimal,
@@ -195,6 +229,16 @@ impl CandidateSearch {
             seconds: t0.elapsed().as_secs_f64(),
         }))
     }
+}
+
+/// The footprints of `set` on `engine`'s grid, then those of the markers
+/// at `fixed` (each its own marker: the scene's landmarks there).
+fn footprints_with(set: &CandidateSet, fixed: &[DVec2], engine: &Engine) -> Result<Footprints> {
+    let mut fp = set.footprints(engine)?;
+    for d in engine.footprints(&engine.landmarks(fixed))? {
+        fp.push_dense(&d);
+    }
+    Ok(fp)
 }
 
 /// An empty placement of candidates `fp` at `positions` for `what`

@@ -16,7 +16,9 @@
 //! step scans the candidates, in parallel, ties to the first.
 //!
 //! Spacing (d_lim) is kept: a candidate closer than d_lim to a placed
-//! marker is not eligible. Deterministic: no random draw, scans return in
+//! marker is not eligible. Markers already installed are placed first and
+//! held ([`Lattice::fix`]): never removed nor swapped, not counted among
+//! the n added. Deterministic: no random draw, scans return in
 //! candidate order. Never writes, never decides a budget.
 
 use crate::optimize::score::coverage::Coverage;
@@ -56,6 +58,8 @@ pub struct Lattice<'c> {
     /// Placed markers within d_lim of each candidate.
     blocked: Vec<u32>,
     placed: Vec<bool>,
+    /// Candidates held placed ([`Lattice::fix`]).
+    fixed: Vec<bool>,
     pub params: LatticeParams,
     /// Exact gains computed so far.
     pub gains: u64,
@@ -70,6 +74,7 @@ impl<'c> Lattice<'c> {
             near: neighbours(positions, d_lim),
             blocked: vec![0; n],
             placed: vec![false; n],
+            fixed: vec![false; n],
             cov,
             params: LatticeParams::default(),
             gains: 0,
@@ -81,9 +86,40 @@ impl<'c> Lattice<'c> {
         !self.placed[c] && self.blocked[c] == 0
     }
 
-    /// Markers placed.
+    /// Places candidates `ids` and holds them (markers already installed:
+    /// they stay whatever their spacing, and are not counted by
+    /// [`Self::len`]).
+    pub fn fix(&mut self, ids: &[usize]) {
+        for &c in ids {
+            if c < self.placed.len() && !self.placed[c] {
+                self.cov.add(c).expect("a slot for each fixed marker");
+                self.placed[c] = true;
+                self.fixed[c] = true;
+                for &o in &self.near[c] {
+                    self.blocked[o as usize] += 1;
+                }
+            }
+        }
+    }
+
+    /// The candidates placed and not fixed (by slot).
+    pub fn added(&self) -> Vec<usize> {
+        (self.cov.placed().into_iter())
+            .filter(|&c| !self.fixed[c])
+            .collect()
+    }
+
+    /// Markers placed, the fixed ones left out.
     pub fn len(&self) -> usize {
-        self.placed.iter().filter(|&&p| p).count()
+        (self.placed.iter().zip(&self.fixed))
+            .filter(|&(&p, &f)| p && !f)
+            .count()
+    }
+
+    /// Markers that may still be added (slots left).
+    fn room(&self) -> usize {
+        let held = self.fixed.iter().filter(|&&f| f).count();
+        self.cov.capacity() - held
     }
 
     pub fn is_empty(&self) -> bool {
@@ -187,7 +223,7 @@ impl<'c> Lattice<'c> {
     /// when it stopped (the placement is then part grown).
     pub fn grow_until(&mut self, n: usize, stop: &mut dyn FnMut() -> bool) -> bool {
         let l = self.cov.l() as usize;
-        while self.len() < n.min(self.cov.capacity()) {
+        while self.len() < n.min(self.room()) {
             if stop() {
                 return false;
             }
@@ -232,7 +268,7 @@ impl<'c> Lattice<'c> {
         let mut taken = 0;
         loop {
             let mut gained = false;
-            for c in self.cov.placed() {
+            for c in self.added() {
                 if stop() {
                     return None;
                 }
@@ -270,8 +306,7 @@ impl<'c> Lattice<'c> {
             return false;
         }
         let mut losses: Vec<(f64, usize)> = self
-            .cov
-            .placed()
+            .added()
             .into_iter()
             .map(|c| {
                 let s = self.cov.slot_of(c).expect("placed");
@@ -318,8 +353,8 @@ impl<'c> Lattice<'c> {
 /// best count and one placement reaching it; `None` when there are more
 /// than `limit` placements to try (or none keeps the spacing).
 pub fn exhaustive(lat: &mut Lattice, n: usize, limit: u64) -> Option<(f64, Vec<usize>)> {
-    let m = lat.placed.len();
-    if binomial(m as u64, n as u64) > limit {
+    let free = lat.fixed.iter().filter(|&&f| !f).count();
+    if binomial(free as u64, n as u64) > limit {
         return None;
     }
     let mut best: Option<(f64, Vec<usize>)> = None;

@@ -144,13 +144,13 @@ impl Space<'_> {
     pub fn sample_beside(&self, genes: &[Gene], rng: &mut Rng) -> Result<Gene> {
         let mut keep = self.sample(rng)?;
         if self.min_distance.is_some() && !self.clear_of(genes, usize::MAX, keep.pos()) {
-            let mut far = Self::clearance(genes, usize::MAX, keep.pos());
+            let mut far = self.clearance(genes, usize::MAX, keep.pos());
             for _ in 1..SPACING_TRIES {
                 let g = self.sample(rng)?;
                 if self.clear_of(genes, usize::MAX, g.pos()) {
                     return Ok(g);
                 }
-                let c = Self::clearance(genes, usize::MAX, g.pos());
+                let c = self.clearance(genes, usize::MAX, g.pos());
                 if c > far {
                     (keep, far) = (g, c);
                 }
@@ -255,14 +255,10 @@ fn extent(space: &Space) -> f64 {
     (hi - lo).max_element()
 }
 
-/// `p` at least d_lim from every gene of `genes` but `skip`.
+/// `p` at least d_lim from every gene of `genes` but `skip`, and from
+/// the fixed markers.
 pub(super) fn clear(space: &Space, genes: &[Gene], skip: usize, p: DVec2) -> bool {
-    space.min_distance().is_none_or(|d| {
-        genes
-            .iter()
-            .enumerate()
-            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
-    })
+    space.clear_of(genes, skip, p)
 }
 
 /// A Gaussian step of landmark `i` of scale `sigma` (a fraction of the

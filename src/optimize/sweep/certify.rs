@@ -56,10 +56,12 @@ impl Certificates {
         let i = match self.bounds.iter().position(|b| b.0 == cs.mode) {
             Some(i) => i,
             None => {
-                let fp = cs.set.footprints(scene_engine)?;
+                // The markers already installed held fixed, as there.
+                let (fp, fixed) = cs.footprints_on(scene_engine)?;
                 let e = scene_engine;
-                let b = Bound::new(
+                let b = Bound::with_fixed(
                     &fp,
+                    fixed,
                     e.grid(),
                     objective,
                     e.min_landmarks(),

@@ -13,6 +13,8 @@
 //! - [`state`]: a fresh state, its digest, and the checks of a state read
 //!   back.
 //! - [`target`]: what a `--target` sweep found.
+//! - [`existing`]: the markers already installed (`--existing`): how many,
+//!   and what a user is told of them before the work.
 //! - [`rerank`]: the best candidates scored again on the reported grid.
 //! - [`record`]: what a sweep records of each run (results.json's rows).
 //! - [`sink`]: what a sweep hands its caller (the hooks and the sink), the
@@ -21,6 +23,7 @@
 //! - `runner`: the runs themselves ([`run`]).
 
 mod certify;
+pub mod existing;
 pub mod record;
 pub mod rerank;
 mod runner;
@@ -30,6 +33,7 @@ pub mod sink;
 pub mod state;
 pub mod target;
 
+pub use existing::{existing_count, existing_notes};
 pub use record::{MeasureRow, RunResult};
 pub use runner::{Outcome, file_stem, run};
 pub use saved::{CurrentRun, SweepConfig, SweepState, WarmStart};

@@ -34,11 +34,17 @@ impl MeasureRow {
 /// The outcome of one run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
+    /// The markers placed (added to those already installed).
     pub n: usize,
+    /// Markers already installed (`--existing`), kept: the first
+    /// `existing` of `landmarks`; 0 without.
+    pub existing: usize,
+    /// Markers added: `n`, the rest of `landmarks`.
+    pub added: usize,
     pub placement: PlacementMode,
     pub objective: Objective,
     /// The placement returned: the best on the reported grid of the
-    /// run's re-ranked candidates.
+    /// run's re-ranked candidates (the markers already installed first).
     pub landmarks: Vec<[f64; 2]>,
     /// [nx, ny, layers] of the grid searched on.
     pub search_grid: [usize; 3],

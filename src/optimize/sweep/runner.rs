@@ -12,6 +12,11 @@
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
 //! saved state makes exactly the draws and scores the uninterrupted sweep
 //! would have made, so it ends with the same placements.
+//!
+//! With markers already installed (`SweepConfig::existing`: the scene's
+//! landmarks) every search places n markers around them: the space keeps
+//! them fixed, the evaluators score each placement after them, and each
+//! run returns them, then the markers added (n = 0: them alone).
 
 use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Finalist, RERANK};
@@ -51,6 +56,8 @@ pub fn file_stem(n: usize, mode: PlacementMode) -> String {
 /// search on when asked.
 struct Engines {
     scene: Scene,
+    /// Markers already installed, before every placement (`--existing`).
+    fixed: Vec<DVec2>,
     final_engine: Engine,
     search_engine: Option<Engine>,
     notices: Vec<String>,
@@ -76,8 +83,13 @@ impl Engines {
             }
             _ => None,
         };
+        let fixed = match state.config.existing {
+            Some(_) => scene.landmark_positions(),
+            None => Vec::new(),
+        };
         Ok(Engines {
             scene,
+            fixed,
             final_engine,
             search_engine,
             notices,
@@ -114,7 +126,9 @@ pub fn run(
     let backend_name = engines.search().backend_name().to_string();
     let route = config.route.as_ref().map(RouteSpec::route);
     let focus = |e| -> Result<Evaluator> {
-        let ev = Evaluator::new(e, config.objective, config.d_lim).with_roi(&engines.scene.roi)?;
+        let ev = Evaluator::new(e, config.objective, config.d_lim)
+            .with_fixed(&engines.fixed)
+            .with_roi(&engines.scene.roi)?;
         match &route {
             Some(r) => ev.with_route(r),
             None => Ok(ev),
@@ -346,8 +360,13 @@ impl RunCtx<'_> {
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
         let engines = self.engines;
-        let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
+        let space = Space::new(&engines.scene, mode)
+            .with_min_distance(self.config.d_lim)
+            .with_fixed(&engines.fixed);
         space.check_room(n)?;
+        if n == 0 {
+            return self.installed_alone(ev, mode, sink).map(Some);
+        }
         let Some((mut driver, seconds0, fps0, lattice)) =
             self.start(state, ev, &space, n, hooks)?
         else {
@@ -456,6 +475,39 @@ impl RunCtx<'_> {
             .map(Some)
     }
 
+    /// The run of n = 0 with markers already installed: them alone, scored
+    /// on both grids (one evaluation), no search.
+    fn installed_alone(
+        &mut self,
+        ev: &mut Evaluator,
+        mode: PlacementMode,
+        sink: &mut dyn SweepSink,
+    ) -> Result<RunResult> {
+        let (t0, fp0) = (Instant::now(), ev.footprints_computed);
+        let value = ev.evaluate(&[])?.fitness.value;
+        let alone = crate::optimize::space::Member {
+            genes: Vec::new(),
+            value,
+        };
+        let (_, finalists) = rerank::rerank(std::slice::from_ref(&alone), self.reported.as_mut())?;
+        let info = RunInfo {
+            bound: None,
+            n: 0,
+            mode,
+            value: finalists[0].reported_value,
+            search_value: value,
+            search_best_value: value,
+            finalists,
+            evaluations: 1,
+            generations: 0,
+            footprints: ev.footprints_computed - fp0,
+            seconds: t0.elapsed().as_secs_f64(),
+            interrupted: false,
+            lattice: None,
+        };
+        self.finish_run(&[], info, sink)
+    }
+
     /// The bound on the scene's grid of any `n` of `space`'s candidates
     /// (`search_bound`: theirs on the search grid).
     fn row_bound(&mut self, space: &Space, n: usize, search_bound: f64) -> Result<f64> {
@@ -482,11 +534,20 @@ impl RunCtx<'_> {
     /// hands it to the sink, and returns the run's result.
     fn finish_run(
         &self,
-        positions: &[DVec2],
-        info: RunInfo,
+        added: &[DVec2],
+        mut info: RunInfo,
         sink: &mut dyn SweepSink,
     ) -> Result<RunResult> {
         let (scene, d_lim) = (&self.engines.scene, self.config.d_lim);
+        // The placement returned: the markers already installed, then those
+        // added (and so each finalist).
+        let fixed = &self.engines.fixed;
+        let positions: Vec<DVec2> = fixed.iter().chain(added).copied().collect();
+        let positions = &positions[..];
+        for f in &mut info.finalists {
+            let pre = fixed.iter().map(|p| [p.x, p.y]);
+            f.landmarks = pre.chain(f.landmarks.iter().copied()).collect();
+        }
         let build = self.engines.final_engine.build(positions, d_lim)?;
         let search_measures = match &self.engines.search_engine {
             Some(e) => Some(MeasureRow::new(e, e.build(positions, d_lim)?.measures)),
@@ -508,6 +569,8 @@ impl RunCtx<'_> {
         let grid = |e: &Engine| [e.grid().nx, e.grid().ny, e.grid().layers];
         let result = RunResult {
             n: info.n,
+            existing: fixed.len(),
+            added: info.n,
             placement: info.mode,
             objective: self.config.objective,
             landmarks: positions.iter().map(|p| [p.x, p.y]).collect(),

@@ -44,6 +44,12 @@ pub struct SweepConfig {
     /// Spacing of the candidate markers of [`Search::Lattice`] (`None`:
     /// the search grid's cell size).
     pub candidate_spacing: Option<f64>,
+    /// `--existing`: the file the markers already installed were read
+    /// from. `Some`: the saved scene's `[[landmarks]]` are those markers,
+    /// kept where they are (and as they face) in every placement, counted
+    /// in every value, gain and bound, and `landmarks` counts the markers
+    /// added (0 allowed). `None`: the scene's own landmarks play no part.
+    pub existing: Option<String>,
 }
 
 /// The run in progress.

@@ -42,6 +42,7 @@ impl Default for SweepConfig {
             route: None,
             search: Search::Auto,
             candidate_spacing: None,
+            existing: None,
         }
     }
 }
@@ -84,13 +85,27 @@ pub fn validate(scene: &Scene, c: &SweepConfig) -> Result<()> {
             "give one run per single placement: inside, border or both of them",
         ));
     }
+    // With markers already installed, n counts those added (0: the
+    // installed ones alone).
+    let existing = super::existing::existing_count(scene, c);
     for &n in &c.landmarks {
-        check_settings(n, c.population, c.budget)?;
-        crate::engine::check_landmark_count(n)?;
+        let placed = if c.existing.is_some() { n.max(1) } else { n };
+        check_settings(placed, c.population, c.budget)?;
+        crate::engine::check_landmark_count(n + existing)?;
     }
     let l = scene.sensors.min_landmarks as usize;
     let largest = *c.landmarks.iter().max().expect("non-empty");
-    if largest < l {
+    if c.existing.is_some() && largest + existing < l {
+        return Err(Error::parameter(
+            "landmarks",
+            largest,
+            format!(
+                "the robot needs l = {l} landmarks in view to localize (min_landmarks), so with {existing} installed and at most {largest} added no pose is localizable and every placement scores 0; add at least {}, or lower min_landmarks",
+                l - existing
+            ),
+        ));
+    }
+    if c.existing.is_none() && largest < l {
         return Err(Error::parameter(
             "landmarks",
             largest,

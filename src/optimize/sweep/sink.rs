@@ -124,11 +124,20 @@ pub(super) fn best_scene(
     let mut best = scene.with_landmarks(positions)?;
     // The scene file says under which spacing it was placed.
     best.optimize.min_distance = config.d_lim;
+    let existing = super::existing::existing_count(scene, config);
+    // The markers already installed (the first of `positions`) keep their
+    // names as well as their markers.
+    for (b, l) in best.landmarks.iter_mut().enumerate().take(existing) {
+        l.name = scene.landmarks[b].name.clone();
+    }
+    let what = match config.existing {
+        Some(_) => format!("{existing} installed and {n} added landmarks"),
+        None => format!("{n} landmarks"),
+    };
     best.name = format!(
-        "{}: best {} placement of {} landmarks ({} objective)",
+        "{}: best {} placement of {what} ({} objective)",
         scene.name,
         mode.name(),
-        n,
         config.objective.name()
     );
     Ok(best)

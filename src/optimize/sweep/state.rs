@@ -17,10 +17,11 @@ use serde::Deserialize;
 /// in progress's `ga` is `driver`, the driver's `seed` is `warm_start` and
 /// its params' `search` is `method`, `seeds` and `lattice_seeds` are
 /// `warm_starts` and `lattice_warm_starts`; 9 the digest covers the input
-/// files, the finished runs and their warm starts. A state of another
-/// version is refused, so no field has a default for states saved before
-/// it.
-pub(crate) const STATE_VERSION: u32 = 9;
+/// files, the finished runs and their warm starts; 10 the markers already
+/// installed (`config.existing`, the file among the inputs, the rows'
+/// `existing` and `added`). A state of another version is refused, so no
+/// field has a default for states saved before it.
+pub(crate) const STATE_VERSION: u32 = 10;
 
 /// FNV-1a (64 bits), in hex, of what a sweep continues from and what it
 /// has found: the scene text, the settings, the input files' digests, the
@@ -58,10 +59,13 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> String {
 }
 
 /// Every file outside the scene text that `scene`'s results depend on, and
-/// its digest now (a file that cannot be read has the digest "unreadable").
-/// The landmarks of a landmarks file and the poses of a route are in the
-/// saved scene and config themselves.
-pub fn input_files(scene: &Scene) -> Vec<InputFile> {
+/// its digest now (a file that cannot be read has the digest "unreadable"),
+/// and the file of the markers already installed (`config.existing`): its
+/// markers are in the saved scene, but a sweep continued after the file
+/// changed would answer for markers no longer there. The landmarks of a
+/// landmarks file and the poses of a route are in the saved scene and
+/// config themselves.
+pub fn input_files(scene: &Scene, config: &SweepConfig) -> Vec<InputFile> {
     let mut paths: Vec<std::path::PathBuf> = Vec::new();
     if let Some(m) = &scene.map {
         paths.push(m.yaml.clone());
@@ -73,6 +77,7 @@ pub fn input_files(scene: &Scene) -> Vec<InputFile> {
             paths.push(m.file.clone());
         }
     }
+    paths.extend(config.existing.iter().map(std::path::PathBuf::from));
     paths
         .into_iter()
         .map(|p| InputFile {
@@ -137,7 +142,7 @@ pub fn parse_state(text: &str, origin: &str) -> Result<SweepState> {
         .map_err(|e| invalid("scene_toml", format!("the saved scene is not valid: {e}")))?;
     // The scene names its map and masks; a file changed since the sweep
     // began would mix results of two inputs in one folder.
-    let now = input_files(&scene);
+    let now = input_files(&scene, &st.config);
     for (i, was) in st.inputs.iter().enumerate() {
         let is = now.iter().find(|f| f.path == was.path);
         if is.is_none_or(|f| f.digest != was.digest) {
@@ -194,13 +199,15 @@ fn check_counts(st: &SweepState) -> std::result::Result<(), (String, String)> {
                 format!("n = {} {} is listed twice", r.n, r.placement),
             ));
         }
-        if r.evaluations > c.budget || r.landmarks.len() != r.n {
+        if r.evaluations > c.budget || r.landmarks.len() != r.existing + r.n || r.added != r.n {
             return Err((
                 field,
                 format!(
-                    "{} evaluations and {} landmarks do not fit a budget of {} and n = {}",
+                    "{} evaluations and {} landmarks ({} installed, {} added) do not fit a budget of {} and n = {}",
                     r.evaluations,
                     r.landmarks.len(),
+                    r.existing,
+                    r.added,
                     c.budget,
                     r.n
                 ),
@@ -238,6 +245,7 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
         search: config.resolved_search(),
         ..config
     };
+    let inputs = input_files(scene, &config);
     let mut st = SweepState {
         version: STATE_VERSION,
         scene_origin: scene.origin.clone(),
@@ -248,7 +256,7 @@ pub fn new_state(scene: &Scene, config: SweepConfig) -> SweepState {
         current: None,
         warm_starts: Vec::new(),
         lattice_warm_starts: Vec::new(),
-        inputs: input_files(scene),
+        inputs,
     };
     seal(&mut st);
     st

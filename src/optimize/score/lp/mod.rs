@@ -45,9 +45,12 @@ use rayon::prelude::*;
 pub struct CoverLp {
     /// Item weights (0: the item never counts, its price stays 0).
     weight: Vec<f64>,
-    /// w_i / need.
+    /// w_i / need_i.
     scaled: Vec<f64>,
     need: f64,
+    /// Per item its own need (`None`: `need` for every item): what it
+    /// needs beyond markers held fixed (`Bound::with_fixed`).
+    needs: Option<Vec<u8>>,
     /// Candidates covering each item (the dual step's scale).
     cover: Vec<u32>,
     /// Candidate c's runs are `runs[offsets[c]..offsets[c + 1]]`, each
@@ -166,18 +169,40 @@ impl CoverLp {
     /// (each [start, end), within the items; runs of one candidate must not
     /// overlap). A run may span items that weigh 0.
     pub fn new(weight: Vec<f64>, need: f64, offsets: Vec<usize>, runs: Vec<[u32; 2]>) -> CoverLp {
+        Self::with_needs(weight, need, None, offsets, runs)
+    }
+
+    /// [`CoverLp::new`] with each item's own need (`needs[i]` >= 1; `None`:
+    /// `need` for every item): need_i y_i <= (A x)_i.
+    pub fn with_needs(
+        weight: Vec<f64>,
+        need: f64,
+        needs: Option<Vec<u8>>,
+        offsets: Vec<usize>,
+        runs: Vec<[u32; 2]>,
+    ) -> CoverLp {
         assert!(need >= 1.0, "an item needs at least one candidate");
+        assert!(
+            needs
+                .as_ref()
+                .is_none_or(|n| n.len() == weight.len() && n.iter().all(|&k| k >= 1)),
+            "every item needs at least one candidate"
+        );
         assert!(
             offsets.first() == Some(&0) && offsets.last() == Some(&runs.len()),
             "offsets index the runs"
         );
         let items = weight.len();
-        let scaled: Vec<f64> = weight.iter().map(|w| w / need).collect();
+        let scaled: Vec<f64> = match &needs {
+            None => weight.iter().map(|w| w / need).collect(),
+            Some(n) => weight.iter().zip(n).map(|(w, &k)| w / k as f64).collect(),
+        };
         let chunks = if items <= (1 << 22) { 4 } else { 1 };
         let mut lp = CoverLp {
             weight,
             scaled,
             need,
+            needs,
             cover: Vec::new(),
             offsets,
             runs,
@@ -206,9 +231,15 @@ impl CoverLp {
         self.weight.len()
     }
 
-    /// Item weights (0: never counts), and the items' need.
+    /// Item weights (0: never counts), and the items' need (each item's
+    /// own is [`Self::need_of`]).
     pub fn weights(&self) -> (&[f64], f64) {
         (&self.weight, self.need)
+    }
+
+    /// What item `i` needs.
+    pub fn need_of(&self, i: usize) -> f64 {
+        self.needs.as_ref().map_or(self.need, |n| n[i] as f64)
     }
 
     /// The items candidate `c` covers, ascending within each run.
@@ -286,14 +317,15 @@ impl CoverLp {
 
     /// f(x) = sum w min(1, s / need), from s = A x.
     fn primal_value(&self, s: &[f64]) -> f64 {
-        let need = self.need;
         chunked(s.len(), |r| {
+            let first = r.start;
             s[r.clone()]
                 .iter()
                 .zip(&self.weight[r])
-                .map(|(&s, &w)| {
+                .enumerate()
+                .map(|(i, (&s, &w))| {
                     if w > 0.0 {
-                        w * (s / need).min(1.0)
+                        w * (s / self.need_of(first + i)).min(1.0)
                     } else {
                         0.0
                     }

@@ -167,17 +167,18 @@ impl<'a> Pdhg<'a> {
             project(&mut self.x_new, &self.tau, self.n as f64, &mut self.lambda);
             lp.times_x(&self.x_new, &mut self.s_new);
             let step_nu = self.eta * self.omega;
-            let need = lp.need;
             let (nu, s, sn, ic) = (&self.nu, &self.s, &self.s_new, &self.inv_cover);
             self.nu_new
                 .par_iter_mut()
                 .zip(nu.par_iter())
                 .zip(sn.par_iter().zip(s.par_iter().zip(ic.par_iter())))
-                .for_each(|((v, &old), (&sn, (&so, &ic)))| {
+                .enumerate()
+                .for_each(|(i, ((v, &old), (&sn, (&so, &ic))))| {
                     let bar = 2.0 * sn - so;
                     // An item no candidate covers keeps its price (1 when
                     // it weighs: it adds to no candidate's a_c).
                     if ic != 0.0 {
+                        let need = lp.need_of(i);
                         *v = (old - step_nu * (bar - need) * ic).clamp(0.0, 1.0);
                     } else {
                         *v = old;
