@@ -9,6 +9,16 @@ use microlp::{ComparisonOp, OptimizationDirection, Problem};
 /// The relaxation solved exactly: max sum w y, need y_i <= sum_{c covers
 /// i} x_c, sum x = n, 0 <= x, y <= 1 (items of weight 0 left out).
 pub fn exact_lp(weight: &[f64], need: f64, covers: &[Vec<usize>], n: usize) -> f64 {
+    exact_lp_each(weight, &|_| need, covers, n)
+}
+
+/// [`exact_lp`] with each item's own need (`need(i)`).
+pub fn exact_lp_each(
+    weight: &[f64],
+    need: &dyn Fn(usize) -> f64,
+    covers: &[Vec<usize>],
+    n: usize,
+) -> f64 {
     let mut p = Problem::new(OptimizationDirection::Maximize);
     let x: Vec<_> = covers.iter().map(|_| p.add_var(0.0, (0.0, 1.0))).collect();
     let mut by_item: Vec<Vec<usize>> = vec![Vec::new(); weight.len()];
@@ -22,7 +32,7 @@ pub fn exact_lp(weight: &[f64], need: f64, covers: &[Vec<usize>], n: usize) -> f
             continue;
         }
         let y = p.add_var(w, (0.0, 1.0));
-        let mut row: Vec<(microlp::Variable, f64)> = vec![(y, need)];
+        let mut row: Vec<(microlp::Variable, f64)> = vec![(y, need(i))];
         row.extend(by_item[i].iter().map(|&c| (x[c], -1.0)));
         p.add_constraint(row, ComparisonOp::Le, 0.0);
     }
@@ -59,7 +69,7 @@ pub fn runs_of(covers: &[Vec<usize>]) -> (Vec<usize>, Vec<[u32; 2]>) {
 }
 
 /// Tight enough to meet the exact optimum to 1e-6.
-const EXACT: LpParams = LpParams {
+pub const EXACT: LpParams = LpParams {
     tol: 1e-10,
     max_steps: 200_000,
     stop_below: None,

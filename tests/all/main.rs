@@ -14,6 +14,7 @@ mod device_fitness;
 mod docs;
 mod dxf;
 mod evaluate;
+mod existing;
 mod exports;
 mod flags;
 mod fuzz_scene;

@@ -148,6 +148,13 @@ impl Bound {
         })
     }
 
+    /// The weight of the items the fixed markers count already
+    /// ([`Bound::with_fixed`]; 0 without): what every bound adds to the
+    /// relaxation's.
+    pub fn counted(&self) -> f64 {
+        self.counted
+    }
+
     /// Items that can count (weight > 0).
     pub fn items(&self) -> usize {
         self.weight.iter().filter(|&&w| w > 0.0).count()

@@ -169,7 +169,12 @@ pub fn run(
         {
             continue;
         }
-        let Some(result) = ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)? else {
+        let run = match n {
+            // With markers installed: them alone, no search.
+            0 => Some(ctx.installed_alone(&mut ev, mode, sink)?),
+            _ => ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)?,
+        };
+        let Some(result) = run else {
             interrupted = true;
             break;
         };
@@ -225,12 +230,21 @@ struct RunCtx<'a> {
     saved: Instant,
 }
 
-impl RunCtx<'_> {
+impl<'a> RunCtx<'a> {
     /// Hands the state to the sink.
     fn checkpoint(&mut self, state: &SweepState, sink: &mut dyn SweepSink) -> Result<()> {
         sink.checkpoint(state)?;
         self.saved = Instant::now();
         Ok(())
+    }
+
+    /// Where the markers of `mode` may go: d_lim kept between them and
+    /// from the markers already installed.
+    fn space(&self, mode: PlacementMode) -> Space<'a> {
+        let e = self.engines;
+        Space::new(&e.scene, mode)
+            .with_min_distance(self.config.d_lim)
+            .with_fixed(&e.fixed)
     }
 
     /// The candidates of `mode` on the search grid, made on first use.
@@ -359,14 +373,8 @@ impl RunCtx<'_> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
-        let engines = self.engines;
-        let space = Space::new(&engines.scene, mode)
-            .with_min_distance(self.config.d_lim)
-            .with_fixed(&engines.fixed);
+        let space = self.space(mode);
         space.check_room(n)?;
-        if n == 0 {
-            return self.installed_alone(ev, mode, sink).map(Some);
-        }
         let Some((mut driver, seconds0, fps0, lattice)) =
             self.start(state, ev, &space, n, hooks)?
         else {
