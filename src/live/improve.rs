@@ -1,10 +1,12 @@
-//! "Optimise from here": the local search of `optimize` started from the
-//! placement being edited rather than from a greedy construction, with the
-//! same number of markers, on the search grid `optimize` uses, for the
-//! default objective (accuracy) and the scene's placement mode, every pair
-//! kept at least d_lim apart. There is no `--existing` yet (markers
-//! that stay where they are), every marker may move: the current markers
-//! are a warm start, not fixed.
+//! "Optimise from here": the local search of `optimize` on the search grid
+//! `optimize` uses, for the default objective (accuracy) and the scene's
+//! placement mode, every pair kept at least d_lim apart, from the
+//! placement being edited. Two ways ([`Settings::add`]): with none to add,
+//! the current markers are a warm start (the search starts from them
+//! rather than from a greedy construction, and every one may move); with
+//! k to add, they stay where they are (`optimize --existing`'s semantics:
+//! `Space::with_fixed`, `Evaluator::with_fixed`) and k markers are placed
+//! around them, a greedy construction then the local search.
 //!
 //! Reports through [`Watch`] after each generation and asks it whether to
 //! stop between the chunks of one; deterministic for a seed.
@@ -14,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::geometry::on_segment;
 use crate::optimize::rng::Rng;
 use crate::optimize::space::{Gene, Space, snap};
-use crate::optimize::{Driver, Evaluator, Objective};
+use crate::optimize::{Driver, DriverParams, Evaluator, Objective};
 use crate::scene::{CellSpec, PlacementMode, Scene};
 use glam::DVec2;
 
@@ -35,6 +37,9 @@ pub struct Settings {
     /// Where markers may go (`Both` searches as `Inside`, which holds the
     /// walls).
     pub placement: PlacementMode,
+    /// Markers to add around the current ones, which then stay where they
+    /// are; 0: none added, the current ones move (a warm start).
+    pub add: usize,
 }
 
 /// Where a search stands after a generation.
@@ -46,6 +51,8 @@ pub struct Step {
     /// start, and of the best placement so far.
     pub start_value: f64,
     pub best_value: f64,
+    /// The best placement so far (with markers added: the current ones
+    /// first, as they were, then those added).
     pub best: Vec<DVec2>,
 }
 
@@ -71,11 +78,11 @@ pub fn improve(
     backend: BackendChoice,
     watch: &mut dyn Watch,
 ) -> Result<Improved> {
-    if start.is_empty() {
+    if start.is_empty() && settings.add == 0 {
         return Err(Error::parameter(
             "landmarks",
             0,
-            "place at least one marker to optimise from",
+            "place at least one marker to optimise from, or ask for markers to add",
         ));
     }
     let mut search_scene = scene.clone();
@@ -91,33 +98,64 @@ pub fn improve(
         m => m,
     };
     let space = Space::new(scene, mode).with_min_distance(settings.d_lim);
-    let genes = start
-        .iter()
-        .map(|&p| gene(scene, mode, p))
-        .collect::<Result<Vec<_>>>()?;
-    let mut ev = Evaluator::new(&engine, Objective::Accuracy, settings.d_lim);
     let rng = Rng::new(settings.seed);
-    let mut ga = Driver::from_placement(
-        &space,
-        genes,
-        settings.population,
-        settings.budget,
-        rng,
-        &mut ev,
-    )?;
+    let (space, mut ev, fixed) = match settings.add {
+        0 => (
+            space,
+            Evaluator::new(&engine, Objective::Accuracy, settings.d_lim),
+            Vec::new(),
+        ),
+        _ => {
+            let fixed = start
+                .iter()
+                .map(|&p| snap(scene, p))
+                .collect::<Result<Vec<_>>>()?;
+            let ev =
+                Evaluator::new(&engine, Objective::Accuracy, settings.d_lim).with_fixed(&fixed);
+            (space.with_fixed(&fixed), ev, fixed)
+        }
+    };
+    let (mut ga, start_value) = match settings.add {
+        0 => {
+            let genes = start
+                .iter()
+                .map(|&p| gene(scene, mode, p))
+                .collect::<Result<Vec<_>>>()?;
+            let ga = Driver::from_placement(
+                &space,
+                genes,
+                settings.population,
+                settings.budget,
+                rng,
+                &mut ev,
+            )?;
+            let v = ga.best().map_or(0.0, |b| b.value);
+            (ga, v)
+        }
+        k => {
+            // The current markers alone (not counted in the budget).
+            let v = ev.evaluate(&[])?.fitness.value;
+            let ga = Driver::new(&space, k, settings.population, settings.budget, rng)?
+                .with_params(DriverParams::for_objective(Objective::Accuracy));
+            (ga, v)
+        }
+    };
     let step_of = |ga: &Driver, start_value: f64| {
-        let best = ga.best().expect("a first member");
+        let (best_value, added) = ga
+            .best()
+            .map_or((start_value, Vec::new()), |b| (b.value, b.positions()));
         Step {
             evaluations: ga.state.evaluations,
             budget: ga.state.budget,
             start_value,
-            best_value: best.value,
-            best: best.positions(),
+            best_value,
+            best: fixed.iter().copied().chain(added).collect(),
         }
     };
-    let start_value = ga.best().map_or(0.0, |b| b.value);
     let mut last = step_of(&ga, start_value);
-    watch.step(&last);
+    if ga.best().is_some() {
+        watch.step(&last);
+    }
     while !ga.done() {
         if ga.step_until(&mut ev, &mut |_| !watch.stop())?.is_none() {
             return Ok(Improved {

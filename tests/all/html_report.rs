@@ -364,3 +364,51 @@ fn report_page_of_a_real_size_warehouse_loads_in_a_browser() {
         c["runs"], c["sets"], c["decode_ms"], c["total_ms"]
     );
 }
+
+/// The page of a placement around markers already installed (`optimize
+/// --existing --html`): each marker says whether it was installed or
+/// added (payload `status`), and the page, which draws the two kinds
+/// apart with a key, passes its self-check with no error.
+#[test]
+#[cfg_attr(
+    no_browser,
+    ignore = "no browser: chromium (or chromium-browser, google-chrome, LOCSPACE_CHROMIUM) was not found when the tests were built (apt-get install chromium, then touch build.rs)"
+)]
+fn report_page_of_a_placement_around_installed_markers_passes_in_a_browser() {
+    let browser = browser("--existing report.html");
+    let tmp = tempfile::tempdir().unwrap();
+    let scene_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/u_shape.toml");
+    let file = tmp.path().join("installed.csv");
+    std::fs::write(&file, "x,y,name\n0,5,west\n10,5,east\n5,0,south\n").unwrap();
+    let out = tmp.path().join("out");
+    let o = bin()
+        .arg("optimize")
+        .arg(&scene_path)
+        .arg("--existing")
+        .arg(&file)
+        .args([
+            "--landmarks",
+            "2",
+            "--placement",
+            "border",
+            "--objective",
+            "projected",
+        ])
+        .args(["--resolution", "40", "--fov", "270", "--budget", "30"])
+        .args(["--html", "--quiet"])
+        .args(["--backend", "cpu", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = out.join("best_n02_border.html");
+    let text = std::fs::read_to_string(&page).unwrap();
+    assert_eq!(text.matches("\"status\":\"existing\"").count(), 3);
+    assert_eq!(text.matches("\"status\":\"new\"").count(), 2);
+    let scene = Scene::load(
+        &out.join("best_n02_border.toml"),
+        &SceneOverrides::default(),
+    )
+    .unwrap();
+    check_page(&browser, &page, &scene);
+}

@@ -654,6 +654,41 @@ fn optimise_from_here_reports_progress_and_cancels() {
     }
 }
 
+/// "Optimise from here" adding markers (`"add"`): the current markers
+/// stay bit for bit where they are (`optimize --existing`'s semantics) and
+/// the markers added keep d_lim (the scene's 1) from every marker.
+#[test]
+fn optimise_from_here_adds_markers_around_the_current_ones() {
+    let s = Server::start(U_SHAPE, &["--resolution", "48"]);
+    let start = [[5.0, 0.0], [0.0, 2.0], [10.0, 2.0]];
+    let body = serde_json::json!({ "landmarks": start, "budget": 40, "add": 2 }).to_string();
+    let (st, v) = s.call("POST", "/api/optimize", Some(&body));
+    assert_eq!(st, 202, "{v}");
+    let t = Instant::now();
+    let done = loop {
+        let (_, v) = s.call("GET", "/api/optimize", None);
+        if v["state"] != "running" {
+            break v;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "{v}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert_eq!(done["state"], "done", "{done}");
+    let best: Vec<[f64; 2]> = serde_json::from_value(done["best"].clone()).unwrap();
+    assert_eq!(best.len(), 5, "{done}");
+    assert_eq!(&best[..3], &start[..], "the current markers moved: {done}");
+    for b in 3..5 {
+        for a in 0..b {
+            let d = ((best[a][0] - best[b][0]).powi(2) + (best[a][1] - best[b][1]).powi(2)).sqrt();
+            assert!(d >= 1.0, "markers {a} and {b} are {d} apart: {done}");
+        }
+    }
+    assert!(
+        done["best_value"].as_f64().unwrap() > done["start_value"].as_f64().unwrap(),
+        "{done}"
+    );
+}
+
 #[test]
 fn ctrl_c_says_what_was_not_saved() {
     let s = Server::start(U_SHAPE, &["--resolution", "32"]);

@@ -163,6 +163,10 @@ struct Placement {
     /// `/api/optimize`: evaluations.
     #[serde(default)]
     budget: Option<u64>,
+    /// `/api/optimize`: markers to add around the current ones, which then
+    /// stay where they are (absent or 0: they move, a warm start).
+    #[serde(default)]
+    add: Option<usize>,
     /// `/api/save`: the markers' names (as many as landmarks).
     #[serde(default)]
     names: Option<Vec<String>>,
@@ -198,10 +202,20 @@ pub fn post(app: &Arc<App>, path: &str, body: &[u8]) -> Reply {
     match path {
         "/api/evaluate" => evaluate(app, &pos, p.layer),
         "/api/cell" => cell(app, &pos, &p),
-        "/api/optimize" => match app.start_search(pos, p.budget.unwrap_or(app.budget())) {
-            Ok(s) => json(StatusCode::ACCEPTED, &s),
-            Err(s) => json(StatusCode::CONFLICT, &*s),
-        },
+        "/api/optimize" if pos.len() + p.add.unwrap_or(0) > MAX_MARKERS => error(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            &format!(
+                "{} markers and {} to add: the editor takes at most {MAX_MARKERS}",
+                pos.len(),
+                p.add.unwrap_or(0)
+            ),
+        ),
+        "/api/optimize" => {
+            match app.start_search(pos, (p.budget.unwrap_or(app.budget()), p.add.unwrap_or(0))) {
+                Ok(s) => json(StatusCode::ACCEPTED, &s),
+                Err(s) => json(StatusCode::CONFLICT, &*s),
+            }
+        }
         _ => save(app, &pos, p.names),
     }
 }

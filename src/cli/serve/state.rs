@@ -171,7 +171,7 @@ impl App {
     pub fn start_search(
         self: &Arc<Self>,
         start: Vec<DVec2>,
-        budget: u64,
+        (budget, add): (u64, usize),
     ) -> Result<SearchStatus, Box<SearchStatus>> {
         let mut s = lock(&self.search);
         if s.status.state == "running" || self.stopping.load(Ordering::SeqCst) {
@@ -201,6 +201,7 @@ impl App {
             search_resolution: defaults.search_resolution,
             d_lim: defaults.d_lim,
             placement: self.scene.optimize.placement,
+            add,
         };
         std::thread::spawn(move || {
             let mut watch = Progress {
