@@ -369,7 +369,8 @@ fn resume_checks_the_installed_markers_file() {
     }
 }
 
-/// Over a map: the installed markers are read in the map's frame and kept.
+/// Over a map: the installed markers are read in the map's frame and kept,
+/// and the bound on the scene's grid counts them.
 #[test]
 fn installed_markers_over_a_map_scene() {
     const MAPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/maps");
@@ -380,14 +381,16 @@ fn installed_markers_over_a_map_scene() {
     std::fs::write(dir.path().join("warehouse.yaml"), yaml).unwrap();
     let text = "name = \"warehouse\"\n[workspace]\nmap = \"warehouse.yaml\"\n[sensor]\nrange = 8.0\nfov_deg = 180.0\nmin_landmarks = 2\n[grid]\ncell_size = 0.5\ntheta_step_deg = 20.0\n[optimize]\nmin_distance = 1.0\n";
     let scene = write(dir.path(), "scene.toml", text);
-    // Two markers in the map's free space, taken from a build's own list.
+    // Two markers on the map's walls that see some cells together (l =
+    // 2): 1.5 to 4 m apart.
     let s = Scene::load(&scene, &SceneOverrides::default()).unwrap();
     let space = Space::new(&s, PlacementMode::Border);
     let mut rng = Rng::new(3);
-    let (a, b) = (
-        space.sample(&mut rng).unwrap(),
-        space.sample(&mut rng).unwrap(),
-    );
+    let a = space.sample(&mut rng).unwrap();
+    let b = (0..100_000)
+        .map(|_| space.sample(&mut rng).unwrap())
+        .find(|b| (1.5..4.0).contains(&a.pos().distance(b.pos())))
+        .unwrap();
     let file = write(
         dir.path(),
         "two.csv",
@@ -405,7 +408,17 @@ fn installed_markers_over_a_map_scene() {
     ];
     let run = optimize(&scene, &file, &out, &args);
     assert!(run.status.success(), "{}", stderr(&run));
-    assert_eq!(check_rows(&out, &existing, 1.0).len(), 2);
+    let rows = check_rows(&out, &existing, 1.0);
+    assert_eq!(rows.len(), 2);
+    // The row's bound, on the scene's grid (the search ran on a coarser
+    // one), holds the installed markers: at least what they score alone.
+    let alone = rows[0]["value"].as_f64().unwrap();
+    assert_ne!(rows[1]["search_grid"], rows[1]["reported_grid"]);
+    let bound = rows[1]["bound"].as_f64().expect("a bound over candidates");
+    assert!(
+        bound >= alone && alone > 0.0,
+        "bound {bound}, the installed alone {alone}"
+    );
 }
 
 /// Random scenes, candidates and installed markers (the scene's own
