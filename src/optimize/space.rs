@@ -96,6 +96,18 @@ pub struct Arcs {
     pub(crate) rings: Vec<(Vec<f64>, bool, f64)>,
 }
 
+/// Decimals of a position the optimiser places (scene units: a micrometre
+/// in a scene in metres).
+pub const PLACED_DIGITS: i32 = 6;
+
+/// `x` rounded to [`PLACED_DIGITS`] decimals, as the shortest decimal that
+/// reads back as it (`3.9`, not `3.9000000000000004`).
+fn round_placed(x: f64) -> f64 {
+    format!("{x:.*}", PLACED_DIGITS as usize)
+        .parse()
+        .unwrap_or(x)
+}
+
 /// Share of the workspace's bounding-box diagonal that is the default d_lim.
 pub const DEFAULT_MIN_DISTANCE_SHARE: f64 = 0.02;
 
@@ -210,8 +222,21 @@ impl<'a> Space<'a> {
         }
     }
 
-    /// Snaps a position like a scene file's landmark (see [`snap`]).
+    /// Snaps a position the optimiser made like a scene file's landmark
+    /// (see [`snap`]), first rounded to [`PLACED_DIGITS`] decimals when the
+    /// rounded point is itself a fixed point of the snapping (a point off a
+    /// slanted wall by the rounding is snapped unrounded): so the positions
+    /// scored, written to markers.csv and read back are one and the same,
+    /// and an installer reads `3.9`, not `3.9000000000000004`. Every
+    /// position the optimiser hands out comes through here.
     pub fn snap(&self, p: DVec2) -> Result<DVec2> {
+        let r = DVec2::new(round_placed(p.x), round_placed(p.y));
+        if r.is_finite()
+            && let Ok(q) = self.scene.with_landmarks(&[r])
+            && q.landmarks[0].pos == r
+        {
+            return Ok(r);
+        }
         snap(self.scene, p)
     }
 
@@ -250,6 +275,31 @@ mod tests {
 
     /// A U-shaped hall around a pillar: 8 outer and 4 hole vertices.
     const HALL: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [7, 10], [7, 3], [3, 3], [3, 10], [0, 10]]\nholes = [[[4, 1], [6, 1], [6, 2], [4, 2]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 2\n[grid]\nresolution = 20\ntheta_step_deg = 10\n";
+
+    #[test]
+    fn placed_positions_are_rounded_to_a_micrometre_where_that_stays_in_w() {
+        let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
+        let space = Space::new(&s, PlacementMode::Inside);
+        let p = space
+            .snap(DVec2::new(1.0 + 0.1 + 0.2, 3.9000000000000004))
+            .unwrap();
+        assert_eq!(p, DVec2::new(1.3, 3.9));
+        assert_eq!(format!("{},{}", p.x, p.y), "1.3,3.9");
+        let q = space.snap(DVec2::new(5.123456789, 0.1 * 3.0)).unwrap();
+        assert_eq!(q, DVec2::new(5.123457, 0.3));
+        // On a wall: rounded and still on it.
+        let w = space.snap(DVec2::new(7.000000000000001, 6.2)).unwrap();
+        assert_eq!(w, DVec2::new(7.0, 6.2));
+        // Every placed position reads back as itself from its shortest text.
+        let mut rng = Rng::new(3);
+        let border = Space::new(&s, PlacementMode::Border);
+        for _ in 0..200 {
+            let g = border.sample(&mut rng).unwrap();
+            let back: f64 = format!("{}", g.x).parse().unwrap();
+            assert_eq!(back, g.x);
+            assert!(format!("{}", g.x).len() <= 12, "{}", g.x);
+        }
+    }
 
     #[test]
     fn vertices_are_the_corners_of_w_at_their_arc_lengths() {

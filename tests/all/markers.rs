@@ -410,6 +410,18 @@ fn every_best_placement_gets_its_marker_lists_and_page() {
                 .collect::<Vec<_>>()
         };
         assert_eq!(pos(&best), pos(&back), "{stem}");
+        // Placed to a micrometre: no float fall in the installer's list.
+        let mut r = csv::Reader::from_path(out.join(format!("{stem}_markers.csv"))).unwrap();
+        let h = r.headers().unwrap().clone();
+        let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+        let (x, y) = (col("x"), col("y"));
+        for rec in r.records() {
+            let rec = rec.unwrap();
+            for v in [&rec[x], &rec[y]] {
+                let decimals = v.split('.').nth(1).map_or(0, str::len);
+                assert!(decimals <= 6, "{stem}: {v} in {rec:?}");
+            }
+        }
     }
     // --force removes them with the rest of the sweep.
     run(
