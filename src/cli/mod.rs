@@ -14,6 +14,7 @@ mod plan;
 mod serve;
 mod signal;
 mod stack;
+mod test_pause;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};

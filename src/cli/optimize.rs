@@ -157,6 +157,10 @@ struct CliHooks {
     last_tenth: u64,
     stop: Arc<AtomicBool>,
     stop_after: Option<u64>,
+    /// Whether a stop was seen (the testing aid's `stopping` pause once).
+    stopping: bool,
+    /// Whether the sweep asked to stop yet (the `started` pause once).
+    started: bool,
 }
 
 impl Hooks for CliHooks {
@@ -209,7 +213,17 @@ impl Hooks for CliHooks {
     }
 
     fn stop(&mut self, evaluations: u64) -> bool {
-        self.stop.load(Ordering::SeqCst) || self.stop_after.is_some_and(|s| evaluations >= s)
+        if !self.started {
+            self.started = true;
+            super::test_pause::at("started");
+        }
+        let stop =
+            self.stop.load(Ordering::SeqCst) || self.stop_after.is_some_and(|s| evaluations >= s);
+        if stop && !self.stopping {
+            self.stopping = true;
+            super::test_pause::at("stopping");
+        }
+        stop
     }
 }
 
@@ -368,6 +382,8 @@ pub fn run(a: OptimizeArgs) -> Result<i32> {
         last_tenth: 0,
         stop,
         stop_after: a.stop_after,
+        stopping: false,
+        started: false,
     };
     let outcome = sweep::run(
         state,

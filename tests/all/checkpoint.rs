@@ -10,7 +10,7 @@ use crate::common;
 use locspace::optimize::sweep::{self, Hooks, Progress, SweepConfig, SweepSink};
 use locspace::optimize::{Objective, PlacementMode};
 use locspace::{BackendChoice, Scene, SceneOverrides};
-use std::time::Instant;
+use std::time::Duration;
 
 fn scene() -> Scene {
     Scene::default_scene(&SceneOverrides {
@@ -38,11 +38,17 @@ fn config(s: &Scene) -> SweepConfig {
     }
 }
 
+/// What the test clock advances by at each generation.
+const TICK: Duration = Duration::from_millis(300);
+
 /// Counts generations; asks to stop once `stop_at` evaluations are spent.
+/// Its clock is the test's: [`TICK`] a generation, whatever the machine's
+/// speed.
 struct Watch {
     generations: u64,
     last_generation: u64,
     stop_at: u64,
+    clock: Duration,
 }
 
 fn watch(stop_at: u64) -> Watch {
@@ -50,6 +56,7 @@ fn watch(stop_at: u64) -> Watch {
         generations: 0,
         last_generation: 0,
         stop_at,
+        clock: Duration::ZERO,
     }
 }
 
@@ -57,9 +64,13 @@ impl Hooks for Watch {
     fn progress(&mut self, p: &Progress) {
         self.generations += 1;
         self.last_generation = p.generation;
+        self.clock += TICK;
     }
     fn stop(&mut self, spent: u64) -> bool {
         spent >= self.stop_at
+    }
+    fn now(&self) -> Duration {
+        self.clock
     }
 }
 
@@ -123,23 +134,40 @@ fn assert_resumes_to(state: sweep::SweepState, whole: &sweep::Outcome, what: &st
 fn state_is_handed_over_at_the_first_generation_then_at_most_once_a_second() {
     let s = scene();
     let (mut sink, mut hooks) = (common::Keep::default(), watch(u64::MAX));
-    let t0 = Instant::now();
     let o = fresh(&s, &mut hooks, &mut sink);
-    let seconds = t0.elapsed().as_secs_f64();
     assert_eq!(o.results.len(), 2);
-    // Per run: its first generation and its end, plus one a second at most.
-    let most = 2 * 2 + seconds.ceil() as usize + 1;
-    assert!(
-        sink.states.len() <= most,
-        "{} states for {} generations in {seconds:.2} s (at most {most})",
-        sink.states.len(),
-        hooks.generations
-    );
-    assert!(
-        hooks.generations as usize > most,
-        "the case is too slow to tell: {} generations",
-        hooks.generations
-    );
+    // By the test's clock (TICK a generation): within a run, after its
+    // first generation, one state every CHECKPOINT_INTERVAL, not more, not
+    // fewer; a run's seconds are that clock's.
+    let interval = sweep::CHECKPOINT_INTERVAL.as_secs_f64();
+    let per_save = (interval / TICK.as_secs_f64()).ceil() as u64;
+    for n in [3, 4] {
+        let during: Vec<(u64, f64)> = (sink.states.iter())
+            .filter_map(|st| st.current.as_ref().filter(|c| c.n == n))
+            .map(|c| (c.driver.generation, c.seconds))
+            .collect();
+        let generations = o.results.iter().find(|r| r.n == n).unwrap().generations;
+        assert!(
+            generations > 3 * per_save,
+            "run n = {n}: {generations} generations, too few to see the interval"
+        );
+        assert_eq!(
+            during[0].0, 1,
+            "run n = {n}: its first generation handed over"
+        );
+        for w in during.windows(2) {
+            let (dg, dt) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+            assert!(
+                dg == per_save && dt >= interval - 1e-9,
+                "run n = {n}: states at generations {:?}: {dg} generations and {dt} s apart (every {per_save}, {interval} s)",
+                during.iter().map(|d| d.0).collect::<Vec<_>>()
+            );
+        }
+        assert!(
+            during.last().unwrap().0 + per_save >= generations,
+            "run n = {n}: the last state within the run is more than an interval before its end"
+        );
+    }
     // Each run's first generation is handed over.
     for n in [3, 4] {
         assert!(
@@ -211,11 +239,7 @@ fn stop_and_resume_with(cfg: SweepConfig, stops: &[u64]) {
     // Stops in the middle of the first and of the second run.
     for &stop_at in stops {
         let mut sink = common::Keep::default();
-        let mut hooks = Watch {
-            generations: 0,
-            last_generation: 0,
-            stop_at,
-        };
+        let mut hooks = watch(stop_at);
         let o = fresh_with(&s, cfg.clone(), &mut hooks, &mut sink);
         assert!(o.interrupted, "stop at {stop_at}");
         let last = sink.states.last().unwrap().clone();
@@ -377,20 +401,24 @@ fn a_fresh_sweep_hands_over_its_state_before_its_first_run() {
     assert!(first.completed.is_empty() && first.current.is_none());
 }
 
-/// Sleeps past the checkpoint interval once, inside the first run's
+/// Its clock passes the checkpoint interval once, inside the first run's
 /// construction: the construction is then handed over at its next chunk
 /// boundary, without a stop.
 struct Slow {
     slept: bool,
+    clock: Duration,
 }
 
 impl Hooks for Slow {
     fn stop(&mut self, spent: u64) -> bool {
         if !self.slept && spent > 0 {
             self.slept = true;
-            std::thread::sleep(sweep::CHECKPOINT_INTERVAL);
+            self.clock += sweep::CHECKPOINT_INTERVAL;
         }
         false
+    }
+    fn now(&self) -> Duration {
+        self.clock
     }
 }
 
@@ -402,7 +430,15 @@ fn a_long_construction_is_handed_over_at_the_checkpoint_interval() {
         ..config(&s)
     };
     let mut sink = common::Keep::default();
-    let o = fresh_with(&s, cfg.clone(), &mut Slow { slept: false }, &mut sink);
+    let o = fresh_with(
+        &s,
+        cfg.clone(),
+        &mut Slow {
+            slept: false,
+            clock: Duration::ZERO,
+        },
+        &mut sink,
+    );
     assert!(!o.interrupted);
     let during = sink
         .states

@@ -2,6 +2,7 @@
 //! each named after the defect. They run the release-like test binary as a
 //! user would.
 
+use crate::common::paused::Paused;
 use locspace::optimize::sweep::{self, Hooks, SweepConfig};
 use locspace::optimize::{Objective, PlacementMode};
 use locspace::output::sweep::SweepFolder;
@@ -239,39 +240,31 @@ fn two_optimize_runs_into_one_folder_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
     let o = out.display().to_string();
-    let mut first = bin()
-        .args([
-            "optimize",
-            "--landmarks",
-            "3..8",
-            "--budget",
-            "100000",
-            "--population",
-            "8",
-            "--resolution",
-            "32",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--out",
-            &o,
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while !(out.join(".lock").exists() && out.join("state.json").exists()) {
-        assert!(
-            t0.elapsed().as_secs() < 60,
-            "the first run never took the lock and saved its state"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let mut cmd = bin();
+    cmd.args([
+        "optimize",
+        "--landmarks",
+        "3..8",
+        "--budget",
+        "100000",
+        "--population",
+        "8",
+        "--resolution",
+        "32",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--out",
+        &o,
+    ]);
+    // Held once it took the lock and saved its state.
+    let mut first = Paused::spawn(cmd, "started");
+    first.wait_for("started");
+    assert!(out.join(".lock").exists() && out.join("state.json").exists());
     let second = optimize_into(&out, &["--force"]);
     let resumed = run(&["optimize", "--resume", &o]);
-    first.kill().unwrap();
-    first.wait().unwrap();
+    first.child.kill().unwrap();
+    first.child.wait().unwrap();
     for (what, r) in [("a fresh --force run", &second), ("a --resume", &resumed)] {
         assert_eq!(r.status.code(), Some(2), "{what}: {}", stderr(r));
         assert!(
@@ -566,55 +559,50 @@ fn two_builds_into_one_folder_are_refused_not_mixed() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("b");
     let o = out.display().to_string();
+    let small = [
+        "build",
+        "--resolution",
+        "32",
+        "--backend",
+        "cpu",
+        "--out",
+        &o,
+    ];
+    // The first held by the swap's testing aid once it locked the folder,
+    // before its work.
     let mut first = bin()
-        .args([
-            "build",
-            "--resolution",
-            "900",
-            "--backend",
-            "cpu",
-            "--out",
-            &o,
-        ])
+        .args(small)
+        .env("LOCSPACE_TEST_SWAP_STEP", "pause:begun")
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    let mut saw_lock = false;
-    while first.try_wait().unwrap().is_none() {
-        if out.join(".lock").exists() {
-            saw_lock = true;
-            break;
-        }
-        assert!(
-            t0.elapsed().as_secs() < 120,
-            "the first build neither locked nor ended"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(5));
+    let mut err = std::io::BufReader::new(first.stderr.take().unwrap());
+    let mut line = String::new();
+    while std::io::BufRead::read_line(&mut err, &mut line).unwrap() > 0
+        && !line.starts_with("begun:")
+    {
+        line.clear();
     }
-    if saw_lock {
-        let second = run(&[
-            "build",
-            "--resolution",
-            "32",
-            "--backend",
-            "cpu",
-            "--out",
-            &o,
-        ]);
-        let still_running = first.try_wait().unwrap().is_none();
-        if still_running {
-            assert_eq!(second.status.code(), Some(2), "{}", stderr(&second));
-            assert!(
-                stderr(&second).contains("in use by another run"),
-                "{}",
-                stderr(&second)
-            );
-        }
-    }
-    assert_eq!(first.wait().unwrap().code(), Some(0));
-    assert!(saw_lock, "the build never took the folder's lock");
+    assert!(line.starts_with("begun:"), "the first build never locked");
+    let second = run(&small);
+    assert_eq!(second.status.code(), Some(2), "{}", stderr(&second));
+    assert!(
+        stderr(&second).contains("in use by another run"),
+        "{}",
+        stderr(&second)
+    );
+    assert!(
+        !out.join("report.json").exists(),
+        "the refused build wrote into the folder"
+    );
+    // Killed while it held the lock: the lock is stale and the next build
+    // takes over and writes the folder whole.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let third = run(&small);
+    assert_eq!(third.status.code(), Some(0), "{}", stderr(&third));
+    assert!(out.join("report.json").is_file());
     assert!(!out.join(".lock").exists(), "the lock outlived the build");
 }
 

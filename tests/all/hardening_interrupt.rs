@@ -4,9 +4,9 @@
 //! from real SIGINTs sent to the running binary.
 
 use std::path::Path;
-use std::process::{Child, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Output;
 
+use crate::common::paused::Paused;
 use crate::common::{bin, stderr};
 
 /// The small sweep every test runs: two runs (n = 3, 4 inside) of 60
@@ -199,35 +199,18 @@ fn temporaries_of_a_killed_run_are_removed_by_the_next_one() {
     assert!(!temp.exists(), "a dead run's temporary file was left");
 }
 
-/// Starts the sweep with a budget that runs for minutes, waits until it
-/// has saved its state (Ctrl-C is caught from then on).
-fn start_long(out: &Path) -> Child {
+/// Starts the sweep with a budget that runs for minutes, paused (by the
+/// testing aid) once it runs, its state saved: Ctrl-C is caught from then
+/// on.
+fn start_long(out: &Path, events: &str) -> Paused {
     let mut args = sweep_args(out);
     let b = args.iter().position(|a| a == "--budget").unwrap();
     args[b + 1] = "1000000".into();
-    let child = bin()
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !out.join("state.json").exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no state.json after 60 s"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
-}
-
-fn sigint(child: &Child) {
-    let ok = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
+    let mut cmd = bin();
+    cmd.args(&args);
+    let mut run = Paused::spawn(cmd, events);
+    run.wait_for("started");
+    run
 }
 
 #[test]
@@ -235,13 +218,17 @@ fn sigint(child: &Child) {
 fn a_real_ctrl_c_exits_130_with_a_true_message_and_the_sweep_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
-    let child = start_long(&out);
-    std::thread::sleep(Duration::from_millis(500));
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(e.contains("--resume"), "{e}");
+    let mut run = start_long(&out, "started,stopping");
+    run.signal("-INT");
+    run.go_on();
+    run.wait_for("stopping");
+    let (status, e) = run.finish();
+    assert_eq!(status.code(), Some(130), "{e}");
+    assert!(
+        e.contains("its state is saved in") && e.contains("continue with --resume"),
+        "{e}"
+    );
+    assert!(!e.contains("second Ctrl-C"), "{e}");
     named_paths_exist(&e, &out);
     for f in ["state.json", "results.csv", "results.json"] {
         assert!(out.join(f).is_file(), "{f} missing after Ctrl-C");
@@ -256,19 +243,16 @@ fn a_real_ctrl_c_exits_130_with_a_true_message_and_the_sweep_resumes() {
 fn a_second_ctrl_c_leaves_at_once_and_says_what_the_folder_holds() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
-    let child = start_long(&out);
-    std::thread::sleep(Duration::from_millis(300));
-    sigint(&child);
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
-    let e = stderr(&o);
-    // Either the first stop's save finished before the second arrived, or
-    // the second left at once and said so.
-    assert!(
-        e.contains("second Ctrl-C: left at once") || e.contains("continue with --resume"),
-        "{e}"
-    );
+    let mut run = start_long(&out, "started,stopping");
+    run.signal("-INT");
+    run.go_on();
+    // Held after the first Ctrl-C, before the save: the second leaves at once.
+    run.wait_for("stopping");
+    run.signal("-INT");
+    let (status, e) = run.finish();
+    assert_eq!(status.code(), Some(130), "{e}");
+    assert!(e.contains("second Ctrl-C: left at once"), "{e}");
+    assert!(!e.contains("its state is saved in"), "{e}");
     named_paths_exist(&e, &out);
     for f in ["state.json", "results.csv", "results.json"] {
         assert!(out.join(f).is_file(), "{f} missing after two Ctrl-Cs");

@@ -111,24 +111,17 @@ fn sigterm_stops_a_sweep_as_ctrl_c_does() {
         .collect();
     let b = args.iter().position(|a| a == "--budget").unwrap();
     args[b + 1] = "1000000".into();
-    let child = bin()
-        .args(&args)
+    let mut cmd = bin();
+    cmd.args(&args)
         .args(["--placement", "inside", "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while !out.join("state.json").exists() {
-        assert!(t0.elapsed().as_secs() < 60, "no state.json after 60 s");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    signal(child.id(), "-TERM");
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+        .arg(&out);
+    // Held once it runs, its state saved: then SIGTERM.
+    let mut run = crate::common::paused::Paused::spawn(cmd, "started");
+    run.wait_for("started");
+    run.signal("-TERM");
+    let (status, e) = run.finish();
+    assert_eq!(status.code(), Some(130), "{e}");
+    assert!(e.contains("--resume"), "{e}");
     assert!(!out.join(".lock").exists(), "the lock outlived the run");
     for e in std::fs::read_dir(&out).unwrap().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();

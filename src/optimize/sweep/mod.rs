@@ -37,6 +37,6 @@ pub use settings::{
     DEFAULT_BUDGET, DEFAULT_LANDMARKS, DEFAULT_POPULATION, DEFAULT_SEARCH_RESOLUTION, d_lim_of,
     validate,
 };
-pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink};
+pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink, monotonic};
 pub use state::{new_state, parse_state, state_digest};
 pub use target::{TargetOutcome, fewest_by_bound, target_outcome};

@@ -30,7 +30,7 @@ use crate::optimize::search::driver::{Driver, DriverParams};
 use crate::optimize::space::Space;
 use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
-use std::time::Instant;
+use std::time::Duration;
 
 /// How a sweep ended.
 pub struct Outcome {
@@ -140,7 +140,7 @@ pub fn run(
         candidate_searches: Vec::new(),
         route,
         certificates: Default::default(),
-        saved: Instant::now(),
+        saved: hooks.now(),
     };
     let mut partial = None;
     let mut interrupted = false;
@@ -167,7 +167,7 @@ pub fn run(
         state.completed.push(result);
         state.current = None;
         super::state::seal(&mut state);
-        ctx.checkpoint(&state, sink)?;
+        ctx.checkpoint(&state, sink, hooks.now())?;
         sink.results(&state.completed, &config)?;
     }
     let mut results = state.completed.clone();
@@ -207,15 +207,28 @@ struct RunCtx<'a> {
     route: Option<crate::route::Route>,
     /// The candidates' bounds on the scene's grid (the rows' `bound`).
     certificates: super::certify::Certificates,
-    /// When the state was last handed to the sink.
-    saved: Instant,
+    /// When the state was last handed to the sink (by the hooks' clock).
+    saved: Duration,
 }
 
-impl RunCtx<'_> {
-    /// Hands the state to the sink.
-    fn checkpoint(&mut self, state: &SweepState, sink: &mut dyn SweepSink) -> Result<()> {
+impl<'a> RunCtx<'a> {
+    /// The space of a run of `n` markers in `mode`, checked to have room
+    /// for them.
+    fn space(&self, n: usize, mode: PlacementMode) -> Result<Space<'a>> {
+        let space = Space::new(&self.engines.scene, mode).with_min_distance(self.config.d_lim);
+        space.check_room(n)?;
+        Ok(space)
+    }
+
+    /// Hands the state to the sink (at `now`, by the hooks' clock).
+    fn checkpoint(
+        &mut self,
+        state: &SweepState,
+        sink: &mut dyn SweepSink,
+        now: Duration,
+    ) -> Result<()> {
         sink.checkpoint(state)?;
-        self.saved = Instant::now();
+        self.saved = now;
         Ok(())
     }
 
@@ -345,9 +358,7 @@ impl RunCtx<'_> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
-        let engines = self.engines;
-        let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        space.check_room(n)?;
+        let space = self.space(n, mode)?;
         let Some((mut driver, seconds0, fps0, lattice)) =
             self.start(state, ev, &space, n, hooks)?
         else {
@@ -355,17 +366,17 @@ impl RunCtx<'_> {
             return Ok(None);
         };
         let fp_start = ev.footprints_computed;
-        let t0 = Instant::now();
-        let mut rate = Rate::new();
+        let t0 = hooks.now();
+        let mut rate = Rate::new(t0);
         let mut interrupted = false;
         // Whether this run's first whole generation was handed over, and
         // whether `state.current` has changed since the last hand-over.
         let (mut handed, mut unsaved) = (false, false);
-        let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
+        let current = |driver: &Driver, ev: &Evaluator, now: Duration| CurrentRun {
             n,
             placement: mode,
             driver: driver.state.clone(),
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + now.saturating_sub(t0).as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
             lattice: lattice.clone(),
         };
@@ -377,7 +388,7 @@ impl RunCtx<'_> {
                 if hooks.stop(spent_before + in_generation) {
                     stopped = true;
                     Poll::Stop
-                } else if last_saved.elapsed() >= CHECKPOINT_INTERVAL {
+                } else if hooks.now().saturating_sub(last_saved) >= CHECKPOINT_INTERVAL {
                     Poll::Save
                 } else {
                     Poll::Go
@@ -391,11 +402,11 @@ impl RunCtx<'_> {
                 // last whole one, with the construction's progress, is what
                 // a resumed run continues from.
                 if driver.state.building.is_some() {
-                    state.current = Some(current(&driver, ev));
+                    state.current = Some(current(&driver, ev, hooks.now()));
                     unsaved = true;
                 }
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                     unsaved = false;
                 }
                 if stopped {
@@ -404,21 +415,22 @@ impl RunCtx<'_> {
                 }
                 continue;
             };
-            state.current = Some(current(&driver, ev));
+            let now = hooks.now();
+            state.current = Some(current(&driver, ev, now));
             unsaved = true;
-            if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
-                self.checkpoint(state, sink)?;
+            if !handed || now.saturating_sub(self.saved) >= CHECKPOINT_INTERVAL {
+                self.checkpoint(state, sink, now)?;
                 (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress::of(
                 &driver,
                 (ri, self.runs),
                 (n, mode),
-                rate.update(spent),
+                rate.update(spent, now),
             ));
             if !driver.done() && hooks.stop(self.spent_here) {
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                 }
                 interrupted = true;
                 break;
@@ -448,7 +460,7 @@ impl RunCtx<'_> {
             evaluations: driver.state.evaluations,
             generations: driver.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + hooks.now().saturating_sub(t0).as_secs_f64(),
             interrupted,
             lattice,
         };
@@ -583,26 +595,27 @@ struct RunInfo {
     lattice: Option<LatticeRecord>,
 }
 
-/// Evaluations per second over the last second or so.
+/// Evaluations per second over the last second or so (by the hooks'
+/// clock).
 struct Rate {
-    since: Instant,
+    since: Duration,
     evaluations: u64,
 }
 
 impl Rate {
-    fn new() -> Rate {
+    fn new(now: Duration) -> Rate {
         Rate {
-            since: Instant::now(),
+            since: now,
             evaluations: 0,
         }
     }
 
-    fn update(&mut self, spent: u64) -> f64 {
+    fn update(&mut self, spent: u64, now: Duration) -> f64 {
         self.evaluations += spent;
-        let dt = self.since.elapsed().as_secs_f64();
+        let dt = now.saturating_sub(self.since).as_secs_f64();
         let rate = self.evaluations as f64 / dt.max(1e-9);
         if dt > 1.0 {
-            self.since = Instant::now();
+            self.since = now;
             self.evaluations = 0;
         }
         rate

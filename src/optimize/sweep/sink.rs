@@ -58,15 +58,29 @@ impl Progress {
 /// this much work, a stop request (Ctrl-C) none.
 pub const CHECKPOINT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
 
-/// The caller's side of a sweep: progress display and stop requests.
+/// The caller's side of a sweep: progress display, stop requests and the
+/// clock.
 pub trait Hooks {
     fn progress(&mut self, _p: &Progress) {}
+    /// The sweep's clock: when to hand the state over
+    /// ([`CHECKPOINT_INTERVAL`]), a run's seconds and its evaluation rate.
+    /// Default: the process's monotonic clock ([`monotonic`]); a test gives
+    /// its own, so that what it checks does not hang on the machine's speed.
+    fn now(&self) -> std::time::Duration {
+        monotonic()
+    }
     /// Asked after every generation, between the chunks of a construction
     /// and between the steps of a search over candidates; true stops the
     /// sweep (state is saved).
     fn stop(&mut self, _evaluations_this_sweep: u64) -> bool {
         false
     }
+}
+
+/// Time since the process first asked (a monotonic clock).
+pub fn monotonic() -> std::time::Duration {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed()
 }
 
 /// Where a sweep's results go (the output layer writes them to a folder).

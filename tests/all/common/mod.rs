@@ -4,6 +4,7 @@
 pub mod big_warehouse;
 pub mod gpu;
 pub mod maps;
+pub mod paused;
 pub mod scale_warehouse;
 
 /// The binary under test, run from the package root (where the tests' paths
