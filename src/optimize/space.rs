@@ -223,21 +223,26 @@ impl<'a> Space<'a> {
     }
 
     /// Snaps a position the optimiser made like a scene file's landmark
-    /// (see [`snap`]), first rounded to [`PLACED_DIGITS`] decimals when the
-    /// rounded point is itself a fixed point of the snapping (a point off a
-    /// slanted wall by the rounding is snapped unrounded): so the positions
-    /// scored, written to markers.csv and read back are one and the same,
-    /// and an installer reads `3.9`, not `3.9000000000000004`. Every
-    /// position the optimiser hands out comes through here.
+    /// (see [`snap`]), then rounds it to [`PLACED_DIGITS`] decimals when
+    /// the rounded point is itself a fixed point of the snapping and still
+    /// on a wall when the snapped one is (a point on a slanted wall, which
+    /// the rounding would move off it, stays unrounded): so the
+    /// positions scored, written to markers.csv and read back are one and
+    /// the same, and an installer reads `3.9`, not `3.9000000000000004`.
+    /// Every position the optimiser hands out comes through here.
     pub fn snap(&self, p: DVec2) -> Result<DVec2> {
-        let r = DVec2::new(round_placed(p.x), round_placed(p.y));
-        if r.is_finite()
-            && let Ok(q) = self.scene.with_landmarks(&[r])
-            && q.landmarks[0].pos == r
+        let q = snap(self.scene, p)?;
+        let r = DVec2::new(round_placed(q.x), round_placed(q.y));
+        let w = &self.scene.workspace;
+        if r != q
+            && r.is_finite()
+            && (w.on_boundary(r) || !w.on_boundary(q))
+            && let Ok(s) = self.scene.with_landmarks(&[r])
+            && s.landmarks[0].pos == r
         {
             return Ok(r);
         }
-        snap(self.scene, p)
+        Ok(q)
     }
 
     /// The vertices of W's boundary (outer ring, then holes) as landmarks
@@ -290,6 +295,7 @@ mod tests {
         // On a wall: rounded and still on it.
         let w = space.snap(DVec2::new(7.000000000000001, 6.2)).unwrap();
         assert_eq!(w, DVec2::new(7.0, 6.2));
+        assert!(s.workspace.on_boundary(w));
         // Every placed position reads back as itself from its shortest text.
         let mut rng = Rng::new(3);
         let border = Space::new(&s, PlacementMode::Border);
