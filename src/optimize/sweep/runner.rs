@@ -35,7 +35,7 @@ use crate::optimize::search::driver::{Driver, DriverParams};
 use crate::optimize::space::Space;
 use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
-use std::time::Instant;
+use std::time::Duration;
 
 /// How a sweep ended.
 pub struct Outcome {
@@ -154,7 +154,7 @@ pub fn run(
         candidate_searches: Vec::new(),
         route,
         certificates: Default::default(),
-        saved: Instant::now(),
+        saved: hooks.now(),
     };
     let mut partial = None;
     let mut interrupted = false;
@@ -171,7 +171,7 @@ pub fn run(
         }
         let run = match n {
             // With markers installed: them alone, no search.
-            0 => Some(ctx.installed_alone(&mut ev, mode, sink)?),
+            0 => Some(ctx.installed_alone(&mut ev, mode, hooks, sink)?),
             _ => ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)?,
         };
         let Some(result) = run else {
@@ -186,7 +186,7 @@ pub fn run(
         state.completed.push(result);
         state.current = None;
         super::state::seal(&mut state);
-        ctx.checkpoint(&state, sink)?;
+        ctx.checkpoint(&state, sink, hooks.now())?;
         sink.results(&state.completed, &config)?;
     }
     let mut results = state.completed.clone();
@@ -226,25 +226,32 @@ struct RunCtx<'a> {
     route: Option<crate::route::Route>,
     /// The candidates' bounds on the scene's grid (the rows' `bound`).
     certificates: super::certify::Certificates,
-    /// When the state was last handed to the sink.
-    saved: Instant,
+    /// When the state was last handed to the sink (by the hooks' clock).
+    saved: Duration,
 }
 
 impl<'a> RunCtx<'a> {
-    /// Hands the state to the sink.
-    fn checkpoint(&mut self, state: &SweepState, sink: &mut dyn SweepSink) -> Result<()> {
-        sink.checkpoint(state)?;
-        self.saved = Instant::now();
-        Ok(())
+    /// The space of a run of `n` markers in `mode`, checked to have room
+    /// for them: d_lim kept between them and from the markers already
+    /// installed.
+    fn space(&self, n: usize, mode: PlacementMode) -> Result<Space<'a>> {
+        let space = Space::new(&self.engines.scene, mode)
+            .with_min_distance(self.config.d_lim)
+            .with_fixed(&self.engines.fixed);
+        space.check_room(n)?;
+        Ok(space)
     }
 
-    /// Where the markers of `mode` may go: d_lim kept between them and
-    /// from the markers already installed.
-    fn space(&self, mode: PlacementMode) -> Space<'a> {
-        let e = self.engines;
-        Space::new(&e.scene, mode)
-            .with_min_distance(self.config.d_lim)
-            .with_fixed(&e.fixed)
+    /// Hands the state to the sink (at `now`, by the hooks' clock).
+    fn checkpoint(
+        &mut self,
+        state: &SweepState,
+        sink: &mut dyn SweepSink,
+        now: Duration,
+    ) -> Result<()> {
+        sink.checkpoint(state)?;
+        self.saved = now;
+        Ok(())
     }
 
     /// The candidates of `mode` on the search grid, made on first use.
@@ -373,8 +380,7 @@ impl<'a> RunCtx<'a> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
-        let space = self.space(mode);
-        space.check_room(n)?;
+        let space = self.space(n, mode)?;
         let Some((mut driver, seconds0, fps0, lattice)) =
             self.start(state, ev, &space, n, hooks)?
         else {
@@ -382,17 +388,17 @@ impl<'a> RunCtx<'a> {
             return Ok(None);
         };
         let fp_start = ev.footprints_computed;
-        let t0 = Instant::now();
-        let mut rate = Rate::new();
+        let t0 = hooks.now();
+        let mut rate = Rate::new(t0);
         let mut interrupted = false;
         // Whether this run's first whole generation was handed over, and
         // whether `state.current` has changed since the last hand-over.
         let (mut handed, mut unsaved) = (false, false);
-        let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
+        let current = |driver: &Driver, ev: &Evaluator, now: Duration| CurrentRun {
             n,
             placement: mode,
             driver: driver.state.clone(),
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + now.saturating_sub(t0).as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
             lattice: lattice.clone(),
         };
@@ -404,7 +410,7 @@ impl<'a> RunCtx<'a> {
                 if hooks.stop(spent_before + in_generation) {
                     stopped = true;
                     Poll::Stop
-                } else if last_saved.elapsed() >= CHECKPOINT_INTERVAL {
+                } else if hooks.now().saturating_sub(last_saved) >= CHECKPOINT_INTERVAL {
                     Poll::Save
                 } else {
                     Poll::Go
@@ -418,11 +424,11 @@ impl<'a> RunCtx<'a> {
                 // last whole one, with the construction's progress, is what
                 // a resumed run continues from.
                 if driver.state.building.is_some() {
-                    state.current = Some(current(&driver, ev));
+                    state.current = Some(current(&driver, ev, hooks.now()));
                     unsaved = true;
                 }
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                     unsaved = false;
                 }
                 if stopped {
@@ -431,21 +437,22 @@ impl<'a> RunCtx<'a> {
                 }
                 continue;
             };
-            state.current = Some(current(&driver, ev));
+            let now = hooks.now();
+            state.current = Some(current(&driver, ev, now));
             unsaved = true;
-            if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
-                self.checkpoint(state, sink)?;
+            if !handed || now.saturating_sub(self.saved) >= CHECKPOINT_INTERVAL {
+                self.checkpoint(state, sink, now)?;
                 (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress::of(
                 &driver,
                 (ri, self.runs),
                 (n, mode),
-                rate.update(spent),
+                rate.update(spent, now),
             ));
             if !driver.done() && hooks.stop(self.spent_here) {
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                 }
                 interrupted = true;
                 break;
@@ -475,7 +482,7 @@ impl<'a> RunCtx<'a> {
             evaluations: driver.state.evaluations,
             generations: driver.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + hooks.now().saturating_sub(t0).as_secs_f64(),
             interrupted,
             lattice,
         };
@@ -489,9 +496,10 @@ impl<'a> RunCtx<'a> {
         &mut self,
         ev: &mut Evaluator,
         mode: PlacementMode,
+        hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<RunResult> {
-        let (t0, fp0) = (Instant::now(), ev.footprints_computed);
+        let (t0, fp0) = (hooks.now(), ev.footprints_computed);
         let value = ev.evaluate(&[])?.fitness.value;
         let alone = crate::optimize::space::Member {
             genes: Vec::new(),
@@ -509,7 +517,7 @@ impl<'a> RunCtx<'a> {
             evaluations: 1,
             generations: 0,
             footprints: ev.footprints_computed - fp0,
-            seconds: t0.elapsed().as_secs_f64(),
+            seconds: hooks.now().saturating_sub(t0).as_secs_f64(),
             interrupted: false,
             lattice: None,
         };
@@ -654,26 +662,27 @@ struct RunInfo {
     lattice: Option<LatticeRecord>,
 }
 
-/// Evaluations per second over the last second or so.
+/// Evaluations per second over the last second or so (by the hooks'
+/// clock).
 struct Rate {
-    since: Instant,
+    since: Duration,
     evaluations: u64,
 }
 
 impl Rate {
-    fn new() -> Rate {
+    fn new(now: Duration) -> Rate {
         Rate {
-            since: Instant::now(),
+            since: now,
             evaluations: 0,
         }
     }
 
-    fn update(&mut self, spent: u64) -> f64 {
+    fn update(&mut self, spent: u64, now: Duration) -> f64 {
         self.evaluations += spent;
-        let dt = self.since.elapsed().as_secs_f64();
+        let dt = now.saturating_sub(self.since).as_secs_f64();
         let rate = self.evaluations as f64 / dt.max(1e-9);
         if dt > 1.0 {
-            self.since = Instant::now();
+            self.since = now;
             self.evaluations = 0;
         }
         rate
