@@ -350,7 +350,7 @@ const fn col(name: &'static str, at: &'static str) -> Column {
 /// results.csv's columns (DESIGN section 8): every row and the header are
 /// read from this one list, each value from the run's results.json row as
 /// serialised, so the two files cannot say different things.
-const CSV_COLUMNS: [Column; 30] = [
+const CSV_COLUMNS: [Column; 32] = [
     col("n", "/n"),
     col("placement", "/placement"),
     col("objective", "/objective"),
@@ -391,6 +391,8 @@ const CSV_COLUMNS: [Column; 30] = [
     col("backend", "/backend"),
     col("interrupted", "/interrupted"),
     col("scene_file", "/scene_file"),
+    col("existing", "/existing"),
+    col("added", "/added"),
 ];
 
 /// The value at a JSON pointer of `row`, null when its parent is null

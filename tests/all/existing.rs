@@ -128,6 +128,17 @@ fn check_rows(out: &Path, existing: &Scene, d_lim: f64) -> Vec<Value> {
         }
         assert!(out.join(r["picture"].as_str().unwrap()).is_file());
     }
+    // results.csv says the same per row.
+    let mut csv = csv::Reader::from_path(out.join("results.csv")).unwrap();
+    let h = csv.headers().unwrap().clone();
+    let at = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (ci, ca, cn) = (at("existing"), at("added"), at("n"));
+    let recs: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(recs.len(), rows.len());
+    for rec in &recs {
+        assert_eq!(rec[ci].parse::<usize>().unwrap(), e, "{rec:?}");
+        assert_eq!(&rec[ca], &rec[cn], "{rec:?}");
+    }
     rows
 }
 
