@@ -12,6 +12,11 @@
 //! landmarks. Placements are drawn and moved so that every pair stays at
 //! least d_lim apart, and [`Space::rank`] puts any candidate that still
 //! breaks it below every one that keeps it.
+//!
+//! Markers already installed (`optimize --existing`) are fixed points of
+//! the space ([`Space::with_fixed`]): never moved nor handed out, but every
+//! marker placed keeps d_lim from them too (they may be closer to one
+//! another: they are as installed).
 
 use crate::error::{Error, Result};
 use crate::scene::{PlacementMode, Scene};
@@ -81,6 +86,8 @@ pub struct Space<'a> {
     vertices: std::sync::OnceLock<Vec<Gene>>,
     /// The boundary's pieces the mount zones allow (`optimize::zones`).
     pub(super) arcs: std::sync::OnceLock<Arcs>,
+    /// Markers already installed, kept where they are ([`Space::with_fixed`]).
+    fixed: Vec<DVec2>,
 }
 
 /// The allowed pieces of W's boundary: closed arc-length intervals along
@@ -94,6 +101,18 @@ pub struct Arcs {
     /// Per ring: its runs' lengths (a run through the first vertex
     /// joined), and whether the whole ring is allowed.
     pub(crate) rings: Vec<(Vec<f64>, bool, f64)>,
+}
+
+/// Decimals of a position the optimiser places (scene units: a micrometre
+/// in a scene in metres).
+pub const PLACED_DIGITS: i32 = 6;
+
+/// `x` rounded to [`PLACED_DIGITS`] decimals, as the shortest decimal that
+/// reads back as it (`3.9`, not `3.9000000000000004`).
+fn round_placed(x: f64) -> f64 {
+    format!("{x:.*}", PLACED_DIGITS as usize)
+        .parse()
+        .unwrap_or(x)
 }
 
 /// Share of the workspace's bounding-box diagonal that is the default d_lim.
@@ -133,7 +152,21 @@ impl<'a> Space<'a> {
             min_distance: None,
             vertices: std::sync::OnceLock::new(),
             arcs: std::sync::OnceLock::new(),
+            fixed: Vec::new(),
         }
+    }
+
+    /// The same space around markers already installed at `fixed`: no
+    /// placement moves them, and every landmark placed keeps d_lim from
+    /// them as from the others.
+    pub fn with_fixed(mut self, fixed: &[DVec2]) -> Space<'a> {
+        self.fixed = fixed.to_vec();
+        self
+    }
+
+    /// The markers already installed ([`Space::with_fixed`]).
+    pub fn fixed(&self) -> &[DVec2] {
+        &self.fixed
     }
 
     /// The same space with d_lim as a hard constraint (`None`: none).
@@ -147,29 +180,34 @@ impl<'a> Space<'a> {
         self.min_distance
     }
 
-    /// `p` is at least d_lim from every gene of `genes` but `skip`.
+    /// `p` is at least d_lim from every gene of `genes` but `skip`, and
+    /// from every fixed marker.
     pub(super) fn clear_of(&self, genes: &[Gene], skip: usize, p: DVec2) -> bool {
         let Some(d) = self.min_distance else {
             return true;
         };
-        genes
-            .iter()
-            .enumerate()
-            .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
+        self.fixed.iter().all(|f| f.distance(p) >= d)
+            && genes
+                .iter()
+                .enumerate()
+                .all(|(j, g)| j == skip || g.pos().distance(p) >= d)
     }
 
-    /// Distance from `p` to the nearest gene of `genes` but `skip`.
-    pub(super) fn clearance(genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+    /// Distance from `p` to the nearest gene of `genes` but `skip`, or
+    /// fixed marker.
+    pub(super) fn clearance(&self, genes: &[Gene], skip: usize, p: DVec2) -> f64 {
+        let fixed = self.fixed.iter().map(|f| f.distance(p));
         genes
             .iter()
             .enumerate()
             .filter(|(j, _)| *j != skip)
             .map(|(_, g)| g.pos().distance(p))
+            .chain(fixed)
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Every pair of landmarks is at least d_lim apart (always true
-    /// without a spacing).
+    /// Every pair of landmarks is at least d_lim apart, and every landmark
+    /// that far from the fixed markers (always true without a spacing).
     pub fn keeps_spacing(&self, genes: &[Gene]) -> bool {
         (0..genes.len()).all(|i| self.clear_of(&genes[..i], usize::MAX, genes[i].pos()))
     }
@@ -202,17 +240,37 @@ impl<'a> Space<'a> {
     pub fn rank(&self, genes: &[Gene], value: f64) -> f64 {
         match self.min_distance {
             Some(d) if !self.keeps_spacing(genes) => {
-                let pos: Vec<DVec2> = genes.iter().map(|g| g.pos()).collect();
-                let d_min = crate::measures::d_min(&pos).unwrap_or(d);
+                let pos: Vec<DVec2> = (self.fixed.iter().copied())
+                    .chain(genes.iter().map(|g| g.pos()))
+                    .collect();
+                let d_min = crate::measures::d_min_added(&pos, self.fixed.len()).unwrap_or(d);
                 -2.0 + (d_min / d).clamp(0.0, 1.0 - f64::EPSILON)
             }
             _ => value,
         }
     }
 
-    /// Snaps a position like a scene file's landmark (see [`snap`]).
+    /// Snaps a position the optimiser made like a scene file's landmark
+    /// (see [`snap`]), then rounds it to [`PLACED_DIGITS`] decimals when
+    /// the rounded point is itself a fixed point of the snapping and still
+    /// on a wall when the snapped one is (a point on a slanted wall, which
+    /// the rounding would move off it, stays unrounded): so the
+    /// positions scored, written to markers.csv and read back are one and
+    /// the same, and an installer reads `3.9`, not `3.9000000000000004`.
+    /// Every position the optimiser hands out comes through here.
     pub fn snap(&self, p: DVec2) -> Result<DVec2> {
-        snap(self.scene, p)
+        let q = snap(self.scene, p)?;
+        let r = DVec2::new(round_placed(q.x), round_placed(q.y));
+        let w = &self.scene.workspace;
+        if r != q
+            && r.is_finite()
+            && (w.on_boundary(r) || !w.on_boundary(q))
+            && let Ok(s) = self.scene.with_landmarks(&[r])
+            && s.landmarks[0].pos == r
+        {
+            return Ok(r);
+        }
+        Ok(q)
     }
 
     /// The vertices of W's boundary (outer ring, then holes) as landmarks
@@ -250,6 +308,32 @@ mod tests {
 
     /// A U-shaped hall around a pillar: 8 outer and 4 hole vertices.
     const HALL: &str = "[workspace]\nouter = [[0, 0], [10, 0], [10, 10], [7, 10], [7, 3], [3, 3], [3, 10], [0, 10]]\nholes = [[[4, 1], [6, 1], [6, 2], [4, 2]]]\n[sensor]\nrange = \"inf\"\nfov_deg = 90\nmin_landmarks = 2\n[grid]\nresolution = 20\ntheta_step_deg = 10\n";
+
+    #[test]
+    fn placed_positions_are_rounded_to_a_micrometre_where_that_stays_in_w() {
+        let s = parse_scene(HALL, "hall", &SceneOverrides::default()).unwrap();
+        let space = Space::new(&s, PlacementMode::Inside);
+        let p = space
+            .snap(DVec2::new(1.0 + 0.1 + 0.2, 3.9000000000000004))
+            .unwrap();
+        assert_eq!(p, DVec2::new(1.3, 3.9));
+        assert_eq!(format!("{},{}", p.x, p.y), "1.3,3.9");
+        let q = space.snap(DVec2::new(5.123456789, 0.1 * 3.0)).unwrap();
+        assert_eq!(q, DVec2::new(5.123457, 0.3));
+        // On a wall: rounded and still on it.
+        let w = space.snap(DVec2::new(7.000000000000001, 6.2)).unwrap();
+        assert_eq!(w, DVec2::new(7.0, 6.2));
+        assert!(s.workspace.on_boundary(w));
+        // Every placed position reads back as itself from its shortest text.
+        let mut rng = Rng::new(3);
+        let border = Space::new(&s, PlacementMode::Border);
+        for _ in 0..200 {
+            let g = border.sample(&mut rng).unwrap();
+            let back: f64 = format!("{}", g.x).parse().unwrap();
+            assert_eq!(back, g.x);
+            assert!(format!("{}", g.x).len() <= 12, "{}", g.x);
+        }
+    }
 
     #[test]
     fn vertices_are_the_corners_of_w_at_their_arc_lengths() {

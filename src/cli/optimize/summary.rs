@@ -7,8 +7,8 @@ use locspace::scene::PlacementMode;
 /// one), by n: n, value on the scene's grid, the search's placement's value
 /// on the search grid, the row's bound on the scene's grid (over the
 /// bound's candidates), the gap between bound and value, and seconds; the
-/// n whose bound was only checked (`--target`) have their bound alone; then
-/// the bound's scope, once.
+/// n whose bound was only checked (`--target`, no row) have their bound
+/// alone; then the bound's scope, once.
 pub fn bound_table(
     results: &[locspace::optimize::sweep::RunResult],
     checks: &[locspace::optimize::sweep::BoundCheck],
@@ -48,6 +48,10 @@ pub fn bound_table(
         rows.push((r.n, r.placement as u8, line));
     }
     for c in checks {
+        // A row's own bound supersedes its check's.
+        if (results.iter()).any(|r| r.n == c.n && r.placement == c.placement) {
+            continue;
+        }
         let ruled = target.is_some_and(|x| c.bound < x);
         let line = format!(
             "{:>3} {:<7} {:>9} {:>12} {:>9.4} {:>7} {:>8}  {}",
@@ -100,11 +104,17 @@ pub fn target_line(
     metres: bool,
 ) -> String {
     let short = locspace::fmt::short;
+    let installed = results.iter().map(|r| r.existing).max().unwrap_or(0);
+    let markers = |n: usize| match installed {
+        0 => format!("n = {n} landmarks"),
+        e => format!("n = {n} markers added to the {e} installed"),
+    };
     let line = match t.fewest {
         Some(n) => format!(
-            "target      {} >= {} reached with n = {n} landmarks ({} placement, {}: {})",
+            "target      {} >= {} reached with {} ({} placement, {}: {})",
             t.objective.name(),
             short(t.value),
+            markers(n),
             t.best_mode.name(),
             short(t.best_value),
             t.scene_file
@@ -129,13 +139,17 @@ pub fn target_line(
         Some(n) => format!("; {n} found"),
         None => String::new(),
     };
+    let added = match installed {
+        0 => String::new(),
+        e => format!(" added to the {e} installed"),
+    };
     match t.lower_bound_n {
         Some(lb) => format!(
-            "{line}\nbound       no placement of fewer than {lb} markers on {scope} reaches {} on this grid{found}",
+            "{line}\nbound       no placement of fewer than {lb} markers{added} on {scope} reaches {} on this grid{found}",
             short(t.value)
         ),
         None => format!(
-            "{line}\nbound       no placement of at most {} markers on {scope} reaches {} on this grid",
+            "{line}\nbound       no placement of at most {} markers{added} on {scope} reaches {} on this grid",
             (results.iter().map(|r| r.n))
                 .chain(t.bound_checks.iter().map(|c| c.n))
                 .max()

@@ -8,7 +8,10 @@
 //! Where the search ran on another grid or over sparser candidates than
 //! those the rows' bounds cover, [`refine`] then moves its placement among
 //! those candidates on the scene's grid (the answer lies on them, so its
-//! value is at most its row's bound). Never writes.
+//! value is at most its row's bound). Markers already installed (the space's fixed ones,
+//! `optimize --existing`) follow the candidates in `positions` and
+//! `footprints`, placed and held in every placement, in the gains and in
+//! the bound. Never writes.
 
 use super::lattice::{Lattice, binomial, exhaustive};
 use crate::engine::Engine;
@@ -38,7 +41,8 @@ pub struct LatticeRecord {
     pub candidates: usize,
     pub corners: usize,
     pub spacing: f64,
-    /// The candidates of the returned placement (indices into those).
+    /// The candidates of the returned placement (indices into those; the
+    /// markers already installed left out).
     pub placed: Vec<usize>,
     /// The candidates the search ran over on the search grid (the same
     /// ones when `search_spacing` is `spacing`): how many, and their
@@ -49,8 +53,9 @@ pub struct LatticeRecord {
     /// grids) and of one placement's counts and objective state, in bytes.
     pub footprint_bytes: usize,
     pub coverage_bytes: usize,
-    /// The search's placement over its candidates (indices), and that
-    /// placement's objective on the search grid.
+    /// The search's placement over its candidates (indices; the markers
+    /// already installed left out), and that placement's objective (with
+    /// them) on the search grid.
     pub search_placed: Vec<usize>,
     pub value: f64,
     /// The upper bound on the objective of any n of these candidates on
@@ -99,7 +104,9 @@ pub struct LatticeWarmStart {
 pub struct CandidateSearch {
     pub mode: PlacementMode,
     pub set: CandidateSet,
+    /// The candidates' positions, then the fixed markers'.
     pub positions: Vec<DVec2>,
+    /// The candidates' footprints, then the fixed markers'.
     pub footprints: Footprints,
     pub bound: Bound,
     objective: Objective,
@@ -118,9 +125,11 @@ impl CandidateSearch {
         route: Option<Route>,
     ) -> Result<CandidateSearch> {
         let set = CandidateSet::new(space, spacing)?;
-        let footprints = set.footprints(engine)?;
-        let bound = Bound::new(
+        let fixed = space.fixed();
+        let footprints = footprints_with(&set, fixed, engine)?;
+        let bound = Bound::with_fixed(
             &footprints,
+            fixed.len(),
             engine.grid(),
             objective,
             engine.min_landmarks(),
@@ -128,7 +137,11 @@ impl CandidateSearch {
         )?;
         Ok(CandidateSearch {
             mode: space.mode,
-            positions: set.positions(),
+            positions: set
+                .positions()
+                .into_iter()
+                .chain(fixed.iter().copied())
+                .collect(),
             set,
             footprints,
             bound,
@@ -136,6 +149,19 @@ impl CandidateSearch {
             d_lim: space.min_distance(),
             route,
         })
+    }
+
+    /// The fixed markers' indices (after the candidates').
+    pub fn fixed(&self) -> std::ops::Range<usize> {
+        self.set.len()..self.positions.len()
+    }
+
+    /// The candidates' footprints, then the fixed markers', made by
+    /// `engine` on its grid, and how many are fixed: what a bound on
+    /// another grid is made of (`Bound::with_fixed`).
+    pub fn footprints_on(&self, engine: &Engine) -> Result<(Footprints, usize)> {
+        let fixed = &self.positions[self.fixed()];
+        Ok((footprints_with(&self.set, fixed, engine)?, fixed.len()))
     }
 
     /// An empty placement of these candidates for up to `slots` markers.
@@ -186,8 +212,17 @@ impl CandidateSearch {
         let t0 = Instant::now();
         let what = (self.objective, self.d_lim, self.route.as_ref());
         let (fp, pos) = (&self.footprints, &self.positions[..]);
-        let fresh = |slots| coverage_of(fp, pos, what, engine, roi, slots);
-        let mut lat = Lattice::new(fresh(n.max(start.len()))?, pos, self.d_lim);
+        let fixed: Vec<usize> = self.fixed().collect();
+        let (first, d_lim) = (self.set.len(), self.d_lim);
+        // An empty placement but for the fixed markers, held, with room
+        // for `slots` more.
+        let fresh = |slots: usize| -> Result<Lattice> {
+            let cov = coverage_of(fp, pos, what, engine, roi, slots + fixed.len())?;
+            let mut lat = Lattice::new(cov.fixed_from(first), pos, d_lim);
+            lat.fix(&fixed);
+            Ok(lat)
+        };
+        let mut lat = fresh(n.max(start.len()))?;
         lat.start_from(start);
         lat.shrink_to(n);
         let Some(swaps) = lat.grow_in_stages(n, stop) else {
@@ -199,13 +234,14 @@ impl CandidateSearch {
         }
         let mut gains = lat.gains;
         let mut optimal = false;
-        if lat.len() == n && binomial(pos.len() as u64, n as u64) <= EXHAUSTIVE_LIMIT {
-            let mut all = Lattice::new(fresh(n)?, pos, self.d_lim);
+        let sets = binomial(first as u64, n as u64);
+        if lat.len() == n && sets <= EXHAUSTIVE_LIMIT {
+            let mut all = fresh(n)?;
             if let Some((best, ids)) = exhaustive(&mut all, n, EXHAUSTIVE_LIMIT) {
-                gains += binomial(pos.len() as u64, n as u64);
+                gains += sets;
                 if best > lat.cov.raw() + 1e-9 {
                     // The exhaustive search found better: it is the answer.
-                    lat = Lattice::new(fresh(n)?, pos, self.d_lim);
+                    lat = fresh(n)?;
                     lat.start_from(&ids);
                 }
                 optimal = true;
@@ -222,7 +258,7 @@ impl CandidateSearch {
             bound < lat.cov.unscaled_value(raw + 1.0) && value == lat.cov.unscaled_value(raw)
         };
         let optimal = optimal || meets;
-        let placed = lat.cov.placed();
+        let placed = lat.added();
         Ok(Some(LatticeRecord {
             candidates: self.set.len(),
             corners: self.set.corners,
@@ -260,14 +296,16 @@ pub struct Refined {
 pub const REFINE_REACH: f64 = 4.0;
 
 /// A placement (`start`, positions) moved among the candidates `fp` at
-/// `positions` on `engine`'s grid for `what` (objective, d_lim, route): each
+/// `positions` (the first `first` of them; the rest are markers already
+/// installed, held) on `engine`'s grid for `what` (objective, d_lim,
+/// route): each
 /// marker to the eligible candidate nearest it within `reach` (markers
 /// left unplaced, or too few, are added by the search's growth), then swap
 /// moves among the candidates within `reach` of each marker to a local
 /// optimum ([`Lattice::improve_near`]). `None` when `stop` stopped it.
 #[allow(clippy::too_many_arguments)]
 pub fn refine(
-    (fp, positions): (&Footprints, &[DVec2]),
+    (fp, positions, first): (&Footprints, &[DVec2], usize),
     what: (Objective, Option<f64>, Option<&Route>),
     engine: &Engine,
     roi: &[crate::scene::Roi],
@@ -276,8 +314,10 @@ pub fn refine(
     reach: f64,
     stop: &mut dyn FnMut() -> bool,
 ) -> Result<Option<Refined>> {
-    let cov = coverage_of(fp, positions, what, engine, roi, n)?;
-    let mut lat = Lattice::new(cov, positions, what.1);
+    let fixed: Vec<usize> = (first..positions.len()).collect();
+    let cov = coverage_of(fp, positions, what, engine, roi, n + fixed.len())?;
+    let mut lat = Lattice::new(cov.fixed_from(first), positions, what.1);
+    lat.fix(&fixed);
     let index = super::lattice::Buckets::new(positions, reach);
     lat.start_near(positions, &index, start, reach);
     if !lat.grow_until(n, stop) {
@@ -287,10 +327,20 @@ pub fn refine(
         return Ok(None);
     };
     Ok(Some(Refined {
-        placed: lat.cov.placed(),
+        placed: lat.added(),
         gains: lat.gains,
         swaps,
     }))
+}
+
+/// The footprints of `set` on `engine`'s grid, then those of the markers
+/// at `fixed` (each its own marker: the scene's landmarks there).
+pub fn footprints_with(set: &CandidateSet, fixed: &[DVec2], engine: &Engine) -> Result<Footprints> {
+    let mut fp = set.footprints(engine)?;
+    for d in engine.footprints(&engine.landmarks(fixed))? {
+        fp.push_dense(&d);
+    }
+    Ok(fp)
 }
 
 /// An empty placement of candidates `fp` at `positions` for `what`

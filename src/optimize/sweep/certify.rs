@@ -10,7 +10,9 @@
 //! placement among them on that grid, so that the returned placement lies
 //! on them and "no n of these positions scores above BOUND on this grid"
 //! holds of it too. When the search ran over those very candidates on the
-//! scene's grid, its own candidates and bound are these.
+//! scene's grid, its own candidates and bound are these. Markers already
+//! installed (`--existing`) follow the candidates in `positions` and
+//! `footprints` and are held at 1 in the bound, as in the search's.
 //!
 //! Owns which candidates and grid a row's bound covers; never searches.
 
@@ -20,7 +22,7 @@ use crate::optimize::score::bound::Bound;
 use crate::optimize::score::candidates::{CandidateSet, Footprints};
 use crate::optimize::score::evaluator::Objective;
 use crate::optimize::score::lp::LpParams;
-use crate::optimize::search::candidate_search::CandidateSearch;
+use crate::optimize::search::candidate_search::{CandidateSearch, footprints_with};
 use crate::optimize::space::Space;
 use crate::route::Route;
 use crate::scene::{PlacementMode, Roi};
@@ -39,6 +41,7 @@ pub const ROW_LP: LpParams = LpParams {
 /// footprints and relaxation on the scene's grid.
 pub(super) struct Certified {
     pub set: CandidateSet,
+    /// The candidates' positions and footprints, then the fixed markers'.
     pub positions: Vec<DVec2>,
     pub footprints: Footprints,
     pub bound: Bound,
@@ -76,17 +79,20 @@ impl Certificates {
                     None
                 } else {
                     let set = CandidateSet::with_inside(m.space, along, inside)?;
-                    let e = m.scene_engine;
-                    let footprints = set.footprints(e)?;
-                    let bound = Bound::new(
+                    let (e, fixed) = (m.scene_engine, m.space.fixed());
+                    // The markers already installed held fixed, as there.
+                    let footprints = footprints_with(&set, fixed, e)?;
+                    let bound = Bound::with_fixed(
                         &footprints,
+                        fixed.len(),
                         e.grid(),
                         m.objective,
                         e.min_landmarks(),
                         (e.workspace(), m.focus.0, m.focus.1),
                     )?;
+                    let positions = set.positions().into_iter().chain(fixed.iter().copied());
                     Some(Certified {
-                        positions: set.positions(),
+                        positions: positions.collect(),
                         set,
                         footprints,
                         bound,

@@ -16,6 +16,8 @@
 //! - [`target`]: which n a sweep runs next (with `--target`, a bracketing
 //!   with bound checks) and what a `--target` sweep found.
 //! - `certify`: the candidates the rows' bounds cover, on the scene's grid.
+//! - [`existing`]: the markers already installed (`--existing`): how many,
+//!   and what a user is told of them before the work.
 //! - [`rerank`]: the best candidates scored again on the reported grid.
 //! - [`record`]: what a sweep records of each run (results.json's rows).
 //! - [`sink`]: what a sweep hands its caller (the hooks and the sink), the
@@ -25,6 +27,7 @@
 //!   runs over candidates and the bound checks.
 
 mod certify;
+pub mod existing;
 pub mod record;
 pub mod rerank;
 mod runner;
@@ -34,6 +37,7 @@ pub mod sink;
 pub mod state;
 pub mod target;
 
+pub use existing::{existing_count, existing_notes};
 pub use record::{MeasureRow, RunResult};
 pub use runner::{Outcome, file_stem, run};
 pub use saved::{BoundCheck, CurrentRun, SweepConfig, SweepState, WarmStart};
@@ -41,6 +45,6 @@ pub use settings::{
     DEFAULT_BUDGET, DEFAULT_LANDMARKS, DEFAULT_POPULATION, DEFAULT_SEARCH_CELL,
     SEARCH_CELLS_AT_LEAST, d_lim_of, default_search_resolution, validate,
 };
-pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink};
+pub use sink::{CHECKPOINT_INTERVAL, Hooks, Progress, SweepSink, monotonic};
 pub use state::{new_state, parse_state, state_digest};
 pub use target::{TargetOutcome, fewest_by_bound, fewest_by_bounds, target_outcome};

@@ -25,7 +25,6 @@ use crate::optimize::sweep::settings::candidate_spacings;
 use crate::optimize::sweep::sink::{Hooks, Progress, SweepSink};
 use crate::scene::PlacementMode;
 use glam::DVec2;
-use std::time::Instant;
 
 /// How a run over candidates ended.
 pub(super) enum Over {
@@ -94,8 +93,7 @@ impl RunCtx<'_> {
             if hooks.stop(self.spent_here) {
                 return Ok(false);
             }
-            let engines = self.engines;
-            let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
+            let (engines, space) = (self.engines, self.space(n, mode)?);
             let i = self.candidate_search(&space)?;
             let m = making(engines, self.config, &space, self.route.as_ref());
             let bound = self
@@ -123,7 +121,7 @@ impl RunCtx<'_> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Over> {
-        let (t0, fp0, evals0) = (Instant::now(), ev.footprints_computed, ev.evaluations);
+        let (t0, fp0, evals0) = (hooks.now(), ev.footprints_computed, ev.evaluations);
         // With --target, from the search's placement of the nearest n run
         // below (grown), else above (shrunk).
         let warm = (state.lattice_warm_starts.iter()).filter(|s| s.placement == space.mode);
@@ -190,7 +188,7 @@ impl RunCtx<'_> {
             evaluations,
             generations: 0,
             footprints: ev.footprints_computed - fp0,
-            seconds: t0.elapsed().as_secs_f64(),
+            seconds: hooks.now().saturating_sub(t0).as_secs_f64(),
             interrupted: false,
             lattice: Some(rec),
         };
@@ -217,7 +215,7 @@ fn moved(
     let what = (m.objective, cs.min_distance(), m.focus.1);
     let reach = REFINE_REACH * cs.set.spacing;
     let e = m.scene_engine;
-    let fp = (&c.footprints, &c.positions[..]);
+    let fp = (&c.footprints, &c.positions[..], c.set.len());
     Ok(refine(fp, what, e, m.focus.0, n, &start, reach, stop)?
         .map(|r| rec.moved_to(&c.set, c.footprints.bytes(), r)))
 }

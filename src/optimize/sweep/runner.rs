@@ -17,6 +17,11 @@
 //! (the command line draws bars and wires Ctrl-C). A sweep resumed from a
 //! saved state makes exactly the draws and scores the uninterrupted sweep
 //! would have made, so it ends with the same placements.
+//!
+//! With markers already installed (`SweepConfig::existing`: the scene's
+//! landmarks) every search places n markers around them: the space keeps
+//! them fixed, the evaluators score each placement after them, and each
+//! run returns them, then the markers added (n = 0: them alone).
 
 use super::record::{MeasureRow, RunResult};
 use super::rerank::{self, Finalist, RERANK};
@@ -39,7 +44,7 @@ use crate::optimize::space::Space;
 use crate::scene::{CellSpec, PlacementMode, Scene, SceneOverrides, parse_scene};
 use glam::DVec2;
 use over_candidates::Over;
-use std::time::Instant;
+use std::time::Duration;
 
 /// How a sweep ended.
 pub struct Outcome {
@@ -63,6 +68,8 @@ pub fn file_stem(n: usize, mode: PlacementMode) -> String {
 /// search on when asked.
 struct Engines {
     scene: Scene,
+    /// Markers already installed, before every placement (`--existing`).
+    fixed: Vec<DVec2>,
     final_engine: Engine,
     search_engine: Option<Engine>,
     notices: Vec<String>,
@@ -88,8 +95,13 @@ impl Engines {
             }
             _ => None,
         };
+        let fixed = match state.config.existing {
+            Some(_) => scene.landmark_positions(),
+            None => Vec::new(),
+        };
         Ok(Engines {
             scene,
+            fixed,
             final_engine,
             search_engine,
             notices,
@@ -126,7 +138,9 @@ pub fn run(
     let backend_name = engines.search().backend_name().to_string();
     let route = config.route.as_ref().map(RouteSpec::route);
     let focus = |e| -> Result<Evaluator> {
-        let ev = Evaluator::new(e, config.objective, config.d_lim).with_roi(&engines.scene.roi)?;
+        let ev = Evaluator::new(e, config.objective, config.d_lim)
+            .with_fixed(&engines.fixed)
+            .with_roi(&engines.scene.roi)?;
         match &route {
             Some(r) => ev.with_route(r),
             None => Ok(ev),
@@ -148,7 +162,7 @@ pub fn run(
         candidate_searches: Vec::new(),
         route,
         certificates: Default::default(),
-        saved: Instant::now(),
+        saved: hooks.now(),
     };
     let bounded = config.resolved_search() == Search::Lattice;
     let (mut partial, mut stopped, mut interrupted) = (None, None, false);
@@ -161,14 +175,18 @@ pub fn run(
                     break;
                 }
                 super::state::seal(&mut state);
-                ctx.checkpoint(&state, sink)?;
+                ctx.checkpoint(&state, sink, hooks.now())?;
                 continue;
             }
             Step::Search(n, modes) => (n, modes),
         };
         for mode in modes {
             let ri = state.completed.len();
-            let result = ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)?;
+            let result = match n {
+                // With markers installed: them alone, no search.
+                0 => Some(ctx.installed_alone(&mut ev, mode, hooks, sink)?),
+                _ => ctx.run_one(&mut state, &mut ev, ri, n, mode, hooks, sink)?,
+            };
             if result.as_ref().is_none_or(|r| r.interrupted) {
                 (stopped, interrupted, partial) = (Some((n, mode)), true, result);
                 break 'sweep;
@@ -177,7 +195,7 @@ pub fn run(
             state.completed.push(result);
             state.current = None;
             super::state::seal(&mut state);
-            ctx.checkpoint(&state, sink)?;
+            ctx.checkpoint(&state, sink, hooks.now())?;
             sink.results(&state.completed, &state.bound_checks, &config)?;
         }
     }
@@ -219,15 +237,31 @@ struct RunCtx<'a> {
     route: Option<crate::route::Route>,
     /// The candidates' bounds on the scene's grid (the rows' `bound`).
     certificates: super::certify::Certificates,
-    /// When the state was last handed to the sink.
-    saved: Instant,
+    /// When the state was last handed to the sink (by the hooks' clock).
+    saved: Duration,
 }
 
-impl RunCtx<'_> {
-    /// Hands the state to the sink.
-    fn checkpoint(&mut self, state: &SweepState, sink: &mut dyn SweepSink) -> Result<()> {
+impl<'a> RunCtx<'a> {
+    /// The space of a run of `n` markers in `mode`, checked to have room
+    /// for them: d_lim kept between them and from the markers already
+    /// installed.
+    fn space(&self, n: usize, mode: PlacementMode) -> Result<Space<'a>> {
+        let space = Space::new(&self.engines.scene, mode)
+            .with_min_distance(self.config.d_lim)
+            .with_fixed(&self.engines.fixed);
+        space.check_room(n)?;
+        Ok(space)
+    }
+
+    /// Hands the state to the sink (at `now`, by the hooks' clock).
+    fn checkpoint(
+        &mut self,
+        state: &SweepState,
+        sink: &mut dyn SweepSink,
+        now: Duration,
+    ) -> Result<()> {
         sink.checkpoint(state)?;
-        self.saved = Instant::now();
+        self.saved = now;
         Ok(())
     }
 
@@ -244,9 +278,7 @@ impl RunCtx<'_> {
         hooks: &mut dyn Hooks,
         sink: &mut dyn SweepSink,
     ) -> Result<Option<RunResult>> {
-        let engines = self.engines;
-        let space = Space::new(&engines.scene, mode).with_min_distance(self.config.d_lim);
-        space.check_room(n)?;
+        let space = self.space(n, mode)?;
         let resumed = state
             .current
             .as_ref()
@@ -313,17 +345,17 @@ impl RunCtx<'_> {
         let mode = space.mode;
         let (mut driver, seconds0, fps0) = self.start(state, ev, space, n)?;
         let fp_start = ev.footprints_computed;
-        let t0 = Instant::now();
-        let mut rate = Rate::new();
+        let t0 = hooks.now();
+        let mut rate = Rate::new(t0);
         let mut interrupted = false;
         // Whether this run's first whole generation was handed over, and
         // whether `state.current` has changed since the last hand-over.
         let (mut handed, mut unsaved) = (false, false);
-        let current = |driver: &Driver, ev: &Evaluator| CurrentRun {
+        let current = |driver: &Driver, ev: &Evaluator, now: Duration| CurrentRun {
             n,
             placement: mode,
             driver: driver.state.clone(),
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + now.saturating_sub(t0).as_secs_f64(),
             footprints_computed: fps0 + ev.footprints_computed - fp_start,
         };
         while !driver.done() {
@@ -334,7 +366,7 @@ impl RunCtx<'_> {
                 if hooks.stop(spent_before + in_generation) {
                     stopped = true;
                     Poll::Stop
-                } else if last_saved.elapsed() >= CHECKPOINT_INTERVAL {
+                } else if hooks.now().saturating_sub(last_saved) >= CHECKPOINT_INTERVAL {
                     Poll::Save
                 } else {
                     Poll::Go
@@ -348,11 +380,11 @@ impl RunCtx<'_> {
                 // last whole one, with the construction's progress, is what
                 // a resumed run continues from.
                 if driver.state.building.is_some() {
-                    state.current = Some(current(&driver, ev));
+                    state.current = Some(current(&driver, ev, hooks.now()));
                     unsaved = true;
                 }
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                     unsaved = false;
                 }
                 if stopped {
@@ -361,21 +393,22 @@ impl RunCtx<'_> {
                 }
                 continue;
             };
-            state.current = Some(current(&driver, ev));
+            let now = hooks.now();
+            state.current = Some(current(&driver, ev, now));
             unsaved = true;
-            if !handed || self.saved.elapsed() >= CHECKPOINT_INTERVAL {
-                self.checkpoint(state, sink)?;
+            if !handed || now.saturating_sub(self.saved) >= CHECKPOINT_INTERVAL {
+                self.checkpoint(state, sink, now)?;
                 (handed, unsaved) = (true, false);
             }
             hooks.progress(&Progress::of(
                 &driver,
                 (ri, self.runs),
                 (n, mode),
-                rate.update(spent),
+                rate.update(spent, now),
             ));
             if !driver.done() && hooks.stop(self.spent_here) {
                 if unsaved {
-                    self.checkpoint(state, sink)?;
+                    self.checkpoint(state, sink, hooks.now())?;
                 }
                 interrupted = true;
                 break;
@@ -403,7 +436,7 @@ impl RunCtx<'_> {
             evaluations: driver.state.evaluations,
             generations: driver.state.generation,
             footprints: fps0 + ev.footprints_computed - fp_start,
-            seconds: seconds0 + t0.elapsed().as_secs_f64(),
+            seconds: seconds0 + hooks.now().saturating_sub(t0).as_secs_f64(),
             interrupted,
             lattice: None,
         };
@@ -411,15 +444,58 @@ impl RunCtx<'_> {
             .map(Some)
     }
 
+    /// The run of n = 0 with markers already installed: them alone, scored
+    /// on both grids (one evaluation), no search.
+    fn installed_alone(
+        &mut self,
+        ev: &mut Evaluator,
+        mode: PlacementMode,
+        hooks: &mut dyn Hooks,
+        sink: &mut dyn SweepSink,
+    ) -> Result<RunResult> {
+        let (t0, fp0) = (hooks.now(), ev.footprints_computed);
+        let value = ev.evaluate(&[])?.fitness.value;
+        let alone = crate::optimize::space::Member {
+            genes: Vec::new(),
+            value,
+        };
+        let (_, finalists) = rerank::rerank(std::slice::from_ref(&alone), self.reported.as_mut())?;
+        let info = RunInfo {
+            bound: None,
+            n: 0,
+            mode,
+            value: finalists[0].reported_value,
+            search_value: value,
+            search_best_value: value,
+            finalists,
+            evaluations: 1,
+            generations: 0,
+            footprints: ev.footprints_computed - fp0,
+            seconds: hooks.now().saturating_sub(t0).as_secs_f64(),
+            interrupted: false,
+            lattice: None,
+        };
+        self.finish_run(&[], info, sink)
+    }
+
     /// Builds the best placement on the scene's grid (and the search grid),
     /// hands it to the sink, and returns the run's result.
     fn finish_run(
         &self,
-        positions: &[DVec2],
-        info: RunInfo,
+        added: &[DVec2],
+        mut info: RunInfo,
         sink: &mut dyn SweepSink,
     ) -> Result<RunResult> {
         let (scene, d_lim) = (&self.engines.scene, self.config.d_lim);
+        // The placement returned: the markers already installed, then those
+        // added (and so each finalist).
+        let fixed = &self.engines.fixed;
+        let positions: Vec<DVec2> = fixed.iter().chain(added).copied().collect();
+        let positions = &positions[..];
+        for f in &mut info.finalists {
+            let pre = fixed.iter().map(|p| [p.x, p.y]);
+            f.landmarks = pre.chain(f.landmarks.iter().copied()).collect();
+        }
         let build = self.engines.final_engine.build(positions, d_lim)?;
         let search_measures = match &self.engines.search_engine {
             Some(e) => Some(MeasureRow::new(e, e.build(positions, d_lim)?.measures)),
@@ -441,6 +517,8 @@ impl RunCtx<'_> {
         let grid = |e: &Engine| [e.grid().nx, e.grid().ny, e.grid().layers];
         let result = RunResult {
             n: info.n,
+            existing: fixed.len(),
+            added: info.n,
             placement: info.mode,
             objective: self.config.objective,
             landmarks: positions.iter().map(|p| [p.x, p.y]).collect(),
@@ -516,26 +594,27 @@ struct RunInfo {
     lattice: Option<LatticeRecord>,
 }
 
-/// Evaluations per second over the last second or so.
+/// Evaluations per second over the last second or so (by the hooks'
+/// clock).
 struct Rate {
-    since: Instant,
+    since: Duration,
     evaluations: u64,
 }
 
 impl Rate {
-    fn new() -> Rate {
+    fn new(now: Duration) -> Rate {
         Rate {
-            since: Instant::now(),
+            since: now,
             evaluations: 0,
         }
     }
 
-    fn update(&mut self, spent: u64) -> f64 {
+    fn update(&mut self, spent: u64, now: Duration) -> f64 {
         self.evaluations += spent;
-        let dt = self.since.elapsed().as_secs_f64();
+        let dt = now.saturating_sub(self.since).as_secs_f64();
         let rate = self.evaluations as f64 / dt.max(1e-9);
         if dt > 1.0 {
-            self.since = Instant::now();
+            self.since = now;
             self.evaluations = 0;
         }
         rate

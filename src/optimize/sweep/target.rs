@@ -283,10 +283,11 @@ impl Bracket<'_> {
         modes.into_iter().filter(|&m| !known(m)).collect()
     }
 
-    /// Check n first where the bound may rule it out; else search it.
+    /// Check n first where the bound may rule it out; else search it (n =
+    /// 0, the markers already installed alone, is one evaluation: searched).
     fn probe(&self, n: usize) -> Step {
         let unchecked = self.unchecked(n, true);
-        if self.bounded && !unchecked.is_empty() {
+        if self.bounded && n > 0 && !unchecked.is_empty() {
             Step::Check(n, unchecked)
         } else {
             Step::Search(n, self.to_search(n))
