@@ -1,5 +1,5 @@
 //! `optimize --target X`: the fewest landmarks whose returned placement
-//! reaches X. Which n a sweep runs next ([`next_step`]): without a target
+//! reaches X. Which n a sweep runs next (`next_step`): without a target
 //! every n of the range in turn; with one, a bracketing of n (grown
 //! geometrically from the range's start until X is reached, then bisected
 //! between the last miss and the first hit), where with the search over
