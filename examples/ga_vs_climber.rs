@@ -116,7 +116,7 @@ fn main() {
         method: match a.search.as_deref() {
             None => d.method,
             Some("ils") => DriverMethod::Ils,
-            Some("ga") => DriverMethod::Ga,
+            Some("ga") => DriverMethod::Genetic,
             Some(other) => panic!("--search {other}: ils or ga"),
         },
         ils: IlsParams {

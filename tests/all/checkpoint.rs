@@ -306,8 +306,8 @@ fn the_sweep_runs_the_search_chosen_for_its_objective() {
     let s = scene();
     for (objective, search) in [
         (Objective::Accuracy, DriverMethod::Ils),
-        (Objective::Cost, DriverMethod::Ga),
-        (Objective::Volume, DriverMethod::Ga),
+        (Objective::Cost, DriverMethod::Genetic),
+        (Objective::Volume, DriverMethod::Genetic),
     ] {
         let cfg = SweepConfig {
             objective,

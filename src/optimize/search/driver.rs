@@ -240,7 +240,7 @@ impl<'s> Driver<'s> {
         }
         let before = self.state.clone();
         let done = match self.state.params.method {
-            DriverMethod::Ga => self.generation(ev, poll)?,
+            DriverMethod::Genetic => self.generation(ev, poll)?,
             DriverMethod::Ils => self.ils_generation(ev, poll)?,
         };
         match done {
@@ -330,7 +330,7 @@ impl<'s> Driver<'s> {
                 1
             };
             let knobs = match self.state.params.method {
-                DriverMethod::Ga => Knobs::BASELINE,
+                DriverMethod::Genetic => Knobs::BASELINE,
                 DriverMethod::Ils => Knobs {
                     refine: self.state.params.ils.refine,
                     reuse: self.state.params.ils.reuse,

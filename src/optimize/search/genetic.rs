@@ -1,4 +1,4 @@
-//! The genetic algorithm's generation ([`super::params::DriverMethod::Ga`]),
+//! The genetic algorithm's generation ([`super::params::DriverMethod::Genetic`]),
 //! added to the search driver ([`Driver`]): a population of placements;
 //! tournament selection; crossover that swaps landmarks between the two
 //! parents (after pairing each landmark of one parent with the nearest of

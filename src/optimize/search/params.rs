@@ -41,8 +41,10 @@ pub struct DriverParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DriverMethod {
-    /// The genetic algorithm (a population; [`DriverParams`]' other knobs).
-    Ga,
+    /// The genetic algorithm (a population; [`DriverParams`]' other knobs);
+    /// "ga" in state.json.
+    #[serde(rename = "ga")]
+    Genetic,
     /// Iterated local search of the first member ([`super::ils`]).
     Ils,
 }
@@ -53,7 +55,7 @@ impl Default for DriverParams {
     /// steps around the best and a quarter of the sampled ones the best
     /// that the landmark before left, the last 30% of the budget a pattern
     /// search, and 30% of the local search's relocations to a free vertex
-    /// of W ([`IlsParams::default`]). The GA knobs (used by [`DriverMethod::Ga`])
+    /// of W ([`IlsParams::default`]). The GA knobs (used by [`DriverMethod::Genetic`])
     /// are those tuned for it before. What was tried and measured, with
     /// the `ga_vs_climber` example: BENCHMARKS.md, "Search quality".
     fn default() -> DriverParams {
@@ -86,7 +88,7 @@ impl DriverParams {
         match objective {
             Objective::Accuracy => DriverParams::default(),
             _ => DriverParams {
-                method: DriverMethod::Ga,
+                method: DriverMethod::Genetic,
                 greedy: 0.25,
                 ..DriverParams::default()
             },
